@@ -217,10 +217,10 @@ class Lattice:
         return sp.csr_matrix((self.entry_cost[v], (u, v)), shape=(ny * nx, ny * nx))
 
 
-@numba.njit(cache=True)
-def _heap_less(f: np.ndarray, g: np.ndarray, i: int, j: int) -> bool:  # pragma: no cover
+@numba.njit(cache=True, inline="always")
+def _before(f1: float, g1: float, f2: float, g2: float) -> bool:  # pragma: no cover - numba
     """Heap order: smaller f first; among equal f, larger g (deeper nodes) first."""
-    return f[i] < f[j] or (f[i] == f[j] and g[i] > g[j])
+    return f1 < f2 or (f1 == f2 and g1 > g2)
 
 
 @numba.njit(cache=True)
@@ -238,52 +238,49 @@ def _astar(
 
     The heuristic is ``h_scale`` times the obstacle-free number of steps to the union of the
     row intervals ``a in [row_lo[r], row_hi[r]]`` of rows ``b = row_b[r]``, a superset of the
-    goal nodes; it is consistent since each step costs at least ``h_scale``. Returns the path
+    goal nodes; it is consistent since each step costs at least ``h_scale``. The open set is
+    an indexed binary heap with decrease-key (each node in it at most once). Returns the path
     as flat node indices (start first) and its cost, or an empty path and ``inf`` if no goal
     is reachable.
     """
     n = entry_cost.size
     ny = n // nx
     dist = np.full(n, np.inf)
-    parent = np.full(n, -1, np.int64)
-    closed = np.zeros(n, np.bool_)
-    cap = 4 * n + 1
-    hf = np.empty(cap)
-    hg = np.empty(cap)
-    hv = np.empty(cap, np.int64)
-    size = 0
+    parent = np.empty(n, np.int64)
+    heur = np.empty(n)  # h of a node, set when first queued
+    slot = np.full(n, -1, np.int32)  # heap slot of a node; -1 never queued, -2 settled
+    hf = np.empty(n)  # per heap slot: f = g + h, g, node
+    hg = np.empty(n)
+    hv = np.empty(n, np.int32)
     n_rows = row_lo.size
 
     dist[start] = 0.0
-    hf[0], hg[0], hv[0] = 0.0, 0.0, start
+    hf[0], hg[0], hv[0], slot[start] = 0.0, 0.0, start, 0
     size = 1
     goal = -1
     while size > 0:
         u = hv[0]
         gu = hg[0]
+        slot[u] = -2
         size -= 1
-        if size > 0:  # move the last entry to the root and sift it down
-            hf[0], hg[0], hv[0] = hf[size], hg[size], hv[size]
+        if size > 0:  # sift the last entry down from the root
+            f, g, w = hf[size], hg[size], hv[size]
             i = 0
             while True:
-                left = 2 * i + 1
-                if left >= size:
+                c = 2 * i + 1
+                if c >= size:
                     break
-                c = left
-                if left + 1 < size and _heap_less(hf, hg, left + 1, left):
-                    c = left + 1
-                if not _heap_less(hf, hg, c, i):
+                if c + 1 < size and _before(hf[c + 1], hg[c + 1], hf[c], hg[c]):
+                    c += 1
+                if not _before(hf[c], hg[c], f, g):
                     break
-                hf[i], hf[c] = hf[c], hf[i]
-                hg[i], hg[c] = hg[c], hg[i]
-                hv[i], hv[c] = hv[c], hv[i]
+                hf[i], hg[i], hv[i] = hf[c], hg[c], hv[c]
+                slot[hv[i]] = i
                 i = c
-        if closed[u]:
-            continue
+            hf[i], hg[i], hv[i], slot[w] = f, g, w, i
         if is_goal[u]:
             goal = u
             break
-        closed[u] = True
         ua = u % nx
         ub = u // nx
         for k in range(4):
@@ -303,32 +300,38 @@ def _astar(
                 if ub == 0:
                     continue
                 v = u - nx
-            if closed[v]:
+            sv = slot[v]
+            if sv == -2:
                 continue
             gv = gu + entry_cost[v]
             if gv >= dist[v]:  # also rejects blocked nodes (inf cost)
                 continue
+            if sv == -1:  # first time queued: compute h, append a slot
+                va = v % nx
+                vb = v // nx
+                h = nx + ny  # exceeds any lattice distance
+                for r in range(n_rows):
+                    lo, hi = row_lo[r], row_hi[r]
+                    da = lo - va if va < lo else (va - hi if va > hi else 0)
+                    dab = da + abs(vb - row_b[r])
+                    if dab < h:
+                        h = dab
+                heur[v] = h_scale * h
+                i = size
+                size += 1
+            else:  # decrease-key
+                i = sv
             dist[v] = gv
             parent[v] = u
-            va = v % nx
-            vb = v // nx
-            h = nx + ny  # exceeds any lattice distance
-            for r in range(n_rows):
-                da = row_lo[r] - va if va < row_lo[r] else (va - row_hi[r] if va > row_hi[r] else 0)
-                db = abs(vb - row_b[r])
-                if da + db < h:
-                    h = da + db
-            hf[size], hg[size], hv[size] = gv + h_scale * h, gv, v
-            i = size
-            size += 1
+            f = gv + heur[v]
             while i > 0:  # sift up
                 p = (i - 1) // 2
-                if not _heap_less(hf, hg, i, p):
+                if not _before(f, gv, hf[p], hg[p]):
                     break
-                hf[i], hf[p] = hf[p], hf[i]
-                hg[i], hg[p] = hg[p], hg[i]
-                hv[i], hv[p] = hv[p], hv[i]
+                hf[i], hg[i], hv[i] = hf[p], hg[p], hv[p]
+                slot[hv[i]] = i
                 i = p
+            hf[i], hg[i], hv[i], slot[v] = f, gv, v, i
     if goal < 0:
         return np.empty(0, np.int64), np.inf
     length = 1
