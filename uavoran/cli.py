@@ -1,0 +1,304 @@
+"""Library commands: ``uavoran radiomap|scenarios|plan|demand ...``.
+
+The console script ``uavoran`` is :func:`services.cli.main`, which adds the system commands
+to the parser built here. Every command prints JSON with ``--json``; user mistakes exit with
+status 2 and a one-line ``error: ...`` on stderr, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavoran.errors import UserError
+
+Handler = Callable[[argparse.Namespace], int]
+
+
+def parse_xy(text: str) -> tuple[float, float]:
+    """``"X,Y"`` [m] -> ``(x, y)``."""
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
+    return x, y
+
+
+def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
+    print(json.dumps(payload, indent=2) if getattr(args, "json", False) else text)
+
+
+def _load_map_or_scenario(ref: str):
+    """A radio map from a ``.npz`` path or a scenario name, with the scenario if it is one."""
+    from uavoran.env.scenarios import SCENARIOS, get_scenario
+    from uavoran.radio.radiomap import RadioMap
+
+    if ref in SCENARIOS:
+        scenario = get_scenario(ref)
+        return scenario.radio_map(), scenario
+    if ref.endswith(".npz") or Path(ref).exists():
+        return RadioMap.load(ref), None
+    get_scenario(ref)  # raises with the list of known scenarios
+    raise AssertionError("unreachable")
+
+
+def _check_free(radio_map, xy: tuple[float, float], what: str) -> None:
+    point = np.asarray(xy, dtype=float)
+    if not radio_map.contains(point):
+        x0, x1, y0, y1 = radio_map.extent_m
+        raise UserError(
+            f"{what} ({xy[0]:g}, {xy[1]:g}) m is outside the map "
+            f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m"
+        )
+    iy, ix = radio_map.to_cell(point)
+    if radio_map.nofly[iy, ix]:
+        raise UserError(f"{what} ({xy[0]:g}, {xy[1]:g}) m is inside a no-fly cell (building)")
+
+
+# ---------------------------------------------------------------------------- radiomap
+def cmd_generate(args: argparse.Namespace) -> int:
+    from uavoran.env.scenarios import get_scenario
+
+    radio_map = get_scenario(args.scenario).radio_map()
+    path = radio_map.save(args.out)
+    stats = radio_map.stats() | {"path": str(path)}
+    _emit(args, stats, f"wrote {path}: {stats['shape'][0]} x {stats['shape'][1]} cells, "
+          f"coverage {stats['coverage_fraction']:.3f}, mean outage {stats['mean_outage']:.3f}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    from uavoran.plots import plot_radiomap
+
+    radio_map, scenario = _load_map_or_scenario(args.map)
+    areas = {}
+    if scenario is not None:
+        for name, area in (("launch", scenario.launch_area), ("target", scenario.target_area)):
+            areas[name] = (area.x_min_m, area.x_max_m, area.y_min_m, area.y_max_m)
+    trajectories = {}
+    if args.trajectory:
+        trajectories["trajectory"] = _read_path(Path(args.trajectory))
+    out = plot_radiomap(radio_map, args.out, areas=areas, trajectories=trajectories)
+    _emit(args, {"path": str(out)}, f"wrote {out}")
+    return 0
+
+
+def _read_path(path: Path) -> np.ndarray:
+    """A trajectory from JSON: a list of [x, y], or an object with a "path" list (plan output)."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise UserError(f"cannot read trajectory {path}: {exc}") from None
+    points = data.get("path") if isinstance(data, dict) else data
+    arr = np.asarray(points, dtype=float) if points is not None else np.zeros((0,))
+    if arr.ndim != 2 or arr.shape[1] != 2:
+        raise UserError(f"{path}: a trajectory is a list of [x_m, y_m] pairs")
+    return arr
+
+
+def cmd_raytrace(args: argparse.Namespace) -> int:
+    from uavoran.radio.raytrace import raytrace_command
+
+    radio_map = raytrace_command(
+        args.scene,
+        Path(args.out) if args.out else None,
+        cell_size_m=args.cell_size_m,
+        altitude_m=args.altitude_m,
+        samples_per_tx=args.samples_per_tx,
+        max_depth=args.max_depth,
+    )
+    stats = radio_map.stats()
+    _emit(args, stats, f"ray-traced {args.scene}: {stats['shape']} cells, "
+          f"mean outage {stats['mean_outage']:.3f}")
+    return 0
+
+
+def cmd_import_p2m(args: argparse.Namespace) -> int:
+    from uavoran.radio.p2m import import_p2m_command
+
+    radio_map = import_p2m_command(
+        args.files,
+        args.out,
+        kind=args.kind,
+        noise_dbm=None if args.sir else args.noise_dbm,
+        threshold_db=args.threshold_db,
+        area_m=args.area_m,
+        cell_size_m=args.cell_size_m,
+        altitude_m=args.altitude_m,
+        name=args.name,
+    )
+    stats = radio_map.stats() | {"path": args.out}
+    _emit(args, stats, f"wrote {args.out}: {stats['shape']} cells, "
+          f"mean outage {stats['mean_outage']:.3f}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- scenarios
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from uavoran.env.scenarios import SCENARIOS
+
+    rows = [s.to_dict() for s in SCENARIOS.values()]
+    text = "\n".join(f"{r['name']:<14} {r['source']:<10} {r['size_m'][0]:.0f} x "
+                     f"{r['size_m'][1]:.0f} m  {r['description']}" for r in rows)
+    _emit(args, {"scenarios": rows}, text)
+    return 0
+
+
+# ---------------------------------------------------------------------------- plan
+def cmd_plan(args: argparse.Namespace) -> int:
+    from uavoran.env.scenarios import get_scenario
+    from uavoran.planner import TrajectoryCost, plan_command
+
+    radio_map = get_scenario(args.scenario).radio_map()
+    _check_free(radio_map, args.start, "start")
+    _check_free(radio_map, args.target, "target")
+    result = plan_command(
+        radio_map,
+        args.start,
+        args.target,
+        tolerance_m=args.tolerance_m,
+        step_m=args.step_m,
+        cost=TrajectoryCost(args.step_weight, args.outage_weight),
+    )
+    if args.plot:
+        from uavoran.plots import plot_radiomap
+
+        plot_radiomap(radio_map, args.plot, trajectories={"optimal plan": np.array(result["path"])},
+                      points={"start": args.start, "target": args.target})
+    _emit(args, result, f"{'reached' if result['reached'] else 'UNREACHABLE'}: "
+          f"{result['steps']} steps, {result['outage_events']:.2f} expected outage events, "
+          f"cost {result['cost']:.2f}")
+    return 0
+
+
+# ---------------------------------------------------------------------------- demand
+def cmd_demand(args: argparse.Namespace) -> int:
+    from uavoran.demand import DemandConfig, identify_target
+    from uavoran.env.scenarios import get_scenario
+
+    scenario = get_scenario(args.scenario)
+    radio_map = scenario.radio_map()
+    users = _read_users(Path(args.users))
+    inside = radio_map.contains(users)
+    if not inside.all():
+        bad = users[~inside][0]
+        raise UserError(
+            f"{(~inside).sum()} user(s) outside the {scenario.name!r} area, "
+            f"e.g. ({bad[0]:g}, {bad[1]:g}) m"
+        )
+    xs, ys = radio_map.cell_centers_m()
+    gx, gy = np.meshgrid(xs, ys)
+    area = scenario.target_area if args.within == "target-area" else None
+    free = ~radio_map.nofly
+    if area is not None:
+        free &= area.contains(np.stack([gx, gy], -1))
+    candidates = np.stack([gx[free], gy[free]], axis=1)
+    config = DemandConfig(sinr_threshold_db=args.sinr_threshold_db)
+    result = identify_target(users, candidates, radio_map.altitude_m, config).to_dict()
+    t = result["target"]
+    _emit(args, result, f"target ({t['x_m']:.0f}, {t['y_m']:.0f}, {t['altitude_m']:.0f}) m "
+          f"serves {result['served_users']}/{len(users)} users")
+    return 0
+
+
+def _read_users(path: Path) -> np.ndarray:
+    """Users from JSON: ``[[x, y], ...]``, ``[{"x_m":..,"y_m":..}, ...]`` or ``{"users": ...}``."""
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise UserError(f"cannot read users file {path}: {exc}") from None
+    if isinstance(data, dict):
+        data = data.get("users")
+    try:
+        rows = [(u["x_m"], u["y_m"]) if isinstance(u, dict) else tuple(u) for u in data]
+        users = np.asarray(rows, dtype=float)
+    except (TypeError, KeyError, ValueError):
+        raise UserError(f"{path}: users must be [[x_m, y_m], ...] or [{{x_m, y_m}}, ...]") from None
+    if users.ndim != 2 or users.shape[1] != 2 or len(users) == 0 or not np.isfinite(users).all():
+        raise UserError(f"{path}: users must be a non-empty list of finite (x_m, y_m) pairs")
+    return users
+
+
+# ---------------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    """The library's command parser; services add their subcommands to it."""
+    parser = argparse.ArgumentParser(prog="uavoran", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    js = argparse.ArgumentParser(add_help=False)
+    js.add_argument("--json", action="store_true", help="print JSON")
+
+    rm = sub.add_parser("radiomap", help="generate, plot, ray-trace or import radio maps")
+    rsub = rm.add_subparsers(dest="radiomap_command", required=True)
+    p = rsub.add_parser("generate", parents=[js], help="write a scenario's radio map (.npz)")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_generate)
+    p = rsub.add_parser("plot", parents=[js], help="outage heat map PNG of a map or scenario")
+    p.add_argument("map", help="scenario name or .npz radio map")
+    p.add_argument("--out", required=True, help="PNG path")
+    p.add_argument("--trajectory", help="JSON trajectory ([[x, y], ...] or plan --json output)")
+    p.set_defaults(func=cmd_plot)
+    p = rsub.add_parser("raytrace", parents=[js], help="ray-trace a real city with Sionna RT")
+    p.add_argument("--scene", required=True, help="munich, etoile, florence or san_francisco")
+    p.add_argument("--out", help="output .npz (default: the shipped map in the package)")
+    p.add_argument("--cell-size-m", type=float, default=5.0)
+    p.add_argument("--altitude-m", type=float, default=None)
+    p.add_argument("--samples-per-tx", type=int, default=10**6)
+    p.add_argument("--max-depth", type=int, default=3)
+    p.set_defaults(func=cmd_raytrace)
+    p = rsub.add_parser("import-p2m", parents=[js], help="import Wireless InSite .p2m grids")
+    p.add_argument("files", nargs="+", help="one power file per transmitter, or one SINR file")
+    p.add_argument("--out", required=True, help="output .npz")
+    p.add_argument("--kind", choices=["auto", "power", "sinr"], default="auto")
+    p.add_argument("--noise-dbm", type=float, default=-95.0, help="noise floor [dBm]")
+    p.add_argument("--sir", action="store_true", help="no noise: SIR instead of SINR")
+    p.add_argument("--threshold-db", type=float, default=0.0, help="outage threshold [dB]")
+    p.add_argument("--area-m", type=parse_xy, help="rescale to W,H metres")
+    p.add_argument("--cell-size-m", type=float, help="resample to this cell size [m]")
+    p.add_argument("--altitude-m", type=float, help="UAV altitude (default: the z column)")
+    p.add_argument("--name", help="map name (default: the first file's stem)")
+    p.set_defaults(func=cmd_import_p2m)
+
+    p = sub.add_parser("scenarios", parents=[js], help="list the named scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("plan", parents=[js], help="exact optimal trajectory (Dijkstra)")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--start", type=parse_xy, required=True, help="X,Y [m]")
+    p.add_argument("--target", type=parse_xy, required=True, help="X,Y [m]")
+    p.add_argument("--tolerance-m", type=float, default=30.0)
+    p.add_argument("--step-m", type=float, default=10.0)
+    p.add_argument("--step-weight", type=float, default=1.0, help="w1 of eq. 1")
+    p.add_argument("--outage-weight", type=float, default=10.0, help="w2 of eq. 1")
+    p.add_argument("--plot", help="also write the path over the radio map to this PNG")
+    p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("demand", parents=[js], help="UAV position serving the most users")
+    p.add_argument("--scenario", required=True)
+    p.add_argument("--users", required=True, help="JSON file of user positions [m]")
+    p.add_argument("--sinr-threshold-db", type=float, default=15.0)
+    p.add_argument("--within", choices=["target-area", "map"], default="map",
+                   help="candidate UAV positions: the whole map or the scenario's target area")
+    p.set_defaults(func=cmd_demand)
+    return parser
+
+
+def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
+    """Parse and dispatch; user errors become ``error: ...`` and exit status 2."""
+    args = parser.parse_args(argv)
+    try:
+        return args.func(args)
+    except UserError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the library commands alone."""
+    return run(build_parser(), argv)

@@ -1,0 +1,260 @@
+"""Batched UAV trajectory dynamics shared by the single and the vector environment.
+
+All state lives in arrays with one row per UAV, and every step is a handful of numpy calls
+over all UAVs at once (no Python loop per UAV).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Literal
+
+import numpy as np
+
+from uavoran.demand import DemandConfig, best_candidates
+from uavoran.env.scenarios import Scenario, get_scenario
+from uavoran.errors import UserError
+from uavoran.planner import TrajectoryCost
+from uavoran.radio.radiomap import RadioMap
+
+MOVES = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
+"""Unit moves of the actions forward (+y), backward (-y), left (-x), right (+x)."""
+ACTION_NAMES = ("forward", "backward", "left", "right")
+
+
+@dataclass(frozen=True)
+class RewardConfig:
+    """Reward constants.
+
+    ``mode="paper"`` is the paper's eq. 7 per step:
+    ``-P_outbound * refused - w1 * d(s', target) [km] - w2 * outage(s') + P_reach * reached``.
+    ``mode="cost"`` is the negative trajectory cost of eq. 1 per step (what the planner and
+    the evaluation minimise): ``-(step_weight + outage_weight * outage(s'))``, plus the same
+    outbound penalty and reach bonus. ``shaping_weight > 0`` adds potential-based shaping
+    ``shaping_weight * (d(s) - d(s')) / step_m`` with potential ``-d / step_m``; with gamma = 1
+    it leaves the optimal policy unchanged.
+
+    Attributes:
+        mode: "paper" or "cost".
+        outbound_penalty: P_outbound, charged when a move is refused (boundary or no-fly).
+        distance_weight: w1 of eq. 7, per km of distance to the target.
+        outage_weight: w2 of eq. 7, times the outage probability of the cell entered.
+        reach_bonus: P_reach, paid when the target is reached.
+        shaping_weight: weight of the potential-based distance shaping (0 = off).
+        cost: step and outage weights of eq. 1 (``mode="cost"``).
+    """
+
+    mode: Literal["paper", "cost"] = "paper"
+    outbound_penalty: float = 1.0
+    distance_weight: float = 1.0
+    outage_weight: float = 1.0
+    reach_bonus: float = 10.0
+    shaping_weight: float = 0.0
+    cost: TrajectoryCost = field(default_factory=TrajectoryCost)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of the trajectory environment.
+
+    Attributes:
+        scenario: scenario name (see :mod:`uavoran.env.scenarios`).
+        step_m: distance of one move, v_max * dt (20 m/s * 0.5 s) [m].
+        reach_tolerance_m: the target counts as reached within this distance [m].
+        n_users: M, users drawn uniformly in the target area per episode.
+        max_steps: S_max; None takes the scenario's.
+        observation: "patch" (position, target, scaled offset, local outage patch) or
+            "position" (the paper's state s = p(t), plus the target).
+        patch_cells: side of the egocentric outage patch [cells of the patch].
+        patch_spacing_m: spacing of the patch samples [m] (metres, so maps of different cell
+            sizes give the same observation layout).
+        offset_scale_m: the target offset is divided by this [m]; one move changes it by
+            ``step_m / offset_scale_m``.
+        reward: reward constants.
+        demand: demand-identification settings (who is served from where).
+    """
+
+    scenario: str = "base"
+    step_m: float = 10.0
+    reach_tolerance_m: float = 30.0
+    n_users: int = 40
+    max_steps: int | None = None
+    observation: Literal["patch", "position"] = "patch"
+    patch_cells: int = 11
+    patch_spacing_m: float = 20.0
+    offset_scale_m: float = 250.0
+    reward: RewardConfig = field(default_factory=RewardConfig)
+    demand: DemandConfig = field(default_factory=DemandConfig)
+
+
+OFFSET_CLIP = 10.0
+
+
+class EpisodeSampler:
+    """Draws episode starts and demand-identified targets, in vectorised blocks.
+
+    Starts are free cell centres in the launch area; each episode draws M users uniformly in
+    the target area and its target is the free cell centre of the target area that serves the
+    most of them (:func:`uavoran.demand.best_candidates`).
+    """
+
+    def __init__(self, scenario: Scenario, radio_map: RadioMap, config: EnvConfig, block: int = 64):
+        xs, ys = radio_map.cell_centers_m()
+        gx, gy = np.meshgrid(xs, ys)
+        centers = np.stack([gx, gy], axis=-1)
+        free = ~radio_map.nofly
+        self.starts_m = centers[free & scenario.launch_area.contains(centers)]
+        self.candidates_m = centers[free & scenario.target_area.contains(centers)]
+        if len(self.starts_m) == 0 or len(self.candidates_m) == 0:
+            raise UserError(f"scenario {scenario.name!r}: launch or target area has no free cell")
+        self.scenario = scenario
+        self.config = config
+        self.block = block
+        self.radius_m = config.demand.link.service_radius_m(
+            radio_map.altitude_m, config.demand.sinr_threshold_db
+        )
+        self._queue: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def draw(self, rng: np.random.Generator, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """``n`` episodes: starts ``(n, 2)`` and targets ``(n, 2)`` [m]."""
+        while sum(len(s) for s, _ in self._queue) < n:
+            m = max(self.block, n)
+            starts = self.starts_m[rng.integers(len(self.starts_m), size=m)]
+            users = self.scenario.target_area.sample(rng, (m, self.config.n_users))
+            best, _ = best_candidates(users, self.candidates_m, self.radius_m)
+            self._queue.append((starts, self.candidates_m[best]))
+        starts = np.concatenate([s for s, _ in self._queue])
+        targets = np.concatenate([t for _, t in self._queue])
+        self._queue = [(starts[n:], targets[n:])] if len(starts) > n else []
+        return starts[:n], targets[:n]
+
+    def reset_queue(self) -> None:
+        """Forget pre-drawn episodes (after re-seeding)."""
+        self._queue = []
+
+
+class TrajectoryCore:
+    """State and dynamics of ``n`` UAVs flying in one scenario."""
+
+    def __init__(self, config: EnvConfig, n: int):
+        self.config = config
+        self.scenario = get_scenario(config.scenario)
+        self.radio_map = self.scenario.radio_map()
+        self.n = n
+        self.max_steps = config.max_steps or self.scenario.max_steps
+        self.sampler = EpisodeSampler(self.scenario, self.radio_map, config)
+        rm = self.radio_map
+        self._x0, self._y0 = rm.origin_m
+        self._cell = rm.cell_size_m
+        self._ny, self._nx = rm.shape
+        self._size = np.array(rm.size_m)
+        self._nofly = rm.nofly
+        self._outage = rm.outage.astype(np.float64)
+        # patch sampling: integer cell offsets into an outage map padded with "blocked" = 1
+        half = config.patch_cells // 2
+        offsets_cells = np.rint(np.arange(-half, half + 1) * config.patch_spacing_m / self._cell)
+        self._pad = int(np.abs(offsets_cells).max()) if config.observation == "patch" else 0
+        blocked = np.where(self._nofly, 1.0, self._outage).astype(np.float32)
+        self._padded = np.pad(blocked, self._pad, constant_values=1.0)
+        oy, ox = np.meshgrid(offsets_cells.astype(np.int64), offsets_cells.astype(np.int64), indexing="ij")
+        self._patch_dy, self._patch_dx = oy.ravel(), ox.ravel()
+        self.pos = np.zeros((n, 2))
+        self.target = np.zeros((n, 2))
+        self.steps = np.zeros(n, dtype=np.int64)
+        self.obs_dim = 4 if config.observation == "position" else 6 + config.patch_cells**2
+
+    # ------------------------------------------------------------------ spaces
+    def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """Low and high bounds of one observation."""
+        low = np.zeros(self.obs_dim, dtype=np.float32)
+        high = np.ones(self.obs_dim, dtype=np.float32)
+        if self.config.observation == "patch":
+            low[4:6], high[4:6] = -OFFSET_CLIP, OFFSET_CLIP
+        return low, high
+
+    # ------------------------------------------------------------------ geometry
+    def cells(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(iy, ix)`` of points (not clipped)."""
+        ix = np.floor((xy_m[..., 0] - self._x0) / self._cell).astype(np.int64)
+        iy = np.floor((xy_m[..., 1] - self._y0) / self._cell).astype(np.int64)
+        return iy, ix
+
+    def free(self, xy_m: np.ndarray) -> np.ndarray:
+        """Whether points are inside the map and outside no-fly cells."""
+        iy, ix = self.cells(xy_m)
+        inside = (ix >= 0) & (iy >= 0) & (ix < self._nx) & (iy < self._ny)
+        ok = inside.copy()
+        ok[inside] = ~self._nofly[iy[inside], ix[inside]]
+        return ok
+
+    def outage_at(self, xy_m: np.ndarray) -> np.ndarray:
+        """Outage probability of the cells of in-map points."""
+        iy, ix = self.cells(xy_m)
+        return self._outage[iy, ix]
+
+    # ------------------------------------------------------------------ episodes
+    def reset(
+        self,
+        rng: np.random.Generator,
+        idx: np.ndarray,
+        start_xy_m: np.ndarray | None = None,
+        target_xy_m: np.ndarray | None = None,
+    ) -> None:
+        """Start new episodes for the UAVs ``idx``: drawn, or the given start/target [m]."""
+        starts, targets = self.sampler.draw(rng, len(idx))
+        if start_xy_m is not None:
+            starts = np.broadcast_to(np.asarray(start_xy_m, dtype=np.float64), starts.shape)
+            if not self.free(starts).all():
+                raise UserError(
+                    f"start {np.asarray(start_xy_m).tolist()} m is outside the map "
+                    f"or in a no-fly cell of {self.scenario.name!r}"
+                )
+        if target_xy_m is not None:
+            targets = np.broadcast_to(np.asarray(target_xy_m, dtype=np.float64), targets.shape)
+        self.pos[idx] = starts
+        self.target[idx] = targets
+        self.steps[idx] = 0
+
+    def observe(self, idx: np.ndarray | slice = slice(None)) -> np.ndarray:
+        """Observations ``(len(idx), obs_dim)`` float32."""
+        pos, target = self.pos[idx], self.target[idx]
+        rel_pos = (pos - (self._x0, self._y0)) / self._size
+        rel_target = (target - (self._x0, self._y0)) / self._size
+        if self.config.observation == "position":
+            return np.concatenate([rel_pos, rel_target], axis=1).astype(np.float32)
+        offset = np.clip((target - pos) / self.config.offset_scale_m, -OFFSET_CLIP, OFFSET_CLIP)
+        iy, ix = self.cells(pos)
+        patch = self._padded[
+            iy[:, None] + self._pad + self._patch_dy, ix[:, None] + self._pad + self._patch_dx
+        ]
+        return np.concatenate([rel_pos, rel_target, offset, patch], axis=1).astype(np.float32)
+
+    def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
+        """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
+        refused, reached, distance_m."""
+        cfg, rw = self.config, self.config.reward
+        prev_dist = np.linalg.norm(self.target - self.pos, axis=1)
+        proposal = self.pos + MOVES[actions] * cfg.step_m
+        ok = self.free(proposal)
+        self.pos = np.where(ok[:, None], proposal, self.pos)
+        self.steps += 1
+        outage = self.outage_at(self.pos)
+        dist = np.linalg.norm(self.target - self.pos, axis=1)
+        reached = dist <= cfg.reach_tolerance_m
+        refused = ~ok
+        if rw.mode == "paper":
+            reward = -rw.distance_weight * dist / 1000.0 - rw.outage_weight * outage
+        else:
+            reward = -(rw.cost.step_weight + rw.cost.outage_weight * outage)
+        reward = reward - rw.outbound_penalty * refused + rw.reach_bonus * reached
+        if rw.shaping_weight:
+            reward = reward + rw.shaping_weight * (prev_dist - dist) / cfg.step_m
+        return {
+            "reward": reward,
+            "terminated": reached,
+            "truncated": (self.steps >= self.max_steps) & ~reached,
+            "outage": outage,
+            "refused": refused,
+            "reached": reached,
+            "distance_m": dist,
+        }

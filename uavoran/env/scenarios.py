@@ -1,0 +1,206 @@
+"""Named, reproducible scenarios: a radio map plus launch area, target area and S_max.
+
+Simulated cities (2 x 2 km, 10 m grid, regenerated from their seed and cached on disk):
+
+- ``base``: SNARM's dense-urban reference city, the pre-training environment.
+- ``env1``: lower but more densely packed buildings (4 x 4 blocks, 750/km^2, Rayleigh 20 m,
+  capped at 40 m), same O-RU sites, launch and target areas in the other two corners.
+- ``env2``: low-rise residential (5 x 5 blocks, 20 m houses, capped at 25 m), a different O-RU
+  layout (5 sites, rotated sectors), and a target area closer to the launch area.
+
+Ray-traced real cities (Sionna RT, shipped precomputed in ``uavoran/radio/data``): ``munich``,
+``etoile``, ``florence``, ``san_francisco``.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+from dataclasses import asdict, dataclass
+from functools import cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavoran.errors import UserError
+from uavoran.radio.channel import SiteLayout
+from uavoran.radio.city import CityConfig
+from uavoran.radio.radiomap import RadioMap
+from uavoran.radio.simulated import SimulatedCity, simulate_radiomap
+
+
+@dataclass(frozen=True)
+class Area:
+    """An axis-aligned rectangle ``[x_min_m, x_max_m] x [y_min_m, y_max_m]`` [m]."""
+
+    x_min_m: float
+    x_max_m: float
+    y_min_m: float
+    y_max_m: float
+
+    def contains(self, xy_m: np.ndarray) -> np.ndarray:
+        """Whether points ``(..., 2)`` [m] lie in the area (borders included)."""
+        xy = np.asarray(xy_m)
+        return (
+            (xy[..., 0] >= self.x_min_m)
+            & (xy[..., 0] <= self.x_max_m)
+            & (xy[..., 1] >= self.y_min_m)
+            & (xy[..., 1] <= self.y_max_m)
+        )
+
+    def sample(self, rng: np.random.Generator, size: tuple[int, ...]) -> np.ndarray:
+        """Uniform points ``(*size, 2)`` [m] in the area."""
+        x = rng.uniform(self.x_min_m, self.x_max_m, size)
+        y = rng.uniform(self.y_min_m, self.y_max_m, size)
+        return np.stack([x, y], axis=-1)
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-able form."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """A named environment.
+
+    Attributes:
+        name: scenario name.
+        description: one line for listings.
+        launch_area: where episodes start [m].
+        target_area: where the M users are drawn [m].
+        max_steps: S_max, the step budget (battery) of an episode.
+        simulated: the city specification for simulated scenarios; None for ray-traced ones.
+        seed: seed of the simulated city.
+    """
+
+    name: str
+    description: str
+    launch_area: Area
+    target_area: Area
+    max_steps: int
+    simulated: SimulatedCity | None = None
+    seed: int = 0
+
+    @property
+    def source(self) -> str:
+        """``"simulated"`` or ``"raytraced"``."""
+        return "simulated" if self.simulated is not None else "raytraced"
+
+    def radio_map(self) -> RadioMap:
+        """The scenario's radio map (generated once per process, cached on disk)."""
+        return _radio_map(self.name)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able description (without the map arrays)."""
+        rm = self.radio_map()
+        return {
+            "name": self.name,
+            "description": self.description,
+            "source": self.source,
+            "size_m": list(rm.size_m),
+            "cell_size_m": rm.cell_size_m,
+            "altitude_m": rm.altitude_m,
+            "max_steps": self.max_steps,
+            "launch_area": self.launch_area.to_dict(),
+            "target_area": self.target_area.to_dict(),
+            "sites_m": rm.meta.get("sites_m", []),
+        }
+
+
+_ENV2_SITES = SiteLayout(
+    positions_m=((500.0, 500.0), (1500.0, 500.0), (1000.0, 1000.0), (500.0, 1500.0), (1500.0, 1500.0)),
+    sector_boresights_deg=(-90.0, 30.0, 150.0),
+)
+
+SCENARIOS: dict[str, Scenario] = {
+    s.name: s
+    for s in (
+        Scenario(
+            name="base",
+            description="dense urban (SNARM reference city), the pre-training environment",
+            launch_area=Area(100.0, 400.0, 100.0, 400.0),
+            target_area=Area(1400.0, 1900.0, 1400.0, 1900.0),
+            max_steps=500,
+            simulated=SimulatedCity(),
+            seed=0,
+        ),
+        Scenario(
+            name="env1",
+            description="lower but more densely packed buildings",
+            launch_area=Area(100.0, 400.0, 1600.0, 1900.0),
+            target_area=Area(1400.0, 1900.0, 100.0, 600.0),
+            max_steps=500,
+            simulated=SimulatedCity(
+                city=CityConfig(
+                    built_up_ratio=0.5,
+                    buildings_per_km2=600.0,
+                    height_scale_m=20.0,
+                    max_height_m=40.0,
+                    blocks_per_side=4,
+                )
+            ),
+            seed=1,
+        ),
+        Scenario(
+            name="env2",
+            description="low-rise residential, different O-RU layout, closer target area",
+            launch_area=Area(100.0, 400.0, 100.0, 400.0),
+            target_area=Area(900.0, 1300.0, 900.0, 1300.0),
+            max_steps=300,
+            simulated=SimulatedCity(
+                city=CityConfig(
+                    built_up_ratio=0.2,
+                    buildings_per_km2=400.0,
+                    height_scale_m=10.0,
+                    max_height_m=25.0,
+                    blocks_per_side=5,
+                ),
+                sites=_ENV2_SITES,
+            ),
+            seed=2,
+        ),
+    )
+}
+
+
+def get_scenario(name: str) -> Scenario:
+    """The scenario called ``name``; a :class:`UserError` listing the known ones otherwise."""
+    try:
+        return SCENARIOS[name]
+    except KeyError:
+        raise UserError(
+            f"unknown scenario {name!r}; known scenarios: {', '.join(sorted(SCENARIOS))}"
+        ) from None
+
+
+def cache_dir() -> Path:
+    """Where generated radio maps are cached: ``$UAVORAN_CACHE_DIR`` or ``~/.cache/uavoran``."""
+    return Path(os.environ.get("UAVORAN_CACHE_DIR", Path.home() / ".cache" / "uavoran"))
+
+
+@cache
+def _radio_map(name: str) -> RadioMap:
+    scenario = get_scenario(name)
+    if scenario.simulated is None:
+        from uavoran.radio.raytrace import load_shipped
+
+        return load_shipped(name)
+    key = hashlib.sha256(
+        json.dumps([asdict(scenario.simulated), scenario.seed, 1], sort_keys=True).encode()
+    ).hexdigest()[:16]
+    path = cache_dir() / "radiomaps" / f"{name}-{key}.npz"
+    if path.is_file():
+        try:
+            return RadioMap.load(path)
+        except UserError:
+            path.unlink(missing_ok=True)
+    radio_map = simulate_radiomap(scenario.simulated, scenario.seed, name=name)
+    try:
+        tmp = path.with_suffix(".tmp.npz")
+        radio_map.save(tmp)
+        tmp.replace(path)
+    except OSError:
+        pass  # a read-only home is fine: the map is simply regenerated next time
+    return radio_map

@@ -1,0 +1,70 @@
+"""A native batched vector env: N UAVs stepped in one numpy call."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+from uavoran.env.core import EnvConfig, TrajectoryCore
+
+
+class UavTrajectoryVectorEnv(VectorEnv):
+    """``num_envs`` independent UAVs in one scenario, stepped together.
+
+    Same spaces, dynamics and rewards as :class:`~uavoran.env.trajectory.UavTrajectoryEnv`.
+    Autoreset is same-step: when a UAV's episode ends, the returned observation is already the
+    first of its next episode, and ``infos["final_obs"]`` (``(N, obs_dim)``, valid where
+    ``infos["_final_obs"]``) holds the observation it ended in. ``infos`` also carries
+    per-UAV arrays ``outage``, ``refused``, ``reached``, ``distance_m`` and ``steps`` (the
+    length of the episode just stepped).
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
+
+    def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any):
+        self.config = replace(config or EnvConfig(), **overrides)
+        self.num_envs = num_envs
+        self.core = TrajectoryCore(self.config, num_envs)
+        low, high = self.core.observation_bounds()
+        self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.single_action_space = gym.spaces.Discrete(4)
+        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
+        self._all = np.arange(num_envs)
+
+    def reset(
+        self, *, seed: int | list[int] | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        if seed is not None:
+            self._np_random, self._np_random_seed = gym.utils.seeding.np_random(
+                seed if isinstance(seed, int) else seed[0]
+            )
+            self.core.sampler.reset_queue()
+        options = options or {}
+        self.core.reset(
+            self.np_random, self._all, options.get("start_xy_m"), options.get("target_xy_m")
+        )
+        return self.core.observe(), {}
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+        out = self.core.step(np.asarray(actions, dtype=np.int64))
+        done = out["terminated"] | out["truncated"]
+        infos: dict[str, Any] = {
+            key: out[key] for key in ("outage", "refused", "reached", "distance_m")
+        }
+        infos["steps"] = self.core.steps.copy()
+        if done.any():
+            infos["final_obs"] = self.core.observe()
+            infos["_final_obs"] = done
+            self.core.reset(self.np_random, np.flatnonzero(done))
+        return (
+            self.core.observe(),
+            out["reward"].astype(np.float32),
+            out["terminated"],
+            out["truncated"],
+            infos,
+        )

@@ -1,0 +1,82 @@
+"""Pictures people would rather look at than read: radio maps with sites, areas and paths."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.patches import Rectangle  # noqa: E402
+
+from uavoran.radio.radiomap import RadioMap  # noqa: E402
+
+AREA_COLORS = {"launch": "tab:green", "target": "tab:purple"}
+
+
+def plot_radiomap(
+    radio_map: RadioMap,
+    out: str | Path,
+    *,
+    areas: Mapping[str, tuple[float, float, float, float]] | None = None,
+    trajectories: Mapping[str, np.ndarray] | None = None,
+    points: Mapping[str, Sequence[float]] | None = None,
+    users_xy_m: np.ndarray | None = None,
+    title: str | None = None,
+) -> Path:
+    """Outage heat map with the O-RU sites, areas, trajectories and marked points, as a PNG.
+
+    Args:
+        radio_map: the map to draw (its ``meta["sites_m"]`` are drawn as O-RU sites).
+        out: PNG path.
+        areas: ``name -> (x_min, x_max, y_min, y_max)`` [m] rectangles (e.g. launch, target).
+        trajectories: ``label -> (N, 2)`` paths [m].
+        points: ``label -> (x, y)`` [m] markers (e.g. start, target).
+        users_xy_m: ``(M, 2)`` user positions [m].
+        title: figure title; defaults to the map's name.
+    """
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    img = ax.imshow(
+        radio_map.outage,
+        origin="lower",
+        extent=radio_map.extent_m,
+        cmap="RdYlBu_r",
+        vmin=0.0,
+        vmax=1.0,
+        interpolation="nearest",
+    )
+    fig.colorbar(img, ax=ax, label="outage probability", shrink=0.85)
+    if radio_map.nofly.any():
+        ax.contourf(
+            *radio_map.cell_centers_m(), radio_map.nofly.astype(float), levels=[0.5, 1.5],
+            colors="black", alpha=0.55,
+        )
+    sites = np.asarray(radio_map.meta.get("sites_m", []), dtype=float).reshape(-1, 3)
+    if len(sites):
+        ax.scatter(sites[:, 0], sites[:, 1], marker="^", s=90, c="white", edgecolors="black",
+                   label="O-RU sites", zorder=5)
+    for name, (x0, x1, y0, y1) in (areas or {}).items():
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=2, ls="--",
+                               ec=AREA_COLORS.get(name, "black"), label=f"{name} area"))
+    if users_xy_m is not None and len(users_xy_m):
+        u = np.asarray(users_xy_m)
+        ax.scatter(u[:, 0], u[:, 1], s=10, c="black", marker=".", label="users", zorder=6)
+    for label, path in (trajectories or {}).items():
+        p = np.asarray(path)
+        ax.plot(p[:, 0], p[:, 1], lw=2, label=label, zorder=7)
+    for label, (x, y) in (points or {}).items():
+        ax.scatter([x], [y], s=120, marker="*", edgecolors="black", label=label, zorder=8)
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.set_title(title or f"{radio_map.name}: outage at {radio_map.altitude_m:.0f} m")
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
+    ax.set_aspect("equal")
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
