@@ -126,7 +126,7 @@ def cmd_import_p2m(args: argparse.Namespace) -> int:
         args.files,
         args.out,
         kind=args.kind,
-        noise_dbm=None if args.sir else args.noise_dbm,
+        noise_dbm="none" if args.sir else args.noise_dbm,
         threshold_db=args.threshold_db,
         area_m=args.area_m,
         cell_size_m=args.cell_size_m,

@@ -1,0 +1,178 @@
+from dataclasses import replace
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import uavoran  # noqa: F401  (registers the env)
+from uavoran.env import ENV_ID, EnvConfig, RewardConfig
+from uavoran.env.trajectory import UavTrajectoryEnv
+from uavoran.env.vector import UavTrajectoryVectorEnv
+from uavoran.errors import UserError
+from uavoran.planner import Planner, TrajectoryCost
+
+
+@pytest.mark.parametrize("observation", ["patch", "position"])
+def test_check_env_passes(observation):
+    check_env(gym.make(ENV_ID, observation=observation).unwrapped, skip_render_check=True)
+
+
+def test_make_vec_uses_the_native_vector_env():
+    venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
+    assert isinstance(venv, UavTrajectoryVectorEnv)
+    obs, _ = venv.reset(seed=0)
+    assert obs.shape == (8, 6 + 11 * 11)
+
+
+def test_reset_draws_start_in_launch_area_and_target_in_target_area():
+    env = UavTrajectoryEnv()
+    scenario = env.core.scenario
+    for seed in range(20):
+        _, info = env.reset(seed=seed)
+        assert scenario.launch_area.contains(info["position_xy_m"])
+        assert scenario.target_area.contains(info["target_xy_m"])
+
+
+def test_seeding_is_reproducible():
+    a, b = UavTrajectoryEnv(), UavTrajectoryEnv()
+    oa, ia = a.reset(seed=3)
+    ob, ib = b.reset(seed=3)
+    np.testing.assert_array_equal(oa, ob)
+    np.testing.assert_array_equal(ia["target_xy_m"], ib["target_xy_m"])
+
+
+def test_observation_layout_and_patch_values():
+    env = UavTrajectoryEnv()
+    start, target = np.array([500.0, 500.0]), np.array([1000.0, 700.0])
+    obs, _ = env.reset(seed=0, options={"start_xy_m": start, "target_xy_m": target})
+    rm = env.radio_map
+    w, h = rm.size_m
+    np.testing.assert_allclose(obs[:2], (start + 5.0) / [w, h], rtol=1e-6)
+    np.testing.assert_allclose(obs[2:4], (target + 5.0) / [w, h], rtol=1e-6)
+    np.testing.assert_allclose(obs[4:6], (target - start) / 250.0, rtol=1e-6)
+    patch = obs[6:].reshape(11, 11)
+    assert patch[5, 5] == pytest.approx(rm.outage_at(start))
+    # row +1 of the patch is 20 m north, column +1 is 20 m east
+    assert patch[6, 5] == pytest.approx(rm.outage_at(start + [0.0, 20.0]))
+    assert patch[5, 6] == pytest.approx(rm.outage_at(start + [20.0, 0.0]))
+
+
+def test_patch_reads_one_outside_the_map():
+    env = UavTrajectoryEnv()
+    obs, _ = env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 500.0]})
+    patch = obs[6:].reshape(11, 11)
+    assert (patch[:5, :] == 1.0).all() and (patch[:, :5] == 1.0).all()
+
+
+def test_paper_reward_by_hand():
+    env = UavTrajectoryEnv()
+    start, target = np.array([500.0, 500.0]), np.array([1000.0, 500.0])
+    env.reset(seed=0, options={"start_xy_m": start, "target_xy_m": target})
+    _, reward, terminated, truncated, info = env.step(3)  # right: +x
+    new = start + [10.0, 0.0]
+    np.testing.assert_allclose(info["position_xy_m"], new)
+    expected = -1.0 * 490.0 / 1000.0 - 1.0 * env.radio_map.outage_at(new)
+    assert reward == pytest.approx(expected)
+    assert not terminated and not truncated and not info["refused"]
+
+
+def test_refused_move_at_the_border_pays_the_outbound_penalty():
+    env = UavTrajectoryEnv()
+    env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 0.0]})
+    _, reward, _, _, info = env.step(2)  # left, off the map
+    assert info["refused"]
+    np.testing.assert_allclose(info["position_xy_m"], [0.0, 0.0])
+    assert reward == pytest.approx(-1.0 - 0.5 - env.radio_map.outage_at(np.zeros(2)))
+
+
+def test_no_fly_cells_block_moves():
+    env = UavTrajectoryEnv()
+    core = env.core
+    core._nofly = np.zeros_like(core._nofly)
+    iy, ix = core.cells(np.array([510.0, 500.0]))
+    core._nofly[iy, ix] = True
+    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [900.0, 500.0]})
+    _, _, _, _, info = env.step(3)
+    assert info["refused"]
+
+
+def test_start_in_no_fly_cell_is_a_user_error():
+    env = UavTrajectoryEnv()
+    env.core._nofly = np.ones_like(env.core._nofly)
+    with pytest.raises(UserError, match="no-fly"):
+        env.reset(seed=0, options={"start_xy_m": [500.0, 500.0]})
+
+
+def test_reaching_the_target_terminates_with_the_bonus():
+    env = UavTrajectoryEnv()
+    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [540.0, 500.0]})
+    _, reward, terminated, _, info = env.step(3)  # 30 m away: within the tolerance
+    assert terminated and info["reached"]
+    assert reward == pytest.approx(10.0 - 0.03 - env.radio_map.outage_at(np.array([510.0, 500.0])))
+
+
+def test_truncation_at_s_max():
+    env = UavTrajectoryEnv(max_steps=3)
+    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1500.0, 500.0]})
+    flags = [env.step(0)[3] for _ in range(3)]
+    assert flags == [False, False, True]
+
+
+def test_cost_mode_reward_and_shaping():
+    cfg = EnvConfig(reward=RewardConfig(mode="cost", shaping_weight=0.5))
+    env = UavTrajectoryEnv(cfg)
+    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 500.0]})
+    _, reward, _, _, _ = env.step(3)
+    out = env.radio_map.outage_at(np.array([510.0, 500.0]))
+    assert reward == pytest.approx(-(1.0 + 10.0 * out) + 0.5 * 1.0)
+
+
+def test_vector_env_matches_single_env_step_for_step():
+    cfg = EnvConfig()
+    venv = UavTrajectoryVectorEnv(4, cfg)
+    venv.reset(seed=0)
+    starts, targets = venv.core.pos.copy(), venv.core.target.copy()
+    singles = [UavTrajectoryEnv(cfg) for _ in range(4)]
+    for env, s, t in zip(singles, starts, targets, strict=True):
+        env.reset(seed=0, options={"start_xy_m": s, "target_xy_m": t})
+    rng = np.random.default_rng(0)
+    for _ in range(30):
+        actions = rng.integers(0, 4, 4)
+        vobs, vrew, vterm, _, _ = venv.step(actions)
+        for i, env in enumerate(singles):
+            obs, rew, term, _, _ = env.step(actions[i])
+            if not vterm[i]:
+                np.testing.assert_allclose(vobs[i], obs, rtol=1e-6)
+            assert vrew[i] == pytest.approx(rew, rel=1e-5)
+
+
+def test_vector_env_same_step_autoreset_reports_final_obs():
+    venv = UavTrajectoryVectorEnv(3, EnvConfig(max_steps=2))
+    venv.reset(seed=1)
+    venv.step(np.zeros(3, dtype=int))
+    obs, _, _, truncated, infos = venv.step(np.zeros(3, dtype=int))
+    assert truncated.all() and infos["_final_obs"].all()
+    assert infos["final_obs"].shape == obs.shape
+    assert (venv.core.steps == 0).all()  # already reset
+
+
+def test_flying_the_optimal_plan_in_the_env_costs_what_the_planner_says():
+    env = UavTrajectoryEnv()
+    _, info = env.reset(seed=11)
+    start, target = info["position_xy_m"], info["target_xy_m"]
+    cost = TrajectoryCost()
+    plan = Planner(env.radio_map, step_m=10.0, cost=cost).plan(start, target)
+    assert plan.reached
+    action_of = {(0, 1): 0, (0, -1): 1, (-1, 0): 2, (1, 0): 3}
+    outages, terminated = [], False
+    for move in np.rint(np.diff(plan.path_xy_m, axis=0) / 10.0).astype(int):
+        _, _, terminated, _, info = env.step(action_of[tuple(move)])
+        outages.append(info["outage"])
+    assert terminated
+    assert cost.of(np.array(outages)) == pytest.approx(plan.cost)
+
+
+def test_config_replace_via_make_kwargs():
+    env = gym.make(ENV_ID, scenario="env2", step_m=20.0).unwrapped
+    assert env.config == replace(EnvConfig(), scenario="env2", step_m=20.0)
