@@ -12,7 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
-from uavoran.cli import build_parser, run
+from uavoran.cli import build_parser, run, scenario_areas
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -29,22 +29,28 @@ def cmd_demo(args: argparse.Namespace) -> int:
     radio_map = scenario.radio_map()
     rng = np.random.default_rng(args.seed)
     print(f"scenario {scenario.name}: {scenario.description}")
-    print(f"  radio map {radio_map.shape[1]} x {radio_map.shape[0]} cells of "
-          f"{radio_map.cell_size_m:g} m at {radio_map.altitude_m:g} m, "
-          f"mean outage {radio_map.stats()['mean_outage']:.3f} ({radio_map.meta.get('source')})")
+    print(
+        f"  radio map {radio_map.shape[1]} x {radio_map.shape[0]} cells of "
+        f"{radio_map.cell_size_m:g} m at {radio_map.altitude_m:g} m, "
+        f"mean outage {radio_map.stats()['mean_outage']:.3f} ({radio_map.meta.get('source')})"
+    )
 
     users = scenario.target_area.sample(rng, (40,))
     env = gym.make(ENV_ID, scenario=scenario.name).unwrapped
     sampler = env.core.sampler
     demand = identify_target(users, sampler.candidates_m, radio_map.altitude_m, DemandConfig())
     start = sampler.starts_m[rng.integers(len(sampler.starts_m))]
-    print(f"demand: 40 users -> target ({demand.target_xy_m[0]:.0f}, {demand.target_xy_m[1]:.0f}) m"
-          f" serves {demand.served_users}/40 users")
+    print(
+        f"demand: 40 users -> target ({demand.target_xy_m[0]:.0f}, {demand.target_xy_m[1]:.0f}) m"
+        f" serves {demand.served_users}/40 users"
+    )
 
     cost = TrajectoryCost()
     plan = Planner(radio_map, step_m=env.config.step_m, cost=cost).plan(start, demand.target_xy_m)
-    print(f"optimal plan: {plan.steps} steps, {plan.outage_events:.2f} expected outage events, "
-          f"cost {plan.cost:.2f}")
+    print(
+        f"optimal plan: {plan.steps} steps, {plan.outage_events:.2f} expected outage events, "
+        f"cost {plan.cost:.2f}"
+    )
 
     env.reset(seed=args.seed, options={"start_xy_m": start, "target_xy_m": demand.target_xy_m})
     moves = np.rint(np.diff(plan.path_xy_m, axis=0) / env.config.step_m).astype(int)
@@ -55,15 +61,20 @@ def cmd_demo(args: argparse.Namespace) -> int:
         flown.append(info["position_xy_m"])
         outages.append(info["outage"])
     env_cost = cost.of(np.asarray(outages))
-    print(f"flown in {scenario.name}: reached={reached}, {len(outages)} steps, "
-          f"cost {env_cost:.2f} (planner {plan.cost:.2f})")
+    print(
+        f"flown in {scenario.name}: reached={reached}, {len(outages)} steps, "
+        f"cost {env_cost:.2f} (planner {plan.cost:.2f})"
+    )
 
     out_dir = Path(args.out)
-    area = {n: (a.x_min_m, a.x_max_m, a.y_min_m, a.y_max_m)
-            for n, a in (("launch", scenario.launch_area), ("target", scenario.target_area))}
-    png = plot_radiomap(radio_map, out_dir / "demo_trajectory.png", areas=area, users_xy_m=users,
-                        trajectories={"optimal trajectory": np.asarray(flown)},
-                        points={"start": start, "target p*": demand.target_xy_m})
+    png = plot_radiomap(
+        radio_map,
+        out_dir / "demo_trajectory.png",
+        areas=scenario_areas(scenario),
+        users_xy_m=users,
+        trajectories={"optimal trajectory": np.asarray(flown)},
+        points={"start": start, "target p*": demand.target_xy_m},
+    )
     summary = {
         "scenario": scenario.name,
         "target": demand.to_dict()["target"],

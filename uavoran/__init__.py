@@ -5,4 +5,4 @@ Importing the package registers the Gymnasium environment ``uavoran/UavTrajector
 
 __version__ = "0.1.0"
 
-from uavoran import env as _env  # noqa: E402,F401  (registers the gymnasium env)
+from uavoran import env as _env  # noqa: F401  (registers the gymnasium env)

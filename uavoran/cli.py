@@ -68,8 +68,12 @@ def cmd_generate(args: argparse.Namespace) -> int:
     radio_map = get_scenario(args.scenario).radio_map()
     path = radio_map.save(args.out)
     stats = radio_map.stats() | {"path": str(path)}
-    _emit(args, stats, f"wrote {path}: {stats['shape'][0]} x {stats['shape'][1]} cells, "
-          f"coverage {stats['coverage_fraction']:.3f}, mean outage {stats['mean_outage']:.3f}")
+    _emit(
+        args,
+        stats,
+        f"wrote {path}: {stats['shape'][0]} x {stats['shape'][1]} cells, "
+        f"coverage {stats['coverage_fraction']:.3f}, mean outage {stats['mean_outage']:.3f}",
+    )
     return 0
 
 
@@ -77,16 +81,21 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from uavoran.plots import plot_radiomap
 
     radio_map, scenario = _load_map_or_scenario(args.map)
-    areas = {}
-    if scenario is not None:
-        for name, area in (("launch", scenario.launch_area), ("target", scenario.target_area)):
-            areas[name] = (area.x_min_m, area.x_max_m, area.y_min_m, area.y_max_m)
+    areas = scenario_areas(scenario) if scenario is not None else {}
     trajectories = {}
     if args.trajectory:
         trajectories["trajectory"] = _read_path(Path(args.trajectory))
     out = plot_radiomap(radio_map, args.out, areas=areas, trajectories=trajectories)
     _emit(args, {"path": str(out)}, f"wrote {out}")
     return 0
+
+
+def scenario_areas(scenario) -> dict[str, tuple[float, float, float, float]]:
+    """The launch and target rectangles of a scenario, as :func:`plot_radiomap` takes them."""
+    return {
+        name: (a.x_min_m, a.x_max_m, a.y_min_m, a.y_max_m)
+        for name, a in (("launch", scenario.launch_area), ("target", scenario.target_area))
+    }
 
 
 def _read_path(path: Path) -> np.ndarray:
@@ -114,8 +123,11 @@ def cmd_raytrace(args: argparse.Namespace) -> int:
         max_depth=args.max_depth,
     )
     stats = radio_map.stats()
-    _emit(args, stats, f"ray-traced {args.scene}: {stats['shape']} cells, "
-          f"mean outage {stats['mean_outage']:.3f}")
+    _emit(
+        args,
+        stats,
+        f"ray-traced {args.scene}: {stats['shape']} cells, mean outage {stats['mean_outage']:.3f}",
+    )
     return 0
 
 
@@ -134,8 +146,11 @@ def cmd_import_p2m(args: argparse.Namespace) -> int:
         name=args.name,
     )
     stats = radio_map.stats() | {"path": args.out}
-    _emit(args, stats, f"wrote {args.out}: {stats['shape']} cells, "
-          f"mean outage {stats['mean_outage']:.3f}")
+    _emit(
+        args,
+        stats,
+        f"wrote {args.out}: {stats['shape']} cells, mean outage {stats['mean_outage']:.3f}",
+    )
     return 0
 
 
@@ -144,8 +159,11 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import SCENARIOS
 
     rows = [s.to_dict() for s in SCENARIOS.values()]
-    text = "\n".join(f"{r['name']:<14} {r['source']:<10} {r['size_m'][0]:.0f} x "
-                     f"{r['size_m'][1]:.0f} m  {r['description']}" for r in rows)
+    text = "\n".join(
+        f"{r['name']:<14} {r['source']:<10} {r['size_m'][0]:.0f} x "
+        f"{r['size_m'][1]:.0f} m  {r['description']}"
+        for r in rows
+    )
     _emit(args, {"scenarios": rows}, text)
     return 0
 
@@ -155,7 +173,8 @@ def cmd_plan(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import get_scenario
     from uavoran.planner import TrajectoryCost, plan_command
 
-    radio_map = get_scenario(args.scenario).radio_map()
+    scenario = get_scenario(args.scenario)
+    radio_map = scenario.radio_map()
     _check_free(radio_map, args.start, "start")
     _check_free(radio_map, args.target, "target")
     result = plan_command(
@@ -169,11 +188,20 @@ def cmd_plan(args: argparse.Namespace) -> int:
     if args.plot:
         from uavoran.plots import plot_radiomap
 
-        plot_radiomap(radio_map, args.plot, trajectories={"optimal plan": np.array(result["path"])},
-                      points={"start": args.start, "target": args.target})
-    _emit(args, result, f"{'reached' if result['reached'] else 'UNREACHABLE'}: "
-          f"{result['steps']} steps, {result['outage_events']:.2f} expected outage events, "
-          f"cost {result['cost']:.2f}")
+        plot_radiomap(
+            radio_map,
+            args.plot,
+            areas=scenario_areas(scenario),
+            trajectories={"optimal plan": np.array(result["path"])},
+            points={"start": args.start, "target": args.target},
+        )
+    _emit(
+        args,
+        result,
+        f"{'reached' if result['reached'] else 'UNREACHABLE'}: "
+        f"{result['steps']} steps, {result['outage_events']:.2f} expected outage events, "
+        f"cost {result['cost']:.2f}",
+    )
     return 0
 
 
@@ -202,8 +230,12 @@ def cmd_demand(args: argparse.Namespace) -> int:
     config = DemandConfig(sinr_threshold_db=args.sinr_threshold_db)
     result = identify_target(users, candidates, radio_map.altitude_m, config).to_dict()
     t = result["target"]
-    _emit(args, result, f"target ({t['x_m']:.0f}, {t['y_m']:.0f}, {t['altitude_m']:.0f}) m "
-          f"serves {result['served_users']}/{len(users)} users")
+    _emit(
+        args,
+        result,
+        f"target ({t['x_m']:.0f}, {t['y_m']:.0f}, {t['altitude_m']:.0f}) m "
+        f"serves {result['served_users']}/{len(users)} users",
+    )
     return 0
 
 
@@ -283,8 +315,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True)
     p.add_argument("--users", required=True, help="JSON file of user positions [m]")
     p.add_argument("--sinr-threshold-db", type=float, default=15.0)
-    p.add_argument("--within", choices=["target-area", "map"], default="map",
-                   help="candidate UAV positions: the whole map or the scenario's target area")
+    p.add_argument(
+        "--within",
+        choices=["target-area", "map"],
+        default="map",
+        help="candidate UAV positions: the whole map or the scenario's target area",
+    )
     p.set_defaults(func=cmd_demand)
     return parser
 

@@ -76,7 +76,11 @@ class AirToGroundLink:
             lo, hi = hi, hi * 2.0
         for _ in range(60):
             mid = 0.5 * (lo + hi)
-            lo, hi = (mid, hi) if self.sinr_db(np.array(mid), altitude_m) >= sinr_threshold_db else (lo, mid)
+            lo, hi = (
+                (mid, hi)
+                if self.sinr_db(np.array(mid), altitude_m) >= sinr_threshold_db
+                else (lo, mid)
+            )
         return lo
 
 
@@ -179,7 +183,9 @@ def identify_target(
     users = np.asarray(users_xy_m, dtype=np.float64)
     cand = np.asarray(candidates_xy_m, dtype=np.float64)
     if users.ndim != 2 or users.shape[1] != 2 or len(users) == 0:
-        raise UserError(f"users must be a non-empty list of (x_m, y_m) pairs, got shape {users.shape}")
+        raise UserError(
+            f"users must be a non-empty list of (x_m, y_m) pairs, got shape {users.shape}"
+        )
     if cand.ndim != 2 or cand.shape[1] != 2 or len(cand) == 0:
         raise UserError("no admissible candidate position for the UAV")
     radius = config.link.service_radius_m(altitude_m, config.sinr_threshold_db)
@@ -194,4 +200,3 @@ def identify_target(
         user_sinr_db=sinr,
         candidate_index=int(best[0]),
     )
-

@@ -8,11 +8,12 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
-from matplotlib.patches import Rectangle  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib import patheffects
+from matplotlib.patches import Rectangle
 
-from uavoran.radio.radiomap import RadioMap  # noqa: E402
+from uavoran.radio.radiomap import RadioMap
 
 AREA_COLORS = {"launch": "tab:green", "target": "tab:purple"}
 
@@ -53,22 +54,53 @@ def plot_radiomap(
     fig.colorbar(img, ax=ax, label="outage probability", shrink=0.85)
     if radio_map.nofly.any():
         ax.contourf(
-            *radio_map.cell_centers_m(), radio_map.nofly.astype(float), levels=[0.5, 1.5],
-            colors="black", alpha=0.55,
+            *radio_map.cell_centers_m(),
+            radio_map.nofly.astype(float),
+            levels=[0.5, 1.5],
+            colors="black",
+            alpha=0.55,
         )
     sites = np.asarray(radio_map.meta.get("sites_m", []), dtype=float).reshape(-1, 3)
     if len(sites):
-        ax.scatter(sites[:, 0], sites[:, 1], marker="^", s=90, c="white", edgecolors="black",
-                   label="O-RU sites", zorder=5)
+        ax.scatter(
+            sites[:, 0],
+            sites[:, 1],
+            marker="^",
+            s=90,
+            c="white",
+            edgecolors="black",
+            label="O-RU sites",
+            zorder=5,
+        )
     for name, (x0, x1, y0, y1) in (areas or {}).items():
-        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, lw=2, ls="--",
-                               ec=AREA_COLORS.get(name, "black"), label=f"{name} area"))
+        ax.add_patch(
+            Rectangle(
+                (x0, y0),
+                x1 - x0,
+                y1 - y0,
+                fill=False,
+                lw=2,
+                ls="--",
+                ec=AREA_COLORS.get(name, "black"),
+                label=f"{name} area",
+            )
+        )
     if users_xy_m is not None and len(users_xy_m):
         u = np.asarray(users_xy_m)
         ax.scatter(u[:, 0], u[:, 1], s=10, c="black", marker=".", label="users", zorder=6)
     for label, path in (trajectories or {}).items():
         p = np.asarray(path)
-        ax.plot(p[:, 0], p[:, 1], lw=2, label=label, zorder=7)
+        ax.plot(
+            p[:, 0],
+            p[:, 1],
+            lw=2.2,
+            label=label,
+            zorder=7,
+            path_effects=[
+                patheffects.Stroke(linewidth=4, foreground="white"),
+                patheffects.Normal(),
+            ],
+        )
     for label, (x, y) in (points or {}).items():
         ax.scatter([x], [y], s=120, marker="*", edgecolors="black", label=label, zorder=8)
     ax.set_xlabel("x [m]")

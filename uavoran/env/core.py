@@ -156,7 +156,9 @@ class TrajectoryCore:
         self._pad = int(np.abs(offsets_cells).max()) if config.observation == "patch" else 0
         blocked = np.where(self._nofly, 1.0, self._outage).astype(np.float32)
         self._padded = np.pad(blocked, self._pad, constant_values=1.0)
-        oy, ox = np.meshgrid(offsets_cells.astype(np.int64), offsets_cells.astype(np.int64), indexing="ij")
+        oy, ox = np.meshgrid(
+            offsets_cells.astype(np.int64), offsets_cells.astype(np.int64), indexing="ij"
+        )
         self._patch_dy, self._patch_dx = oy.ravel(), ox.ravel()
         self.pos = np.zeros((n, 2))
         self.target = np.zeros((n, 2))

@@ -32,7 +32,9 @@ class UavTrajectoryVectorEnv(VectorEnv):
         low, high = self.core.observation_bounds()
         self.single_observation_space = gym.spaces.Box(low, high, dtype=np.float32)
         self.single_action_space = gym.spaces.Discrete(4)
-        self.observation_space = gym.vector.utils.batch_space(self.single_observation_space, num_envs)
+        self.observation_space = gym.vector.utils.batch_space(
+            self.single_observation_space, num_envs
+        )
         self.action_space = gym.vector.utils.batch_space(self.single_action_space, num_envs)
         self._all = np.arange(num_envs)
 
@@ -50,7 +52,9 @@ class UavTrajectoryVectorEnv(VectorEnv):
         )
         return self.core.observe(), {}
 
-    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
+    def step(
+        self, actions: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
         out = self.core.step(np.asarray(actions, dtype=np.int64))
         done = out["terminated"] | out["truncated"]
         infos: dict[str, Any] = {

@@ -79,7 +79,11 @@ class ChannelConfig:
 
 
 def mean_received_power_w(
-    points_m: np.ndarray, sites_m: np.ndarray, los: np.ndarray, layout: SiteLayout, ch: ChannelConfig
+    points_m: np.ndarray,
+    sites_m: np.ndarray,
+    los: np.ndarray,
+    layout: SiteLayout,
+    ch: ChannelConfig,
 ) -> np.ndarray:
     """Large-scale received power ``(P, S * sectors)`` [W] at points ``(P, 3)`` from every sector.
 
@@ -105,11 +109,12 @@ def mean_received_power_w(
 def fading_power_gains(
     n_samples: int, n_sectors: int, k_factor_db: float, rng: np.random.Generator
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Unit-mean small-scale power gains ``|h|^2``: Rician and Rayleigh, each ``(samples, sectors)``."""
+    """Unit-mean small-scale power gains ``|h|^2``: Rician and Rayleigh, ``(samples, sectors)``."""
     k = 10.0 ** (k_factor_db / 10.0)
-    z = (rng.standard_normal((2, n_samples, n_sectors)) + 1j * rng.standard_normal(
-        (2, n_samples, n_sectors)
-    )) / np.sqrt(2.0)
+    z = (
+        rng.standard_normal((2, n_samples, n_sectors))
+        + 1j * rng.standard_normal((2, n_samples, n_sectors))
+    ) / np.sqrt(2.0)
     rician = np.abs(np.sqrt(k / (k + 1.0)) + np.sqrt(1.0 / (k + 1.0)) * z[0]) ** 2
     rayleigh = np.abs(z[1]) ** 2
     return rician, rayleigh

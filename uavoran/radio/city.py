@@ -12,7 +12,6 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 
-
 LOS_MODELS = ("geometric", "snarm")
 
 
@@ -68,13 +67,13 @@ def generate_buildings(city: CityConfig, rng: np.random.Generator) -> Buildings:
         gx, gy = np.meshgrid(offsets, offsets)
         pts = np.stack([gx.ravel() + cx, gy.ravel() + cy], axis=1)[:count]
         centers.append(pts)
-    heights = np.clip(rng.rayleigh(city.height_scale_m, n_total), city.min_height_m, city.max_height_m)
+    heights = np.clip(
+        rng.rayleigh(city.height_scale_m, n_total), city.min_height_m, city.max_height_m
+    )
     return Buildings(np.concatenate(centers), side_m, heights)
 
 
-def rasterize_heights(
-    buildings: Buildings, xs_m: np.ndarray, ys_m: np.ndarray
-) -> np.ndarray:
+def rasterize_heights(buildings: Buildings, xs_m: np.ndarray, ys_m: np.ndarray) -> np.ndarray:
     """Roof height ``(ny, nx)`` [m] at the grid points ``xs_m`` x ``ys_m`` (0 on open ground)."""
     height = np.zeros((len(ys_m), len(xs_m)), dtype=np.float64)
     half = buildings.side_m / 2
@@ -86,7 +85,9 @@ def rasterize_heights(
 
 
 @numba.njit(parallel=True, cache=True)
-def _los_kernel(height, x0, y0, cell, points, sites, step, footprint_blocks):  # pragma: no cover - numba
+def _los_kernel(
+    height, x0, y0, cell, points, sites, step, footprint_blocks
+):  # pragma: no cover - numba
     n_p, n_s = points.shape[0], sites.shape[0]
     ny, nx = height.shape
     los = np.ones((n_p, n_s), dtype=np.bool_)

@@ -25,7 +25,9 @@ def uma_av_nlos_db(
 
 def free_space_db(distance_3d_m: np.ndarray, frequency_hz: float) -> np.ndarray:
     """Free-space path loss ``20 log10(4 pi d f / c)`` [dB]."""
-    return 20.0 * np.log10(4.0 * np.pi * np.asarray(distance_3d_m) * frequency_hz / SPEED_OF_LIGHT_M_S)
+    return 20.0 * np.log10(
+        4.0 * np.pi * np.asarray(distance_3d_m) * frequency_hz / SPEED_OF_LIGHT_M_S
+    )
 
 
 def thermal_noise_dbm(bandwidth_hz: float, noise_figure_db: float) -> float:

@@ -108,12 +108,15 @@ class RadioMap:
         """Whether each point ``(..., 2)`` [m] lies inside the map."""
         xy = np.asarray(xy_m, dtype=np.float64)
         x_min, x_max, y_min, y_max = self.extent_m
-        return (xy[..., 0] >= x_min) & (xy[..., 0] < x_max) & (xy[..., 1] >= y_min) & (
-            xy[..., 1] < y_max
+        return (
+            (xy[..., 0] >= x_min)
+            & (xy[..., 0] < x_max)
+            & (xy[..., 1] >= y_min)
+            & (xy[..., 1] < y_max)
         )
 
     def to_cell(self, xy_m: np.ndarray) -> np.ndarray:
-        """Cell indices ``(..., 2)`` as ``(iy, ix)`` of points ``(..., 2)`` [m], clipped to the grid."""
+        """Cells ``(..., 2)`` as ``(iy, ix)`` of points ``(..., 2)`` [m], clipped to the grid."""
         xy = np.asarray(xy_m, dtype=np.float64)
         ny, nx = self.shape
         ix = np.floor((xy[..., 0] - self.origin_m[0]) / self.cell_size_m).astype(np.int64)
@@ -192,9 +195,7 @@ class RadioMap:
                     altitude_m=float(data["altitude_m"]) if "altitude_m" in data else 100.0,
                     name=str(data["name"]) if "name" in data else path.stem,
                     meta=json.loads(str(data["meta_json"])) if "meta_json" in data else {},
-                    building_height_m=(
-                        data["building_height_m"] if "building_height_m" in data else None
-                    ),
+                    building_height_m=data.get("building_height_m"),
                 )
         except UserError:
             raise

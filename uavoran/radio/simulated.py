@@ -81,7 +81,8 @@ def simulate_radiomap(spec: SimulatedCity, seed: int = 0, name: str = "simulated
             "sites_m": sites_m.tolist(),
             "n_buildings": len(buildings.heights_m),
             "los_fraction": float(los.mean()),
-            "sinr": "mean SIR of the serving sector, no fading" if spec.channel.noise_dbm is None
+            "sinr": "mean SIR of the serving sector, no fading"
+            if spec.channel.noise_dbm is None
             else "mean SINR of the serving sector, no fading",
         },
         building_height_m=height_m,

@@ -141,7 +141,7 @@ def test_vector_env_matches_single_env_step_for_step():
         actions = rng.integers(0, 4, 4)
         vobs, vrew, vterm, _, _ = venv.step(actions)
         for i, env in enumerate(singles):
-            obs, rew, term, _, _ = env.step(actions[i])
+            obs, rew, _, _, _ = env.step(actions[i])
             if not vterm[i]:
                 np.testing.assert_allclose(vobs[i], obs, rtol=1e-6)
             assert vrew[i] == pytest.approx(rew, rel=1e-5)

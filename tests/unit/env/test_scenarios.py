@@ -8,7 +8,7 @@ SIMULATED = ["base", "env1", "env2"]
 
 
 def test_unknown_scenario_names_the_known_ones():
-    with pytest.raises(UserError, match="unknown scenario 'nowhere'.*base"):
+    with pytest.raises(UserError, match=r"unknown scenario 'nowhere'.*base"):
         get_scenario("nowhere")
 
 

@@ -95,7 +95,9 @@ def test_noise_raises_outage():
 def test_received_power_uses_the_sector_facing_the_uav():
     layout = SiteLayout(positions_m=((0.0, 0.0),))
     pts = np.array([[500.0, 0.0, 100.0], [-250.0, 433.0, 100.0]])  # azimuth 0 and 120 deg
-    p = mean_received_power_w(pts, layout.sites_xyz_m(), np.ones((2, 1), bool), layout, ChannelConfig())
+    p = mean_received_power_w(
+        pts, layout.sites_xyz_m(), np.ones((2, 1), bool), layout, ChannelConfig()
+    )
     assert np.argmax(p[0]) == 1 and np.argmax(p[1]) == 2
 
 

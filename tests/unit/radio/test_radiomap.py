@@ -29,7 +29,11 @@ def test_npz_round_trip_is_lossless(tmp_path):
     np.testing.assert_array_equal(loaded.outage, rm.outage)
     np.testing.assert_array_equal(loaded.building_height_m, rm.building_height_m)
     assert (loaded.cell_size_m, loaded.origin_m, loaded.altitude_m, loaded.name) == (
-        10.0, (-5.0, 15.0), 80.0, "m")
+        10.0,
+        (-5.0, 15.0),
+        80.0,
+        "m",
+    )
     assert loaded.meta == rm.meta
 
 
@@ -91,7 +95,7 @@ def test_sinr_to_outage_rayleigh_and_rician_against_monte_carlo():
     h = np.abs((rng.standard_normal(200_000) + 1j * rng.standard_normal(200_000)) / np.sqrt(2)) ** 2
     mc = (10 ** (sinr_db[:, None] / 10) * h < 1.0).mean(axis=1)
     np.testing.assert_allclose(sinr_to_outage(sinr_db), mc, atol=4e-3)
-    k = 10 ** 1.5
+    k = 10**1.5
     z = (rng.standard_normal(200_000) + 1j * rng.standard_normal(200_000)) / np.sqrt(2)
     hr = np.abs(np.sqrt(k / (k + 1)) + np.sqrt(1 / (k + 1)) * z) ** 2
     mc_r = (10 ** (sinr_db[:, None] / 10) * hr < 1.0).mean(axis=1)

@@ -1,0 +1,120 @@
+"""The ``uavoran`` commands, in-process (``services.cli.main``) and once as the console script."""
+
+import json
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+
+from services.cli import main
+from uavoran.radio.radiomap import RadioMap
+
+
+def run_json(capsys, *argv: str) -> dict:
+    assert main([*argv, "--json"]) == 0
+    return json.loads(capsys.readouterr().out)
+
+
+def test_radiomap_generate_prints_shape_coverage_and_mean_outage(capsys, tmp_path):
+    out = tmp_path / "base.npz"
+    stats = run_json(capsys, "radiomap", "generate", "--scenario", "base", "--out", str(out))
+    assert stats["shape"] == [201, 201]
+    assert 0 < stats["coverage_fraction"] < 1 and 0 < stats["mean_outage"] < 1
+    assert RadioMap.load(out).stats()["mean_outage"] == pytest.approx(stats["mean_outage"])
+
+
+def test_radiomap_plot_with_trajectory(capsys, tmp_path):
+    traj = tmp_path / "traj.json"
+    traj.write_text(json.dumps([[200, 200], [600, 200], [600, 900]]))
+    png = tmp_path / "map.png"
+    assert main(["radiomap", "plot", "base", "--out", str(png), "--trajectory", str(traj)]) == 0
+    assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_plan_json_is_consistent(capsys, tmp_path):
+    res = run_json(
+        capsys,
+        "plan",
+        "--scenario",
+        "base",
+        "--start",
+        "200,200",
+        "--target",
+        "1600,1700",
+        "--plot",
+        str(tmp_path / "p.png"),
+    )
+    path = np.array(res["path"])
+    assert res["reached"] and res["steps"] == len(path) - 1
+    assert np.all(np.abs(np.diff(path, axis=0)).sum(axis=1) == pytest.approx(10.0))
+    assert res["cost"] == pytest.approx(res["steps"] + 10.0 * res["outage_events"])
+    assert (tmp_path / "p.png").is_file()
+
+
+def test_demand_json(capsys, tmp_path):
+    users = tmp_path / "users.json"
+    users.write_text(json.dumps([{"x_m": 1500, "y_m": 1500}, [1600, 1650], [1700, 1500]]))
+    res = run_json(capsys, "demand", "--scenario", "base", "--users", str(users))
+    assert res["served_users"] == 3 and res["target"]["altitude_m"] == 100.0
+
+
+def test_scenarios_lists_the_simulated_ones(capsys):
+    names = [s["name"] for s in run_json(capsys, "scenarios")["scenarios"]]
+    assert {"base", "env1", "env2"} <= set(names)
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (
+            ["plan", "--scenario", "nowhere", "--start", "1,1", "--target", "2,2"],
+            "unknown scenario",
+        ),
+        (["plan", "--scenario", "base", "--start=-100,5", "--target", "2,2"], "outside the map"),
+        (["radiomap", "plot", "nowhere", "--out", "x.png"], "unknown scenario"),
+    ],
+)
+def test_user_errors_exit_2_with_a_clear_message(capsys, argv, message):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_users_outside_the_area_and_malformed_users(capsys, tmp_path):
+    f = tmp_path / "u.json"
+    f.write_text(json.dumps([[5000, 5000]]))
+    assert main(["demand", "--scenario", "base", "--users", str(f)]) == 2
+    assert "outside" in capsys.readouterr().err
+    f.write_text("{not json")
+    assert main(["demand", "--scenario", "base", "--users", str(f)]) == 2
+    assert "cannot read" in capsys.readouterr().err
+
+
+def test_start_in_a_no_fly_cell_is_refused(capsys, tmp_path):
+    rm = RadioMap(
+        np.zeros((20, 20)),
+        np.zeros((20, 20)),
+        10.0,
+        altitude_m=50.0,
+        building_height_m=np.full((20, 20), 80.0),
+    )
+    from uavoran.cli import _check_free
+    from uavoran.errors import UserError
+
+    with pytest.raises(UserError, match="no-fly"):
+        _check_free(rm, (55.0, 55.0), "start")
+
+
+def test_console_script_reports_errors_without_traceback():
+    exe = shutil.which("uavoran")
+    if exe is None:
+        pytest.skip("console script not installed (pip install -e .)")
+    proc = subprocess.run(
+        [exe, "plan", "--scenario", "atlantis", "--start", "1,1", "--target", "2,2"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert proc.returncode == 2
+    assert "unknown scenario 'atlantis'" in proc.stderr and "Traceback" not in proc.stderr
