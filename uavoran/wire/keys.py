@@ -1,0 +1,171 @@
+"""The Zenoh key expressions of the system (ARCHITECTURE section 4), spelled here only.
+
+Every service builds its keys with these functions; no other module writes a key string.
+An id used as a key chunk must be non-empty and free of ``/ * $ ? #`` and whitespace;
+:data:`ANY` (``*``) is accepted where a function is used to subscribe to all ids.
+
+| key | function |
+| --- | --- |
+| ``oran/v1/uav/{uav_id}/telemetry`` | :func:`uav_telemetry` |
+| ``oran/v1/uav/{uav_id}/mission`` | :func:`uav_mission` |
+| ``oran/v1/uav/{uav_id}/mission/result`` | :func:`uav_mission_result` |
+| ``oran/v1/uav/{uav_id}/alive`` | :func:`uav_alive` |
+| ``oran/v1/sdl/models/{model_id}`` | :func:`sdl_model`, :func:`sdl_model_latest` |
+| ``oran/v1/sdl/upload/{kind}`` | :func:`sdl_upload`, :func:`sdl_upload_any` |
+| ``oran/v1/sdl/radiomaps/{scenario}`` | :func:`sdl_radiomap` |
+| ``oran/v1/registry/events`` | :func:`registry_events` |
+| ``oran/v1/xapp/action`` | :func:`xapp_action` |
+"""
+
+from __future__ import annotations
+
+import re
+from enum import StrEnum
+
+from uavoran.wire.errors import WireError
+
+ROOT = "oran/v1"
+"""Prefix of every key: the system and the version of its wire contract."""
+
+ANY = "*"
+"""Wildcard for one key chunk: ``uav_telemetry(ANY)`` is ``oran/v1/uav/*/telemetry``."""
+
+LATEST = "latest"
+"""Reserved model id chunk: ``oran/v1/sdl/models/latest`` answers the newest model."""
+
+SCENARIO_PARAM = "scenario"
+"""Selector parameter of the ``latest`` model query: the scenario the model was trained in."""
+
+WEIGHTS_PARAM = "weights"
+"""Selector parameter of model queries: ``weights=false`` answers the metadata only."""
+
+_UAV = f"{ROOT}/uav"
+_SDL = f"{ROOT}/sdl"
+_SDL_MODELS = f"{_SDL}/models"
+_SDL_UPLOAD = f"{_SDL}/upload"
+_SDL_RADIOMAPS = f"{_SDL}/radiomaps"
+_BAD_CHUNK = re.compile(r"[/*$?#\s]")
+
+
+class UploadKind(StrEnum):
+    """What an upload on ``oran/v1/sdl/upload/{kind}`` carries (the message in brackets)."""
+
+    MODELS = "models"  # ModelArtifact
+    TRAININGS = "trainings"  # TrainingRecord
+    MISSIONS = "missions"  # Mission
+    MISSION_RESULTS = "missions/results"  # MissionResult
+    RADIOMAPS = "radiomaps"  # RadioMap
+
+
+def chunk(value: str, what: str, *, wildcard: bool = False) -> str:
+    """``value`` checked as one key chunk (an id); a :class:`WireError` naming ``what`` if not."""
+    if wildcard and value == ANY:
+        return value
+    if not value or _BAD_CHUNK.search(value):
+        raise WireError(f"invalid {what} {value!r}: must be non-empty, without / * $ ? # or spaces")
+    return value
+
+
+def uav_telemetry(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/telemetry``: Telemetry published by a UAV every step."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/telemetry"
+
+
+def uav_mission(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/mission``: a Mission published by the rApp to a UAV."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission"
+
+
+def uav_mission_result(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/mission/result``: the MissionResult published by the UAV."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission/result"
+
+
+def uav_alive(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/alive``: the liveliness token of a running UAV agent."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/alive"
+
+
+def uav_id_of(key_expr: str) -> str:
+    """The ``{uav_id}`` chunk of any ``oran/v1/uav/{uav_id}/...`` key; WireError otherwise."""
+    parts = str(key_expr).split("/")
+    if len(parts) < 4 or "/".join(parts[:3]) != _UAV:
+        raise WireError(f"{key_expr!r} is not a UAV key ({_UAV}/{{uav_id}}/...)")
+    return chunk(parts[3], "uav id")
+
+
+def sdl_model(model_id: str, *, weights: bool = True) -> str:
+    """``oran/v1/sdl/models/{model_id}``: the ModelArtifact of one model (queryable);
+    with ``weights=False`` the selector ``...?weights=false`` asks for the metadata only."""
+    if model_id == LATEST:
+        raise WireError(f"{LATEST!r} is reserved; use sdl_model_latest()")
+    key = f"{_SDL_MODELS}/{chunk(model_id, 'model id', wildcard=True)}"
+    return key if weights else f"{key}?{WEIGHTS_PARAM}=false"
+
+
+def sdl_model_latest(scenario: str | None = None, *, weights: bool = True) -> str:
+    """Selector of the newest model, of ``scenario`` if given:
+    ``oran/v1/sdl/models/latest?scenario=base`` (``;weights=false`` for metadata only; Zenoh
+    separates selector parameters with ``;``)."""
+    params = []
+    if scenario is not None:
+        params.append(f"{SCENARIO_PARAM}={chunk(scenario, 'scenario')}")
+    if not weights:
+        params.append(f"{WEIGHTS_PARAM}=false")
+    return f"{_SDL_MODELS}/{LATEST}" + (f"?{';'.join(params)}" if params else "")
+
+
+def model_id_of(key_expr: str) -> str:
+    """The ``{model_id}`` chunk (or ``latest``) of an ``oran/v1/sdl/models/...`` key."""
+    prefix = f"{_SDL_MODELS}/"
+    key = str(key_expr)
+    if not key.startswith(prefix):
+        raise WireError(f"{key!r} is not a model key ({prefix}{{model_id}})")
+    return chunk(key[len(prefix) :], "model id")
+
+
+def sdl_radiomap(scenario: str) -> str:
+    """``oran/v1/sdl/radiomaps/{scenario}``: the RadioMap of a scenario (queryable)."""
+    return f"{_SDL_RADIOMAPS}/{chunk(scenario, 'scenario', wildcard=True)}"
+
+
+def scenario_of(key_expr: str) -> str:
+    """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}`` key."""
+    prefix = f"{_SDL_RADIOMAPS}/"
+    key = str(key_expr)
+    if not key.startswith(prefix):
+        raise WireError(f"{key!r} is not a radio map key ({prefix}{{scenario}})")
+    return chunk(key[len(prefix) :], "scenario")
+
+
+def sdl_upload(kind: UploadKind) -> str:
+    """``oran/v1/sdl/upload/{kind}``: acknowledged uploads of one kind (queryable)."""
+    return f"{_SDL_UPLOAD}/{UploadKind(kind).value}"
+
+
+def sdl_upload_any() -> str:
+    """``oran/v1/sdl/upload/**``: the SDL's one queryable for every upload kind."""
+    return f"{_SDL_UPLOAD}/**"
+
+
+def upload_kind_of(key_expr: str) -> UploadKind:
+    """The :class:`UploadKind` of an ``oran/v1/sdl/upload/{kind}`` key; WireError otherwise."""
+    prefix = f"{_SDL_UPLOAD}/"
+    key = str(key_expr)
+    try:
+        if not key.startswith(prefix):
+            raise ValueError
+        return UploadKind(key[len(prefix) :])
+    except ValueError:
+        kinds = ", ".join(sdl_upload(k) for k in UploadKind)
+        raise WireError(f"{key!r} is not an upload key; known: {kinds}") from None
+
+
+def registry_events() -> str:
+    """``oran/v1/registry/events``: ModelRegistered, published when a model is stored."""
+    return f"{ROOT}/registry/events"
+
+
+def xapp_action() -> str:
+    """``oran/v1/xapp/action``: ActionRequest -> ActionReply (the xApp's queryable)."""
+    return f"{ROOT}/xapp/action"

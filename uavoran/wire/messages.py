@@ -1,0 +1,32 @@
+"""All the protobuf messages of the wire contract (package ``uavoran.v1``) in one namespace.
+
+``from uavoran.wire.messages import Telemetry`` instead of reaching into the generated
+``*_pb2`` modules, which ``python -m uavoran.wire.generate`` rewrites.
+"""
+
+from uavoran.wire.action_pb2 import ActionReply, ActionRequest
+from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
+from uavoran.wire.mission_pb2 import Mission, MissionResult
+from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
+from uavoran.wire.radiomap_pb2 import Float32Grid, RadioMap
+from uavoran.wire.telemetry_pb2 import Telemetry
+from uavoran.wire.training_pb2 import EpisodeCurve, TableIMetrics, TrainingRecord
+
+__all__ = [
+    "ActionReply",
+    "ActionRequest",
+    "Area",
+    "EpisodeCurve",
+    "Error",
+    "Float32Grid",
+    "Mission",
+    "MissionResult",
+    "ModelArtifact",
+    "ModelRegistered",
+    "Point2",
+    "RadioMap",
+    "TableIMetrics",
+    "Telemetry",
+    "TrainingRecord",
+    "UploadAck",
+]

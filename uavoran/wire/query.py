@@ -1,0 +1,68 @@
+"""Client side of the queryables: one request, one decoded reply (or a clear error)."""
+
+from __future__ import annotations
+
+import logging
+from typing import TypeVar
+
+import zenoh
+from google.protobuf.message import Message
+
+from uavoran.wire import keys
+from uavoran.wire.codec import decode, encode, remote_error
+from uavoran.wire.errors import ReplyTimeout
+from uavoran.wire.messages import UploadAck
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=Message)
+
+
+def request(
+    session: zenoh.Session,
+    selector: str,
+    reply_type: type[M],
+    message: Message | None = None,
+    *,
+    timeout_s: float = 10.0,
+) -> M:
+    """Query ``selector`` (with ``message`` as payload, if any); the first reply, decoded.
+
+    Raises:
+        RemoteError: the queryable answered with an ``Error``.
+        ReplyTimeout: nothing answered within ``timeout_s`` [s].
+        WireError: the reply is not a ``reply_type``.
+    """
+    options: dict[str, object] = {"timeout": timeout_s}
+    if message is not None:
+        options["payload"], options["encoding"] = encode(message)
+    for answer in session.get(selector, **options):
+        if answer.ok is not None:
+            return decode(reply_type, answer.ok.payload, answer.ok.encoding)
+        raise remote_error(answer.err.payload, answer.err.encoding)
+    raise ReplyTimeout(f"no reply to {selector} within {timeout_s:g} s")
+
+
+def upload(
+    session: zenoh.Session,
+    kind: keys.UploadKind,
+    message: Message,
+    *,
+    timeout_s: float = 10.0,
+    attempts: int = 3,
+) -> UploadAck:
+    """Upload ``message`` to the Shared Data Layer and wait for its acknowledgement.
+
+    Uploads are idempotent, so a timed-out attempt is retried (``attempts`` in all); an
+    error reply is not retried.
+
+    Raises:
+        RemoteError: the SDL refused the upload (its ``Error`` says why).
+        ReplyTimeout: no acknowledgement after ``attempts`` tries of ``timeout_s`` [s] each.
+    """
+    key = keys.sdl_upload(kind)
+    for attempt in range(1, attempts):
+        try:
+            return request(session, key, UploadAck, message, timeout_s=timeout_s)
+        except ReplyTimeout:
+            log.warning("upload to %s not acknowledged (attempt %d), retrying", key, attempt)
+    return request(session, key, UploadAck, message, timeout_s=timeout_s)

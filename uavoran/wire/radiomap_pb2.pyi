@@ -1,0 +1,40 @@
+# ruff: noqa
+# fmt: off
+from google.protobuf import descriptor as _descriptor
+from google.protobuf import message as _message
+from collections.abc import Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
+
+DESCRIPTOR: _descriptor.FileDescriptor
+
+class Float32Grid(_message.Message):
+    __slots__ = ("ny", "nx", "data")
+    NY_FIELD_NUMBER: _ClassVar[int]
+    NX_FIELD_NUMBER: _ClassVar[int]
+    DATA_FIELD_NUMBER: _ClassVar[int]
+    ny: int
+    nx: int
+    data: bytes
+    def __init__(self, ny: _Optional[int] = ..., nx: _Optional[int] = ..., data: _Optional[bytes] = ...) -> None: ...
+
+class RadioMap(_message.Message):
+    __slots__ = ("name", "cell_size_m", "origin_x_m", "origin_y_m", "altitude_m", "sinr_db", "outage", "building_height_m", "meta_json")
+    NAME_FIELD_NUMBER: _ClassVar[int]
+    CELL_SIZE_M_FIELD_NUMBER: _ClassVar[int]
+    ORIGIN_X_M_FIELD_NUMBER: _ClassVar[int]
+    ORIGIN_Y_M_FIELD_NUMBER: _ClassVar[int]
+    ALTITUDE_M_FIELD_NUMBER: _ClassVar[int]
+    SINR_DB_FIELD_NUMBER: _ClassVar[int]
+    OUTAGE_FIELD_NUMBER: _ClassVar[int]
+    BUILDING_HEIGHT_M_FIELD_NUMBER: _ClassVar[int]
+    META_JSON_FIELD_NUMBER: _ClassVar[int]
+    name: str
+    cell_size_m: float
+    origin_x_m: float
+    origin_y_m: float
+    altitude_m: float
+    sinr_db: Float32Grid
+    outage: Float32Grid
+    building_height_m: Float32Grid
+    meta_json: str
+    def __init__(self, name: _Optional[str] = ..., cell_size_m: _Optional[float] = ..., origin_x_m: _Optional[float] = ..., origin_y_m: _Optional[float] = ..., altitude_m: _Optional[float] = ..., sinr_db: _Optional[_Union[Float32Grid, _Mapping]] = ..., outage: _Optional[_Union[Float32Grid, _Mapping]] = ..., building_height_m: _Optional[_Union[Float32Grid, _Mapping]] = ..., meta_json: _Optional[str] = ...) -> None: ...

@@ -1,0 +1,96 @@
+"""System settings, one pydantic-settings class read from ``UAVORAN_*`` environment variables.
+
+Every service and the launcher build one :class:`Settings` (``Settings()`` reads the
+environment; keyword arguments override it). List values (``UAVORAN_ZENOH_CONNECT``,
+``UAVORAN_ZENOH_LISTEN``) are comma-separated endpoints or a JSON list.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+from typing import Annotated, Literal
+
+from pydantic import Field, SecretStr, field_validator, model_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+ZenohMode = Literal["peer", "client", "router"]
+Endpoints = Annotated[list[str], NoDecode]
+
+DEFAULT_ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
+"""Where the system's Zenoh router listens and every service connects by default."""
+
+
+def default_data_dir() -> Path:
+    """``$XDG_DATA_HOME/uavoran``, that is ``~/.local/share/uavoran`` by default."""
+    base = os.environ.get("XDG_DATA_HOME") or Path.home() / ".local" / "share"
+    return Path(base) / "uavoran"
+
+
+class Settings(BaseSettings):
+    """Zenoh, storage and Shared Data Layer settings (environment variable in brackets)."""
+
+    model_config = SettingsConfigDict(env_prefix="UAVORAN_", extra="ignore")
+
+    zenoh_mode: ZenohMode = "client"
+    """Zenoh session mode [UAVORAN_ZENOH_MODE]: services are clients of the system's router.
+    In ``router`` mode the endpoint defaults swap: listen on ``tcp/127.0.0.1:7447``, connect
+    nowhere (unless UAVORAN_ZENOH_LISTEN / UAVORAN_ZENOH_CONNECT say otherwise)."""
+    zenoh_connect: Endpoints = Field(default_factory=lambda: [DEFAULT_ROUTER_ENDPOINT])
+    """Endpoints to connect to [UAVORAN_ZENOH_CONNECT], e.g. ``tcp/127.0.0.1:7447``."""
+    zenoh_listen: Endpoints = Field(default_factory=list)
+    """Endpoints to listen on [UAVORAN_ZENOH_LISTEN]; empty: Zenoh's default for the mode
+    (a peer on a free port, a client not at all)."""
+    zenoh_user: str | None = None
+    """User name for Zenoh's user/password authentication [UAVORAN_ZENOH_USER]."""
+    zenoh_password: SecretStr | None = None
+    """Password for Zenoh's user/password authentication [UAVORAN_ZENOH_PASSWORD]."""
+    zenoh_auth_dictionary_file: Path | None = None
+    """Router side: ``user:password`` lines accepted [UAVORAN_ZENOH_AUTH_DICTIONARY_FILE]."""
+    zenoh_multicast_scouting: bool = False
+    """Whether to discover peers by UDP multicast [UAVORAN_ZENOH_MULTICAST_SCOUTING]."""
+    zenoh_config_file: Path | None = None
+    """A Zenoh JSON5 configuration file the settings above are applied on top of
+    [UAVORAN_ZENOH_CONFIG_FILE]."""
+
+    data_dir: Path = Field(default_factory=default_data_dir)
+    """Directory of the service's files [UAVORAN_DATA_DIR]: the default SQLite database."""
+    database_url: str = ""
+    """SQLAlchemy URL of the Shared Data Layer's database [UAVORAN_DATABASE_URL]; empty:
+    ``sqlite:///{data_dir}/sdl.sqlite3``. PostgreSQL: ``postgresql+psycopg://user@host/db``."""
+
+    sdl_host: str = "127.0.0.1"
+    """Interface the SDL's REST API binds to [UAVORAN_SDL_HOST]."""
+    sdl_port: int = Field(default=8002, ge=0, le=65535)
+    """Port of the SDL's REST API [UAVORAN_SDL_PORT]; 0 picks a free port."""
+    upload_max_bytes: int = Field(default=64 * 2**20, gt=0)
+    """Largest upload payload the SDL accepts [bytes] [UAVORAN_UPLOAD_MAX_BYTES]."""
+    telemetry_batch_size: int = Field(default=1000, gt=0)
+    """Telemetry rows written per database transaction at most [UAVORAN_TELEMETRY_BATCH_SIZE]."""
+    telemetry_flush_interval_s: float = Field(default=0.2, gt=0)
+    """Longest a received telemetry sample waits before it is written [s]
+    [UAVORAN_TELEMETRY_FLUSH_INTERVAL_S]."""
+
+    @field_validator("zenoh_connect", "zenoh_listen", mode="before")
+    @classmethod
+    def _split_endpoints(cls, value: object) -> object:
+        """Accept ``"a,b"`` and ``'["a", "b"]'`` as well as a list."""
+        if isinstance(value, str):
+            text = value.strip()
+            if text.startswith("["):
+                return json.loads(text)
+            return [part.strip() for part in text.split(",") if part.strip()]
+        return value
+
+    @model_validator(mode="after")
+    def _defaults(self) -> Settings:
+        """Router endpoint defaults; the default SQLite database in the data directory."""
+        if self.zenoh_mode == "router":
+            if "zenoh_connect" not in self.model_fields_set:
+                self.zenoh_connect = []
+            if "zenoh_listen" not in self.model_fields_set:
+                self.zenoh_listen = [DEFAULT_ROUTER_ENDPOINT]
+        if not self.database_url:
+            self.database_url = f"sqlite:///{self.data_dir / 'sdl.sqlite3'}"
+        return self
