@@ -50,6 +50,11 @@ from uavoran.radio.radiomap import RadioMap
 SHIPPED_DIR = Path(__file__).parent / "data"
 """Folder of the precomputed ray-traced maps, ``{name}.npz`` (package data)."""
 
+SHIPPED_SAMPLES_PER_TX = 2 * 10**7
+"""Rays per sector the shipped maps were traced with (5 m cells, ``max_depth=3``, seed 0):
+``raytrace_command(name, None, 5.0, None, SHIPPED_SAMPLES_PER_TX, 3)`` rebuilds one
+(1-3.5 min per scene on a 2-core CPU)."""
+
 LIBLLVM_PATH = "/usr/lib/x86_64-linux-gnu/libLLVM.so.19.1"
 """Where Debian/Ubuntu's ``libllvm19`` puts the library Dr.Jit's CPU (LLVM) backend needs."""
 
