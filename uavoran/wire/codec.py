@@ -43,6 +43,13 @@ def parse(message_type: type[M], data: bytes) -> M:
     return message
 
 
+def check_encoding(message_type: type[Message], encoding: zenoh.Encoding | str | None) -> None:
+    """A :class:`WireError` unless ``encoding`` is ``application/protobuf;<full name>``."""
+    expected = str(encoding_of(message_type))
+    if str(encoding) != expected:
+        raise WireError(f"wrong encoding {str(encoding)!r}: expected {expected!r}")
+
+
 def decode(
     message_type: type[M],
     payload: zenoh.ZBytes | bytes | None,
@@ -54,11 +61,9 @@ def decode(
         WireError: no payload, an encoding other than ``application/protobuf;<full name>``,
             or bytes that are not a valid message of that type.
     """
-    expected = str(encoding_of(message_type))
     if payload is None:
-        raise WireError(f"no payload: expected {expected}")
-    if str(encoding) != expected:
-        raise WireError(f"wrong encoding {str(encoding)!r}: expected {expected!r}")
+        raise WireError(f"no payload: expected {encoding_of(message_type)}")
+    check_encoding(message_type, encoding)
     data = payload.to_bytes() if isinstance(payload, zenoh.ZBytes) else bytes(payload)
     return parse(message_type, data)
 

@@ -1,0 +1,1 @@
+"""The SDL's read-only REST API (FastAPI): routes per resource, schemas, dependencies."""

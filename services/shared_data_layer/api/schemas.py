@@ -1,0 +1,120 @@
+"""Response schemas of the REST API (kept apart from the ORM tables)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from pydantic import BaseModel, ConfigDict
+
+
+class _FromRow(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+class Health(BaseModel):
+    """``GET /health``."""
+
+    status: str
+    database: str
+    schema_revision: str | None
+
+
+class ModelSummary(_FromRow):
+    """A model without its weights."""
+
+    id: str
+    scenario: str
+    parent_id: str | None
+    sha256: str
+    size_bytes: int
+    created_unix_ms: int
+    stored_unix_ms: int
+
+
+class ModelDetail(ModelSummary):
+    """A model with its configuration, metrics and lineage (itself first, the root last)."""
+
+    config: dict[str, Any]
+    metrics: dict[str, Any]
+    lineage: list[ModelSummary]
+
+
+class TrainingRun(_FromRow):
+    """A training run: per-episode curve, energy (and its method), Table I metrics."""
+
+    id: str
+    scenario: str
+    model_id: str | None
+    parent_model_id: str | None
+    mission_id: str | None
+    uav_id: str | None
+    episodes: int
+    seed: int
+    config: dict[str, Any]
+    curve: dict[str, list[Any]]
+    energy_wh: float
+    energy_method: str
+    energy_measured: bool
+    wall_time_s: float
+    metrics: dict[str, Any]
+    started_unix_ms: int
+    finished_unix_ms: int
+    stored_unix_ms: int
+
+
+class MissionResult(_FromRow):
+    """How a mission went."""
+
+    uav_id: str
+    model_id: str | None
+    training_run_id: str | None
+    reached: bool
+    steps: int
+    outage_events: float
+    cost: float
+    optimal_cost: float | None
+    trajectory_xy_m: list[list[float]]
+    energy_wh: float
+    xapp_actions: int
+    local_fallback_actions: int
+    started_unix_ms: int
+    finished_unix_ms: int
+
+
+class Mission(_FromRow):
+    """A mission as sent, with its result once there is one (None while it is not stored)."""
+
+    id: str
+    uav_id: str
+    scenario: str
+    users_xy_m: list[list[float]]
+    target_area: dict[str, float] | None
+    target_x_m: float | None
+    target_y_m: float | None
+    start_x_m: float | None
+    start_y_m: float | None
+    base_model_id: str | None
+    finetune_episodes: int
+    tolerance_m: float
+    created_unix_ms: int
+    result: MissionResult | None = None
+
+
+class TelemetryPoint(_FromRow):
+    """One telemetry sample."""
+
+    uav_id: str
+    step: int
+    time_unix_ms: int
+    x_m: float
+    y_m: float
+    altitude_m: float
+    target_x_m: float
+    target_y_m: float
+    action: int
+    sinr_db: float
+    outage: float
+    reached: bool
+    energy_wh: float
+    model_id: str
+    local_fallback: bool

@@ -1,0 +1,172 @@
+"""The Shared Data Layer service: store + Zenoh queryables/subscribers + REST API.
+
+The launcher calls :func:`run_sdl` (blocks until SIGINT/SIGTERM) or drives a
+:class:`SharedDataLayer` itself (``start()`` / ``stop()``, or ``with``); ``python -m
+services.shared_data_layer`` runs :func:`main`.
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import threading
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import uvicorn
+import zenoh
+
+from services.shared_data_layer.bus.queryables import SdlQueryables
+from services.shared_data_layer.bus.subscribers import (
+    declare_published_records,
+    declare_telemetry,
+)
+from services.shared_data_layer.core.config import Settings, get_settings
+from services.shared_data_layer.core.db import make_engine, session_factory
+from services.shared_data_layer.main import create_app
+from services.shared_data_layer.storage.migrate import upgrade
+from services.shared_data_layer.storage.telemetry import TelemetryWriter
+from uavoran.wire.session import open_session
+
+log = logging.getLogger(__name__)
+
+
+class SharedDataLayer:
+    """The SDL: migrates its database, then serves Zenoh and (optionally) REST.
+
+    Args:
+        settings: database URL, Zenoh session, REST host/port, upload limit, batching.
+        rest: whether to serve the REST API with uvicorn on ``settings.sdl_port``.
+        workers: threads serving queries and storing published records.
+    """
+
+    def __init__(self, settings: Settings, *, rest: bool = True, workers: int = 4) -> None:
+        self.settings = settings
+        self._rest = rest
+        self._workers = workers
+        self._declared: list[Any] = []
+        self._zenoh: zenoh.Session | None = None
+        self._server: uvicorn.Server | None = None
+        self._server_thread: threading.Thread | None = None
+        self.engine = make_engine(settings.database_url)
+        self.sessions = session_factory(self.engine)
+        self.telemetry = TelemetryWriter(
+            self.sessions,
+            batch_size=settings.telemetry_batch_size,
+            flush_interval_s=settings.telemetry_flush_interval_s,
+        )
+        self._executor: ThreadPoolExecutor | None = None
+
+    @property
+    def rest_port(self) -> int:
+        """The port the REST API listens on (the actual one when ``sdl_port`` is 0)."""
+        if self._server is None or not self._server.servers:
+            raise RuntimeError("the REST API is not serving")
+        return self._server.servers[0].sockets[0].getsockname()[1]
+
+    def start(self) -> SharedDataLayer:
+        """Migrate the database, open Zenoh, declare everything, serve REST; returns self.
+        A failure on the way releases what was opened and propagates."""
+        try:
+            return self._start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self) -> SharedDataLayer:
+        revision = upgrade(self.engine)
+        self._executor = ThreadPoolExecutor(self._workers, thread_name_prefix="sdl-query")
+        self._zenoh = open_session(self.settings)
+        self.telemetry.start()
+        queryables = SdlQueryables(
+            self.sessions,
+            self._zenoh,
+            self._executor,
+            upload_max_bytes=self.settings.upload_max_bytes,
+        )
+        self._declared = [
+            *queryables.declare(),
+            declare_telemetry(self._zenoh, self.telemetry),
+            *declare_published_records(self._zenoh, self.sessions, self._executor),
+        ]
+        if self._rest:
+            self._serve_rest()
+        log.info(
+            "shared data layer up: %s at revision %s%s",
+            self.engine.url.render_as_string(),
+            revision,
+            f", REST on http://{self.settings.sdl_host}:{self.rest_port}" if self._rest else "",
+        )
+        return self
+
+    def _serve_rest(self) -> None:
+        config = uvicorn.Config(
+            create_app(self.sessions),
+            host=self.settings.sdl_host,
+            port=self.settings.sdl_port,
+            log_level="warning",
+            lifespan="off",
+        )
+        self._server = uvicorn.Server(config)
+        self._server_thread = threading.Thread(
+            target=self._server.run, name="sdl-rest", daemon=True
+        )
+        self._server_thread.start()
+        while not self._server.started:
+            if not self._server_thread.is_alive():
+                raise RuntimeError(
+                    f"the SDL REST API could not start on "
+                    f"{self.settings.sdl_host}:{self.settings.sdl_port}"
+                )
+            self._server_thread.join(0.01)
+
+    def stop(self) -> None:
+        """Stop serving, write the queued telemetry, close Zenoh and the database."""
+        for entity in self._declared:
+            entity.undeclare()
+        self._declared = []
+        if self._server is not None and self._server_thread is not None:
+            self._server.should_exit = True
+            self._server_thread.join()
+            self._server = self._server_thread = None
+        if self._executor is not None:
+            self._executor.shutdown(wait=True)
+            self._executor = None
+        self.telemetry.stop()
+        if self._zenoh is not None:
+            self._zenoh.close()
+            self._zenoh = None
+        self.engine.dispose()
+        log.info("shared data layer stopped")
+
+    def __enter__(self) -> SharedDataLayer:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def run_sdl(settings: Settings | None = None) -> None:
+    """Run the SDL until SIGINT or SIGTERM (call from the main thread)."""
+    stop = threading.Event()
+    previous = {
+        sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        with SharedDataLayer(settings or get_settings()):
+            stop.wait()
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def main() -> int:
+    """``uavoran serve sdl``: logging from UAVORAN_LOG_LEVEL (default INFO), then
+    :func:`run_sdl` with the settings of the environment."""
+    logging.basicConfig(
+        level=os.environ.get("UAVORAN_LOG_LEVEL", "INFO").upper(),
+        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
+    )
+    run_sdl()
+    return 0

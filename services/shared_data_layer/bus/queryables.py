@@ -1,0 +1,160 @@
+"""The SDL's queryables. Each query is served on a worker thread (database work never
+blocks Zenoh's own threads); any failure becomes an ``Error`` reply and is logged, and the
+SDL keeps serving.
+
+- ``oran/v1/sdl/models/{model_id}`` and ``oran/v1/sdl/models/latest?scenario=S``
+  (``weights=false``: metadata only) -> ModelArtifact;
+- ``oran/v1/sdl/radiomaps/{scenario}`` -> RadioMap (a library scenario is stored on its
+  first request);
+- ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a new model is announced on
+  ``oran/v1/registry/events``.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections.abc import Callable
+from concurrent.futures import Executor
+
+import zenoh
+from sqlalchemy.exc import IntegrityError
+from sqlalchemy.orm import Session, sessionmaker
+
+from services.shared_data_layer.bus.replies import model_artifact, model_registered
+from services.shared_data_layer.storage import ingest, reads
+from services.shared_data_layer.storage.ingest import Rejected
+from uavoran.env.scenarios import get_scenario
+from uavoran.errors import UserError
+from uavoran.wire import keys
+from uavoran.wire.codec import check_encoding, encoding_of, put, reply, reply_error
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import Error, RadioMap
+from uavoran.wire.radiomap import radiomap_to_proto
+
+log = logging.getLogger(__name__)
+
+Handler = Callable[[zenoh.Query], None]
+
+
+class SdlQueryables:
+    """Handlers of the SDL's queryables over one store and one Zenoh session."""
+
+    def __init__(
+        self,
+        sessions: sessionmaker[Session],
+        zenoh_session: zenoh.Session,
+        executor: Executor,
+        *,
+        upload_max_bytes: int,
+    ) -> None:
+        """``upload_max_bytes``: the largest upload payload accepted [bytes]."""
+        self._sessions = sessions
+        self._zenoh = zenoh_session
+        self._executor = executor
+        self._upload_max_bytes = upload_max_bytes
+        self._radiomap_lock = threading.Lock()
+
+    def declare(self) -> list[zenoh.Queryable]:
+        """Declare the three queryables on the Zenoh session."""
+        routes: dict[str, Handler] = {
+            keys.sdl_model(keys.ANY): self.on_model,
+            keys.sdl_radiomap(keys.ANY): self.on_radiomap,
+            keys.sdl_upload_any(): self.on_upload,
+        }
+        return [
+            self._zenoh.declare_queryable(key, self._dispatcher(handler))
+            for key, handler in routes.items()
+        ]
+
+    def _dispatcher(self, handler: Handler) -> Callable[[zenoh.Query], None]:
+        def dispatch(query: zenoh.Query) -> None:
+            self._executor.submit(self.serve, handler, query)
+
+        return dispatch
+
+    @staticmethod
+    def serve(handler: Handler, query: zenoh.Query) -> None:
+        """Run ``handler``; turn its failure into an Error reply; finalise the query."""
+        with query:
+            try:
+                handler(query)
+            except Rejected as exc:
+                log.warning("%s refused: %s", query.key_expr, exc.message)
+                reply_error(query, exc.code, exc.message)
+            except WireError as exc:
+                log.warning("%s refused: %s", query.key_expr, exc)
+                reply_error(query, Error.CODE_INVALID_ARGUMENT, str(exc))
+            except Exception:
+                log.exception("%s failed", query.key_expr)
+                reply_error(query, Error.CODE_INTERNAL, "internal error (see the SDL's log)")
+
+    def on_model(self, query: zenoh.Query) -> None:
+        """ModelArtifact of one model, or of the latest (of a scenario)."""
+        model_id = keys.model_id_of(query.key_expr)
+        weights = query.parameters.get(keys.WEIGHTS_PARAM, "true").lower() != "false"
+        scenario = query.parameters.get(keys.SCENARIO_PARAM)
+        with self._sessions() as session:
+            if model_id == keys.LATEST:
+                row = reads.latest_model(session, scenario, weights=weights)
+                missing = "no model stored" + (f" for scenario {scenario!r}" if scenario else "")
+            else:
+                row = reads.model(session, model_id, weights=weights)
+                missing = f"model {model_id!r} is not stored"
+            if row is None:
+                raise Rejected(Error.CODE_NOT_FOUND, missing)
+            reply(query, model_artifact(row, weights=weights))
+
+    def on_radiomap(self, query: zenoh.Query) -> None:
+        """The stored RadioMap of a scenario; a library scenario is stored on first use."""
+        scenario = keys.scenario_of(query.key_expr)
+        with self._sessions() as session:
+            row = reads.radio_map(session, scenario)
+        data = row.message if row is not None else self._library_radiomap(scenario)
+        query.reply(query.key_expr, data, encoding=encoding_of(RadioMap))
+
+    def _library_radiomap(self, scenario: str) -> bytes:
+        """Generate (or load) the library's map of ``scenario``, store it, return its bytes."""
+        with self._radiomap_lock:
+            try:
+                radio_map = get_scenario(scenario).radio_map()
+            except UserError as exc:
+                raise Rejected(Error.CODE_NOT_FOUND, str(exc)) from None
+            message = radiomap_to_proto(radio_map)
+            message.name = scenario
+            data = message.SerializeToString()
+            try:
+                ingest.store(self._sessions, keys.UploadKind.RADIOMAPS, data)
+            except (Rejected, IntegrityError) as exc:
+                log.warning("library radio map %r not stored: %s", scenario, exc)
+            else:
+                log.info("radio map %r stored from the library", scenario)
+            return data
+
+    def on_upload(self, query: zenoh.Query) -> None:
+        """Store an upload and acknowledge it; announce a new model."""
+        kind = keys.upload_kind_of(query.key_expr)
+        payload = query.payload
+        if payload is None or len(payload) == 0:
+            raise Rejected(Error.CODE_INVALID_ARGUMENT, f"empty {kind.value} upload")
+        if len(payload) > self._upload_max_bytes:
+            raise Rejected(
+                Error.CODE_TOO_LARGE,
+                f"{kind.value} upload of {len(payload)} bytes exceeds the limit of "
+                f"{self._upload_max_bytes} bytes",
+            )
+        check_encoding(ingest.message_type(kind), query.encoding)
+        stored = ingest.store(self._sessions, kind, payload.to_bytes())
+        log.info(
+            "%s %s %s (%d bytes)",
+            kind.value,
+            stored.id,
+            "acked again" if stored.duplicate else "stored",
+            stored.size_bytes,
+        )
+        reply(query, stored.ack())
+        if kind is keys.UploadKind.MODELS and not stored.duplicate:
+            with self._sessions() as session:
+                row = reads.model(session, stored.id)
+            if row is not None:
+                put(self._zenoh, keys.registry_events(), model_registered(row))

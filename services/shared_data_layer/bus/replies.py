@@ -1,0 +1,35 @@
+"""Building replies from rows: ModelArtifact, ModelRegistered."""
+
+from __future__ import annotations
+
+import json
+
+from services.shared_data_layer.storage.tables import ModelRow
+from uavoran.wire.messages import ModelArtifact, ModelRegistered
+
+
+def model_artifact(row: ModelRow, *, weights: bool) -> ModelArtifact:
+    """The ModelArtifact of a stored model; without ``weights`` its safetensors is empty."""
+    return ModelArtifact(
+        model_id=row.id,
+        scenario=row.scenario,
+        parent_model_id=row.parent_id or "",
+        sha256=row.sha256,
+        config_json=json.dumps(row.config, sort_keys=True),
+        metrics_json=json.dumps(row.metrics, sort_keys=True),
+        created_unix_ms=row.created_unix_ms,
+        safetensors=row.weights if weights else b"",
+        size_bytes=row.size_bytes,
+    )
+
+
+def model_registered(row: ModelRow) -> ModelRegistered:
+    """The registry event announcing a stored model."""
+    return ModelRegistered(
+        model_id=row.id,
+        scenario=row.scenario,
+        parent_model_id=row.parent_id or "",
+        sha256=row.sha256,
+        created_unix_ms=row.created_unix_ms,
+        size_bytes=row.size_bytes,
+    )

@@ -1,0 +1,65 @@
+"""The SDL's subscribers: telemetry (batched), and missions and mission results as they are
+published (stored with the same idempotent rule as their uploads)."""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from concurrent.futures import Executor
+
+import zenoh
+from sqlalchemy.orm import Session, sessionmaker
+
+from services.shared_data_layer.storage import ingest
+from services.shared_data_layer.storage.ingest import Rejected
+from services.shared_data_layer.storage.telemetry import TelemetryWriter
+from uavoran.wire import keys
+from uavoran.wire.codec import check_encoding
+from uavoran.wire.errors import WireError
+
+log = logging.getLogger(__name__)
+
+
+def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> zenoh.Subscriber:
+    """Subscribe to ``oran/v1/uav/*/telemetry``; each sample is queued on ``writer``."""
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        writer.submit(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+
+    return zenoh_session.declare_subscriber(keys.uav_telemetry(keys.ANY), on_sample)
+
+
+def declare_published_records(
+    zenoh_session: zenoh.Session, sessions: sessionmaker[Session], executor: Executor
+) -> list[zenoh.Subscriber]:
+    """Subscribe to ``oran/v1/uav/*/mission`` and ``oran/v1/uav/*/mission/result``."""
+    routes = {
+        keys.uav_mission(keys.ANY): keys.UploadKind.MISSIONS,
+        keys.uav_mission_result(keys.ANY): keys.UploadKind.MISSION_RESULTS,
+    }
+    return [
+        zenoh_session.declare_subscriber(key, _storer(sessions, executor, kind))
+        for key, kind in routes.items()
+    ]
+
+
+def _storer(
+    sessions: sessionmaker[Session], executor: Executor, kind: keys.UploadKind
+) -> Callable[[zenoh.Sample], None]:
+    def store(key_expr: str, payload: bytes, encoding: str) -> None:
+        try:
+            check_encoding(ingest.message_type(kind), encoding)
+            stored = ingest.store(sessions, kind, payload)
+        except (Rejected, WireError) as exc:
+            log.warning("%s on %s not stored: %s", kind.value, key_expr, exc)
+        except Exception:
+            log.exception("%s on %s not stored", kind.value, key_expr)
+        else:
+            if not stored.duplicate:
+                log.info("%s %s stored from %s", kind.value, stored.id, key_expr)
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        key_expr, encoding = str(sample.key_expr), str(sample.encoding)
+        executor.submit(store, key_expr, sample.payload.to_bytes(), encoding)
+
+    return on_sample

@@ -1,0 +1,21 @@
+"""The REST app, assembled: one router per resource over one database."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI
+from sqlalchemy.orm import Session, sessionmaker
+
+from services.shared_data_layer.api.routes import health, missions, models, trainings
+
+
+def create_app(sessions: sessionmaker[Session]) -> FastAPI:
+    """The SDL's read-only REST API over the database of ``sessions``."""
+    app = FastAPI(
+        title="uav-oran Shared Data Layer",
+        description="Read-only view of the SDL's store: models, training runs, missions.",
+        version="1",
+    )
+    app.state.sessions = sessions
+    for module in (health, models, trainings, missions):
+        app.include_router(module.router)
+    return app

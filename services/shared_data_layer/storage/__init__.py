@@ -1,0 +1,1 @@
+"""The SDL's SQL store: tables, migrations, idempotent uploads, reads, telemetry batches."""

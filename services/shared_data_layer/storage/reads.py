@@ -1,0 +1,105 @@
+"""Reads of the store: models (by id, latest, lineage, list), runs, missions, telemetry."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from sqlalchemy import exists, select
+from sqlalchemy.orm import Session, undefer
+
+from services.shared_data_layer.storage.tables import (
+    MissionResultRow,
+    MissionRow,
+    ModelRow,
+    RadioMapRow,
+    TelemetryRow,
+    TrainingRunRow,
+)
+
+_NEWEST_FIRST = (ModelRow.created_unix_ms.desc(), ModelRow.stored_unix_ms.desc(), ModelRow.id)
+
+
+def model(session: Session, model_id: str, *, weights: bool = False) -> ModelRow | None:
+    """The model ``model_id`` (its weights loaded too if ``weights``), or None."""
+    options = [undefer(ModelRow.weights)] if weights else []
+    return session.get(ModelRow, model_id, options=options)
+
+
+def latest_model(
+    session: Session, scenario: str | None = None, *, weights: bool = False
+) -> ModelRow | None:
+    """The newest model (largest ``created_unix_ms``), of ``scenario`` if given, or None."""
+    query = select(ModelRow).order_by(*_NEWEST_FIRST).limit(1)
+    if scenario is not None:
+        query = query.where(ModelRow.scenario == scenario)
+    if weights:
+        query = query.options(undefer(ModelRow.weights))
+    return session.scalar(query)
+
+
+def lineage(session: Session, row: ModelRow) -> list[ModelRow]:
+    """``row``, its parent, the parent's parent... back to the root (a from-scratch model)."""
+    chain = [row]
+    seen = {row.id}
+    while chain[-1].parent_id is not None and chain[-1].parent_id not in seen:
+        parent = session.get(ModelRow, chain[-1].parent_id)
+        if parent is None:
+            break
+        chain.append(parent)
+        seen.add(parent.id)
+    return chain
+
+
+def models(
+    session: Session, scenario: str | None = None, *, limit: int = 100, offset: int = 0
+) -> Sequence[ModelRow]:
+    """Models newest first, of ``scenario`` if given, without their weights."""
+    query = select(ModelRow).order_by(*_NEWEST_FIRST).limit(limit).offset(offset)
+    if scenario is not None:
+        query = query.where(ModelRow.scenario == scenario)
+    return session.scalars(query).all()
+
+
+def radio_map(session: Session, name: str) -> RadioMapRow | None:
+    """The stored radio map ``name`` with its message bytes, or None."""
+    return session.get(RadioMapRow, name, options=[undefer(RadioMapRow.message)])
+
+
+def training_run(session: Session, run_id: str) -> TrainingRunRow | None:
+    """The training run ``run_id``, or None."""
+    return session.get(TrainingRunRow, run_id)
+
+
+def mission(session: Session, mission_id: str) -> MissionRow | None:
+    """The mission ``mission_id``, or None."""
+    return session.get(MissionRow, mission_id)
+
+
+def mission_result(session: Session, mission_id: str) -> MissionResultRow | None:
+    """The result of mission ``mission_id``, or None."""
+    return session.get(MissionResultRow, mission_id)
+
+
+def has_telemetry(session: Session, mission_id: str) -> bool:
+    """Whether any telemetry sample names ``mission_id``."""
+    return bool(session.scalar(select(exists().where(TelemetryRow.mission_id == mission_id))))
+
+
+def telemetry(
+    session: Session,
+    mission_id: str,
+    *,
+    uav_id: str | None = None,
+    after_step: int = -1,
+    limit: int = 10_000,
+) -> Sequence[TelemetryRow]:
+    """Telemetry of a mission in step order (then arrival order), steps > ``after_step``."""
+    query = (
+        select(TelemetryRow)
+        .where(TelemetryRow.mission_id == mission_id, TelemetryRow.step > after_step)
+        .order_by(TelemetryRow.step, TelemetryRow.id)
+        .limit(limit)
+    )
+    if uav_id is not None:
+        query = query.where(TelemetryRow.uav_id == uav_id)
+    return session.scalars(query).all()

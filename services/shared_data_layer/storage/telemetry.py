@@ -1,0 +1,135 @@
+"""Telemetry ingest in batches: samples queue in memory and a writer thread inserts them,
+one transaction per batch, when ``batch_size`` are waiting or ``flush_interval_s`` passed."""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import deque
+from dataclasses import dataclass
+from typing import Any
+
+from sqlalchemy import insert
+from sqlalchemy.orm import Session, sessionmaker
+
+from services.shared_data_layer.storage.tables import ID_LENGTH, TelemetryRow
+from uavoran.wire import keys
+from uavoran.wire.codec import decode
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import Telemetry
+
+log = logging.getLogger(__name__)
+
+_FIELDS = tuple(
+    f.name for f in Telemetry.DESCRIPTOR.fields if f.name not in ("uav_id", "mission_id")
+)
+
+
+@dataclass
+class TelemetryStats:
+    """Counters since start: samples received, rows written, samples refused or lost."""
+
+    received: int = 0
+    written: int = 0
+    rejected: int = 0
+    failed: int = 0
+
+
+def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any]:
+    """The row of one telemetry sample; WireError if it breaks the contract."""
+    sample = decode(Telemetry, payload, encoding)
+    uav_id = keys.uav_id_of(key_expr)
+    if sample.uav_id and sample.uav_id != uav_id:
+        raise WireError(f"telemetry of {sample.uav_id!r} published on {key_expr!r}")
+    if len(uav_id) > ID_LENGTH or len(sample.mission_id) > ID_LENGTH:
+        raise WireError(f"telemetry ids longer than {ID_LENGTH} characters")
+    if len(sample.model_id) > ID_LENGTH:
+        raise WireError(f"telemetry model id longer than {ID_LENGTH} characters")
+    row = {name: getattr(sample, name) for name in _FIELDS}
+    row["uav_id"] = uav_id
+    row["mission_id"] = sample.mission_id
+    return row
+
+
+class TelemetryWriter:
+    """Queues telemetry samples (:meth:`submit`, cheap, from Zenoh's callback threads) and
+    writes them in batches from its own thread; :meth:`stop` writes what is left."""
+
+    def __init__(
+        self, sessions: sessionmaker[Session], *, batch_size: int, flush_interval_s: float
+    ) -> None:
+        """``batch_size``: rows per transaction at most; ``flush_interval_s`` [s]: longest
+        wait of a queued sample."""
+        self._sessions = sessions
+        self._batch_size = batch_size
+        self._interval_s = flush_interval_s
+        self._queue: deque[tuple[str, bytes, str]] = deque()
+        self._wake = threading.Event()
+        self._stopping = False
+        self._thread: threading.Thread | None = None
+        self._write_lock = threading.Lock()
+        self._count_lock = threading.Lock()
+        self.stats = TelemetryStats()
+
+    def submit(self, key_expr: str, payload: bytes, encoding: str) -> None:
+        """Queue one sample as received (decoded later, on the writer thread)."""
+        self._queue.append((key_expr, payload, encoding))
+        with self._count_lock:
+            self.stats.received += 1
+        if len(self._queue) >= self._batch_size:
+            self._wake.set()
+
+    def start(self) -> None:
+        """Start the writer thread."""
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, name="sdl-telemetry", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        """Stop the writer thread after writing every queued sample."""
+        self._stopping = True
+        self._wake.set()
+        if self._thread is not None:
+            self._thread.join()
+            self._thread = None
+        self.flush()
+
+    def flush(self) -> int:
+        """Write every queued sample now; returns the number of rows written."""
+        written = 0
+        with self._write_lock:
+            while self._queue:
+                written += self._write(self._take())
+        return written
+
+    def _take(self) -> list[tuple[str, bytes, str]]:
+        batch = []
+        for _ in range(min(self._batch_size, len(self._queue))):
+            batch.append(self._queue.popleft())
+        return batch
+
+    def _run(self) -> None:
+        while not self._stopping:
+            self._wake.wait(self._interval_s)
+            self._wake.clear()
+            self.flush()
+
+    def _write(self, batch: list[tuple[str, bytes, str]]) -> int:
+        rows = []
+        for key_expr, payload, encoding in batch:
+            try:
+                rows.append(telemetry_row(key_expr, payload, encoding))
+            except WireError as exc:
+                self.stats.rejected += 1
+                log.warning("telemetry sample on %s refused: %s", key_expr, exc)
+        if not rows:
+            return 0
+        try:
+            with self._sessions() as session, session.begin():
+                session.execute(insert(TelemetryRow), rows)
+        except Exception:
+            self.stats.failed += len(rows)
+            log.exception("could not write %d telemetry rows; they are lost", len(rows))
+            return 0
+        self.stats.written += len(rows)
+        return len(rows)
