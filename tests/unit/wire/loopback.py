@@ -1,0 +1,48 @@
+"""Real Zenoh sessions on loopback for tests: a router on a free port, clients of it."""
+
+from __future__ import annotations
+
+import socket
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from typing import Any
+
+import zenoh
+
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings
+
+
+def free_endpoint() -> str:
+    """``tcp/127.0.0.1:<port>`` with a port free right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return f"tcp/127.0.0.1:{s.getsockname()[1]}"
+
+
+def client_settings(endpoint: str, **overrides: Any) -> Settings:
+    """Settings of a client of the router at ``endpoint`` (no multicast scouting)."""
+    return Settings(zenoh_mode="client", zenoh_connect=[endpoint], **overrides)
+
+
+@contextmanager
+def zenoh_router(**overrides: Any) -> Iterator[tuple[zenoh.Session, str]]:
+    """A router-mode session listening on a free loopback port, and its endpoint."""
+    endpoint = free_endpoint()
+    settings = Settings(zenoh_mode="router", zenoh_listen=[endpoint], **overrides)
+    session = open_session(settings)
+    try:
+        yield session, endpoint
+    finally:
+        session.close()
+
+
+def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
+    """Poll ``predicate`` every 10 ms until it holds or ``timeout_s`` [s] pass."""
+    deadline = time.monotonic() + timeout_s
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        time.sleep(0.01)
+    return True
