@@ -112,3 +112,35 @@ def plot_radiomap(
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def moving_average(values: np.ndarray, window: int) -> np.ndarray:
+    """Trailing moving average (shorter windows at the start)."""
+    values = np.asarray(values, dtype=float)
+    csum = np.cumsum(np.insert(values, 0, 0.0))
+    idx = np.arange(1, len(values) + 1)
+    lo = np.maximum(0, idx - window)
+    return (csum[idx] - csum[lo]) / (idx - lo)
+
+
+def plot_reward_curve(
+    curves: Mapping[str, np.ndarray], out: str | Path, *, window: int = 50, title: str = ""
+) -> Path:
+    """Per-episode returns (raw, faint) and their moving average, one line per label."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    for label, returns in curves.items():
+        x = np.arange(1, len(returns) + 1)
+        (line,) = ax.plot(x, moving_average(returns, window), lw=2,
+                          label=f"{label} (moving average, {window})")
+        ax.plot(x, returns, lw=0.5, alpha=0.25, color=line.get_color())
+    ax.set_xlabel("training episode")
+    ax.set_ylabel("episode return")
+    ax.set_title(title)
+    ax.legend(fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
