@@ -1,0 +1,148 @@
+"""Messages of every upload kind, filled in as the services will send them."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from safetensors.numpy import save
+
+from uavoran.radio.radiomap import RadioMap
+from uavoran.wire.messages import (
+    Area,
+    EpisodeCurve,
+    Mission,
+    MissionResult,
+    ModelArtifact,
+    Point2,
+    TableIMetrics,
+    Telemetry,
+    TrainingRecord,
+)
+
+
+def training(run_id: str = "run-1", model_id: str = "m-env1", episodes: int = 4) -> TrainingRecord:
+    """A transfer run in env1 with a per-episode curve, an energy estimate and Table I."""
+    return TrainingRecord(
+        run_id=run_id,
+        scenario="env1",
+        model_id=model_id,
+        parent_model_id="m-base",
+        episodes=episodes,
+        seed=7,
+        config_json='{"lr": 0.0005}',
+        curve=EpisodeCurve(
+            returns=[-5.0 + i for i in range(episodes)],
+            steps=[200 - 10 * i for i in range(episodes)],
+            reached=[i > 1 for i in range(episodes)],
+            outage_events=[3.0] * episodes,
+            epsilon=[max(0.1, 1 - 0.3 * i) for i in range(episodes)],
+            energy_wh=[0.5 * (i + 1) for i in range(episodes - 1)] + [math.nan],
+            wall_time_s=[float(i + 1) for i in range(episodes)],
+        ),
+        energy_wh=2.0,
+        energy_method="cpu-time-estimate",
+        energy_measured=False,
+        wall_time_s=4.0,
+        metrics=TableIMetrics(
+            convergence_episode=3, energy_wh=2.0, energy_wh_per_km2=0.5, final_success_rate=1.0
+        ),
+        started_unix_ms=1_000,
+        finished_unix_ms=5_000,
+    )
+
+
+def mission(mission_id: str = "mission-1", uav_id: str = "uav-1") -> Mission:
+    """A mission with users, the target p*, a base model and a fine-tuning budget."""
+    return Mission(
+        mission_id=mission_id,
+        uav_id=uav_id,
+        scenario="env1",
+        users=[Point2(x_m=1500.0, y_m=1600.0), Point2(x_m=1550.0, y_m=1620.0)],
+        target_area=Area(x_min_m=1400, x_max_m=1800, y_min_m=1400, y_max_m=1800),
+        target=Point2(x_m=1525.0, y_m=1610.0),
+        base_model_id="m-base",
+        finetune_episodes=20,
+        created_unix_ms=2_000,
+    )
+
+
+def mission_result(mission_id: str = "mission-1", uav_id: str = "uav-1") -> MissionResult:
+    """The result of :func:`mission`: reached in 3 steps."""
+    return MissionResult(
+        mission_id=mission_id,
+        uav_id=uav_id,
+        scenario="env1",
+        model_id="m-env1",
+        training_run_id="run-1",
+        reached=True,
+        steps=3,
+        outage_events=0.4,
+        cost=7.0,
+        optimal_cost=6.5,
+        trajectory=[Point2(x_m=0, y_m=0), Point2(x_m=10, y_m=0), Point2(x_m=20, y_m=0)],
+        energy_wh=2.5,
+        xapp_actions=2,
+        local_fallback_actions=1,
+        started_unix_ms=3_000,
+        finished_unix_ms=4_000,
+    )
+
+
+def telemetry(step: int, uav_id: str = "uav-1", mission_id: str = "mission-1") -> Telemetry:
+    """One flight step's telemetry."""
+    return Telemetry(
+        uav_id=uav_id,
+        mission_id=mission_id,
+        step=step,
+        time_unix_ms=10_000 + step,
+        x_m=10.0 * step,
+        y_m=5.0,
+        altitude_m=100.0,
+        target_x_m=1525.0,
+        target_y_m=1610.0,
+        action=3,
+        sinr_db=4.5,
+        outage=0.1,
+        reached=False,
+        energy_wh=0.01 * step,
+        model_id="m-env1",
+    )
+
+
+def weights(seed: int, size: int = 16) -> bytes:
+    """A small safetensors file of random float32 weights."""
+    rng = np.random.default_rng(seed)
+    return save({"q.weight": rng.standard_normal((size, size)).astype(np.float32)})
+
+
+def artifact(
+    model_id: str, scenario: str = "base", parent: str = "", seed: int = 0, **fields: object
+) -> ModelArtifact:
+    """A ModelArtifact with small random weights."""
+    defaults: dict[str, object] = {
+        "config_json": '{"hidden": [64, 64]}',
+        "metrics_json": '{"final_success_rate": 0.9}',
+    }
+    return ModelArtifact(
+        model_id=model_id,
+        scenario=scenario,
+        parent_model_id=parent,
+        safetensors=weights(seed),
+        **{**defaults, **fields},
+    )
+
+
+def radio_map(name: str = "tiny", shape: tuple[int, int] = (3, 5)) -> RadioMap:
+    """A small random radio map with roof heights."""
+    rng = np.random.default_rng(0)
+    return RadioMap(
+        sinr_db=rng.normal(0, 10, shape),
+        outage=rng.uniform(0, 1, shape),
+        cell_size_m=10.0,
+        origin_m=(0.0, 0.0),
+        altitude_m=100.0,
+        name=name,
+        meta={"source": "test"},
+        building_height_m=rng.uniform(0, 150, shape),
+    )
