@@ -10,6 +10,7 @@ from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
+from scipy import ndimage
 
 from uavoran.demand import DemandConfig, best_candidates
 from uavoran.env.scenarios import Scenario, get_scenario
@@ -65,9 +66,11 @@ class EnvConfig:
         max_steps: S_max; None takes the scenario's.
         observation: "patch" (position, target, scaled offset, local outage patch) or
             "position" (the paper's state s = p(t), plus the target).
-        patch_cells: side of the egocentric outage patch [cells of the patch].
-        patch_spacing_m: spacing of the patch samples [m] (metres, so maps of different cell
-            sizes give the same observation layout).
+        patch_cells: side of each egocentric outage patch [samples].
+        patch_spacings_m: one patch per spacing [m]: samples every ``spacing`` metres of the
+            outage map box-averaged over about ``spacing`` (the fine patch sees the next cells,
+            the coarse one corridors hundreds of metres away). In metres, so maps of
+            different cell sizes give the same observation layout.
         offset_scale_m: the target offset is divided by this [m]; one move changes it by
             ``step_m / offset_scale_m``.
         reward: reward constants.
@@ -81,7 +84,7 @@ class EnvConfig:
     max_steps: int | None = None
     observation: Literal["patch", "position"] = "patch"
     patch_cells: int = 11
-    patch_spacing_m: float = 20.0
+    patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
     reward: RewardConfig = field(default_factory=RewardConfig)
     demand: DemandConfig = field(default_factory=DemandConfig)
@@ -150,20 +153,31 @@ class TrajectoryCore:
         self._size = np.array(rm.size_m)
         self._nofly = rm.nofly
         self._outage = rm.outage.astype(np.float64)
-        # patch sampling: integer cell offsets into an outage map padded with "blocked" = 1
+        # patch sampling: one box-filtered copy of the outage map per patch scale, padded with
+        # "blocked" = 1, read through integer cell offsets in a single gather
         half = config.patch_cells // 2
-        offsets_cells = np.rint(np.arange(-half, half + 1) * config.patch_spacing_m / self._cell)
-        self._pad = int(np.abs(offsets_cells).max()) if config.observation == "patch" else 0
-        blocked = np.where(self._nofly, 1.0, self._outage).astype(np.float32)
-        self._padded = np.pad(blocked, self._pad, constant_values=1.0)
-        oy, ox = np.meshgrid(
-            offsets_cells.astype(np.int64), offsets_cells.astype(np.int64), indexing="ij"
+        blocked = np.where(self._nofly, 1.0, self._outage)
+        layers, dy, dx = [], [], []
+        for scale, spacing_m in enumerate(config.patch_spacings_m):
+            box = 2 * round(spacing_m / (2 * self._cell)) + 1
+            smooth = ndimage.uniform_filter(blocked, box, mode="constant", cval=1.0)
+            layers.append(np.clip(smooth, 0.0, 1.0))
+            offsets = np.rint(np.arange(-half, half + 1) * spacing_m / self._cell).astype(np.int64)
+            oy, ox = np.meshgrid(offsets, offsets, indexing="ij")
+            dy.append(oy.ravel())
+            dx.append(ox.ravel())
+        self._pad = int(max(np.abs(d).max() for d in dy)) if config.observation == "patch" else 0
+        self._padded = np.pad(
+            np.stack(layers).astype(np.float32), ((0, 0), (self._pad, self._pad), (self._pad,) * 2),
+            constant_values=1.0,
         )
-        self._patch_dy, self._patch_dx = oy.ravel(), ox.ravel()
+        self._patch_scale = np.repeat(np.arange(len(layers)), config.patch_cells**2)
+        self._patch_dy, self._patch_dx = np.concatenate(dy), np.concatenate(dx)
         self.pos = np.zeros((n, 2))
         self.target = np.zeros((n, 2))
         self.steps = np.zeros(n, dtype=np.int64)
-        self.obs_dim = 4 if config.observation == "position" else 6 + config.patch_cells**2
+        n_patch = len(config.patch_spacings_m) * config.patch_cells**2
+        self.obs_dim = 4 if config.observation == "position" else 6 + n_patch
 
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -227,7 +241,9 @@ class TrajectoryCore:
         offset = np.clip((target - pos) / self.config.offset_scale_m, -OFFSET_CLIP, OFFSET_CLIP)
         iy, ix = self.cells(pos)
         patch = self._padded[
-            iy[:, None] + self._pad + self._patch_dy, ix[:, None] + self._pad + self._patch_dx
+            self._patch_scale,
+            iy[:, None] + self._pad + self._patch_dy,
+            ix[:, None] + self._pad + self._patch_dx,
         ]
         return np.concatenate([rel_pos, rel_target, offset, patch], axis=1).astype(np.float32)
 

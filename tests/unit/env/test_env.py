@@ -22,7 +22,7 @@ def test_make_vec_uses_the_native_vector_env():
     venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
     assert isinstance(venv, UavTrajectoryVectorEnv)
     obs, _ = venv.reset(seed=0)
-    assert obs.shape == (8, 6 + 11 * 11)
+    assert obs.shape == (8, 6 + 2 * 11 * 11)
 
 
 def test_reset_draws_start_in_launch_area_and_target_in_target_area():
@@ -51,18 +51,26 @@ def test_observation_layout_and_patch_values():
     np.testing.assert_allclose(obs[:2], (start + 5.0) / [w, h], rtol=1e-6)
     np.testing.assert_allclose(obs[2:4], (target + 5.0) / [w, h], rtol=1e-6)
     np.testing.assert_allclose(obs[4:6], (target - start) / 250.0, rtol=1e-6)
-    patch = obs[6:].reshape(11, 11)
-    assert patch[5, 5] == pytest.approx(rm.outage_at(start))
-    # row +1 of the patch is 20 m north, column +1 is 20 m east
-    assert patch[6, 5] == pytest.approx(rm.outage_at(start + [0.0, 20.0]))
-    assert patch[5, 6] == pytest.approx(rm.outage_at(start + [20.0, 0.0]))
+    fine, coarse = obs[6:].reshape(2, 11, 11)
+
+    def box_mean(center_xy, half_cells):
+        iy, ix = rm.to_cell(np.asarray(center_xy))
+        block = rm.outage[iy - half_cells : iy + half_cells + 1, ix - half_cells : ix + half_cells + 1]
+        return block.mean()
+
+    # the fine patch averages 3 x 3 cells every 20 m, the coarse one 9 x 9 cells every 80 m;
+    # row +1 is north, column +1 is east
+    assert fine[5, 5] == pytest.approx(box_mean(start, 1), rel=1e-5)
+    assert fine[6, 5] == pytest.approx(box_mean(start + [0.0, 20.0], 1), rel=1e-5)
+    assert fine[5, 6] == pytest.approx(box_mean(start + [20.0, 0.0], 1), rel=1e-5)
+    assert coarse[5, 7] == pytest.approx(box_mean(start + [160.0, 0.0], 4), rel=1e-5)
 
 
 def test_patch_reads_one_outside_the_map():
     env = UavTrajectoryEnv()
     obs, _ = env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 500.0]})
-    patch = obs[6:].reshape(11, 11)
-    assert (patch[:5, :] == 1.0).all() and (patch[:, :5] == 1.0).all()
+    for patch in obs[6:].reshape(2, 11, 11):
+        assert (patch[:5, :] == 1.0).all() and (patch[:, :5] == 1.0).all()
 
 
 def test_paper_reward_by_hand():
