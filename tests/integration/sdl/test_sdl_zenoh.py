@@ -1,0 +1,206 @@
+"""The SDL over real Zenoh sessions (router + clients on loopback), on each database:
+acknowledged idempotent uploads, model and radio map queries, refusals that leave it
+serving, telemetry without loss, published missions, and a restart that keeps every row."""
+
+from __future__ import annotations
+
+import hashlib
+
+import pytest
+import zenoh
+from sqlalchemy import func, select
+
+from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.storage.tables import Base
+from tests.integration.sdl import factories
+from tests.integration.sdl.conftest import reachable
+from tests.unit.wire.loopback import client_settings, wait_until
+from uavoran.wire import codec, keys
+from uavoran.wire.errors import RemoteError
+from uavoran.wire.messages import (
+    Error,
+    ModelArtifact,
+    ModelRegistered,
+    RadioMap,
+    TrainingRecord,
+    UploadAck,
+)
+from uavoran.wire.query import request, upload
+from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings
+
+Kind = keys.UploadKind
+
+
+def _raw_upload(client: zenoh.Session, kind: Kind, data: bytes, encoding) -> UploadAck:
+    for answer in client.get(keys.sdl_upload(kind), payload=data, encoding=encoding, timeout=5):
+        if answer.ok is not None:
+            return codec.decode(UploadAck, answer.ok.payload, answer.ok.encoding)
+        raise codec.remote_error(answer.err.payload, answer.err.encoding)
+    raise AssertionError("no reply")
+
+
+def test_model_upload_is_acked_idempotent_announced_and_served(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    events: list[ModelRegistered] = []
+    client.declare_subscriber(
+        keys.registry_events(),
+        lambda s: events.append(codec.decode(ModelRegistered, s.payload, s.encoding)),
+    )
+    base = factories.artifact("m-base", "base", created_unix_ms=1_000)
+    ack = upload(client, Kind.MODELS, base)
+    assert (ack.kind, ack.id, ack.duplicate) == ("models", "m-base", False)
+    assert ack.sha256 == hashlib.sha256(base.safetensors).hexdigest()
+    retry = upload(client, Kind.MODELS, base)
+    assert (retry.id, retry.sha256, retry.duplicate) == (ack.id, ack.sha256, True)
+    child = factories.artifact("m-env1", "env1", "m-base", seed=1, created_unix_ms=2_000)
+    upload(client, Kind.MODELS, child)
+    assert wait_until(lambda: len(events) == 2)
+    assert [(e.model_id, e.parent_model_id) for e in events] == [
+        ("m-base", ""),
+        ("m-env1", "m-base"),
+    ]
+
+    got = request(client, keys.sdl_model("m-base"), ModelArtifact)
+    assert got.safetensors == base.safetensors and got.sha256 == ack.sha256
+    latest = request(client, keys.sdl_model_latest("env1"), ModelArtifact)
+    assert (latest.model_id, latest.parent_model_id) == ("m-env1", "m-base")
+    assert latest.safetensors == child.safetensors
+    meta = request(client, keys.sdl_model_latest(weights=False), ModelArtifact)
+    assert (meta.model_id, meta.safetensors, meta.size_bytes) == (
+        "m-env1",
+        b"",
+        len(child.safetensors),
+    )
+    with pytest.raises(RemoteError, match="model 'nope' is not stored") as caught:
+        request(client, keys.sdl_model("nope"), ModelArtifact)
+    assert caught.value.code == Error.CODE_NOT_FOUND
+    with pytest.raises(RemoteError, match="no model stored for scenario 'munich'"):
+        request(client, keys.sdl_model_latest("munich"), ModelArtifact)
+
+
+def test_bad_uploads_get_error_replies_and_the_sdl_keeps_serving(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    cases = [
+        (b"\xff\xff\xff\xff", codec.encoding_of(ModelArtifact), Error.CODE_INVALID_ARGUMENT),
+        (b"\x0a\x02m1", codec.encoding_of(TrainingRecord), Error.CODE_INVALID_ARGUMENT),
+        (b"", codec.encoding_of(ModelArtifact), Error.CODE_INVALID_ARGUMENT),
+        (b"\0" * (2 * 2**20 + 1), codec.encoding_of(ModelArtifact), Error.CODE_TOO_LARGE),
+    ]
+    for data, encoding, code in cases:
+        with pytest.raises(RemoteError) as caught:
+            _raw_upload(client, Kind.MODELS, data, encoding)
+        assert caught.value.code == code, caught.value
+    with pytest.raises(RemoteError, match="wrong encoding"):
+        upload(client, Kind.TRAININGS, factories.artifact("m1"))
+    unknown_kind = keys.sdl_upload_any().replace("**", "bogus")
+    with pytest.raises(RemoteError, match="not an upload key"):
+        request(client, unknown_kind, UploadAck, factories.artifact("m1"))
+    with pytest.raises(RemoteError, match="invalid model id"):
+        request(client, keys.sdl_model(keys.ANY), ModelArtifact)
+    # still serving
+    assert upload(client, Kind.MODELS, factories.artifact("m-ok")).id == "m-ok"
+    assert upload(client, Kind.TRAININGS, factories.training()).id == "run-1"
+
+
+def test_radio_maps_uploaded_or_from_the_library(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    original = factories.radio_map("custom-city", shape=(40, 30))
+    assert upload(client, Kind.RADIOMAPS, radiomap_to_proto(original)).id == "custom-city"
+    back = radiomap_from_proto(request(client, keys.sdl_radiomap("custom-city"), RadioMap))
+    assert back.shape == (40, 30) and back.meta == {"source": "test"}
+    assert (back.outage == original.outage).all()
+
+    library = radiomap_from_proto(request(client, keys.sdl_radiomap("env2"), RadioMap))
+    assert library.name == "env2" and library.shape == (201, 201)
+    with sdl.sessions() as session:
+        names = session.scalars(select(Base.metadata.tables["radio_maps"].c.name)).all()
+    assert sorted(names) == ["custom-city", "env2"]
+    with pytest.raises(RemoteError, match="unknown scenario 'atlantis'") as caught:
+        request(client, keys.sdl_radiomap("atlantis"), RadioMap)
+    assert caught.value.code == Error.CODE_NOT_FOUND
+
+
+def test_telemetry_every_published_sample_becomes_a_row(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    n = 1000
+    publisher = client.declare_publisher(
+        keys.uav_telemetry("uav-1"),
+        encoding=codec.encoding_of(factories.telemetry(0)),
+        congestion_control=zenoh.CongestionControl.BLOCK,
+    )
+    assert wait_until(lambda: publisher.matching_status.matching)
+    for step in range(n):
+        publisher.put(factories.telemetry(step).SerializeToString())
+    publisher.put(b"\xff\xff")  # malformed: refused, logged, nothing else lost
+    assert wait_until(lambda: sdl.telemetry.stats.written == n and sdl.telemetry.stats.rejected)
+    with sdl.sessions() as session:
+        table = Base.metadata.tables["telemetry"]
+        assert session.scalar(select(func.count()).select_from(table)) == n
+        steps = session.scalars(select(table.c.step).order_by(table.c.step)).all()
+    assert steps == list(range(n))
+
+
+def test_published_missions_and_results_are_stored(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    codec.put(client, keys.uav_mission("uav-1"), factories.mission())
+    codec.put(client, keys.uav_mission_result("uav-1"), factories.mission_result())
+    tables = Base.metadata.tables
+
+    def stored(name: str) -> int:
+        with sdl.sessions() as session:
+            return session.scalar(select(func.count()).select_from(tables[name]))
+
+    assert wait_until(lambda: stored("missions") == 1 and stored("mission_results") == 1)
+    ack = upload(client, Kind.MISSION_RESULTS, factories.mission_result())
+    assert (ack.id, ack.duplicate) == ("mission-1", True)  # the same bytes, published before
+
+
+def _counts(sdl: SharedDataLayer) -> dict[str, int]:
+    with sdl.sessions() as session:
+        return {
+            name: session.scalar(select(func.count()).select_from(table))
+            for name, table in Base.metadata.tables.items()
+        }
+
+
+def test_restart_keeps_every_row(sdl_settings: Settings, router_endpoint: str) -> None:
+    with open_session(client_settings(router_endpoint)) as client:
+        with SharedDataLayer(sdl_settings, rest=False) as first:
+            assert wait_until(lambda: reachable(client))
+            acks = [
+                upload(client, Kind.MODELS, factories.artifact("m-base")),
+                upload(client, Kind.MODELS, factories.artifact("m-env1", "env1", "m-base", 1)),
+                upload(client, Kind.TRAININGS, factories.training()),
+                upload(client, Kind.MISSIONS, factories.mission()),
+                upload(client, Kind.MISSION_RESULTS, factories.mission_result()),
+                upload(client, Kind.RADIOMAPS, radiomap_to_proto(factories.radio_map())),
+            ]
+            for step in range(50):
+                codec.put(
+                    client,
+                    keys.uav_telemetry("uav-1"),
+                    factories.telemetry(step),
+                    congestion_control=zenoh.CongestionControl.BLOCK,
+                )
+            assert wait_until(lambda: first.telemetry.stats.received == 50)
+        before = _counts(first)  # stop() wrote the queued telemetry
+        assert before["telemetry"] == 50 and before["models"] == 2
+
+        with SharedDataLayer(sdl_settings, rest=False) as second:
+            assert _counts(second) == before
+            assert wait_until(lambda: reachable(client))
+            model = request(client, keys.sdl_model("m-env1"), ModelArtifact)
+            assert model.parent_model_id == "m-base"
+            for message, kind in [
+                (factories.artifact("m-base"), Kind.MODELS),
+                (factories.training(), Kind.TRAININGS),
+            ]:
+                again = upload(client, kind, message)
+                assert again.duplicate and again.id in {a.id for a in acks}
