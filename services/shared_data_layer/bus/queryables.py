@@ -80,7 +80,8 @@ class SdlQueryables:
             try:
                 handler(query)
             except Rejected as exc:
-                log.warning("%s refused: %s", query.key_expr, exc.message)
+                level = logging.INFO if exc.code == Error.CODE_NOT_FOUND else logging.WARNING
+                log.log(level, "%s refused: %s", query.key_expr, exc.message)
                 reply_error(query, exc.code, exc.message)
             except WireError as exc:
                 log.warning("%s refused: %s", query.key_expr, exc)

@@ -8,7 +8,7 @@ import hashlib
 import pytest
 from alembic.autogenerate import compare_metadata
 from alembic.runtime.migration import MigrationContext
-from sqlalchemy import func, select
+from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.core.db import make_engine
@@ -43,6 +43,14 @@ def test_migration_builds_exactly_the_orm_schema(database_url: str) -> None:
         assert upgrade(engine) == head_revision()  # idempotent at start-up
         with engine.connect() as connection:
             diff = compare_metadata(MigrationContext.configure(connection), Base.metadata)
+            if engine.dialect.name == "postgresql":  # weights stored uncompressed
+                storage = connection.execute(
+                    text(
+                        "SELECT attstorage FROM pg_attribute "
+                        "WHERE attrelid = 'models'::regclass AND attname = 'weights'"
+                    )
+                ).scalar()
+                assert storage == "e"
         assert diff == []
     finally:
         engine.dispose()

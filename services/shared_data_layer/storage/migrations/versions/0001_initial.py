@@ -96,6 +96,10 @@ def upgrade() -> None:
         )
         batch_op.create_index(batch_op.f("ix_models_sha256"), ["sha256"], unique=False)
 
+    if op.get_bind().dialect.name == "postgresql":
+        # Float weights hardly compress: skip TOAST's compression attempt (halves the
+        # time to store a 1 MB model); they are still stored out of line.
+        op.execute("ALTER TABLE models ALTER COLUMN weights SET STORAGE EXTERNAL")
     op.create_table(
         "radio_maps",
         sa.Column("name", sa.String(length=128), nullable=False),
