@@ -31,7 +31,9 @@ def default_data_dir() -> Path:
 class Settings(BaseSettings):
     """Zenoh, storage and Shared Data Layer settings (environment variable in brackets)."""
 
-    model_config = SettingsConfigDict(env_prefix="UAVORAN_", extra="ignore")
+    model_config = SettingsConfigDict(
+        env_prefix="UAVORAN_", extra="ignore", use_attribute_docstrings=True
+    )
 
     zenoh_mode: ZenohMode = "client"
     """Zenoh session mode [UAVORAN_ZENOH_MODE]: services are clients of the system's router.
