@@ -81,7 +81,7 @@ def sdl_settings(database_url: str, router_endpoint: str, tmp_path) -> Settings:
 def reachable(session: zenoh.Session) -> bool:
     """Whether the SDL's model queryable answers (an Error reply counts)."""
     try:
-        request(session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.5)
+        request(session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.2)
     except RemoteError:
         return True
     except ReplyTimeout:
