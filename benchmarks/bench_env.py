@@ -42,7 +42,7 @@ def main(n_envs: int = 256, n_steps: int = 4000) -> dict:
         "benchmark": "vector_env",
         "uavs": n_envs,
         "scenario": "base",
-        "observation": "patch (248 floats)",
+        "observation": "patch (250 floats)",
         "uav_steps_per_s": round(native),
         "target_uav_steps_per_s": 200_000,
         "meets_target": native >= 200_000,

@@ -32,8 +32,10 @@ class RewardConfig:
     ``mode="cost"`` is the negative trajectory cost of eq. 1 per step (what the planner and
     the evaluation minimise): ``-(step_weight + outage_weight * outage(s'))``, plus the same
     outbound penalty and reach bonus. ``shaping_weight > 0`` adds potential-based shaping
-    ``shaping_weight * (d(s) - d(s')) / step_m`` with potential ``-d / step_m``; with gamma = 1
-    it leaves the optimal policy unchanged.
+    ``shaping_weight * (m(s) - m(s')) / step_m`` with potential ``-m / step_m``, where ``m`` is
+    the Manhattan distance to the target (the fewest lattice steps left); with gamma = 1 it
+    leaves the optimal policy unchanged, and a step towards the target in a clear cell then
+    costs exactly 0 in ``mode="cost"``.
 
     Attributes:
         mode: "paper" or "cost".
@@ -177,7 +179,7 @@ class TrajectoryCore:
         self.target = np.zeros((n, 2))
         self.steps = np.zeros(n, dtype=np.int64)
         n_patch = len(config.patch_spacings_m) * config.patch_cells**2
-        self.obs_dim = 4 if config.observation == "position" else 6 + n_patch
+        self.obs_dim = 4 if config.observation == "position" else 8 + n_patch
 
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -185,7 +187,7 @@ class TrajectoryCore:
         low = np.zeros(self.obs_dim, dtype=np.float32)
         high = np.ones(self.obs_dim, dtype=np.float32)
         if self.config.observation == "patch":
-            low[4:6], high[4:6] = -OFFSET_CLIP, OFFSET_CLIP
+            low[4:8], high[4:8] = -OFFSET_CLIP, OFFSET_CLIP
         return low, high
 
     # ------------------------------------------------------------------ geometry
@@ -238,20 +240,24 @@ class TrajectoryCore:
         rel_target = (target - (self._x0, self._y0)) / self._size
         if self.config.observation == "position":
             return np.concatenate([rel_pos, rel_target], axis=1).astype(np.float32)
-        offset = np.clip((target - pos) / self.config.offset_scale_m, -OFFSET_CLIP, OFFSET_CLIP)
+        delta = target - pos
+        offset = np.clip(delta / self.config.offset_scale_m, -OFFSET_CLIP, OFFSET_CLIP)
+        one_step = np.clip(delta / self.config.step_m, -1.0, 1.0)
         iy, ix = self.cells(pos)
         patch = self._padded[
             self._patch_scale,
             iy[:, None] + self._pad + self._patch_dy,
             ix[:, None] + self._pad + self._patch_dx,
         ]
-        return np.concatenate([rel_pos, rel_target, offset, patch], axis=1).astype(np.float32)
+        return np.concatenate([rel_pos, rel_target, offset, one_step, patch], axis=1).astype(
+            np.float32
+        )
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
         refused, reached, distance_m."""
         cfg, rw = self.config, self.config.reward
-        prev_dist = np.linalg.norm(self.target - self.pos, axis=1)
+        prev_manhattan = np.abs(self.target - self.pos).sum(axis=1)
         proposal = self.pos + MOVES[actions] * cfg.step_m
         ok = self.free(proposal)
         self.pos = np.where(ok[:, None], proposal, self.pos)
@@ -266,7 +272,8 @@ class TrajectoryCore:
             reward = -(rw.cost.step_weight + rw.cost.outage_weight * outage)
         reward = reward - rw.outbound_penalty * refused + rw.reach_bonus * reached
         if rw.shaping_weight:
-            reward = reward + rw.shaping_weight * (prev_dist - dist) / cfg.step_m
+            manhattan = np.abs(self.target - self.pos).sum(axis=1)
+            reward = reward + rw.shaping_weight * (prev_manhattan - manhattan) / cfg.step_m
         return {
             "reward": reward,
             "terminated": reached,

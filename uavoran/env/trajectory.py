@@ -21,9 +21,10 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     no-fly cell (a roof at or above the UAV) is refused: the UAV stays and pays P_outbound.
 
     ## Observation Space
-    ``observation="patch"`` (default), ``Box(6 + 2 * 11^2 = 248)`` float32: UAV position and
+    ``observation="patch"`` (default), ``Box(8 + 2 * 11^2 = 250)`` float32: UAV position and
     target normalised to [0, 1] by the map size, the target offset ``(target - position) /
-    offset_scale_m`` clipped to +-10, then one egocentric ``patch_cells x patch_cells`` patch
+    offset_scale_m`` clipped to +-10, the same offset in steps clipped to +-1 (so the sign of
+    the next useful move is explicit, also when the target is less than a step away), then one egocentric ``patch_cells x patch_cells`` patch
     per entry of ``patch_spacings_m`` (default 20 m and 80 m): outage probability box-averaged
     over about the spacing and sampled every spacing around the UAV (row-major, y then x;
     outside the map and no-fly cells read 1). ``observation="position"``, ``Box(4)``: the

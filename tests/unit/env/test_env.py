@@ -22,7 +22,7 @@ def test_make_vec_uses_the_native_vector_env():
     venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
     assert isinstance(venv, UavTrajectoryVectorEnv)
     obs, _ = venv.reset(seed=0)
-    assert obs.shape == (8, 6 + 2 * 11 * 11)
+    assert obs.shape == (8, 8 + 2 * 11 * 11)
 
 
 def test_reset_draws_start_in_launch_area_and_target_in_target_area():
@@ -51,7 +51,8 @@ def test_observation_layout_and_patch_values():
     np.testing.assert_allclose(obs[:2], (start + 5.0) / [w, h], rtol=1e-6)
     np.testing.assert_allclose(obs[2:4], (target + 5.0) / [w, h], rtol=1e-6)
     np.testing.assert_allclose(obs[4:6], (target - start) / 250.0, rtol=1e-6)
-    fine, coarse = obs[6:].reshape(2, 11, 11)
+    np.testing.assert_array_equal(obs[6:8], [1.0, 1.0])
+    fine, coarse = obs[8:].reshape(2, 11, 11)
 
     def box_mean(center_xy, half_cells):
         iy, ix = rm.to_cell(np.asarray(center_xy))
@@ -69,7 +70,7 @@ def test_observation_layout_and_patch_values():
 def test_patch_reads_one_outside_the_map():
     env = UavTrajectoryEnv()
     obs, _ = env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 500.0]})
-    for patch in obs[6:].reshape(2, 11, 11):
+    for patch in obs[8:].reshape(2, 11, 11):
         assert (patch[:5, :] == 1.0).all() and (patch[:, :5] == 1.0).all()
 
 
@@ -130,10 +131,13 @@ def test_truncation_at_s_max():
 def test_cost_mode_reward_and_shaping():
     cfg = EnvConfig(reward=RewardConfig(mode="cost", shaping_weight=0.5))
     env = UavTrajectoryEnv(cfg)
-    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 500.0]})
-    _, reward, _, _, _ = env.step(3)
+    env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 800.0]})
+    _, reward, _, _, _ = env.step(3)  # one step closer in Manhattan distance
     out = env.radio_map.outage_at(np.array([510.0, 500.0]))
     assert reward == pytest.approx(-(1.0 + 10.0 * out) + 0.5 * 1.0)
+    _, reward, _, _, _ = env.step(1)  # one step further
+    out = env.radio_map.outage_at(np.array([510.0, 490.0]))
+    assert reward == pytest.approx(-(1.0 + 10.0 * out) - 0.5 * 1.0)
 
 
 def test_vector_env_matches_single_env_step_for_step():
