@@ -25,35 +25,33 @@ ACTION_NAMES = ("forward", "backward", "left", "right")
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Reward constants.
+    """Reward constants: the paper's eq. 7 per step, with two optional terms,
 
-    ``mode="paper"`` is the paper's eq. 7 per step:
-    ``-P_outbound * refused - w1 * d(s', target) [km] - w2 * outage(s') + P_reach * reached``.
-    ``mode="cost"`` is the negative trajectory cost of eq. 1 per step (what the planner and
-    the evaluation minimise): ``-(step_weight + outage_weight * outage(s'))``, plus the same
-    outbound penalty and reach bonus. ``shaping_weight > 0`` adds potential-based shaping
-    ``shaping_weight * (m(s) - m(s')) / step_m`` with potential ``-m / step_m``, where ``m`` is
-    the Manhattan distance to the target (the fewest lattice steps left); with gamma = 1 it
-    leaves the optimal policy unchanged, and a step towards the target in a clear cell then
-    costs exactly 0 in ``mode="cost"``.
+    ``r = -P_outbound [refused] - step_penalty - w1 d(s', target) [km] - w2 outage(s')
+    + P_reach [reached]``.
+
+    The defaults are the paper's form (Euclidean distance, no step penalty). With
+    ``distance_metric="manhattan"`` the distance is the fewest lattice steps left: then every
+    shortest (monotone) path pays the same total distance term, so among them the reward ranks
+    paths exactly as eq. 1 does (steps + weighted outage), while hovering anywhere but at the
+    target stays expensive under discounting (a plain per-step cost would let a discounted
+    agent prefer hovering in a clear cell to crossing outage).
 
     Attributes:
-        mode: "paper" or "cost".
         outbound_penalty: P_outbound, charged when a move is refused (boundary or no-fly).
+        step_penalty: a constant cost per step (eq. 1's w1 when it mirrors the trajectory cost).
         distance_weight: w1 of eq. 7, per km of distance to the target.
+        distance_metric: "euclidean" (the paper) or "manhattan".
         outage_weight: w2 of eq. 7, times the outage probability of the cell entered.
         reach_bonus: P_reach, paid when the target is reached.
-        shaping_weight: weight of the potential-based distance shaping (0 = off).
-        cost: step and outage weights of eq. 1 (``mode="cost"``).
     """
 
-    mode: Literal["paper", "cost"] = "paper"
     outbound_penalty: float = 1.0
+    step_penalty: float = 0.0
     distance_weight: float = 1.0
+    distance_metric: Literal["euclidean", "manhattan"] = "euclidean"
     outage_weight: float = 1.0
     reach_bonus: float = 10.0
-    shaping_weight: float = 0.0
-    cost: TrajectoryCost = field(default_factory=TrajectoryCost)
 
 
 @dataclass(frozen=True)
@@ -76,6 +74,7 @@ class EnvConfig:
         offset_scale_m: the target offset is divided by this [m]; one move changes it by
             ``step_m / offset_scale_m``.
         reward: reward constants.
+        cost: the trajectory cost of eq. 1 that evaluations score (never the reward).
         demand: demand-identification settings (who is served from where).
     """
 
@@ -89,6 +88,7 @@ class EnvConfig:
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
     reward: RewardConfig = field(default_factory=RewardConfig)
+    cost: TrajectoryCost = field(default_factory=TrajectoryCost)
     demand: DemandConfig = field(default_factory=DemandConfig)
 
 
@@ -160,7 +160,7 @@ class TrajectoryCore:
         half = config.patch_cells // 2
         blocked = np.where(self._nofly, 1.0, self._outage)
         layers, dy, dx = [], [], []
-        for scale, spacing_m in enumerate(config.patch_spacings_m):
+        for spacing_m in config.patch_spacings_m:
             box = 2 * round(spacing_m / (2 * self._cell)) + 1
             smooth = ndimage.uniform_filter(blocked, box, mode="constant", cval=1.0)
             layers.append(np.clip(smooth, 0.0, 1.0))
@@ -170,7 +170,8 @@ class TrajectoryCore:
             dx.append(ox.ravel())
         self._pad = int(max(np.abs(d).max() for d in dy)) if config.observation == "patch" else 0
         self._padded = np.pad(
-            np.stack(layers).astype(np.float32), ((0, 0), (self._pad, self._pad), (self._pad,) * 2),
+            np.stack(layers).astype(np.float32),
+            ((0, 0), (self._pad, self._pad), (self._pad,) * 2),
             constant_values=1.0,
         )
         self._patch_scale = np.repeat(np.arange(len(layers)), config.patch_cells**2)
@@ -257,23 +258,23 @@ class TrajectoryCore:
         """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
         refused, reached, distance_m."""
         cfg, rw = self.config, self.config.reward
-        prev_manhattan = np.abs(self.target - self.pos).sum(axis=1)
         proposal = self.pos + MOVES[actions] * cfg.step_m
         ok = self.free(proposal)
         self.pos = np.where(ok[:, None], proposal, self.pos)
         self.steps += 1
         outage = self.outage_at(self.pos)
-        dist = np.linalg.norm(self.target - self.pos, axis=1)
+        delta = self.target - self.pos
+        dist = np.linalg.norm(delta, axis=1)
         reached = dist <= cfg.reach_tolerance_m
         refused = ~ok
-        if rw.mode == "paper":
-            reward = -rw.distance_weight * dist / 1000.0 - rw.outage_weight * outage
-        else:
-            reward = -(rw.cost.step_weight + rw.cost.outage_weight * outage)
-        reward = reward - rw.outbound_penalty * refused + rw.reach_bonus * reached
-        if rw.shaping_weight:
-            manhattan = np.abs(self.target - self.pos).sum(axis=1)
-            reward = reward + rw.shaping_weight * (prev_manhattan - manhattan) / cfg.step_m
+        d_reward = np.abs(delta).sum(axis=1) if rw.distance_metric == "manhattan" else dist
+        reward = (
+            -rw.outbound_penalty * refused
+            - rw.step_penalty
+            - rw.distance_weight * d_reward / 1000.0
+            - rw.outage_weight * outage
+            + rw.reach_bonus * reached
+        )
         return {
             "reward": reward,
             "terminated": reached,

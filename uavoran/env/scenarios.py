@@ -176,14 +176,34 @@ SCENARIOS: dict[str, Scenario] = {
                 max_steps=max_steps,
             )
             for name, description, launch, target, max_steps in (
-                ("munich", "Munich centre (Sionna RT scene), 1000 x 700 m at 100 m",
-                 (50.0, 250.0, 50.0, 250.0), (700.0, 950.0, 400.0, 650.0), 300),
-                ("etoile", "Paris, Place de l'Etoile (Sionna RT scene), 840 x 660 m at 80 m",
-                 (50.0, 250.0, 50.0, 250.0), (550.0, 800.0, 380.0, 620.0), 250),
-                ("florence", "Florence centre, the Duomo (Sionna RT scene), 900 x 900 m at 100 m",
-                 (50.0, 250.0, 650.0, 850.0), (600.0, 850.0, 50.0, 300.0), 300),
-                ("san_francisco", "San Francisco hills (Sionna RT scene), 1000 x 800 m at 90 m",
-                 (50.0, 250.0, 550.0, 750.0), (700.0, 950.0, 100.0, 350.0), 300),
+                (
+                    "munich",
+                    "Munich centre (Sionna RT scene), 1000 x 700 m at 100 m",
+                    (50.0, 250.0, 50.0, 250.0),
+                    (700.0, 950.0, 400.0, 650.0),
+                    300,
+                ),
+                (
+                    "etoile",
+                    "Paris, Place de l'Etoile (Sionna RT scene), 840 x 660 m at 80 m",
+                    (50.0, 250.0, 50.0, 250.0),
+                    (550.0, 800.0, 380.0, 620.0),
+                    250,
+                ),
+                (
+                    "florence",
+                    "Florence centre, the Duomo (Sionna RT scene), 900 x 900 m at 100 m",
+                    (50.0, 250.0, 650.0, 850.0),
+                    (600.0, 850.0, 50.0, 300.0),
+                    300,
+                ),
+                (
+                    "san_francisco",
+                    "San Francisco hills (Sionna RT scene), 1000 x 800 m at 90 m",
+                    (50.0, 250.0, 550.0, 750.0),
+                    (700.0, 950.0, 100.0, 350.0),
+                    300,
+                ),
             )
         ),
     )

@@ -21,20 +21,22 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     no-fly cell (a roof at or above the UAV) is refused: the UAV stays and pays P_outbound.
 
     ## Observation Space
-    ``observation="patch"`` (default), ``Box(8 + 2 * 11^2 = 250)`` float32: UAV position and
-    target normalised to [0, 1] by the map size, the target offset ``(target - position) /
+    ``observation="patch"`` (default), ``Box(8 + 2 * 11^2 = 250)`` float32: UAV position and target
+    normalised to [0, 1] by the map size, the target offset ``(target - position) /
     offset_scale_m`` clipped to +-10, the same offset in steps clipped to +-1 (so the sign of
-    the next useful move is explicit, also when the target is less than a step away), then one egocentric ``patch_cells x patch_cells`` patch
-    per entry of ``patch_spacings_m`` (default 20 m and 80 m): outage probability box-averaged
-    over about the spacing and sampled every spacing around the UAV (row-major, y then x;
-    outside the map and no-fly cells read 1). ``observation="position"``, ``Box(4)``: the
-    paper's state, position and target normalised to [0, 1].
+    the next useful move is explicit, also when the target is less than a step away), then one
+    egocentric ``patch_cells x patch_cells`` patch per entry of ``patch_spacings_m`` (default 20
+    m and 80 m): outage probability box-averaged over about the spacing and sampled every
+    spacing around the UAV (row-major, y then x; outside the map and no-fly cells read 1).
+    ``observation="position"``, ``Box(4)``: the paper's state, position and target normalised to
+    [0, 1].
 
     ## Rewards
-    Paper eq. 7 per step (``RewardConfig``): ``-P_outbound [refused] - w1 d(s', target) [km]
-    - w2 outage(s') + P_reach [reached]``, defaults P_outbound = 1, w1 = 1 per km, w2 = 1,
-    P_reach = 10; or ``mode="cost"``, the negative trajectory cost of eq. 1; optional
-    potential-based distance shaping.
+    Paper eq. 7 per step (``RewardConfig``): ``-P_outbound [refused] - step_penalty
+    - w1 d(s', target) [km] - w2 outage(s') + P_reach [reached]``, defaults P_outbound = 1,
+    no step penalty, w1 = 1 per km of Euclidean distance, w2 = 1, P_reach = 10. The distance
+    may be Manhattan instead (the agent trains that way, see
+    :func:`uavoran.agent.config.training_env_config`).
 
     ## Starting State
     A free cell centre drawn uniformly in the launch area; M = 40 users drawn uniformly in the

@@ -56,8 +56,8 @@ def test_observation_layout_and_patch_values():
 
     def box_mean(center_xy, half_cells):
         iy, ix = rm.to_cell(np.asarray(center_xy))
-        block = rm.outage[iy - half_cells : iy + half_cells + 1, ix - half_cells : ix + half_cells + 1]
-        return block.mean()
+        h = half_cells
+        return rm.outage[iy - h : iy + h + 1, ix - h : ix + h + 1].mean()
 
     # the fine patch averages 3 x 3 cells every 20 m, the coarse one 9 x 9 cells every 80 m;
     # row +1 is north, column +1 is east
@@ -128,16 +128,14 @@ def test_truncation_at_s_max():
     assert flags == [False, False, True]
 
 
-def test_cost_mode_reward_and_shaping():
-    cfg = EnvConfig(reward=RewardConfig(mode="cost", shaping_weight=0.5))
-    env = UavTrajectoryEnv(cfg)
+def test_manhattan_distance_and_step_penalty():
+    reward = RewardConfig(step_penalty=1.0, distance_weight=25.0, distance_metric="manhattan",
+                          outage_weight=10.0, reach_bonus=0.0)
+    env = UavTrajectoryEnv(EnvConfig(reward=reward))
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 800.0]})
-    _, reward, _, _, _ = env.step(3)  # one step closer in Manhattan distance
+    _, r, _, _, _ = env.step(3)
     out = env.radio_map.outage_at(np.array([510.0, 500.0]))
-    assert reward == pytest.approx(-(1.0 + 10.0 * out) + 0.5 * 1.0)
-    _, reward, _, _, _ = env.step(1)  # one step further
-    out = env.radio_map.outage_at(np.array([510.0, 490.0]))
-    assert reward == pytest.approx(-(1.0 + 10.0 * out) - 0.5 * 1.0)
+    assert r == pytest.approx(-1.0 - 25.0 * (490.0 + 300.0) / 1000.0 - 10.0 * out)
 
 
 def test_vector_env_matches_single_env_step_for_step():

@@ -1,0 +1,114 @@
+"""Models on disk: safetensors weights plus JSON metadata (never pickle).
+
+Metadata keys (all strings, as safetensors stores them): ``format`` (``uavoran-dqn-v1``),
+``model_id``, ``scenario``, ``parent`` (model id or empty), ``obs_dim``, ``n_actions``,
+``hidden``, ``observation``, ``config`` (the TrainConfig as JSON), ``metrics`` (JSON).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import torch
+from safetensors import SafetensorError, safe_open
+from safetensors.torch import load_file, save_file
+
+from uavoran.errors import UserError
+
+FORMAT = "uavoran-dqn-v1"
+
+
+@dataclass
+class SavedModel:
+    """A loaded model: weights and metadata."""
+
+    state_dict: dict[str, torch.Tensor]
+    model_id: str
+    scenario: str
+    parent: str | None
+    obs_dim: int
+    n_actions: int
+    hidden: tuple[int, ...]
+    observation: str
+    config: dict[str, Any]
+    metrics: dict[str, Any]
+
+
+def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
+    """``{scenario}-{utc time}-{first 8 hex of the weights' sha256}``."""
+    digest = hashlib.sha256()
+    for key in sorted(state_dict):
+        digest.update(key.encode())
+        digest.update(state_dict[key].detach().cpu().numpy().tobytes())
+    return f"{scenario}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{digest.hexdigest()[:8]}"
+
+
+def save_model(path: str | Path, model: SavedModel) -> Path:
+    """Write ``model`` as a safetensors file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    metadata = {
+        "format": FORMAT,
+        "model_id": model.model_id,
+        "scenario": model.scenario,
+        "parent": model.parent or "",
+        "obs_dim": str(model.obs_dim),
+        "n_actions": str(model.n_actions),
+        "hidden": json.dumps(list(model.hidden)),
+        "observation": model.observation,
+        "config": json.dumps(model.config, sort_keys=True, default=str),
+        "metrics": json.dumps(model.metrics, sort_keys=True, default=str),
+    }
+    tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict.items()}
+    save_file(tensors, str(path), metadata=metadata)
+    return path
+
+
+def load_model(path: str | Path) -> SavedModel:
+    """Read a model file; :class:`UserError` if it is missing, not safetensors, or not ours."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"model file not found: {path}")
+    try:
+        with safe_open(str(path), framework="pt") as f:
+            meta = f.metadata() or {}
+        state = load_file(str(path))
+    except (SafetensorError, OSError, ValueError) as exc:
+        raise UserError(f"{path} is not a safetensors model file: {exc}") from None
+    if meta.get("format") != FORMAT:
+        raise UserError(f"{path} is a safetensors file but not a uav-oran model ({FORMAT})")
+    try:
+        return SavedModel(
+            state_dict=state,
+            model_id=meta["model_id"],
+            scenario=meta["scenario"],
+            parent=meta["parent"] or None,
+            obs_dim=int(meta["obs_dim"]),
+            n_actions=int(meta["n_actions"]),
+            hidden=tuple(json.loads(meta["hidden"])),
+            observation=meta["observation"],
+            config=json.loads(meta["config"]),
+            metrics=json.loads(meta["metrics"]),
+        )
+    except (KeyError, ValueError) as exc:
+        raise UserError(f"{path}: malformed uav-oran model metadata ({exc})") from None
+
+
+def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observation: str) -> None:
+    """Refuse a model whose spaces do not match the environment's, before any training."""
+    problems = []
+    if model.obs_dim != obs_dim:
+        problems.append(f"observation size {model.obs_dim} != env's {obs_dim}")
+    if model.n_actions != n_actions:
+        problems.append(f"{model.n_actions} actions != env's {n_actions}")
+    if model.observation != observation:
+        problems.append(f"observation mode {model.observation!r} != env's {observation!r}")
+    if problems:
+        raise UserError(
+            f"model {model.model_id} does not fit this environment: " + "; ".join(problems)
+        )

@@ -1,0 +1,99 @@
+"""Hyper-parameters of one training run (from scratch or transfer), saved with its results."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+from typing import Any
+
+from uavoran.env.core import EnvConfig, RewardConfig
+
+
+def training_env_config(scenario: str = "base") -> EnvConfig:
+    """The environment the agent trains in: eq. 7 with the trajectory cost of eq. 1 inside it.
+
+    Per step: the eq. 1 cost (1 per step + 10 x outage probability of the cell entered), plus
+    0.25 per lattice step of Manhattan distance still to go (25 per km), plus 1 for a refused
+    move; no reach bonus. Every shortest path pays the same distance term, so among them the
+    reward ranks paths as eq. 1 does, and the distance term makes hovering costly, which a
+    discounted agent would otherwise prefer to crossing outage. Evaluation never sees this
+    reward: it measures the eq. 1 cost of the flown path.
+    """
+    return EnvConfig(
+        scenario=scenario,
+        reward=RewardConfig(
+            outbound_penalty=1.0,
+            step_penalty=1.0,
+            distance_weight=25.0,
+            distance_metric="manhattan",
+            outage_weight=10.0,
+            reach_bonus=0.0,
+        ),
+    )
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run.
+
+    Attributes:
+        env: environment settings (scenario, observation, reward).
+        seed: seeds python, numpy, torch and the env.
+        num_envs: UAVs collected in parallel.
+        max_episodes: stop after this many finished training episodes.
+        max_time_s: stop after this wall time [s] (0 = no limit).
+        stop_on_convergence: stop at the first converged evaluation.
+        hidden: widths of the shared MLP layers.
+        gamma: discount factor.
+        n_step: length of the multi-step return.
+        lr: Adam learning rate.
+        batch_size: replay minibatch size.
+        buffer_size: replay capacity [transitions].
+        learning_starts: transitions collected before the first update.
+        updates_per_step: gradient updates per vector-env step.
+        target_tau: soft target-network update rate per gradient update.
+        grad_clip: gradient-norm clip.
+        eps_start, eps_end: epsilon-greedy exploration from, to.
+        eps_decay_episodes: episodes over which epsilon decays linearly.
+        reward_scale: rewards are multiplied by this before learning.
+        eval_every_episodes: evaluate the greedy policy every this many training episodes.
+        eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
+        eval_seed: seed of the evaluation set (fixed across runs, so runs are comparable).
+        success_threshold: converged needs greedy success >= this...
+        gap_threshold: ...and optimality gap <= this.
+        torch_threads: CPU threads for torch.
+        straight_prior: add the exact straight-flight prior to the Q-network (patch
+            observations and Manhattan distance reward only), see
+            :class:`uavoran.agent.network.StraightPrior`.
+    """
+
+    env: EnvConfig = field(default_factory=training_env_config)
+    seed: int = 0
+    num_envs: int = 32
+    max_episodes: int = 3000
+    max_time_s: float = 0.0
+    stop_on_convergence: bool = True
+    hidden: tuple[int, ...] = (256, 256)
+    gamma: float = 0.98
+    n_step: int = 5
+    lr: float = 5e-4
+    batch_size: int = 256
+    buffer_size: int = 200_000
+    learning_starts: int = 2_000
+    updates_per_step: int = 1
+    target_tau: float = 0.01
+    grad_clip: float = 10.0
+    eps_start: float = 1.0
+    eps_end: float = 0.05
+    eps_decay_episodes: int = 400
+    reward_scale: float = 0.1
+    eval_every_episodes: int = 50
+    eval_episodes: int = 200
+    eval_seed: int = 12345
+    success_threshold: float = 0.95
+    gap_threshold: float = 0.10
+    torch_threads: int = 2
+    straight_prior: bool = True
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (saved in the model's metadata and the run summary)."""
+        return asdict(self)

@@ -1,0 +1,72 @@
+"""What "converged" means, in one place.
+
+A run is evaluated every ``eval_every_episodes`` training episodes: the greedy policy flies the
+fixed evaluation set (>= 200 episodes, :mod:`uavoran.agent.evaluation`). The run **converges**
+at the first evaluation where the greedy success rate is >= 95 % **and** the optimality gap
+against the exact planner is <= 10 %. Then:
+
+* ``convergence_episode``: training episodes finished at that evaluation;
+* ``convergence_time_s``: training wall time to that point (evaluations excluded: they
+  measure, they do not train);
+* ``energy_wh``: training energy to that point (evaluations excluded too);
+* ``episodes_to_95_success``: the first training episode at which the success rate of the
+  last 100 training (exploring) episodes reaches 95 % (the paper's "episodes to 95 % success
+  rate"); None if never.
+
+A run that never converges reports ``converged: false`` and its totals instead.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+SUCCESS_WINDOW_EPISODES = 100
+
+
+@dataclass
+class Evaluation:
+    """One greedy evaluation during training."""
+
+    episode: int
+    train_time_s: float
+    energy_wh: float
+    success_rate: float
+    optimality_gap: float
+
+    def converged(self, success_threshold: float, gap_threshold: float) -> bool:
+        """The convergence test."""
+        return self.success_rate >= success_threshold and self.optimality_gap <= gap_threshold
+
+
+def episodes_to_success(reached: np.ndarray, rate: float = 0.95) -> int | None:
+    """First episode (1-based) where the trailing-100 training success rate reaches ``rate``."""
+    reached = np.asarray(reached, dtype=float)
+    if len(reached) < SUCCESS_WINDOW_EPISODES:
+        return None
+    window = (
+        np.convolve(reached, np.ones(SUCCESS_WINDOW_EPISODES), "valid") / SUCCESS_WINDOW_EPISODES
+    )
+    hits = np.flatnonzero(window >= rate)
+    return int(hits[0] + SUCCESS_WINDOW_EPISODES) if len(hits) else None
+
+
+def table_metrics(
+    evaluations: list[Evaluation],
+    reached: np.ndarray,
+    success_threshold: float,
+    gap_threshold: float,
+) -> dict[str, Any]:
+    """The Table I metrics of a run (see the module docstring)."""
+    first = next((e for e in evaluations if e.converged(success_threshold, gap_threshold)), None)
+    last = evaluations[-1] if evaluations else None
+    at = first or last
+    return {
+        "converged": first is not None,
+        "convergence_episode": first.episode if first else None,
+        "convergence_time_s": first.train_time_s if first else None,
+        "episodes_to_95_success": episodes_to_success(reached),
+        "energy_wh": at.energy_wh if at else 0.0,
+    }

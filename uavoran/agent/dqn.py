@@ -1,0 +1,94 @@
+"""Dueling Double DQN learner: online and target networks, epsilon-greedy acting."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+from torch import nn
+
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.network import DuelingQNetwork, PriorSpec, StraightPrior
+from uavoran.agent.replay import Transitions
+
+
+def double_q_targets(online: nn.Module, target: nn.Module, batch: Transitions) -> torch.Tensor:
+    """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target)."""
+    with torch.no_grad():
+        next_obs = torch.as_tensor(batch.next_obs)
+        best = online(next_obs).argmax(dim=1, keepdim=True)
+        q_next = target(next_obs).gather(1, best).squeeze(1)
+        return (
+            torch.as_tensor(batch.ret, dtype=torch.float32)
+            + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
+        )
+
+
+def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQNetwork:
+    """The Q-network a config describes (the same call rebuilds a saved model)."""
+    env, rw = config.env, config.env.reward
+    prior = None
+    if config.straight_prior and env.observation == "patch" and rw.distance_metric == "manhattan":
+        prior = StraightPrior(
+            PriorSpec(
+                reward_scale=config.reward_scale,
+                gamma=config.gamma,
+                step_m=env.step_m,
+                offset_scale_m=env.offset_scale_m,
+                step_penalty=rw.step_penalty,
+                distance_weight_per_km=rw.distance_weight,
+                reach_bonus=rw.reach_bonus,
+                reach_tolerance_m=env.reach_tolerance_m,
+            )
+        )
+    return DuelingQNetwork(obs_dim, n_actions, config.hidden, prior)
+
+
+class DQNAgent:
+    """Learns Q with Huber-loss double-Q updates; acts epsilon-greedily."""
+
+    def __init__(self, obs_dim: int, n_actions: int, config: TrainConfig):
+        self.config = config
+        self.n_actions = n_actions
+        self.online = build_network(obs_dim, n_actions, config)
+        self.target = build_network(obs_dim, n_actions, config)
+        self.target.load_state_dict(self.online.state_dict())
+        self.target.requires_grad_(False)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr)
+        self.updates = 0
+
+    def load_weights(self, state: dict[str, torch.Tensor]) -> None:
+        """Warm start: online and target networks both take ``state``."""
+        self.online.load_state_dict(state)
+        self.target.load_state_dict(state)
+
+    def greedy(self, obs: np.ndarray) -> np.ndarray:
+        """``argmax_a Q(s, a)`` for a batch of observations."""
+        with torch.no_grad():
+            return self.online(torch.as_tensor(obs)).argmax(dim=1).numpy()
+
+    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
+        """Epsilon-greedy actions for a batch."""
+        actions = self.greedy(obs)
+        explore = rng.random(len(actions)) < epsilon
+        actions[explore] = rng.integers(self.n_actions, size=int(explore.sum()))
+        return actions
+
+    def update(self, batch: Transitions) -> float:
+        """One gradient step on a minibatch; soft-updates the target network. Returns the loss."""
+        targets = double_q_targets(self.online, self.target, batch)
+        q = (
+            self.online(torch.as_tensor(batch.obs))
+            .gather(1, torch.as_tensor(batch.action).unsqueeze(1))
+            .squeeze(1)
+        )
+        loss = nn.functional.smooth_l1_loss(q, targets)
+        self.optimizer.zero_grad(set_to_none=True)
+        loss.backward()
+        nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
+        self.optimizer.step()
+        with torch.no_grad():
+            tau = self.config.target_tau
+            for p_t, p in zip(self.target.parameters(), self.online.parameters(), strict=True):
+                p_t.mul_(1.0 - tau).add_(p, alpha=tau)
+        self.updates += 1
+        return float(loss.detach())

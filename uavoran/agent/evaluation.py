@@ -1,0 +1,90 @@
+"""Greedy-policy evaluation against the exact planner on a fixed set of episodes.
+
+The evaluation set is drawn once from its own seed (the same episodes for every run in a
+scenario, so runs compare), and each episode's optimum comes from :class:`Planner`. A policy is
+scored on the trajectory cost of paper eq. 1 (:class:`TrajectoryCost`: steps plus weighted
+expected outage events over the cells entered; a refused move counts as a step in the cell
+the UAV stayed in), never on the (shaped) training reward.
+
+* ``success_rate``: fraction of episodes reaching the target within S_max.
+* ``optimality_gap``: mean over the successful episodes of ``cost / optimal_cost - 1``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.planner import Planner
+
+Policy = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass
+class EvaluationResult:
+    """Scores of one evaluation."""
+
+    success_rate: float
+    optimality_gap: float
+    mean_cost: float
+    mean_optimal_cost: float
+    mean_steps: float
+    mean_outage_events: float
+
+    def to_dict(self) -> dict[str, float]:
+        """JSON-able form."""
+        return dict(self.__dict__)
+
+
+class EvaluationSet:
+    """``n`` fixed episodes of a scenario with their planner optima."""
+
+    def __init__(self, env_config: EnvConfig, n: int = 200, seed: int = 12345):
+        self.env_config = env_config
+        self.core = TrajectoryCore(env_config, n)
+        self.cost = env_config.cost
+        rng = np.random.default_rng(seed)
+        self.starts, self.targets = self.core.sampler.draw(rng, n)
+        planner = Planner(self.core.radio_map, step_m=env_config.step_m, cost=self.cost)
+        plans = [
+            planner.plan(s, t, env_config.reach_tolerance_m)
+            for s, t in zip(self.starts, self.targets, strict=True)
+        ]
+        self.optimal_cost = np.array([p.cost for p in plans])
+        self.optimal_paths = [p.path_xy_m for p in plans]
+
+    def evaluate(self, policy: Policy, record_paths: bool = False) -> tuple[EvaluationResult, list]:
+        """Fly every episode greedily with ``policy`` (batched over all episodes at once)."""
+        core, n = self.core, len(self.starts)
+        core.reset(np.random.default_rng(0), np.arange(n), self.starts, self.targets)
+        active = np.ones(n, dtype=bool)
+        reached = np.zeros(n, dtype=bool)
+        steps = np.zeros(n)
+        outage = np.zeros(n)
+        paths = [[p.copy()] for p in self.starts] if record_paths else []
+        while active.any():
+            actions = policy(core.observe())
+            before = core.pos.copy()
+            out = core.step(actions)
+            core.pos[~active] = before[~active]  # finished UAVs stay put
+            steps += active
+            outage += np.where(active, out["outage"], 0.0)
+            if record_paths:
+                for i in np.flatnonzero(active):
+                    paths[i].append(core.pos[i].copy())
+            reached |= active & out["reached"]
+            active &= ~(out["terminated"] | out["truncated"])
+        cost = self.cost.step_weight * steps + self.cost.outage_weight * outage
+        ok = reached & np.isfinite(self.optimal_cost)
+        gap = float(np.mean(cost[ok] / self.optimal_cost[ok] - 1.0)) if ok.any() else float("inf")
+        return EvaluationResult(
+            success_rate=float(reached.mean()),
+            optimality_gap=gap,
+            mean_cost=float(cost[ok].mean()) if ok.any() else float("inf"),
+            mean_optimal_cost=float(self.optimal_cost[np.isfinite(self.optimal_cost)].mean()),
+            mean_steps=float(steps.mean()),
+            mean_outage_events=float(outage.mean()),
+        ), [np.asarray(p) for p in paths]

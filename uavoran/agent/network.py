@@ -1,0 +1,120 @@
+"""The dueling Q-network, optionally on top of the exact straight-flight prior."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import torch
+from torch import nn
+
+OFFSET_INDEX = 4
+"""Where the patch observation keeps the target offset: metres / offset_scale_m (x, y), then
+the same offset in steps clipped to +-1 (x, y)."""
+
+
+@dataclass(frozen=True)
+class PriorSpec:
+    """Constants of the straight-flight prior (all from the training config)."""
+
+    reward_scale: float
+    gamma: float
+    step_m: float
+    offset_scale_m: float
+    step_penalty: float
+    distance_weight_per_km: float
+    reach_bonus: float
+    reach_tolerance_m: float
+
+
+class StraightPrior(nn.Module):
+    """The Q-values of a world without outage, computed exactly from the observation.
+
+    The training reward (:func:`uavoran.agent.config.training_env_config`) charges a step penalty
+    ``p`` and ``c`` per step of Manhattan distance left. A move changes the Manhattan distance
+    by ``-delta`` steps with ``delta = |u| - |u - d|``, where ``u`` is the offset in steps
+    clipped to +-1 along the move's axis and ``d = +-1`` its direction. Flying straight from
+    ``n`` steps away takes ``e = n - reach_tolerance_m / step_m`` steps and earns ``V(n) = -p
+    G(e) - c ((n - e) G(e) + S(e)) + gamma^(e-1) P_reach`` with ``G(e) = (1 - gamma^e) / (1 -
+    gamma)`` and ``S(e) = ((e - 1) - gamma G(e - 1)) / (1 - gamma)``. So ``Q_prior(s, a) = scale
+    * (-p - c n' + gamma V(n'))``: its greedy policy flies straight to the target, and the
+    network only learns the correction for outage. SNARM fits its network to such a prior before
+    RL; here it is built in, exact, and never forgotten. Action order: forward (+y), backward
+    (-y), left (-x), right (+x).
+    """
+
+    def __init__(self, spec: PriorSpec):
+        super().__init__()
+        self.spec = spec
+
+    def _value(self, n: torch.Tensor) -> torch.Tensor:
+        s, g = self.spec, self.spec.gamma
+        c = s.distance_weight_per_km * s.step_m / 1000.0
+        n_end = (n - s.reach_tolerance_m / s.step_m).clamp(min=0.0)
+        geo = (1.0 - g**n_end) / (1.0 - g)
+        geo_prev = (1.0 - g ** (n_end - 1.0).clamp(min=0.0)) / (1.0 - g)
+        # distances left after each step: n - 1 - t for t < n_end
+        tail = (n - n_end) * geo + ((n_end - 1.0).clamp(min=0.0) - g * geo_prev) / (1.0 - g)
+        bonus = torch.where(n_end > 0, g ** (n_end - 1.0).clamp(min=0.0), 0.0) * s.reach_bonus
+        return -s.step_penalty * geo - c * tail + bonus
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        s = self.spec
+        steps_left = obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1) * (
+            s.offset_scale_m / s.step_m
+        )
+        ux, uy = obs[:, OFFSET_INDEX + 2], obs[:, OFFSET_INDEX + 3]
+        delta = torch.stack(
+            [
+                uy.abs() - (uy - 1).abs(),
+                uy.abs() - (uy + 1).abs(),
+                ux.abs() - (ux + 1).abs(),
+                ux.abs() - (ux - 1).abs(),
+            ],
+            dim=1,
+        )
+        after = (steps_left[:, None] - delta).clamp(min=0.0)
+        c = s.distance_weight_per_km * s.step_m / 1000.0
+        return s.reward_scale * (-s.step_penalty - c * after + s.gamma * self._value(after))
+
+
+class DuelingQNetwork(nn.Module):
+    """``Q(s, a) = prior(s, a) + V(s) + A(s, a) - mean_a A(s, a)``, the mean taken per sample.
+
+    The V and A heads start at zero, so an untrained network is exactly its prior (or zero
+    without one).
+
+    Args:
+        obs_dim: observation size.
+        n_actions: number of discrete actions.
+        hidden: widths of the shared MLP trunk.
+        prior: the straight-flight prior, or None.
+    """
+
+    def __init__(
+        self,
+        obs_dim: int,
+        n_actions: int,
+        hidden: tuple[int, ...] = (256, 256),
+        prior: StraightPrior | None = None,
+    ):
+        super().__init__()
+        layers: list[nn.Module] = []
+        width = obs_dim
+        for h in hidden:
+            layers += [nn.Linear(width, h), nn.ReLU()]
+            width = h
+        self.trunk = nn.Sequential(*layers)
+        self.value = nn.Linear(width, 1)
+        self.advantage = nn.Linear(width, n_actions)
+        for head in (self.value, self.advantage):
+            nn.init.zeros_(head.weight)
+            nn.init.zeros_(head.bias)
+        self.prior = prior
+        self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``."""
+        z = self.trunk(obs)
+        adv = self.advantage(z)
+        q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
+        return q if self.prior is None else q + self.prior(obs)

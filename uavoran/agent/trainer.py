@@ -1,0 +1,270 @@
+"""Training loop: vectorised epsilon-greedy collection, n-step replay, Dueling Double DQN,
+periodic greedy evaluation against the planner, energy metering, and the run's outputs."""
+
+from __future__ import annotations
+
+import csv
+import json
+import logging
+import random
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+from uavoran.agent.checkpoint import SavedModel, check_compatible, new_model_id, save_model
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation, table_metrics
+from uavoran.agent.dqn import DQNAgent
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.replay import NStepCollector, ReplayBuffer
+from uavoran.energy import make_meter
+from uavoran.env.vector import UavTrajectoryVectorEnv
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class EpisodeRecord:
+    """One finished training episode (energy and time are cumulative at its end)."""
+
+    episode: int
+    ret: float
+    steps: int
+    reached: bool
+    outage_events: float
+    cost: float
+    epsilon: float
+    energy_wh: float
+    train_time_s: float
+
+
+@dataclass
+class TrainResult:
+    """What a run produced."""
+
+    model: SavedModel
+    episodes: list[EpisodeRecord]
+    evaluations: list[Evaluation]
+    summary: dict[str, Any]
+    files: dict[str, str] = field(default_factory=dict)
+
+
+def seed_everything(seed: int) -> None:
+    """Seed python, numpy and torch (the env is seeded through its reset)."""
+    random.seed(seed)
+    np.random.seed(seed)
+    torch.manual_seed(seed)
+
+
+def epsilon_at(config: TrainConfig, episode: int) -> float:
+    """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes``."""
+    frac = min(1.0, episode / max(1, config.eps_decay_episodes))
+    return config.eps_start + frac * (config.eps_end - config.eps_start)
+
+
+def train(
+    config: TrainConfig,
+    init: SavedModel | None = None,
+    *,
+    progress: bool = True,
+    eval_set: EvaluationSet | None = None,
+    meter_kind: str = "auto",
+) -> TrainResult:
+    """Train from scratch, or warm-started from ``init`` (transfer learning)."""
+    seed_everything(config.seed)
+    torch.set_num_threads(config.torch_threads)
+    venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
+    obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
+    agent = DQNAgent(obs_dim, n_actions, config)
+    rng = np.random.default_rng(config.seed)
+    meter = make_meter(meter_kind)
+    meter.start()
+    t0 = time.perf_counter()
+    if init is not None:
+        check_compatible(init, obs_dim, n_actions, config.env.observation)
+        agent.load_weights(init.state_dict)
+    eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
+    buffer = ReplayBuffer(config.buffer_size, obs_dim)
+    cost = config.env.cost
+
+    episodes: list[EpisodeRecord] = []
+    evaluations: list[Evaluation] = []
+    ep_return = np.zeros(config.num_envs)
+    ep_outage = np.zeros(config.num_envs)
+    excluded_s = excluded_wh = 0.0
+    obs, _ = venv.reset(seed=config.seed)
+    bar = tqdm(
+        total=config.max_episodes,
+        desc=f"train {config.env.scenario}",
+        unit="ep",
+        disable=not progress,
+        leave=False,
+    )
+    next_eval = config.eval_every_episodes
+    stop = False
+    while not stop:
+        epsilon = epsilon_at(config, len(episodes))
+        actions = agent.act(obs, epsilon, rng)
+        next_obs, reward, terminated, truncated, info = venv.step(actions)
+        done = terminated | truncated
+        real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
+        buffer.add(
+            collector.push(
+                obs, actions, reward * config.reward_scale, real_next, terminated, truncated
+            )
+        )
+        ep_return += reward
+        ep_outage += info["outage"]
+        obs = next_obs
+        if buffer.size >= config.learning_starts:
+            for _ in range(config.updates_per_step):
+                agent.update(buffer.sample(config.batch_size, rng))
+        if done.any():
+            now_s = time.perf_counter() - t0 - excluded_s
+            energy_wh = meter.read().energy_wh - excluded_wh
+            for i in np.flatnonzero(done):
+                steps = int(info["steps"][i])
+                episodes.append(
+                    EpisodeRecord(
+                        episode=len(episodes) + 1,
+                        ret=float(ep_return[i]),
+                        steps=steps,
+                        reached=bool(terminated[i]),
+                        outage_events=float(ep_outage[i]),
+                        cost=cost.step_weight * steps + cost.outage_weight * float(ep_outage[i]),
+                        epsilon=epsilon,
+                        energy_wh=energy_wh,
+                        train_time_s=now_s,
+                    )
+                )
+            ep_return[done] = 0.0
+            ep_outage[done] = 0.0
+            bar.update(int(done.sum()))
+        if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
+            next_eval += config.eval_every_episodes
+            e_start, w_start = time.perf_counter(), meter.read().energy_wh
+            result, _ = eval_set.evaluate(agent.greedy)
+            evaluations.append(
+                Evaluation(
+                    episode=len(episodes),
+                    train_time_s=e_start - t0 - excluded_s,
+                    energy_wh=w_start - excluded_wh,
+                    success_rate=result.success_rate,
+                    optimality_gap=result.optimality_gap,
+                )
+            )
+            excluded_s += time.perf_counter() - e_start
+            excluded_wh += meter.read().energy_wh - w_start
+            bar.set_postfix(
+                eps=f"{epsilon:.2f}",
+                success=f"{result.success_rate:.2f}",
+                gap=f"{result.optimality_gap:.3f}",
+            )
+            converged = evaluations[-1].converged(config.success_threshold, config.gap_threshold)
+            stop = (converged and config.stop_on_convergence) or len(
+                episodes
+            ) >= config.max_episodes
+            stop |= bool(config.max_time_s) and (time.perf_counter() - t0) >= config.max_time_s
+    bar.close()
+    reading = meter.stop()
+    final, _ = eval_set.evaluate(agent.greedy)
+    rm = venv.core.radio_map
+    metrics = table_metrics(
+        evaluations,
+        np.array([e.reached for e in episodes]),
+        config.success_threshold,
+        config.gap_threshold,
+    )
+    metrics |= {
+        "energy_wh_per_km2": metrics["energy_wh"] / rm.area_km2,
+        "energy_method": reading.method,
+        "energy_measured": reading.measured,
+        "success_rate": final.success_rate,
+        "optimality_gap": final.optimality_gap,
+        "final_evaluation": final.to_dict(),
+        "episodes": len(episodes),
+        "train_time_s": time.perf_counter() - t0 - excluded_s,
+        "total_energy_wh": reading.energy_wh - excluded_wh,
+        "gradient_updates": agent.updates,
+        "area_km2": rm.area_km2,
+    }
+    state = {k: v.clone() for k, v in agent.online.state_dict().items()}
+    model = SavedModel(
+        state_dict=state,
+        model_id=new_model_id(config.env.scenario, state),
+        scenario=config.env.scenario,
+        parent=init.model_id if init else None,
+        obs_dim=obs_dim,
+        n_actions=n_actions,
+        hidden=tuple(config.hidden),
+        observation=config.env.observation,
+        config=config.to_dict(),
+        metrics=metrics,
+    )
+    summary = {
+        "model_id": model.model_id,
+        "scenario": config.env.scenario,
+        "parent": model.parent,
+        "seed": config.seed,
+        **metrics,
+        "evaluations": [asdict(e) for e in evaluations],
+    }
+    log.info("trained %s: %s", model.model_id, {k: summary[k] for k in ("converged", "episodes")})
+    return TrainResult(model, episodes, evaluations, summary)
+
+
+def write_outputs(result: TrainResult, out_dir: str | Path) -> dict[str, str]:
+    """model.safetensors, episodes.csv, reward_curve.png and summary.json in ``out_dir``."""
+    from uavoran.plots import plot_reward_curve
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    files = {
+        "model": str(save_model(out / "model.safetensors", result.model)),
+        "episodes_csv": str(out / "episodes.csv"),
+        "reward_curve": str(out / "reward_curve.png"),
+        "summary": str(out / "summary.json"),
+    }
+    with open(files["episodes_csv"], "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(
+            [
+                "episode",
+                "return",
+                "steps",
+                "reached",
+                "outage_events",
+                "cost",
+                "epsilon",
+                "energy_wh",
+                "train_time_s",
+            ]
+        )
+        for e in result.episodes:
+            writer.writerow(
+                [
+                    e.episode,
+                    f"{e.ret:.4f}",
+                    e.steps,
+                    int(e.reached),
+                    f"{e.outage_events:.4f}",
+                    f"{e.cost:.4f}",
+                    f"{e.epsilon:.4f}",
+                    f"{e.energy_wh:.6f}",
+                    f"{e.train_time_s:.3f}",
+                ]
+            )
+    plot_reward_curve(
+        {result.summary["scenario"]: np.array([e.ret for e in result.episodes])},
+        files["reward_curve"],
+        title=f"{result.model.model_id}",
+    )
+    result.files = files
+    Path(files["summary"]).write_text(json.dumps(result.summary | {"files": files}, indent=2))
+    return files
