@@ -1,4 +1,4 @@
-"""Library commands: ``uavoran radiomap|scenarios|plan|demand ...``.
+"""Library commands: ``uavoran radiomap|scenarios|plan|demand|train|transfer|experiment``.
 
 The console script ``uavoran`` is :func:`services.cli.main`, which adds the system commands
 to the parser built here. Every command prints JSON with ``--json``; user mistakes exit with
@@ -257,6 +257,99 @@ def _read_users(path: Path) -> np.ndarray:
     return users
 
 
+# ---------------------------------------------------------------------------- learning
+def _train_config(args: argparse.Namespace, scenario: str):
+    from uavoran.agent.transfer import default_config
+    from uavoran.env.scenarios import get_scenario
+
+    get_scenario(scenario)
+    overrides: dict[str, Any] = {"seed": args.seed, "stop_on_convergence": not args.no_stop}
+    for name in ("max_episodes", "max_time_s", "num_envs", "eval_episodes"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
+    return default_config(scenario, **overrides)
+
+
+def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
+    keys = (
+        "model_id",
+        "scenario",
+        "parent",
+        "converged",
+        "convergence_episode",
+        "convergence_time_s",
+        "episodes_to_95_success",
+        "energy_wh",
+        "energy_wh_per_km2",
+        "energy_method",
+        "success_rate",
+        "optimality_gap",
+        "episodes",
+        "train_time_s",
+        "files",
+    )
+    brief = {k: summary.get(k) for k in keys}
+    text = "\n".join(f"  {k}: {v}" for k, v in brief.items())
+    _emit(args, summary, f"trained {summary['model_id']}\n{text}")
+
+
+def cmd_train(args: argparse.Namespace) -> int:
+    from uavoran.agent.trainer import train, write_outputs
+
+    result = train(_train_config(args, args.scenario), progress=not args.json)
+    write_outputs(result, args.out)
+    _report(args, result.summary | {"files": result.files})
+    return 0
+
+
+def cmd_transfer(args: argparse.Namespace) -> int:
+    from uavoran.agent.checkpoint import load_model
+    from uavoran.agent.trainer import train, write_outputs
+    from uavoran.agent.transfer import run_chain, transfer_config
+
+    parent = load_model(args.from_model) if args.from_model else None
+    if args.chain:
+        chain = [s.strip() for s in args.chain.split(",") if s.strip()]
+        results = run_chain(
+            chain, _train_config(args, chain[0]), args.out, start=parent, progress=not args.json
+        )
+        stages = [r.summary | {"files": r.files} for r in results]
+        lines = [
+            f"{s['scenario']:<14} {s['model_id']}  parent={s['parent']}  converged="
+            f"{s['converged']}  episodes={s['episodes']}  eta_time={s['eta_time']:.2f}  "
+            f"eta_energy={s['eta_energy']:.2f}"
+            for s in stages
+        ]
+        _emit(args, {"chain": stages}, "\n".join(lines))
+        return 0
+    if parent is None or not args.scenario:
+        raise UserError("transfer needs --from MODEL and --scenario NAME, or --chain A,B,...")
+    result = train(
+        transfer_config(_train_config(args, args.scenario)), parent, progress=not args.json
+    )
+    write_outputs(result, args.out)
+    _report(args, result.summary | {"files": result.files})
+    return 0
+
+
+def cmd_experiment(args: argparse.Namespace) -> int:
+    from uavoran.agent.experiment import run_paper_experiment
+
+    if args.seeds < 1:
+        raise UserError("--seeds must be at least 1")
+    config = None
+    if args.max_episodes:
+        from uavoran.agent.transfer import default_config
+
+        config = default_config(max_episodes=args.max_episodes)
+    summary = run_paper_experiment(
+        args.seeds, args.out, quick=args.quick, config=config, progress=not args.json
+    )
+    table = Path(summary["files"]["table.md"]).read_text()
+    _emit(args, summary, table + f"\nwrote {args.out}")
+    return 0
+
+
 # ---------------------------------------------------------------------------- parser
 def build_parser() -> argparse.ArgumentParser:
     """The library's command parser; services add their subcommands to it."""
@@ -322,6 +415,30 @@ def build_parser() -> argparse.ArgumentParser:
         help="candidate UAV positions: the whole map or the scenario's target area",
     )
     p.set_defaults(func=cmd_demand)
+
+    learn = argparse.ArgumentParser(add_help=False)
+    learn.add_argument("--seed", type=int, default=0)
+    learn.add_argument("--out", required=True, help="output folder")
+    learn.add_argument("--max-episodes", type=int, help="episode budget (default 3000)")
+    learn.add_argument("--max-time-s", type=float, help="wall-time budget [s]")
+    learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 32)")
+    learn.add_argument("--eval-episodes", type=int, help="evaluation set size (default 200)")
+    learn.add_argument("--no-stop", action="store_true", help="go on after convergence")
+    p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
+    p.add_argument("--scenario", required=True)
+    p.set_defaults(func=cmd_train)
+    p = sub.add_parser("transfer", parents=[js, learn], help="transfer learning / Algorithm 1")
+    p.add_argument("--from", dest="from_model", help="parent model (.safetensors)")
+    p.add_argument("--scenario", help="target scenario")
+    p.add_argument("--chain", help="continual transfer chain, e.g. base,env1,env2,munich")
+    p.set_defaults(func=cmd_transfer)
+    p = sub.add_parser("experiment", parents=[js], help="reproduce the paper's Table I")
+    p.add_argument("which", choices=["paper"])
+    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--out", required=True)
+    p.add_argument("--quick", action="store_true", help="CI-sized budgets (not for reporting)")
+    p.add_argument("--max-episodes", type=int, help="episode budget of every run")
+    p.set_defaults(func=cmd_experiment)
     return parser
 
 

@@ -132,14 +132,67 @@ def plot_reward_curve(
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     for label, returns in curves.items():
         x = np.arange(1, len(returns) + 1)
-        (line,) = ax.plot(x, moving_average(returns, window), lw=2,
-                          label=f"{label} (moving average, {window})")
+        (line,) = ax.plot(
+            x, moving_average(returns, window), lw=2, label=f"{label} (moving average, {window})"
+        )
         ax.plot(x, returns, lw=0.5, alpha=0.25, color=line.get_color())
     ax.set_xlabel("training episode")
     ax.set_ylabel("episode return")
     ax.set_title(title)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def plot_reward_bands(
+    curves: Mapping[str, Sequence[np.ndarray]], out: str | Path, *, window: int = 50
+) -> Path:
+    """Moving-average returns over seeds: the mean and a min-max band, one line per label."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
+    for label, runs in curves.items():
+        n = min(len(r) for r in runs)
+        if n == 0:
+            continue
+        smooth = np.stack([moving_average(r[:n], window) for r in runs])
+        x = np.arange(1, n + 1)
+        (line,) = ax.plot(x, smooth.mean(axis=0), lw=2, label=f"{label} ({len(runs)} seeds)")
+        ax.fill_between(
+            x, smooth.min(axis=0), smooth.max(axis=0), alpha=0.2, color=line.get_color()
+        )
+    ax.set_xlabel("training episode")
+    ax.set_ylabel(f"episode return (moving average, {window})")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
+def plot_energy_bars(
+    energy_wh: Mapping[str, Mapping[str, float | None]], out: str | Path, *, method: str = ""
+) -> Path:
+    """Grouped bars of training energy per scenario: from scratch vs transfer."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
+    names = list(energy_wh)
+    x = np.arange(len(names))
+    for i, kind in enumerate(("scratch", "transfer")):
+        vals = [energy_wh[n].get(kind) or 0.0 for n in names]
+        ax.bar(x + (i - 0.5) * 0.38, vals, 0.38, label=kind)
+    ax.set_xticks(x, names)
+    ax.set_ylabel("training energy per 1000 x 1000 m [Wh]")
+    ax.set_title(
+        ("estimated" if "estimate" in method else "measured") + " training energy", fontsize=10
+    )
+    ax.legend()
+    ax.grid(axis="y", alpha=0.3)
     fig.tight_layout()
     fig.savefig(out)
     plt.close(fig)

@@ -90,11 +90,13 @@ class _FixedMeter(EnergyMeter):
 
 
 def test_estimate_grows_with_cpu_work_as_cpu_time_times_watts():
+    # the meter's own clock (process + waited-for children), read right around its start and
+    # read: other threads of the test process (earlier tests' services) may run meanwhile
+    cpu0_s = CpuTimeEstimateMeter.cpu_time_s()
     meter = CpuTimeEstimateMeter(watts_per_core=12.0).start()
-    cpu0_s = time.process_time()
     _busy(0.25)
     reading = meter.read()
-    cpu_s = time.process_time() - cpu0_s
+    cpu_s = CpuTimeEstimateMeter.cpu_time_s() - cpu0_s
     assert cpu_s > 0.1
     assert reading.energy_j > 0
     assert reading.energy_j == pytest.approx(cpu_s * 12.0, rel=0.05, abs=0.05)

@@ -64,6 +64,8 @@ class TrainConfig:
         straight_prior: add the exact straight-flight prior to the Q-network (patch
             observations and Manhattan distance reward only), see
             :class:`uavoran.agent.network.StraightPrior`.
+        fourier_octaves: Fourier features of the positions fed to the network (0 = none),
+            see :class:`uavoran.agent.network.FourierPosition`.
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -72,27 +74,28 @@ class TrainConfig:
     max_episodes: int = 3000
     max_time_s: float = 0.0
     stop_on_convergence: bool = True
-    hidden: tuple[int, ...] = (256, 256)
-    gamma: float = 0.98
+    hidden: tuple[int, ...] = (128, 128)
+    gamma: float = 0.99
     n_step: int = 5
-    lr: float = 5e-4
-    batch_size: int = 256
+    lr: float = 1e-3
+    batch_size: int = 128
     buffer_size: int = 200_000
     learning_starts: int = 2_000
     updates_per_step: int = 1
     target_tau: float = 0.01
     grad_clip: float = 10.0
-    eps_start: float = 1.0
-    eps_end: float = 0.05
-    eps_decay_episodes: int = 400
+    eps_start: float = 0.2
+    eps_end: float = 0.02
+    eps_decay_episodes: int = 150
     reward_scale: float = 0.1
-    eval_every_episodes: int = 50
+    eval_every_episodes: int = 100
     eval_episodes: int = 200
     eval_seed: int = 12345
     success_threshold: float = 0.95
     gap_threshold: float = 0.10
     torch_threads: int = 2
     straight_prior: bool = True
+    fourier_octaves: int = 7
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""

@@ -13,7 +13,9 @@ against the exact planner is <= 10 %. Then:
   last 100 training (exploring) episodes reaches 95 % (the paper's "episodes to 95 % success
   rate"); None if never.
 
-A run that never converges reports ``converged: false`` and its totals instead.
+A run that never converges reports ``converged: false`` and its totals instead. Because the
+10 % gap is strict, ``episodes_to_gap`` also records, for looser gaps (50 %, 25 %), the first
+evaluation with success >= 95 % and a gap at most that; it compares runs that all miss 10 %.
 """
 
 from __future__ import annotations
@@ -24,6 +26,7 @@ from typing import Any
 import numpy as np
 
 SUCCESS_WINDOW_EPISODES = 100
+LOOSER_GAPS = (0.5, 0.25)
 
 
 @dataclass
@@ -60,7 +63,11 @@ def table_metrics(
     gap_threshold: float,
 ) -> dict[str, Any]:
     """The Table I metrics of a run (see the module docstring)."""
-    first = next((e for e in evaluations if e.converged(success_threshold, gap_threshold)), None)
+
+    def first_within(gap: float) -> Evaluation | None:
+        return next((e for e in evaluations if e.converged(success_threshold, gap)), None)
+
+    first = first_within(gap_threshold)
     last = evaluations[-1] if evaluations else None
     at = first or last
     return {
@@ -69,4 +76,8 @@ def table_metrics(
         "convergence_time_s": first.train_time_s if first else None,
         "episodes_to_95_success": episodes_to_success(reached),
         "energy_wh": at.energy_wh if at else 0.0,
+        "episodes_to_gap": {
+            f"{gap:g}": (e.episode if (e := first_within(gap)) else None)
+            for gap in (*LOOSER_GAPS, gap_threshold)
+        },
     }

@@ -40,7 +40,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
                 reach_tolerance_m=env.reach_tolerance_m,
             )
         )
-    return DuelingQNetwork(obs_dim, n_actions, config.hidden, prior)
+    return DuelingQNetwork(obs_dim, n_actions, config.hidden, prior, config.fourier_octaves)
 
 
 class DQNAgent:

@@ -77,6 +77,20 @@ class StraightPrior(nn.Module):
         return s.reward_scale * (-s.step_penalty - c * after + s.gamma * self._value(after))
 
 
+class FourierPosition(nn.Module):
+    """Appends ``sin`` and ``cos`` of ``2^k pi`` times the normalised UAV and target positions
+    (``obs[:, :4]``, in [0, 1]) for ``k < octaves``: an MLP fits a map-specific value over
+    position far faster from these than from raw coordinates."""
+
+    def __init__(self, octaves: int):
+        super().__init__()
+        self.register_buffer("freqs", torch.pi * 2.0 ** torch.arange(octaves, dtype=torch.float32))
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        angles = (obs[:, :4, None] * self.freqs).flatten(1)
+        return torch.cat([obs, torch.sin(angles), torch.cos(angles)], dim=1)
+
+
 class DuelingQNetwork(nn.Module):
     """``Q(s, a) = prior(s, a) + V(s) + A(s, a) - mean_a A(s, a)``, the mean taken per sample.
 
@@ -88,6 +102,7 @@ class DuelingQNetwork(nn.Module):
         n_actions: number of discrete actions.
         hidden: widths of the shared MLP trunk.
         prior: the straight-flight prior, or None.
+        fourier_octaves: Fourier features of the positions (0 = none).
     """
 
     def __init__(
@@ -96,10 +111,12 @@ class DuelingQNetwork(nn.Module):
         n_actions: int,
         hidden: tuple[int, ...] = (256, 256),
         prior: StraightPrior | None = None,
+        fourier_octaves: int = 0,
     ):
         super().__init__()
+        self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
         layers: list[nn.Module] = []
-        width = obs_dim
+        width = obs_dim + 8 * fourier_octaves
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -114,7 +131,7 @@ class DuelingQNetwork(nn.Module):
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``."""
-        z = self.trunk(obs)
+        z = self.trunk(self.features(obs))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         return q if self.prior is None else q + self.prior(obs)

@@ -81,14 +81,14 @@ def train(
     venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
     obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
     agent = DQNAgent(obs_dim, n_actions, config)
-    rng = np.random.default_rng(config.seed)
-    meter = make_meter(meter_kind)
-    meter.start()
-    t0 = time.perf_counter()
     if init is not None:
         check_compatible(init, obs_dim, n_actions, config.env.observation)
         agent.load_weights(init.state_dict)
     eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    rng = np.random.default_rng(config.seed)
+    meter = make_meter(meter_kind)
+    meter.start()
+    t0 = time.perf_counter()
     collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
     buffer = ReplayBuffer(config.buffer_size, obs_dim)
     cost = config.env.cost

@@ -1,0 +1,58 @@
+"""Benchmark: training from scratch on ``base`` within a wall-time budget (issue target:
+converged, i.e. greedy success >= 95 % and optimality gap <= 10 %, in at most 60 s on 2 CPU
+cores). Prints JSON with the evaluations along the way.
+
+Baseline in the same process: the straight-flight prior alone (the untrained network) and the
+exact planner, on the same evaluation set.
+Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N]``.
+"""
+
+import argparse
+import json
+import sys
+from dataclasses import asdict
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _machine import machine
+
+from uavoran.agent.dqn import build_network
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.trainer import train
+from uavoran.agent.transfer import default_config
+
+
+def main() -> dict:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--budget-s", type=float, default=60.0)
+    parser.add_argument("--max-episodes", type=int, default=100_000)
+    parser.add_argument("--scenario", default="base")
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    config = default_config(args.scenario, seed=args.seed, max_time_s=args.budget_s,
+                            max_episodes=args.max_episodes)
+    eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    net = build_network(eval_set.core.obs_dim, 4, config)
+    prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
+    result = train(config, eval_set=eval_set, progress=False)
+    s = result.summary
+    return {
+        "benchmark": "train_from_scratch",
+        "scenario": args.scenario,
+        "budget_s": args.budget_s,
+        "converged": s["converged"],
+        "convergence_time_s": s["convergence_time_s"],
+        "convergence_episode": s["convergence_episode"],
+        "episodes_to_gap": s["episodes_to_gap"],
+        "final": {k: s[k] for k in ("success_rate", "optimality_gap", "episodes", "train_time_s",
+                                    "gradient_updates", "energy_wh", "energy_method")},
+        "evaluations": [asdict(e) for e in result.evaluations],
+        "baseline_prior_only": prior.to_dict(),
+        "machine": machine(),
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2))

@@ -1,0 +1,75 @@
+import pytest
+import torch
+from safetensors.torch import save_file
+
+from uavoran.agent.checkpoint import SavedModel, check_compatible, load_model, save_model
+from uavoran.errors import UserError
+
+
+def model(**kw) -> SavedModel:
+    args = dict(
+        state_dict={"w": torch.arange(6, dtype=torch.float32).reshape(2, 3)},
+        model_id="base-1",
+        scenario="base",
+        parent=None,
+        obs_dim=250,
+        n_actions=4,
+        hidden=(128, 128),
+        observation="patch",
+        config={"gamma": 0.98},
+        metrics={"x": 1.5},
+    )
+    args.update(kw)
+    return SavedModel(**args)
+
+
+def test_round_trip_keeps_weights_and_metadata(tmp_path):
+    path = save_model(tmp_path / "m.safetensors", model(parent="root-0"))
+    loaded = load_model(path)
+    torch.testing.assert_close(loaded.state_dict["w"], model().state_dict["w"])
+    assert (loaded.model_id, loaded.parent, loaded.hidden, loaded.metrics) == (
+        "base-1",
+        "root-0",
+        (128, 128),
+        {"x": 1.5},
+    )
+
+
+def test_not_safetensors_is_refused_before_training(tmp_path):
+    bad = tmp_path / "model.pt"
+    bad.write_bytes(b"\x80\x04pickle? no thanks" + bytes(64))
+    with pytest.raises(UserError, match="not a safetensors"):
+        load_model(bad)
+    with pytest.raises(UserError, match="not found"):
+        load_model(tmp_path / "missing.safetensors")
+
+
+def test_foreign_safetensors_is_refused(tmp_path):
+    other = tmp_path / "other.safetensors"
+    save_file({"x": torch.zeros(2)}, str(other), metadata={"format": "something-else"})
+    with pytest.raises(UserError, match="not a uav-oran model"):
+        load_model(other)
+
+
+def test_mismatched_spaces_are_refused():
+    with pytest.raises(UserError, match="observation size 250 != env's 4"):
+        check_compatible(model(), 4, 4, "patch")
+    with pytest.raises(UserError, match="observation mode"):
+        check_compatible(model(), 250, 4, "position")
+    check_compatible(model(), 250, 4, "patch")
+
+
+def test_no_pickle_anywhere_in_the_library():
+    """Models and maps are loaded without pickle: no torch.load, pickle or allow_pickle=True."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[3]
+    offenders = []
+    for path in [*root.glob("uavoran/**/*.py"), *root.glob("services/**/*.py")]:
+        if path.name.endswith("_pb2.py"):
+            continue
+        text = path.read_text()
+        for needle in ("torch.load(", "import pickle", "allow_pickle=True", "pickle.load"):
+            if needle in text:
+                offenders.append(f"{path.relative_to(root)}: {needle}")
+    assert offenders == []

@@ -1,0 +1,132 @@
+import numpy as np
+import pytest
+import torch
+
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation, episodes_to_success, table_metrics
+from uavoran.agent.dqn import DQNAgent, build_network, double_q_targets
+from uavoran.agent.network import DuelingQNetwork
+from uavoran.agent.replay import Transitions
+from uavoran.agent.trainer import epsilon_at
+from uavoran.env.core import TrajectoryCore
+
+
+class Fixed(torch.nn.Module):
+    """A "network" returning a fixed Q table per observation row (obs[:, 0] indexes it)."""
+
+    def __init__(self, table):
+        super().__init__()
+        self.table = torch.as_tensor(table, dtype=torch.float32)
+
+    def forward(self, obs):
+        return self.table[obs[:, 0].long()]
+
+
+def test_dueling_head_subtracts_the_mean_advantage_per_sample():
+    net = DuelingQNetwork(3, 4, (8,))
+    torch.nn.init.normal_(net.value.weight)
+    torch.nn.init.normal_(net.advantage.weight)
+    obs = torch.randn(5, 3)
+    z = net.trunk(obs)
+    adv, value = net.advantage(z), net.value(z)
+    q = net(obs)
+    torch.testing.assert_close(q, value + adv - adv.mean(dim=1, keepdim=True))
+    # the mean over actions of Q is V, sample by sample
+    torch.testing.assert_close(q.mean(dim=1, keepdim=True), value)
+
+
+def test_untrained_network_is_zero_or_its_prior():
+    assert torch.count_nonzero(DuelingQNetwork(3, 4, (8,))(torch.randn(2, 3))) == 0
+
+
+def test_double_q_target_uses_online_argmax_and_target_value():
+    online = Fixed([[0.0, 5.0, 1.0, 2.0]])  # argmax: action 1
+    target = Fixed([[9.0, 3.0, 7.0, 8.0]])  # target's own argmax would be 0 (9.0)
+    batch = Transitions(
+        obs=np.zeros((2, 1), np.float32),
+        action=np.zeros(2, np.int64),
+        ret=np.array([1.0, 2.0]),
+        next_obs=np.zeros((2, 1), np.float32),
+        discount=np.array([0.5, 0.0]),
+    )
+    targets = double_q_targets(online, target, batch)
+    # 1 + 0.5 * Q_target(s', 1) = 1 + 1.5; a terminal transition keeps its return
+    torch.testing.assert_close(targets, torch.tensor([2.5, 2.0]))
+
+
+def test_epsilon_decays_linearly_then_stays():
+    cfg = TrainConfig(eps_start=1.0, eps_end=0.1, eps_decay_episodes=100)
+    assert epsilon_at(cfg, 0) == pytest.approx(1.0)
+    assert epsilon_at(cfg, 50) == pytest.approx(0.55)
+    assert epsilon_at(cfg, 100) == pytest.approx(0.1)
+    assert epsilon_at(cfg, 10_000) == pytest.approx(0.1)
+
+
+def test_epsilon_greedy_explores_at_the_rate_asked():
+    agent = DQNAgent(250, 4, TrainConfig())
+    obs = np.zeros((4000, 250), np.float32)
+    obs[:, 6:8] = 1.0  # target up and right: the prior prefers forward (0) or right (3)
+    rng = np.random.default_rng(0)
+    greedy = agent.greedy(obs)
+    acts = agent.act(obs, 0.3, rng)
+    changed = (acts != greedy).mean()
+    assert changed == pytest.approx(0.3 * 3 / 4, abs=0.03)
+    assert (agent.act(obs, 0.0, rng) == greedy).all()
+
+
+def test_target_network_tracks_the_online_one_softly():
+    agent = DQNAgent(250, 4, TrainConfig(target_tau=0.5))
+    rng = np.random.default_rng(0)
+    batch = Transitions(
+        rng.random((64, 250), dtype=np.float32),
+        rng.integers(0, 4, 64),
+        rng.normal(size=64),
+        rng.random((64, 250), dtype=np.float32),
+        np.full(64, 0.9),
+    )
+    before = [p.clone() for p in agent.target.parameters()]
+    agent.update(batch)
+    for b, p_t, p in zip(before, agent.target.parameters(), agent.online.parameters(), strict=True):
+        torch.testing.assert_close(p_t, 0.5 * b + 0.5 * p)
+
+
+def test_straight_prior_is_the_exact_value_of_a_clear_flight():
+    cfg = TrainConfig()
+    net = build_network(250, 4, cfg)
+    start, target = np.array([500.0, 500.0]), np.array([1500.0, 1300.0])
+    core = TrajectoryCore(cfg.env, 1)
+    core.reset(np.random.default_rng(0), np.array([0]), start, target)
+    prior = net(torch.as_tensor(core.observe())).detach().numpy()[0]
+    for action in range(4):
+        clear = TrajectoryCore(cfg.env, 1)
+        clear.reset(np.random.default_rng(0), np.array([0]), start, target)
+        clear._outage[:] = 0.0
+        out, ret, disc = clear.step(np.array([action])), 0.0, 1.0
+        ret += out["reward"][0]
+        while not out["terminated"][0]:
+            d = clear.target[0] - clear.pos[0]
+            a = (0 if d[1] > 0 else 1) if abs(d[1]) >= abs(d[0]) else (3 if d[0] > 0 else 2)
+            disc *= cfg.gamma
+            out = clear.step(np.array([a]))
+            ret += disc * out["reward"][0]
+        assert prior[action] == pytest.approx(cfg.reward_scale * ret, rel=1e-3)
+
+
+def test_convergence_definition():
+    evals = [
+        Evaluation(50, 10.0, 0.1, 0.99, 0.2),
+        Evaluation(100, 20.0, 0.2, 0.96, 0.08),
+        Evaluation(150, 30.0, 0.3, 0.99, 0.05),
+    ]
+    m = table_metrics(evals, np.ones(150, bool), 0.95, 0.10)
+    assert m["converged"] and m["convergence_episode"] == 100
+    assert m["convergence_time_s"] == 20.0 and m["energy_wh"] == 0.2
+    assert m["episodes_to_95_success"] == 100
+    none = table_metrics(evals[:1], np.zeros(50, bool), 0.95, 0.10)
+    assert not none["converged"] and none["convergence_episode"] is None
+
+
+def test_episodes_to_95_success_uses_a_trailing_window_of_100():
+    reached = np.r_[np.zeros(100), np.ones(200)]
+    assert episodes_to_success(reached) == 100 + 95
+    assert episodes_to_success(np.ones(99)) is None

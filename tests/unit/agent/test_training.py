@@ -1,0 +1,132 @@
+"""Short real trainings: the CLI writes every output, transfer records its parent, the
+experiment writes Table I. (Budgets are tiny: these check plumbing and honesty, not quality.)"""
+
+import csv
+import json
+
+import pytest
+
+from services.cli import main
+from uavoran.agent.checkpoint import load_model
+
+QUICK = ["--max-episodes", "16", "--eval-episodes", "20", "--num-envs", "16"]
+
+
+@pytest.fixture(scope="module")
+def base_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("base")
+    assert main(["train", "--scenario", "env2", "--seed", "1", "--out", str(out), *QUICK]) == 0
+    return out
+
+
+def test_train_writes_model_curve_csv_and_summary(base_run):
+    summary = json.loads((base_run / "summary.json").read_text())
+    for key in (
+        "convergence_episode",
+        "convergence_time_s",
+        "episodes_to_95_success",
+        "energy_wh",
+        "energy_wh_per_km2",
+        "energy_method",
+        "success_rate",
+        "optimality_gap",
+        "converged",
+    ):
+        assert key in summary
+    assert summary["energy_wh"] > 0
+    # no hardware counter here: the figure must say it is an estimate
+    if not summary["energy_measured"]:
+        assert summary["energy_method"].startswith("estimate")
+    rows = list(csv.DictReader((base_run / "episodes.csv").read_text().splitlines()))
+    assert len(rows) >= 16 and set(rows[0]) >= {
+        "return",
+        "steps",
+        "reached",
+        "outage_events",
+        "epsilon",
+        "energy_wh",
+    }
+    energies = [float(r["energy_wh"]) for r in rows]
+    assert energies == sorted(energies)  # cumulative
+    assert (base_run / "reward_curve.png").read_bytes()[:4] == b"\x89PNG"
+    model = load_model(base_run / "model.safetensors")
+    assert model.scenario == "env2" and model.parent is None
+    assert model.metrics["episodes"] == summary["episodes"]
+
+
+def test_transfer_records_the_parent(base_run, tmp_path, capsys):
+    out = tmp_path / "tl"
+    argv = [
+        "transfer",
+        "--from",
+        str(base_run / "model.safetensors"),
+        "--scenario",
+        "env1",
+        "--out",
+        str(out),
+        "--json",
+        *QUICK,
+    ]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    parent = load_model(base_run / "model.safetensors")
+    assert summary["parent"] == parent.model_id
+    assert load_model(out / "model.safetensors").parent == parent.model_id
+
+
+def test_transfer_refuses_a_non_safetensors_model_before_training(tmp_path, capsys):
+    bad = tmp_path / "model.safetensors"
+    bad.write_bytes(b"definitely not a model")
+    assert (
+        main(
+            [
+                "transfer",
+                "--from",
+                str(bad),
+                "--scenario",
+                "env1",
+                "--out",
+                str(tmp_path / "o"),
+                *QUICK,
+            ]
+        )
+        == 2
+    )
+    assert "not a safetensors" in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
+
+
+def test_chain_runs_algorithm_1(base_run, tmp_path, capsys):
+    argv = [
+        "transfer",
+        "--from",
+        str(base_run / "model.safetensors"),
+        "--chain",
+        "env1,env2",
+        "--out",
+        str(tmp_path),
+        "--json",
+        *QUICK,
+    ]
+    assert main(argv) == 0
+    stages = json.loads(capsys.readouterr().out)["chain"]
+    assert [s["scenario"] for s in stages] == ["env1", "env2"]
+    assert stages[1]["parent"] == stages[0]["model_id"]
+    assert stages[0]["eta_time"] == pytest.approx(1.0)
+
+
+def test_experiment_quick_writes_table_i(tmp_path):
+    from uavoran.agent.experiment import run_paper_experiment
+
+    summary = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False)
+    table = (tmp_path / "table.md").read_text()
+    assert "env2 scratch" in table and "env2 transfer" in table and "1950" in table
+    rows = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
+    assert {(r["scenario"], r["method"]) for r in rows} == {
+        ("base", "scratch"),
+        ("env2", "scratch"),
+        ("env2", "transfer"),
+    }
+    for name in ("reward_curves.png", "energy.png"):
+        assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
+    assert summary["quick"]

@@ -1,0 +1,50 @@
+"""Transfer learning and the paper's continual-transfer chain (Algorithm 1)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+from uavoran.agent.checkpoint import SavedModel
+from uavoran.agent.config import TrainConfig, training_env_config
+from uavoran.agent.trainer import TrainResult, train, write_outputs
+
+
+def scenario_config(config: TrainConfig, scenario: str) -> TrainConfig:
+    """``config`` in another scenario (same reward, observation and hyper-parameters)."""
+    return replace(config, env=replace(config.env, scenario=scenario))
+
+
+def transfer_config(config: TrainConfig) -> TrainConfig:
+    """A transfer run's own schedule: its parent already flies, so it explores little."""
+    return replace(config, eps_start=0.05, eps_end=0.02, eps_decay_episodes=50)
+
+
+def run_chain(
+    scenarios: list[str],
+    config: TrainConfig,
+    out_dir: str | Path,
+    start: SavedModel | None = None,
+    progress: bool = True,
+) -> list[TrainResult]:
+    """Algorithm 1: train the first scenario from scratch (or start from ``start``), then
+    warm-start each next scenario from the previous model. Writes each stage's outputs to
+    ``out_dir/<index>-<scenario>/`` and records ``eta_time`` and ``eta_energy`` (time and
+    energy relative to the first stage) in each summary."""
+    results: list[TrainResult] = []
+    parent = start
+    for i, scenario in enumerate(scenarios):
+        cfg = scenario_config(config, scenario)
+        result = train(transfer_config(cfg) if parent else cfg, parent, progress=progress)
+        first = results[0].summary if results else result.summary
+        result.summary["eta_time"] = result.summary["train_time_s"] / first["train_time_s"]
+        result.summary["eta_energy"] = result.summary["energy_wh"] / max(first["energy_wh"], 1e-12)
+        write_outputs(result, Path(out_dir) / f"{i}-{scenario}")
+        results.append(result)
+        parent = result.model
+    return results
+
+
+def default_config(scenario: str = "base", **overrides) -> TrainConfig:
+    """The default training config in ``scenario``, with field overrides."""
+    return replace(TrainConfig(env=training_env_config(scenario)), **overrides)
