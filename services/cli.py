@@ -1,6 +1,7 @@
 """The ``uavoran`` console script: the library's commands plus the system commands.
 
-System commands so far: ``demo``. (``serve``, ``up`` and ``watch`` arrive with the services.)
+System commands so far: ``demo`` and ``serve router|sdl``. (``serve rapp|xapp|uav``, ``up``
+and ``watch`` arrive with those services.)
 """
 
 from __future__ import annotations
@@ -88,6 +89,41 @@ def cmd_demo(args: argparse.Namespace) -> int:
     return 0
 
 
+def serve_router() -> int:
+    """A Zenoh router session (for machines without ``zenohd``) until SIGINT/SIGTERM."""
+    import logging
+    import signal
+    import threading
+
+    from uavoran.wire import Settings, open_session
+
+    logging.basicConfig(level="INFO", format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    settings = Settings(zenoh_mode="router")
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    with open_session(settings):
+        logging.getLogger("uavoran.router").info("Zenoh router listening on %s",
+                                                 settings.zenoh_listen)
+        stop.wait()
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace) -> int:
+    """Run one part of the system on its own until Ctrl-C."""
+    from uavoran.errors import UserError
+    from uavoran.wire.errors import WireError
+
+    try:
+        if args.part == "router":
+            return serve_router()
+        from services.shared_data_layer.app import main as sdl_main
+
+        return sdl_main()
+    except WireError as exc:  # e.g. no router to connect to: say so, without a traceback
+        raise UserError(str(exc)) from None
+
+
 def build_system_parser() -> argparse.ArgumentParser:
     """The full parser: library commands plus system commands."""
     parser = build_parser()
@@ -97,6 +133,9 @@ def build_system_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
     p.set_defaults(func=cmd_demo)
+    p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")
+    p.add_argument("part", choices=["router", "sdl"])
+    p.set_defaults(func=cmd_serve)
     return parser
 
 
