@@ -374,7 +374,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", help="output .npz (default: the shipped map in the package)")
     p.add_argument("--cell-size-m", type=float, default=5.0)
     p.add_argument("--altitude-m", type=float, default=None)
-    p.add_argument("--samples-per-tx", type=int, default=10**6)
+    p.add_argument(
+        "--samples-per-tx",
+        type=int,
+        default=2 * 10**7,
+        help="rays per sector (default: as the shipped maps; 10**6 is ~10x faster)",
+    )
     p.add_argument("--max-depth", type=int, default=3)
     p.set_defaults(func=cmd_raytrace)
     p = rsub.add_parser("import-p2m", parents=[js], help="import Wireless InSite .p2m grids")

@@ -118,3 +118,31 @@ def test_console_script_reports_errors_without_traceback():
     )
     assert proc.returncode == 2
     assert "unknown scenario 'atlantis'" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_import_p2m_command_end_to_end(capsys, tmp_path):
+    """Two transmitters' power grids -> SINR -> outage map, rescaled, written as .npz."""
+    pts = [(i * 4 + j + 1, 2.5 + 5 * j, 2.5 + 5 * i) for i in range(3) for j in range(4)]
+    files = []
+    for tx, level in ((1, -60.0), (2, -70.0)):
+        lines = ["# Wireless InSite receiver set", "# <Receiver> X Y Z Distance Power Phase"]
+        lines += [f"{rid} {x:g} {y:g} 80 100 {level + (rid % 3):.4e} 0" for rid, x, y in pts]
+        path = tmp_path / f"city_tx{tx}.p2m"
+        path.write_text("\n".join(lines) + "\n")
+        files.append(str(path))
+    out = tmp_path / "city.npz"
+    stats = run_json(
+        capsys, "radiomap", "import-p2m", *files, "--out", str(out), "--area-m", "40,30", "--sir"
+    )
+    rm = RadioMap.load(out)
+    assert rm.size_m == pytest.approx((40.0, 30.0)) and rm.altitude_m == 80.0
+    assert stats["mean_outage"] == pytest.approx(rm.stats()["mean_outage"])
+    assert rm.outage.min() >= 0.0 and rm.outage.max() <= 1.0
+
+
+def test_import_p2m_malformed_is_a_clear_error(capsys, tmp_path):
+    bad = tmp_path / "bad.p2m"
+    bad.write_text("# header\n1 0 0 80 10 not-a-number 0\n")
+    assert main(["radiomap", "import-p2m", str(bad), "--out", str(tmp_path / "o.npz")]) == 2
+    err = capsys.readouterr().err
+    assert "bad.p2m" in err and "Traceback" not in err
