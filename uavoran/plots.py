@@ -18,6 +18,16 @@ from uavoran.radio.radiomap import RadioMap
 AREA_COLORS = {"launch": "tab:green", "target": "tab:purple"}
 
 
+def _save(fig: plt.Figure, out: str | Path) -> Path:
+    """Write ``fig`` as a PNG (creating the folder) and close it."""
+    out = Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.tight_layout()
+    fig.savefig(out)
+    plt.close(fig)
+    return out
+
+
 def plot_radiomap(
     radio_map: RadioMap,
     out: str | Path,
@@ -39,8 +49,6 @@ def plot_radiomap(
         users_xy_m: ``(M, 2)`` user positions [m].
         title: figure title; defaults to the map's name.
     """
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
     img = ax.imshow(
         radio_map.outage,
@@ -108,10 +116,7 @@ def plot_radiomap(
     ax.set_title(title or f"{radio_map.name}: outage at {radio_map.altitude_m:.0f} m")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
     ax.set_aspect("equal")
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def moving_average(values: np.ndarray, window: int) -> np.ndarray:
@@ -127,8 +132,6 @@ def plot_reward_curve(
     curves: Mapping[str, np.ndarray], out: str | Path, *, window: int = 50, title: str = ""
 ) -> Path:
     """Per-episode returns (raw, faint) and their moving average, one line per label."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     for label, returns in curves.items():
         x = np.arange(1, len(returns) + 1)
@@ -141,18 +144,13 @@ def plot_reward_curve(
     ax.set_title(title)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_reward_bands(
     curves: Mapping[str, Sequence[np.ndarray]], out: str | Path, *, window: int = 50
 ) -> Path:
     """Moving-average returns over seeds: the mean and a min-max band, one line per label."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
     for label, runs in curves.items():
         n = min(len(r) for r in runs)
@@ -168,18 +166,13 @@ def plot_reward_bands(
     ax.set_ylabel(f"episode return (moving average, {window})")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
 
 
 def plot_energy_bars(
     energy_wh: Mapping[str, Mapping[str, float | None]], out: str | Path, *, method: str = ""
 ) -> Path:
     """Grouped bars of training energy per scenario: from scratch vs transfer."""
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
     fig, ax = plt.subplots(figsize=(7, 4), dpi=110)
     names = list(energy_wh)
     x = np.arange(len(names))
@@ -193,7 +186,4 @@ def plot_energy_bars(
     )
     ax.legend()
     ax.grid(axis="y", alpha=0.3)
-    fig.tight_layout()
-    fig.savefig(out)
-    plt.close(fig)
-    return out
+    return _save(fig, out)
