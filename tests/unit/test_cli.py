@@ -3,6 +3,8 @@
 import json
 import shutil
 import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -107,7 +109,8 @@ def test_start_in_a_no_fly_cell_is_refused(capsys, tmp_path):
 
 
 def test_console_script_reports_errors_without_traceback():
-    exe = shutil.which("uavoran")
+    beside = Path(sys.executable).with_name("uavoran")
+    exe = str(beside) if beside.exists() else shutil.which("uavoran")
     if exe is None:
         pytest.skip("console script not installed (pip install -e .)")
     proc = subprocess.run(
