@@ -76,7 +76,7 @@ class TrainConfig:
     stop_on_convergence: bool = True
     hidden: tuple[int, ...] = (128, 128)
     gamma: float = 0.99
-    n_step: int = 5
+    n_step: int = 3
     lr: float = 1e-3
     batch_size: int = 128
     buffer_size: int = 200_000
