@@ -24,6 +24,7 @@ from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.energy import make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
+from uavoran.errors import UserError
 
 log = logging.getLogger(__name__)
 
@@ -83,7 +84,10 @@ def train(
     agent = DQNAgent(obs_dim, n_actions, config)
     if init is not None:
         check_compatible(init, obs_dim, n_actions, config.env.observation)
-        agent.load_weights(init.state_dict)
+        try:
+            agent.load_weights(init.state_dict)
+        except RuntimeError as exc:  # same spaces, other architecture (hidden sizes, features)
+            raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
     eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     rng = np.random.default_rng(config.seed)
     meter = make_meter(meter_kind)

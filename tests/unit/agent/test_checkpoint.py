@@ -73,3 +73,15 @@ def test_no_pickle_anywhere_in_the_library():
             if needle in text:
                 offenders.append(f"{path.relative_to(root)}: {needle}")
     assert offenders == []
+
+
+def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
+    from uavoran.agent.config import TrainConfig
+    from uavoran.agent.dqn import build_network
+    from uavoran.agent.trainer import train
+
+    cfg = TrainConfig(hidden=(16,), max_episodes=1)
+    net = build_network(250, 4, cfg)
+    other = model(state_dict=net.state_dict(), hidden=(16,))
+    with pytest.raises(UserError, match="does not fit this network"):
+        train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
