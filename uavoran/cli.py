@@ -39,13 +39,10 @@ def _load_map_or_scenario(ref: str):
     from uavoran.env.scenarios import SCENARIOS, get_scenario
     from uavoran.radio.radiomap import RadioMap
 
-    if ref in SCENARIOS:
-        scenario = get_scenario(ref)
-        return scenario.radio_map(), scenario
-    if ref.endswith(".npz") or Path(ref).exists():
+    if ref not in SCENARIOS and (ref.endswith(".npz") or Path(ref).exists()):
         return RadioMap.load(ref), None
-    get_scenario(ref)  # raises with the list of known scenarios
-    raise AssertionError("unreachable")
+    scenario = get_scenario(ref)  # a UserError listing the known scenarios if unknown
+    return scenario.radio_map(), scenario
 
 
 def _check_free(radio_map, xy: tuple[float, float], what: str) -> None:
