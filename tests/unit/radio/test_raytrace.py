@@ -1,5 +1,6 @@
 """Ray-traced city maps: the shipped maps (no Sionna needed) and small real ray-tracing runs."""
 
+import os
 import subprocess
 import sys
 import textwrap
@@ -13,6 +14,17 @@ from uavoran.radio.antenna import ArrayConfig, array_gain_db
 from uavoran.radio.radiomap import RadioMap
 
 NAMES = ["munich", "etoile", "florence", "san_francisco"]
+
+
+def require_raytracing() -> None:
+    """Skip when Sionna RT (or Dr.Jit's libLLVM) is missing, unless UAVORAN_REQUIRE_RAYTRACING
+    is set (CI sets it): then a missing ray tracer fails the test instead of hiding it."""
+    try:
+        raytrace._import_sionna()
+    except raytrace.RaytracingUnavailableError as exc:
+        if os.environ.get("UAVORAN_REQUIRE_RAYTRACING"):
+            pytest.fail(f"ray tracing is required here but unavailable: {exc}")
+        pytest.skip(f"ray tracing unavailable: {exc}")
 
 
 # ---------------------------------------------------------------------- shipped maps
@@ -113,7 +125,7 @@ def test_shipped_maps_and_errors_without_sionna():
 # ---------------------------------------------------------------------- real ray tracing
 @pytest.mark.raytracing
 def test_raytrace_coarse_map():
-    pytest.importorskip("sionna.rt")
+    require_raytracing()
     cfg = raytrace.SCENES["etoile"]
     rm = raytrace.raytrace_radiomap(
         "etoile", cell_size_m=30.0, samples_per_tx=10**5, max_depth=2, progress=False
@@ -135,7 +147,7 @@ def test_raytraced_los_gain_matches_free_space_times_array_pattern():
     """LoS-only ray tracing equals free-space loss times the 3GPP array gain of each sector
     in the cells that see it: checks site positions, sector azimuths, electrical tilt sign,
     frequency and the grid/frame alignment in one go."""
-    pytest.importorskip("sionna.rt")
+    require_raytracing()
     name, cell = "etoile", 20.0
     cfg = raytrace.SCENES[name]
     gains = raytrace.trace_path_gains(
@@ -162,7 +174,7 @@ def test_raytraced_los_gain_matches_free_space_times_array_pattern():
 
 @pytest.mark.raytracing
 def test_building_height_maps():
-    pytest.importorskip("sionna.rt")
+    require_raytracing()
     sf = raytrace.load_scene("san_francisco")
     bb = sf.mi_scene.bbox()
     area = (float(bb.min[0]), float(bb.max[0]), float(bb.min[1]), float(bb.max[1]))
