@@ -5,6 +5,7 @@ import glob
 import itertools
 import json
 import logging
+import os
 import time
 from pathlib import Path
 
@@ -104,7 +105,8 @@ def test_estimate_grows_with_cpu_work_as_cpu_time_times_watts():
     assert reading.measured is False
     assert reading.method.startswith("estimate:")
     assert "12 W per busy core" in reading.method and "no hardware counter" in reading.method
-    assert reading.duration_s >= 0.25
+    # 0.25 CPU-seconds of this process (all its threads) take at least 0.25 / cores of wall time
+    assert reading.duration_s >= 0.9 * 0.25 / (os.cpu_count() or 1)
 
 
 def test_watts_per_core_from_argument_env_or_default(monkeypatch):
