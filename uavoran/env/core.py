@@ -219,17 +219,20 @@ class TrajectoryCore:
         start_xy_m: np.ndarray | None = None,
         target_xy_m: np.ndarray | None = None,
     ) -> None:
-        """Start new episodes for the UAVs ``idx``: drawn, or the given start/target [m]."""
-        starts, targets = self.sampler.draw(rng, len(idx))
+        """Start new episodes for the UAVs ``idx``: drawn, or the given start/target [m]
+        (an episode is drawn only for what is not given)."""
+        shape = (len(idx), 2)
+        if start_xy_m is None or target_xy_m is None:
+            starts, targets = self.sampler.draw(rng, len(idx))
         if start_xy_m is not None:
-            starts = np.broadcast_to(np.asarray(start_xy_m, dtype=np.float64), starts.shape)
+            starts = np.broadcast_to(np.asarray(start_xy_m, dtype=np.float64), shape)
             if not self.free(starts).all():
                 raise UserError(
                     f"start {np.asarray(start_xy_m).tolist()} m is outside the map "
                     f"or in a no-fly cell of {self.scenario.name!r}"
                 )
         if target_xy_m is not None:
-            targets = np.broadcast_to(np.asarray(target_xy_m, dtype=np.float64), targets.shape)
+            targets = np.broadcast_to(np.asarray(target_xy_m, dtype=np.float64), shape)
         self.pos[idx] = starts
         self.target[idx] = targets
         self.steps[idx] = 0
