@@ -23,6 +23,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
 
     from uavoran.demand import DemandConfig, identify_target
     from uavoran.env import ENV_ID, get_scenario
+    from uavoran.env.core import actions_along
     from uavoran.planner import Planner, TrajectoryCost
     from uavoran.plots import plot_radiomap
 
@@ -54,11 +55,9 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
 
     env.reset(seed=args.seed, options={"start_xy_m": start, "target_xy_m": demand.target_xy_m})
-    moves = np.rint(np.diff(plan.path_xy_m, axis=0) / env.config.step_m).astype(int)
-    action_of = {(0, 1): 0, (0, -1): 1, (-1, 0): 2, (1, 0): 3}
     flown, outages, reached = [start.copy()], [], False
-    for move in moves:
-        _, _, reached, _, info = env.step(action_of[tuple(move)])
+    for action in actions_along(plan.path_xy_m, env.config.step_m):
+        _, _, reached, _, info = env.step(action)
         flown.append(info["position_xy_m"])
         outages.append(info["outage"])
     env_cost = cost.of(np.asarray(outages))

@@ -23,6 +23,15 @@ MOVES = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
 ACTION_NAMES = ("forward", "backward", "left", "right")
 
 
+def actions_along(path_xy_m: np.ndarray, step_m: float) -> np.ndarray:
+    """The actions that fly a lattice path ``(N + 1, 2)`` [m] (e.g. a planner's), ``(N,)``."""
+    moves = np.rint(np.diff(np.asarray(path_xy_m), axis=0) / step_m)
+    match = (moves[:, None, :] == MOVES[None]).all(axis=-1)
+    if not match.any(axis=1).all():
+        raise ValueError("the path has a move that is not one lattice step")
+    return match.argmax(axis=1)
+
+
 @dataclass(frozen=True)
 class RewardConfig:
     """Reward constants: the paper's eq. 7 per step, with two optional terms,

@@ -7,6 +7,7 @@ from gymnasium.utils.env_checker import check_env
 
 import uavoran  # noqa: F401  (registers the env)
 from uavoran.env import ENV_ID, EnvConfig, RewardConfig
+from uavoran.env.core import actions_along
 from uavoran.env.trajectory import UavTrajectoryEnv
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
@@ -174,10 +175,9 @@ def test_flying_the_optimal_plan_in_the_env_costs_what_the_planner_says():
     cost = TrajectoryCost()
     plan = Planner(env.radio_map, step_m=10.0, cost=cost).plan(start, target)
     assert plan.reached
-    action_of = {(0, 1): 0, (0, -1): 1, (-1, 0): 2, (1, 0): 3}
     outages, terminated = [], False
-    for move in np.rint(np.diff(plan.path_xy_m, axis=0) / 10.0).astype(int):
-        _, _, terminated, _, info = env.step(action_of[tuple(move)])
+    for action in actions_along(plan.path_xy_m, 10.0):
+        _, _, terminated, _, info = env.step(action)
         outages.append(info["outage"])
     assert terminated
     assert cost.of(np.array(outages)) == pytest.approx(plan.cost)
@@ -186,3 +186,10 @@ def test_flying_the_optimal_plan_in_the_env_costs_what_the_planner_says():
 def test_config_replace_via_make_kwargs():
     env = gym.make(ENV_ID, scenario="env2", step_m=20.0).unwrapped
     assert env.config == replace(EnvConfig(), scenario="env2", step_m=20.0)
+
+
+def test_actions_along_a_path_and_a_bad_move():
+    path = np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0], [10.0, 0.0], [0.0, 0.0]])
+    assert actions_along(path, 10.0).tolist() == [0, 3, 1, 2]
+    with pytest.raises(ValueError, match="lattice step"):
+        actions_along(np.array([[0.0, 0.0], [10.0, 10.0]]), 10.0)
