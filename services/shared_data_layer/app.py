@@ -8,15 +8,12 @@ services.shared_data_layer`` runs :func:`main`.
 from __future__ import annotations
 
 import logging
-import os
-import signal
-import threading
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any
 
-import uvicorn
 import zenoh
 
+from services.runtime import RestServer, run_until_signal, setup_logging
 from services.shared_data_layer.bus.queryables import SdlQueryables
 from services.shared_data_layer.bus.subscribers import (
     declare_published_records,
@@ -47,8 +44,7 @@ class SharedDataLayer:
         self._workers = workers
         self._declared: list[Any] = []
         self._zenoh: zenoh.Session | None = None
-        self._server: uvicorn.Server | None = None
-        self._server_thread: threading.Thread | None = None
+        self._server: RestServer | None = None
         self.engine = make_engine(settings.database_url)
         self.sessions = session_factory(self.engine)
         self.telemetry = TelemetryWriter(
@@ -61,9 +57,9 @@ class SharedDataLayer:
     @property
     def rest_port(self) -> int:
         """The port the REST API listens on (the actual one when ``sdl_port`` is 0)."""
-        if self._server is None or not self._server.servers:
+        if self._server is None:
             raise RuntimeError("the REST API is not serving")
-        return self._server.servers[0].sockets[0].getsockname()[1]
+        return self._server.port
 
     def start(self) -> SharedDataLayer:
         """Migrate the database, open Zenoh, declare everything, serve REST; returns self.
@@ -101,35 +97,18 @@ class SharedDataLayer:
         return self
 
     def _serve_rest(self) -> None:
-        config = uvicorn.Config(
-            create_app(self.sessions),
-            host=self.settings.sdl_host,
-            port=self.settings.sdl_port,
-            log_level="warning",
-            lifespan="off",
-        )
-        self._server = uvicorn.Server(config)
-        self._server_thread = threading.Thread(
-            target=self._server.run, name="sdl-rest", daemon=True
-        )
-        self._server_thread.start()
-        while not self._server.started:
-            if not self._server_thread.is_alive():
-                raise RuntimeError(
-                    f"the SDL REST API could not start on "
-                    f"{self.settings.sdl_host}:{self.settings.sdl_port}"
-                )
-            self._server_thread.join(0.01)
+        app = create_app(self.sessions)
+        self._server = RestServer(app, self.settings.sdl_host, self.settings.sdl_port, "sdl-rest")
+        self._server.start()
 
     def stop(self) -> None:
         """Stop serving, write the queued telemetry, close Zenoh and the database."""
         for entity in self._declared:
             entity.undeclare()
         self._declared = []
-        if self._server is not None and self._server_thread is not None:
-            self._server.should_exit = True
-            self._server_thread.join()
-            self._server = self._server_thread = None
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
         if self._executor is not None:
             self._executor.shutdown(wait=True)
             self._executor = None
@@ -149,24 +128,12 @@ class SharedDataLayer:
 
 def run_sdl(settings: Settings | None = None) -> None:
     """Run the SDL until SIGINT or SIGTERM (call from the main thread)."""
-    stop = threading.Event()
-    previous = {
-        sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
-    }
-    try:
-        with SharedDataLayer(settings or get_settings()):
-            stop.wait()
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    run_until_signal(SharedDataLayer(settings or get_settings()))
 
 
 def main() -> int:
     """``uavoran serve sdl``: logging from UAVORAN_LOG_LEVEL (default INFO), then
     :func:`run_sdl` with the settings of the environment."""
-    logging.basicConfig(
-        level=os.environ.get("UAVORAN_LOG_LEVEL", "INFO").upper(),
-        format="%(asctime)s %(levelname)s %(name)s: %(message)s",
-    )
+    setup_logging()
     run_sdl()
     return 0

@@ -15,8 +15,8 @@ from pathlib import Path
 from typing import Any
 
 import torch
-from safetensors import SafetensorError, safe_open
-from safetensors.torch import load_file, save_file
+from safetensors import SafetensorError
+from safetensors.torch import load, save
 
 from uavoran.errors import UserError
 
@@ -48,11 +48,8 @@ def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
     return f"{scenario}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{digest.hexdigest()[:8]}"
 
 
-def save_model(path: str | Path, model: SavedModel) -> Path:
-    """Write ``model`` as a safetensors file."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    metadata = {
+def _metadata(model: SavedModel) -> dict[str, str]:
+    return {
         "format": FORMAT,
         "model_id": model.model_id,
         "scenario": model.scenario,
@@ -64,24 +61,45 @@ def save_model(path: str | Path, model: SavedModel) -> Path:
         "config": json.dumps(model.config, sort_keys=True, default=str),
         "metrics": json.dumps(model.metrics, sort_keys=True, default=str),
     }
+
+
+def model_to_bytes(model: SavedModel) -> bytes:
+    """``model`` as the bytes of a safetensors file (what the wire and the SDL carry)."""
     tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict.items()}
-    save_file(tensors, str(path), metadata=metadata)
+    return save(tensors, metadata=_metadata(model))
+
+
+def save_model(path: str | Path, model: SavedModel) -> Path:
+    """Write ``model`` as a safetensors file."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_bytes(model_to_bytes(model))
     return path
 
 
-def load_model(path: str | Path) -> SavedModel:
-    """Read a model file; :class:`UserError` if it is missing, not safetensors, or not ours."""
-    path = Path(path)
-    if not path.is_file():
-        raise UserError(f"model file not found: {path}")
+def _header_metadata(data: bytes) -> dict[str, str]:
+    """The ``__metadata__`` of a safetensors file's JSON header (8-byte little-endian size)."""
+    if len(data) < 8:
+        raise ValueError("shorter than a safetensors header")
+    size = int.from_bytes(data[:8], "little")
+    if size > len(data) - 8:
+        raise ValueError("header size exceeds the data")
+    header = json.loads(data[8 : 8 + size])
+    if not isinstance(header, dict):
+        raise ValueError("header is not a JSON object")
+    return header.get("__metadata__") or {}
+
+
+def model_from_bytes(data: bytes, source: str = "model") -> SavedModel:
+    """Parse the bytes of a model file; :class:`UserError` naming ``source`` if they are not
+    a safetensors uav-oran model."""
     try:
-        with safe_open(str(path), framework="pt") as f:
-            meta = f.metadata() or {}
-        state = load_file(str(path))
-    except (SafetensorError, OSError, ValueError) as exc:
-        raise UserError(f"{path} is not a safetensors model file: {exc}") from None
+        meta = _header_metadata(data)
+        state = load(data)
+    except (SafetensorError, ValueError, UnicodeDecodeError) as exc:
+        raise UserError(f"{source} is not a safetensors model file: {exc}") from None
     if meta.get("format") != FORMAT:
-        raise UserError(f"{path} is a safetensors file but not a uav-oran model ({FORMAT})")
+        raise UserError(f"{source} is a safetensors file but not a uav-oran model ({FORMAT})")
     try:
         return SavedModel(
             state_dict=state,
@@ -96,7 +114,15 @@ def load_model(path: str | Path) -> SavedModel:
             metrics=json.loads(meta["metrics"]),
         )
     except (KeyError, ValueError) as exc:
-        raise UserError(f"{path}: malformed uav-oran model metadata ({exc})") from None
+        raise UserError(f"{source}: malformed uav-oran model metadata ({exc})") from None
+
+
+def load_model(path: str | Path) -> SavedModel:
+    """Read a model file; :class:`UserError` if it is missing, not safetensors, or not ours."""
+    path = Path(path)
+    if not path.is_file():
+        raise UserError(f"model file not found: {path}")
+    return model_from_bytes(path.read_bytes(), str(path))
 
 
 def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observation: str) -> None:

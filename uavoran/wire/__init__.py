@@ -14,7 +14,7 @@ See ``docs/wire.md`` for the whole contract.
 
 from uavoran.wire.codec import decode, encode, encoding_of, put, reply, reply_error
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
-from uavoran.wire.query import request, upload
+from uavoran.wire.query import request, request_all, upload
 from uavoran.wire.session import open_session, zenoh_config
 from uavoran.wire.settings import Settings
 
@@ -31,6 +31,7 @@ __all__ = [
     "reply",
     "reply_error",
     "request",
+    "request_all",
     "upload",
     "zenoh_config",
 ]

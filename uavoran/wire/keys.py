@@ -10,7 +10,7 @@ An id used as a key chunk must be non-empty and free of ``/ * $ ? #`` and whites
 | ``oran/v1/uav/{uav_id}/mission`` | :func:`uav_mission` |
 | ``oran/v1/uav/{uav_id}/mission/result`` | :func:`uav_mission_result` |
 | ``oran/v1/uav/{uav_id}/alive`` | :func:`uav_alive` |
-| ``oran/v1/sdl/models/{model_id}`` | :func:`sdl_model`, :func:`sdl_model_latest` |
+| ``oran/v1/sdl/models/{model_id}`` | :func:`sdl_model`, ``_latest``, ``_list`` |
 | ``oran/v1/sdl/upload/{kind}`` | :func:`sdl_upload`, :func:`sdl_upload_any` |
 | ``oran/v1/sdl/radiomaps/{scenario}`` | :func:`sdl_radiomap` |
 | ``oran/v1/registry/events`` | :func:`registry_events` |
@@ -113,6 +113,13 @@ def sdl_model_latest(scenario: str | None = None, *, weights: bool = True) -> st
     if not weights:
         params.append(f"{WEIGHTS_PARAM}=false")
     return f"{_SDL_MODELS}/{LATEST}" + (f"?{';'.join(params)}" if params else "")
+
+
+def sdl_model_list(scenario: str | None = None) -> str:
+    """Selector listing stored models (metadata only, newest first), of ``scenario`` if
+    given: ``oran/v1/sdl/models/*`` or ``oran/v1/sdl/models/*?scenario=base``."""
+    key = f"{_SDL_MODELS}/{ANY}"
+    return key if scenario is None else f"{key}?{SCENARIO_PARAM}={chunk(scenario, 'scenario')}"
 
 
 def model_id_of(key_expr: str) -> str:

@@ -42,6 +42,23 @@ def request(
     raise ReplyTimeout(f"no reply to {selector} within {timeout_s:g} s")
 
 
+def request_all(
+    session: zenoh.Session,
+    selector: str,
+    reply_type: type[M],
+    *,
+    timeout_s: float = 10.0,
+) -> list[M]:
+    """Query ``selector`` and collect every reply until the queryables are done (or
+    ``timeout_s`` [s] passes), decoded; RemoteError if one answered with an ``Error``."""
+    replies = []
+    for answer in session.get(selector, timeout=timeout_s):
+        if answer.ok is None:
+            raise remote_error(answer.err.payload, answer.err.encoding)
+        replies.append(decode(reply_type, answer.ok.payload, answer.ok.encoding))
+    return replies
+
+
 def upload(
     session: zenoh.Session,
     kind: keys.UploadKind,

@@ -29,7 +29,8 @@ def default_data_dir() -> Path:
 
 
 class Settings(BaseSettings):
-    """Zenoh, storage and Shared Data Layer settings (environment variable in brackets)."""
+    """Settings of every part of the system (environment variable in brackets): Zenoh,
+    storage, the Shared Data Layer, the rApp, the xApp and the UAV agent."""
 
     model_config = SettingsConfigDict(
         env_prefix="UAVORAN_", extra="ignore", use_attribute_docstrings=True
@@ -73,6 +74,29 @@ class Settings(BaseSettings):
     telemetry_flush_interval_s: float = Field(default=0.2, gt=0)
     """Longest a received telemetry sample waits before it is written [s]
     [UAVORAN_TELEMETRY_FLUSH_INTERVAL_S]."""
+
+    rapp_host: str = "127.0.0.1"
+    """Interface the Non-RT RIC rApp's REST API binds to [UAVORAN_RAPP_HOST]."""
+    rapp_port: int = Field(default=8000, ge=0, le=65535)
+    """Port of the rApp's REST API [UAVORAN_RAPP_PORT]; 0 picks a free port."""
+    rapp_bootstrap: bool = True
+    """Train the ``base`` model when the rApp starts with an empty registry
+    [UAVORAN_RAPP_BOOTSTRAP]."""
+    rapp_bootstrap_episodes: int = Field(default=600, gt=0)
+    """Episode budget of that first ``base`` training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
+
+    xapp_host: str = "127.0.0.1"
+    """Interface the Near-RT RIC xApp's REST API binds to [UAVORAN_XAPP_HOST]."""
+    xapp_port: int = Field(default=8001, ge=0, le=65535)
+    """Port of the xApp's REST API [UAVORAN_XAPP_PORT]; 0 picks a free port."""
+    xapp_max_batch: int = Field(default=256, gt=0)
+    """Most action requests the xApp answers with one forward pass [UAVORAN_XAPP_MAX_BATCH]."""
+
+    uav_id: str = "uav-1"
+    """Id of this UAV O-RU agent [UAVORAN_UAV_ID]: the ``{uav_id}`` of its keys."""
+    uav_action_deadline_ms: int = Field(default=50, gt=0)
+    """How long the UAV waits for the xApp's action before its local model decides [ms]
+    [UAVORAN_UAV_ACTION_DEADLINE_MS]."""
 
     @field_validator("zenoh_connect", "zenoh_listen", mode="before")
     @classmethod

@@ -3,7 +3,8 @@ blocks Zenoh's own threads); any failure becomes an ``Error`` reply and is logge
 SDL keeps serving.
 
 - ``oran/v1/sdl/models/{model_id}`` and ``oran/v1/sdl/models/latest?scenario=S``
-  (``weights=false``: metadata only) -> ModelArtifact;
+  (``weights=false``: metadata only) -> ModelArtifact; ``oran/v1/sdl/models/*`` (with an
+  optional ``?scenario=S``) -> one metadata-only ModelArtifact per model, newest first;
 - ``oran/v1/sdl/radiomaps/{scenario}`` -> RadioMap (a library scenario is stored on its
   first request);
 - ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a new model is announced on
@@ -27,7 +28,7 @@ from services.shared_data_layer.storage.ingest import Rejected
 from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
 from uavoran.wire import keys
-from uavoran.wire.codec import check_encoding, encoding_of, put, reply, reply_error
+from uavoran.wire.codec import check_encoding, encode, encoding_of, put, reply, reply_error
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Error, RadioMap
 from uavoran.wire.radiomap import radiomap_to_proto
@@ -35,6 +36,9 @@ from uavoran.wire.radiomap import radiomap_to_proto
 log = logging.getLogger(__name__)
 
 Handler = Callable[[zenoh.Query], None]
+
+MODEL_LIST_LIMIT = 1000
+"""Most models a listing query on ``oran/v1/sdl/models/*`` answers (the newest)."""
 
 
 class SdlQueryables:
@@ -91,7 +95,11 @@ class SdlQueryables:
                 reply_error(query, Error.CODE_INTERNAL, "internal error (see the SDL's log)")
 
     def on_model(self, query: zenoh.Query) -> None:
-        """ModelArtifact of one model, or of the latest (of a scenario)."""
+        """ModelArtifact of one model, or of the latest (of a scenario); on
+        ``oran/v1/sdl/models/*`` one metadata-only reply per stored model, newest first."""
+        if str(query.key_expr) == keys.sdl_model(keys.ANY):
+            self._list_models(query)
+            return
         model_id = keys.model_id_of(query.key_expr)
         weights = query.parameters.get(keys.WEIGHTS_PARAM, "true").lower() != "false"
         scenario = query.parameters.get(keys.SCENARIO_PARAM)
@@ -105,6 +113,14 @@ class SdlQueryables:
             if row is None:
                 raise Rejected(Error.CODE_NOT_FOUND, missing)
             reply(query, model_artifact(row, weights=weights))
+
+    def _list_models(self, query: zenoh.Query) -> None:
+        scenario = query.parameters.get(keys.SCENARIO_PARAM)
+        with self._sessions() as session:
+            rows = reads.models(session, scenario, limit=MODEL_LIST_LIMIT)
+            for row in rows:
+                data, encoding = encode(model_artifact(row, weights=False))
+                query.reply(keys.sdl_model(row.id), data, encoding=encoding)
 
     def on_radiomap(self, query: zenoh.Query) -> None:
         """The stored RadioMap of a scenario; a library scenario is stored on first use."""

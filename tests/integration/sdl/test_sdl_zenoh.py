@@ -25,7 +25,7 @@ from uavoran.wire.messages import (
     TrainingRecord,
     UploadAck,
 )
-from uavoran.wire.query import request, upload
+from uavoran.wire.query import request, request_all, upload
 from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
@@ -79,6 +79,12 @@ def test_model_upload_is_acked_idempotent_announced_and_served(
     assert caught.value.code == Error.CODE_NOT_FOUND
     with pytest.raises(RemoteError, match="no model stored for scenario 'munich'"):
         request(client, keys.sdl_model_latest("munich"), ModelArtifact)
+
+    listed = request_all(client, keys.sdl_model_list(), ModelArtifact)
+    assert [(m.model_id, m.safetensors) for m in listed] == [("m-env1", b""), ("m-base", b"")]
+    only_base = request_all(client, keys.sdl_model_list("base"), ModelArtifact)
+    assert [m.model_id for m in only_base] == ["m-base"]
+    assert request_all(client, keys.sdl_model_list("munich"), ModelArtifact) == []
 
 
 def test_bad_uploads_get_error_replies_and_the_sdl_keeps_serving(

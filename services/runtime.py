@@ -1,0 +1,95 @@
+"""What every service process needs, written once: logging, a REST server on a thread, and
+running a service until SIGINT/SIGTERM. Not a service itself: services import it, and it
+imports none of them."""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import AbstractContextManager, contextmanager
+
+import uvicorn
+from fastapi import FastAPI
+
+LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
+
+
+def setup_logging(level: str | None = None) -> None:
+    """One logging setup for every process: level from ``level`` or ``UAVORAN_LOG_LEVEL``
+    (default INFO), timestamps, the logger's name; noisy libraries held at WARNING."""
+    logging.basicConfig(
+        level=(level or os.environ.get("UAVORAN_LOG_LEVEL", "INFO")).upper(),
+        format=LOG_FORMAT,
+    )
+    for noisy in ("uvicorn.access", "zenoh", "httpx", "alembic"):
+        logging.getLogger(noisy).setLevel(logging.WARNING)
+
+
+class RestServer:
+    """A FastAPI app served by uvicorn on a background thread.
+
+    Args:
+        app: the application.
+        host: interface to bind.
+        port: TCP port; 0 picks a free one (:attr:`port` tells which).
+        name: thread name and log label.
+    """
+
+    def __init__(self, app: FastAPI, host: str, port: int, name: str) -> None:
+        config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="auto")
+        self._server = uvicorn.Server(config)
+        self._thread = threading.Thread(target=self._server.run, name=name, daemon=True)
+        self._host, self._requested_port, self._name = host, port, name
+
+    @property
+    def port(self) -> int:
+        """The port the server listens on."""
+        if not self._server.started or not self._server.servers:
+            raise RuntimeError(f"{self._name} is not serving")
+        return self._server.servers[0].sockets[0].getsockname()[1]
+
+    @property
+    def url(self) -> str:
+        """``http://host:port`` of the server."""
+        return f"http://{self._host}:{self.port}"
+
+    def start(self) -> RestServer:
+        """Serve, returning once the socket is bound; RuntimeError if uvicorn gave up."""
+        self._thread.start()
+        while not self._server.started:
+            if not self._thread.is_alive():
+                raise RuntimeError(
+                    f"{self._name} could not start on {self._host}:{self._requested_port}"
+                )
+            self._thread.join(0.01)
+        return self
+
+    def stop(self) -> None:
+        """Finish the requests in flight and stop."""
+        if self._thread.is_alive():
+            self._server.should_exit = True
+            self._thread.join()
+
+
+@contextmanager
+def stop_signals() -> Iterator[threading.Event]:
+    """An event set by SIGINT or SIGTERM while the block runs (main thread only); the
+    previous handlers come back after it."""
+    stop = threading.Event()
+    previous = {
+        sig: signal.signal(sig, lambda *_: stop.set()) for sig in (signal.SIGINT, signal.SIGTERM)
+    }
+    try:
+        yield stop
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+
+
+def run_until_signal(service: AbstractContextManager[object]) -> None:
+    """Enter ``service`` (which starts it), wait for SIGINT/SIGTERM, exit it (which stops it)."""
+    with stop_signals() as stop, service:
+        stop.wait()
