@@ -1,0 +1,79 @@
+""":class:`~uavoran.agent.trainer.TrainResult` -> ``uavoran.v1.TrainingRecord``: what the rApp
+and the UAV agent upload to the Shared Data Layer after every training run."""
+
+from __future__ import annotations
+
+import json
+import time
+
+from uavoran.agent.trainer import TrainResult
+from uavoran.wire.messages import EpisodeCurve, TableIMetrics, TrainingRecord
+
+
+def training_record(
+    result: TrainResult,
+    run_id: str,
+    *,
+    mission_id: str = "",
+    uav_id: str = "",
+    finished_unix_ms: int | None = None,
+) -> TrainingRecord:
+    """The record of a finished run: curve, energy with its method, Table I metrics.
+
+    Args:
+        result: the run.
+        run_id: id to store it under.
+        mission_id, uav_id: the mission and UAV the run was part of (empty on the rApp).
+        finished_unix_ms: when it finished [ms since the epoch]; default now. The start is
+            that minus the run's wall time.
+    """
+    s = result.summary
+    finished = finished_unix_ms if finished_unix_ms is not None else int(time.time() * 1e3)
+    wall_time_s = float(s["train_time_s"])
+    episodes = result.episodes
+    return TrainingRecord(
+        run_id=run_id,
+        scenario=s["scenario"],
+        model_id=result.model.model_id,
+        parent_model_id=result.model.parent or "",
+        mission_id=mission_id,
+        uav_id=uav_id,
+        episodes=len(episodes),
+        seed=int(s["seed"]),
+        config_json=json.dumps(result.model.config, sort_keys=True, default=str),
+        curve=EpisodeCurve(
+            returns=[e.ret for e in episodes],
+            steps=[e.steps for e in episodes],
+            reached=[e.reached for e in episodes],
+            outage_events=[e.outage_events for e in episodes],
+            epsilon=[e.epsilon for e in episodes],
+            energy_wh=[e.energy_wh for e in episodes],
+            wall_time_s=[e.train_time_s for e in episodes],
+        ),
+        energy_wh=float(s["total_energy_wh"]),
+        energy_method=str(s["energy_method"]),
+        energy_measured=bool(s["energy_measured"]),
+        wall_time_s=wall_time_s,
+        metrics=table_i_metrics(s),
+        started_unix_ms=finished - int(wall_time_s * 1e3),
+        finished_unix_ms=finished,
+    )
+
+
+def table_i_metrics(summary: dict) -> TableIMetrics:
+    """The Table I figures of a run summary (unset where the run never got there)."""
+    metrics = TableIMetrics(
+        energy_wh=float(summary["energy_wh"]),
+        energy_wh_per_km2=float(summary["energy_wh_per_km2"]),
+        final_success_rate=float(summary["success_rate"]),
+    )
+    optional = {
+        "convergence_episode": summary.get("convergence_episode"),
+        "convergence_wall_time_s": summary.get("convergence_time_s"),
+        "episodes_to_95_success": summary.get("episodes_to_95_success"),
+        "optimality_gap": summary.get("optimality_gap"),
+    }
+    for name, value in optional.items():
+        if value is not None and value == value:  # not None, not NaN
+            setattr(metrics, name, value)
+    return metrics
