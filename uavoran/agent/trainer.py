@@ -8,6 +8,7 @@ import json
 import logging
 import random
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -55,6 +56,19 @@ class TrainResult:
     files: dict[str, str] = field(default_factory=dict)
 
 
+@dataclass(frozen=True)
+class TrainProgress:
+    """Where a run stands, as :func:`train` reports it to its ``on_progress`` callback."""
+
+    episodes: int
+    max_episodes: int
+    train_time_s: float
+    latest: Evaluation | None
+
+
+ProgressCallback = Callable[[TrainProgress], None]
+
+
 def seed_everything(seed: int) -> None:
     """Seed python, numpy and torch (the env is seeded through its reset)."""
     random.seed(seed)
@@ -75,8 +89,12 @@ def train(
     progress: bool = True,
     eval_set: EvaluationSet | None = None,
     meter_kind: str = "auto",
+    on_progress: ProgressCallback | None = None,
 ) -> TrainResult:
-    """Train from scratch, or warm-started from ``init`` (transfer learning)."""
+    """Train from scratch, or warm-started from ``init`` (transfer learning).
+
+    ``on_progress`` (if given) is called after every vector step that finished episodes and
+    after every evaluation, on the training thread (keep it quick)."""
     seed_everything(config.seed)
     torch.set_num_threads(config.torch_threads)
     venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
@@ -150,6 +168,15 @@ def train(
             ep_return[done] = 0.0
             ep_outage[done] = 0.0
             bar.update(int(done.sum()))
+            if on_progress is not None:
+                on_progress(
+                    TrainProgress(
+                        len(episodes),
+                        config.max_episodes,
+                        now_s,
+                        evaluations[-1] if evaluations else None,
+                    )
+                )
         if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
             next_eval += config.eval_every_episodes
             e_start, w_start = time.perf_counter(), meter.read().energy_wh

@@ -9,6 +9,7 @@ An id used as a key chunk must be non-empty and free of ``/ * $ ? #`` and whites
 | ``oran/v1/uav/{uav_id}/telemetry`` | :func:`uav_telemetry` |
 | ``oran/v1/uav/{uav_id}/mission`` | :func:`uav_mission` |
 | ``oran/v1/uav/{uav_id}/mission/result`` | :func:`uav_mission_result` |
+| ``oran/v1/uav/{uav_id}/mission/status`` | :func:`uav_mission_status` |
 | ``oran/v1/uav/{uav_id}/alive`` | :func:`uav_alive` |
 | ``oran/v1/sdl/models/{model_id}`` | :func:`sdl_model`, ``_latest``, ``_list`` |
 | ``oran/v1/sdl/upload/{kind}`` | :func:`sdl_upload`, :func:`sdl_upload_any` |
@@ -79,6 +80,12 @@ def uav_mission(uav_id: str) -> str:
 def uav_mission_result(uav_id: str) -> str:
     """``oran/v1/uav/{uav_id}/mission/result``: the MissionResult published by the UAV."""
     return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission/result"
+
+
+def uav_mission_status(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/mission/status``: MissionStatus published by the UAV as its
+    mission moves from phase to phase."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission/status"
 
 
 def uav_alive(uav_id: str) -> str:

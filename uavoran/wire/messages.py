@@ -6,7 +6,7 @@
 
 from uavoran.wire.action_pb2 import ActionReply, ActionRequest
 from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
-from uavoran.wire.mission_pb2 import Mission, MissionResult
+from uavoran.wire.mission_pb2 import Mission, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
 from uavoran.wire.radiomap_pb2 import Float32Grid, RadioMap
 from uavoran.wire.telemetry_pb2 import Telemetry
@@ -21,6 +21,7 @@ __all__ = [
     "Float32Grid",
     "Mission",
     "MissionResult",
+    "MissionStatus",
     "ModelArtifact",
     "ModelRegistered",
     "Point2",

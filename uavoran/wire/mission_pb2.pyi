@@ -2,6 +2,7 @@
 # fmt: off
 from uavoran.wire import common_pb2 as _common_pb2
 from google.protobuf.internal import containers as _containers
+from google.protobuf.internal import enum_type_wrapper as _enum_type_wrapper
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import message as _message
 from collections.abc import Iterable as _Iterable, Mapping as _Mapping
@@ -70,3 +71,43 @@ class MissionResult(_message.Message):
     started_unix_ms: int
     finished_unix_ms: int
     def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., training_run_id: _Optional[str] = ..., reached: _Optional[bool] = ..., steps: _Optional[int] = ..., outage_events: _Optional[float] = ..., cost: _Optional[float] = ..., optimal_cost: _Optional[float] = ..., trajectory: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., energy_wh: _Optional[float] = ..., xapp_actions: _Optional[int] = ..., local_fallback_actions: _Optional[int] = ..., started_unix_ms: _Optional[int] = ..., finished_unix_ms: _Optional[int] = ...) -> None: ...
+
+class MissionStatus(_message.Message):
+    __slots__ = ("mission_id", "uav_id", "phase", "episodes_done", "episodes_budget", "model_id", "step", "detail", "time_unix_ms")
+    class Phase(int, metaclass=_enum_type_wrapper.EnumTypeWrapper):
+        __slots__ = ()
+        PHASE_UNSPECIFIED: _ClassVar[MissionStatus.Phase]
+        PHASE_ACCEPTED: _ClassVar[MissionStatus.Phase]
+        PHASE_DOWNLOADING: _ClassVar[MissionStatus.Phase]
+        PHASE_FINETUNING: _ClassVar[MissionStatus.Phase]
+        PHASE_UPLOADING: _ClassVar[MissionStatus.Phase]
+        PHASE_FLYING: _ClassVar[MissionStatus.Phase]
+        PHASE_COMPLETED: _ClassVar[MissionStatus.Phase]
+        PHASE_FAILED: _ClassVar[MissionStatus.Phase]
+    PHASE_UNSPECIFIED: MissionStatus.Phase
+    PHASE_ACCEPTED: MissionStatus.Phase
+    PHASE_DOWNLOADING: MissionStatus.Phase
+    PHASE_FINETUNING: MissionStatus.Phase
+    PHASE_UPLOADING: MissionStatus.Phase
+    PHASE_FLYING: MissionStatus.Phase
+    PHASE_COMPLETED: MissionStatus.Phase
+    PHASE_FAILED: MissionStatus.Phase
+    MISSION_ID_FIELD_NUMBER: _ClassVar[int]
+    UAV_ID_FIELD_NUMBER: _ClassVar[int]
+    PHASE_FIELD_NUMBER: _ClassVar[int]
+    EPISODES_DONE_FIELD_NUMBER: _ClassVar[int]
+    EPISODES_BUDGET_FIELD_NUMBER: _ClassVar[int]
+    MODEL_ID_FIELD_NUMBER: _ClassVar[int]
+    STEP_FIELD_NUMBER: _ClassVar[int]
+    DETAIL_FIELD_NUMBER: _ClassVar[int]
+    TIME_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
+    mission_id: str
+    uav_id: str
+    phase: MissionStatus.Phase
+    episodes_done: int
+    episodes_budget: int
+    model_id: str
+    step: int
+    detail: str
+    time_unix_ms: int
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., phase: _Optional[_Union[MissionStatus.Phase, str]] = ..., episodes_done: _Optional[int] = ..., episodes_budget: _Optional[int] = ..., model_id: _Optional[str] = ..., step: _Optional[int] = ..., detail: _Optional[str] = ..., time_unix_ms: _Optional[int] = ...) -> None: ...
