@@ -128,6 +128,12 @@ def train(
         disable=not progress,
         leave=False,
     )
+
+    def report(train_time_s: float) -> None:
+        if on_progress is not None:
+            latest = evaluations[-1] if evaluations else None
+            on_progress(TrainProgress(len(episodes), config.max_episodes, train_time_s, latest))
+
     next_eval = config.eval_every_episodes
     stop = False
     while not stop:
@@ -168,15 +174,7 @@ def train(
             ep_return[done] = 0.0
             ep_outage[done] = 0.0
             bar.update(int(done.sum()))
-            if on_progress is not None:
-                on_progress(
-                    TrainProgress(
-                        len(episodes),
-                        config.max_episodes,
-                        now_s,
-                        evaluations[-1] if evaluations else None,
-                    )
-                )
+            report(now_s)
         if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
             next_eval += config.eval_every_episodes
             e_start, w_start = time.perf_counter(), meter.read().energy_wh
@@ -192,6 +190,7 @@ def train(
             )
             excluded_s += time.perf_counter() - e_start
             excluded_wh += meter.read().energy_wh - w_start
+            report(evaluations[-1].train_time_s)
             bar.set_postfix(
                 eps=f"{epsilon:.2f}",
                 success=f"{result.success_rate:.2f}",
