@@ -1,0 +1,147 @@
+"""The UAV O-RU agent service: a liveliness token, a mission subscriber, and one worker
+thread flying the missions in the order they arrive.
+
+The launcher calls :func:`main` (``uavoran serve uav``), or drives a :class:`UavAgent`
+itself (``start()`` / ``stop()``, or ``with``).
+"""
+
+from __future__ import annotations
+
+import logging
+import queue
+import threading
+from collections.abc import Mapping
+from typing import Any
+
+import zenoh
+
+from services.runtime import run_until_signal, setup_logging
+from services.uav_oru.mission import MissionRunner, Phase
+from uavoran.wire import keys
+from uavoran.wire.codec import decode
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import Mission, MissionResult
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings
+
+log = logging.getLogger(__name__)
+
+
+class UavAgent:
+    """One simulated UAV carrying an O-RU.
+
+    Args:
+        settings: Zenoh session, ``uav_id`` [UAVORAN_UAV_ID] and the xApp deadline
+            [UAVORAN_UAV_ACTION_DEADLINE_MS].
+        finetune_overrides: TrainConfig fields for its fine-tuning runs (tests use small
+            evaluation sets).
+    """
+
+    def __init__(
+        self, settings: Settings, *, finetune_overrides: Mapping[str, Any] | None = None
+    ) -> None:
+        self.settings = settings
+        self.uav_id = keys.chunk(settings.uav_id, "uav id")
+        self._overrides = finetune_overrides
+        self._missions: queue.Queue[Mission | None] = queue.Queue()
+        self._seen: set[str] = set()
+        self._stop = threading.Event()
+        self._zenoh: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self._worker: threading.Thread | None = None
+        self.results: list[MissionResult] = []
+        """Results of the missions flown so far, in order."""
+
+    def start(self) -> UavAgent:
+        """Open Zenoh, declare the liveliness token and the mission subscriber; returns
+        self. A failure on the way releases what was opened and propagates."""
+        try:
+            self._zenoh = open_session(self.settings)
+            self._runner = MissionRunner(
+                self._zenoh,
+                self.uav_id,
+                self.settings.uav_action_deadline_ms,
+                self._stop,
+                self._overrides,
+            )
+            self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
+            self._worker.start()
+            self._declared = [
+                self._zenoh.liveliness().declare_token(keys.uav_alive(self.uav_id)),
+                self._zenoh.declare_subscriber(keys.uav_mission(self.uav_id), self._on_mission),
+            ]
+        except BaseException:
+            self.stop()
+            raise
+        log.info(
+            "UAV %s up, waiting for missions on %s", self.uav_id, keys.uav_mission(self.uav_id)
+        )
+        return self
+
+    def _on_mission(self, sample: zenoh.Sample) -> None:
+        """Queue a valid mission for this UAV; log and drop anything else."""
+        try:
+            mission = decode(Mission, sample.payload, sample.encoding)
+            keys.chunk(mission.mission_id, "mission id")
+            if mission.uav_id and mission.uav_id != self.uav_id:
+                raise WireError(f"mission for UAV {mission.uav_id!r}, this is {self.uav_id!r}")
+        except WireError as exc:
+            log.warning("mission on %s dropped: %s", sample.key_expr, exc)
+            return
+        if mission.mission_id in self._seen:
+            log.info("mission %s already received: ignored", mission.mission_id)
+            return
+        self._seen.add(mission.mission_id)
+        log.info(
+            "mission %s: %s, fine-tune %d episodes (queue %d)",
+            mission.mission_id,
+            mission.scenario,
+            mission.finetune_episodes,
+            self._missions.qsize(),
+        )
+        self._runner.status(mission, Phase.PHASE_ACCEPTED)
+        self._missions.put(mission)
+
+    def _work(self) -> None:
+        while (mission := self._missions.get()) is not None:
+            result = self._runner.run(mission)
+            if result is not None:
+                self.results.append(result)
+                log.info(
+                    "mission %s done: reached=%s, %d steps, cost %.1f (optimum %.1f), "
+                    "%d xApp / %d local actions",
+                    result.mission_id,
+                    result.reached,
+                    result.steps,
+                    result.cost,
+                    result.optimal_cost,
+                    result.xapp_actions,
+                    result.local_fallback_actions,
+                )
+
+    def stop(self) -> None:
+        """Stop taking missions, abandon the one in hand, close Zenoh."""
+        self._stop.set()
+        for entity in self._declared:
+            entity.undeclare()
+        self._declared = []
+        if self._worker is not None:
+            self._missions.put(None)
+            self._worker.join()
+            self._worker = None
+        if self._zenoh is not None:
+            self._zenoh.close()
+            self._zenoh = None
+
+    def __enter__(self) -> UavAgent:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def main() -> int:
+    """``uavoran serve uav``: one UAV agent with the settings of the environment."""
+    setup_logging()
+    run_until_signal(UavAgent(Settings()))
+    return 0

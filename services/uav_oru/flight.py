@@ -1,0 +1,171 @@
+"""The flight: every step asks the xApp for an action, falls back to the UAV's own model
+when no valid answer comes within the deadline, moves, and publishes Telemetry."""
+
+from __future__ import annotations
+
+import logging
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import zenoh
+
+from uavoran.agent.policy import GreedyPolicy
+from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.wire import keys
+from uavoran.wire.codec import encode
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry
+from uavoran.wire.query import request
+
+log = logging.getLogger(__name__)
+
+LAUNCH_ACTION = -1
+"""Telemetry's action at the launch position (no move yet)."""
+
+
+@dataclass
+class FlightLog:
+    """What a flight did, step by step (the launch position first in ``positions_xy_m``)."""
+
+    positions_xy_m: list[tuple[float, float]] = field(default_factory=list)
+    outages: list[float] = field(default_factory=list)
+    actions: list[int] = field(default_factory=list)
+    xapp_actions: int = 0
+    local_fallback_actions: int = 0
+    reached: bool = False
+
+    @property
+    def steps(self) -> int:
+        """Moves made."""
+        return len(self.actions)
+
+    @property
+    def outage_events(self) -> float:
+        """Expected outage events: the outage probability summed over the cells entered."""
+        return float(np.sum(self.outages))
+
+
+class ActionSource:
+    """The xApp's greedy action for an observation, or the local model's if the xApp does
+    not answer within ``deadline_ms`` (or answers with an error or an invalid action)."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        policy: GreedyPolicy,
+        uav_id: str,
+        scenario: str,
+        deadline_ms: int,
+    ) -> None:
+        self._session, self._policy = session, policy
+        self._request = ActionRequest(
+            uav_id=uav_id, scenario=scenario, model_id=policy.model_id, deadline_ms=deadline_ms
+        )
+        self._timeout_s = deadline_ms / 1000.0
+        self._n_actions = policy.model.n_actions
+
+    def choose(self, obs: np.ndarray) -> tuple[int, str, bool]:
+        """``(action, model id that chose it, whether the local fallback chose it)``."""
+        self._request.ClearField("observation")
+        self._request.observation.extend(obs.tolist())
+        try:
+            answer = request(
+                self._session,
+                keys.xapp_action(),
+                ActionReply,
+                self._request,
+                timeout_s=self._timeout_s,
+            )
+            if 0 <= answer.action < self._n_actions:
+                return int(answer.action), answer.model_id, False
+            log.warning("xApp answered invalid action %d: local fallback", answer.action)
+        except WireError as exc:  # no answer in time, an Error reply, or a broken reply
+            log.debug("xApp gave no action (%s): local fallback", exc)
+        return int(self._policy(obs[None])[0]), self._policy.model_id, True
+
+
+class Flight:
+    """One UAV flying from ``start_xy_m`` to ``target_xy_m`` in the environment of
+    ``env_config``, publishing Telemetry on ``oran/v1/uav/{uav_id}/telemetry``.
+
+    Args:
+        session: the UAV's Zenoh session.
+        uav_id, mission_id: named in every Telemetry sample.
+        env_config: the environment (scenario, observation, tolerance) the model flies in.
+        energy_wh: the mission's energy so far [Wh], read for each sample.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        uav_id: str,
+        mission_id: str,
+        env_config: EnvConfig,
+        energy_wh: Callable[[], float],
+    ) -> None:
+        self._session = session
+        self._uav_id, self._mission_id = uav_id, mission_id
+        self.core = TrajectoryCore(env_config, 1)
+        self._energy_wh = energy_wh
+        self._publisher = session.declare_publisher(
+            keys.uav_telemetry(uav_id), congestion_control=zenoh.CongestionControl.BLOCK
+        )
+
+    def fly(
+        self,
+        source: ActionSource,
+        start_xy_m: np.ndarray,
+        target_xy_m: np.ndarray,
+        on_step: Callable[[int], None] | None = None,
+    ) -> FlightLog:
+        """Fly until the target is reached or S_max steps are taken."""
+        core, idx = self.core, np.array([0])
+        core.reset(np.random.default_rng(0), idx, start_xy_m, target_xy_m)
+        log_ = FlightLog()
+        log_.positions_xy_m.append(tuple(core.pos[0]))
+        self._publish(0, LAUNCH_ACTION, model_id="", fallback=False, reached=False)
+        try:
+            while True:
+                action, model_id, fallback = source.choose(core.observe()[0])
+                out = core.step(np.array([action]))
+                log_.actions.append(action)
+                log_.outages.append(float(out["outage"][0]))
+                log_.positions_xy_m.append(tuple(core.pos[0]))
+                log_.local_fallback_actions += fallback
+                log_.xapp_actions += not fallback
+                log_.reached = bool(out["reached"][0])
+                self._publish(log_.steps, action, model_id, fallback, log_.reached)
+                if on_step is not None:
+                    on_step(log_.steps)
+                if out["terminated"][0] or out["truncated"][0]:
+                    return log_
+        finally:
+            self._publisher.undeclare()
+
+    def _publish(
+        self, step: int, action: int, model_id: str, fallback: bool, reached: bool
+    ) -> None:
+        core = self.core
+        iy, ix = core.cells(core.pos)
+        sample = Telemetry(
+            uav_id=self._uav_id,
+            mission_id=self._mission_id,
+            step=step,
+            time_unix_ms=int(time.time() * 1e3),
+            x_m=float(core.pos[0, 0]),
+            y_m=float(core.pos[0, 1]),
+            altitude_m=core.radio_map.altitude_m,
+            target_x_m=float(core.target[0, 0]),
+            target_y_m=float(core.target[0, 1]),
+            action=action,
+            sinr_db=float(core.radio_map.sinr_db[iy[0], ix[0]]),
+            outage=float(core.outage_at(core.pos)[0]),
+            reached=reached,
+            energy_wh=self._energy_wh(),
+            model_id=model_id,
+            local_fallback=fallback,
+        )
+        data, encoding = encode(sample)
+        self._publisher.put(data, encoding=encoding)

@@ -1,0 +1,260 @@
+"""One mission, phase by phase: base model download -> fine-tune (transfer learning) ->
+acked upload of the model and its training record -> flight -> result published and
+uploaded. Each phase change is published as a MissionStatus."""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+import threading
+import time
+from collections.abc import Mapping
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import zenoh
+
+from services.uav_oru.acked import Stopped, upload_until_acked
+from services.uav_oru.flight import ActionSource, Flight, FlightLog
+from uavoran.agent.checkpoint import SavedModel
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.trainer import TrainProgress, TrainResult, train
+from uavoran.agent.transfer import scenario_config, transfer_config
+from uavoran.demand import identify_target
+from uavoran.energy import make_meter
+from uavoran.env.core import TrajectoryCore
+from uavoran.errors import UserError
+from uavoran.planner import Planner
+from uavoran.wire import keys
+from uavoran.wire.codec import put
+from uavoran.wire.messages import (
+    Mission,
+    MissionResult,
+    MissionStatus,
+    ModelArtifact,
+    Point2,
+)
+from uavoran.wire.model import model_artifact, model_from_artifact
+from uavoran.wire.query import request
+from uavoran.wire.training import training_record
+
+log = logging.getLogger(__name__)
+
+Phase = MissionStatus.Phase
+STATUS_INTERVAL_S = 0.5
+"""Fine-tuning progress is published at most this often [s]."""
+FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1, "num_envs": 16}
+"""Fine-tuning settings the UAV applies over the base model's own training config (one
+core per UAV, so several UAVs share a machine)."""
+
+
+def now_unix_ms() -> int:
+    """Wall-clock time [ms since the Unix epoch]."""
+    return int(time.time() * 1e3)
+
+
+def mission_seed(mission_id: str) -> int:
+    """A seed derived from the mission id: a mission replays the same fine-tuning."""
+    return int.from_bytes(hashlib.sha256(mission_id.encode()).digest()[:4], "little")
+
+
+class MissionRunner:
+    """Flies missions for one UAV over its Zenoh session.
+
+    Args:
+        session: the UAV's Zenoh session.
+        uav_id: this UAV.
+        deadline_ms: how long each step waits for the xApp [ms].
+        stop: set when the agent stops; the mission in hand is abandoned.
+        finetune_overrides: TrainConfig fields applied on top of the base model's config
+            for fine-tuning (after :data:`FINETUNE_DEFAULTS`).
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        uav_id: str,
+        deadline_ms: int,
+        stop: threading.Event,
+        finetune_overrides: Mapping[str, Any] | None = None,
+    ) -> None:
+        self._session, self._uav_id = session, uav_id
+        self._deadline_ms, self._stop = deadline_ms, stop
+        self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
+
+    def status(self, mission: Mission, phase: int, **fields: Any) -> None:
+        """Publish the mission's MissionStatus."""
+        message = MissionStatus(
+            mission_id=mission.mission_id,
+            uav_id=self._uav_id,
+            phase=phase,
+            time_unix_ms=now_unix_ms(),
+            **fields,
+        )
+        put(self._session, keys.uav_mission_status(self._uav_id), message)
+
+    def run(self, mission: Mission) -> MissionResult | None:
+        """Fly ``mission``; its result, or None when it failed (a FAILED status says why)
+        or the agent stopped."""
+        try:
+            return self._run(mission)
+        except Stopped as exc:
+            log.warning("mission %s abandoned: %s", mission.mission_id, exc)
+            self.status(mission, Phase.PHASE_FAILED, detail=f"abandoned: {exc}")
+        except Exception as exc:
+            log.exception("mission %s failed", mission.mission_id)
+            self.status(mission, Phase.PHASE_FAILED, detail=f"{type(exc).__name__}: {exc}")
+        return None
+
+    def _run(self, mission: Mission) -> MissionResult:
+        started = now_unix_ms()
+        meter = make_meter("auto").start()
+        self.status(mission, Phase.PHASE_DOWNLOADING, model_id=mission.base_model_id)
+        base = self._fetch_model(mission.base_model_id)
+        log.info("mission %s: base model %s (%s)", mission.mission_id, base.model_id, base.scenario)
+
+        config = self._finetune_config(base, mission)
+        model, run_id = base, ""
+        if mission.finetune_episodes > 0:
+            result = self._finetune(mission, config, base)
+            model, run_id = result.model, f"{mission.mission_id}-finetune"
+            self.status(mission, Phase.PHASE_UPLOADING, model_id=model.model_id)
+            upload_until_acked(
+                self._session, keys.UploadKind.MODELS, model_artifact(model), self._stop
+            )
+            record = training_record(
+                result, run_id, mission_id=mission.mission_id, uav_id=self._uav_id
+            )
+            upload_until_acked(self._session, keys.UploadKind.TRAININGS, record, self._stop)
+
+        flight = Flight(
+            self._session,
+            self._uav_id,
+            mission.mission_id,
+            config.env,
+            lambda: meter.read().energy_wh,
+        )
+        start, target = self._start_and_target(mission, flight.core)
+        self.status(mission, Phase.PHASE_FLYING, model_id=model.model_id)
+        source = ActionSource(
+            self._session, GreedyPolicy(model), self._uav_id, mission.scenario, self._deadline_ms
+        )
+        flown = flight.fly(source, start, target, on_step=self._check_stop)
+        energy = meter.stop()
+        plan = Planner(flight.core.radio_map, step_m=config.env.step_m, cost=config.env.cost).plan(
+            start, target, config.env.reach_tolerance_m
+        )
+        result = self._result(mission, model, run_id, flown, config, plan.cost, started)
+        result.energy_wh = energy.energy_wh
+        put(self._session, keys.uav_mission_result(self._uav_id), result)
+        upload_until_acked(self._session, keys.UploadKind.MISSION_RESULTS, result, self._stop)
+        self.status(
+            mission,
+            Phase.PHASE_COMPLETED,
+            model_id=model.model_id,
+            step=flown.steps,
+            detail=f"reached={flown.reached}",
+        )
+        return result
+
+    def _check_stop(self, _step: int) -> None:
+        if self._stop.is_set():
+            raise Stopped("stopped in flight")
+
+    def _fetch_model(self, model_id: str) -> SavedModel:
+        """The model ``model_id`` (or the newest one if empty) from the SDL, its sha256
+        verified."""
+        selector = keys.sdl_model(model_id) if model_id else keys.sdl_model_latest()
+        return model_from_artifact(request(self._session, selector, ModelArtifact))
+
+    def _finetune_config(self, base: SavedModel, mission: Mission) -> TrainConfig:
+        config = scenario_config(TrainConfig.from_dict(base.config), mission.scenario)
+        if mission.tolerance_m > 0:
+            config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
+        return replace(
+            transfer_config(config),
+            max_episodes=int(mission.finetune_episodes),
+            seed=mission_seed(mission.mission_id),
+            **self._overrides,
+        )
+
+    def _finetune(self, mission: Mission, config: TrainConfig, base: SavedModel) -> TrainResult:
+        budget = config.max_episodes
+        last = [0.0]
+
+        def on_progress(progress: TrainProgress) -> None:
+            if self._stop.is_set():
+                raise Stopped("stopped while fine-tuning")
+            if time.monotonic() - last[0] >= STATUS_INTERVAL_S:
+                last[0] = time.monotonic()
+                self.status(
+                    mission,
+                    Phase.PHASE_FINETUNING,
+                    model_id=base.model_id,
+                    episodes_done=min(progress.episodes, budget),
+                    episodes_budget=budget,
+                )
+
+        self.status(mission, Phase.PHASE_FINETUNING, model_id=base.model_id, episodes_budget=budget)
+        result = train(config, base, progress=False, on_progress=on_progress)
+        log.info(
+            "mission %s: fine-tuned %s in %d episodes, %.1f s (success %.2f, gap %.3f)",
+            mission.mission_id,
+            result.model.model_id,
+            result.summary["episodes"],
+            result.summary["train_time_s"],
+            result.summary["success_rate"],
+            result.summary["optimality_gap"],
+        )
+        return result
+
+    @staticmethod
+    def _start_and_target(mission: Mission, core: TrajectoryCore) -> tuple[np.ndarray, ...]:
+        """The mission's launch position and target p*; whatever it leaves unset is drawn
+        (launch) or identified from its users (target)."""
+        sampler = core.sampler
+        rng = np.random.default_rng(mission_seed(mission.mission_id))
+        start = (
+            np.array([mission.start.x_m, mission.start.y_m])
+            if mission.HasField("start")
+            else sampler.starts_m[rng.integers(len(sampler.starts_m))]
+        )
+        if mission.HasField("target"):
+            target = np.array([mission.target.x_m, mission.target.y_m])
+        elif mission.users:
+            users = np.array([[u.x_m, u.y_m] for u in mission.users])
+            altitude_m = core.radio_map.altitude_m
+            target = identify_target(users, sampler.candidates_m, altitude_m).target_xy_m
+        else:
+            raise UserError(f"mission {mission.mission_id} names neither a target nor users")
+        return start, target
+
+    def _result(
+        self,
+        mission: Mission,
+        model: SavedModel,
+        run_id: str,
+        flown: FlightLog,
+        config: TrainConfig,
+        optimal_cost: float,
+        started_unix_ms: int,
+    ) -> MissionResult:
+        return MissionResult(
+            mission_id=mission.mission_id,
+            uav_id=self._uav_id,
+            scenario=mission.scenario,
+            model_id=model.model_id,
+            training_run_id=run_id,
+            reached=flown.reached,
+            steps=flown.steps,
+            outage_events=flown.outage_events,
+            cost=config.env.cost.of(np.asarray(flown.outages)),
+            optimal_cost=optimal_cost,
+            trajectory=[Point2(x_m=x, y_m=y) for x, y in flown.positions_xy_m],
+            xapp_actions=flown.xapp_actions,
+            local_fallback_actions=flown.local_fallback_actions,
+            started_unix_ms=started_unix_ms,
+            finished_unix_ms=now_unix_ms(),
+        )

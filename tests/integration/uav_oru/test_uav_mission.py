@@ -1,0 +1,154 @@
+"""One whole mission through the UAV agent over real Zenoh and a real SDL (SQLite): base
+model download, fine-tune, acked uploads, flight with telemetry for every step, and the
+stored result. No xApp runs here, so every action is the UAV's own (local fallback); the
+xApp hop is covered by the system tests."""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+
+import numpy as np
+import pytest
+import torch
+import zenoh
+
+from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.storage import reads
+from services.uav_oru.app import UavAgent
+from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from uavoran.agent.checkpoint import SavedModel, new_model_id
+from uavoran.agent.dqn import build_network
+from uavoran.agent.transfer import default_config
+from uavoran.wire import codec, keys
+from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
+from uavoran.wire.model import model_artifact
+from uavoran.wire.query import request, upload
+from uavoran.wire.session import open_session
+
+FINETUNE = {"eval_episodes": 20, "eval_every_episodes": 20, "learning_starts": 200}
+
+
+def untrained_base() -> SavedModel:
+    """A base model that flies straight (the prior, zero-initialised heads): no training."""
+    config = default_config("base")
+    torch.manual_seed(0)
+    state = build_network(250, 4, config).state_dict()
+    return SavedModel(
+        state,
+        new_model_id("base", state),
+        "base",
+        None,
+        250,
+        4,
+        config.hidden,
+        "patch",
+        config.to_dict(),
+        {},
+    )
+
+
+@pytest.fixture
+def system(tmp_path) -> Iterator[tuple[zenoh.Session, SharedDataLayer, str]]:
+    """A router, the SDL on SQLite and a client session; yields (client, sdl, endpoint)."""
+    with zenoh_router() as (_router, endpoint):
+        settings = client_settings(
+            endpoint,
+            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+            data_dir=tmp_path,
+            telemetry_flush_interval_s=0.05,
+        )
+        with SharedDataLayer(settings, rest=False) as sdl:
+            client = open_session(client_settings(endpoint))
+            try:
+                yield client, sdl, endpoint
+            finally:
+                client.close()
+
+
+def test_a_mission_passes_every_hop(system) -> None:
+    client, sdl, endpoint = system
+    base = untrained_base()
+    upload(client, keys.UploadKind.MODELS, model_artifact(base))
+
+    telemetry: list[Telemetry] = []
+    statuses: list[MissionStatus] = []
+    results: list[MissionResult] = []
+    client.declare_subscriber(
+        keys.uav_telemetry("uav-7"),
+        lambda s: telemetry.append(codec.decode(Telemetry, s.payload, s.encoding)),
+    )
+    client.declare_subscriber(
+        keys.uav_mission_status("uav-7"),
+        lambda s: statuses.append(codec.decode(MissionStatus, s.payload, s.encoding)),
+    )
+    client.declare_subscriber(
+        keys.uav_mission_result("uav-7"),
+        lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
+    )
+    alive = client.liveliness()
+    with UavAgent(
+        client_settings(endpoint, uav_id="uav-7", uav_action_deadline_ms=20),
+        finetune_overrides=FINETUNE,
+    ):
+        assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-7")))) == 1)
+        mission = Mission(
+            mission_id="m-1",
+            uav_id="uav-7",
+            scenario="env2",
+            base_model_id=base.model_id,
+            finetune_episodes=24,
+        )
+        mission.target.x_m, mission.target.y_m = 1500.0, 1500.0
+        codec.put(client, keys.uav_mission("uav-7"), mission)
+        assert wait_until(lambda: bool(results), timeout_s=300)
+        assert wait_until(lambda: statuses and statuses[-1].phase == MissionStatus.PHASE_COMPLETED)
+
+    result = results[0]
+    phases = [s.phase for s in statuses]
+    P = MissionStatus
+    for phase in (
+        P.PHASE_ACCEPTED,
+        P.PHASE_DOWNLOADING,
+        P.PHASE_FINETUNING,
+        P.PHASE_UPLOADING,
+        P.PHASE_FLYING,
+        P.PHASE_COMPLETED,
+    ):
+        assert phase in phases
+    assert phases.index(P.PHASE_UPLOADING) < phases.index(P.PHASE_FLYING)
+
+    # the fine-tuned model is stored with the base as its parent, with its training run
+    stored = request(client, keys.sdl_model(result.model_id, weights=False), ModelArtifact)
+    assert stored.parent_model_id == base.model_id and stored.scenario == "env2"
+    with sdl.sessions() as session:
+        run = reads.training_run(session, result.training_run_id)
+        assert run is not None and run.mission_id == "m-1" and run.uav_id == "uav-7"
+        assert run.model_id == result.model_id and run.episodes >= 24
+
+    # telemetry for every step, consistent with the result
+    assert wait_until(lambda: len(telemetry) == result.steps + 1)
+    steps = sorted(telemetry, key=lambda t: t.step)
+    assert [t.step for t in steps] == list(range(result.steps + 1))
+    flown = [(p.x_m, p.y_m) for p in result.trajectory]
+    assert [(t.x_m, t.y_m) for t in steps] == flown
+    assert steps[-1].reached == result.reached
+    assert sum(t.local_fallback for t in steps[1:]) == result.local_fallback_actions
+    assert result.local_fallback_actions == result.steps and result.xapp_actions == 0
+    assert np.isclose(sum(t.outage for t in steps[1:]), result.outage_events)
+    assert result.optimal_cost > 0 and result.cost >= result.optimal_cost - 1e-9
+    assert all(t.energy_wh <= result.energy_wh for t in steps)
+
+    # the SDL stored the mission, the result and every telemetry row
+    assert wait_until(lambda: _stored(sdl, "m-1", result.steps + 1))
+    with sdl.sessions() as session:
+        row = reads.mission_result(session, "m-1")
+        assert row is not None and row.steps == result.steps and row.model_id == result.model_id
+
+
+def _stored(sdl: SharedDataLayer, mission_id: str, samples: int) -> bool:
+    with sdl.sessions() as session:
+        return (
+            reads.mission(session, mission_id) is not None
+            and reads.mission_result(session, mission_id) is not None
+            and len(reads.telemetry(session, mission_id)) == samples
+        )
