@@ -1,126 +1,164 @@
 """The ``uavoran`` console script: the library's commands plus the system commands.
 
-System commands so far: ``demo`` and ``serve router|sdl``. (``serve rapp|xapp|uav``, ``up``
-and ``watch`` arrive with those services.)
+System commands: ``demo`` (the main job), ``up`` (everything on this machine), ``watch``
+(live telemetry) and ``serve router|sdl|rapp|xapp|uav`` (one part on its own).
 """
 
 from __future__ import annotations
 
 import argparse
-import json
+import importlib
+import logging
 from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from uavoran.cli import build_parser, run, scenario_areas
+from services.launcher import System, SystemConfig
+from uavoran.cli import build_parser, run
+from uavoran.errors import UserError
+from uavoran.wire.settings import default_data_dir
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
-    """One mission's library half, end to end, on a ray-traced city: users -> demand target ->
-    exact optimal trajectory -> flown in the Gymnasium env -> summary and picture."""
-    import gymnasium as gym
+    """The main job: the system up, one mission end to end, a summary and a picture."""
+    from services.demo import DemoOptions, run_demo
+    from services.runtime import setup_logging
 
-    from uavoran.demand import DemandConfig, identify_target
-    from uavoran.env import ENV_ID, get_scenario
-    from uavoran.env.core import actions_along
-    from uavoran.planner import Planner, TrajectoryCost
-    from uavoran.plots import plot_radiomap
-
-    scenario = get_scenario(args.scenario)
-    radio_map = scenario.radio_map()
-    rng = np.random.default_rng(args.seed)
-    print(f"scenario {scenario.name}: {scenario.description}")
-    print(
-        f"  radio map {radio_map.shape[1]} x {radio_map.shape[0]} cells of "
-        f"{radio_map.cell_size_m:g} m at {radio_map.altitude_m:g} m, "
-        f"mean outage {radio_map.stats()['mean_outage']:.3f} ({radio_map.meta.get('source')})"
+    setup_logging("WARNING" if not args.verbose else None)
+    options = DemoOptions(
+        scenario=args.scenario,
+        finetune_episodes=args.finetune_episodes,
+        out=Path(args.out),
+        timeout_s=args.timeout_s,
     )
-
-    users = scenario.target_area.sample(rng, (40,))
-    env = gym.make(ENV_ID, scenario=scenario.name).unwrapped
-    sampler = env.core.sampler
-    demand = identify_target(users, sampler.candidates_m, radio_map.altitude_m, DemandConfig())
-    start = sampler.starts_m[rng.integers(len(sampler.starts_m))]
-    print(
-        f"demand: 40 users -> target ({demand.target_xy_m[0]:.0f}, {demand.target_xy_m[1]:.0f}) m"
-        f" serves {demand.served_users}/40 users"
-    )
-
-    cost = TrajectoryCost()
-    plan = Planner(radio_map, step_m=env.config.step_m, cost=cost).plan(start, demand.target_xy_m)
-    print(
-        f"optimal plan: {plan.steps} steps, {plan.outage_events:.2f} expected outage events, "
-        f"cost {plan.cost:.2f}"
-    )
-
-    env.reset(seed=args.seed, options={"start_xy_m": start, "target_xy_m": demand.target_xy_m})
-    flown, outages, reached = [start.copy()], [], False
-    for action in actions_along(plan.path_xy_m, env.config.step_m):
-        _, _, reached, _, info = env.step(action)
-        flown.append(info["position_xy_m"])
-        outages.append(info["outage"])
-    env_cost = cost.of(np.asarray(outages))
-    print(
-        f"flown in {scenario.name}: reached={reached}, {len(outages)} steps, "
-        f"cost {env_cost:.2f} (planner {plan.cost:.2f})"
-    )
-
-    out_dir = Path(args.out)
-    png = plot_radiomap(
-        radio_map,
-        out_dir / "demo_trajectory.png",
-        areas=scenario_areas(scenario),
-        users_xy_m=users,
-        trajectories={"optimal trajectory": np.asarray(flown)},
-        points={"start": start, "target p*": demand.target_xy_m},
-    )
-    summary = {
-        "scenario": scenario.name,
-        "target": demand.to_dict()["target"],
-        "served_users": demand.served_users,
-        "plan": {k: v for k, v in plan.to_dict().items() if k != "path"},
-        "flown": {"reached": bool(reached), "steps": len(outages), "cost": env_cost},
-        "picture": str(png),
-    }
-    (out_dir / "demo_summary.json").write_text(json.dumps(summary, indent=2))
-    print(f"wrote {png} and {out_dir / 'demo_summary.json'}")
+    out = (lambda line: print(line, flush=True)) if args.verbose else (lambda _line: None)
+    print("starting uav-oran: Zenoh router, SDL, xApp, rApp, UAV agent ...", flush=True)
+    with System(system_config(args), out=out) as system:
+        print(f"system up (rApp {system.rapp_url}/docs, data in {system.config.data_dir})")
+        run_demo(system, options)
     return 0
 
 
 def serve_router() -> int:
     """A Zenoh router session (for machines without ``zenohd``) until SIGINT/SIGTERM."""
-    import logging
-    import signal
-    import threading
-
+    from services.runtime import setup_logging, stop_signals
     from uavoran.wire import Settings, open_session
 
-    logging.basicConfig(level="INFO", format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    setup_logging()
     settings = Settings(zenoh_mode="router")
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    with open_session(settings):
-        logging.getLogger("uavoran.router").info("Zenoh router listening on %s",
-                                                 settings.zenoh_listen)
+    with stop_signals() as stop, open_session(settings):
+        logging.getLogger("uavoran.router").info(
+            "Zenoh router listening on %s", settings.zenoh_listen
+        )
         stop.wait()
     return 0
 
 
+SERVICES = {
+    "sdl": "services.shared_data_layer.app",
+    "rapp": "services.non_rt_ric.app",
+    "xapp": "services.near_rt_ric.app",
+    "uav": "services.uav_oru.app",
+}
+"""``uavoran serve PART``: the module whose ``main()`` runs the part."""
+
+
 def cmd_serve(args: argparse.Namespace) -> int:
     """Run one part of the system on its own until Ctrl-C."""
-    from uavoran.errors import UserError
     from uavoran.wire.errors import WireError
 
     try:
         if args.part == "router":
             return serve_router()
-        from services.shared_data_layer.app import main as sdl_main
-
-        return sdl_main()
+        return importlib.import_module(SERVICES[args.part]).main()
     except WireError as exc:  # e.g. no router to connect to: say so, without a traceback
         raise UserError(str(exc)) from None
+
+
+def system_config(args: argparse.Namespace) -> SystemConfig:
+    """The :class:`SystemConfig` of ``up``'s and ``demo``'s options."""
+    return SystemConfig(
+        uavs=args.uavs,
+        data_dir=Path(args.data_dir) if args.data_dir else default_data_dir(),
+        database_url=args.database_url,
+        zenoh_port=args.zenoh_port,
+        rapp_port=args.rapp_port,
+        xapp_port=args.xapp_port,
+        sdl_port=args.sdl_port,
+        bootstrap_episodes=args.bootstrap_episodes,
+    )
+
+
+def cmd_up(args: argparse.Namespace) -> int:
+    """The whole system on this machine until Ctrl-C."""
+    from services.runtime import setup_logging, stop_signals
+
+    setup_logging()
+    with stop_signals() as stop, System(system_config(args)) as system:
+        print(
+            f"uav-oran is up: rApp {system.rapp_url} (API docs {system.rapp_url}/docs), "
+            f"xApp {system.xapp_url}, SDL {system.sdl_url}, Zenoh {system.zenoh_endpoint}, "
+            f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.",
+            flush=True,
+        )
+        while not stop.wait(1.0):
+            if dead := system.dead_parts():
+                raise UserError(f"{', '.join(dead)} exited (see its log above); stopping")
+    return 0
+
+
+def cmd_watch(args: argparse.Namespace) -> int:
+    """Print telemetry and mission status live until Ctrl-C (or ``--count`` samples)."""
+    from services.runtime import stop_signals
+    from services.watch import watch
+    from uavoran.wire import Settings, open_session
+    from uavoran.wire.errors import WireError
+
+    try:
+        session = open_session(Settings())
+    except WireError as exc:
+        raise UserError(f"{exc} (is `uavoran up` running?)") from None
+    try:
+        with stop_signals() as stop:
+            print(f"watching {args.uav_id} (Ctrl-C to stop)", flush=True)
+            watch(session, args.uav_id, lambda line: print(line, flush=True), stop, args.count)
+    finally:
+        session.close()
+    return 0
+
+
+def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: int | None = None) -> None:
+    """Options shared by ``up`` and ``demo``: UAVs, data, ports (``ports``: every port's
+    default, None for the standard ones)."""
+    p.add_argument("--uavs", type=int, default=uavs, help="number of UAV agents")
+    p.add_argument("--data-dir", help="database and files (default ~/.local/share/uavoran)")
+    p.add_argument("--database-url", default="", help="SQLAlchemy URL (default SQLite)")
+    p.add_argument(
+        "--zenoh-port",
+        type=int,
+        default=7447 if ports is None else ports,
+        help="embedded router (0: free)",
+    )
+    p.add_argument(
+        "--rapp-port",
+        type=int,
+        default=8000 if ports is None else ports,
+        help="rApp REST (0: free)",
+    )
+    p.add_argument(
+        "--xapp-port",
+        type=int,
+        default=8001 if ports is None else ports,
+        help="xApp REST (0: free)",
+    )
+    p.add_argument(
+        "--sdl-port", type=int, default=8002 if ports is None else ports, help="SDL REST (0: free)"
+    )
+    p.add_argument(
+        "--bootstrap-episodes",
+        type=int,
+        default=600,
+        help="episodes of the base training the rApp runs when the registry is empty",
+    )
 
 
 def build_system_parser() -> argparse.ArgumentParser:
@@ -128,13 +166,23 @@ def build_system_parser() -> argparse.ArgumentParser:
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     p = sub.add_parser("demo", help="the main job: a mission end to end in a ray-traced city")
-    p.add_argument("--scenario", default="munich")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scenario", default="munich", help="the mission's city")
+    p.add_argument("--finetune-episodes", type=int, default=200, help="UAV fine-tune budget")
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
+    p.add_argument("--timeout-s", type=float, default=1800.0, help="give up after [s]")
+    p.add_argument("--verbose", action="store_true", help="show every service's log")
+    add_system_options(p, uavs=1, ports=0)
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")
-    p.add_argument("part", choices=["router", "sdl"])
+    p.add_argument("part", choices=["router", *SERVICES])
     p.set_defaults(func=cmd_serve)
+    p = sub.add_parser("up", help="the whole system on this machine, until Ctrl-C")
+    add_system_options(p, uavs=1)
+    p.set_defaults(func=cmd_up)
+    p = sub.add_parser("watch", help="print telemetry and mission status live")
+    p.add_argument("uav_id", nargs="?", default="*", help="one UAV (default: every UAV)")
+    p.add_argument("--count", type=int, default=0, help="stop after this many samples")
+    p.set_defaults(func=cmd_watch)
     return parser
 
 

@@ -149,11 +149,3 @@ def test_import_p2m_malformed_is_a_clear_error(capsys, tmp_path):
     assert main(["radiomap", "import-p2m", str(bad), "--out", str(tmp_path / "o.npz")]) == 2
     err = capsys.readouterr().err
     assert "bad.p2m" in err and "Traceback" not in err
-
-
-def test_demo_flies_the_optimal_plan_in_a_ray_traced_city(capsys, tmp_path):
-    assert main(["demo", "--out", str(tmp_path)]) == 0
-    summary = json.loads((tmp_path / "demo_summary.json").read_text())
-    assert summary["scenario"] == "munich" and summary["flown"]["reached"]
-    assert summary["flown"]["cost"] == pytest.approx(summary["plan"]["cost"])
-    assert (tmp_path / "demo_trajectory.png").read_bytes()[:4] == b"\x89PNG"

@@ -1,0 +1,298 @@
+"""``uavoran demo``: the system up on this machine, one mission end to end in a ray-traced
+city, with live progress, a summary and a picture.
+
+The mission is requested from the rApp over REST like any client would; everything after
+that is watched on the wire: MissionStatus (fine-tuning progress), Telemetry (the flight) and
+the MissionResult, then the models' metadata from the Shared Data Layer over Zenoh.
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import httpx
+import numpy as np
+import zenoh
+from tqdm import tqdm
+
+from services.launcher import System
+from uavoran.errors import UserError
+from uavoran.wire import keys
+from uavoran.wire.codec import decode
+from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
+from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
+from uavoran.wire.query import request
+
+Phase = MissionStatus.Phase
+
+
+@dataclass
+class DemoOptions:
+    """What the demo flies.
+
+    Attributes:
+        scenario: the mission's city.
+        uav_id: the UAV flying it.
+        finetune_episodes: fine-tuning budget of the mission [episodes].
+        out: folder of the picture and the summary.
+        timeout_s: give up waiting after this long [s].
+    """
+
+    scenario: str = "munich"
+    uav_id: str = "uav-1"
+    finetune_episodes: int = 200
+    out: Path = Path("out/demo")
+    timeout_s: float = 1800.0
+
+
+class MissionWatch:
+    """Collects one mission's status, telemetry and result from Zenoh, with progress bars."""
+
+    def __init__(self, session: zenoh.Session, uav_id: str) -> None:
+        self.mission_id = ""
+        self.statuses: list[MissionStatus] = []
+        self.telemetry: list[Telemetry] = []
+        self.result: MissionResult | None = None
+        self.done = threading.Event()
+        self._bars: dict[str, tqdm] = {}
+        self._lock = threading.Lock()
+        self._subscribers = [
+            session.declare_subscriber(keys.uav_mission_status(uav_id), self._on_status),
+            session.declare_subscriber(keys.uav_telemetry(uav_id), self._on_telemetry),
+            session.declare_subscriber(keys.uav_mission_result(uav_id), self._on_result),
+        ]
+
+    def _bar(self, name: str, total: int | None, unit: str) -> tqdm:
+        if name not in self._bars:
+            self._bars[name] = tqdm(total=total, desc=name, unit=unit, leave=True)
+        return self._bars[name]
+
+    def _on_status(self, sample: zenoh.Sample) -> None:
+        status = self._decode(MissionStatus, sample)
+        if status is None or status.mission_id != self.mission_id:
+            return
+        with self._lock:
+            self.statuses.append(status)
+            if status.phase == Phase.PHASE_FINETUNING and status.episodes_budget:
+                bar = self._bar("fine-tune", status.episodes_budget, "ep")
+                bar.update(status.episodes_done - bar.n)
+            elif status.phase == Phase.PHASE_FAILED:
+                tqdm.write(f"mission failed: {status.detail}")
+                self.done.set()
+            else:
+                tqdm.write(f"  mission {Phase.Name(status.phase).removeprefix('PHASE_').lower()}")
+
+    def _on_telemetry(self, sample: zenoh.Sample) -> None:
+        t = self._decode(Telemetry, sample)
+        if t is None or t.mission_id != self.mission_id:
+            return
+        with self._lock:
+            self.telemetry.append(t)
+            self._bar("flight", None, "step").update(1)
+
+    def _on_result(self, sample: zenoh.Sample) -> None:
+        result = self._decode(MissionResult, sample)
+        if result is not None and result.mission_id == self.mission_id:
+            self.result = result
+            self.done.set()
+
+    @staticmethod
+    def _decode(message_type: type, sample: zenoh.Sample) -> Any:
+        try:
+            return decode(message_type, sample.payload, sample.encoding)
+        except WireError as exc:
+            tqdm.write(f"dropped a sample on {sample.key_expr}: {exc}")
+            return None
+
+    def close(self) -> None:
+        """Stop listening and close the bars."""
+        for subscriber in self._subscribers:
+            subscriber.undeclare()
+        for bar in self._bars.values():
+            bar.close()
+
+
+def wait_for_base_model(system: System, timeout_s: float) -> ModelArtifact:
+    """The newest ``base`` model's metadata; while the rApp trains the first one (empty
+    registry), its progress as a bar."""
+    assert system.session is not None
+    deadline = time.monotonic() + timeout_s
+    bar: tqdm | None = None
+    try:
+        while time.monotonic() < deadline:
+            try:
+                selector = keys.sdl_model_latest("base", weights=False)
+                return request(system.session, selector, ModelArtifact, timeout_s=2.0)
+            except (RemoteError, ReplyTimeout):
+                pass
+            running = [
+                t
+                for t in _get(system, "/v1/trainings").get("trainings", [])
+                if t.get("scenario") == "base" and t.get("status") in ("queued", "running")
+            ]
+            if running:
+                progress = running[0].get("progress") or {}
+                if bar is None:
+                    print("no base model yet: the rApp trains one from scratch (first start)")
+                    bar = tqdm(total=progress.get("max_episodes"), desc="base training", unit="ep")
+                bar.update(int(progress.get("episodes", 0)) - bar.n)
+            time.sleep(1.0)
+    finally:
+        if bar is not None:
+            bar.close()
+    raise UserError(f"no base model after {timeout_s:.0f} s")
+
+
+def _get(system: System, path: str) -> dict[str, Any]:
+    response = httpx.get(system.rapp_url + path, timeout=10.0)
+    response.raise_for_status()
+    return response.json()
+
+
+def lineage(system: System, model_id: str) -> list[ModelArtifact]:
+    """The model's metadata, its parent's... back to the root (from the SDL over Zenoh)."""
+    assert system.session is not None
+    chain: list[ModelArtifact] = []
+    while model_id and len(chain) < 50:
+        meta = request(system.session, keys.sdl_model(model_id, weights=False), ModelArtifact)
+        chain.append(meta)
+        model_id = meta.parent_model_id
+    return chain
+
+
+def training_figures(meta: ModelArtifact) -> dict[str, Any]:
+    """Episodes, wall time and energy (with its method) of the run that made a model."""
+    m = json.loads(meta.metrics_json or "{}")
+    return {
+        "model_id": meta.model_id,
+        "scenario": meta.scenario,
+        "episodes": m.get("episodes"),
+        "train_time_s": m.get("train_time_s"),
+        "energy_wh": m.get("total_energy_wh"),
+        "energy_method": m.get("energy_method"),
+        "success_rate": m.get("success_rate"),
+        "optimality_gap": m.get("optimality_gap"),
+    }
+
+
+def run_demo(system: System, options: DemoOptions) -> dict[str, Any]:
+    """Fly one mission on a started ``system``; returns the summary (also written as JSON)."""
+    assert system.session is not None
+    base = wait_for_base_model(system, options.timeout_s)
+    print(f"base model {base.model_id}")
+    watch = MissionWatch(system.session, options.uav_id)
+    try:
+        response = httpx.post(
+            system.rapp_url + "/v1/missions",
+            json={
+                "uav_id": options.uav_id,
+                "scenario": options.scenario,
+                "base_model_id": base.model_id,
+                "finetune_episodes": options.finetune_episodes,
+            },
+            timeout=30.0,
+        )
+        if response.status_code != 202:
+            raise UserError(f"the rApp refused the mission: {response.status_code} {response.text}")
+        accepted = response.json()
+        watch.mission_id = accepted["mission_id"]
+        print(
+            f"mission {watch.mission_id} for {options.uav_id} in {options.scenario}: "
+            f"target {accepted['target']}"
+        )
+        if not watch.done.wait(options.timeout_s) or watch.result is None:
+            raise UserError(f"mission {watch.mission_id} did not complete")
+    finally:
+        watch.close()
+    return summarise(system, options, accepted, watch)
+
+
+def summarise(
+    system: System, options: DemoOptions, accepted: dict[str, Any], watch: MissionWatch
+) -> dict[str, Any]:
+    """Print and write the summary and the trajectory picture of a finished mission."""
+    from uavoran.cli import scenario_areas
+    from uavoran.env.scenarios import get_scenario
+    from uavoran.plots import plot_radiomap
+
+    result = watch.result
+    assert result is not None
+    chain = lineage(system, result.model_id)
+    finetune, root = training_figures(chain[0]), training_figures(chain[-1])
+    gap = result.cost / result.optimal_cost - 1 if result.optimal_cost else None
+    trajectory = np.array([[p.x_m, p.y_m] for p in result.trajectory])
+    scenario = get_scenario(result.scenario)
+    out = Path(options.out)
+    png = plot_radiomap(
+        scenario.radio_map(),
+        out / "demo_trajectory.png",
+        areas=scenario_areas(scenario),
+        trajectories={"flown (xApp actions)": trajectory},
+        points={
+            "launch": trajectory[0],
+            "target p*": [accepted["target"]["x_m"], accepted["target"]["y_m"]],
+        },
+        title=f"mission {result.mission_id}: {result.uav_id} in {result.scenario}",
+    )
+    summary = {
+        "mission_id": result.mission_id,
+        "uav_id": result.uav_id,
+        "scenario": result.scenario,
+        "target": accepted["target"],
+        "served_users": accepted.get("served_users"),
+        "served_fraction": accepted.get("served_fraction"),
+        "reached": result.reached,
+        "steps": result.steps,
+        "outage_events": result.outage_events,
+        "cost": result.cost,
+        "optimal_cost": result.optimal_cost,
+        "optimality_gap": gap,
+        "xapp_actions": result.xapp_actions,
+        "local_fallback_actions": result.local_fallback_actions,
+        "telemetry_samples": len(watch.telemetry),
+        "mission_energy_wh": result.energy_wh,
+        "finetune": finetune,
+        "from_scratch": root,
+        "lineage": [m.model_id for m in chain],
+        "picture": str(png),
+    }
+    (out / "demo_summary.json").write_text(json.dumps(summary, indent=2))
+    print_summary(summary)
+    return summary
+
+
+def _ratio(a: Any, b: Any) -> str:
+    return f"{a / b:.2f}x" if a is not None and b else "n/a"
+
+
+def print_summary(s: dict[str, Any]) -> None:
+    """The summary as a few readable lines."""
+    ft, fs = s["finetune"], s["from_scratch"]
+    gap = f"{100 * s['optimality_gap']:.1f} %" if s["optimality_gap"] is not None else "n/a"
+    served = (
+        f", serves {s['served_users']} users ({100 * s['served_fraction']:.0f} %)"
+        if s.get("served_users") is not None
+        else ""
+    )
+    print(
+        f"\nmission {s['mission_id']} ({s['uav_id']} in {s['scenario']})\n"
+        f"  target p* ({s['target']['x_m']:.0f}, {s['target']['y_m']:.0f}) m{served}\n"
+        f"  reached={s['reached']} in {s['steps']} steps, {s['outage_events']:.2f} expected "
+        f"outage events, cost {s['cost']:.1f} vs optimum {s['optimal_cost']:.1f} (gap {gap})\n"
+        f"  actions: {s['xapp_actions']} from the xApp, {s['local_fallback_actions']} local "
+        f"fallback; {s['telemetry_samples']} telemetry samples\n"
+        f"  fine-tune ({ft['scenario']}): {ft['episodes']} episodes, "
+        f"{ft['train_time_s'] or 0:.1f} s, {ft['energy_wh'] or 0:.4f} Wh\n"
+        f"  from scratch ({fs['scenario']}): {fs['episodes']} episodes, "
+        f"{fs['train_time_s'] or 0:.1f} s, {fs['energy_wh'] or 0:.4f} Wh "
+        f"-> fine-tune/scratch time {_ratio(ft['train_time_s'], fs['train_time_s'])}, "
+        f"energy {_ratio(ft['energy_wh'], fs['energy_wh'])}\n"
+        f"  energy method: {ft['energy_method']}\n"
+        f"  lineage: {' <- '.join(s['lineage'])}\n"
+        f"  picture: {s['picture']}"
+    )

@@ -1,0 +1,270 @@
+"""The whole system on one machine, no Docker: an embedded Zenoh router in this process and
+every service as a child process (``python -m services.<service>``), configured through
+``UAVORAN_*`` variables, started in dependency order, logs prefixed with the part's name,
+stopped together.
+
+This is the one module that knows every service (ARCHITECTURE section 1).
+"""
+
+from __future__ import annotations
+
+import logging
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import httpx
+import zenoh
+
+from uavoran.errors import UserError
+from uavoran.wire import keys
+from uavoran.wire.errors import RemoteError, ReplyTimeout
+from uavoran.wire.messages import ModelArtifact
+from uavoran.wire.query import request
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings, default_data_dir
+
+log = logging.getLogger("uavoran.up")
+
+
+def free_port() -> int:
+    """A TCP port free on 127.0.0.1 right now."""
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@dataclass
+class SystemConfig:
+    """What ``uavoran up`` starts and where.
+
+    Attributes:
+        uavs: number of UAV agents (``uav-1`` ... ``uav-N``).
+        data_dir: the SDL's SQLite database and every service's files.
+        database_url: the SDL's database; empty: SQLite in ``data_dir``.
+        zenoh_port, rapp_port, xapp_port, sdl_port: TCP ports on 127.0.0.1 (0: a free one).
+        bootstrap: let the rApp train the ``base`` model when the registry is empty.
+        bootstrap_episodes: that training's episode budget.
+        extra_env: more environment variables for every service.
+    """
+
+    uavs: int = 1
+    data_dir: Path = field(default_factory=default_data_dir)
+    database_url: str = ""
+    zenoh_port: int = 7447
+    rapp_port: int = 8000
+    xapp_port: int = 8001
+    sdl_port: int = 8002
+    bootstrap: bool = True
+    bootstrap_episodes: int = 600
+    extra_env: dict[str, str] = field(default_factory=dict)
+
+    def resolved(self) -> SystemConfig:
+        """A copy with every port 0 replaced by a free port."""
+        ports = {
+            name: getattr(self, name) or free_port()
+            for name in ("zenoh_port", "rapp_port", "xapp_port", "sdl_port")
+        }
+        return SystemConfig(**{**self.__dict__, **ports})
+
+
+class Part:
+    """One child process with its output relayed line by line as ``[name] line``."""
+
+    def __init__(self, name: str, module: str, env: dict[str, str], out: Callable[[str], None]):
+        self.name = name
+        self.process = subprocess.Popen(
+            [sys.executable, "-m", module],
+            env=env,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
+            bufsize=1,
+        )
+        self._relay = threading.Thread(target=self._pump, args=(out,), daemon=True)
+        self._relay.start()
+
+    def _pump(self, out: Callable[[str], None]) -> None:
+        assert self.process.stdout is not None
+        for line in self.process.stdout:
+            out(f"[{self.name}] {line.rstrip()}")
+
+    @property
+    def alive(self) -> bool:
+        """Whether the process still runs."""
+        return self.process.poll() is None
+
+    def stop(self, timeout_s: float) -> None:
+        """SIGTERM, then SIGKILL after ``timeout_s`` [s]."""
+        if self.alive:
+            self.process.send_signal(signal.SIGTERM)
+        try:
+            self.process.wait(timeout_s)
+        except subprocess.TimeoutExpired:
+            log.warning("%s did not stop in %.0f s: killed", self.name, timeout_s)
+            self.process.kill()
+            self.process.wait()
+        self._relay.join(1.0)
+
+
+class System:
+    """Router + SDL + xApp + rApp + UAV agents.
+
+    Args:
+        config: what to start; ports 0 are resolved to free ones.
+        out: where the parts' log lines go (default: stderr).
+    """
+
+    def __init__(self, config: SystemConfig, out: Callable[[str], None] | None = None) -> None:
+        self.config = config.resolved()
+        self._out = out or (lambda line: print(line, file=sys.stderr, flush=True))
+        self.parts: list[Part] = []
+        self._router: zenoh.Session | None = None
+        self.session: zenoh.Session | None = None
+        """A client session of the router, for the launcher's own queries."""
+
+    @property
+    def zenoh_endpoint(self) -> str:
+        """``tcp/127.0.0.1:<port>`` of the embedded router."""
+        return f"tcp/127.0.0.1:{self.config.zenoh_port}"
+
+    @property
+    def rapp_url(self) -> str:
+        """Base URL of the rApp's REST API."""
+        return f"http://127.0.0.1:{self.config.rapp_port}"
+
+    @property
+    def xapp_url(self) -> str:
+        """Base URL of the xApp's REST API."""
+        return f"http://127.0.0.1:{self.config.xapp_port}"
+
+    @property
+    def sdl_url(self) -> str:
+        """Base URL of the SDL's read-only REST API."""
+        return f"http://127.0.0.1:{self.config.sdl_port}"
+
+    def settings(self) -> Settings:
+        """Client settings of the embedded router (what the launcher's session uses)."""
+        return Settings(zenoh_mode="client", zenoh_connect=[self.zenoh_endpoint])
+
+    def _env(self, **more: str) -> dict[str, str]:
+        c = self.config
+        env = {
+            **os.environ,
+            "PYTHONUNBUFFERED": "1",
+            "UAVORAN_ZENOH_MODE": "client",
+            "UAVORAN_ZENOH_CONNECT": self.zenoh_endpoint,
+            "UAVORAN_DATA_DIR": str(c.data_dir),
+            "UAVORAN_SDL_PORT": str(c.sdl_port),
+            "UAVORAN_RAPP_PORT": str(c.rapp_port),
+            "UAVORAN_XAPP_PORT": str(c.xapp_port),
+            "UAVORAN_RAPP_BOOTSTRAP": str(c.bootstrap).lower(),
+            "UAVORAN_RAPP_BOOTSTRAP_EPISODES": str(c.bootstrap_episodes),
+            **c.extra_env,
+            **more,
+        }
+        if c.database_url:
+            env["UAVORAN_DATABASE_URL"] = c.database_url
+        return env
+
+    def start(self, timeout_s: float = 120.0) -> System:
+        """Start every part in dependency order, each ready before the next; returns self.
+        A part that fails to come up stops the whole system with a :class:`UserError`."""
+        try:
+            self._start(timeout_s)
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    def _start(self, timeout_s: float) -> None:
+        self.config.data_dir.mkdir(parents=True, exist_ok=True)
+        router_settings = Settings(zenoh_mode="router", zenoh_listen=[self.zenoh_endpoint])
+        self._router = open_session(router_settings)
+        log.info("Zenoh router listening on %s", self.zenoh_endpoint)
+        self.session = open_session(self.settings())
+        self._launch("sdl", "services.shared_data_layer")
+        self._wait("sdl", self._sdl_answers, timeout_s)
+        self._launch("xapp", "services.near_rt_ric")
+        self._wait("xapp", lambda: self._healthy(self.xapp_url), timeout_s)
+        self._launch("rapp", "services.non_rt_ric")
+        self._wait("rapp", lambda: self._healthy(self.rapp_url), timeout_s)
+        for i in range(1, self.config.uavs + 1):
+            self._launch(f"uav-{i}", "services.uav_oru", UAVORAN_UAV_ID=f"uav-{i}")
+        self._wait("uavs", lambda: len(self.alive_uavs()) == self.config.uavs, timeout_s)
+        log.info(
+            "system up: rApp %s (docs %s/docs), xApp %s, SDL %s, Zenoh %s, %d UAV(s), data in %s",
+            self.rapp_url,
+            self.rapp_url,
+            self.xapp_url,
+            self.sdl_url,
+            self.zenoh_endpoint,
+            self.config.uavs,
+            self.config.data_dir,
+        )
+
+    def _launch(self, name: str, module: str, **env: str) -> None:
+        self.parts.append(Part(name, module, self._env(**env), self._out))
+
+    def _wait(self, what: str, ready: Callable[[], bool], timeout_s: float) -> None:
+        deadline = time.monotonic() + timeout_s
+        while not ready():
+            dead = [p.name for p in self.parts if not p.alive]
+            if dead:
+                raise UserError(f"{', '.join(dead)} exited while starting (see its log above)")
+            if time.monotonic() > deadline:
+                raise UserError(f"{what} not ready after {timeout_s:.0f} s")
+            time.sleep(0.1)
+
+    def _sdl_answers(self) -> bool:
+        assert self.session is not None
+        try:
+            request(
+                self.session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.5
+            )
+        except RemoteError:
+            return True  # "no model stored" is an answer
+        except ReplyTimeout:
+            return False
+        return True
+
+    @staticmethod
+    def _healthy(url: str) -> bool:
+        try:
+            return httpx.get(f"{url}/health", timeout=1.0).status_code == 200
+        except httpx.HTTPError:
+            return False
+
+    def alive_uavs(self) -> list[str]:
+        """Ids of the UAV agents whose liveliness token is up."""
+        assert self.session is not None
+        replies = self.session.liveliness().get(keys.uav_alive(keys.ANY), timeout=1.0)
+        return sorted(keys.uav_id_of(r.ok.key_expr) for r in replies if r.ok is not None)
+
+    def dead_parts(self) -> list[str]:
+        """Names of the parts that have exited."""
+        return [p.name for p in self.parts if not p.alive]
+
+    def stop(self, timeout_s: float = 20.0) -> None:
+        """Stop the UAVs, then the RICs, then the SDL (reverse order), then the router."""
+        for part in reversed(self.parts):
+            part.stop(timeout_s)
+        self.parts = []
+        for session in (self.session, self._router):
+            if session is not None:
+                session.close()
+        self.session = self._router = None
+        log.info("system stopped")
+
+    def __enter__(self) -> System:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
