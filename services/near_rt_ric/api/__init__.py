@@ -1,0 +1,1 @@
+"""The xApp's REST API (FastAPI): actions and health."""

@@ -1,0 +1,152 @@
+"""The Near-RT RIC xApp service: greedy actions over Zenoh and REST, hot-reloaded models.
+
+The launcher drives a :class:`NearRtRic` (``start()`` / ``stop()``, or ``with``) or calls
+:func:`run_xapp` (blocks until SIGINT/SIGTERM); ``python -m services.near_rt_ric`` runs
+:func:`main`.
+"""
+
+from __future__ import annotations
+
+import logging
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import zenoh
+
+from services.near_rt_ric.bus.queryables import ActionQueryable
+from services.near_rt_ric.bus.subscribers import declare_registry_events
+from services.near_rt_ric.core.config import Settings
+from services.near_rt_ric.inference.actions import Actions
+from services.near_rt_ric.inference.batcher import Batcher
+from services.near_rt_ric.inference.policies import PolicyStore
+from services.near_rt_ric.main import create_app
+from services.runtime import RestServer, run_until_signal, setup_logging
+from uavoran.wire.session import open_session
+
+log = logging.getLogger(__name__)
+
+
+class NearRtRic:
+    """The xApp: answers ``oran/v1/xapp/action`` (and ``POST /v1/action``) with the greedy
+    action of the latest model of the request's scenario, or of the model it names; models
+    come from the Shared Data Layer and are swapped in on ``oran/v1/registry/events``.
+
+    Args:
+        settings: Zenoh session, REST host/port (``xapp_*``), largest batch.
+        rest: whether to serve the REST API with uvicorn on ``settings.xapp_port``.
+        fetch_timeout_s: how long a model download waits for the SDL [s].
+        cache_size: models kept by id besides the latest of each scenario.
+        fetch_workers: threads downloading models.
+    """
+
+    def __init__(
+        self,
+        settings: Settings,
+        *,
+        rest: bool = True,
+        fetch_timeout_s: float = 5.0,
+        cache_size: int = 64,
+        fetch_workers: int = 2,
+    ) -> None:
+        self.settings = settings
+        self._rest = rest
+        self._fetch_timeout_s = fetch_timeout_s
+        self._cache_size = cache_size
+        self._fetch_workers = fetch_workers
+        self._declared: list[Any] = []
+        self._executor: ThreadPoolExecutor | None = None
+        self._zenoh: zenoh.Session | None = None
+        self._batcher: Batcher | None = None
+        self._server: RestServer | None = None
+        self._actions: Actions | None = None
+
+    @property
+    def actions(self) -> Actions:
+        """What both the queryable and the REST API answer through (its ``policies`` tell
+        which models are loaded)."""
+        if self._actions is None:
+            raise RuntimeError("the xApp is not started")
+        return self._actions
+
+    @property
+    def rest_port(self) -> int:
+        """The port the REST API listens on (the actual one when ``xapp_port`` is 0)."""
+        if self._server is None:
+            raise RuntimeError("the REST API is not serving")
+        return self._server.port
+
+    def start(self) -> NearRtRic:
+        """Open Zenoh, start the batcher, declare the queryable and the registry
+        subscriber, serve REST; returns self. A failure on the way releases what was opened
+        and propagates."""
+        try:
+            return self._start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self) -> NearRtRic:
+        self._executor = ThreadPoolExecutor(self._fetch_workers, thread_name_prefix="xapp-fetch")
+        self._zenoh = open_session(self.settings)
+        policies = PolicyStore(
+            self._zenoh,
+            self._executor,
+            fetch_timeout_s=self._fetch_timeout_s,
+            cache_size=self._cache_size,
+        )
+        self._batcher = Batcher(self.settings.xapp_max_batch)
+        self._batcher.start()
+        self._actions = Actions(policies, self._batcher)
+        self._declared = [
+            ActionQueryable(self._actions).declare(self._zenoh),
+            declare_registry_events(self._zenoh, policies),
+        ]
+        if self._rest:
+            app = create_app(self._actions, self._zenoh)
+            host, port = self.settings.xapp_host, self.settings.xapp_port
+            self._server = RestServer(app, host, port, "xapp-rest").start()
+        log.info(
+            "near-RT RIC xApp up: batches of up to %d%s",
+            self.settings.xapp_max_batch,
+            f", REST on http://{self.settings.xapp_host}:{self.rest_port}" if self._rest else "",
+        )
+        return self
+
+    def stop(self) -> None:
+        """Stop taking requests, answer the ones in flight, close Zenoh."""
+        for entity in self._declared:
+            entity.undeclare()
+        self._declared = []
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+        if self._executor is not None:
+            self._executor.shutdown(wait=True, cancel_futures=True)
+            self._executor = None
+        if self._batcher is not None:
+            self._batcher.stop()
+            self._batcher = None
+        if self._zenoh is not None:
+            self._zenoh.close()
+            self._zenoh = None
+        self._actions = None
+        log.info("near-RT RIC xApp stopped")
+
+    def __enter__(self) -> NearRtRic:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def run_xapp(settings: Settings | None = None) -> None:
+    """Run the xApp until SIGINT or SIGTERM (call from the main thread)."""
+    run_until_signal(NearRtRic(settings or Settings()))
+
+
+def main() -> int:
+    """``uavoran serve xapp``: logging from UAVORAN_LOG_LEVEL (default INFO), then
+    :func:`run_xapp` with the settings of the environment."""
+    setup_logging()
+    run_xapp()
+    return 0

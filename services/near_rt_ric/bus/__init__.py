@@ -1,0 +1,1 @@
+"""The xApp on Zenoh: the action queryable and the registry-event subscriber."""

@@ -1,0 +1,234 @@
+"""The xApp's models: greedy policies fetched from the Shared Data Layer, cached by model id,
+and the latest policy of each scenario, swapped atomically when a newer model is registered.
+
+Lookups never block (a dictionary read under a lock); fetches run on an executor, one
+download per selector however many requests wait for it. A request holds the policy it was
+given, so a swap never disturbs the requests in flight.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from collections import OrderedDict
+from collections.abc import Callable
+from concurrent.futures import Executor, Future
+from dataclasses import dataclass
+
+import zenoh
+
+from services.near_rt_ric.inference.errors import (
+    BadModel,
+    InvalidRequest,
+    NoModel,
+    SdlUnavailable,
+    Stopping,
+)
+from uavoran.agent.policy import GreedyPolicy
+from uavoran.errors import UserError
+from uavoran.wire import keys
+from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
+from uavoran.wire.messages import Error, ModelArtifact, ModelRegistered
+from uavoran.wire.model import model_from_artifact
+from uavoran.wire.query import request
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True, slots=True)
+class _Latest:
+    """The latest policy known for a scenario and when its model was created [ms]."""
+
+    policy: GreedyPolicy
+    created_unix_ms: int
+
+
+class PolicyStore:
+    """Greedy policies of the SDL's models, fetched on first use and kept.
+
+    Args:
+        session: the Zenoh session the SDL is queried on.
+        executor: where downloads run (never on Zenoh's callback threads).
+        fetch_timeout_s: how long a download waits for the SDL's reply [s].
+        cache_size: models kept by id (least recently used dropped first); the latest model
+            of each scenario is kept regardless.
+    """
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        executor: Executor,
+        *,
+        fetch_timeout_s: float,
+        cache_size: int,
+    ) -> None:
+        self._session = session
+        self._executor = executor
+        self._fetch_timeout_s = fetch_timeout_s
+        self._cache_size = cache_size
+        self._lock = threading.Lock()
+        self._by_id: OrderedDict[str, GreedyPolicy] = OrderedDict()
+        self._latest: dict[str, _Latest] = {}
+        self._downloads: dict[tuple[str, str | None], Future[GreedyPolicy]] = {}
+
+    def lookup(self, scenario: str, model_id: str | None) -> GreedyPolicy | None:
+        """The cached policy of ``model_id`` (or, when None, the latest of ``scenario``);
+        None when it has to be fetched."""
+        with self._lock:
+            if model_id is None:
+                latest = self._latest.get(scenario)
+                return None if latest is None else latest.policy
+            return self._find(model_id)
+
+    def fetch(self, scenario: str, model_id: str | None) -> Future[GreedyPolicy]:
+        """Download the policy :meth:`lookup` did not have, in the background; the latest
+        of a scenario becomes its latest policy. The future fails with an
+        :class:`~services.near_rt_ric.inference.errors.ActionError`.
+
+        Raises:
+            InvalidRequest: ``scenario`` or ``model_id`` is not a valid id.
+            Stopping: the executor is shut down.
+        """
+        try:
+            if model_id is None:
+                return self._download(keys.sdl_model_latest(scenario), latest_of=scenario)
+            return self._download(keys.sdl_model(model_id), latest_of=None)
+        except WireError as exc:
+            raise InvalidRequest(str(exc)) from None
+
+    def refresh(self, event: ModelRegistered) -> None:
+        """A model was registered: unless a newer one is already the latest of its
+        scenario, fetch it in the background and make it the latest. Never blocks; a
+        failure is logged and the current latest stays."""
+        with self._lock:
+            latest = self._latest.get(event.scenario)
+            if latest is not None and latest.created_unix_ms > event.created_unix_ms:
+                log.info("registered model %s is older than the latest; kept", event.model_id)
+                return
+            cached = self._find(event.model_id)
+        if cached is not None:
+            self._offer(event.scenario, cached, event.created_unix_ms)
+            return
+        try:
+            download = self._download(keys.sdl_model(event.model_id), latest_of=event.scenario)
+        except (WireError, Stopping) as exc:
+            log.warning("registered model %r not loaded: %s", event.model_id, exc)
+            return
+        download.add_done_callback(_log_failure(event.model_id))
+
+    def cached_models(self) -> int:
+        """How many distinct models are loaded (cached by id or latest of a scenario)."""
+        with self._lock:
+            ids = set(self._by_id) | {latest.policy.model_id for latest in self._latest.values()}
+        return len(ids)
+
+    def latest(self) -> dict[str, str]:
+        """The model id of the latest policy of each scenario loaded so far."""
+        with self._lock:
+            return {scenario: latest.policy.model_id for scenario, latest in self._latest.items()}
+
+    def sdl_reachable(self, timeout_s: float = 0.5) -> bool:
+        """Whether the SDL's model queryable answers within ``timeout_s`` [s] (an error
+        reply counts: it answered)."""
+        try:
+            request(
+                self._session,
+                keys.sdl_model_latest(weights=False),
+                ModelArtifact,
+                timeout_s=timeout_s,
+            )
+        except RemoteError:
+            return True
+        except (ReplyTimeout, WireError):
+            return False
+        return True
+
+    def _download(self, selector: str, *, latest_of: str | None) -> Future[GreedyPolicy]:
+        """The download of ``selector`` in flight, or a new one."""
+        key = (selector, latest_of)
+        with self._lock:
+            future = self._downloads.get(key)
+            if future is None:
+                try:
+                    future = self._executor.submit(self._load, key)
+                except RuntimeError:
+                    raise Stopping("the xApp is stopping") from None
+                self._downloads[key] = future
+            return future
+
+    def _load(self, key: tuple[str, str | None]) -> GreedyPolicy:
+        """Fetch and build a policy, cache it (and offer it as the latest of ``latest_of``)."""
+        selector, latest_of = key
+        try:
+            artifact = self._request(selector)
+            policy = self._keep(artifact)
+            if latest_of is not None:
+                self._offer(latest_of, policy, artifact.created_unix_ms)
+            return policy
+        finally:
+            with self._lock:
+                del self._downloads[key]
+
+    def _request(self, selector: str) -> ModelArtifact:
+        try:
+            return request(self._session, selector, ModelArtifact, timeout_s=self._fetch_timeout_s)
+        except RemoteError as exc:
+            if exc.code == Error.CODE_NOT_FOUND:
+                raise NoModel(exc.reason) from None
+            raise SdlUnavailable(f"the Shared Data Layer failed: {exc.reason}") from None
+        except ReplyTimeout:
+            raise SdlUnavailable(
+                f"the Shared Data Layer did not answer within {self._fetch_timeout_s:g} s"
+            ) from None
+
+    def _keep(self, artifact: ModelArtifact) -> GreedyPolicy:
+        """The policy of ``artifact``, cached by id; one policy object per model, so that
+        the batcher's groups are whole."""
+        with self._lock:
+            cached = self._find(artifact.model_id)
+        if cached is not None:
+            return cached
+        try:
+            built = GreedyPolicy(model_from_artifact(artifact))
+        except (WireError, UserError) as exc:
+            raise BadModel(str(exc)) from None
+        with self._lock:
+            policy = self._find(built.model_id) or built
+            self._by_id[policy.model_id] = policy
+            self._by_id.move_to_end(policy.model_id)
+            while len(self._by_id) > self._cache_size:
+                self._by_id.popitem(last=False)
+        if policy is built:
+            log.info("model %s loaded (%s)", policy.model_id, artifact.scenario)
+        return policy
+
+    def _find(self, model_id: str) -> GreedyPolicy | None:
+        """The loaded policy of ``model_id`` (call with the lock held)."""
+        policy = self._by_id.get(model_id)
+        if policy is not None:
+            self._by_id.move_to_end(model_id)
+            return policy
+        for latest in self._latest.values():
+            if latest.policy.model_id == model_id:
+                return latest.policy
+        return None
+
+    def _offer(self, scenario: str, policy: GreedyPolicy, created_unix_ms: int) -> None:
+        """Make ``policy`` the latest of ``scenario`` unless a newer one already is."""
+        with self._lock:
+            current = self._latest.get(scenario)
+            if current is not None and current.created_unix_ms > created_unix_ms:
+                return
+            self._latest[scenario] = _Latest(policy, created_unix_ms)
+        if current is None or current.policy is not policy:
+            log.info("latest model of %s: %s", scenario, policy.model_id)
+
+
+def _log_failure(model_id: str) -> Callable[[Future[GreedyPolicy]], None]:
+    """A done-callback logging the failed download of a registered model."""
+
+    def done(future: Future[GreedyPolicy]) -> None:
+        if not future.cancelled() and future.exception() is not None:
+            log.warning("registered model %r not loaded: %s", model_id, future.exception())
+
+    return done

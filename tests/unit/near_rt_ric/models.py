@@ -1,0 +1,42 @@
+"""Test models without training: the default network with its weights perturbed by a seed
+(two seeds, two models that disagree), and random observations."""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from uavoran.agent.checkpoint import SavedModel, new_model_id
+from uavoran.agent.dqn import build_network
+from uavoran.agent.transfer import default_config
+
+OBS_DIM = 250
+N_ACTIONS = 4
+
+
+def saved_model(seed: int, scenario: str = "base") -> SavedModel:
+    """A model of the default config whose weights are drawn from ``seed``."""
+    config = default_config(scenario)
+    torch.manual_seed(seed)
+    network = build_network(OBS_DIM, N_ACTIONS, config)
+    with torch.no_grad():
+        for parameter in network.parameters():
+            parameter.add_(0.05 * torch.randn_like(parameter))
+    state = {name: tensor.clone() for name, tensor in network.state_dict().items()}
+    return SavedModel(
+        state_dict=state,
+        model_id=f"{new_model_id(scenario, state)}-s{seed}",
+        scenario=scenario,
+        parent=None,
+        obs_dim=OBS_DIM,
+        n_actions=N_ACTIONS,
+        hidden=config.hidden,
+        observation="patch",
+        config=config.to_dict(),
+        metrics={},
+    )
+
+
+def observations(n: int, seed: int = 0) -> np.ndarray:
+    """``n`` random float32 observations, shape ``(n, OBS_DIM)``."""
+    return np.random.default_rng(seed).random((n, OBS_DIM), dtype=np.float32)
