@@ -1,0 +1,1 @@
+"""The rApp's REST API (FastAPI): routes per resource, schemas, dependencies."""

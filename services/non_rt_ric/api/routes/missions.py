@@ -1,0 +1,102 @@
+"""``/v1/missions``: users or an area -> p* -> a Mission published to the UAV, then followed
+from its status, telemetry and result."""
+
+from __future__ import annotations
+
+import time
+import uuid
+
+import numpy as np
+from fastapi import APIRouter, HTTPException, Response, status
+
+from services.non_rt_ric.api.deps import MissionsDep, RegistryDep
+from services.non_rt_ric.api.schemas import (
+    MissionAccepted,
+    MissionRequest,
+    MissionView,
+    Target,
+    points_xy_m,
+)
+from services.non_rt_ric.bus.missions import TrackedMission
+from services.non_rt_ric.bus.registry import NotStored, Registry
+from services.non_rt_ric.core import scenarios
+from uavoran.env.scenarios import get_scenario
+from uavoran.wire.messages import Area, Mission, Point2
+
+router = APIRouter(prefix="/v1/missions", tags=["missions"])
+
+
+def _base_model_id(registry: Registry, requested: str | None) -> str:
+    """The requested base model if stored (422 otherwise), else the latest ``base`` model
+    (409 while there is none)."""
+    try:
+        return registry.model(requested).model_id if requested else registry.latest("base").model_id
+    except NotStored as exc:
+        if requested:
+            raise HTTPException(status_code=422, detail=f"base model: {exc}") from None
+        raise HTTPException(
+            status_code=409,
+            detail="no 'base' model is registered yet: train one (POST /v1/trainings "
+            '{"scenario": "base"}) or wait for the bootstrap training (GET /v1/trainings)',
+        ) from None
+
+
+def _demand(body: MissionRequest) -> tuple[np.ndarray, Area | None]:
+    """The users p* is identified from, and the area they were drawn in (None when given)."""
+    if body.users is not None:
+        return points_xy_m(body.users), None
+    area = body.target_area.area() if body.target_area else get_scenario(body.scenario).target_area
+    message = Area(
+        x_min_m=area.x_min_m, x_max_m=area.x_max_m, y_min_m=area.y_min_m, y_max_m=area.y_max_m
+    )
+    return scenarios.draw_users(area, body.seed), message
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED)
+def create_mission(
+    body: MissionRequest, registry: RegistryDep, missions: MissionsDep, response: Response
+) -> MissionAccepted:
+    """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``."""
+    base_model_id = _base_model_id(registry, body.base_model_id)
+    users, area = _demand(body)
+    demand = scenarios.identify(body.scenario, users, body.within, body.sinr_threshold_db)
+    mission = Mission(
+        mission_id=f"mission-{uuid.uuid4().hex[:12]}",
+        uav_id=body.uav_id,
+        scenario=body.scenario,
+        users=[] if area else [Point2(x_m=x, y_m=y) for x, y in users],
+        target_area=area,
+        target=Point2(x_m=float(demand.target_xy_m[0]), y_m=float(demand.target_xy_m[1])),
+        base_model_id=base_model_id,
+        finetune_episodes=body.finetune_episodes,
+        created_unix_ms=int(time.time() * 1e3),
+    )
+    missions.publish(
+        TrackedMission(mission, demand.altitude_m, demand.served_users, demand.served_fraction)
+    )
+    response.headers["Location"] = f"{router.prefix}/{mission.mission_id}"
+    return MissionAccepted(
+        mission_id=mission.mission_id,
+        uav_id=mission.uav_id,
+        status="published",
+        target=Target(x_m=mission.target.x_m, y_m=mission.target.y_m, altitude_m=demand.altitude_m),
+        served_users=demand.served_users,
+        served_fraction=demand.served_fraction,
+        base_model_id=base_model_id,
+    )
+
+
+@router.get("")
+def list_missions(missions: MissionsDep) -> list[MissionView]:
+    """Every mission this rApp published, newest first."""
+    return [MissionView.of(tracked) for tracked in missions.list()]
+
+
+@router.get("/{mission_id}")
+def get_mission(mission_id: str, missions: MissionsDep) -> MissionView:
+    """One mission: status (published, accepted, downloading, finetuning, uploading, flying,
+    completed, failed), the trajectory so far, and the result."""
+    tracked = missions.get(mission_id)
+    if tracked is None:
+        raise HTTPException(status_code=404, detail=f"mission {mission_id!r} is unknown")
+    return MissionView.of(tracked)

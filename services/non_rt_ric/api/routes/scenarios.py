@@ -1,0 +1,47 @@
+"""``/v1/scenarios``: the library's scenarios and pictures of their radio maps."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from fastapi import APIRouter, HTTPException, Response
+
+from services.non_rt_ric.api.schemas import ScenarioInfo
+from services.non_rt_ric.core import scenarios
+from uavoran.errors import UserError
+
+router = APIRouter(prefix="/v1/scenarios", tags=["scenarios"])
+
+
+def _known(name: str) -> dict[str, Any]:
+    try:
+        return scenarios.describe(name)
+    except UserError as exc:
+        raise HTTPException(status_code=404, detail=str(exc)) from None
+
+
+@router.get("")
+def list_scenarios() -> list[ScenarioInfo]:
+    """Every scenario with its map size, altitude, O-RU sites, areas and S_max."""
+    return [ScenarioInfo.model_validate(scenarios.describe(name)) for name in scenarios.names()]
+
+
+@router.get("/{name}")
+def get_scenario(name: str) -> ScenarioInfo:
+    """One scenario (404 naming the known ones if unknown)."""
+    return ScenarioInfo.model_validate(_known(name))
+
+
+@router.get(
+    "/{name}/radiomap.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}},
+)
+def get_radiomap_png(name: str) -> Response:
+    """The outage map with the O-RU sites and the launch and target areas, as a PNG."""
+    _known(name)
+    return Response(
+        content=scenarios.radiomap_png(name),
+        media_type="image/png",
+        headers={"Cache-Control": "public, max-age=3600"},
+    )

@@ -1,0 +1,40 @@
+"""``/v1/trainings``: training jobs (from scratch, transfer, Algorithm 1 chains)."""
+
+from __future__ import annotations
+
+from fastapi import APIRouter, HTTPException, Response, status
+
+from services.non_rt_ric.api.deps import TrainingsDep
+from services.non_rt_ric.api.schemas import Training, TrainingAccepted, TrainingRequest
+from services.non_rt_ric.bus.registry import NotStored, Unusable
+
+router = APIRouter(prefix="/v1/trainings", tags=["trainings"])
+
+
+@router.post("", status_code=status.HTTP_202_ACCEPTED)
+def start_training(
+    body: TrainingRequest, trainings: TrainingsDep, response: Response
+) -> TrainingAccepted:
+    """Queue a job; it runs in a worker process, and each stage's model and training run
+    are stored in the SDL. 422 if the base model is not stored or not usable."""
+    try:
+        job = trainings.submit(body.order())
+    except (NotStored, Unusable) as exc:
+        raise HTTPException(status_code=422, detail=f"base model: {exc}") from None
+    response.headers["Location"] = f"{router.prefix}/{job.id}"
+    return TrainingAccepted(id=job.id, status=job.status)
+
+
+@router.get("")
+def list_trainings(trainings: TrainingsDep) -> list[Training]:
+    """Every job of this rApp, newest first."""
+    return [Training.of(job) for job in trainings.list()]
+
+
+@router.get("/{job_id}")
+def get_training(job_id: str, trainings: TrainingsDep) -> Training:
+    """One job: status, progress, and the Table I metrics of each stored stage."""
+    job = trainings.get(job_id)
+    if job is None:
+        raise HTTPException(status_code=404, detail=f"training job {job_id!r} is unknown")
+    return Training.of(job)

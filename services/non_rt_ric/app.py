@@ -1,0 +1,133 @@
+"""The Non-RT RIC rApp service: Zenoh session, model registry client, training jobs (worker
+processes), mission board, REST API and the bootstrap training.
+
+The launcher drives a :class:`NonRtRic` (``start()`` / ``stop()``, or ``with``);
+``python -m services.non_rt_ric`` runs :func:`main`.
+"""
+
+from __future__ import annotations
+
+import logging
+from typing import Any
+
+import zenoh
+
+from services.non_rt_ric.bus.missions import MissionBoard
+from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.core.config import TrainingDefaults
+from services.non_rt_ric.main import create_app
+from services.non_rt_ric.training.bootstrap import Bootstrap
+from services.non_rt_ric.training.jobs import TrainingJobs
+from services.runtime import RestServer, run_until_signal, setup_logging
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings
+
+log = logging.getLogger(__name__)
+
+
+class NonRtRic:
+    """The rApp: serves REST on ``settings.rapp_host:rapp_port`` and talks to the SDL and the
+    UAVs over Zenoh; on an empty registry (``settings.rapp_bootstrap``) it trains ``base``
+    for ``settings.rapp_bootstrap_episodes`` episodes.
+
+    Args:
+        settings: Zenoh session, REST host/port, bootstrap.
+        rest: whether to serve the REST API (uvicorn on a thread).
+        training_defaults: budgets of training jobs that leave them out (the bootstrap's
+            included); default the library's.
+        max_parallel_trainings: worker processes training at once.
+    """
+
+    def __init__(
+        self,
+        settings: Settings,
+        *,
+        rest: bool = True,
+        training_defaults: TrainingDefaults | None = None,
+        max_parallel_trainings: int = 1,
+    ) -> None:
+        self.settings = settings
+        self._rest = rest
+        self._training_defaults = training_defaults
+        self._max_parallel = max_parallel_trainings
+        self._zenoh: zenoh.Session | None = None
+        self._declared: list[Any] = []
+        self._server: RestServer | None = None
+        self._bootstrap: Bootstrap | None = None
+        self.registry: Registry | None = None
+        self.trainings: TrainingJobs | None = None
+        self.missions: MissionBoard | None = None
+
+    @property
+    def rest_port(self) -> int:
+        """The port the REST API listens on (the actual one when ``rapp_port`` is 0)."""
+        if self._server is None:
+            raise RuntimeError("the REST API is not serving")
+        return self._server.port
+
+    def start(self) -> NonRtRic:
+        """Open Zenoh, start the training dispatcher, subscribe, serve REST, decide on the
+        bootstrap; returns self. A failure on the way releases what was opened."""
+        try:
+            return self._start()
+        except BaseException:
+            self.stop()
+            raise
+
+    def _start(self) -> NonRtRic:
+        self._zenoh = open_session(self.settings)
+        self.registry = Registry(self._zenoh)
+        self.trainings = TrainingJobs(
+            self.registry, self._training_defaults, max_parallel=self._max_parallel
+        ).start()
+        self.missions = MissionBoard(self._zenoh)
+        self._declared = self.missions.declare()
+        if self._rest:
+            app = create_app(self.registry, self.trainings, self.missions)
+            self._server = RestServer(
+                app, self.settings.rapp_host, self.settings.rapp_port, "rapp-rest"
+            )
+            self._server.start()
+        if self.settings.rapp_bootstrap:
+            self._bootstrap = Bootstrap(
+                self.registry, self.trainings, self.settings.rapp_bootstrap_episodes
+            ).start()
+        log.info(
+            "non-RT RIC rApp up%s",
+            f", REST on {self._server.url} (docs at /docs)" if self._server else "",
+        )
+        return self
+
+    def stop(self) -> None:
+        """Stop the bootstrap, REST and subscriptions, terminate the training workers, close
+        Zenoh."""
+        if self._bootstrap is not None:
+            self._bootstrap.stop()
+            self._bootstrap = None
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+        for entity in self._declared:
+            entity.undeclare()
+        self._declared = []
+        if self.trainings is not None:
+            self.trainings.stop()
+            self.trainings = None
+        if self._zenoh is not None:
+            self._zenoh.close()
+            self._zenoh = None
+        log.info("non-RT RIC rApp stopped")
+
+    def __enter__(self) -> NonRtRic:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def main() -> int:
+    """``uavoran serve rapp``: logging from UAVORAN_LOG_LEVEL (default INFO), then the rApp
+    with the settings of the environment until SIGINT or SIGTERM."""
+    setup_logging()
+    run_until_signal(NonRtRic(Settings()))
+    return 0

@@ -1,0 +1,230 @@
+"""Missions: published to their UAV on ``oran/v1/uav/{uav_id}/mission`` and followed from
+what the UAVs publish (kept in memory): ``MissionStatus`` phases, ``Telemetry`` (flying, the
+positions so far) and the ``MissionResult`` (completed). Samples that do not decode, or whose
+UAV disagrees with their key, are logged and dropped; samples of missions this rApp did not
+publish are ignored."""
+
+from __future__ import annotations
+
+import copy
+import logging
+import threading
+import time
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass, field
+from enum import StrEnum
+from typing import TypeVar
+
+import zenoh
+from google.protobuf.message import Message
+
+from uavoran.wire import keys
+from uavoran.wire.codec import decode, put
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import Mission, MissionResult, MissionStatus, Telemetry
+
+log = logging.getLogger(__name__)
+M = TypeVar("M", bound=Message)
+
+MAX_TRACKED_STEPS = 100_000
+"""Most telemetry positions kept per mission."""
+
+
+class MissionPhase(StrEnum):
+    """Where a mission is, in the order it goes (``failed`` can end any phase)."""
+
+    PUBLISHED = "published"
+    ACCEPTED = "accepted"
+    DOWNLOADING = "downloading"
+    FINETUNING = "finetuning"
+    UPLOADING = "uploading"
+    FLYING = "flying"
+    COMPLETED = "completed"
+    FAILED = "failed"
+
+    @property
+    def final(self) -> bool:
+        """Whether nothing comes after it."""
+        return self in (MissionPhase.COMPLETED, MissionPhase.FAILED)
+
+    @classmethod
+    def of_status(cls, phase: int) -> MissionPhase | None:
+        """The phase of a ``MissionStatus.Phase`` value; None for ``PHASE_UNSPECIFIED``."""
+        name = MissionStatus.Phase.Name(phase).removeprefix("PHASE_").lower()
+        return None if name == "unspecified" else cls(name)
+
+
+_ORDER = list(MissionPhase)
+
+
+def _now_ms() -> int:
+    return int(time.time() * 1e3)
+
+
+@dataclass
+class TrackedMission:
+    """A published mission and what is known of it since.
+
+    Attributes:
+        mission: the Mission as published (target p* included).
+        altitude_m: p*'s altitude [m].
+        served_users, served_fraction: users p* serves (of those the target came from).
+        phase: where it is.
+        detail: the UAV's note or failure reason.
+        model_id: the model the UAV uses (from its status and telemetry).
+        episodes_done, episodes_budget: its fine-tuning progress.
+        positions_m: telemetry positions [m] by flight step.
+        result: the MissionResult once it came.
+        updated_unix_ms: last change [ms since the Unix epoch].
+    """
+
+    mission: Mission
+    altitude_m: float
+    served_users: int
+    served_fraction: float
+    phase: MissionPhase = MissionPhase.PUBLISHED
+    detail: str = ""
+    model_id: str = ""
+    episodes_done: int = 0
+    episodes_budget: int = 0
+    positions_m: dict[int, tuple[float, float]] = field(default_factory=dict)
+    result: MissionResult | None = None
+    updated_unix_ms: int = field(default_factory=_now_ms)
+
+    @property
+    def trajectory_xy_m(self) -> list[tuple[float, float]]:
+        """Positions flown [m]: the result's trajectory, else the telemetry's so far."""
+        if self.result is not None and len(self.result.trajectory):
+            return [(p.x_m, p.y_m) for p in self.result.trajectory]
+        return [self.positions_m[step] for step in sorted(self.positions_m)]
+
+    def advance(self, phase: MissionPhase) -> None:
+        """Move on to ``phase`` unless the mission is already there or beyond."""
+        if self.phase.final:
+            return
+        if phase is MissionPhase.FAILED or _ORDER.index(phase) > _ORDER.index(self.phase):
+            self.phase = phase
+
+
+class MissionBoard:
+    """The missions this rApp published, kept up to date from the UAVs' samples."""
+
+    def __init__(self, session: zenoh.Session) -> None:
+        self._session = session
+        self._missions: dict[str, TrackedMission] = {}
+        self._lock = threading.Lock()
+
+    def declare(self) -> list[zenoh.Subscriber]:
+        """Subscribe to every UAV's mission status, telemetry and mission result."""
+        routes: list[tuple[str, type[Message], Callable]] = [
+            (keys.uav_mission_status(keys.ANY), MissionStatus, self._on_status),
+            (keys.uav_telemetry(keys.ANY), Telemetry, self._on_telemetry),
+            (keys.uav_mission_result(keys.ANY), MissionResult, self._on_result),
+        ]
+        return [
+            self._session.declare_subscriber(key, _decoding(message_type, handler))
+            for key, message_type, handler in routes
+        ]
+
+    def publish(self, tracked: TrackedMission) -> None:
+        """Track ``tracked`` and publish its Mission to its UAV."""
+        mission = tracked.mission
+        with self._lock:
+            self._missions[mission.mission_id] = tracked
+        put(
+            self._session,
+            keys.uav_mission(mission.uav_id),
+            mission,
+            congestion_control=zenoh.CongestionControl.BLOCK,
+        )
+        log.info(
+            "mission %s published to %s: %s, target (%.0f, %.0f) m",
+            mission.mission_id,
+            mission.uav_id,
+            mission.scenario,
+            mission.target.x_m,
+            mission.target.y_m,
+        )
+
+    def get(self, mission_id: str) -> TrackedMission | None:
+        """A copy of one mission, None if unknown."""
+        with self._lock:
+            tracked = self._missions.get(mission_id)
+            return copy.deepcopy(tracked) if tracked is not None else None
+
+    def list(self) -> list[TrackedMission]:
+        """Copies of every mission, newest first."""
+        with self._lock:
+            return copy.deepcopy(list(reversed(self._missions.values())))
+
+    def _on_status(self, uav_id: str, status: MissionStatus) -> None:
+        with self._tracked(uav_id, status.uav_id, status.mission_id) as tracked:
+            if tracked is None:
+                return
+            phase = MissionPhase.of_status(status.phase)
+            if phase is not None:
+                tracked.advance(phase)
+            tracked.detail = status.detail or tracked.detail
+            tracked.model_id = status.model_id or tracked.model_id
+            if status.episodes_budget:
+                tracked.episodes_done = status.episodes_done
+                tracked.episodes_budget = status.episodes_budget
+
+    def _on_telemetry(self, uav_id: str, sample: Telemetry) -> None:
+        with self._tracked(uav_id, sample.uav_id, sample.mission_id) as tracked:
+            if tracked is None:
+                return
+            tracked.advance(MissionPhase.FLYING)
+            tracked.model_id = sample.model_id or tracked.model_id
+            if len(tracked.positions_m) < MAX_TRACKED_STEPS:
+                tracked.positions_m[sample.step] = (sample.x_m, sample.y_m)
+
+    def _on_result(self, uav_id: str, result: MissionResult) -> None:
+        with self._tracked(uav_id, result.uav_id, result.mission_id) as tracked:
+            if tracked is None:
+                return
+            tracked.result = result
+            tracked.model_id = result.model_id or tracked.model_id
+            tracked.advance(MissionPhase.COMPLETED)
+            log.info("mission %s completed: reached=%s", result.mission_id, result.reached)
+
+    @contextmanager
+    def _tracked(
+        self, key_uav_id: str, sample_uav_id: str, mission_id: str
+    ) -> Iterator[TrackedMission | None]:
+        """The mission a sample is about, to update under the lock; None when it is not one
+        of this rApp's, or the sample's UAV is not the mission's (logged)."""
+        with self._lock:
+            tracked = self._missions.get(mission_id)
+            if tracked is not None and not key_uav_id == sample_uav_id == tracked.mission.uav_id:
+                log.warning(
+                    "mission %s: sample of UAV %r on the key of %r dropped (the mission's UAV "
+                    "is %r)",
+                    mission_id,
+                    sample_uav_id,
+                    key_uav_id,
+                    tracked.mission.uav_id,
+                )
+                tracked = None
+            if tracked is not None:
+                tracked.updated_unix_ms = _now_ms()
+            yield tracked
+
+
+def _decoding(
+    message_type: type[M], handler: Callable[[str, M], None]
+) -> Callable[[zenoh.Sample], None]:
+    """A subscriber callback decoding ``message_type`` and passing the key's UAV id to
+    ``handler``; malformed samples are logged and dropped."""
+
+    def on_sample(sample: zenoh.Sample) -> None:
+        try:
+            uav_id = keys.uav_id_of(str(sample.key_expr))
+            message = decode(message_type, sample.payload, sample.encoding)
+        except WireError as exc:
+            log.warning("sample on %s dropped: %s", sample.key_expr, exc)
+            return
+        handler(uav_id, message)
+
+    return on_sample

@@ -1,0 +1,81 @@
+"""The library's scenarios as the rApp serves them: descriptions, radio-map pictures (drawn
+once per scenario) and demand identification over the scenario's candidate positions."""
+
+from __future__ import annotations
+
+import tempfile
+import threading
+from functools import cache
+from pathlib import Path
+from typing import Any, Literal
+
+import numpy as np
+
+from uavoran.cli import scenario_areas
+from uavoran.demand import DemandConfig, DemandResult, identify_target
+from uavoran.env.core import EnvConfig, EpisodeSampler
+from uavoran.env.scenarios import SCENARIOS, Area, get_scenario
+
+Within = Literal["map", "target-area"]
+"""Where p* may be: any free cell of the map (as ``uavoran demand``), or a free cell of the
+scenario's target area (as the environment's episodes, :class:`EpisodeSampler`)."""
+
+USERS_PER_AREA = EnvConfig().n_users
+"""Users drawn in an area when a mission names no user positions (M of the environment)."""
+
+
+def names() -> list[str]:
+    """The scenario names, as the library lists them."""
+    return list(SCENARIOS)
+
+
+def describe(name: str) -> dict[str, Any]:
+    """Area, cell size, altitude, O-RU sites, launch and target areas, S_max of a scenario
+    (:meth:`Scenario.to_dict`); UserError naming the known ones if unknown."""
+    return get_scenario(name).to_dict()
+
+
+@cache
+def candidates(name: str, within: Within) -> np.ndarray:
+    """Admissible UAV positions ``(C, 2)`` [m]: the free cell centres of the map or of the
+    target area (then exactly the environment's)."""
+    scenario = get_scenario(name)
+    radio_map = scenario.radio_map()
+    if within == "target-area":
+        return EpisodeSampler(scenario, radio_map, EnvConfig(scenario=name)).candidates_m
+    xs, ys = radio_map.cell_centers_m()
+    gx, gy = np.meshgrid(xs, ys)
+    free = ~radio_map.nofly
+    return np.stack([gx[free], gy[free]], axis=1)
+
+
+def identify(
+    name: str, users_xy_m: np.ndarray, within: Within, sinr_threshold_db: float
+) -> DemandResult:
+    """p* for users ``(M, 2)`` [m] in scenario ``name`` (:func:`identify_target`)."""
+    altitude_m = get_scenario(name).radio_map().altitude_m
+    config = DemandConfig(sinr_threshold_db=sinr_threshold_db)
+    return identify_target(users_xy_m, candidates(name, within), altitude_m, config)
+
+
+def draw_users(area: Area, seed: int) -> np.ndarray:
+    """:data:`USERS_PER_AREA` users ``(M, 2)`` [m] drawn uniformly in ``area``, seeded."""
+    return area.sample(np.random.default_rng(seed), (USERS_PER_AREA,))
+
+
+_PLOTTING = threading.Lock()
+
+
+@cache
+def radiomap_png(name: str) -> bytes:
+    """PNG of scenario ``name``'s outage map with its O-RU sites and launch and target
+    areas, drawn on first request (one at a time: matplotlib is not thread-safe) and kept;
+    UserError if unknown."""
+    from uavoran.plots import plot_radiomap
+
+    scenario = get_scenario(name)
+    with _PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
+        path = plot_radiomap(
+            scenario.radio_map(), Path(folder) / f"{name}.png", areas=scenario_areas(scenario)
+        )
+        return path.read_bytes()

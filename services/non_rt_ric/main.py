@@ -1,0 +1,36 @@
+"""The REST app, assembled: one router per resource over the rApp's registry client,
+training jobs and mission board."""
+
+from __future__ import annotations
+
+from fastapi import FastAPI
+from fastapi.exceptions import RequestValidationError
+
+from services.non_rt_ric.api import responses
+from services.non_rt_ric.api.routes import demand, health, missions, models, scenarios, trainings
+from services.non_rt_ric.bus.missions import MissionBoard
+from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.training.jobs import TrainingJobs
+from uavoran.wire.errors import RemoteError, ReplyTimeout
+
+
+def create_app(
+    registry: Registry, training_jobs: TrainingJobs, mission_board: MissionBoard
+) -> FastAPI:
+    """The rApp's REST API. An SDL that does not answer is a 503, one that refuses a 502."""
+    app = FastAPI(
+        title="uav-oran Non-RT RIC rApp",
+        description="Trainings and transfer chains, the model registry, demand "
+        "identification and missions.",
+        version="1",
+        default_response_class=responses.FiniteJSONResponse,
+    )
+    app.state.registry = registry
+    app.state.trainings = training_jobs
+    app.state.missions = mission_board
+    app.add_exception_handler(RequestValidationError, responses.invalid_request)
+    app.add_exception_handler(ReplyTimeout, responses.sdl_silent)
+    app.add_exception_handler(RemoteError, responses.sdl_refused)
+    for module in (health, scenarios, demand, trainings, models, missions):
+        app.include_router(module.router)
+    return app

@@ -1,0 +1,156 @@
+"""What runs in a training worker process, and the messages it sends back.
+
+The parent passes a :class:`JobSpec` (the base model, if any, as safetensors bytes) and a
+queue; the worker trains each stage (Algorithm 1: every stage after the first, or every
+stage when a base model is given, warm-starts from the model before it) and sends
+:class:`Progress` while it trains, one :class:`StageDone` per stage (the ``ModelArtifact``
+and ``TrainingRecord`` as protobuf bytes, ready to upload), then :class:`Finished` or
+:class:`Failed`. Nothing holding a tensor crosses the process boundary.
+"""
+
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import asdict, dataclass, field, replace
+from multiprocessing.queues import Queue
+from typing import Any
+
+from services.non_rt_ric.core.finite import finite_or_none
+from uavoran.agent.checkpoint import SavedModel, model_from_bytes
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.trainer import TrainProgress, train
+from uavoran.agent.transfer import default_config, scenario_config, transfer_config
+from uavoran.wire.model import model_artifact
+from uavoran.wire.training import training_record
+
+log = logging.getLogger(__name__)
+
+PROGRESS_INTERVAL_S = 0.5
+"""Least time between two progress messages of a stage (evaluations are always sent)."""
+
+
+@dataclass(frozen=True)
+class JobSpec:
+    """A training job as the worker runs it.
+
+    Attributes:
+        job_id: the job's id; stage ``i`` (from 1) stores its run as ``{job_id}-{i}``.
+        stages: scenarios in order.
+        config: :class:`~uavoran.agent.config.TrainConfig` field overrides of every stage
+            (seed, budgets...).
+        base_model: safetensors bytes of the model the first stage starts from; None: the
+            first stage trains from scratch.
+    """
+
+    job_id: str
+    stages: tuple[str, ...]
+    config: dict[str, Any] = field(default_factory=dict)
+    base_model: bytes | None = None
+
+
+@dataclass(frozen=True)
+class Progress:
+    """Where the current stage stands."""
+
+    job_id: str
+    stage: int
+    scenario: str
+    episodes: int
+    max_episodes: int
+    train_time_s: float
+    latest_evaluation: dict[str, float] | None
+
+
+@dataclass(frozen=True)
+class StageDone:
+    """A finished stage: its serialized ``ModelArtifact`` and ``TrainingRecord``."""
+
+    job_id: str
+    stage: int
+    artifact: bytes
+    record: bytes
+
+
+@dataclass(frozen=True)
+class Finished:
+    """Every stage is done."""
+
+    job_id: str
+
+
+@dataclass(frozen=True)
+class Failed:
+    """The job stopped on an error."""
+
+    job_id: str
+    error: str
+
+
+Message = Progress | StageDone | Finished | Failed
+
+
+def run_id(job_id: str, stage: int) -> str:
+    """The training-run id of stage ``stage`` (from 1) of a job."""
+    return f"{job_id}-{stage}"
+
+
+def run(spec: JobSpec, queue: Queue[Message]) -> None:
+    """The worker process: train every stage of ``spec``, reporting on ``queue``."""
+    from services.runtime import setup_logging
+
+    setup_logging()
+    try:
+        parent = model_from_bytes(spec.base_model, "base model") if spec.base_model else None
+        first = default_config(spec.stages[0], **spec.config)
+        for stage, scenario in enumerate(spec.stages, start=1):
+            parent = _train_stage(spec, stage, scenario, first, parent, queue)
+    except Exception as exc:
+        log.exception("training job %s failed", spec.job_id)
+        queue.put(Failed(spec.job_id, f"{type(exc).__name__}: {exc}"))
+    else:
+        queue.put(Finished(spec.job_id))
+
+
+def _train_stage(
+    spec: JobSpec,
+    stage: int,
+    scenario: str,
+    first: TrainConfig,
+    parent: SavedModel | None,
+    queue: Queue[Message],
+) -> SavedModel:
+    config = scenario_config(first, scenario)
+    if parent is not None:
+        config = transfer_config(config)
+    last_sent = 0.0
+    last_evaluation: object = None
+
+    def on_progress(progress: TrainProgress) -> None:
+        nonlocal last_sent, last_evaluation
+        now = time.monotonic()
+        if progress.latest is last_evaluation and now - last_sent < PROGRESS_INTERVAL_S:
+            return
+        last_sent, last_evaluation = now, progress.latest
+        latest = asdict(progress.latest) if progress.latest is not None else None
+        queue.put(
+            Progress(
+                spec.job_id,
+                stage,
+                scenario,
+                progress.episodes,
+                progress.max_episodes,
+                progress.train_time_s,
+                latest,
+            )
+        )
+
+    log.info("job %s stage %d: training in %s", spec.job_id, stage, scenario)
+    result = train(config, parent, progress=False, on_progress=on_progress)
+    record = training_record(result, run_id(spec.job_id, stage))
+    # an evaluation that reached nothing has an infinite gap; the SDL refuses non-JSON numbers
+    artifact = model_artifact(replace(result.model, metrics=finite_or_none(result.model.metrics)))
+    queue.put(
+        StageDone(spec.job_id, stage, artifact.SerializeToString(), record.SerializeToString())
+    )
+    return result.model
