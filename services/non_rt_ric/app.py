@@ -53,10 +53,11 @@ class NonRtRic:
         self._zenoh: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._server: RestServer | None = None
-        self._bootstrap: Bootstrap | None = None
         self.registry: Registry | None = None
         self.trainings: TrainingJobs | None = None
         self.missions: MissionBoard | None = None
+        self.bootstrap: Bootstrap | None = None
+        """The bootstrap decision, when ``settings.rapp_bootstrap`` is on."""
 
     @property
     def rest_port(self) -> int:
@@ -89,7 +90,7 @@ class NonRtRic:
             )
             self._server.start()
         if self.settings.rapp_bootstrap:
-            self._bootstrap = Bootstrap(
+            self.bootstrap = Bootstrap(
                 self.registry, self.trainings, self.settings.rapp_bootstrap_episodes
             ).start()
         log.info(
@@ -101,9 +102,8 @@ class NonRtRic:
     def stop(self) -> None:
         """Stop the bootstrap, REST and subscriptions, terminate the training workers, close
         Zenoh."""
-        if self._bootstrap is not None:
-            self._bootstrap.stop()
-            self._bootstrap = None
+        if self.bootstrap is not None:
+            self.bootstrap.stop()
         if self._server is not None:
             self._server.stop()
             self._server = None

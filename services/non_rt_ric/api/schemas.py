@@ -132,6 +132,12 @@ class ScenarioInfo(BaseModel):
     sites_m: list[list[float]] = Field(description="O-RU sites: [x_m, y_m, height_m]")
 
 
+class ScenarioList(BaseModel):
+    """``GET /v1/scenarios``."""
+
+    scenarios: list[ScenarioInfo]
+
+
 # ---------------------------------------------------------------------------- demand
 class DemandOptions(BaseModel):
     """How p* is chosen."""
@@ -351,6 +357,12 @@ class Training(BaseModel):
         )
 
 
+class TrainingList(BaseModel):
+    """``GET /v1/trainings``: newest first."""
+
+    trainings: list[Training]
+
+
 # ---------------------------------------------------------------------------- models
 class ModelSummary(BaseModel):
     """A registered model without its weights."""
@@ -381,6 +393,12 @@ class ModelDetail(ModelSummary):
     config: dict[str, Any]
     metrics: dict[str, Any]
     lineage: list[ModelSummary]
+
+
+class ModelList(BaseModel):
+    """``GET /v1/models``: newest first."""
+
+    models: list[ModelSummary]
 
 
 # ---------------------------------------------------------------------------- missions
@@ -513,3 +531,9 @@ class MissionView(MissionAccepted):
             created_unix_ms=m.created_unix_ms,
             updated_unix_ms=tracked.updated_unix_ms,
         )
+
+
+class MissionList(BaseModel):
+    """``GET /v1/missions``: newest first."""
+
+    missions: list[MissionView]

@@ -68,9 +68,11 @@ class Registry:
         return self._fetch(keys.sdl_model(model_id, weights=False), f"model {model_id!r}")
 
     def models(self, scenario: str | None = None) -> list[ModelArtifact]:
-        """Metadata of every stored model (of ``scenario``), newest first."""
+        """Metadata of every stored model (of ``scenario``), newest first (sorted here:
+        replies need not arrive in the order the SDL sent them)."""
         selector = keys.sdl_model_list(scenario)
-        return request_all(self.session, selector, ModelArtifact, timeout_s=self.timeout_s)
+        models = request_all(self.session, selector, ModelArtifact, timeout_s=self.timeout_s)
+        return sorted(models, key=lambda m: m.created_unix_ms, reverse=True)
 
     def lineage(self, model: ModelArtifact) -> list[ModelArtifact]:
         """``model``, its parent, ... the root (metadata only)."""

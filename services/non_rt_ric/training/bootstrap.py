@@ -46,6 +46,12 @@ class Bootstrap:
         self._thread.start()
         return self
 
+    def wait(self, timeout_s: float | None = None) -> bool:
+        """Wait until the bootstrap has decided (queued a job, found models, or gave up);
+        whether it has."""
+        self._thread.join(timeout_s)
+        return not self._thread.is_alive()
+
     def stop(self) -> None:
         """Stop waiting (a job already queued stays queued)."""
         self._stop.set()

@@ -26,7 +26,7 @@ from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.model import model_artifact
 from uavoran.wire.session import open_session
 
-TINY = TrainingDefaults(max_episodes=8, num_envs=4, eval_episodes=10)
+TINY = TrainingDefaults(max_episodes=4, num_envs=2, eval_episodes=5)
 """Budgets of the tests' training jobs (plumbing, not learning)."""
 JOB_TIMEOUT_S = 300.0
 """Generous bound for a tiny training job to finish on a busy 2-core machine [s]."""

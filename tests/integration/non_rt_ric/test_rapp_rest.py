@@ -48,7 +48,7 @@ def test_openapi_documents_every_resource(stack: Stack) -> None:
 
 
 def test_scenarios_list_and_describe_the_library_scenarios(stack: Stack) -> None:
-    listed = stack.http.get("/v1/scenarios").json()
+    listed = stack.http.get("/v1/scenarios").json()["scenarios"]
     assert [s["name"] for s in listed] == list(SCENARIOS)
     base = stack.http.get("/v1/scenarios/base").json()
     assert base == next(s for s in listed if s["name"] == "base")
@@ -191,11 +191,11 @@ def test_unknown_ids_are_404(stack: Stack) -> None:
 def test_an_empty_registry_lists_no_model_and_refuses_missions_and_transfers(
     stack: Stack,
 ) -> None:
-    assert stack.http.get("/v1/models").json() == []
-    assert stack.http.get("/v1/models", params={"scenario": "base"}).json() == []
+    assert stack.http.get("/v1/models").json()["models"] == []
+    assert stack.http.get("/v1/models", params={"scenario": "base"}).json()["models"] == []
     assert stack.http.get("/v1/models", params={"scenario": "atlantis"}).status_code == 422
     mission = stack.http.post("/v1/missions", json={"uav_id": "u1", "scenario": "base"})
     assert mission.status_code == 409 and "no 'base' model" in mission.json()["detail"]
     transfer = stack.http.post("/v1/trainings", json={"scenario": "env1", "base_model_id": "m-0"})
     assert transfer.status_code == 422 and "not stored" in transfer.json()["detail"]
-    assert stack.http.get("/v1/trainings").json() == []
+    assert stack.http.get("/v1/trainings").json() == {"trainings": []}

@@ -75,10 +75,10 @@ def test_a_training_runs_in_a_worker_while_the_api_answers(scratch: dict[str, An
     assert scratch["answers"] and set(scratch["answers"]) == {200}
     assert job["kind"] == "train" and job["origin"] == "request"
     assert (job["scenario"], job["chain"], job["seed"]) == ("env2", [], 3)
-    assert (job["max_episodes"], job["num_envs"], job["eval_episodes"]) == (8, 4, 10)
+    assert (job["max_episodes"], job["num_envs"], job["eval_episodes"]) == (4, 2, 5)
     assert job["started_unix_ms"] <= job["finished_unix_ms"]
     [stage] = job["stages"]
-    assert job["progress"]["episodes"] == stage["episodes"] >= 8
+    assert job["progress"]["episodes"] == stage["episodes"] >= 4
     assert job["progress"]["latest_evaluation"]["episode"] == stage["episodes"]
     assert stage["parent_model_id"] is None and job["model_id"] == stage["model_id"]
     assert set(stage["metrics"]) == TABLE_I
@@ -105,10 +105,10 @@ def test_the_sdl_holds_the_model_and_the_training_run(
 
 def test_models_list_detail_and_weights(stack: Stack, scratch: dict[str, Any]) -> None:
     model_id = scratch["job"]["model_id"]
-    assert model_id in [m["id"] for m in stack.http.get("/v1/models").json()]
-    env2 = stack.http.get("/v1/models", params={"scenario": "env2"}).json()
+    assert model_id in [m["id"] for m in stack.http.get("/v1/models").json()["models"]]
+    env2 = stack.http.get("/v1/models", params={"scenario": "env2"}).json()["models"]
     assert model_id in [m["id"] for m in env2]
-    env1 = stack.http.get("/v1/models", params={"scenario": "env1"}).json()
+    env1 = stack.http.get("/v1/models", params={"scenario": "env1"}).json()["models"]
     assert model_id not in [m["id"] for m in env1]
     detail = stack.http.get(f"/v1/models/{model_id}").json()
     assert [m["id"] for m in detail["lineage"]] == [model_id]
@@ -128,7 +128,7 @@ def test_a_transfer_records_its_parent(stack: Stack, scratch: dict[str, Any]) ->
         lambda s: announced.append(decode(ModelRegistered, s.payload, s.encoding)),
     )
     try:
-        job = run_job(stack, {"scenario": "env1", "base_model_id": base_id, "max_episodes": 4})
+        job = run_job(stack, {"scenario": "env1", "base_model_id": base_id, "max_episodes": 2})
         assert job["status"] == "completed", job["error"]
         assert job["kind"] == "transfer" and job["base_model_id"] == base_id
         [stage] = job["stages"]
@@ -145,7 +145,7 @@ def test_a_transfer_records_its_parent(stack: Stack, scratch: dict[str, Any]) ->
 
 
 def test_a_chain_stores_each_stage_with_its_parent(stack: Stack) -> None:
-    job = run_job(stack, {"scenario": "env2", "chain": ["env1"], "max_episodes": 4, "seed": 1})
+    job = run_job(stack, {"scenario": "env2", "chain": ["env1"], "max_episodes": 2, "seed": 1})
     assert job["status"] == "completed", job["error"]
     assert job["kind"] == "chain" and job["chain"] == ["env1"]
     first, second = job["stages"]

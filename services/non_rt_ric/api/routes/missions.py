@@ -12,6 +12,7 @@ from fastapi import APIRouter, HTTPException, Response, status
 from services.non_rt_ric.api.deps import MissionsDep, RegistryDep
 from services.non_rt_ric.api.schemas import (
     MissionAccepted,
+    MissionList,
     MissionRequest,
     MissionView,
     Target,
@@ -87,9 +88,9 @@ def create_mission(
 
 
 @router.get("")
-def list_missions(missions: MissionsDep) -> list[MissionView]:
+def list_missions(missions: MissionsDep) -> MissionList:
     """Every mission this rApp published, newest first."""
-    return [MissionView.of(tracked) for tracked in missions.list()]
+    return MissionList(missions=[MissionView.of(tracked) for tracked in missions.list()])
 
 
 @router.get("/{mission_id}")

@@ -7,7 +7,7 @@ import json
 from fastapi import APIRouter, HTTPException, Response
 
 from services.non_rt_ric.api.deps import RegistryDep
-from services.non_rt_ric.api.schemas import Id, ModelDetail, ModelSummary, ScenarioName
+from services.non_rt_ric.api.schemas import Id, ModelDetail, ModelList, ModelSummary, ScenarioName
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from uavoran.wire.messages import ModelArtifact
 
@@ -22,9 +22,9 @@ def _model(registry: Registry, model_id: str) -> ModelArtifact:
 
 
 @router.get("")
-def list_models(registry: RegistryDep, scenario: ScenarioName | None = None) -> list[ModelSummary]:
+def list_models(registry: RegistryDep, scenario: ScenarioName | None = None) -> ModelList:
     """Registered models newest first (of ``scenario`` if given)."""
-    return [ModelSummary.of(artifact) for artifact in registry.models(scenario)]
+    return ModelList(models=[ModelSummary.of(a) for a in registry.models(scenario)])
 
 
 @router.get("/{model_id}")

@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException, Response
 
-from services.non_rt_ric.api.schemas import ScenarioInfo
+from services.non_rt_ric.api.schemas import ScenarioInfo, ScenarioList
 from services.non_rt_ric.core import scenarios
 from uavoran.errors import UserError
 
@@ -21,9 +21,11 @@ def _known(name: str) -> dict[str, Any]:
 
 
 @router.get("")
-def list_scenarios() -> list[ScenarioInfo]:
+def list_scenarios() -> ScenarioList:
     """Every scenario with its map size, altitude, O-RU sites, areas and S_max."""
-    return [ScenarioInfo.model_validate(scenarios.describe(name)) for name in scenarios.names()]
+    return ScenarioList(
+        scenarios=[ScenarioInfo.model_validate(scenarios.describe(n)) for n in scenarios.names()]
+    )
 
 
 @router.get("/{name}")

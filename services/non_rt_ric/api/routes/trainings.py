@@ -5,7 +5,12 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Response, status
 
 from services.non_rt_ric.api.deps import TrainingsDep
-from services.non_rt_ric.api.schemas import Training, TrainingAccepted, TrainingRequest
+from services.non_rt_ric.api.schemas import (
+    Training,
+    TrainingAccepted,
+    TrainingList,
+    TrainingRequest,
+)
 from services.non_rt_ric.bus.registry import NotStored, Unusable
 
 router = APIRouter(prefix="/v1/trainings", tags=["trainings"])
@@ -26,9 +31,9 @@ def start_training(
 
 
 @router.get("")
-def list_trainings(trainings: TrainingsDep) -> list[Training]:
+def list_trainings(trainings: TrainingsDep) -> TrainingList:
     """Every job of this rApp, newest first."""
-    return [Training.of(job) for job in trainings.list()]
+    return TrainingList(trainings=[Training.of(job) for job in trainings.list()])
 
 
 @router.get("/{job_id}")
