@@ -146,9 +146,10 @@ class DemandOptions(BaseModel):
         DemandConfig().sinr_threshold_db, ge=-30.0, le=60.0, description="served SINR [dB]"
     )
     within: Within = Field(
-        "map",
-        description="candidate UAV positions: free cells of the whole map (as `uavoran "
-        "demand`), or of the scenario's target area (as the environment's episodes)",
+        "target-area",
+        description="candidate UAV positions: free cells of the scenario's target area (the "
+        "environment's episodes, which the UAV fine-tunes on, draw their targets there), or "
+        "of the whole map (as `uavoran demand` does by default)",
     )
 
 

@@ -50,8 +50,12 @@ class MissionPhase(StrEnum):
 
     @classmethod
     def of_status(cls, phase: int) -> MissionPhase | None:
-        """The phase of a ``MissionStatus.Phase`` value; None for ``PHASE_UNSPECIFIED``."""
-        name = MissionStatus.Phase.Name(phase).removeprefix("PHASE_").lower()
+        """The phase of a ``MissionStatus.Phase`` value; None for ``PHASE_UNSPECIFIED`` and
+        values this version does not know."""
+        try:
+            name = MissionStatus.Phase.Name(phase).removeprefix("PHASE_").lower()
+        except ValueError:  # a phase this version does not know
+            return None
         return None if name == "unspecified" else cls(name)
 
 

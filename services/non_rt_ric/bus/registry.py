@@ -72,6 +72,8 @@ class Registry:
         replies need not arrive in the order the SDL sent them)."""
         selector = keys.sdl_model_list(scenario)
         models = request_all(self.session, selector, ModelArtifact, timeout_s=self.timeout_s)
+        if not models and not self.reachable():  # no reply at all: the SDL is not there
+            raise ReplyTimeout(f"no reply to {selector}")
         return sorted(models, key=lambda m: m.created_unix_ms, reverse=True)
 
     def lineage(self, model: ModelArtifact) -> list[ModelArtifact]:

@@ -16,9 +16,10 @@ from uavoran.demand import DemandConfig, DemandResult, identify_target
 from uavoran.env.core import EnvConfig, EpisodeSampler
 from uavoran.env.scenarios import SCENARIOS, Area, get_scenario
 
-Within = Literal["map", "target-area"]
-"""Where p* may be: any free cell of the map (as ``uavoran demand``), or a free cell of the
-scenario's target area (as the environment's episodes, :class:`EpisodeSampler`)."""
+Within = Literal["target-area", "map"]
+"""Where p* may be: a free cell of the scenario's target area (as in the environment's
+episodes, :class:`EpisodeSampler`), or any free cell of the map (``uavoran demand``'s
+default)."""
 
 USERS_PER_AREA = EnvConfig().n_users
 """Users drawn in an area when a mission names no user positions (M of the environment)."""

@@ -17,6 +17,7 @@ from multiprocessing.queues import Queue
 from typing import Any
 
 from services.non_rt_ric.core.finite import finite_or_none
+from services.runtime import setup_logging
 from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.trainer import TrainProgress, train
@@ -97,8 +98,6 @@ def run_id(job_id: str, stage: int) -> str:
 
 def run(spec: JobSpec, queue: Queue[Message]) -> None:
     """The worker process: train every stage of ``spec``, reporting on ``queue``."""
-    from services.runtime import setup_logging
-
     setup_logging()
     try:
         parent = model_from_bytes(spec.base_model, "base model") if spec.base_model else None

@@ -18,6 +18,7 @@ from services.shared_data_layer.storage import reads
 from tests.integration.non_rt_ric.conftest import Stack, poll, running_stack, stub_model
 from tests.unit.wire.loopback import wait_until
 from uavoran.demand import DemandConfig, identify_target
+from uavoran.env.core import EnvConfig, EpisodeSampler
 from uavoran.env.scenarios import Area, get_scenario
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encoding_of, put
@@ -66,11 +67,10 @@ def arrived(missions: list[Mission], mission_id: str) -> Mission:
 
 
 def local_target(scenario: str, users: np.ndarray) -> tuple[float, float]:
-    """p* as the library finds it among the free cells of the map (the default)."""
-    radio_map = get_scenario(scenario).radio_map()
-    xs, ys = radio_map.cell_centers_m()
-    gx, gy = np.meshgrid(xs, ys)
-    candidates = np.stack([gx[~radio_map.nofly], gy[~radio_map.nofly]], axis=1)
+    """p* as the library finds it among the environment's candidates (the default)."""
+    env = get_scenario(scenario)
+    radio_map = env.radio_map()
+    candidates = EpisodeSampler(env, radio_map, EnvConfig(scenario=scenario)).candidates_m
     result = identify_target(users, candidates, radio_map.altitude_m, DemandConfig())
     return float(result.target_xy_m[0]), float(result.target_xy_m[1])
 
@@ -129,7 +129,6 @@ def test_a_mission_without_users_or_area_uses_the_scenario_target_area(
     body = {
         "uav_id": "uav-9",
         "scenario": "base",
-        "within": "target-area",
         "base_model_id": "env2-stub-0",
         "finetune_episodes": 0,
     }

@@ -6,12 +6,13 @@ from __future__ import annotations
 
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
-from tests.integration.non_rt_ric.conftest import Stack
+from tests.integration.non_rt_ric.conftest import Stack, running_stack
 from uavoran.demand import DemandConfig, identify_target
 from uavoran.env.core import EnvConfig, EpisodeSampler
 from uavoran.env.scenarios import SCENARIOS, get_scenario
@@ -199,3 +200,19 @@ def test_an_empty_registry_lists_no_model_and_refuses_missions_and_transfers(
     transfer = stack.http.post("/v1/trainings", json={"scenario": "env1", "base_model_id": "m-0"})
     assert transfer.status_code == 422 and "not stored" in transfer.json()["detail"]
     assert stack.http.get("/v1/trainings").json() == {"trainings": []}
+
+
+def test_without_the_sdl_health_is_503_and_registry_reads_say_why(tmp_path: Path) -> None:
+    with running_stack(tmp_path) as stack:
+        stack.sdl.stop()
+        health = stack.http.get("/health")
+        assert health.status_code == 503
+        assert health.json()["status"] == "unavailable" and health.json()["sdl"] == "unreachable"
+        for answer in (
+            stack.http.get("/v1/models"),
+            stack.http.get("/v1/models/m-0"),
+            stack.http.post("/v1/missions", json={"uav_id": "u1", "scenario": "env2"}),
+        ):
+            assert answer.status_code == 503, answer.text
+            assert "did not answer" in answer.json()["detail"]
+        assert stack.http.post("/v1/demand", json={"scenario": "env2", "users": [USER]}).is_success
