@@ -170,7 +170,10 @@ class TrainingJobs:
             NotStored: the base model is not in the registry.
             Unusable: its weights do not match their SHA-256 or are not a uav-oran model.
             WireError: the SDL did not answer, or refused.
+            RuntimeError: the jobs are stopped.
         """
+        if self._stopping.is_set():
+            raise RuntimeError("training jobs are stopped: nothing would run this one")
         order = order.resolved(self._defaults)
         base = self._registry.weights(order.base_model_id) if order.base_model_id else None
         job = Job(id=f"train-{uuid.uuid4().hex[:12]}", order=order)

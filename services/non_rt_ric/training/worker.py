@@ -20,6 +20,7 @@ from services.non_rt_ric.core.finite import finite_or_none
 from services.runtime import setup_logging
 from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
 from uavoran.wire.model import model_artifact
@@ -123,7 +124,7 @@ def _train_stage(
     if parent is not None:
         config = transfer_config(config)
     last_sent = 0.0
-    last_evaluation: object = None
+    last_evaluation: Evaluation | None = None
 
     def on_progress(progress: TrainProgress) -> None:
         nonlocal last_sent, last_evaluation

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter
 
-from services.non_rt_ric.api.schemas import DemandAnswer, DemandRequest, points_xy_m
+from services.non_rt_ric.api.schemas.common import points_xy_m
+from services.non_rt_ric.api.schemas.scenarios import DemandAnswer, DemandRequest
 from services.non_rt_ric.core import scenarios
 
 router = APIRouter(prefix="/v1/demand", tags=["demand"])

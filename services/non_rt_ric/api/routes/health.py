@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, Response, status
 
 from services.non_rt_ric.api.deps import RegistryDep, TrainingsDep
-from services.non_rt_ric.api.schemas import Health
+from services.non_rt_ric.api.schemas.common import Health
 
 router = APIRouter(tags=["health"])
 

@@ -10,13 +10,12 @@ import numpy as np
 from fastapi import APIRouter, HTTPException, Response, status
 
 from services.non_rt_ric.api.deps import MissionsDep, RegistryDep
-from services.non_rt_ric.api.schemas import (
+from services.non_rt_ric.api.schemas.common import Target, points_xy_m
+from services.non_rt_ric.api.schemas.missions import (
     MissionAccepted,
     MissionList,
     MissionRequest,
     MissionView,
-    Target,
-    points_xy_m,
 )
 from services.non_rt_ric.bus.missions import TrackedMission
 from services.non_rt_ric.bus.registry import NotStored, Registry

@@ -7,7 +7,8 @@ import json
 from fastapi import APIRouter, HTTPException, Response
 
 from services.non_rt_ric.api.deps import RegistryDep
-from services.non_rt_ric.api.schemas import Id, ModelDetail, ModelList, ModelSummary, ScenarioName
+from services.non_rt_ric.api.schemas.common import Id, ScenarioName
+from services.non_rt_ric.api.schemas.models import ModelDetail, ModelList, ModelSummary
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from uavoran.wire.messages import ModelArtifact
 

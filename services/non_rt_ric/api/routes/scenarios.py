@@ -6,7 +6,7 @@ from typing import Any
 
 from fastapi import APIRouter, HTTPException, Response
 
-from services.non_rt_ric.api.schemas import ScenarioInfo, ScenarioList
+from services.non_rt_ric.api.schemas.scenarios import ScenarioInfo, ScenarioList
 from services.non_rt_ric.core import scenarios
 from uavoran.errors import UserError
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException, Response, status
 
 from services.non_rt_ric.api.deps import TrainingsDep
-from services.non_rt_ric.api.schemas import (
+from services.non_rt_ric.api.schemas.trainings import (
     Training,
     TrainingAccepted,
     TrainingList,

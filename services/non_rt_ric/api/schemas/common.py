@@ -1,0 +1,110 @@
+"""Schemas every resource uses: points and areas in a scenario's map, scenario names and ids
+checked as they arrive, p*, and the health answer. Request bodies validate everything they
+can: an invalid one is answered 422 with the reason."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal, Self
+
+import numpy as np
+from pydantic import AfterValidator, BaseModel, Field, model_validator
+
+from uavoran.env.scenarios import Area, get_scenario
+from uavoran.wire import keys
+from uavoran.wire.errors import WireError
+from uavoran.wire.messages import Area as AreaMessage
+
+MAX_USERS = 10_000
+"""Most user positions a request may carry."""
+
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+def _known_scenario(name: str) -> str:
+    get_scenario(name)  # a UserError (a ValueError) naming the known scenarios
+    return name
+
+
+def _key_chunk(value: str) -> str:
+    try:
+        return keys.chunk(value, "id")
+    except WireError as exc:
+        raise ValueError(str(exc)) from None
+
+
+ScenarioName = Annotated[
+    str, AfterValidator(_known_scenario), Field(description="a scenario (GET /v1/scenarios)")
+]
+Id = Annotated[
+    str,
+    Field(min_length=1, max_length=128, description="without / * $ ? # or whitespace"),
+    AfterValidator(_key_chunk),
+]
+
+
+class Point(BaseModel):
+    """A point on the ground [m], in the scenario's map coordinates."""
+
+    x_m: Finite
+    y_m: Finite
+
+
+class AreaBody(BaseModel):
+    """An axis-aligned rectangle [m]."""
+
+    x_min_m: Finite
+    x_max_m: Finite
+    y_min_m: Finite
+    y_max_m: Finite
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        if not (self.x_min_m < self.x_max_m and self.y_min_m < self.y_max_m):
+            raise ValueError("an area needs x_min_m < x_max_m and y_min_m < y_max_m")
+        return self
+
+    def area(self) -> Area:
+        """The library's area."""
+        return Area(self.x_min_m, self.x_max_m, self.y_min_m, self.y_max_m)
+
+    @classmethod
+    def of(cls, area: Area | AreaMessage) -> AreaBody:
+        """The body of a library area or an ``Area`` message."""
+        return cls(
+            x_min_m=area.x_min_m, x_max_m=area.x_max_m, y_min_m=area.y_min_m, y_max_m=area.y_max_m
+        )
+
+
+def check_inside(scenario: str, points_xy_m: np.ndarray, what: str) -> None:
+    """ValueError unless every point ``(N, 2)`` [m] lies in the scenario's map."""
+    radio_map = get_scenario(scenario).radio_map()
+    inside = radio_map.contains(points_xy_m)
+    if not inside.all():
+        x0, x1, y0, y1 = radio_map.extent_m
+        bad = points_xy_m[~inside][0]
+        raise ValueError(
+            f"{int((~inside).sum())} {what} outside the {scenario!r} map "
+            f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m, e.g. ({bad[0]:g}, {bad[1]:g}) m"
+        )
+
+
+def points_xy_m(points: list[Point]) -> np.ndarray:
+    """Points as an ``(N, 2)`` array [m]."""
+    return np.array([(p.x_m, p.y_m) for p in points], dtype=float).reshape(-1, 2)
+
+
+class Health(BaseModel):
+    """``GET /health``: 200 when the Zenoh session is open and the SDL answers, else 503."""
+
+    status: Literal["ok", "unavailable"]
+    zenoh: Literal["open", "closed"]
+    sdl: Literal["reachable", "unreachable"]
+    trainings: dict[str, int] = Field(description="training jobs per status")
+
+
+class Target(BaseModel):
+    """The UAV position p* [m]."""
+
+    x_m: float
+    y_m: float
+    altitude_m: float
