@@ -1,11 +1,15 @@
 """A new system: the rApp started on an empty registry with bootstrap on trains ``base``
-from scratch as a normal job, and its model lands in the SDL."""
+from scratch as a normal job, and its model lands in the SDL; started before the SDL, it
+waits for it before it decides."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
+from services.non_rt_ric.app import NonRtRic
+from services.shared_data_layer.app import SharedDataLayer
+from tests.integration.non_rt_ric.conftest import TINY, finished, poll, running_stack
+from tests.unit.wire.loopback import client_settings, zenoh_router
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.query import request
@@ -25,3 +29,21 @@ def test_an_empty_registry_gets_a_base_model(tmp_path: Path) -> None:
         assert [m["id"] for m in models] == [job["model_id"]]
         answer = stack.http.post("/v1/missions", json={"uav_id": "uav-1", "scenario": "base"})
         assert answer.status_code == 202 and answer.json()["base_model_id"] == job["model_id"]
+
+
+def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None:
+    with zenoh_router() as (_router, endpoint):
+        settings = client_settings(
+            endpoint,
+            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+            rapp_bootstrap=True,
+            rapp_bootstrap_episodes=2,
+        )
+        with NonRtRic(settings, rest=False, training_defaults=TINY) as rapp:
+            assert rapp.bootstrap is not None and rapp.trainings is not None
+            assert not rapp.bootstrap.wait(timeout_s=1.5)  # no SDL yet: still waiting
+            assert rapp.trainings.list() == []
+            with SharedDataLayer(settings, rest=False):
+                assert rapp.bootstrap.wait(timeout_s=120)
+                [job] = rapp.trainings.list()
+                assert (job.order.origin, job.order.stages) == ("bootstrap", ("base",))
