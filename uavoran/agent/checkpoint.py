@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,6 +49,22 @@ def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
     return f"{scenario}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{digest.hexdigest()[:8]}"
 
 
+def strict_json(value: Any) -> str:
+    """``value`` as standard JSON: non-finite floats (an optimality gap of ``inf`` when no
+    episode reached the target, say) become ``null``, which every JSON parser reads."""
+
+    def clean(v: Any) -> Any:
+        if isinstance(v, float) and not math.isfinite(v):
+            return None
+        if isinstance(v, dict):
+            return {k: clean(x) for k, x in v.items()}
+        if isinstance(v, list | tuple):
+            return [clean(x) for x in v]
+        return v
+
+    return json.dumps(clean(value), sort_keys=True, default=str, allow_nan=False)
+
+
 def _metadata(model: SavedModel) -> dict[str, str]:
     return {
         "format": FORMAT,
@@ -58,8 +75,8 @@ def _metadata(model: SavedModel) -> dict[str, str]:
         "n_actions": str(model.n_actions),
         "hidden": json.dumps(list(model.hidden)),
         "observation": model.observation,
-        "config": json.dumps(model.config, sort_keys=True, default=str),
-        "metrics": json.dumps(model.metrics, sort_keys=True, default=str),
+        "config": strict_json(model.config),
+        "metrics": strict_json(model.metrics),
     }
 
 

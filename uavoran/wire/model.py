@@ -8,10 +8,9 @@ the store) is refused, never used.
 from __future__ import annotations
 
 import hashlib
-import json
 import time
 
-from uavoran.agent.checkpoint import SavedModel, model_from_bytes, model_to_bytes
+from uavoran.agent.checkpoint import SavedModel, model_from_bytes, model_to_bytes, strict_json
 from uavoran.errors import UserError
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ModelArtifact
@@ -25,8 +24,8 @@ def model_artifact(model: SavedModel, created_unix_ms: int | None = None) -> Mod
         scenario=model.scenario,
         parent_model_id=model.parent or "",
         sha256=hashlib.sha256(data).hexdigest(),
-        config_json=json.dumps(model.config, sort_keys=True, default=str),
-        metrics_json=json.dumps(model.metrics, sort_keys=True, default=str),
+        config_json=strict_json(model.config),
+        metrics_json=strict_json(model.metrics),
         created_unix_ms=created_unix_ms if created_unix_ms is not None else int(time.time() * 1e3),
         safetensors=data,
         size_bytes=len(data),

@@ -3,9 +3,9 @@ and the UAV agent upload to the Shared Data Layer after every training run."""
 
 from __future__ import annotations
 
-import json
 import time
 
+from uavoran.agent.checkpoint import strict_json
 from uavoran.agent.trainer import TrainResult
 from uavoran.wire.messages import EpisodeCurve, TableIMetrics, TrainingRecord
 
@@ -40,7 +40,7 @@ def training_record(
         uav_id=uav_id,
         episodes=len(episodes),
         seed=int(s["seed"]),
-        config_json=json.dumps(result.model.config, sort_keys=True, default=str),
+        config_json=strict_json(result.model.config),
         curve=EpisodeCurve(
             returns=[e.ret for e in episodes],
             steps=[e.steps for e in episodes],

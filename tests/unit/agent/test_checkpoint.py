@@ -1,9 +1,20 @@
+import json
+
 import pytest
 import torch
 from safetensors.torch import save_file
 
-from uavoran.agent.checkpoint import SavedModel, check_compatible, load_model, save_model
+from uavoran.agent.checkpoint import (
+    SavedModel,
+    check_compatible,
+    load_model,
+    model_from_bytes,
+    model_to_bytes,
+    save_model,
+)
 from uavoran.errors import UserError
+from uavoran.wire.errors import WireError
+from uavoran.wire.model import model_artifact, model_from_artifact
 
 
 def model(**kw) -> SavedModel:
@@ -85,3 +96,27 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
     other = model(state_dict=net.state_dict(), hidden=(16,))
     with pytest.raises(UserError, match="does not fit this network"):
         train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
+
+
+def _refuse_constant(name: str) -> None:
+    raise AssertionError(f"{name} is not standard JSON")
+
+
+def test_metadata_is_standard_json_even_with_an_infinite_gap():
+    bad = model(metrics={"optimality_gap": float("inf"), "curve": [1.0, float("nan")]})
+    loaded = model_from_bytes(model_to_bytes(bad))
+    assert loaded.metrics == {"optimality_gap": None, "curve": [1.0, None]}
+    artifact = model_artifact(bad)
+    assert json.loads(artifact.metrics_json, parse_constant=_refuse_constant) == loaded.metrics
+
+
+def test_artifact_round_trip_verifies_the_sha256():
+    artifact = model_artifact(model())
+    assert model_from_artifact(artifact).model_id == "base-1"
+    artifact.sha256 = "0" * 64
+    with pytest.raises(WireError, match="sha256"):
+        model_from_artifact(artifact)
+    artifact = model_artifact(model())
+    artifact.safetensors = artifact.safetensors[:-1] + b"x"
+    with pytest.raises(WireError, match="sha256"):
+        model_from_artifact(artifact)
