@@ -4,7 +4,6 @@ fail on them), and validation errors in FastAPI's shape rendered the same way (a
 
 from __future__ import annotations
 
-import json
 from typing import Any
 
 from fastapi import Request
@@ -12,17 +11,15 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from services.non_rt_ric.core.finite import finite_or_none
+from uavoran.agent.checkpoint import strict_json
 
 
 class FiniteJSONResponse(JSONResponse):
-    """JSON with NaN and infinities written as ``null``."""
+    """JSON with NaN and infinities written as ``null`` (keys sorted)."""
 
     def render(self, content: Any) -> bytes:
         """The UTF-8 JSON of ``content``."""
-        return json.dumps(
-            finite_or_none(content), ensure_ascii=False, allow_nan=False, separators=(",", ":")
-        ).encode("utf-8")
+        return strict_json(content).encode("utf-8")
 
 
 async def invalid_request(_request: Request, exc: Exception) -> JSONResponse:

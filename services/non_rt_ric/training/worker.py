@@ -12,11 +12,10 @@ from __future__ import annotations
 
 import logging
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from multiprocessing.queues import Queue
 from typing import Any
 
-from services.non_rt_ric.core.finite import finite_or_none
 from services.runtime import setup_logging
 from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
@@ -148,8 +147,7 @@ def _train_stage(
     log.info("job %s stage %d: training in %s", spec.job_id, stage, scenario)
     result = train(config, parent, progress=False, on_progress=on_progress)
     record = training_record(result, run_id(spec.job_id, stage))
-    # an evaluation that reached nothing has an infinite gap; the SDL refuses non-JSON numbers
-    artifact = model_artifact(replace(result.model, metrics=finite_or_none(result.model.metrics)))
+    artifact = model_artifact(result.model)
     queue.put(
         StageDone(spec.job_id, stage, artifact.SerializeToString(), record.SerializeToString())
     )
