@@ -22,9 +22,8 @@ class FiniteJSONResponse(JSONResponse):
         return strict_json(content).encode("utf-8")
 
 
-async def invalid_request(_request: Request, exc: Exception) -> JSONResponse:
+async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
     """422 with FastAPI's ``{"detail": [{"loc", "msg", "type", ...}]}``."""
-    assert isinstance(exc, RequestValidationError)
     return FiniteJSONResponse(status_code=422, content={"detail": jsonable_encoder(exc.errors())})
 
 
