@@ -82,7 +82,7 @@ class Batcher:
     ) -> Future[Decision]:
         """Queue ``observation`` (shape ``(obs_dim,)``) for ``policy``; the future (``future``
         if given) gets the :class:`Decision`, or an ``InvalidRequest`` for an observation of
-        the wrong length, or ``Stopping``."""
+        the wrong length or with non-finite values, or ``Stopping``."""
         future = Future() if future is None else future
         expected = policy.model.obs_dim
         if observation.shape != (expected,):
@@ -92,6 +92,9 @@ class Batcher:
                     f"expects {expected}"
                 )
             )
+            return future
+        if not np.isfinite(observation).all():
+            future.set_exception(InvalidRequest("observation holds NaN or infinite values"))
             return future
         with self._gate:
             if self._accepting:

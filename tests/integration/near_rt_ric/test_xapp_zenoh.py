@@ -3,6 +3,7 @@ a named model, equal to the model's own GreedyPolicy; errors for what cannot be 
 
 from __future__ import annotations
 
+import math
 from concurrent.futures import ThreadPoolExecutor
 
 import gymnasium
@@ -98,6 +99,7 @@ def test_bad_requests_get_errors_and_the_xapp_keeps_serving(client: zenoh.Sessio
         (None, request_encoding, invalid),  # no payload
         (ActionRequest(scenario="base", observation=[0.5] * 10), request_encoding, invalid),
         (ActionRequest(scenario="base"), request_encoding, invalid),  # no observation
+        (ActionRequest(scenario="base", observation=[math.nan] * 250), request_encoding, invalid),
         (ActionRequest(scenario="no/such", observation=[0.0] * 250), request_encoding, invalid),
         (ActionRequest(scenario="", observation=[0.0] * 250), request_encoding, invalid),
         (

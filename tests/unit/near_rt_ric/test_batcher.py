@@ -94,11 +94,14 @@ def test_one_pass_per_policy(batcher: Batcher) -> None:
     ]
 
 
-def test_wrong_length_is_refused_alone(batcher: Batcher) -> None:
+def test_a_bad_observation_is_refused_alone(batcher: Batcher) -> None:
     policy = GreedyPolicy(saved_model(seed=1))
     refused = batcher.submit(policy, np.zeros(10, np.float32))
     with pytest.raises(InvalidRequest, match="expects 250"):
         refused.result(timeout=30)
+    infinite = np.full(250, np.inf, np.float32)
+    with pytest.raises(InvalidRequest, match="infinite"):
+        batcher.submit(policy, infinite).result(timeout=30)
     assert batcher.submit(policy, observations(1)[0]).result(timeout=30).model_id == policy.model_id
 
 
