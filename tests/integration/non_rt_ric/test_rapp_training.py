@@ -172,8 +172,9 @@ def test_a_base_model_that_does_not_fit_fails_the_job_with_the_reason(stack: Sta
     assert "does not fit this environment" in job["error"]
 
 
-def _workers() -> list[BaseProcess]:
-    return [p for p in multiprocessing.active_children() if p.name.startswith("rapp-train-")]
+def _worker_of(job_id: str) -> list[BaseProcess]:
+    """The live worker process of a job (named after it), if any."""
+    return [p for p in multiprocessing.active_children() if p.name == f"rapp-{job_id}"]
 
 
 def test_stop_terminates_the_running_worker(tmp_path: Path) -> None:
@@ -182,11 +183,11 @@ def test_stop_terminates_the_running_worker(tmp_path: Path) -> None:
         job_id = stack.http.post("/v1/trainings", json=body).json()["id"]
         queued_id = stack.http.post("/v1/trainings", json=body).json()["id"]
         poll(stack.http, f"/v1/trainings/{job_id}", lambda job: job["status"] == "running")
-        assert len(_workers()) == 1
+        assert len(_worker_of(job_id)) == 1
         jobs = stack.rapp.trainings
         assert jobs is not None
         stack.rapp.stop()
-        assert _workers() == []
+        assert _worker_of(job_id) == []
         ran, queued = jobs.get(job_id), jobs.get(queued_id)
     assert ran is not None and queued is not None
     assert (ran.status, queued.status) == ("failed", "failed")
