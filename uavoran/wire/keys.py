@@ -123,8 +123,9 @@ def sdl_model_latest(scenario: str | None = None, *, weights: bool = True) -> st
 
 
 def sdl_model_list(scenario: str | None = None) -> str:
-    """Selector listing stored models (metadata only, newest first), of ``scenario`` if
-    given: ``oran/v1/sdl/models/*`` or ``oran/v1/sdl/models/*?scenario=base``."""
+    """Selector listing stored models (metadata only, one reply each; replies may arrive in
+    any order, sort them by ``created_unix_ms``), of ``scenario`` if given:
+    ``oran/v1/sdl/models/*`` or ``oran/v1/sdl/models/*?scenario=base``."""
     key = f"{_SDL_MODELS}/{ANY}"
     return key if scenario is None else f"{key}?{SCENARIO_PARAM}={chunk(scenario, 'scenario')}"
 

@@ -4,7 +4,7 @@ SDL keeps serving.
 
 - ``oran/v1/sdl/models/{model_id}`` and ``oran/v1/sdl/models/latest?scenario=S``
   (``weights=false``: metadata only) -> ModelArtifact; ``oran/v1/sdl/models/*`` (with an
-  optional ``?scenario=S``) -> one metadata-only ModelArtifact per model, newest first;
+  optional ``?scenario=S``) -> one metadata-only ModelArtifact per model (the newest 1000);
 - ``oran/v1/sdl/radiomaps/{scenario}`` -> RadioMap (a library scenario is stored on its
   first request);
 - ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a new model is announced on
@@ -96,7 +96,7 @@ class SdlQueryables:
 
     def on_model(self, query: zenoh.Query) -> None:
         """ModelArtifact of one model, or of the latest (of a scenario); on
-        ``oran/v1/sdl/models/*`` one metadata-only reply per stored model, newest first."""
+        ``oran/v1/sdl/models/*`` one metadata-only reply per stored model."""
         if str(query.key_expr) == keys.sdl_model(keys.ANY):
             self._list_models(query)
             return

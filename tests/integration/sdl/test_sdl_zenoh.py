@@ -80,8 +80,8 @@ def test_model_upload_is_acked_idempotent_announced_and_served(
     with pytest.raises(RemoteError, match="no model stored for scenario 'munich'"):
         request(client, keys.sdl_model_latest("munich"), ModelArtifact)
 
-    listed = request_all(client, keys.sdl_model_list(), ModelArtifact)
-    assert [(m.model_id, m.safetensors) for m in listed] == [("m-env1", b""), ("m-base", b"")]
+    listed = request_all(client, keys.sdl_model_list(), ModelArtifact)  # replies in any order
+    assert sorted((m.model_id, m.safetensors) for m in listed) == [("m-base", b""), ("m-env1", b"")]
     only_base = request_all(client, keys.sdl_model_list("base"), ModelArtifact)
     assert [m.model_id for m in only_base] == ["m-base"]
     assert request_all(client, keys.sdl_model_list("munich"), ModelArtifact) == []
@@ -105,8 +105,6 @@ def test_bad_uploads_get_error_replies_and_the_sdl_keeps_serving(
     unknown_kind = keys.sdl_upload_any().replace("**", "bogus")
     with pytest.raises(RemoteError, match="not an upload key"):
         request(client, unknown_kind, UploadAck, factories.artifact("m1"))
-    with pytest.raises(RemoteError, match="invalid model id"):
-        request(client, keys.sdl_model(keys.ANY), ModelArtifact)
     # still serving
     assert upload(client, Kind.MODELS, factories.artifact("m-ok")).id == "m-ok"
     assert upload(client, Kind.TRAININGS, factories.training()).id == "run-1"

@@ -1,0 +1,124 @@
+"""``uavoran up`` as a user runs it: a separate process with 3 UAV agents; 3 concurrent
+missions requested over REST complete, each flown with the xApp's actions; Ctrl-C stops
+every part."""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import threading
+
+import httpx
+import pytest
+
+from services.launcher import free_port
+from tests.unit.wire.loopback import wait_until
+from uavoran.wire import codec, keys
+from uavoran.wire.messages import MissionResult, MissionStatus
+from uavoran.wire.session import open_session
+from uavoran.wire.settings import Settings
+
+
+@pytest.fixture
+def system(tmp_path):
+    """``uavoran up --uavs 3`` on free ports with a tiny bootstrap training; yields its
+    ports and output lines; SIGINT at the end, which must stop it cleanly."""
+    ports = {name: free_port() for name in ("zenoh", "rapp", "xapp", "sdl")}
+    command = [
+        sys.executable,
+        "-c",
+        "from services.cli import main; raise SystemExit(main())",
+        "up",
+        "--uavs",
+        "3",
+        "--data-dir",
+        str(tmp_path),
+        "--bootstrap-episodes",
+        "24",
+        *(arg for name, port in ports.items() for arg in (f"--{name}-port", str(port))),
+    ]
+    process = subprocess.Popen(
+        command,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env={**os.environ, "UAVORAN_LOG_LEVEL": "INFO"},
+    )
+    lines: list[str] = []
+    relay = threading.Thread(target=lambda: lines.extend(process.stdout), daemon=True)
+    relay.start()
+    try:
+        yield ports, lines
+    finally:
+        process.send_signal(signal.SIGINT)
+        try:
+            code = process.wait(60)
+        except subprocess.TimeoutExpired:
+            process.kill()
+            raise
+        relay.join(5)
+        assert code == 0, "".join(lines[-50:])
+        assert any("system stopped" in line for line in lines)
+
+
+def test_up_runs_three_concurrent_missions(system) -> None:
+    ports, lines = system
+    rapp = f"http://127.0.0.1:{ports['rapp']}"
+    assert wait_until(lambda: any("uav-oran is up" in line for line in lines), timeout_s=180), (
+        "".join(lines[-50:])
+    )
+    session = open_session(
+        Settings(zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{ports['zenoh']}"])
+    )
+    results: dict[str, MissionResult] = {}
+    failed: dict[str, str] = {}
+
+    def on_result(sample) -> None:
+        result = codec.decode(MissionResult, sample.payload, sample.encoding)
+        results[result.mission_id] = result
+
+    def on_status(sample) -> None:
+        status = codec.decode(MissionStatus, sample.payload, sample.encoding)
+        if status.phase == MissionStatus.PHASE_FAILED:
+            failed[status.mission_id] = status.detail
+
+    session.declare_subscriber(keys.uav_mission_result(keys.ANY), on_result)
+    session.declare_subscriber(keys.uav_mission_status(keys.ANY), on_status)
+    try:
+        # the rApp bootstraps the base model on its first start; missions need it
+        assert wait_until(lambda: _base_model(rapp), timeout_s=300), "".join(lines[-50:])
+        missions = {}
+        for i in (1, 2, 3):
+            response = httpx.post(
+                f"{rapp}/v1/missions",
+                json={"uav_id": f"uav-{i}", "scenario": "env2", "finetune_episodes": 16},
+                timeout=30,
+            )
+            assert response.status_code == 202, response.text
+            missions[response.json()["mission_id"]] = f"uav-{i}"
+        assert wait_until(lambda: set(results) >= set(missions), timeout_s=600), "".join(
+            lines[-80:]
+        )
+    finally:
+        session.close()
+    for mission_id, uav_id in missions.items():
+        result = results[mission_id]
+        assert result.uav_id == uav_id and result.steps > 0
+        assert result.xapp_actions > 0, "the xApp never answered"
+        assert result.xapp_actions + result.local_fallback_actions == result.steps
+        state = httpx.get(f"{rapp}/v1/missions/{mission_id}", timeout=10).json()
+        assert state["status"] == "completed"
+
+
+def _base_model(rapp: str) -> bool:
+    try:
+        response = httpx.get(f"{rapp}/v1/models", params={"scenario": "base"}, timeout=5)
+    except httpx.HTTPError:
+        return False
+    if response.status_code != 200:
+        return False
+    body = response.json()
+    models = body.get("models", body) if isinstance(body, dict) else body
+    return bool(models)
