@@ -14,6 +14,8 @@ Zenoh session or one HTTP connection per thread group.
   ten times a second), the latency at that offered load.
 - every figure twice: batched (``xapp_max_batch=256``) and the baseline, one forward pass
   per request (``xapp_max_batch=1``), in this same process; ``speedup`` holds the ratios.
+- ``forward_pass_ms_by_batch``: one ``GreedyPolicy.q_values`` call at 1, 10, 100 and 256
+  observations, median [ms]: what batching saves.
 
 With back-to-back UAVs the latency is queueing: by Little's law the mean round trip is
 ``UAVs / actions per second``, so p99 <= 5 ms at 100 UAVs would need > 20,000 actions/s.
@@ -208,6 +210,24 @@ def bench_model() -> SavedModel:
     )  # fmt: skip
 
 
+def forward_pass_ms(model: SavedModel, batches: tuple[int, ...] = (1, 10, 100, 256)) -> dict:
+    """Median time of one ``GreedyPolicy.q_values`` call per batch size [ms], in this thread."""
+    from uavoran.agent.policy import GreedyPolicy
+
+    policy = GreedyPolicy(model)
+    rng = np.random.default_rng(1)
+    times = {}
+    for batch in batches:
+        obs = rng.random((batch, OBS_DIM), dtype=np.float32)
+        samples = []
+        for _ in range(200):
+            t0 = time.perf_counter()
+            policy.q_values(obs)
+            samples.append(time.perf_counter() - t0)
+        times[str(batch)] = round(float(np.median(samples[20:])) * 1e3, 3)
+    return times
+
+
 def wait_answering(
     client: zenoh.Session, selector: str, reply_type: type[Message], message: Message | None = None
 ) -> None:
@@ -323,6 +343,7 @@ def main() -> dict:
         "benchmark": "near_rt_ric_xapp",
         "machine": machine(),
         "model": {"id": model.model_id, "obs_dim": OBS_DIM, "hidden": list(model.hidden)},
+        "forward_pass_ms_by_batch": forward_pass_ms(model),
         "seconds_per_measurement": args.seconds,
         "batched": batched,
         "unbatched_baseline": baseline,
