@@ -217,7 +217,9 @@ def summarise(
 ) -> dict[str, Any]:
     """Print and write the summary and the trajectory picture of a finished mission."""
     from uavoran.cli import scenario_areas
+    from uavoran.env.core import EnvConfig
     from uavoran.env.scenarios import get_scenario
+    from uavoran.planner import Planner, TrajectoryCost
     from uavoran.plots import plot_radiomap
 
     result = watch.result
@@ -226,17 +228,23 @@ def summarise(
     finetune, root = training_figures(chain[0]), training_figures(chain[-1])
     gap = result.cost / result.optimal_cost - 1 if result.optimal_cost else None
     trajectory = np.array([[p.x_m, p.y_m] for p in result.trajectory])
+    target = np.array([accepted["target"]["x_m"], accepted["target"]["y_m"]])
     scenario = get_scenario(result.scenario)
+    radio_map = scenario.radio_map()
+    env = EnvConfig()
+    optimal = Planner(radio_map, step_m=env.step_m, cost=TrajectoryCost()).plan(
+        trajectory[0], target, env.reach_tolerance_m
+    )
     out = Path(options.out)
     png = plot_radiomap(
-        scenario.radio_map(),
+        radio_map,
         out / "demo_trajectory.png",
         areas=scenario_areas(scenario),
-        trajectories={"flown (xApp actions)": trajectory},
-        points={
-            "launch": trajectory[0],
-            "target p*": [accepted["target"]["x_m"], accepted["target"]["y_m"]],
+        trajectories={
+            "flown (xApp actions)": trajectory,
+            "optimal (exact planner)": optimal.path_xy_m,
         },
+        points={"launch": trajectory[0], "target p*": target},
         title=f"mission {result.mission_id}: {result.uav_id} in {result.scenario}",
     )
     summary = {

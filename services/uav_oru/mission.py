@@ -45,7 +45,7 @@ log = logging.getLogger(__name__)
 Phase = MissionStatus.Phase
 STATUS_INTERVAL_S = 0.5
 """Fine-tuning progress is published at most this often [s]."""
-FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1, "num_envs": 16}
+FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1}
 """Fine-tuning settings the UAV applies over the base model's own training config (one
 core per UAV, so several UAVs share a machine)."""
 
