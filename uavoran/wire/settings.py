@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import json
 import os
+import socket
 from pathlib import Path
 from typing import Annotated, Literal
 
@@ -20,6 +21,10 @@ Endpoints = Annotated[list[str], NoDecode]
 
 DEFAULT_ROUTER_ENDPOINT = "tcp/127.0.0.1:7447"
 """Where the system's Zenoh router listens and every service connects by default."""
+
+HOSTNAME = "{hostname}"
+"""Placeholder in UAVORAN_UAV_ID replaced by the host name (``uav-{hostname}``: one id per
+container of a scaled service)."""
 
 
 def default_data_dir() -> Path:
@@ -93,7 +98,8 @@ class Settings(BaseSettings):
     """Most action requests the xApp answers with one forward pass [UAVORAN_XAPP_MAX_BATCH]."""
 
     uav_id: str = "uav-1"
-    """Id of this UAV O-RU agent [UAVORAN_UAV_ID]: the ``{uav_id}`` of its keys."""
+    """Id of this UAV O-RU agent [UAVORAN_UAV_ID]: the ``{uav_id}`` of its keys; ``{hostname}``
+    in it stands for this machine's host name (``uav-{hostname}`` in a container)."""
     uav_action_deadline_ms: int = Field(default=50, gt=0)
     """How long the UAV waits for the xApp's action before its local model decides [ms]
     [UAVORAN_UAV_ACTION_DEADLINE_MS]."""
@@ -108,6 +114,12 @@ class Settings(BaseSettings):
                 return json.loads(text)
             return [part.strip() for part in text.split(",") if part.strip()]
         return value
+
+    @field_validator("uav_id")
+    @classmethod
+    def _expand_hostname(cls, value: str) -> str:
+        """``{hostname}`` -> :func:`socket.gethostname`."""
+        return value.replace(HOSTNAME, socket.gethostname())
 
     @model_validator(mode="after")
     def _defaults(self) -> Settings:

@@ -1,6 +1,7 @@
 """Settings from UAVORAN_* environment variables; Zenoh configuration built from them."""
 
 import json
+import socket
 from pathlib import Path
 
 import pytest
@@ -63,3 +64,12 @@ def test_router_mode_listens_on_the_router_endpoint_and_connects_nowhere() -> No
 def test_bad_mode_is_refused() -> None:
     with pytest.raises(ValueError, match="zenoh_mode"):
         Settings(zenoh_mode="broker")
+
+
+def test_uav_id_takes_the_host_name_in_place_of_its_placeholder(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    monkeypatch.setattr(socket, "gethostname", lambda: "3f2a9c0d1e4b")
+    monkeypatch.setenv("UAVORAN_UAV_ID", "uav-{hostname}")
+    assert Settings().uav_id == "uav-3f2a9c0d1e4b"
+    assert Settings(uav_id="uav-7").uav_id == "uav-7"

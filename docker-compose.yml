@@ -1,0 +1,127 @@
+# uav-oran as containers: a Zenoh router, PostgreSQL, and one container per service, each
+# configured through the UAVORAN_* variables of uavoran.wire.settings.Settings.
+#   docker compose up --build                       # dashboard and API on http://localhost:8000
+#   docker compose up --build --scale uav-oru=3     # three UAV agents (ids uav-<container id>)
+name: uav-oran
+
+x-service: &service
+  image: uav-oran:latest
+  build: .
+  restart: unless-stopped
+
+x-zenoh-client: &zenoh-client
+  UAVORAN_ZENOH_MODE: client
+  UAVORAN_ZENOH_CONNECT: tcp/zenoh:7447
+  UAVORAN_LOG_LEVEL: INFO
+
+x-healthcheck: &healthcheck
+  interval: 10s
+  timeout: 10s
+  retries: 5
+  start_period: 60s
+
+services:
+  zenoh:
+    image: eclipse/zenoh:1.10.2
+    command: ["-c", "/etc/zenoh/router.json5"]
+    volumes:
+      - ./deploy/zenoh/router.json5:/etc/zenoh/router.json5:ro
+    ports:
+      - "7447:7447"
+    restart: unless-stopped
+    healthcheck:
+      # the router's REST plugin (port 8000 inside the container) answers its admin space
+      test: ["CMD", "wget", "-q", "-O", "/dev/null", "http://127.0.0.1:8000/@/*/router"]
+      <<: *healthcheck
+      start_period: 10s
+
+  postgres:
+    image: postgres:16-alpine
+    environment:
+      POSTGRES_USER: uavoran
+      POSTGRES_PASSWORD: uavoran
+      POSTGRES_DB: uavoran
+    volumes:
+      - pgdata:/var/lib/postgresql/data
+    restart: unless-stopped
+    healthcheck:
+      test: ["CMD", "pg_isready", "-U", "uavoran", "-d", "uavoran"]
+      <<: *healthcheck
+      start_period: 10s
+
+  shared-data-layer:
+    <<: *service
+    command: ["serve", "sdl"]
+    environment:
+      <<: *zenoh-client
+      UAVORAN_DATABASE_URL: postgresql+psycopg://uavoran:uavoran@postgres:5432/uavoran
+      UAVORAN_SDL_HOST: 0.0.0.0
+    ports:
+      - "8002:8002"
+    depends_on:
+      zenoh:
+        condition: service_healthy
+      postgres:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.healthcheck", "sdl"]
+      <<: *healthcheck
+
+  near-rt-ric:
+    <<: *service
+    command: ["serve", "xapp"]
+    environment:
+      <<: *zenoh-client
+      UAVORAN_XAPP_HOST: 0.0.0.0
+    ports:
+      - "8001:8001"
+    depends_on:
+      zenoh:
+        condition: service_healthy
+      shared-data-layer:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.healthcheck", "xapp"]
+      <<: *healthcheck
+
+  non-rt-ric:
+    <<: *service
+    command: ["serve", "rapp"]
+    environment:
+      <<: *zenoh-client
+      UAVORAN_RAPP_HOST: 0.0.0.0
+      UAVORAN_RAPP_BOOTSTRAP: "true"
+      UAVORAN_RAPP_BOOTSTRAP_EPISODES: "600"
+    ports:
+      - "8000:8000"
+    depends_on:
+      zenoh:
+        condition: service_healthy
+      shared-data-layer:
+        condition: service_healthy
+    healthcheck:
+      test: ["CMD", "python", "-m", "services.healthcheck", "rapp"]
+      <<: *healthcheck
+
+  uav-oru:
+    # scalable (--scale uav-oru=N): no container name, no host port; each replica's id is
+    # uav-<its host name>, which is its container id
+    <<: *service
+    command: ["serve", "uav"]
+    environment:
+      <<: *zenoh-client
+      UAVORAN_UAV_ID: uav-{hostname}
+    depends_on:
+      zenoh:
+        condition: service_healthy
+      shared-data-layer:
+        condition: service_healthy
+      near-rt-ric:
+        condition: service_healthy
+    healthcheck:
+      # its liveliness token oran/v1/uav/{uav_id}/alive is up on the router
+      test: ["CMD", "python", "-m", "services.healthcheck", "uav"]
+      <<: *healthcheck
+
+volumes:
+  pgdata:

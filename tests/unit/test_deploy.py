@@ -1,0 +1,230 @@
+"""The container setup (Dockerfile, docker-compose.yml, deploy/zenoh/router.json5) checked
+against what the code reads, without a Docker engine: every UAVORAN_* variable is one the
+code reads and parses, commands are the CLI's, ports the settings' defaults, every service
+has a healthcheck and waits for the healthy ones it needs, the UAV agent scales."""
+
+from __future__ import annotations
+
+import json
+import os
+import re
+import socket
+import tomllib
+from functools import cache
+from importlib.metadata import version
+from pathlib import Path
+from typing import Any
+from urllib.parse import urlsplit
+
+import pytest
+import yaml
+
+from services.cli import build_system_parser
+from services.healthcheck import CHECKS
+from uavoran.wire.settings import HOSTNAME, Settings
+
+ROOT = Path(__file__).resolve().parents[2]
+PREFIX = Settings.model_config["env_prefix"]
+REST_PORT = {"sdl": "sdl_port", "rapp": "rapp_port", "xapp": "xapp_port"}
+"""The Settings field of each part's REST port."""
+
+
+@cache
+def compose() -> dict[str, Any]:
+    """docker-compose.yml, parsed (YAML merge keys resolved)."""
+    return yaml.safe_load((ROOT / "docker-compose.yml").read_text())
+
+
+def services() -> dict[str, dict[str, Any]]:
+    """The compose services by name."""
+    return compose()["services"]
+
+
+def project_services() -> dict[str, dict[str, Any]]:
+    """The services that run this project's image, by name."""
+    return {name: s for name, s in services().items() if "build" in s}
+
+
+def part_of(service: dict[str, Any]) -> str:
+    """The PART of a project service's ``serve PART`` command (parsed by the CLI)."""
+    return build_system_parser().parse_args(service["command"]).part
+
+
+@cache
+def dockerfile() -> list[tuple[str, str]]:
+    """The Dockerfile's instructions ``(KEYWORD, arguments)``, continuation lines joined."""
+    text = re.sub(r"\\\n", " ", (ROOT / "Dockerfile").read_text())
+    lines = [line.strip() for line in text.splitlines()]
+    return [
+        (word.upper(), rest.strip())
+        for word, _, rest in (line.partition(" ") for line in lines if line and line[0] != "#")
+    ]
+
+
+def instructions(keyword: str) -> list[str]:
+    """The arguments of every ``keyword`` instruction, in order."""
+    return [rest for word, rest in dockerfile() if word == keyword]
+
+
+def variables_read_by_the_code() -> set[str]:
+    """UAVORAN_* variables: the Settings fields, and those read with ``os.environ.get``."""
+    names = {f"{PREFIX}{field}".upper() for field in Settings.model_fields}
+    pattern = re.compile(r"environ\.get\(\s*\"(UAVORAN_[A-Z0-9_]+)\"")
+    for package in ("uavoran", "services"):
+        for path in (ROOT / package).rglob("*.py"):
+            names |= set(pattern.findall(path.read_text()))
+    return names
+
+
+def environment(service: dict[str, Any]) -> dict[str, str]:
+    """A service's environment as strings."""
+    return {name: str(value) for name, value in service.get("environment", {}).items()}
+
+
+def settings_of(service: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> Settings:
+    """The Settings a service builds from its environment (and nothing else of this one)."""
+    for name in list(os.environ):
+        if name.startswith(PREFIX):
+            monkeypatch.delenv(name)
+    for name, value in environment(service).items():
+        monkeypatch.setenv(name, value)
+    return Settings()
+
+
+def test_every_uavoran_variable_is_read_by_the_code() -> None:
+    known = variables_read_by_the_code()
+    assert {"UAVORAN_ZENOH_CONNECT", "UAVORAN_LOG_LEVEL", "UAVORAN_CACHE_DIR"} <= known
+    for name, service in services().items():
+        unknown = {v for v in environment(service) if v.startswith(PREFIX)} - known
+        assert not unknown, f"{name}: {sorted(unknown)} are read by no code"
+    dockerfile_env = " ".join(instructions("ENV"))
+    assert set(re.findall(r"UAVORAN_[A-Z0-9_]+", dockerfile_env)) <= known
+
+
+@pytest.mark.parametrize("name", sorted(project_services()))
+def test_project_services_are_zenoh_clients_of_the_router(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    settings = settings_of(services()[name], monkeypatch)
+    assert settings.zenoh_mode == "client"
+    [endpoint] = settings.zenoh_connect
+    protocol, address = endpoint.split("/", 1)
+    host, port = address.rsplit(":", 1)
+    assert protocol == "tcp" and host == "zenoh" and host in services()
+    router = json.loads((ROOT / "deploy/zenoh/router.json5").read_text())
+    assert [e.rsplit(":", 1)[1] for e in router["listen"]["endpoints"]] == [port]
+
+
+def test_commands_are_parts_of_uavoran_serve() -> None:
+    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
+    [entrypoint] = instructions("ENTRYPOINT")
+    assert json.loads(entrypoint) == ["uavoran"] and "uavoran" in scripts
+    parts = {name: part_of(s) for name, s in project_services().items()}
+    assert parts == {
+        "shared-data-layer": "sdl",
+        "near-rt-ric": "xapp",
+        "non-rt-ric": "rapp",
+        "uav-oru": "uav",
+    }
+    [default] = instructions("CMD")
+    assert build_system_parser().parse_args(json.loads(default)).part in CHECKS
+
+
+@pytest.mark.parametrize("name", ["shared-data-layer", "near-rt-ric", "non-rt-ric"])
+def test_rest_apis_are_published_on_the_settings_default_ports(
+    name: str, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    service = services()[name]
+    part = part_of(service)
+    settings = settings_of(service, monkeypatch)
+    port = getattr(settings, REST_PORT[part])
+    assert port == Settings.model_fields[REST_PORT[part]].default
+    assert service["ports"] == [f"{port}:{port}"]
+    assert getattr(settings, f"{part}_host") == "0.0.0.0"  # reachable from outside
+
+
+def test_every_service_has_a_healthcheck_and_waits_for_healthy_dependencies() -> None:
+    for name, service in services().items():
+        test = service.get("healthcheck", {}).get("test")
+        assert test and test[0] in ("CMD", "CMD-SHELL"), f"{name}: no healthcheck"
+        for target, condition in service.get("depends_on", {}).items():
+            assert target in services(), f"{name} depends on unknown {target}"
+            assert condition == {"condition": "service_healthy"}, f"{name} -> {target}"
+            assert "healthcheck" in services()[target], f"{name} waits for {target}"
+    for name, service in project_services().items():
+        test = service["healthcheck"]["test"]
+        assert test == ["CMD", "python", "-m", "services.healthcheck", part_of(service)], name
+    [healthcheck] = instructions("HEALTHCHECK")  # the part of process 1, whichever it is
+    assert json.loads(healthcheck.split(" CMD ", 1)[1]) == ["python", "-m", "services.healthcheck"]
+
+
+def test_services_start_after_what_they_need() -> None:
+    needs = {name: set(s.get("depends_on", {})) for name, s in services().items()}
+    assert needs["shared-data-layer"] >= {"zenoh", "postgres"}
+    assert needs["near-rt-ric"] >= {"zenoh", "shared-data-layer"}
+    assert needs["non-rt-ric"] >= {"zenoh", "shared-data-layer"}
+    assert needs["uav-oru"] >= {"zenoh", "shared-data-layer", "near-rt-ric"}
+
+
+def test_zenoh_router_configuration() -> None:
+    router = services()["zenoh"]
+    name, tag = router["image"].split(":")
+    assert name == "eclipse/zenoh"
+    assert tag.split(".")[:2] == version("eclipse-zenoh").split(".")[:2], "router != client"
+    source, target, *_ = router["volumes"][0].split(":")
+    config_path = ROOT / source
+    assert router["command"] == ["-c", target]
+    config = json.loads(config_path.read_text())  # JSON5 written as plain JSON
+    assert config["mode"] == "router"
+    assert config["scouting"]["multicast"]["enabled"] is False
+    url = urlsplit(router["healthcheck"]["test"][-1])
+    assert url.port == config["plugins"]["rest"]["http_port"]
+    assert router["ports"] == ["7447:7447"]
+
+
+def test_postgres_is_the_sdl_database(monkeypatch: pytest.MonkeyPatch) -> None:
+    postgres = services()["postgres"]
+    env = environment(postgres)
+    assert postgres["healthcheck"]["test"][:2] == ["CMD", "pg_isready"]
+    assert f"{postgres['volumes'][0].split(':')[0]}" in compose()["volumes"]
+    url = urlsplit(settings_of(services()["shared-data-layer"], monkeypatch).database_url)
+    assert url.scheme == "postgresql+psycopg" and url.hostname == "postgres"
+    assert (url.username, url.password, url.path) == (
+        env["POSTGRES_USER"],
+        env["POSTGRES_PASSWORD"],
+        f"/{env['POSTGRES_DB']}",
+    )
+
+
+def test_uav_oru_scales_with_one_id_per_replica(monkeypatch: pytest.MonkeyPatch) -> None:
+    uav = services()["uav-oru"]
+    assert "container_name" not in uav and "ports" not in uav and "hostname" not in uav
+    assert HOSTNAME in environment(uav)["UAVORAN_UAV_ID"]
+    ids = set()
+    for container_id in ("0f1e2d3c4b5a", "a5b4c3d2e1f0"):
+        monkeypatch.setattr(socket, "gethostname", lambda c=container_id: c)
+        ids.add(settings_of(uav, monkeypatch).uav_id)
+    assert ids == {"uav-0f1e2d3c4b5a", "uav-a5b4c3d2e1f0"}
+
+
+def test_dockerfile_builds_a_cpu_image_run_by_a_user() -> None:
+    assert instructions("FROM") == ["python:3.11-slim"]
+    runs = instructions("RUN")
+    torch = next(i for i, r in enumerate(runs) if "torch==" in r)
+    assert "torch==2.13.0" in runs[torch]
+    assert "--index-url https://download.pytorch.org/whl/cpu" in runs[torch]
+    package = next(i for i, r in enumerate(runs) if re.search(r"pip install (/tmp/uavoran|\.)", r))
+    assert torch < package
+    [user] = instructions("USER")
+    assert user.split(":")[0] not in ("root", "0")
+    assert any(r.startswith("useradd") and r.split()[-1] == user for r in runs)
+    ignored = (ROOT / ".dockerignore").read_text().split()
+    for copy in instructions("COPY"):
+        for source in copy.split()[:-1]:
+            assert f"!{source}" in ignored and (ROOT / source).exists(), source
+
+
+def test_readme_says_how_to_run_the_containers() -> None:
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("## Containers", 1)[1].split("\n## ", 1)[0]
+    assert "docker compose up" in section and "--scale uav-oru=" in section
