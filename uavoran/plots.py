@@ -16,6 +16,10 @@ from matplotlib.patches import Rectangle
 from uavoran.radio.radiomap import RadioMap
 
 AREA_COLORS = {"launch": "tab:green", "target": "tab:purple"}
+OUTAGE_CMAP = "RdYlBu_r"
+"""Colour map of outage probability, 0 (blue) to 1 (red)."""
+NOFLY_SHADE = 0.55
+"""How much no-fly cells (buildings above the UAV) are darkened."""
 
 
 def _save(fig: plt.Figure, out: str | Path) -> Path:
@@ -26,6 +30,15 @@ def _save(fig: plt.Figure, out: str | Path) -> Path:
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def outage_image(radio_map: RadioMap) -> np.ndarray:
+    """The outage map as an RGBA image ``(ny, nx, 4)`` of uint8, one pixel per cell, north
+    up (row 0 is the map's top edge), coloured as :func:`plot_radiomap` colours it (no-fly
+    cells darkened): a background to draw on in map coordinates (``radio_map.extent_m``)."""
+    rgba = matplotlib.colormaps[OUTAGE_CMAP](np.clip(radio_map.outage, 0.0, 1.0))
+    rgba[radio_map.nofly, :3] *= 1.0 - NOFLY_SHADE
+    return np.round(rgba[::-1] * 255).astype(np.uint8)
 
 
 def plot_radiomap(
@@ -54,7 +67,7 @@ def plot_radiomap(
         radio_map.outage,
         origin="lower",
         extent=radio_map.extent_m,
-        cmap="RdYlBu_r",
+        cmap=OUTAGE_CMAP,
         vmin=0.0,
         vmax=1.0,
         interpolation="nearest",
@@ -66,7 +79,7 @@ def plot_radiomap(
             radio_map.nofly.astype(float),
             levels=[0.5, 1.5],
             colors="black",
-            alpha=0.55,
+            alpha=NOFLY_SHADE,
         )
     sites = np.asarray(radio_map.meta.get("sites_m", []), dtype=float).reshape(-1, 3)
     if len(sites):

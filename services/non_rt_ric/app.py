@@ -1,5 +1,5 @@
 """The Non-RT RIC rApp service: Zenoh session, model registry client, training jobs (worker
-processes), mission board, REST API and the bootstrap training.
+processes), mission board, UAV feed, REST API (and dashboard) and the bootstrap training.
 
 The launcher drives a :class:`NonRtRic` (``start()`` / ``stop()``, or ``with``);
 ``python -m services.non_rt_ric`` runs :func:`main`.
@@ -14,6 +14,7 @@ import zenoh
 
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.main import create_app
 from services.non_rt_ric.training.bootstrap import Bootstrap
@@ -56,6 +57,7 @@ class NonRtRic:
         self.registry: Registry | None = None
         self.trainings: TrainingJobs | None = None
         self.missions: MissionBoard | None = None
+        self.uav_feed: UavFeed | None = None
         self.bootstrap: Bootstrap | None = None
         """The bootstrap decision, when ``settings.rapp_bootstrap`` is on."""
 
@@ -82,9 +84,10 @@ class NonRtRic:
             self.registry, self._training_defaults, max_parallel=self._max_parallel
         ).start()
         self.missions = MissionBoard(self._zenoh)
-        self._declared = self.missions.declare()
+        self.uav_feed = UavFeed(self._zenoh)
+        self._declared = [*self.missions.declare(), *self.uav_feed.declare()]
         if self._rest:
-            app = create_app(self.registry, self.trainings, self.missions)
+            app = create_app(self.registry, self.trainings, self.missions, self.uav_feed)
             self._server = RestServer(
                 app, self.settings.rapp_host, self.settings.rapp_port, "rapp-rest"
             )
@@ -100,10 +103,12 @@ class NonRtRic:
         return self
 
     def stop(self) -> None:
-        """Stop the bootstrap, REST and subscriptions, terminate the training workers, close
-        Zenoh."""
+        """Stop the bootstrap, end the telemetry streams, stop REST and subscriptions,
+        terminate the training workers, close Zenoh."""
         if self.bootstrap is not None:
             self.bootstrap.stop()
+        if self.uav_feed is not None:
+            self.uav_feed.close()  # open streams would keep the REST server from stopping
         if self._server is not None:
             self._server.stop()
             self._server = None

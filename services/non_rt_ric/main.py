@@ -1,5 +1,5 @@
 """The REST app, assembled: one router per resource over the rApp's registry client,
-training jobs and mission board."""
+training jobs, mission board and UAV feed, and the dashboard at ``/``."""
 
 from __future__ import annotations
 
@@ -7,15 +7,29 @@ from fastapi import FastAPI
 from fastapi.exceptions import RequestValidationError
 
 from services.non_rt_ric.api import responses
-from services.non_rt_ric.api.routes import demand, health, missions, models, scenarios, trainings
+from services.non_rt_ric.api.routes import (
+    dashboard,
+    demand,
+    health,
+    missions,
+    models,
+    scenarios,
+    telemetry,
+    trainings,
+    uavs,
+)
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
 from uavoran.wire.errors import RemoteError, ReplyTimeout
 
 
 def create_app(
-    registry: Registry, training_jobs: TrainingJobs, mission_board: MissionBoard
+    registry: Registry,
+    training_jobs: TrainingJobs,
+    mission_board: MissionBoard,
+    uav_feed: UavFeed,
 ) -> FastAPI:
     """The rApp's REST API. An SDL that does not answer is a 503, one that refuses a 502."""
     app = FastAPI(
@@ -28,9 +42,12 @@ def create_app(
     app.state.registry = registry
     app.state.trainings = training_jobs
     app.state.missions = mission_board
+    app.state.uav_feed = uav_feed
     app.add_exception_handler(RequestValidationError, responses.invalid_request)
     app.add_exception_handler(ReplyTimeout, responses.sdl_silent)
     app.add_exception_handler(RemoteError, responses.sdl_refused)
-    for module in (health, scenarios, demand, trainings, models, missions):
+    for module in (health, scenarios, demand, trainings, models, missions, uavs, telemetry):
         app.include_router(module.router)
+    app.include_router(dashboard.router)
+    app.mount(dashboard.STATIC_PATH, dashboard.static_files(), name="static")
     return app

@@ -1,4 +1,5 @@
-"""Dependencies injected into the routes (``RegistryDep``, ``TrainingsDep``, ``MissionsDep``)."""
+"""Dependencies injected into the routes (``RegistryDep``, ``TrainingsDep``, ``MissionsDep``,
+``UavFeedDep``)."""
 
 from __future__ import annotations
 
@@ -8,6 +9,7 @@ from fastapi import Depends, Request
 
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
 
 
@@ -26,6 +28,12 @@ def get_missions(request: Request) -> MissionBoard:
     return request.app.state.missions
 
 
+def get_uav_feed(request: Request) -> UavFeed:
+    """The UAVs that are up and their samples."""
+    return request.app.state.uav_feed
+
+
 RegistryDep = Annotated[Registry, Depends(get_registry)]
 TrainingsDep = Annotated[TrainingJobs, Depends(get_trainings)]
 MissionsDep = Annotated[MissionBoard, Depends(get_missions)]
+UavFeedDep = Annotated[UavFeed, Depends(get_uav_feed)]

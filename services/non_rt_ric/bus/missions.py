@@ -127,7 +127,7 @@ class MissionBoard:
             (keys.uav_mission_result(keys.ANY), MissionResult, self._on_result),
         ]
         return [
-            self._session.declare_subscriber(key, _decoding(message_type, handler))
+            self._session.declare_subscriber(key, decoding(message_type, handler))
             for key, message_type, handler in routes
         ]
 
@@ -216,7 +216,7 @@ class MissionBoard:
             yield tracked
 
 
-def _decoding(
+def decoding(
     message_type: type[M], handler: Callable[[str, M], None]
 ) -> Callable[[zenoh.Sample], None]:
     """A subscriber callback decoding ``message_type`` and passing the key's UAV id to

@@ -3,6 +3,7 @@ once per scenario) and demand identification over the scenario's candidate posit
 
 from __future__ import annotations
 
+import io
 import tempfile
 import threading
 from functools import cache
@@ -32,8 +33,10 @@ def names() -> list[str]:
 
 def describe(name: str) -> dict[str, Any]:
     """Area, cell size, altitude, O-RU sites, launch and target areas, S_max of a scenario
-    (:meth:`Scenario.to_dict`); UserError naming the known ones if unknown."""
-    return get_scenario(name).to_dict()
+    (:meth:`Scenario.to_dict`) and the map's extent; UserError naming the known ones if
+    unknown."""
+    scenario = get_scenario(name)
+    return {**scenario.to_dict(), "extent_m": list(scenario.radio_map().extent_m)}
 
 
 @cache
@@ -80,3 +83,19 @@ def radiomap_png(name: str) -> bytes:
             scenario.radio_map(), Path(folder) / f"{name}.png", areas=scenario_areas(scenario)
         )
         return path.read_bytes()
+
+
+@cache
+def outage_png(name: str) -> bytes:
+    """PNG of scenario ``name``'s outage map alone, one pixel per cell, north up
+    (:func:`uavoran.plots.outage_image`), made on first request and kept; UserError if
+    unknown."""
+    from matplotlib.image import imsave
+
+    from uavoran.plots import outage_image
+
+    image = outage_image(get_scenario(name).radio_map())
+    with _PLOTTING:
+        buffer = io.BytesIO()
+        imsave(buffer, image, format="png")
+        return buffer.getvalue()

@@ -42,8 +42,22 @@ def get_scenario(name: str) -> ScenarioInfo:
 def get_radiomap_png(name: str) -> Response:
     """The outage map with the O-RU sites and the launch and target areas, as a PNG."""
     _known(name)
+    return _png(scenarios.radiomap_png(name))
+
+
+@router.get(
+    "/{name}/outage.png",
+    response_class=Response,
+    responses={200: {"content": {"image/png": {}}}},
+)
+def get_outage_png(name: str) -> Response:
+    """The outage map alone, one pixel per cell, north up, no axes: a background to draw
+    on in map coordinates (the scenario's ``extent_m``)."""
+    _known(name)
+    return _png(scenarios.outage_png(name))
+
+
+def _png(content: bytes) -> Response:
     return Response(
-        content=scenarios.radiomap_png(name),
-        media_type="image/png",
-        headers={"Cache-Control": "public, max-age=3600"},
+        content=content, media_type="image/png", headers={"Cache-Control": "public, max-age=3600"}
     )

@@ -6,12 +6,15 @@ from fastapi import APIRouter, HTTPException, Response, status
 
 from services.non_rt_ric.api.deps import TrainingsDep
 from services.non_rt_ric.api.schemas.trainings import (
+    StageCurve,
     Training,
     TrainingAccepted,
+    TrainingCurves,
     TrainingList,
     TrainingRequest,
 )
 from services.non_rt_ric.bus.registry import NotStored, Unusable
+from services.non_rt_ric.training.jobs import Job, TrainingJobs
 
 router = APIRouter(prefix="/v1/trainings", tags=["trainings"])
 
@@ -39,7 +42,21 @@ def list_trainings(trainings: TrainingsDep) -> TrainingList:
 @router.get("/{job_id}")
 def get_training(job_id: str, trainings: TrainingsDep) -> Training:
     """One job: status, progress, and the Table I metrics of each stored stage."""
+    return Training.of(_job(trainings, job_id))
+
+
+@router.get("/{job_id}/curves")
+def get_curves(job_id: str, trainings: TrainingsDep) -> TrainingCurves:
+    """The learning curve (return, steps, reached, outage, epsilon, cumulative energy and
+    time per episode) of each stored stage of a job."""
+    job = _job(trainings, job_id)
+    return TrainingCurves(
+        id=job.id, status=job.status, stages=[StageCurve.of(s) for s in job.stages]
+    )
+
+
+def _job(trainings: TrainingJobs, job_id: str) -> Job:
     job = trainings.get(job_id)
     if job is None:
         raise HTTPException(status_code=404, detail=f"training job {job_id!r} is unknown")
-    return Training.of(job)
+    return job

@@ -27,6 +27,7 @@ class ScenarioInfo(BaseModel):
     description: str
     source: Literal["simulated", "raytraced"]
     size_m: list[float] = Field(description="width and height of the map [m]")
+    extent_m: list[float] = Field(description="x_min, x_max, y_min, y_max of the map [m]")
     cell_size_m: float
     altitude_m: float = Field(description="UAV altitude of the radio map [m]")
     max_steps: int = Field(description="S_max, the step budget of an episode")

@@ -122,6 +122,54 @@ class Stage(BaseModel):
         )
 
 
+class StageCurve(BaseModel):
+    """A stored stage's learning curve: one value per training episode."""
+
+    stage: int
+    scenario: str
+    run_id: str
+    model_id: str
+    parent_model_id: str | None
+    returns: list[float] = Field(description="undiscounted return")
+    steps: list[int]
+    reached: list[bool]
+    outage_events: list[float] = Field(description="expected outage events")
+    epsilon: list[float] = Field(description="exploration rate at the episode's end")
+    energy_wh: list[float] = Field(description="cumulative training energy [Wh]")
+    wall_time_s: list[float] = Field(description="cumulative training wall time [s]")
+    energy_method: str
+    energy_measured: bool = Field(description="false: energy_wh is an estimate")
+
+    @classmethod
+    def of(cls, result: StageResult) -> StageCurve:
+        """The curve of a stored stage's training record."""
+        record, curve = result.record, result.record.curve
+        return cls(
+            stage=result.stage,
+            scenario=result.scenario,
+            run_id=result.run_id,
+            model_id=result.model_id,
+            parent_model_id=result.parent_model_id,
+            returns=list(curve.returns),
+            steps=list(curve.steps),
+            reached=list(curve.reached),
+            outage_events=list(curve.outage_events),
+            epsilon=list(curve.epsilon),
+            energy_wh=list(curve.energy_wh),
+            wall_time_s=list(curve.wall_time_s),
+            energy_method=record.energy_method,
+            energy_measured=record.energy_measured,
+        )
+
+
+class TrainingCurves(BaseModel):
+    """``GET /v1/trainings/{id}/curves``: the learning curve of each stored stage."""
+
+    id: str
+    status: JobStatus
+    stages: list[StageCurve]
+
+
 class Training(BaseModel):
     """A training job: its order, status, progress, and the stages stored so far."""
 

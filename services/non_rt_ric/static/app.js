@@ -1,0 +1,480 @@
+// The uav-oran dashboard: plain JavaScript over the rApp's REST API, no build step.
+// Live: GET /v1/telemetry/stream (server-sent events: telemetry, status, result).
+// Polled: /v1/uavs, /v1/missions, /v1/models (+ /v1/models/{id}), /v1/trainings.
+"use strict";
+
+const POLL_MISSIONS_MS = 3000;
+const POLL_UAVS_MS = 5000;
+const POLL_REGISTRY_MS = 10000;
+const PALETTE = ["#111827", "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
+const SVG_NS = "http://www.w3.org/2000/svg";
+
+const state = {
+  scenarios: new Map(), // name -> GET /v1/scenarios/{name}
+  shown: null, // scenario on the map
+  image: null, // its outage.png
+  uavs: new Map(), // uav_id -> {id, alive, color, missionId, last, trail: Map(step -> [x, y])}
+  missions: [], // GET /v1/missions, newest first
+  models: [], // GET /v1/models, newest first
+  details: new Map(), // model id -> GET /v1/models/{id} (models never change)
+  trainings: [], // GET /v1/trainings, newest first
+  curvesShown: null, // training job id whose curves are drawn
+};
+
+// ------------------------------------------------------------------ helpers
+const $ = (selector) => document.querySelector(selector);
+
+function el(tag, attrs = {}, ...children) {
+  const node = document.createElement(tag);
+  for (const [name, value] of Object.entries(attrs)) node.setAttribute(name, value);
+  node.append(...children);
+  return node;
+}
+
+function svgEl(tag, attrs = {}, text) {
+  const node = document.createElementNS(SVG_NS, tag);
+  for (const [name, value] of Object.entries(attrs)) node.setAttribute(name, value);
+  if (text !== undefined) node.textContent = text;
+  return node;
+}
+
+async function api(path, options = {}) {
+  const response = await fetch(path, {headers: {"Content-Type": "application/json"}, ...options});
+  const body = await response.json().catch(() => ({}));
+  if (!response.ok) {
+    const detail = Array.isArray(body.detail)
+      ? body.detail.map((d) => `${d.loc.slice(1).join(".")}: ${d.msg}`).join("; ")
+      : body.detail || response.statusText;
+    throw new Error(`${response.status}: ${detail}`);
+  }
+  return body;
+}
+
+const fmt = (value, digits = 1) => (value === null || value === undefined ? "—" : Number(value).toFixed(digits));
+const short = (id) => (id && id.length > 22 ? `${id.slice(0, 21)}…` : id || "—");
+const when = (ms) => new Date(Number(ms)).toLocaleTimeString();
+
+function schedule(fn, delayMs = 0) {
+  let timer = null;
+  return () => {
+    if (timer === null) timer = setTimeout(() => { timer = null; fn(); }, delayMs);
+  };
+}
+
+function uav(id) {
+  if (!state.uavs.has(id)) {
+    const color = PALETTE[state.uavs.size % PALETTE.length];
+    state.uavs.set(id, {id, alive: false, color, missionId: null, last: null, trail: new Map()});
+  }
+  return state.uavs.get(id);
+}
+
+// ------------------------------------------------------------------ the map
+async function showScenario(name) {
+  if (!state.scenarios.has(name) || state.shown === name) return;
+  state.shown = name;
+  $("#map-scenario").value = name;
+  const [x0, x1, y0, y1] = state.scenarios.get(name).extent_m;
+  const canvas = $("#map");
+  canvas.height = Math.round(canvas.width * (y1 - y0) / (x1 - x0));
+  const image = new Image();
+  image.onload = () => { if (state.shown === name) { state.image = image; redraw(); } };
+  image.src = `/v1/scenarios/${encodeURIComponent(name)}/outage.png`;
+  state.image = null;
+  redraw();
+}
+
+function drawMap() {
+  const canvas = $("#map");
+  const ctx = canvas.getContext("2d");
+  const info = state.scenarios.get(state.shown);
+  ctx.clearRect(0, 0, canvas.width, canvas.height);
+  if (!info) return;
+  const [x0, x1, y0, y1] = info.extent_m;
+  const px = (x) => ((x - x0) / (x1 - x0)) * canvas.width;
+  const py = (y) => canvas.height - ((y - y0) / (y1 - y0)) * canvas.height;
+  if (state.image) {
+    ctx.imageSmoothingEnabled = false;
+    ctx.drawImage(state.image, 0, 0, canvas.width, canvas.height);
+  }
+  const area = (a, color) => {
+    ctx.save();
+    ctx.setLineDash([8, 5]);
+    ctx.lineWidth = 2.5;
+    ctx.strokeStyle = color;
+    ctx.strokeRect(px(a.x_min_m), py(a.y_max_m), px(a.x_max_m) - px(a.x_min_m), py(a.y_min_m) - py(a.y_max_m));
+    ctx.restore();
+  };
+  area(info.launch_area, "#2ca02c");
+  area(info.target_area, "#9467bd");
+  for (const [x, y] of info.sites_m) marker(ctx, px(x), py(y), "triangle", "#fff");
+  const current = new Map(); // uav -> its newest mission in this scenario
+  for (const m of state.missions) if (m.scenario === state.shown && !current.has(m.uav_id)) current.set(m.uav_id, m);
+  for (const [uavId, mission] of current) {
+    marker(ctx, px(mission.target.x_m), py(mission.target.y_m), "star", uav(uavId).color);
+  }
+  for (const u of state.uavs.values()) {
+    const mission = current.get(u.id);
+    if (!mission || mission.mission_id !== u.missionId || u.trail.size === 0) continue;
+    const points = [...u.trail.entries()].sort((a, b) => a[0] - b[0]).map(([, p]) => p);
+    ctx.save();
+    ctx.lineJoin = "round";
+    ctx.strokeStyle = "#fff";
+    ctx.lineWidth = 5;
+    ctx.beginPath();
+    points.forEach(([x, y], i) => (i ? ctx.lineTo(px(x), py(y)) : ctx.moveTo(px(x), py(y))));
+    ctx.stroke();
+    ctx.strokeStyle = u.color;
+    ctx.lineWidth = 2.5;
+    ctx.stroke();
+    const [hx, hy] = points[points.length - 1];
+    marker(ctx, px(hx), py(hy), "circle", u.color);
+    ctx.font = "bold 13px system-ui, sans-serif";
+    ctx.lineWidth = 3;
+    ctx.strokeStyle = "#fff";
+    ctx.strokeText(u.id, px(hx) + 9, py(hy) - 9);
+    ctx.fillStyle = u.color;
+    ctx.fillText(u.id, px(hx) + 9, py(hy) - 9);
+    ctx.restore();
+  }
+}
+
+function marker(ctx, x, y, shape, fill) {
+  ctx.save();
+  ctx.fillStyle = fill;
+  ctx.strokeStyle = "#000";
+  ctx.lineWidth = 1.5;
+  ctx.beginPath();
+  if (shape === "triangle") {
+    ctx.moveTo(x, y - 8); ctx.lineTo(x + 7, y + 5); ctx.lineTo(x - 7, y + 5); ctx.closePath();
+  } else if (shape === "star") {
+    for (let i = 0; i < 10; i++) {
+      const r = i % 2 ? 4.5 : 11;
+      const a = -Math.PI / 2 + (i * Math.PI) / 5;
+      ctx.lineTo(x + r * Math.cos(a), y + r * Math.sin(a));
+    }
+    ctx.closePath();
+  } else {
+    ctx.arc(x, y, 6, 0, 2 * Math.PI);
+  }
+  ctx.fill();
+  ctx.stroke();
+  ctx.restore();
+}
+
+function renderUavs() {
+  const list = $("#uavs");
+  list.replaceChildren();
+  for (const u of [...state.uavs.values()].sort((a, b) => a.id.localeCompare(b.id))) {
+    const t = u.last;
+    const facts = t
+      ? ` · ${short(t.mission_id)} · step ${t.step} · (${fmt(t.x_m, 0)}, ${fmt(t.y_m, 0)}) m · `
+        + `SINR ${fmt(t.sinr_db)} dB · outage ${fmt(t.outage, 2)} · ${fmt(t.energy_wh, 3)} Wh`
+        + (t.reached ? " · reached" : "") + (t.local_fallback ? " · local model" : "")
+      : " · no telemetry yet";
+    list.append(el("li", {
+      "data-uav": u.id, "data-trail-points": String(u.trail.size), class: u.alive ? "" : "down",
+    }, el("span", {class: "swatch", style: `background:${u.color}`}), el("b", {}, u.id),
+    u.alive ? "" : " (down)", facts, ` · trail ${u.trail.size} points`));
+  }
+}
+
+const redraw = schedule(() => { drawMap(); renderUavs(); });
+
+// ------------------------------------------------------------------ live telemetry
+function onTelemetry(t) {
+  const u = uav(t.uav_id);
+  if (u.missionId !== t.mission_id) { u.missionId = t.mission_id; u.trail = new Map(); }
+  u.trail.set(Number(t.step), [t.x_m, t.y_m]);
+  u.last = t;
+  if (!state.missions.some((m) => m.mission_id === t.mission_id)) refreshMissionsSoon();
+  redraw();
+}
+
+function onResult(result) {
+  const u = uav(result.uav_id);
+  if (u.missionId === result.mission_id && result.trajectory.length) {
+    u.trail = new Map(result.trajectory.map((p, step) => [step, [p.x_m, p.y_m]]));
+  }
+  refreshMissionsSoon();
+  redraw();
+}
+
+function connectStream() {
+  const badge = $("#stream-state");
+  const stream = new EventSource("/v1/telemetry/stream");
+  const on = (kind, handler) => stream.addEventListener(kind, (e) => {
+    try { handler(JSON.parse(e.data)); } catch (error) { console.warn(`bad ${kind} event`, error); }
+  });
+  on("telemetry", onTelemetry);
+  on("status", refreshMissionsSoon);
+  on("result", onResult);
+  stream.onopen = () => { badge.dataset.state = "live"; badge.textContent = "telemetry: live"; };
+  stream.onerror = () => {
+    badge.dataset.state = stream.readyState === EventSource.CLOSED ? "down" : "connecting";
+    badge.textContent = "telemetry: reconnecting…";
+  };
+}
+
+// ------------------------------------------------------------------ UAVs and missions
+async function refreshUavs() {
+  const {uavs} = await api("/v1/uavs");
+  const alive = new Set(uavs);
+  for (const id of alive) uav(id);
+  for (const u of state.uavs.values()) u.alive = alive.has(u.id);
+  const select = $("#mission-uav");
+  const chosen = select.value;
+  select.replaceChildren(...uavs.map((id) => el("option", {value: id}, id)));
+  if (!uavs.length) select.append(el("option", {value: "", disabled: ""}, "no UAV is up"));
+  if (alive.has(chosen)) select.value = chosen;
+  redraw();
+}
+
+async function refreshMissions() {
+  state.missions = (await api("/v1/missions")).missions;
+  for (const m of [...state.missions].reverse()) { // oldest first: the newest wins
+    const u = uav(m.uav_id);
+    if (u.missionId === m.mission_id && u.trail.size >= m.trajectory_xy_m.length) continue;
+    if (u.missionId !== m.mission_id && u.missionId !== null && !newer(m, u.missionId)) continue;
+    u.missionId = m.mission_id;
+    u.trail = new Map(m.trajectory_xy_m.map((p, step) => [step, p]));
+  }
+  if (state.shown === null && state.missions.length) showScenario(state.missions[0].scenario);
+  renderMissions();
+  redraw();
+}
+
+function newer(mission, otherId) { // a mission not listed yet is one just seen live: the newest
+  const other = state.missions.find((m) => m.mission_id === otherId);
+  return other !== undefined && mission.created_unix_ms > other.created_unix_ms;
+}
+
+const refreshMissionsSoon = schedule(() => refreshMissions().catch(report), 300);
+
+function renderMissions() {
+  const rows = state.missions.map((m) => {
+    const r = m.result;
+    const progress = m.status === "finetuning" && m.finetune
+      ? ` ${m.finetune.episodes_done}/${m.finetune.episodes_budget}` : "";
+    return el("tr", {"data-mission-id": m.mission_id, "data-status": m.status, title: m.detail || m.mission_id},
+      el("td", {}, short(m.mission_id)), el("td", {}, m.uav_id), el("td", {}, m.scenario),
+      el("td", {}, el("span", {class: "status", "data-status": m.status}, m.status + progress)),
+      el("td", {}, r ? (r.reached ? "yes" : "no") : "—"),
+      el("td", {}, r ? String(r.steps) : String(m.trajectory_xy_m.length)),
+      el("td", {}, r ? `${fmt(r.cost)} / ${fmt(r.optimal_cost)}` : "—"),
+      el("td", {}, r ? fmt(r.energy_wh, 3) : "—"));
+  });
+  $("#missions tbody").replaceChildren(...rows);
+}
+
+async function startMission(event) {
+  event.preventDefault();
+  const fields = event.target.elements;
+  const message = $("#mission-message");
+  const body = {
+    uav_id: fields.uav_id.value,
+    scenario: fields.scenario.value,
+    finetune_episodes: Number(fields.finetune_episodes.value),
+    seed: Number(fields.seed.value),
+  };
+  message.dataset.kind = "info";
+  message.textContent = `sending ${body.uav_id} to ${body.scenario}…`;
+  try {
+    const accepted = await api("/v1/missions", {method: "POST", body: JSON.stringify(body)});
+    message.textContent = `mission ${accepted.mission_id} published to ${accepted.uav_id}: target p* `
+      + `(${fmt(accepted.target.x_m, 0)}, ${fmt(accepted.target.y_m, 0)}) m serves `
+      + `${accepted.served_users} users`;
+    showScenario(body.scenario);
+    await refreshMissions();
+  } catch (error) {
+    message.dataset.kind = "error";
+    message.textContent = `not started: ${error.message}`;
+  }
+}
+
+// ------------------------------------------------------------------ registry and lineage
+async function refreshRegistry() {
+  state.models = (await api("/v1/models")).models;
+  await Promise.all(state.models.filter((m) => !state.details.has(m.id)).map(async (m) => {
+    state.details.set(m.id, await api(`/v1/models/${encodeURIComponent(m.id)}`));
+  }));
+  const rows = state.models.map((m) => {
+    const row = el("tr", {"data-model-id": m.id}, el("td", {}, short(m.id)), el("td", {}, m.scenario),
+      el("td", {}, m.parent_id ? short(m.parent_id) : "— (from scratch)"), el("td", {}, when(m.created_unix_ms)));
+    row.addEventListener("click", () => showLineage(m.id));
+    return row;
+  });
+  $("#models tbody").replaceChildren(...rows);
+  renderEnergy();
+}
+
+function showLineage(modelId) {
+  const detail = state.details.get(modelId);
+  for (const row of document.querySelectorAll("#models tbody tr")) {
+    row.classList.toggle("selected", row.dataset.modelId === modelId);
+  }
+  const m = detail.metrics;
+  const facts = [
+    ["episodes", m.episodes], ["training time [s]", fmt(m.train_time_s)],
+    [`energy [Wh]${m.energy_measured ? "" : " (estimate)"}`, fmt(m.total_energy_wh, 3)],
+    ["energy method", m.energy_method], ["success rate", fmt(m.success_rate, 2)],
+    ["optimality gap", fmt(m.optimality_gap, 3)], ["converged", m.converged === undefined ? "—" : String(m.converged)],
+  ];
+  $("#lineage").replaceChildren(
+    el("b", {}, `lineage of ${detail.id}`),
+    el("ol", {}, ...detail.lineage.map((a) => el("li", {title: a.id}, `${short(a.id)} (${a.scenario})`))),
+    el("dl", {}, ...facts.flatMap(([k, v]) => [el("dt", {}, k), el("dd", {}, v === undefined ? "—" : String(v))])),
+  );
+}
+
+// ------------------------------------------------------------------ charts
+function axes(svg, xs, ys, labels) {
+  const box = {left: 52, right: 548, top: 14, bottom: 184};
+  const [x0, x1] = [Math.min(...xs), Math.max(...xs, Math.min(...xs) + 1)];
+  let [y0, y1] = [Math.min(...ys), Math.max(...ys)];
+  if (y0 === y1) { y0 -= 1; y1 += 1; }
+  const sx = (x) => box.left + ((x - x0) / (x1 - x0)) * (box.right - box.left);
+  const sy = (y) => box.bottom - ((y - y0) / (y1 - y0)) * (box.bottom - box.top);
+  for (let i = 0; i <= 4; i++) {
+    const y = y0 + ((y1 - y0) * i) / 4;
+    svg.append(svgEl("line", {class: "grid", x1: box.left, x2: box.right, y1: sy(y), y2: sy(y)}));
+    svg.append(svgEl("text", {x: box.left - 6, y: sy(y) + 4, "text-anchor": "end"}, Number(y.toPrecision(3))));
+    const x = x0 + ((x1 - x0) * i) / 4;
+    svg.append(svgEl("text", {x: sx(x), y: box.bottom + 15, "text-anchor": "middle"}, Math.round(x)));
+  }
+  svg.append(svgEl("line", {class: "axis", x1: box.left, x2: box.right, y1: box.bottom, y2: box.bottom}));
+  svg.append(svgEl("line", {class: "axis", x1: box.left, x2: box.left, y1: box.top, y2: box.bottom}));
+  svg.append(svgEl("text", {x: (box.left + box.right) / 2, y: 214, "text-anchor": "middle", class: "muted"}, labels.x));
+  svg.append(svgEl("text", {x: 12, y: 104, transform: "rotate(-90 12 104)", "text-anchor": "middle", class: "muted"}, labels.y));
+  return {sx, sy};
+}
+
+function lineChart(svg, series, labels) {
+  svg.replaceChildren();
+  const all = series.flatMap((s) => s.points);
+  if (!all.length) {
+    svg.append(svgEl("text", {x: 280, y: 110, "text-anchor": "middle", class: "muted"}, "no stored stage yet"));
+    return;
+  }
+  const {sx, sy} = axes(svg, all.map((p) => p[0]), all.map((p) => p[1]), labels);
+  series.forEach((s, i) => {
+    const d = s.points.map(([x, y], j) => `${j ? "L" : "M"}${sx(x).toFixed(1)},${sy(y).toFixed(1)}`).join("");
+    svg.append(svgEl("path", {d, fill: "none", stroke: s.color, "stroke-width": 2}));
+    svg.append(svgEl("text", {x: 60, y: 28 + 14 * i, fill: s.color}, s.label));
+  });
+}
+
+function smooth(values, window) {
+  const out = [];
+  let sum = 0;
+  values.forEach((v, i) => {
+    sum += Number(v);
+    if (i >= window) sum -= Number(values[i - window]);
+    out.push([i + 1, sum / Math.min(i + 1, window)]);
+  });
+  return out;
+}
+
+async function refreshTrainings() {
+  state.trainings = (await api("/v1/trainings")).trainings;
+  const select = $("#training-select");
+  const chosen = select.value;
+  select.replaceChildren(...state.trainings.map((t) => el("option", {value: t.id},
+    `${t.id} · ${[t.scenario, ...t.chain].join(" → ")} · ${t.origin} · ${t.status}`)));
+  if (state.trainings.some((t) => t.id === chosen)) select.value = chosen;
+  const job = state.trainings.find((t) => t.id === select.value);
+  if (job && (job.id !== state.curvesShown || job.status === "running")) await drawCurves(job.id);
+}
+
+async function drawCurves(jobId) {
+  const curves = await api(`/v1/trainings/${encodeURIComponent(jobId)}/curves`);
+  state.curvesShown = jobId;
+  const series = (pick, window) => curves.stages.map((s, i) => ({
+    label: `stage ${s.stage}: ${s.scenario}${s.parent_model_id ? " (transfer)" : " (from scratch)"}`,
+    color: PALETTE[(i + 1) % PALETTE.length],
+    points: smooth(pick(s), window(s)),
+  }));
+  const window = (s) => Math.max(1, Math.round(s.returns.length / 40));
+  lineChart($("#curve-return"), series((s) => s.returns, window), {x: "episode", y: "return (moving mean)"});
+  lineChart($("#curve-success"), series((s) => s.reached.map(Number), (s) => Math.min(100, s.reached.length)),
+    {x: "episode", y: "success rate (last 100)"});
+  $("#training-note").textContent = curves.stages.map((s) =>
+    `stage ${s.stage} (${s.scenario}): ${s.returns.length} episodes, ${fmt(s.wall_time_s.at(-1))} s, `
+    + `${fmt(s.energy_wh.at(-1), 3)} Wh ${s.energy_measured ? "measured" : `estimated (${s.energy_method})`}`).join(" · ");
+}
+
+function renderEnergy() {
+  const groups = new Map(); // scenario -> {scratch: [metrics], transfer: [metrics]}
+  for (const m of state.models) {
+    const detail = state.details.get(m.id);
+    if (!detail || detail.metrics.episodes === undefined) continue;
+    const group = groups.get(m.scenario) || {scratch: [], transfer: []};
+    group[m.parent_id ? "transfer" : "scratch"].push(detail.metrics);
+    groups.set(m.scenario, group);
+  }
+  const all = [...groups.values()].flatMap((g) => [...g.scratch, ...g.transfer]);
+  const estimated = all.some((x) => !x.energy_measured);
+  const charts = [
+    ["episodes", "training episodes"],
+    ["train_time_s", "training time [s]"],
+    ["total_energy_wh", `training energy [Wh]${estimated ? " (estimate)" : ""}`],
+  ].map(([key, title]) => barChart(title, groups, key));
+  $("#energy-charts").replaceChildren(...charts);
+  const methods = [...new Set(all.map((x) => x.energy_method))].join(", ");
+  $("#energy-note").textContent = all.length
+    ? `Mean per scenario over the registered models: from scratch (no parent) vs transfer (warm-started, `
+      + `UAV fine-tunes included). Energy ${estimated ? "is an estimate, not a measurement" : "is measured"}: ${methods}.`
+    : "No model with metrics yet.";
+}
+
+function barChart(title, groups, key) {
+  const svg = svgEl("svg", {viewBox: "0 0 260 200", class: "chart", role: "img", "aria-label": title});
+  svg.append(svgEl("text", {x: 130, y: 14, "text-anchor": "middle"}, title));
+  const mean = (xs) => (xs.length ? xs.reduce((a, x) => a + Number(x[key] || 0), 0) / xs.length : null);
+  const rows = [...groups.entries()].map(([scenario, g]) => [scenario, mean(g.scratch), mean(g.transfer)]);
+  const top = Math.max(1e-9, ...rows.flatMap(([, a, b]) => [a || 0, b || 0]));
+  const width = 220 / Math.max(1, rows.length);
+  rows.forEach(([scenario, scratch, transfer], i) => {
+    const x = 30 + i * width;
+    [[scratch, "var(--scratch)", 0], [transfer, "var(--transfer)", 1]].forEach(([value, color, j]) => {
+      if (value === null) return;
+      const h = (value / top) * 140;
+      const bx = x + 4 + j * (width / 2 - 4);
+      svg.append(svgEl("rect", {x: bx, y: 170 - h, width: width / 2 - 6, height: h, fill: color}));
+      svg.append(svgEl("text", {x: bx + (width / 2 - 6) / 2, y: 166 - h, "text-anchor": "middle"},
+        Number(value.toPrecision(3))));
+    });
+    svg.append(svgEl("text", {x: x + width / 2, y: 186, "text-anchor": "middle"}, scenario));
+  });
+  svg.append(svgEl("line", {class: "axis", x1: 28, x2: 252, y1: 170, y2: 170}));
+  svg.append(svgEl("rect", {x: 40, y: 190, width: 8, height: 8, fill: "var(--scratch)"}));
+  svg.append(svgEl("text", {x: 52, y: 198, class: "muted"}, "from scratch"));
+  svg.append(svgEl("rect", {x: 140, y: 190, width: 8, height: 8, fill: "var(--transfer)"}));
+  svg.append(svgEl("text", {x: 152, y: 198, class: "muted"}, "transfer"));
+  return svg;
+}
+
+// ------------------------------------------------------------------ start
+function report(error) { console.warn(error); }
+
+function every(ms, fn) { fn().catch(report); setInterval(() => fn().catch(report), ms); }
+
+async function start() {
+  const {scenarios} = await api("/v1/scenarios");
+  for (const s of scenarios) state.scenarios.set(s.name, s);
+  const options = () => scenarios.map((s) => el("option", {value: s.name}, `${s.name} (${s.source})`));
+  $("#map-scenario").replaceChildren(...options());
+  $("#mission-scenario").replaceChildren(...options());
+  $("#map-scenario").addEventListener("change", (e) => showScenario(e.target.value));
+  $("#mission-form").addEventListener("submit", startMission);
+  $("#training-select").addEventListener("change", (e) => drawCurves(e.target.value).catch(report));
+  connectStream();
+  await refreshMissions().catch(report); // the map shows the newest mission's scenario
+  if (state.shown === null) showScenario(scenarios[0].name);
+  every(POLL_UAVS_MS, refreshUavs);
+  setInterval(() => refreshMissions().catch(report), POLL_MISSIONS_MS);
+  every(POLL_REGISTRY_MS, refreshRegistry);
+  every(POLL_REGISTRY_MS, refreshTrainings);
+}
+
+start().catch((error) => { $("#mission-message").textContent = `dashboard failed to start: ${error.message}`; });
