@@ -8,8 +8,10 @@ import logging
 import os
 import signal
 import threading
+from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
+from typing import Self
 
 import uvicorn
 from fastapi import FastAPI
@@ -93,3 +95,41 @@ def run_until_signal(service: AbstractContextManager[object]) -> None:
     """Enter ``service`` (which starts it), wait for SIGINT/SIGTERM, exit it (which stops it)."""
     with stop_signals() as stop, service:
         stop.wait()
+
+
+class Service(ABC):
+    """A part of the system: :meth:`start` opens what it needs, and releases it again if
+    that fails half-way; :meth:`stop` releases everything (safe to call twice); ``with``
+    starts and stops it."""
+
+    def start(self) -> Self:
+        """Start serving; returns self. A failure on the way releases what was opened
+        and propagates."""
+        try:
+            self._start()
+        except BaseException:
+            self.stop()
+            raise
+        return self
+
+    @abstractmethod
+    def _start(self) -> None:
+        """Open and declare everything (may leave partial state for :meth:`stop`)."""
+
+    @abstractmethod
+    def stop(self) -> None:
+        """Release whatever is open."""
+
+    def __enter__(self) -> Self:
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+
+def serve(service: Service) -> int:
+    """A service process's ``main``: logging from UAVORAN_LOG_LEVEL (default INFO), then
+    ``service`` until SIGINT or SIGTERM; exit status 0."""
+    setup_logging()
+    run_until_signal(service)
+    return 0

@@ -4,5 +4,5 @@ into one forward pass per model under load, hot-reloaded on ``oran/v1/registry/e
 See ``docs/wire.md``.
 
 Entry points: :class:`~services.near_rt_ric.app.NearRtRic`,
-:func:`~services.near_rt_ric.app.run_xapp`, :func:`~services.near_rt_ric.app.main`.
+:func:`~services.near_rt_ric.app.main` (until SIGINT/SIGTERM).
 """

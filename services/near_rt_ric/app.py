@@ -1,8 +1,8 @@
 """The Near-RT RIC xApp service: greedy actions over Zenoh and REST, hot-reloaded models.
 
-The launcher drives a :class:`NearRtRic` (``start()`` / ``stop()``, or ``with``) or calls
-:func:`run_xapp` (blocks until SIGINT/SIGTERM); ``python -m services.near_rt_ric`` runs
-:func:`main`.
+The launcher drives a :class:`NearRtRic` (``start()`` / ``stop()``, or ``with``);
+``uavoran serve xapp`` and ``python -m services.near_rt_ric`` run :func:`main` (until
+SIGINT/SIGTERM).
 """
 
 from __future__ import annotations
@@ -20,13 +20,13 @@ from services.near_rt_ric.inference.actions import Actions
 from services.near_rt_ric.inference.batcher import Batcher
 from services.near_rt_ric.inference.policies import PolicyStore
 from services.near_rt_ric.main import create_app
-from services.runtime import RestServer, run_until_signal, setup_logging
+from services.runtime import RestServer, Service, serve
 from uavoran.wire.session import open_session
 
 log = logging.getLogger(__name__)
 
 
-class NearRtRic:
+class NearRtRic(Service):
     """The xApp: answers ``oran/v1/xapp/action`` (and ``POST /v1/action``) with the greedy
     action of the latest model of the request's scenario, or of the model it names; models
     come from the Shared Data Layer and are swapped in on ``oran/v1/registry/events``.
@@ -75,17 +75,9 @@ class NearRtRic:
             raise RuntimeError("the REST API is not serving")
         return self._server.port
 
-    def start(self) -> NearRtRic:
-        """Open Zenoh, start the batcher, declare the queryable and the registry
-        subscriber, serve REST; returns self. A failure on the way releases what was opened
-        and propagates."""
-        try:
-            return self._start()
-        except BaseException:
-            self.stop()
-            raise
-
-    def _start(self) -> NearRtRic:
+    def _start(self) -> None:
+        """Open Zenoh, start the batcher, declare the queryable and the registry subscriber,
+        serve REST."""
         self._executor = ThreadPoolExecutor(self._fetch_workers, thread_name_prefix="xapp-fetch")
         self._zenoh = open_session(self.settings)
         policies = PolicyStore(
@@ -110,7 +102,6 @@ class NearRtRic:
             self.settings.xapp_max_batch,
             f", REST on http://{self.settings.xapp_host}:{self.rest_port}" if self._rest else "",
         )
-        return self
 
     def stop(self) -> None:
         """Stop taking requests, answer the ones in flight, close Zenoh."""
@@ -132,21 +123,8 @@ class NearRtRic:
         self._actions = None
         log.info("near-RT RIC xApp stopped")
 
-    def __enter__(self) -> NearRtRic:
-        return self.start()
-
-    def __exit__(self, *_exc: object) -> None:
-        self.stop()
-
-
-def run_xapp(settings: Settings | None = None) -> None:
-    """Run the xApp until SIGINT or SIGTERM (call from the main thread)."""
-    run_until_signal(NearRtRic(settings or Settings()))
-
 
 def main() -> int:
-    """``uavoran serve xapp``: logging from UAVORAN_LOG_LEVEL (default INFO), then
-    :func:`run_xapp` with the settings of the environment."""
-    setup_logging()
-    run_xapp()
-    return 0
+    """``uavoran serve xapp``: the xApp with the settings of the environment until SIGINT
+    or SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
+    return serve(NearRtRic(Settings()))

@@ -3,5 +3,5 @@ served over Zenoh (model / radio map queryables, acknowledged idempotent uploads
 telemetry ingest) and a read-only REST API (FastAPI). See ``docs/wire.md``.
 
 Entry points: :class:`~services.shared_data_layer.app.SharedDataLayer`,
-:func:`~services.shared_data_layer.app.run_sdl`, :func:`~services.shared_data_layer.app.main`.
+:func:`~services.shared_data_layer.app.main` (until SIGINT/SIGTERM).
 """

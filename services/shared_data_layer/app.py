@@ -1,6 +1,6 @@
 """The Shared Data Layer service: store + Zenoh queryables/subscribers + REST API.
 
-The launcher calls :func:`run_sdl` (blocks until SIGINT/SIGTERM) or drives a
+The launcher runs :func:`main` (blocks until SIGINT/SIGTERM) or drives a
 :class:`SharedDataLayer` itself (``start()`` / ``stop()``, or ``with``); ``python -m
 services.shared_data_layer`` runs :func:`main`.
 """
@@ -13,7 +13,7 @@ from typing import Any
 
 import zenoh
 
-from services.runtime import RestServer, run_until_signal, setup_logging
+from services.runtime import RestServer, Service, serve
 from services.shared_data_layer.bus.queryables import SdlQueryables
 from services.shared_data_layer.bus.subscribers import (
     declare_published_records,
@@ -29,7 +29,7 @@ from uavoran.wire.session import open_session
 log = logging.getLogger(__name__)
 
 
-class SharedDataLayer:
+class SharedDataLayer(Service):
     """The SDL: migrates its database, then serves Zenoh and (optionally) REST.
 
     Args:
@@ -61,16 +61,9 @@ class SharedDataLayer:
             raise RuntimeError("the REST API is not serving")
         return self._server.port
 
-    def start(self) -> SharedDataLayer:
-        """Migrate the database, open Zenoh, declare everything, serve REST; returns self.
-        A failure on the way releases what was opened and propagates."""
-        try:
-            return self._start()
-        except BaseException:
-            self.stop()
-            raise
-
-    def _start(self) -> SharedDataLayer:
+    def _start(self) -> None:
+        """Migrate the database, open Zenoh, declare the queryables and subscribers, serve
+        REST."""
         revision = upgrade(self.engine)
         self._executor = ThreadPoolExecutor(self._workers, thread_name_prefix="sdl-query")
         self._zenoh = open_session(self.settings)
@@ -94,7 +87,6 @@ class SharedDataLayer:
             revision,
             f", REST on http://{self.settings.sdl_host}:{self.rest_port}" if self._rest else "",
         )
-        return self
 
     def _serve_rest(self) -> None:
         app = create_app(self.sessions)
@@ -119,21 +111,8 @@ class SharedDataLayer:
         self.engine.dispose()
         log.info("shared data layer stopped")
 
-    def __enter__(self) -> SharedDataLayer:
-        return self.start()
-
-    def __exit__(self, *_exc: object) -> None:
-        self.stop()
-
-
-def run_sdl(settings: Settings | None = None) -> None:
-    """Run the SDL until SIGINT or SIGTERM (call from the main thread)."""
-    run_until_signal(SharedDataLayer(settings or get_settings()))
-
 
 def main() -> int:
-    """``uavoran serve sdl``: logging from UAVORAN_LOG_LEVEL (default INFO), then
-    :func:`run_sdl` with the settings of the environment."""
-    setup_logging()
-    run_sdl()
-    return 0
+    """``uavoran serve sdl``: the SDL with the settings of the environment until SIGINT or
+    SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
+    return serve(SharedDataLayer(get_settings()))

@@ -15,7 +15,7 @@ from typing import Any
 
 import zenoh
 
-from services.runtime import run_until_signal, setup_logging
+from services.runtime import Service, serve
 from services.uav_oru.mission import MissionRunner, Phase
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
@@ -27,7 +27,7 @@ from uavoran.wire.settings import Settings
 log = logging.getLogger(__name__)
 
 
-class UavAgent:
+class UavAgent(Service):
     """One simulated UAV carrying an O-RU.
 
     Args:
@@ -52,31 +52,26 @@ class UavAgent:
         self.results: list[MissionResult] = []
         """Results of the missions flown so far, in order."""
 
-    def start(self) -> UavAgent:
-        """Open Zenoh, declare the liveliness token and the mission subscriber; returns
-        self. A failure on the way releases what was opened and propagates."""
-        try:
-            self._zenoh = open_session(self.settings)
-            self._runner = MissionRunner(
-                self._zenoh,
-                self.uav_id,
-                self.settings.uav_action_deadline_ms,
-                self._stop,
-                self._overrides,
-            )
-            self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
-            self._worker.start()
-            self._declared = [
-                self._zenoh.liveliness().declare_token(keys.uav_alive(self.uav_id)),
-                self._zenoh.declare_subscriber(keys.uav_mission(self.uav_id), self._on_mission),
-            ]
-        except BaseException:
-            self.stop()
-            raise
+    def _start(self) -> None:
+        """Open Zenoh, start the mission worker, declare the liveliness token and the
+        mission subscriber."""
+        self._zenoh = open_session(self.settings)
+        self._runner = MissionRunner(
+            self._zenoh,
+            self.uav_id,
+            self.settings.uav_action_deadline_ms,
+            self._stop,
+            self._overrides,
+        )
+        self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
+        self._worker.start()
+        self._declared = [
+            self._zenoh.liveliness().declare_token(keys.uav_alive(self.uav_id)),
+            self._zenoh.declare_subscriber(keys.uav_mission(self.uav_id), self._on_mission),
+        ]
         log.info(
             "UAV %s up, waiting for missions on %s", self.uav_id, keys.uav_mission(self.uav_id)
         )
-        return self
 
     def _on_mission(self, sample: zenoh.Sample) -> None:
         """Queue a valid mission for this UAV; log and drop anything else."""
@@ -133,15 +128,8 @@ class UavAgent:
             self._zenoh.close()
             self._zenoh = None
 
-    def __enter__(self) -> UavAgent:
-        return self.start()
-
-    def __exit__(self, *_exc: object) -> None:
-        self.stop()
-
 
 def main() -> int:
-    """``uavoran serve uav``: one UAV agent with the settings of the environment."""
-    setup_logging()
-    run_until_signal(UavAgent(Settings()))
-    return 0
+    """``uavoran serve uav``: one UAV agent with the settings of the environment until
+    SIGINT or SIGTERM."""
+    return serve(UavAgent(Settings()))

@@ -69,8 +69,13 @@ def decode(
 
 
 def put(session: zenoh.Session, key_expr: str, message: Message, **options: object) -> None:
-    """Publish ``message`` on ``key_expr`` (``options``: ``zenoh.Session.put`` keywords)."""
+    """Publish ``message`` on ``key_expr`` (``options``: ``zenoh.Session.put`` keywords).
+
+    Congestion control defaults to ``BLOCK``: a mission, a status or a result must not be
+    dropped when the transmission queue is full (Zenoh's default, ``DROP``, would drop it
+    behind a burst of telemetry)."""
     data, encoding = encode(message)
+    options.setdefault("congestion_control", zenoh.CongestionControl.BLOCK)
     session.put(key_expr, data, encoding=encoding, **options)
 
 
