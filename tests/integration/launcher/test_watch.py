@@ -1,0 +1,73 @@
+"""``uavoran watch``: every telemetry sample and mission status of the watched UAV becomes
+one readable line; other UAVs' samples are not shown; a malformed sample is reported and
+skipped."""
+
+from __future__ import annotations
+
+import threading
+
+from services.watch import watch
+from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from uavoran.wire import codec, keys
+from uavoran.wire.messages import MissionStatus, Telemetry
+from uavoran.wire.session import open_session
+
+
+def test_watch_prints_a_line_per_sample() -> None:
+    with zenoh_router() as (_router, endpoint):
+        watcher, publisher = (open_session(client_settings(endpoint)) for _ in range(2))
+        lines: list[str] = []
+        stop = threading.Event()
+        thread = threading.Thread(target=watch, args=(watcher, "uav-2", lines.append, stop, 3))
+        thread.start()
+        try:
+            assert wait_until(lambda: _subscribed(publisher))
+            status = MissionStatus(
+                mission_id="m-9",
+                uav_id="uav-2",
+                phase=MissionStatus.PHASE_FINETUNING,
+                episodes_done=40,
+                episodes_budget=200,
+                model_id="base-1",
+            )
+            codec.put(publisher, keys.uav_mission_status("uav-2"), status)
+            publisher.put(keys.uav_telemetry("uav-2"), b"\xff garbage")
+            codec.put(publisher, keys.uav_telemetry("uav-3"), Telemetry(uav_id="uav-3"))
+            for step in range(3):
+                sample = Telemetry(
+                    uav_id="uav-2",
+                    mission_id="m-9",
+                    step=step,
+                    x_m=10.0 * step,
+                    y_m=5.0,
+                    action=3 if step else -1,
+                    outage=0.25,
+                    local_fallback=step == 2,
+                    reached=step == 2,
+                )
+                codec.put(publisher, keys.uav_telemetry("uav-2"), sample)
+            thread.join(10)
+            assert not thread.is_alive(), "watch did not stop after --count samples"
+        finally:
+            stop.set()
+            thread.join()
+            watcher.close()
+            publisher.close()
+    # (status and telemetry come through two subscriptions: no order between them)
+    assert "uav-2 m-9 finetuning (episodes 40/200, model base-1)" in lines
+    dropped = [line for line in lines if line.startswith("dropped a sample")]
+    assert len(dropped) == 1 and "oran/v1/uav/uav-2/telemetry" in dropped[0]
+    steps = [line for line in lines if " step " in line]
+    assert len(steps) == 3 and all(line.startswith("uav-2 m-9 step") for line in steps)
+    assert "launch" in steps[0] and "[xApp]" in steps[1] and "right" in steps[1]
+    assert "[local]" in steps[2] and steps[2].endswith("REACHED")
+    assert not any("uav-3" in line for line in lines)
+
+
+def _subscribed(session) -> bool:
+    """Whether the watcher's telemetry subscriber is matched (seen from the publisher)."""
+    publisher = session.declare_publisher(keys.uav_telemetry("uav-2"))
+    try:
+        return publisher.matching_status.matching
+    finally:
+        publisher.undeclare()
