@@ -60,11 +60,6 @@ def test_no_pickle_based_loading(path: Path) -> None:
 
 
 def test_the_check_catches_what_it_looks_for(tmp_path: Path) -> None:
-    bad = ROOT / "uavoran" / "_probe_not_a_module.py"
-    bad.write_text(
-        "import pickle\nimport numpy as np\nimport torch\ntorch.load('m.pt')\nnp.load('a.npz')\n"
-    )
-    try:
-        assert len(_problems(bad)) == 3
-    finally:
-        bad.unlink()
+    bad = tmp_path / "probe.py"
+    bad.write_text("import pickle\nimport torch\ntorch.load('m.pt')\nnp.load('a.npz')\n")
+    assert len(_problems(bad)) == 3
