@@ -62,6 +62,7 @@ class UavAgent(Service):
             self.settings.uav_action_deadline_ms,
             self._stop,
             self._overrides,
+            self.settings.uav_step_interval_ms,
         )
         self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
         self._worker.start()

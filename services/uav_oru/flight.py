@@ -95,6 +95,7 @@ class Flight:
         uav_id, mission_id: named in every Telemetry sample.
         env_config: the environment (scenario, observation, tolerance) the model flies in.
         energy_wh: the mission's energy so far [Wh], read for each sample.
+        step_interval_ms: wall time of one step [ms]; 0: as fast as the loop runs.
     """
 
     def __init__(
@@ -104,8 +105,10 @@ class Flight:
         mission_id: str,
         env_config: EnvConfig,
         energy_wh: Callable[[], float],
+        step_interval_ms: int = 0,
     ) -> None:
         self._session = session
+        self._interval_s = step_interval_ms / 1000.0
         self._uav_id, self._mission_id = uav_id, mission_id
         self.core = TrajectoryCore(env_config, 1)
         self._energy_wh = energy_wh
@@ -126,8 +129,10 @@ class Flight:
         log_ = FlightLog()
         log_.positions_xy_m.append(tuple(core.pos[0]))
         self._publish(0, LAUNCH_ACTION, model_id="", fallback=False, reached=False)
+        next_step = time.monotonic()
         try:
             while True:
+                next_step += self._interval_s
                 action, model_id, fallback = source.choose(core.observe()[0])
                 out = core.step(np.array([action]))
                 log_.actions.append(action)
@@ -141,6 +146,7 @@ class Flight:
                     on_step(log_.steps)
                 if out["terminated"][0] or out["truncated"][0]:
                     return log_
+                time.sleep(max(0.0, next_step - time.monotonic()))
         finally:
             self._publisher.undeclare()
 

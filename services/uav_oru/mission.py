@@ -70,6 +70,7 @@ class MissionRunner:
         stop: set when the agent stops; the mission in hand is abandoned.
         finetune_overrides: TrainConfig fields applied on top of the base model's config
             for fine-tuning (after :data:`FINETUNE_DEFAULTS`).
+        step_interval_ms: wall time of one flight step [ms] (0: as fast as possible).
     """
 
     def __init__(
@@ -79,8 +80,10 @@ class MissionRunner:
         deadline_ms: int,
         stop: threading.Event,
         finetune_overrides: Mapping[str, Any] | None = None,
+        step_interval_ms: int = 0,
     ) -> None:
         self._session, self._uav_id = session, uav_id
+        self._step_interval_ms = step_interval_ms
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
 
@@ -135,6 +138,7 @@ class MissionRunner:
             mission.mission_id,
             config.env,
             lambda: meter.read().energy_wh,
+            self._step_interval_ms,
         )
         start, target = self._start_and_target(mission, flight.core)
         self.status(mission, Phase.PHASE_FLYING, model_id=model.model_id)

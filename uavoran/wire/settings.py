@@ -104,6 +104,10 @@ class Settings(BaseSettings):
     """How long the UAV waits for the xApp's action before its local model decides [ms]
     [UAVORAN_UAV_ACTION_DEADLINE_MS]."""
 
+    uav_step_interval_ms: int = Field(default=0, ge=0)
+    """Wall time of one flight step [ms] [UAVORAN_UAV_STEP_INTERVAL_MS]: 0 flies as fast as
+    the loop runs; 500 (dt = 0.5 s per 10 m step at 20 m/s) flies in real time."""
+
     @field_validator("zenoh_connect", "zenoh_listen", mode="before")
     @classmethod
     def _split_endpoints(cls, value: object) -> object:
