@@ -79,17 +79,32 @@ class Part:
     """One child process with its output relayed line by line as ``[name] line``."""
 
     def __init__(self, name: str, module: str, env: dict[str, str], out: Callable[[str], None]):
-        self.name = name
+        self.name, self.module, self.env, self._out = name, module, env, out
+        self._spawn()
+
+    def _spawn(self) -> None:
         self.process = subprocess.Popen(
-            [sys.executable, "-m", module],
-            env=env,
+            [sys.executable, "-m", self.module],
+            env=self.env,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
             bufsize=1,
         )
-        self._relay = threading.Thread(target=self._pump, args=(out,), daemon=True)
+        self._relay = threading.Thread(target=self._pump, args=(self._out,), daemon=True)
         self._relay.start()
+
+    def kill(self) -> None:
+        """SIGKILL: the part dies at once, as in a crash (for fault tests)."""
+        self.process.kill()
+        self.process.wait()
+        self._relay.join(1.0)
+
+    def restart(self) -> None:
+        """Start the same command again, with the same environment (after it died)."""
+        if self.alive:
+            raise RuntimeError(f"{self.name} is still running")
+        self._spawn()
 
     def _pump(self, out: Callable[[str], None]) -> None:
         assert self.process.stdout is not None
@@ -247,6 +262,10 @@ class System:
         assert self.session is not None
         replies = self.session.liveliness().get(keys.uav_alive(keys.ANY), timeout=1.0)
         return sorted(keys.uav_id_of(r.ok.key_expr) for r in replies if r.ok is not None)
+
+    def part(self, name: str) -> Part:
+        """The part called ``name`` (``sdl``, ``xapp``, ``rapp``, ``uav-1``...)."""
+        return next(p for p in self.parts if p.name == name)
 
     def dead_parts(self) -> list[str]:
         """Names of the parts that have exited."""

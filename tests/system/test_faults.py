@@ -1,9 +1,9 @@
-"""Faults with real processes: the xApp killed in the middle of a flight. The UAV falls back
-to its own model, completes the mission, and its telemetry says which actions were whose."""
+"""Faults with real processes (``uavoran up``'s launcher): the xApp killed in the middle of a
+flight, the UAV falls back to its own model and completes the mission, its telemetry says
+which actions were whose; the SDL killed before the UAV uploads its fine-tuned model, the UAV
+retries until the restarted SDL acknowledges, and nothing is lost."""
 
 from __future__ import annotations
-
-import signal
 
 import httpx
 
@@ -11,20 +11,27 @@ from services.launcher import System, SystemConfig
 from tests.unit.wire.loopback import wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import MissionResult, ModelArtifact, Telemetry
+from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.query import request
 
 
-def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -> None:
-    config = SystemConfig(
+def small_system(data_dir, **env: str) -> SystemConfig:
+    """One UAV, free ports, a tiny bootstrap training; ``env``: more UAVORAN_* settings."""
+    return SystemConfig(
         uavs=1,
-        data_dir=tmp_path,
+        data_dir=data_dir,
         zenoh_port=0,
         rapp_port=0,
         xapp_port=0,
         sdl_port=0,
         bootstrap_episodes=24,
-        extra_env={"UAVORAN_UAV_STEP_INTERVAL_MS": "20", "UAVORAN_UAV_ACTION_DEADLINE_MS": "50"},
+        extra_env=env,
+    )
+
+
+def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -> None:
+    config = small_system(
+        tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS="20", UAVORAN_UAV_ACTION_DEADLINE_MS="50"
     )
     lines: list[str] = []
     with System(config, out=lines.append) as system:
@@ -48,9 +55,7 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
         assert response.status_code == 202, response.text
         # let the xApp answer a few steps, then kill it without warning
         assert wait_until(lambda: sum(not t.local_fallback for t in telemetry[1:]) >= 5, 60)
-        xapp = next(part for part in system.parts if part.name == "xapp")
-        xapp.process.send_signal(signal.SIGKILL)
-        xapp.process.wait()
+        system.part("xapp").kill()
         assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
 
     result = results[0]
@@ -62,6 +67,52 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
     first_local = next(t.step for t in flown[1:] if t.local_fallback)
     assert all(t.local_fallback for t in flown if t.step > first_local)
     assert sum(t.local_fallback for t in flown[1:]) == result.local_fallback_actions
+
+
+def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None:
+    lines: list[str] = []
+    with System(small_system(tmp_path), out=lines.append) as system:
+        session = system.session
+        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        phases: list[int] = []
+        results: list[MissionResult] = []
+        session.declare_subscriber(
+            keys.uav_mission_status("uav-1"),
+            lambda s: phases.append(codec.decode(MissionStatus, s.payload, s.encoding).phase),
+        )
+        session.declare_subscriber(
+            keys.uav_mission_result("uav-1"),
+            lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
+        )
+        response = httpx.post(
+            f"{system.rapp_url}/v1/missions",
+            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 16},
+            timeout=30,
+        )
+        assert response.status_code == 202, response.text
+        mission_id = response.json()["mission_id"]
+        assert wait_until(lambda: MissionStatus.PHASE_FINETUNING in phases, 120)
+        system.part("sdl").kill()  # a crash: no goodbye, no flush
+        assert wait_until(lambda: MissionStatus.PHASE_UPLOADING in phases, 300)
+        assert wait_until(lambda: any("not acknowledged (attempt 3)" in line for line in lines))
+        assert not results  # the UAV waits for the acknowledgement before it flies
+        system.part("sdl").restart()
+        assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
+        result = results[0]
+        model = request(session, keys.sdl_model(result.model_id, weights=False), ModelArtifact)
+        stored = httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10)
+        assert wait_until(
+            lambda: (
+                httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10)
+                .json()
+                .get("result")
+                is not None
+            )
+        )
+        run = httpx.get(f"{system.sdl_url}/v1/trainings/{result.training_run_id}", timeout=10)
+    assert model.parent_model_id and model.scenario == "env2"
+    assert stored.status_code == 200 and stored.json()["id"] == mission_id
+    assert run.status_code == 200 and run.json()["model_id"] == result.model_id
 
 
 def _has_base_model(session) -> bool:
