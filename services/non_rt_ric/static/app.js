@@ -18,7 +18,7 @@ const state = {
   models: [], // GET /v1/models, newest first
   details: new Map(), // model id -> GET /v1/models/{id} (models never change)
   trainings: [], // GET /v1/trainings, newest first
-  curvesShown: null, // training job id whose curves are drawn
+  curvesShown: null, // "job id:status:stages" of the curves drawn (stages are stored as it runs)
 };
 
 // ------------------------------------------------------------------ helpers
@@ -59,6 +59,12 @@ function schedule(fn, delayMs = 0) {
   return () => {
     if (timer === null) timer = setTimeout(() => { timer = null; fn(); }, delayMs);
   };
+}
+
+function changed(node, key) { // whether what node shows is stale; re-rendering only then keeps
+  if (node.dataset.key === key) return false; // an open drop-down or a selection as it is
+  node.dataset.key = key;
+  return true;
 }
 
 function uav(id) {
@@ -223,10 +229,12 @@ async function refreshUavs() {
   for (const id of alive) uav(id);
   for (const u of state.uavs.values()) u.alive = alive.has(u.id);
   const select = $("#mission-uav");
-  const chosen = select.value;
-  select.replaceChildren(...uavs.map((id) => el("option", {value: id}, id)));
-  if (!uavs.length) select.append(el("option", {value: "", disabled: ""}, "no UAV is up"));
-  if (alive.has(chosen)) select.value = chosen;
+  if (changed(select, uavs.join(" "))) {
+    const chosen = select.value;
+    select.replaceChildren(...uavs.map((id) => el("option", {value: id}, id)));
+    if (!uavs.length) select.append(el("option", {value: "", disabled: ""}, "no UAV is up"));
+    if (alive.has(chosen)) select.value = chosen;
+  }
   redraw();
 }
 
@@ -252,6 +260,8 @@ function newer(mission, otherId) { // a mission not listed yet is one just seen 
 const refreshMissionsSoon = schedule(() => refreshMissions().catch(report), 300);
 
 function renderMissions() {
+  const body = $("#missions tbody");
+  if (!changed(body, JSON.stringify(state.missions))) return;
   const rows = state.missions.map((m) => {
     const r = m.result;
     const progress = m.status === "finetuning" && m.finetune
@@ -264,7 +274,7 @@ function renderMissions() {
       el("td", {}, r ? `${fmt(r.cost)} / ${fmt(r.optimal_cost)}` : "—"),
       el("td", {}, r ? fmt(r.energy_wh, 3) : "—"));
   });
-  $("#missions tbody").replaceChildren(...rows);
+  body.replaceChildren(...rows);
 }
 
 async function startMission(event) {
@@ -298,13 +308,15 @@ async function refreshRegistry() {
   await Promise.all(state.models.filter((m) => !state.details.has(m.id)).map(async (m) => {
     state.details.set(m.id, await api(`/v1/models/${encodeURIComponent(m.id)}`));
   }));
+  const body = $("#models tbody");
+  if (!changed(body, state.models.map((m) => m.id).join(" "))) return;
   const rows = state.models.map((m) => {
     const row = el("tr", {"data-model-id": m.id}, el("td", {}, short(m.id)), el("td", {}, m.scenario),
       el("td", {}, m.parent_id ? short(m.parent_id) : "— (from scratch)"), el("td", {}, when(m.created_unix_ms)));
     row.addEventListener("click", () => showLineage(m.id));
     return row;
   });
-  $("#models tbody").replaceChildren(...rows);
+  body.replaceChildren(...rows);
   renderEnergy();
 }
 
@@ -329,9 +341,9 @@ function showLineage(modelId) {
 
 // ------------------------------------------------------------------ charts
 function axes(svg, xs, ys, labels) {
-  const box = {left: 52, right: 548, top: 14, bottom: 184};
+  const box = {left: 70, right: 548, top: 14, bottom: 184};
   const [x0, x1] = [Math.min(...xs), Math.max(...xs, Math.min(...xs) + 1)];
-  let [y0, y1] = [Math.min(...ys), Math.max(...ys)];
+  let [y0, y1] = labels.yRange || [Math.min(...ys), Math.max(...ys)];
   if (y0 === y1) { y0 -= 1; y1 += 1; }
   const sx = (x) => box.left + ((x - x0) / (x1 - x0)) * (box.right - box.left);
   const sy = (y) => box.bottom - ((y - y0) / (y1 - y0)) * (box.bottom - box.top);
@@ -345,7 +357,7 @@ function axes(svg, xs, ys, labels) {
   svg.append(svgEl("line", {class: "axis", x1: box.left, x2: box.right, y1: box.bottom, y2: box.bottom}));
   svg.append(svgEl("line", {class: "axis", x1: box.left, x2: box.left, y1: box.top, y2: box.bottom}));
   svg.append(svgEl("text", {x: (box.left + box.right) / 2, y: 214, "text-anchor": "middle", class: "muted"}, labels.x));
-  svg.append(svgEl("text", {x: 12, y: 104, transform: "rotate(-90 12 104)", "text-anchor": "middle", class: "muted"}, labels.y));
+  svg.append(svgEl("text", {x: 12, y: 99, transform: "rotate(-90 12 99)", "text-anchor": "middle", class: "muted"}, labels.y));
   return {sx, sy};
 }
 
@@ -360,7 +372,7 @@ function lineChart(svg, series, labels) {
   series.forEach((s, i) => {
     const d = s.points.map(([x, y], j) => `${j ? "L" : "M"}${sx(x).toFixed(1)},${sy(y).toFixed(1)}`).join("");
     svg.append(svgEl("path", {d, fill: "none", stroke: s.color, "stroke-width": 2}));
-    svg.append(svgEl("text", {x: 60, y: 28 + 14 * i, fill: s.color}, s.label));
+    svg.append(svgEl("text", {x: 80, y: 28 + 14 * i, fill: s.color}, s.label));
   });
 }
 
@@ -378,17 +390,19 @@ function smooth(values, window) {
 async function refreshTrainings() {
   state.trainings = (await api("/v1/trainings")).trainings;
   const select = $("#training-select");
-  const chosen = select.value;
-  select.replaceChildren(...state.trainings.map((t) => el("option", {value: t.id},
-    `${t.id} · ${[t.scenario, ...t.chain].join(" → ")} · ${t.origin} · ${t.status}`)));
-  if (state.trainings.some((t) => t.id === chosen)) select.value = chosen;
+  if (changed(select, state.trainings.map((t) => `${t.id}:${t.status}`).join(" "))) {
+    const chosen = select.value;
+    select.replaceChildren(...state.trainings.map((t) => el("option", {value: t.id},
+      `${t.id} · ${[t.scenario, ...t.chain].join(" → ")} · ${t.origin} · ${t.status}`)));
+    if (state.trainings.some((t) => t.id === chosen)) select.value = chosen;
+  }
   const job = state.trainings.find((t) => t.id === select.value);
-  if (job && (job.id !== state.curvesShown || job.status === "running")) await drawCurves(job.id);
+  if (job && `${job.id}:${job.status}:${job.stages.length}` !== state.curvesShown) await drawCurves(job.id);
 }
 
 async function drawCurves(jobId) {
   const curves = await api(`/v1/trainings/${encodeURIComponent(jobId)}/curves`);
-  state.curvesShown = jobId;
+  state.curvesShown = `${jobId}:${curves.status}:${curves.stages.length}`;
   const series = (pick, window) => curves.stages.map((s, i) => ({
     label: `stage ${s.stage}: ${s.scenario}${s.parent_model_id ? " (transfer)" : " (from scratch)"}`,
     color: PALETTE[(i + 1) % PALETTE.length],
@@ -397,7 +411,7 @@ async function drawCurves(jobId) {
   const window = (s) => Math.max(1, Math.round(s.returns.length / 40));
   lineChart($("#curve-return"), series((s) => s.returns, window), {x: "episode", y: "return (moving mean)"});
   lineChart($("#curve-success"), series((s) => s.reached.map(Number), (s) => Math.min(100, s.reached.length)),
-    {x: "episode", y: "success rate (last 100)"});
+    {x: "episode", y: "success rate (last 100)", yRange: [0, 1]});
   $("#training-note").textContent = curves.stages.map((s) =>
     `stage ${s.stage} (${s.scenario}): ${s.returns.length} episodes, ${fmt(s.wall_time_s.at(-1))} s, `
     + `${fmt(s.energy_wh.at(-1), 3)} Wh ${s.energy_measured ? "measured" : `estimated (${s.energy_method})`}`).join(" · ");

@@ -1,0 +1,166 @@
+"""The dashboard as a person uses it, in a real browser: headless Chromium (Debian's
+``chromium``, driven through ``chromedriver`` by Selenium) opens the rApp's page on a running
+system (the launcher's embedded router, SDL, xApp, rApp and one UAV, a tiny bootstrap
+training), sees the bootstrap model in the registry, starts a mission from the form, watches
+the UAV's trail grow from the live telemetry stream, and finds the mission completed, the
+fine-tuned model's lineage, the training curves and the energy bars on screen.
+
+Skipped when Chromium is not installed, unless UAVORAN_REQUIRE_BROWSER is set (CI sets it):
+then a missing browser fails."""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import pytest
+
+from services.launcher import System, SystemConfig
+
+CHROMIUM = Path("/usr/bin/chromium")
+CHROMEDRIVER = Path("/usr/bin/chromedriver")
+CHROMIUM_FLAGS = (
+    "--headless=new",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--window-size=1500,1500",
+)
+"""What Chromium needs on a machine without a screen or a network beyond loopback."""
+BOOTSTRAP_S = 300.0
+"""Bound for the tiny bootstrap training of ``base`` on a busy 2-core machine [s]."""
+MISSION_S = 600.0
+"""Bound for the mission: fine-tune 16 episodes, upload, fly [s]."""
+
+pytestmark = pytest.mark.browser
+
+
+def _require_browser() -> None:
+    """Skip without Chromium and Selenium, or fail if UAVORAN_REQUIRE_BROWSER is set."""
+    missing = [str(p) for p in (CHROMIUM, CHROMEDRIVER) if not p.exists()]
+    if importlib.util.find_spec("selenium") is None:
+        missing.append("the selenium package (the [dev] extra)")
+    if not missing:
+        return
+    reason = f"browser test needs {', '.join(missing)} (apt-get install chromium chromium-driver)"
+    if os.environ.get("UAVORAN_REQUIRE_BROWSER"):
+        pytest.fail(reason)
+    pytest.skip(reason)
+
+
+@pytest.fixture
+def browser(tmp_path: Path) -> Iterator[object]:
+    """A headless Chromium with a fresh profile."""
+    _require_browser()
+    from selenium import webdriver
+    from selenium.webdriver.chrome.service import Service
+
+    options = webdriver.ChromeOptions()
+    options.binary_location = str(CHROMIUM)
+    for flag in (*CHROMIUM_FLAGS, f"--user-data-dir={tmp_path / 'chromium-profile'}"):
+        options.add_argument(flag)
+    driver = webdriver.Chrome(service=Service(executable_path=str(CHROMEDRIVER)), options=options)
+    try:
+        yield driver
+    finally:
+        driver.quit()
+
+
+@pytest.fixture
+def system(tmp_path: Path) -> Iterator[tuple[System, list[str]]]:
+    """The whole system on free ports, one UAV, a tiny bootstrap training; its log lines."""
+    lines: list[str] = []
+    config = SystemConfig(
+        uavs=1,
+        data_dir=tmp_path / "data",
+        zenoh_port=0,
+        rapp_port=0,
+        xapp_port=0,
+        sdl_port=0,
+        bootstrap_episodes=24,
+    )
+    with System(config, out=lines.append) as running:
+        yield running, lines
+
+
+TRAIL_POINTS = """return Number(document.querySelector('#uavs li[data-uav="uav-1"]')
+    ?.dataset.trailPoints || 0)"""
+COMPLETED_ROWS = """return [...document.querySelectorAll(
+    '#missions tbody tr[data-status="completed"]')].map((row) => [...row.cells].map((cell) =>
+    cell.textContent))"""
+MODEL_ROWS = """return [...document.querySelectorAll('#models tbody tr[data-model-id]')]
+    .map((row) => [...row.cells].map((cell) => cell.textContent))"""
+
+
+def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_path: Path) -> None:
+    from selenium.common.exceptions import StaleElementReferenceException, TimeoutException
+    from selenium.webdriver.common.by import By
+    from selenium.webdriver.support.ui import Select, WebDriverWait
+
+    running, lines = system
+    driver = browser
+
+    def wait(what: str, condition: Callable[[object], object], timeout_s: float) -> object:
+        """``condition``'s first truthy value (elements redrawn meanwhile are asked again)."""
+        try:
+            return WebDriverWait(
+                driver,
+                timeout_s,
+                poll_frequency=0.25,
+                ignored_exceptions=[StaleElementReferenceException],
+            ).until(condition)
+        except TimeoutException:
+            driver.save_screenshot(str(tmp_path / "dashboard-failed.png"))
+            pytest.fail(
+                f"{what} not on screen after {timeout_s:.0f} s; page text:\n"
+                f"{driver.find_element(By.TAG_NAME, 'body').text}\n--- log:\n"
+                + "\n".join(lines[-40:])
+            )
+
+    def find(css: str) -> list:
+        return driver.find_elements(By.CSS_SELECTOR, css)
+
+    def js(script: str) -> object:
+        return driver.execute_script(script)
+
+    driver.get(running.rapp_url)
+    assert driver.title.startswith("uav-oran")
+    wait("the live telemetry stream", lambda d: find('#stream-state[data-state="live"]'), 30)
+    wait("the bootstrap model", lambda d: js(MODEL_ROWS), BOOTSTRAP_S)
+    wait("the UAV in the form", lambda d: find('#mission-uav option[value="uav-1"]'), 30)
+
+    Select(find("#mission-uav")[0]).select_by_value("uav-1")
+    Select(find("#mission-scenario")[0]).select_by_value("env2")
+    episodes = find("#mission-episodes")[0]
+    episodes.clear()
+    episodes.send_keys("16")
+    find("#mission-start")[0].click()
+    wait("the mission's acceptance", lambda d: "published" in find("#mission-message")[0].text, 30)
+
+    wait("the UAV's trail", lambda d: js(TRAIL_POINTS) > 1, MISSION_S)
+    [cells] = wait("the completed mission", lambda d: js(COMPLETED_ROWS), MISSION_S)
+    assert cells[1:4] == ["uav-1", "env2", "completed"], cells
+    assert cells[4] in ("yes", "no") and int(cells[5]) > 0
+    assert js(TRAIL_POINTS) > 1
+    assert js("return document.querySelector('#map-scenario').value") == "env2"
+    uav_row = find('#uavs li[data-uav="uav-1"]')[0].text
+    assert "uav-1" in uav_row and "step" in uav_row
+
+    # the UAV's fine-tuned model, a child of the base model, with its lineage
+    models = wait("the fine-tuned model", lambda d: len(js(MODEL_ROWS)) >= 2 and js(MODEL_ROWS), 60)
+    assert models[0][1] == "env2" and models[-1][1] == "base", models
+    find("#models tbody tr[data-model-id]")[0].click()
+    wait("the lineage", lambda d: len(find("#lineage li")) == 2, 10)
+    assert "(estimate)" in find("#lineage")[0].text  # no energy counters on this machine
+
+    wait("the training curves", lambda d: find("#curve-return path"), 30)
+    bars = find("#energy-charts svg")
+    assert len(bars) == 3 and "(estimate)" in bars[2].text
+    assert len(bars[2].find_elements(By.TAG_NAME, "rect")) > 2  # bars beside the legend's two
+    driver.save_screenshot(str(tmp_path / "dashboard.png"))
