@@ -336,7 +336,11 @@ def store(sessions: sessionmaker[Session], kind: keys.UploadKind, payload: bytes
             if existing is not None:
                 return Stored(kind, _row_id(existing), _content_sha(existing), True, len(payload))
             row_id, row, content_sha = build(session, message, digest)
-            if session.get(table, row_id) is not None:
+            same_id = session.get(table, row_id)
+            if same_id is not None and same_id.upload_sha256 == digest:
+                # an equal upload (or the same message published) committed meanwhile
+                return Stored(kind, row_id, _content_sha(same_id), True, len(payload))
+            if same_id is not None:
                 raise Rejected(
                     Error.CODE_ALREADY_EXISTS,
                     f"{kind.value} {row_id!r} is already stored with different content",

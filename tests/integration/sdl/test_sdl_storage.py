@@ -193,3 +193,21 @@ def test_telemetry_writer_batches_and_refuses_bad_samples(store: sessionmaker[Se
         assert len(reads.telemetry(session, "mission-1", after_step=239)) == 10
         assert reads.has_telemetry(session, "mission-1")
         assert session.scalar(select(func.count()).select_from(TelemetryRow)) == n
+
+
+def test_equal_uploads_racing_each_other_are_all_acked_as_one_row(
+    store: sessionmaker[Session],
+) -> None:
+    """The UAV publishes its result (stored by the SDL's subscriber) and uploads the same
+    bytes at once: whichever commits second must be acked as a duplicate, never refused as
+    "different content"."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    for i in range(10):
+        payload = factories.mission_result(mission_id=f"mission-{i}").SerializeToString()
+        with ThreadPoolExecutor(6) as pool:
+            acks = list(
+                pool.map(ingest.store, [store] * 6, [Kind.MISSION_RESULTS] * 6, [payload] * 6)
+            )
+        assert {a.id for a in acks} == {f"mission-{i}"}
+        assert sum(not a.duplicate for a in acks) == 1

@@ -101,7 +101,9 @@ def test_a_mission_passes_every_hop(system) -> None:
         mission.target.x_m, mission.target.y_m = 1500.0, 1500.0
         codec.put(client, keys.uav_mission("uav-7"), mission)
         assert wait_until(lambda: bool(results), timeout_s=300)
-        assert wait_until(lambda: statuses and statuses[-1].phase == MissionStatus.PHASE_COMPLETED)
+        assert wait_until(
+            lambda: statuses and statuses[-1].phase == MissionStatus.PHASE_COMPLETED
+        ), [(MissionStatus.Phase.Name(s.phase), s.detail) for s in statuses]
 
     result = results[0]
     phases = [s.phase for s in statuses]
