@@ -86,12 +86,13 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         )
         response = httpx.post(
             f"{system.rapp_url}/v1/missions",
-            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 16},
+            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 40},
             timeout=30,
         )
         assert response.status_code == 202, response.text
         mission_id = response.json()["mission_id"]
-        assert wait_until(lambda: MissionStatus.PHASE_FINETUNING in phases, 120)
+        # (a shared machine may be slow to get there: the timeouts are generous on purpose)
+        assert wait_until(lambda: MissionStatus.PHASE_FINETUNING in phases, 300), phases
         system.part("sdl").kill()  # a crash: no goodbye, no flush
         assert wait_until(lambda: MissionStatus.PHASE_UPLOADING in phases, 300)
         assert wait_until(lambda: any("not acknowledged (attempt 3)" in line for line in lines))
