@@ -97,7 +97,9 @@ def cmd_up(args: argparse.Namespace) -> int:
         print(
             f"uav-oran is up: rApp {system.rapp_url} (API docs {system.rapp_url}/docs), "
             f"xApp {system.xapp_url}, SDL {system.sdl_url}, Zenoh {system.zenoh_endpoint}, "
-            f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.",
+            f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.\n"
+            f"API token (Authorization: Bearer ...) for POST /v1/missions and /v1/trainings: "
+            f"{system.api_token}",
             flush=True,
         )
         while not stop.wait(1.0):

@@ -195,6 +195,7 @@ def run_demo(system: System, options: DemoOptions) -> dict[str, Any]:
                 "base_model_id": base.model_id,
                 "finetune_episodes": options.finetune_episodes,
             },
+            headers=system.auth_headers,
             timeout=30.0,
         )
         if response.status_code != 202:

@@ -23,6 +23,7 @@ from pathlib import Path
 import httpx
 import zenoh
 
+from services.runtime import api_token
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout
@@ -144,6 +145,8 @@ class System:
         self._router: zenoh.Session | None = None
         self.session: zenoh.Session | None = None
         """A client session of the router, for the launcher's own queries."""
+        self.api_token = ""
+        """The rApp's REST bearer token (known once the rApp is up)."""
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -164,6 +167,11 @@ class System:
     def sdl_url(self) -> str:
         """Base URL of the SDL's read-only REST API."""
         return f"http://127.0.0.1:{self.config.sdl_port}"
+
+    @property
+    def auth_headers(self) -> dict[str, str]:
+        """``Authorization: Bearer <token>`` for the rApp's mutating endpoints."""
+        return {"Authorization": f"Bearer {self.api_token}"}
 
     def settings(self) -> Settings:
         """Client settings of the embedded router (what the launcher's session uses)."""
@@ -211,6 +219,11 @@ class System:
         self._wait("xapp", lambda: self._healthy(self.xapp_url), timeout_s)
         self._launch("rapp", "services.non_rt_ric")
         self._wait("rapp", lambda: self._healthy(self.rapp_url), timeout_s)
+        self.api_token = (
+            self.config.extra_env.get("UAVORAN_API_TOKEN")
+            or api_token(Settings(data_dir=self.config.data_dir))
+            or ""
+        )
         for i in range(1, self.config.uavs + 1):
             self._launch(f"uav-{i}", "services.uav_oru", UAVORAN_UAV_ID=f"uav-{i}")
         self._wait("uavs", lambda: len(self.alive_uavs()) == self.config.uavs, timeout_s)

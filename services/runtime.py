@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import logging
 import os
+import secrets
 import signal
 import threading
 from abc import ABC, abstractmethod
@@ -15,6 +16,8 @@ from typing import Self
 
 import uvicorn
 from fastapi import FastAPI
+
+from uavoran.wire.settings import Settings
 
 LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
 
@@ -28,6 +31,29 @@ def setup_logging(level: str | None = None) -> None:
     )
     for noisy in ("uvicorn.access", "zenoh", "httpx", "alembic"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
+
+
+API_TOKEN_FILE = "api_token"
+"""File in the data directory holding the generated REST bearer token (mode 0600)."""
+
+
+def api_token(settings: Settings, *, create: bool = False) -> str | None:
+    """The REST bearer token: ``UAVORAN_API_TOKEN`` if set, else the one kept in
+    ``{data_dir}/api_token``; with ``create``, a new random one is written there (readable by
+    its owner only) when there is none. None when there is none and ``create`` is false."""
+    if settings.api_token is not None:
+        return settings.api_token.get_secret_value()
+    path = settings.data_dir / API_TOKEN_FILE
+    if path.is_file():
+        return path.read_text().strip()
+    if not create:
+        return None
+    path.parent.mkdir(parents=True, exist_ok=True)
+    token = secrets.token_urlsafe(32)
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    with os.fdopen(fd, "w") as f:
+        f.write(token + "\n")
+    return token
 
 
 class RestServer:

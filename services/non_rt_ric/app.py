@@ -19,7 +19,7 @@ from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.main import create_app
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
-from services.runtime import RestServer, run_until_signal, setup_logging
+from services.runtime import RestServer, api_token, run_until_signal, setup_logging
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
@@ -87,7 +87,8 @@ class NonRtRic:
         self.uav_feed = UavFeed(self._zenoh)
         self._declared = [*self.missions.declare(), *self.uav_feed.declare()]
         if self._rest:
-            app = create_app(self.registry, self.trainings, self.missions, self.uav_feed)
+            token = api_token(self.settings, create=True)
+            app = create_app(self.registry, self.trainings, self.missions, self.uav_feed, token)
             self._server = RestServer(
                 app, self.settings.rapp_host, self.settings.rapp_port, "rapp-rest"
             )

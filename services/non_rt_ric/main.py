@@ -30,8 +30,10 @@ def create_app(
     training_jobs: TrainingJobs,
     mission_board: MissionBoard,
     uav_feed: UavFeed,
+    api_token: str,
 ) -> FastAPI:
-    """The rApp's REST API. An SDL that does not answer is a 503, one that refuses a 502."""
+    """The rApp's REST API; the mutating endpoints require ``api_token`` as a bearer token.
+    An SDL that does not answer is a 503, one that refuses a 502."""
     app = FastAPI(
         title="uav-oran Non-RT RIC rApp",
         description="Trainings and transfer chains, the model registry, demand "
@@ -43,6 +45,7 @@ def create_app(
     app.state.trainings = training_jobs
     app.state.missions = mission_board
     app.state.uav_feed = uav_feed
+    app.state.api_token = api_token
     app.add_exception_handler(RequestValidationError, responses.invalid_request)
     app.add_exception_handler(ReplyTimeout, responses.sdl_silent)
     app.add_exception_handler(RemoteError, responses.sdl_refused)

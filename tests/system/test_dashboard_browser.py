@@ -140,6 +140,7 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     episodes = find("#mission-episodes")[0]
     episodes.clear()
     episodes.send_keys("16")
+    find("#mission-token")[0].send_keys(running.api_token)
     find("#mission-start")[0].click()
     wait("the mission's acceptance", lambda d: "published" in find("#mission-message")[0].text, 30)
 

@@ -49,6 +49,7 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
         )
         response = httpx.post(
             f"{system.rapp_url}/v1/missions",
+            headers=system.auth_headers,
             json={"uav_id": "uav-1", "scenario": "base", "finetune_episodes": 0},
             timeout=30,
         )
@@ -86,6 +87,7 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         )
         response = httpx.post(
             f"{system.rapp_url}/v1/missions",
+            headers=system.auth_headers,
             json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 40},
             timeout=30,
         )

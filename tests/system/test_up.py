@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from services.launcher import free_port
+from services.runtime import api_token
 from tests.unit.wire.loopback import wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionResult, MissionStatus
@@ -26,6 +27,7 @@ def system(tmp_path):
     """``uavoran up --uavs 3`` on free ports with a tiny bootstrap training; yields its
     ports and output lines; SIGINT at the end, which must stop it cleanly."""
     ports = {name: free_port() for name in ("zenoh", "rapp", "xapp", "sdl")}
+    ports["data_dir"] = tmp_path
     command = [
         sys.executable,
         "-c",
@@ -37,7 +39,11 @@ def system(tmp_path):
         str(tmp_path),
         "--bootstrap-episodes",
         "24",
-        *(arg for name, port in ports.items() for arg in (f"--{name}-port", str(port))),
+        *(
+            arg
+            for name in ("zenoh", "rapp", "xapp", "sdl")
+            for arg in (f"--{name}-port", str(ports[name]))
+        ),
     ]
     process = subprocess.Popen(
         command,
@@ -65,6 +71,7 @@ def system(tmp_path):
 
 def test_up_runs_three_concurrent_missions(system) -> None:
     ports, lines = system
+    data_dir = ports["data_dir"]
     rapp = f"http://127.0.0.1:{ports['rapp']}"
     assert wait_until(lambda: any("uav-oran is up" in line for line in lines), timeout_s=180), (
         "".join(lines[-50:])
@@ -90,10 +97,15 @@ def test_up_runs_three_concurrent_missions(system) -> None:
         # the rApp bootstraps the base model on its first start; missions need it
         assert wait_until(lambda: _base_model(rapp), timeout_s=300), "".join(lines[-50:])
         missions = {}
+        token = api_token(Settings(data_dir=data_dir))
+        assert any(token in line for line in lines)  # `uavoran up` prints it
+        unauthorised = httpx.post(f"{rapp}/v1/missions", json={"uav_id": "uav-1"}, timeout=30)
+        assert unauthorised.status_code == 401
         for i in (1, 2, 3):
             response = httpx.post(
                 f"{rapp}/v1/missions",
                 json={"uav_id": f"uav-{i}", "scenario": "env2", "finetune_episodes": 16},
+                headers={"Authorization": f"Bearer {token}"},
                 timeout=30,
             )
             assert response.status_code == 202, response.text

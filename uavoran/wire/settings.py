@@ -90,6 +90,10 @@ class Settings(BaseSettings):
     rapp_bootstrap_episodes: int = Field(default=600, gt=0)
     """Episode budget of that first ``base`` training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
 
+    api_token: SecretStr | None = None
+    """Bearer token the rApp's mutating endpoints require [UAVORAN_API_TOKEN]; unset: the
+    rApp generates one on its first start and keeps it in ``{data_dir}/api_token``."""
+
     xapp_host: str = "127.0.0.1"
     """Interface the Near-RT RIC xApp's REST API binds to [UAVORAN_XAPP_HOST]."""
     xapp_port: int = Field(default=8001, ge=0, le=65535)

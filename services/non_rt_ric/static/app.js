@@ -38,8 +38,13 @@ function svgEl(tag, attrs = {}, text) {
   return node;
 }
 
+const TOKEN_KEY = "uavoran.api_token";
+
 async function api(path, options = {}) {
-  const response = await fetch(path, {headers: {"Content-Type": "application/json"}, ...options});
+  const {token, ...rest} = options;
+  const headers = {"Content-Type": "application/json"};
+  if (token) headers.Authorization = `Bearer ${token}`;
+  const response = await fetch(path, {headers, ...rest});
   const body = await response.json().catch(() => ({}));
   if (!response.ok) {
     const detail = Array.isArray(body.detail)
@@ -290,7 +295,9 @@ async function startMission(event) {
   message.dataset.kind = "info";
   message.textContent = `sending ${body.uav_id} to ${body.scenario}…`;
   try {
-    const accepted = await api("/v1/missions", {method: "POST", body: JSON.stringify(body)});
+    const token = fields.api_token.value.trim();
+    const accepted = await api("/v1/missions", {method: "POST", body: JSON.stringify(body), token});
+    localStorage.setItem(TOKEN_KEY, token);
     message.textContent = `mission ${accepted.mission_id} published to ${accepted.uav_id}: target p* `
       + `(${fmt(accepted.target.x_m, 0)}, ${fmt(accepted.target.y_m, 0)}) m serves `
       + `${accepted.served_users} users`;
@@ -481,6 +488,7 @@ async function start() {
   $("#mission-scenario").replaceChildren(...options());
   $("#map-scenario").addEventListener("change", (e) => showScenario(e.target.value));
   $("#mission-form").addEventListener("submit", startMission);
+  $("#mission-token").value = localStorage.getItem(TOKEN_KEY) || "";
   $("#training-select").addEventListener("change", (e) => drawCurves(e.target.value).catch(report));
   connectStream();
   await refreshMissions().catch(report); // the map shows the newest mission's scenario

@@ -18,6 +18,7 @@ import zenoh
 
 from services.non_rt_ric.app import NonRtRic
 from services.non_rt_ric.core.config import TrainingDefaults
+from services.runtime import api_token
 from services.shared_data_layer.app import SharedDataLayer
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
@@ -68,7 +69,11 @@ def running_stack(
                 before_rapp(client)
             with (
                 NonRtRic(settings, training_defaults=TINY) as rapp,
-                httpx.Client(base_url=f"http://127.0.0.1:{rapp.rest_port}", timeout=60) as http,
+                httpx.Client(
+                    base_url=f"http://127.0.0.1:{rapp.rest_port}",
+                    headers={"Authorization": f"Bearer {api_token(settings)}"},
+                    timeout=60,
+                ) as http,
             ):
                 yield Stack(sdl, rapp, http, client)
 

@@ -8,10 +8,12 @@ import json
 import math
 from pathlib import Path
 
+import httpx
 import numpy as np
 import pytest
 
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
+from services.runtime import API_TOKEN_FILE, api_token
 from tests.integration.non_rt_ric.conftest import Stack, running_stack
 from uavoran.demand import DemandConfig, identify_target
 from uavoran.env.core import EnvConfig, EpisodeSampler
@@ -216,3 +218,25 @@ def test_without_the_sdl_health_is_503_and_registry_reads_say_why(tmp_path: Path
             assert answer.status_code == 503, answer.text
             assert "did not answer" in answer.json()["detail"]
         assert stack.http.post("/v1/demand", json={"scenario": "env2", "users": [USER]}).is_success
+
+
+@pytest.mark.parametrize("path", ["/v1/missions", "/v1/trainings"])
+@pytest.mark.parametrize("authorization", [None, "Bearer wrong-token", "Basic dXNlcjpwdw=="])
+def test_mutating_endpoints_need_the_bearer_token(
+    stack: Stack, path: str, authorization: str | None
+) -> None:
+    headers = {"Authorization": authorization} if authorization else {}
+    body = {"uav_id": "uav-1", "scenario": "base"} if "missions" in path else {"scenario": "base"}
+    answer = httpx.post(f"{stack.http.base_url}{path}", json=body, headers=headers, timeout=30)
+    assert answer.status_code == 401, answer.text
+    assert answer.headers["www-authenticate"] == "Bearer"
+    assert "bearer token" in answer.json()["detail"]
+    # reads stay open
+    assert httpx.get(f"{stack.http.base_url}{path}", timeout=30).status_code == 200
+
+
+def test_the_token_is_generated_once_and_kept_owner_only(stack: Stack) -> None:
+    path = stack.rapp.settings.data_dir / API_TOKEN_FILE
+    assert path.stat().st_mode & 0o777 == 0o600
+    assert api_token(stack.rapp.settings) == path.read_text().strip()
+    assert len(path.read_text().strip()) >= 32

@@ -130,8 +130,13 @@ def test_truncation_at_s_max():
 
 
 def test_manhattan_distance_and_step_penalty():
-    reward = RewardConfig(step_penalty=1.0, distance_weight=25.0, distance_metric="manhattan",
-                          outage_weight=10.0, reach_bonus=0.0)
+    reward = RewardConfig(
+        step_penalty=1.0,
+        distance_weight=25.0,
+        distance_metric="manhattan",
+        outage_weight=10.0,
+        reach_bonus=0.0,
+    )
     env = UavTrajectoryEnv(EnvConfig(reward=reward))
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 800.0]})
     _, r, _, _, _ = env.step(3)

@@ -9,7 +9,7 @@ import uuid
 import numpy as np
 from fastapi import APIRouter, HTTPException, Response, status
 
-from services.non_rt_ric.api.deps import MissionsDep, RegistryDep
+from services.non_rt_ric.api.deps import MissionsDep, RegistryDep, RequireToken
 from services.non_rt_ric.api.schemas.common import Target, points_xy_m
 from services.non_rt_ric.api.schemas.missions import (
     MissionAccepted,
@@ -52,7 +52,7 @@ def _demand(body: MissionRequest) -> tuple[np.ndarray, Area | None]:
     return scenarios.draw_users(area, body.seed), message
 
 
-@router.post("", status_code=status.HTTP_202_ACCEPTED)
+@router.post("", status_code=status.HTTP_202_ACCEPTED, dependencies=RequireToken)
 def create_mission(
     body: MissionRequest, registry: RegistryDep, missions: MissionsDep, response: Response
 ) -> MissionAccepted:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Response, status
 
-from services.non_rt_ric.api.deps import TrainingsDep
+from services.non_rt_ric.api.deps import RequireToken, TrainingsDep
 from services.non_rt_ric.api.schemas.trainings import (
     StageCurve,
     Training,
@@ -19,7 +19,7 @@ from services.non_rt_ric.training.jobs import Job, TrainingJobs
 router = APIRouter(prefix="/v1/trainings", tags=["trainings"])
 
 
-@router.post("", status_code=status.HTTP_202_ACCEPTED)
+@router.post("", status_code=status.HTTP_202_ACCEPTED, dependencies=RequireToken)
 def start_training(
     body: TrainingRequest, trainings: TrainingsDep, response: Response
 ) -> TrainingAccepted:
