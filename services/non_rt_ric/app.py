@@ -19,14 +19,14 @@ from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.main import create_app
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
-from services.runtime import RestServer, api_token, run_until_signal, setup_logging
+from services.runtime import RestServer, Service, api_token, serve
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
 log = logging.getLogger(__name__)
 
 
-class NonRtRic:
+class NonRtRic(Service):
     """The rApp: serves REST on ``settings.rapp_host:rapp_port`` and talks to the SDL and the
     UAVs over Zenoh; on an empty registry (``settings.rapp_bootstrap``) it trains ``base``
     for ``settings.rapp_bootstrap_episodes`` episodes.
@@ -68,16 +68,9 @@ class NonRtRic:
             raise RuntimeError("the REST API is not serving")
         return self._server.port
 
-    def start(self) -> NonRtRic:
+    def _start(self) -> None:
         """Open Zenoh, start the training dispatcher, subscribe, serve REST, decide on the
-        bootstrap; returns self. A failure on the way releases what was opened."""
-        try:
-            return self._start()
-        except BaseException:
-            self.stop()
-            raise
-
-    def _start(self) -> NonRtRic:
+        bootstrap."""
         self._zenoh = open_session(self.settings)
         self.registry = Registry(self._zenoh)
         self.trainings = TrainingJobs(
@@ -101,7 +94,6 @@ class NonRtRic:
             "non-RT RIC rApp up%s",
             f", REST on {self._server.url} (docs at /docs)" if self._server else "",
         )
-        return self
 
     def stop(self) -> None:
         """Stop the bootstrap, end the telemetry streams, stop REST and subscriptions,
@@ -124,16 +116,8 @@ class NonRtRic:
             self._zenoh = None
         log.info("non-RT RIC rApp stopped")
 
-    def __enter__(self) -> NonRtRic:
-        return self.start()
-
-    def __exit__(self, *_exc: object) -> None:
-        self.stop()
-
 
 def main() -> int:
-    """``uavoran serve rapp``: logging from UAVORAN_LOG_LEVEL (default INFO), then the rApp
-    with the settings of the environment until SIGINT or SIGTERM."""
-    setup_logging()
-    run_until_signal(NonRtRic(Settings()))
-    return 0
+    """``uavoran serve rapp``: the rApp with the settings of the environment until SIGINT or
+    SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
+    return serve(NonRtRic(Settings()))
