@@ -40,9 +40,8 @@ from _machine import machine
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.storage.tables import TelemetryRow
 from uavoran.wire import codec, keys
-from uavoran.wire.errors import RemoteError, ReplyTimeout
 from uavoran.wire.messages import ModelArtifact, Telemetry
-from uavoran.wire.query import request, upload
+from uavoran.wire.query import sdl_answers, upload
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
@@ -78,14 +77,8 @@ def postgres_schema(url: str) -> Iterator[str]:
 
 def wait_reachable(client: zenoh.Session) -> None:
     """Until the SDL's queryables answer."""
-    while True:
-        try:
-            request(client, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.5)
-        except RemoteError:
-            return
-        except ReplyTimeout:
-            continue
-        return
+    while not sdl_answers(client):
+        pass
 
 
 def bench_uploads(client: zenoh.Session, n: int) -> dict:

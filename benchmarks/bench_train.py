@@ -31,8 +31,9 @@ def main() -> dict:
     parser.add_argument("--scenario", default="base")
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
-    config = default_config(args.scenario, seed=args.seed, max_time_s=args.budget_s,
-                            max_episodes=args.max_episodes)
+    config = default_config(
+        args.scenario, seed=args.seed, max_time_s=args.budget_s, max_episodes=args.max_episodes
+    )
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     net = build_network(eval_set.core.obs_dim, 4, config)
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
@@ -46,8 +47,18 @@ def main() -> dict:
         "convergence_time_s": s["convergence_time_s"],
         "convergence_episode": s["convergence_episode"],
         "episodes_to_gap": s["episodes_to_gap"],
-        "final": {k: s[k] for k in ("success_rate", "optimality_gap", "episodes", "train_time_s",
-                                    "gradient_updates", "energy_wh", "energy_method")},
+        "final": {
+            k: s[k]
+            for k in (
+                "success_rate",
+                "optimality_gap",
+                "episodes",
+                "train_time_s",
+                "gradient_updates",
+                "energy_wh",
+                "energy_method",
+            )
+        },
         "evaluations": [asdict(e) for e in result.evaluations],
         "baseline_prior_only": prior.to_dict(),
         "machine": machine(),

@@ -232,17 +232,10 @@ def wait_answering(
     client: zenoh.Session, selector: str, reply_type: type[Message], message: Message | None = None
 ) -> None:
     """Until the queryable of ``selector`` answers (an error reply counts)."""
-    from uavoran.wire.errors import RemoteError, ReplyTimeout
-    from uavoran.wire.query import request
+    from uavoran.wire.query import answers
 
-    while True:
-        try:
-            request(client, selector, reply_type, message, timeout_s=0.5)
-        except RemoteError:
-            return
-        except ReplyTimeout:
-            continue
-        return
+    while not answers(client, selector, reply_type, message):
+        pass
 
 
 def bench_mode(endpoint: str, max_batch: int, jobs: list[Job], ctx: mp.context.BaseContext) -> list:

@@ -26,9 +26,7 @@ import zenoh
 from services.runtime import api_token
 from uavoran.errors import UserError
 from uavoran.wire import keys
-from uavoran.wire.errors import RemoteError, ReplyTimeout
-from uavoran.wire.messages import ModelArtifact
-from uavoran.wire.query import request
+from uavoran.wire.query import sdl_answers
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings, default_data_dir
 
@@ -253,15 +251,7 @@ class System:
 
     def _sdl_answers(self) -> bool:
         assert self.session is not None
-        try:
-            request(
-                self.session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.5
-            )
-        except RemoteError:
-            return True  # "no model stored" is an answer
-        except ReplyTimeout:
-            return False
-        return True
+        return sdl_answers(self.session)
 
     @staticmethod
     def _healthy(url: str) -> bool:

@@ -10,8 +10,8 @@ from google.protobuf.message import Message
 
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encode, remote_error
-from uavoran.wire.errors import ReplyTimeout
-from uavoran.wire.messages import UploadAck
+from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
+from uavoran.wire.messages import ModelArtifact, UploadAck
 
 log = logging.getLogger(__name__)
 M = TypeVar("M", bound=Message)
@@ -57,6 +57,33 @@ def request_all(
             raise remote_error(answer.err.payload, answer.err.encoding)
         replies.append(decode(reply_type, answer.ok.payload, answer.ok.encoding))
     return replies
+
+
+def answers(
+    session: zenoh.Session,
+    selector: str,
+    reply_type: type[Message],
+    message: Message | None = None,
+    *,
+    timeout_s: float = 0.5,
+) -> bool:
+    """Whether a queryable of ``selector`` answers within ``timeout_s`` [s]; an Error reply
+    counts (it answered), silence or a broken reply does not."""
+    try:
+        request(session, selector, reply_type, message, timeout_s=timeout_s)
+    except RemoteError:
+        return True
+    except WireError:  # ReplyTimeout included
+        return False
+    return True
+
+
+def sdl_answers(session: zenoh.Session, timeout_s: float = 0.5) -> bool:
+    """Whether the Shared Data Layer answers: a metadata-only latest-model query gets a
+    reply ("no model stored" counts) within ``timeout_s`` [s]."""
+    return answers(
+        session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=timeout_s
+    )
 
 
 def upload(

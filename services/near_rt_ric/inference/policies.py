@@ -30,7 +30,7 @@ from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, ModelRegistered
 from uavoran.wire.model import model_from_artifact
-from uavoran.wire.query import request
+from uavoran.wire.query import request, sdl_answers
 
 log = logging.getLogger(__name__)
 
@@ -128,20 +128,8 @@ class PolicyStore:
             return {scenario: latest.policy.model_id for scenario, latest in self._latest.items()}
 
     def sdl_reachable(self, timeout_s: float = 0.5) -> bool:
-        """Whether the SDL's model queryable answers within ``timeout_s`` [s] (an error
-        reply counts: it answered)."""
-        try:
-            request(
-                self._session,
-                keys.sdl_model_latest(weights=False),
-                ModelArtifact,
-                timeout_s=timeout_s,
-            )
-        except RemoteError:
-            return True
-        except (ReplyTimeout, WireError):
-            return False
-        return True
+        """Whether the SDL answers within ``timeout_s`` [s]."""
+        return sdl_answers(self._session, timeout_s)
 
     def _download(self, selector: str, *, latest_of: str | None) -> Future[GreedyPolicy]:
         """The download of ``selector`` in flight, or a new one."""

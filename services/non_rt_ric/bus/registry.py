@@ -11,7 +11,7 @@ from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, TrainingRecord, UploadAck
 from uavoran.wire.model import model_from_artifact
-from uavoran.wire.query import request, request_all, upload
+from uavoran.wire.query import request, request_all, sdl_answers, upload
 
 log = logging.getLogger(__name__)
 
@@ -43,20 +43,9 @@ class Registry:
         self.timeout_s = timeout_s
 
     def reachable(self, timeout_s: float = 1.0) -> bool:
-        """Whether the SDL answers a metadata-only latest-model query (an Error reply, e.g.
-        an empty registry, counts: it answered)."""
-        try:
-            request(
-                self.session,
-                keys.sdl_model_latest(weights=False),
-                ModelArtifact,
-                timeout_s=timeout_s,
-            )
-        except RemoteError:
-            return True
-        except ReplyTimeout:
-            return False
-        return True
+        """Whether the SDL answers within ``timeout_s`` [s] (an empty registry's Error reply
+        counts: it answered)."""
+        return sdl_answers(self.session, timeout_s)
 
     def latest(self, scenario: str | None = None) -> ModelArtifact:
         """Metadata of the newest model (of ``scenario``); NotStored if there is none."""

@@ -18,10 +18,7 @@ from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.core.db import make_engine, session_factory
 from services.shared_data_layer.storage.migrate import upgrade
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
-from uavoran.wire import keys
-from uavoran.wire.errors import RemoteError, ReplyTimeout
-from uavoran.wire.messages import ModelArtifact
-from uavoran.wire.query import request
+from uavoran.wire.query import sdl_answers
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
@@ -80,13 +77,7 @@ def sdl_settings(database_url: str, router_endpoint: str, tmp_path) -> Settings:
 
 def reachable(session: zenoh.Session) -> bool:
     """Whether the SDL's model queryable answers (an Error reply counts)."""
-    try:
-        request(session, keys.sdl_model_latest(weights=False), ModelArtifact, timeout_s=0.2)
-    except RemoteError:
-        return True
-    except ReplyTimeout:
-        return False
-    return True
+    return sdl_answers(session, timeout_s=0.2)
 
 
 @pytest.fixture
