@@ -90,6 +90,9 @@ services:
     environment:
       <<: *zenoh-client
       UAVORAN_RAPP_HOST: 0.0.0.0
+      # bearer token of POST /v1/missions and /v1/trainings; empty: generated on the first
+      # start into /home/uavoran/data/api_token (docker compose exec non-rt-ric cat ...)
+      UAVORAN_API_TOKEN: ${UAVORAN_API_TOKEN:-}
       UAVORAN_RAPP_BOOTSTRAP: "true"
       UAVORAN_RAPP_BOOTSTRAP_EPISODES: "600"
     ports:

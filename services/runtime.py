@@ -41,8 +41,8 @@ def api_token(settings: Settings, *, create: bool = False) -> str | None:
     """The REST bearer token: ``UAVORAN_API_TOKEN`` if set, else the one kept in
     ``{data_dir}/api_token``; with ``create``, a new random one is written there (readable by
     its owner only) when there is none. None when there is none and ``create`` is false."""
-    if settings.api_token is not None:
-        return settings.api_token.get_secret_value()
+    if settings.api_token is not None and settings.api_token.get_secret_value():
+        return settings.api_token.get_secret_value()  # (an empty value counts as unset)
     path = settings.data_dir / API_TOKEN_FILE
     if path.is_file():
         return path.read_text().strip()
