@@ -207,9 +207,7 @@ class System:
 
     def _start(self, timeout_s: float) -> None:
         self.config.data_dir.mkdir(parents=True, exist_ok=True)
-        router_settings = Settings(zenoh_mode="router", zenoh_listen=[self.zenoh_endpoint])
-        self._router = open_session(router_settings)
-        log.info("Zenoh router listening on %s", self.zenoh_endpoint)
+        self._open_router()
         self.session = open_session(self.settings())
         self._launch("sdl", "services.shared_data_layer")
         self._wait("sdl", self._sdl_answers, timeout_s)
@@ -235,6 +233,20 @@ class System:
             self.config.uavs,
             self.config.data_dir,
         )
+
+    def _open_router(self) -> None:
+        router_settings = Settings(zenoh_mode="router", zenoh_listen=[self.zenoh_endpoint])
+        self._router = open_session(router_settings)
+        log.info("Zenoh router listening on %s", self.zenoh_endpoint)
+
+    def restart_router(self, down_s: float = 1.0) -> None:
+        """Close the embedded router, wait ``down_s`` [s], open it again on the same endpoint
+        (a fault test: every service's client session must reconnect by itself)."""
+        if self._router is not None:
+            self._router.close()
+            log.warning("Zenoh router closed")
+        time.sleep(down_s)
+        self._open_router()
 
     def _launch(self, name: str, module: str, **env: str) -> None:
         self.parts.append(Part(name, module, self._env(**env), self._out))

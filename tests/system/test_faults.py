@@ -1,7 +1,8 @@
 """Faults with real processes (``uavoran up``'s launcher): the xApp killed in the middle of a
 flight, the UAV falls back to its own model and completes the mission, its telemetry says
 which actions were whose; the SDL killed before the UAV uploads its fine-tuned model, the UAV
-retries until the restarted SDL acknowledges, and nothing is lost."""
+retries until the restarted SDL acknowledges, and nothing is lost; the Zenoh router
+restarted, every service reconnects by itself and the next mission passes every hop."""
 
 from __future__ import annotations
 
@@ -116,6 +117,45 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
     assert model.parent_model_id and model.scenario == "env2"
     assert stored.status_code == 200 and stored.json()["id"] == mission_id
     assert run.status_code == 200 and run.json()["model_id"] == result.model_id
+
+
+def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
+    lines: list[str] = []
+    with System(small_system(tmp_path), out=lines.append) as system:
+        session = system.session
+        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        results: list[MissionResult] = []
+        session.declare_subscriber(
+            keys.uav_mission_result("uav-1"),
+            lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
+        )
+        system.restart_router(down_s=2.0)
+        # the SDL, the xApp, the rApp, the UAV and the launcher's own session reconnect
+        assert wait_until(lambda: _has_base_model(session), timeout_s=60)
+        assert wait_until(lambda: system.alive_uavs() == ["uav-1"], timeout_s=60)
+        response = httpx.post(
+            f"{system.rapp_url}/v1/missions",
+            headers=system.auth_headers,
+            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 0},
+            timeout=30,
+        )
+        assert response.status_code == 202, response.text
+        mission_id = response.json()["mission_id"]
+        assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
+        assert wait_until(
+            lambda: (
+                httpx.get(f"{system.rapp_url}/v1/missions/{mission_id}", timeout=10).json()[
+                    "status"
+                ]
+                == "completed"
+            ),
+            timeout_s=60,
+        )
+        stored = httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10).json()
+        assert not system.dead_parts()
+    result = results[0]
+    assert result.xapp_actions > 0  # the xApp's queryable is routed again
+    assert stored["id"] == mission_id  # the SDL's subscription is back
 
 
 def _has_base_model(session) -> bool:
