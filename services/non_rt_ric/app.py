@@ -19,6 +19,7 @@ from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.main import create_app
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
+from services.non_rt_ric.training.journal import JOURNAL_FILE, JobJournal
 from services.runtime import RestServer, Service, api_token, serve
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
@@ -74,7 +75,10 @@ class NonRtRic(Service):
         self._zenoh = open_session(self.settings)
         self.registry = Registry(self._zenoh)
         self.trainings = TrainingJobs(
-            self.registry, self._training_defaults, max_parallel=self._max_parallel
+            self.registry,
+            self._training_defaults,
+            max_parallel=self._max_parallel,
+            journal=JobJournal(self.settings.data_dir / JOURNAL_FILE),
         ).start()
         self.missions = MissionBoard(self._zenoh)
         self.uav_feed = UavFeed(self._zenoh)

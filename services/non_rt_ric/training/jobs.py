@@ -4,7 +4,8 @@ record of every finished stage are uploaded (acknowledged) to the Shared Data La
 then announces the model on its own.
 
 One dispatcher thread owns the workers: it starts queued jobs, reads the queue, uploads,
-and notices a worker that died without a word.
+and notices a worker that died without a word. With a :class:`JobJournal`, every change of
+a job is journaled, and jobs a previous rApp left queued or running come back failed.
 """
 
 from __future__ import annotations
@@ -17,13 +18,14 @@ import threading
 import time
 import uuid
 from collections import Counter, deque
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from multiprocessing.process import BaseProcess
 
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.training import worker
+from services.non_rt_ric.training.journal import JobJournal, decode_record, encode_record
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ModelArtifact, TrainingRecord
@@ -136,6 +138,7 @@ class TrainingJobs:
         registry: where base models come from and results go.
         defaults: budgets of orders that leave them out.
         max_parallel: workers running at once (training is CPU-bound: one by default).
+        journal: where jobs are journaled, and recovered from at start (None: in memory only).
     """
 
     def __init__(
@@ -144,8 +147,10 @@ class TrainingJobs:
         defaults: TrainingDefaults | None = None,
         *,
         max_parallel: int = 1,
+        journal: JobJournal | None = None,
     ) -> None:
         self._registry = registry
+        self._journal = journal
         self._defaults = defaults or TrainingDefaults()
         self._max_parallel = max_parallel
         self._context = multiprocessing.get_context("spawn")
@@ -157,6 +162,60 @@ class TrainingJobs:
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._dispatch, name="rapp-trainings", daemon=True)
+        if journal is not None:
+            self._recover(journal)
+
+    def _recover(self, journal: JobJournal) -> None:
+        """Jobs of earlier runs: finished ones as they were, unfinished ones failed."""
+        for entry in journal.replay():
+            job = Job(
+                id=entry["id"],
+                order=TrainingOrder(
+                    **{**entry["order"], "stages": tuple(entry["order"]["stages"])}
+                ),
+                status=JobStatus(entry["status"]),
+                created_unix_ms=entry["created_unix_ms"],
+                started_unix_ms=entry["started_unix_ms"],
+                finished_unix_ms=entry["finished_unix_ms"],
+                error=entry["error"],
+            )
+            for stage in entry["stages"]:
+                record = decode_record(stage.pop("record"))
+                if record is not None:
+                    job.stages.append(StageResult(**stage, record=record))
+            self._jobs[job.id] = job
+            if job.status in (JobStatus.QUEUED, JobStatus.RUNNING):
+                self._fail(
+                    job.id,
+                    f"lost: the rApp stopped while the job was {job.status.value} "
+                    f"(stages stored before that are in the registry); submit it again",
+                )
+        if self._jobs:
+            log.info("training journal: %d earlier job(s) recovered", len(self._jobs))
+
+    def _journal_job(self, job: Job) -> None:
+        """Append ``job``'s state to the journal (call with the lock held)."""
+        if self._journal is None:
+            return
+        stages = [
+            {
+                **{k: v for k, v in asdict(s).items() if k != "record"},
+                "record": encode_record(s.record),
+            }
+            for s in job.stages
+        ]
+        self._journal.append(
+            {
+                "id": job.id,
+                "order": asdict(job.order),
+                "status": job.status.value,
+                "created_unix_ms": job.created_unix_ms,
+                "started_unix_ms": job.started_unix_ms,
+                "finished_unix_ms": job.finished_unix_ms,
+                "error": job.error,
+                "stages": stages,
+            }
+        )
 
     def start(self) -> TrainingJobs:
         """Start the dispatcher; returns self."""
@@ -184,6 +243,7 @@ class TrainingJobs:
             self._jobs[job.id] = job
             self._specs[job.id] = spec
             self._pending.append(job.id)
+            self._journal_job(job)
             log.info("training job %s queued: %s %s", job.id, job.kind, list(order.stages))
             return copy.deepcopy(job)
 
@@ -250,6 +310,7 @@ class TrainingJobs:
             with self._lock:
                 job = self._jobs[job_id]
                 job.status, job.started_unix_ms = JobStatus.RUNNING, now_ms()
+                self._journal_job(job)
             log.info("training job %s running in process %d", job_id, process.pid)
 
     def _handle(self, message: worker.Message) -> None:
@@ -265,6 +326,7 @@ class TrainingJobs:
         elif isinstance(message, worker.Finished):
             with self._lock:
                 job.status, job.finished_unix_ms = JobStatus.COMPLETED, now_ms()
+                self._journal_job(job)
             log.info("training job %s completed", message.job_id)
         else:
             self._fail(message.job_id, message.error)
@@ -291,6 +353,7 @@ class TrainingJobs:
         )
         with self._lock:
             self._jobs[done.job_id].stages.append(result)
+            self._journal_job(self._jobs[done.job_id])
         log.info(
             "training job %s stage %d stored: model %s (parent %s), run %s",
             done.job_id,
@@ -334,4 +397,5 @@ class TrainingJobs:
             if job.status in (JobStatus.COMPLETED, JobStatus.FAILED):
                 return
             job.status, job.error, job.finished_unix_ms = JobStatus.FAILED, error, now_ms()
+            self._journal_job(job)
         log.warning("training job %s failed: %s", job_id, error)

@@ -36,6 +36,7 @@ def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None
         settings = client_settings(
             endpoint,
             database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+            data_dir=tmp_path,
             rapp_bootstrap=True,
             rapp_bootstrap_episodes=2,
         )

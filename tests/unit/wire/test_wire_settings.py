@@ -12,6 +12,7 @@ from uavoran.wire.settings import DEFAULT_ROUTER_ENDPOINT, Settings
 
 def test_defaults(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
+    monkeypatch.delenv("UAVORAN_DATA_DIR", raising=False)  # (tests/conftest.py sets one)
     settings = Settings()
     assert settings.zenoh_mode == "client"
     assert settings.zenoh_connect == [DEFAULT_ROUTER_ENDPOINT]
