@@ -158,6 +158,42 @@ def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
     assert stored["id"] == mission_id  # the SDL's subscription is back
 
 
+def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_restart(
+    tmp_path,
+) -> None:
+    config = small_system(tmp_path)
+    config.bootstrap_episodes = 5000  # long enough to be killed in the middle
+    lines: list[str] = []
+    with System(config, out=lines.append) as system:
+        trainings = f"{system.rapp_url}/v1/trainings"
+        assert wait_until(
+            lambda: any(j["status"] == "running" for j in _jobs(trainings)), timeout_s=120
+        )
+        [lost] = _jobs(trainings)
+        system.part("rapp").kill()
+        system.part("rapp").restart()
+        assert wait_until(lambda: _healthy(system.rapp_url), timeout_s=120), "\n".join(lines[-30:])
+        jobs = {j["id"]: j for j in _jobs(trainings)}
+    assert jobs[lost["id"]]["status"] == "failed"
+    assert "lost: the rApp stopped while the job was running" in jobs[lost["id"]]["error"]
+    # the registry is still empty, so the restarted rApp bootstraps again
+    assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
+
+
+def _jobs(url: str) -> list[dict]:
+    try:
+        return httpx.get(url, timeout=5).json()["trainings"]
+    except (httpx.HTTPError, ValueError, KeyError):
+        return []
+
+
+def _healthy(url: str) -> bool:
+    try:
+        return httpx.get(f"{url}/health", timeout=5).status_code == 200
+    except httpx.HTTPError:
+        return False
+
+
 def _has_base_model(session) -> bool:
     try:
         request(session, keys.sdl_model_latest("base", weights=False), ModelArtifact, timeout_s=2)

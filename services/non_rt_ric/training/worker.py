@@ -11,6 +11,7 @@ and ``TrainingRecord`` as protobuf bytes, ready to upload), then :class:`Finishe
 from __future__ import annotations
 
 import logging
+import os
 import time
 from dataclasses import asdict, dataclass, field
 from multiprocessing.queues import Queue
@@ -42,12 +43,15 @@ class JobSpec:
             (seed, budgets...).
         base_model: safetensors bytes of the model the first stage starts from; None: the
             first stage trains from scratch.
+        parent_pid: the rApp's process id (where the spec is made); the worker exits when
+            its parent is gone.
     """
 
     job_id: str
     stages: tuple[str, ...]
     config: dict[str, Any] = field(default_factory=dict)
     base_model: bytes | None = None
+    parent_pid: int = field(default_factory=os.getpid)
 
 
 @dataclass(frozen=True)
@@ -127,6 +131,9 @@ def _train_stage(
 
     def on_progress(progress: TrainProgress) -> None:
         nonlocal last_sent, last_evaluation
+        if os.getppid() != spec.parent_pid:  # the rApp died (SIGKILL): do not train for nobody
+            log.warning("job %s: the rApp is gone; the worker stops", spec.job_id)
+            os._exit(1)
         now = time.monotonic()
         if progress.latest is last_evaluation and now - last_sent < PROGRESS_INTERVAL_S:
             return

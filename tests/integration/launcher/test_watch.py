@@ -1,10 +1,12 @@
 """``uavoran watch``: every telemetry sample and mission status of the watched UAV becomes
 one readable line; other UAVs' samples are not shown; a malformed sample is reported and
-skipped."""
+skipped; ``--count`` stops it."""
 
 from __future__ import annotations
 
 import threading
+
+import zenoh
 
 from services.watch import watch
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
@@ -18,10 +20,10 @@ def test_watch_prints_a_line_per_sample() -> None:
         watcher, publisher = (open_session(client_settings(endpoint)) for _ in range(2))
         lines: list[str] = []
         stop = threading.Event()
-        thread = threading.Thread(target=watch, args=(watcher, "uav-2", lines.append, stop, 3))
+        thread = threading.Thread(target=watch, args=(watcher, "uav-2", lines.append, stop))
         thread.start()
         try:
-            assert wait_until(lambda: _subscribed(publisher))
+            assert wait_until(lambda: _subscribed(publisher, "uav-2"))
             status = MissionStatus(
                 mission_id="m-9",
                 uav_id="uav-2",
@@ -46,28 +48,39 @@ def test_watch_prints_a_line_per_sample() -> None:
                     reached=step == 2,
                 )
                 codec.put(publisher, keys.uav_telemetry("uav-2"), sample)
-            thread.join(10)
-            assert not thread.is_alive(), "watch did not stop after --count samples"
+            # (status and telemetry come through two subscriptions: no order between them)
+            assert wait_until(lambda: len(lines) == 5), lines
         finally:
             stop.set()
             thread.join()
-            watcher.close()
-            publisher.close()
-    # (status and telemetry come through two subscriptions: no order between them)
+        counted = threading.Thread(
+            target=watch, args=(watcher, "uav-2", lines.append, threading.Event(), 1)
+        )
+        counted.start()
+        assert wait_until(lambda: _subscribed(publisher, "uav-2"))
+        codec.put(publisher, keys.uav_telemetry("uav-2"), Telemetry(uav_id="uav-2", step=7))
+        counted.join(10)
+        assert not counted.is_alive(), "watch did not stop after --count samples"
+        watcher.close()
+        publisher.close()
     assert "uav-2 m-9 finetuning (episodes 40/200, model base-1)" in lines
     dropped = [line for line in lines if line.startswith("dropped a sample")]
     assert len(dropped) == 1 and "oran/v1/uav/uav-2/telemetry" in dropped[0]
-    steps = [line for line in lines if " step " in line]
+    steps = [line for line in lines[:5] if " step " in line]
     assert len(steps) == 3 and all(line.startswith("uav-2 m-9 step") for line in steps)
     assert "launch" in steps[0] and "[xApp]" in steps[1] and "right" in steps[1]
     assert "[local]" in steps[2] and steps[2].endswith("REACHED")
     assert not any("uav-3" in line for line in lines)
 
 
-def _subscribed(session) -> bool:
-    """Whether the watcher's telemetry subscriber is matched (seen from the publisher)."""
-    publisher = session.declare_publisher(keys.uav_telemetry("uav-2"))
+def _subscribed(session: zenoh.Session, uav_id: str) -> bool:
+    """Whether the watcher's telemetry and status subscribers are both matched."""
+    publishers = [
+        session.declare_publisher(key(uav_id))
+        for key in (keys.uav_telemetry, keys.uav_mission_status)
+    ]
     try:
-        return publisher.matching_status.matching
+        return all(p.matching_status.matching for p in publishers)
     finally:
-        publisher.undeclare()
+        for p in publishers:
+            p.undeclare()
