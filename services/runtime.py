@@ -126,7 +126,17 @@ def run_until_signal(service: AbstractContextManager[object]) -> None:
 class Service(ABC):
     """A part of the system: :meth:`start` opens what it needs, and releases it again if
     that fails half-way; :meth:`stop` releases everything (safe to call twice); ``with``
-    starts and stops it."""
+    starts and stops it. A service with a REST API keeps its :class:`RestServer` in
+    ``_server``."""
+
+    _server: RestServer | None = None
+
+    @property
+    def rest_port(self) -> int:
+        """The port the REST API listens on (the actual one when the configured port is 0)."""
+        if self._server is None:
+            raise RuntimeError("the REST API is not serving")
+        return self._server.port
 
     def start(self) -> Self:
         """Start serving; returns self. A failure on the way releases what was opened

@@ -68,13 +68,6 @@ class NearRtRic(Service):
             raise RuntimeError("the xApp is not started")
         return self._actions
 
-    @property
-    def rest_port(self) -> int:
-        """The port the REST API listens on (the actual one when ``xapp_port`` is 0)."""
-        if self._server is None:
-            raise RuntimeError("the REST API is not serving")
-        return self._server.port
-
     def _start(self) -> None:
         """Open Zenoh, start the batcher, declare the queryable and the registry subscriber,
         serve REST."""

@@ -62,13 +62,6 @@ class NonRtRic(Service):
         self.bootstrap: Bootstrap | None = None
         """The bootstrap decision, when ``settings.rapp_bootstrap`` is on."""
 
-    @property
-    def rest_port(self) -> int:
-        """The port the REST API listens on (the actual one when ``rapp_port`` is 0)."""
-        if self._server is None:
-            raise RuntimeError("the REST API is not serving")
-        return self._server.port
-
     def _start(self) -> None:
         """Open Zenoh, start the training dispatcher, subscribe, serve REST, decide on the
         bootstrap."""

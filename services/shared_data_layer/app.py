@@ -54,13 +54,6 @@ class SharedDataLayer(Service):
         )
         self._executor: ThreadPoolExecutor | None = None
 
-    @property
-    def rest_port(self) -> int:
-        """The port the REST API listens on (the actual one when ``sdl_port`` is 0)."""
-        if self._server is None:
-            raise RuntimeError("the REST API is not serving")
-        return self._server.port
-
     def _start(self) -> None:
         """Migrate the database, open Zenoh, declare the queryables and subscribers, serve
         REST."""
