@@ -9,7 +9,7 @@ from __future__ import annotations
 import httpx
 
 from services.launcher import System, SystemConfig
-from tests.unit.wire.loopback import wait_until
+from tests.unit.wire.loopback import collect, wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
@@ -38,16 +38,8 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
     with System(config, out=lines.append) as system:
         session = system.session
         assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
-        telemetry: list[Telemetry] = []
-        results: list[MissionResult] = []
-        session.declare_subscriber(
-            keys.uav_telemetry("uav-1"),
-            lambda s: telemetry.append(codec.decode(Telemetry, s.payload, s.encoding)),
-        )
-        session.declare_subscriber(
-            keys.uav_mission_result("uav-1"),
-            lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
-        )
+        telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
+        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
         response = httpx.post(
             f"{system.rapp_url}/v1/missions",
             headers=system.auth_headers,
@@ -77,15 +69,11 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         session = system.session
         assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
         phases: list[int] = []
-        results: list[MissionResult] = []
         session.declare_subscriber(
             keys.uav_mission_status("uav-1"),
             lambda s: phases.append(codec.decode(MissionStatus, s.payload, s.encoding).phase),
         )
-        session.declare_subscriber(
-            keys.uav_mission_result("uav-1"),
-            lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
-        )
+        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
         response = httpx.post(
             f"{system.rapp_url}/v1/missions",
             headers=system.auth_headers,
@@ -124,11 +112,7 @@ def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
     with System(small_system(tmp_path), out=lines.append) as system:
         session = system.session
         assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
-        results: list[MissionResult] = []
-        session.declare_subscriber(
-            keys.uav_mission_result("uav-1"),
-            lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
-        )
+        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
         system.restart_router(down_s=2.0)
         # the SDL, the xApp, the rApp, the UAV and the launcher's own session reconnect
         assert wait_until(lambda: _has_base_model(session), timeout_s=60)

@@ -15,7 +15,7 @@ import zenoh
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
-from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
 from uavoran.agent.transfer import default_config
@@ -70,21 +70,9 @@ def test_a_mission_passes_every_hop(system) -> None:
     base = untrained_base()
     upload(client, keys.UploadKind.MODELS, model_artifact(base))
 
-    telemetry: list[Telemetry] = []
-    statuses: list[MissionStatus] = []
-    results: list[MissionResult] = []
-    client.declare_subscriber(
-        keys.uav_telemetry("uav-7"),
-        lambda s: telemetry.append(codec.decode(Telemetry, s.payload, s.encoding)),
-    )
-    client.declare_subscriber(
-        keys.uav_mission_status("uav-7"),
-        lambda s: statuses.append(codec.decode(MissionStatus, s.payload, s.encoding)),
-    )
-    client.declare_subscriber(
-        keys.uav_mission_result("uav-7"),
-        lambda s: results.append(codec.decode(MissionResult, s.payload, s.encoding)),
-    )
+    telemetry = collect(client, keys.uav_telemetry("uav-7"), Telemetry)
+    statuses = collect(client, keys.uav_mission_status("uav-7"), MissionStatus)
+    results = collect(client, keys.uav_mission_result("uav-7"), MissionResult)
     alive = client.liveliness()
     with UavAgent(
         client_settings(endpoint, uav_id="uav-7", uav_action_deadline_ms=20),

@@ -6,12 +6,16 @@ import socket
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from typing import Any
+from typing import Any, TypeVar
 
 import zenoh
+from google.protobuf.message import Message
 
+from uavoran.wire.codec import decode
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
+
+M = TypeVar("M", bound=Message)
 
 
 def free_endpoint() -> str:
@@ -36,6 +40,15 @@ def zenoh_router(**overrides: Any) -> Iterator[tuple[zenoh.Session, str]]:
         yield session, endpoint
     finally:
         session.close()
+
+
+def collect(session: zenoh.Session, key_expr: str, message_type: type[M]) -> list[M]:
+    """Subscribe to ``key_expr``; the list every sample is decoded into, as it arrives."""
+    received: list[M] = []
+    session.declare_subscriber(
+        key_expr, lambda s: received.append(decode(message_type, s.payload, s.encoding))
+    )
+    return received
 
 
 def wait_until(predicate: Callable[[], bool], timeout_s: float = 10.0) -> bool:
