@@ -14,6 +14,8 @@ Zenoh session or one HTTP connection per thread group.
   ten times a second), the latency at that offered load.
 - every figure twice: batched (``xapp_max_batch=256``) and the baseline, one forward pass
   per request (``xapp_max_batch=1``), in this same process; ``speedup`` holds the ratios.
+- ``errors`` and ``timeouts`` (no reply within 10 s; counted among the errors) per
+  measurement, ``errors_total`` and ``timeouts_total`` over all of them: zero expected.
 - ``forward_pass_ms_by_batch``: one ``GreedyPolicy.q_values`` call at 1, 10, 100 and 256
   observations, median [ms]: what batching saves.
 
@@ -101,7 +103,7 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
     import httpx
 
     from uavoran.wire import keys
-    from uavoran.wire.errors import WireError
+    from uavoran.wire.errors import ReplyTimeout, WireError
     from uavoran.wire.messages import ActionReply, ActionRequest
     from uavoran.wire.query import request
 
@@ -109,7 +111,8 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
     observations = rng.random((job.uavs, OBS_DIM), dtype=np.float32).tolist()
     round_trips: list[list[float]] = [[] for _ in range(job.uavs)]
     served: list[list[int]] = [[] for _ in range(job.uavs)]
-    errors = [0] * job.uavs
+    errors = [0] * job.uavs  # timeouts included
+    timeouts = [0] * job.uavs
     start = threading.Barrier(job.uavs + 1)
     period = None if job.pace_hz is None else 1.0 / job.pace_hz
 
@@ -145,8 +148,9 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
             t0 = time.perf_counter()
             try:
                 served[i].append(ask())
-            except (WireError, httpx.HTTPError):
+            except (WireError, httpx.HTTPError) as exc:
                 errors[i] += 1
+                timeouts[i] += isinstance(exc, ReplyTimeout | httpx.TimeoutException)
                 continue
             round_trips[i].append(time.perf_counter() - t0)
         if job.transport == "rest":
@@ -168,6 +172,7 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
         "pace_hz": job.pace_hz,
         "actions": len(rtt_ms),
         "errors": sum(errors),
+        "timeouts": sum(timeouts),
         "actions_per_s": round(len(rtt_ms) / elapsed),
         "round_trip_p50_ms": _pct(rtt_ms, 50),
         "round_trip_p99_ms": _pct(rtt_ms, 99),
@@ -283,7 +288,10 @@ def summary(batched: list[dict], baseline: list[dict]) -> dict:
         for t in ("zenoh", "rest")
     }
     zenoh_100 = max((r for r in closed if r["transport"] == "zenoh"), key=lambda r: r["uavs"])
+    measured = batched + baseline
     return {
+        "errors_total": sum(r["errors"] for r in measured),
+        "timeouts_total": sum(r["timeouts"] for r in measured),
         "speedup_batched_vs_unbatched": speedup,
         "targets": {
             "zenoh_p99_ms": {"target": ZENOH_P99_TARGET_MS, "worst": worst_p99["zenoh"],
