@@ -56,6 +56,18 @@ class Settings(BaseSettings):
     """Password for Zenoh's user/password authentication [UAVORAN_ZENOH_PASSWORD]."""
     zenoh_auth_dictionary_file: Path | None = None
     """Router side: ``user:password`` lines accepted [UAVORAN_ZENOH_AUTH_DICTIONARY_FILE]."""
+    zenoh_tls_root_ca: Path | None = None
+    """CA certificate (PEM) the other side's TLS certificate must be signed by
+    [UAVORAN_ZENOH_TLS_ROOT_CA]: a client checks the router's with it, a router under
+    mutual TLS its clients'."""
+    zenoh_tls_certificate: Path | None = None
+    """This node's TLS certificate (PEM) [UAVORAN_ZENOH_TLS_CERTIFICATE]: a router's on its
+    ``tls/`` listeners, a client's under mutual TLS."""
+    zenoh_tls_private_key: Path | None = None
+    """The private key (PEM) of that certificate [UAVORAN_ZENOH_TLS_PRIVATE_KEY]."""
+    zenoh_tls_mutual: bool = False
+    """Mutual TLS [UAVORAN_ZENOH_TLS_MUTUAL]: the router requires, and a client presents, a
+    certificate signed by the root CA; set it on both sides."""
     zenoh_multicast_scouting: bool = False
     """Whether to discover peers by UDP multicast [UAVORAN_ZENOH_MULTICAST_SCOUTING]."""
     zenoh_config_file: Path | None = None
@@ -139,4 +151,20 @@ class Settings(BaseSettings):
                 self.zenoh_listen = [DEFAULT_ROUTER_ENDPOINT]
         if not self.database_url:
             self.database_url = f"sqlite:///{self.data_dir / 'sdl.sqlite3'}"
+        return self
+
+    @model_validator(mode="after")
+    def _tls_pairs(self) -> Settings:
+        """A TLS certificate comes with its key; mutual TLS needs both and the root CA."""
+        if (self.zenoh_tls_certificate is None) != (self.zenoh_tls_private_key is None):
+            raise ValueError(
+                "zenoh_tls_certificate and zenoh_tls_private_key go together: set both or neither"
+            )
+        if self.zenoh_tls_mutual and (
+            self.zenoh_tls_certificate is None or self.zenoh_tls_root_ca is None
+        ):
+            raise ValueError(
+                "zenoh_tls_mutual needs zenoh_tls_certificate, zenoh_tls_private_key and "
+                "zenoh_tls_root_ca"
+            )
         return self

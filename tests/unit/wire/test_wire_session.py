@@ -1,12 +1,10 @@
-"""Real sessions on loopback: a router, clients, protobuf samples and queries between them,
-and user/password authentication."""
-
-from pathlib import Path
+"""Real sessions on loopback: a router, clients, protobuf samples and queries between them
+(authentication and TLS: test_wire_access.py)."""
 
 import pytest
 import zenoh
 
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until, zenoh_router
+from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Error, Telemetry
@@ -66,18 +64,6 @@ def _answers(client: zenoh.Session, message: ActionRequest) -> bool:
     except ReplyTimeout:
         return False
     return True
-
-
-def test_user_password_authentication(tmp_path: Path) -> None:
-    dictionary = tmp_path / "users.txt"
-    dictionary.write_text("uav:s3cret\n")
-    with zenoh_router(zenoh_auth_dictionary_file=dictionary) as (_router, endpoint):
-        good = client_settings(endpoint, zenoh_user="uav", zenoh_password="s3cret")
-        with open_session(good) as session:
-            assert session.info.routers_zid()
-        bad = client_settings(endpoint, zenoh_user="uav", zenoh_password="wrong")
-        with pytest.raises(WireError, match="cannot open a Zenoh client session"):
-            open_session(bad)
 
 
 def test_unreachable_router_is_a_clear_error() -> None:

@@ -74,3 +74,48 @@ def test_uav_id_takes_the_host_name_in_place_of_its_placeholder(
     monkeypatch.setenv("UAVORAN_UAV_ID", "uav-{hostname}")
     assert Settings().uav_id == "uav-3f2a9c0d1e4b"
     assert Settings(uav_id="uav-7").uav_id == "uav-7"
+
+
+def test_tls_settings_from_the_environment(monkeypatch: pytest.MonkeyPatch) -> None:
+    env = {
+        "UAVORAN_ZENOH_CONNECT": "tls/zenoh:7447",
+        "UAVORAN_ZENOH_TLS_ROOT_CA": "/certs/ca.pem",
+        "UAVORAN_ZENOH_TLS_CERTIFICATE": "/certs/client.pem",
+        "UAVORAN_ZENOH_TLS_PRIVATE_KEY": "/certs/client.key",
+        "UAVORAN_ZENOH_TLS_MUTUAL": "true",
+    }
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    config = zenoh_config(Settings())
+    tls = json.loads(config.get_json("transport/link/tls"))
+    assert tls["root_ca_certificate"] == "/certs/ca.pem"
+    for side in ("listen", "connect"):  # one identity, on listeners and on connections
+        assert tls[f"{side}_certificate"] == "/certs/client.pem"
+        assert tls[f"{side}_private_key"] == "/certs/client.key"
+    assert tls["enable_mtls"] is True
+
+
+def test_without_tls_settings_zenoh_keeps_its_tls_defaults() -> None:
+    tls = json.loads(zenoh_config(Settings()).get_json("transport/link/tls"))
+    assert set(tls.values()) == {None}
+
+
+@pytest.mark.parametrize(
+    ("settings", "reason"),
+    [
+        ({"zenoh_tls_certificate": "/c.pem"}, "go together"),
+        ({"zenoh_tls_private_key": "/c.key"}, "go together"),
+        ({"zenoh_tls_mutual": True, "zenoh_tls_root_ca": "/ca.pem"}, "zenoh_tls_mutual needs"),
+        (
+            {
+                "zenoh_tls_mutual": True,
+                "zenoh_tls_certificate": "/c",
+                "zenoh_tls_private_key": "/k",
+            },
+            "zenoh_tls_mutual needs",
+        ),
+    ],
+)
+def test_incomplete_tls_settings_are_refused(settings: dict[str, object], reason: str) -> None:
+    with pytest.raises(ValueError, match=reason):
+        Settings(**settings)
