@@ -3,6 +3,11 @@ every service as a child process (``python -m services.<service>``), configured 
 ``UAVORAN_*`` variables, started in dependency order, logs prefixed with the part's name,
 stopped together.
 
+Zenoh user/password authentication is on when ``UAVORAN_ZENOH_USER`` and
+``UAVORAN_ZENOH_PASSWORD`` are set: the embedded router accepts that user only (from
+``UAVORAN_ZENOH_AUTH_DICTIONARY_FILE``, else a dictionary written into the data directory) and
+every part connects with it. Unset (the default), the router is open to any local client.
+
 This is the one module that knows every service (ARCHITECTURE section 1).
 """
 
@@ -22,6 +27,7 @@ from pathlib import Path
 
 import httpx
 import zenoh
+from pydantic import SecretStr
 
 from services.runtime import api_token
 from uavoran.errors import UserError
@@ -32,12 +38,29 @@ from uavoran.wire.settings import Settings, default_data_dir
 
 log = logging.getLogger("uavoran.up")
 
+ZENOH_USERS_FILE = "zenoh_users"
+"""The embedded router's user/password dictionary, in the data directory (owner-only)."""
+
 
 def free_port() -> int:
     """A TCP port free on 127.0.0.1 right now."""
     with socket.socket() as s:
         s.bind(("127.0.0.1", 0))
         return s.getsockname()[1]
+
+
+def zenoh_credentials(settings: Settings) -> tuple[str, SecretStr] | None:
+    """The Zenoh user and password every part connects with (UAVORAN_ZENOH_USER and
+    UAVORAN_ZENOH_PASSWORD); ``None``: no authentication. Half a configuration (one of the two,
+    or a dictionary file without them) is a :class:`UserError`: the parts could not connect."""
+    user, password = settings.zenoh_user, settings.zenoh_password
+    if user is not None and password is not None:
+        return user, password
+    if user is not None or password is not None or settings.zenoh_auth_dictionary_file:
+        raise UserError(
+            "Zenoh authentication needs both UAVORAN_ZENOH_USER and UAVORAN_ZENOH_PASSWORD"
+        )
+    return None
 
 
 @dataclass
@@ -145,6 +168,14 @@ class System:
         """A client session of the router, for the launcher's own queries."""
         self.api_token = ""
         """The rApp's REST bearer token (known once the rApp is up)."""
+        self._zenoh = Settings()
+        """The UAVORAN_ZENOH_* environment (user/password authentication)."""
+        self._credentials = zenoh_credentials(self._zenoh)
+
+    @property
+    def zenoh_user(self) -> str | None:
+        """The Zenoh user every part connects as; ``None``: no authentication."""
+        return self._credentials[0] if self._credentials else None
 
     @property
     def zenoh_endpoint(self) -> str:
@@ -173,7 +204,36 @@ class System:
 
     def settings(self) -> Settings:
         """Client settings of the embedded router (what the launcher's session uses)."""
-        return Settings(zenoh_mode="client", zenoh_connect=[self.zenoh_endpoint])
+        user, password = self._credentials or (None, None)
+        return Settings(
+            zenoh_mode="client",
+            zenoh_connect=[self.zenoh_endpoint],
+            zenoh_user=user,
+            zenoh_password=password,
+        )
+
+    def _credentials_env(self) -> dict[str, str]:
+        """UAVORAN_ZENOH_USER and UAVORAN_ZENOH_PASSWORD for the parts (none without auth)."""
+        if self._credentials is None:
+            return {}
+        user, password = self._credentials
+        return {"UAVORAN_ZENOH_USER": user, "UAVORAN_ZENOH_PASSWORD": password.get_secret_value()}
+
+    def _auth_dictionary(self) -> Path | None:
+        """The router's user/password dictionary: UAVORAN_ZENOH_AUTH_DICTIONARY_FILE, else
+        ``user:password`` written owner-only into the data directory; ``None``: no
+        authentication."""
+        if self._credentials is None:
+            return None
+        if self._zenoh.zenoh_auth_dictionary_file is not None:
+            return self._zenoh.zenoh_auth_dictionary_file
+        user, password = self._credentials
+        path = self.config.data_dir / ZENOH_USERS_FILE
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        os.fchmod(fd, 0o600)  # (a file left by an earlier run keeps its mode otherwise)
+        with os.fdopen(fd, "w") as file:
+            file.write(f"{user}:{password.get_secret_value()}\n")
+        return path
 
     def _env(self, **more: str) -> dict[str, str]:
         c = self.config
@@ -182,6 +242,7 @@ class System:
             "PYTHONUNBUFFERED": "1",
             "UAVORAN_ZENOH_MODE": "client",
             "UAVORAN_ZENOH_CONNECT": self.zenoh_endpoint,
+            **self._credentials_env(),
             "UAVORAN_DATA_DIR": str(c.data_dir),
             "UAVORAN_SDL_PORT": str(c.sdl_port),
             "UAVORAN_RAPP_PORT": str(c.rapp_port),
@@ -235,9 +296,18 @@ class System:
         )
 
     def _open_router(self) -> None:
-        router_settings = Settings(zenoh_mode="router", zenoh_listen=[self.zenoh_endpoint])
+        dictionary = self._auth_dictionary()
+        router_settings = Settings(
+            zenoh_mode="router",
+            zenoh_listen=[self.zenoh_endpoint],
+            zenoh_auth_dictionary_file=dictionary,
+        )
         self._router = open_session(router_settings)
-        log.info("Zenoh router listening on %s", self.zenoh_endpoint)
+        log.info(
+            "Zenoh router listening on %s (%s)",
+            self.zenoh_endpoint,
+            f"user/password authentication, user {self.zenoh_user}" if dictionary else "open",
+        )
 
     def restart_router(self, down_s: float = 1.0) -> None:
         """Close the embedded router, wait ``down_s`` [s], open it again on the same endpoint
