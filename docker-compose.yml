@@ -2,6 +2,14 @@
 # configured through the UAVORAN_* variables of uavoran.wire.settings.Settings.
 #   docker compose up --build                       # dashboard and API on http://localhost:8000
 #   docker compose up --build --scale uav-oru=3     # three UAV agents (ids uav-<container id>)
+# Zenoh clients must log in (user/password): the router accepts the user:password lines of
+# the compose secret zenoh_users ($ZENOH_USERS_FILE, default deploy/zenoh/users.txt), every
+# service logs in with UAVORAN_ZENOH_USER / UAVORAN_ZENOH_PASSWORD. The defaults are public:
+# change both before the router's port 7447 is reachable by anyone else, e.g.
+#   password=$(openssl rand -hex 24)
+#   mkdir -p ~/.config/uavoran && printf 'uavoran:%s\n' "$password" > ~/.config/uavoran/zenoh_users
+#   printf 'ZENOH_USERS_FILE=%s\nUAVORAN_ZENOH_PASSWORD=%s\n' ~/.config/uavoran/zenoh_users \
+#     "$password" >> .env                                # .env: read by docker compose
 name: uav-oran
 
 x-service: &service
@@ -12,6 +20,8 @@ x-service: &service
 x-zenoh-client: &zenoh-client
   UAVORAN_ZENOH_MODE: client
   UAVORAN_ZENOH_CONNECT: tcp/zenoh:7447
+  UAVORAN_ZENOH_USER: ${UAVORAN_ZENOH_USER:-uavoran}
+  UAVORAN_ZENOH_PASSWORD: ${UAVORAN_ZENOH_PASSWORD:-change-me-zenoh-password}
   UAVORAN_LOG_LEVEL: INFO
 
 x-healthcheck: &healthcheck
@@ -26,6 +36,8 @@ services:
     command: ["-c", "/etc/zenoh/router.json5"]
     volumes:
       - ./deploy/zenoh/router.json5:/etc/zenoh/router.json5:ro
+    secrets:
+      - zenoh_users # /run/secrets/zenoh_users: the user:password lines the router accepts
     ports:
       - "7447:7447"
     restart: unless-stopped
@@ -128,3 +140,7 @@ services:
 
 volumes:
   pgdata:
+
+secrets:
+  zenoh_users:
+    file: ${ZENOH_USERS_FILE:-./deploy/zenoh/users.txt}

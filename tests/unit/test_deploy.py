@@ -1,7 +1,8 @@
 """The container setup (Dockerfile, docker-compose.yml, deploy/zenoh/router.json5) checked
 against what the code reads, without a Docker engine: every UAVORAN_* variable is one the
 code reads and parses, commands are the CLI's, ports the settings' defaults, every service
-has a healthcheck and waits for the healthy ones it needs, the UAV agent scales."""
+has a healthcheck and waits for the healthy ones it needs, the UAV agent scales, the router
+configuration is one Zenoh itself accepts and requires a user/password every service has."""
 
 from __future__ import annotations
 
@@ -18,15 +19,22 @@ from urllib.parse import urlsplit
 
 import pytest
 import yaml
+import zenoh
 
 from services.cli import build_system_parser
 from services.healthcheck import CHECKS
+from tests.unit.wire.loopback import free_endpoint
+from uavoran.wire.errors import WireError
+from uavoran.wire.session import open_session
 from uavoran.wire.settings import HOSTNAME, Settings
 
 ROOT = Path(__file__).resolve().parents[2]
 PREFIX = Settings.model_config["env_prefix"]
 REST_PORT = {"sdl": "sdl_port", "rapp": "rapp_port", "xapp": "xapp_port"}
 """The Settings field of each part's REST port."""
+ROUTER_CONFIG = ROOT / "deploy/zenoh/router.json5"
+DEFAULT = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
+"""``${NAME}`` or ``${NAME:-default}`` in compose: what compose substitutes from its shell."""
 
 
 @cache
@@ -76,9 +84,19 @@ def variables_read_by_the_code() -> set[str]:
     return names
 
 
+def interpolated(value: object) -> str:
+    """``value`` as compose makes it when the shell sets none of its variables."""
+    return DEFAULT.sub(lambda m: m.group(2) or "", str(value))
+
+
 def environment(service: dict[str, Any]) -> dict[str, str]:
-    """A service's environment as strings."""
-    return {name: str(value) for name, value in service.get("environment", {}).items()}
+    """A service's environment as strings, ``${NAME:-default}`` resolved to its default."""
+    return {name: interpolated(value) for name, value in service.get("environment", {}).items()}
+
+
+def router_config(key: str) -> Any:
+    """A value of deploy/zenoh/router.json5, read by Zenoh (which refuses unknown keys)."""
+    return json.loads(zenoh.Config.from_file(str(ROUTER_CONFIG)).get_json(key))
 
 
 def settings_of(service: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> Settings:
@@ -111,8 +129,7 @@ def test_project_services_are_zenoh_clients_of_the_router(
     protocol, address = endpoint.split("/", 1)
     host, port = address.rsplit(":", 1)
     assert protocol == "tcp" and host == "zenoh" and host in services()
-    router = json.loads((ROOT / "deploy/zenoh/router.json5").read_text())
-    assert [e.rsplit(":", 1)[1] for e in router["listen"]["endpoints"]] == [port]
+    assert [e.rsplit(":", 1)[1] for e in router_config("listen/endpoints")] == [port]
 
 
 def test_commands_are_parts_of_uavoran_serve() -> None:
@@ -172,14 +189,57 @@ def test_zenoh_router_configuration() -> None:
     assert name == "eclipse/zenoh"
     assert tag.split(".")[:2] == version("eclipse-zenoh").split(".")[:2], "router != client"
     source, target, *_ = router["volumes"][0].split(":")
-    config_path = ROOT / source
+    assert ROOT / source == ROUTER_CONFIG
     assert router["command"] == ["-c", target]
-    config = json.loads(config_path.read_text())  # JSON5 written as plain JSON
-    assert config["mode"] == "router"
-    assert config["scouting"]["multicast"]["enabled"] is False
+    assert router_config("mode") == "router"
+    assert router_config("scouting/multicast/enabled") is False
     url = urlsplit(router["healthcheck"]["test"][-1])
-    assert url.port == config["plugins"]["rest"]["http_port"]
+    assert url.port == router_config("plugins/rest/http_port")
     assert router["ports"] == ["7447:7447"]
+
+
+def dictionary_file() -> Path:
+    """The router's user/password dictionary on this machine: the file of the compose secret
+    that router.json5's ``dictionary_file`` names (compose mounts it at /run/secrets/NAME)."""
+    path = router_config("transport/auth/usrpwd/dictionary_file")
+    secret = path.removeprefix("/run/secrets/")
+    assert path == f"/run/secrets/{secret}" and secret in services()["zenoh"]["secrets"]
+    return ROOT / interpolated(compose()["secrets"][secret]["file"])
+
+
+def test_the_router_requires_a_user_password_every_service_has(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    accepted = set(dictionary_file().read_text().splitlines())
+    for name, service in project_services().items():
+        settings = settings_of(service, monkeypatch)
+        assert settings.zenoh_user and settings.zenoh_password, f"{name}: no Zenoh credentials"
+        line = f"{settings.zenoh_user}:{settings.zenoh_password.get_secret_value()}"
+        assert line in accepted, f"{name}: its default credentials are not in the dictionary"
+        raw = service["environment"]["UAVORAN_ZENOH_PASSWORD"]
+        assert DEFAULT.fullmatch(raw), f"{name}: the password must come from the shell / .env"
+
+
+def test_the_router_configuration_runs_and_refuses_clients_without_credentials(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """deploy/zenoh/router.json5 opened by this Zenoh (on a loopback port, with the dictionary
+    of the compose secret): a service's settings get a session, no credentials do not."""
+    endpoint = free_endpoint()
+    router = Settings(
+        zenoh_mode="router",
+        zenoh_config_file=ROUTER_CONFIG,
+        zenoh_listen=[endpoint],
+        zenoh_auth_dictionary_file=dictionary_file(),
+    )
+    service = settings_of(services()["uav-oru"], monkeypatch)
+    client = service.model_copy(update={"zenoh_connect": [endpoint]})
+    with open_session(router):
+        with open_session(client) as session:
+            assert session.info.routers_zid()
+        anonymous = client.model_copy(update={"zenoh_user": None, "zenoh_password": None})
+        with pytest.raises(WireError, match="cannot open"):
+            open_session(anonymous)
 
 
 def test_postgres_is_the_sdl_database(monkeypatch: pytest.MonkeyPatch) -> None:
