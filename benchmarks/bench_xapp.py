@@ -15,7 +15,8 @@ Zenoh session or one HTTP connection per thread group.
 - every figure twice: batched (``xapp_max_batch=256``) and the baseline, one forward pass
   per request (``xapp_max_batch=1``), in this same process; ``speedup`` holds the ratios.
 - ``errors`` and ``timeouts`` (no reply within 10 s; counted among the errors) per
-  measurement, ``errors_total`` and ``timeouts_total`` over all of them: zero expected.
+  measurement (``error_kinds``: how many of each exception and message), ``errors_total``
+  and ``timeouts_total`` over all of them: zero expected.
 - ``forward_pass_ms_by_batch``: one ``GreedyPolicy.q_values`` call at 1, 10, 100 and 256
   observations, median [ms]: what batching saves.
 
@@ -35,6 +36,7 @@ import sys
 import tempfile
 import threading
 import time
+from collections import Counter
 from dataclasses import dataclass
 from multiprocessing.connection import Connection
 from pathlib import Path
@@ -113,6 +115,7 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
     served: list[list[int]] = [[] for _ in range(job.uavs)]
     errors = [0] * job.uavs  # timeouts included
     timeouts = [0] * job.uavs
+    error_kinds: Counter[str] = Counter()
     start = threading.Barrier(job.uavs + 1)
     period = None if job.pace_hz is None else 1.0 / job.pace_hz
 
@@ -151,6 +154,7 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
             except (WireError, httpx.HTTPError) as exc:
                 errors[i] += 1
                 timeouts[i] += isinstance(exc, ReplyTimeout | httpx.TimeoutException)
+                error_kinds[f"{type(exc).__name__}: {exc}"[:200]] += 1
                 continue
             round_trips[i].append(time.perf_counter() - t0)
         if job.transport == "rest":
@@ -173,6 +177,7 @@ def run_uavs(job: Job, sessions: list[zenoh.Session], url: str) -> dict:
         "actions": len(rtt_ms),
         "errors": sum(errors),
         "timeouts": sum(timeouts),
+        "error_kinds": dict(error_kinds),
         "actions_per_s": round(len(rtt_ms) / elapsed),
         "round_trip_p50_ms": _pct(rtt_ms, 50),
         "round_trip_p99_ms": _pct(rtt_ms, 99),
