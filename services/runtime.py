@@ -13,6 +13,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
 from typing import Self
+from urllib.parse import quote
 
 import uvicorn
 from fastapi import FastAPI
@@ -54,6 +55,18 @@ def api_token(settings: Settings, *, create: bool = False) -> str | None:
     with os.fdopen(fd, "w") as f:
         f.write(token + "\n")
     return token
+
+
+def attachment(filename: str) -> str:
+    """A ``Content-Disposition`` value offering ``filename`` for download, valid for any
+    name: an ASCII fallback (``_`` for anything else, quotes included) and the exact name
+    percent-encoded as UTF-8 (RFC 6266); an HTTP header cannot carry other characters."""
+    fallback = "".join(_ascii_or_underscore(c) for c in filename)
+    return f"attachment; filename=\"{fallback}\"; filename*=UTF-8''{quote(filename, safe='')}"
+
+
+def _ascii_or_underscore(c: str) -> str:
+    return c if c.isascii() and c.isprintable() and c not in '"\\' else "_"
 
 
 class RestServer:

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from uavoran.errors import UserError
+from uavoran.paths import child
 from uavoran.radio.channel import SiteLayout
 from uavoran.radio.city import CityConfig
 from uavoran.radio.radiomap import RadioMap
@@ -235,7 +236,7 @@ def _radio_map(name: str) -> RadioMap:
     key = hashlib.sha256(
         json.dumps([asdict(scenario.simulated), scenario.seed, 1], sort_keys=True).encode()
     ).hexdigest()[:16]
-    path = cache_dir() / "radiomaps" / f"{name}-{key}.npz"
+    path = child(cache_dir() / "radiomaps", f"{name}-{key}", ".npz")
     if path.is_file():
         try:
             return RadioMap.load(path)

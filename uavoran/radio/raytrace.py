@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from uavoran.errors import UserError
+from uavoran.paths import child
 from uavoran.radio.conversion import fill_gaps_median, sinr_to_outage
 from uavoran.radio.radiomap import RadioMap
 
@@ -204,7 +205,7 @@ def shipped_names() -> list[str]:
 
 def load_shipped(name: str) -> RadioMap:
     """Load the precomputed map ``uavoran/radio/data/{name}.npz`` (needs no Sionna)."""
-    path = SHIPPED_DIR / f"{name}.npz"
+    path = child(SHIPPED_DIR, name, ".npz")
     if not path.is_file():
         known = ", ".join(shipped_names()) or "none"
         raise UserError(f"no shipped ray-traced map {name!r} (shipped: {known})")
@@ -582,6 +583,6 @@ def raytrace_command(
         samples_per_tx=samples_per_tx,
         max_depth=max_depth,
     )
-    path = SHIPPED_DIR / f"{scene}.npz" if out is None else Path(out)
+    path = child(SHIPPED_DIR, scene, ".npz") if out is None else Path(out)
     rmap.save(path)
     return rmap

@@ -1,8 +1,9 @@
 """The Zenoh key expressions of the system (ARCHITECTURE section 4), spelled here only.
 
 Every service builds its keys with these functions; no other module writes a key string.
-An id used as a key chunk must be non-empty and free of ``/ * $ ? #`` and whitespace;
-:data:`ANY` (``*``) is accepted where a function is used to subscribe to all ids.
+An id used as a key chunk must be non-empty, not ``.`` or ``..``, and free of ``/ * $ ? #``,
+whitespace and control characters (NUL included); :data:`ANY` (``*``) is accepted where a
+function is used to subscribe to all ids.
 
 | key | function |
 | --- | --- |
@@ -45,7 +46,8 @@ _SDL = f"{ROOT}/sdl"
 _SDL_MODELS = f"{_SDL}/models"
 _SDL_UPLOAD = f"{_SDL}/upload"
 _SDL_RADIOMAPS = f"{_SDL}/radiomaps"
-_BAD_CHUNK = re.compile(r"[/*$?#\s]")
+_BAD_CHUNK = re.compile(r"[/*$?#\s\x00-\x1f\x7f-\x9f]")
+_DOTS = (".", "..")
 
 
 class UploadKind(StrEnum):
@@ -62,8 +64,11 @@ def chunk(value: str, what: str, *, wildcard: bool = False) -> str:
     """``value`` checked as one key chunk (an id); a :class:`WireError` naming ``what`` if not."""
     if wildcard and value == ANY:
         return value
-    if not value or _BAD_CHUNK.search(value):
-        raise WireError(f"invalid {what} {value!r}: must be non-empty, without / * $ ? # or spaces")
+    if not value or value in _DOTS or _BAD_CHUNK.search(value):
+        raise WireError(
+            f"invalid {what} {value[:40]!r}: must be non-empty, not . or .., without "
+            "/ * $ ? #, spaces or control characters"
+        )
     return value
 
 

@@ -20,6 +20,9 @@ from uavoran.agent.policy import GreedyPolicy
 
 log = logging.getLogger(__name__)
 
+NON_FINITE_Q = "observation outside the model's range: its Q-values are not finite"
+"""The refusal of an observation whose values overflow the network."""
+
 
 @dataclass(frozen=True, slots=True)
 class Decision:
@@ -82,7 +85,8 @@ class Batcher:
     ) -> Future[Decision]:
         """Queue ``observation`` (shape ``(obs_dim,)``) for ``policy``; the future (``future``
         if given) gets the :class:`Decision`, or an ``InvalidRequest`` for an observation of
-        the wrong length or with non-finite values, or ``Stopping``."""
+        the wrong length, with non-finite values or that overflows the network (non-finite
+        Q-values), or ``Stopping``."""
         future = Future() if future is None else future
         expected = policy.model.obs_dim
         if observation.shape != (expected,):
@@ -137,7 +141,10 @@ class Batcher:
                 continue
             actions = q_values.argmax(axis=1)
             for item, action, q in zip(items, actions.tolist(), q_values, strict=True):
-                item.future.set_result(Decision(action, policy.model_id, q))
+                if np.isfinite(q).all():
+                    item.future.set_result(Decision(action, policy.model_id, q))
+                else:  # finite inputs far outside the model's range overflow the network
+                    item.future.set_exception(InvalidRequest(NON_FINITE_Q))
 
     def _stack(self, items: list[_Pending], obs_dim: int) -> np.ndarray:
         """The observations of ``items`` as rows of a reused float32 buffer."""

@@ -80,7 +80,7 @@ def radiomap_png(name: str) -> bytes:
     scenario = get_scenario(name)
     with _PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
         path = plot_radiomap(
-            scenario.radio_map(), Path(folder) / f"{name}.png", areas=scenario_areas(scenario)
+            scenario.radio_map(), Path(folder) / "radiomap.png", areas=scenario_areas(scenario)
         )
         return path.read_bytes()
 

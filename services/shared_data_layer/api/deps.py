@@ -1,4 +1,6 @@
-"""Dependencies injected into the routes (``SessionDep``)."""
+"""Dependencies injected into the routes (``SessionDep``) and the types of their parameters:
+ids as the store holds them (``Id``; anything else is 422 before a query is made: PostgreSQL
+refuses a NUL character outright) and integers a SQL ``BIGINT`` can carry."""
 
 from __future__ import annotations
 
@@ -6,7 +8,30 @@ from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, Request
+from pydantic import AfterValidator, Field
 from sqlalchemy.orm import Session
+
+from services.shared_data_layer.storage.tables import ID_LENGTH
+from uavoran.wire import keys
+from uavoran.wire.errors import WireError
+
+MAX_SQL_INT = 2**63 - 1
+"""Largest integer a query parameter may be (a signed 64-bit SQL integer)."""
+
+
+def _stored_id(value: str) -> str:
+    try:
+        return keys.chunk(value, "id")
+    except WireError as exc:
+        raise ValueError(str(exc)) from None
+
+
+Id = Annotated[
+    str,
+    Field(min_length=1, max_length=ID_LENGTH, description="without / * $ ? #, spaces, controls"),
+    AfterValidator(_stored_id),
+]
+"""An id (model, run, mission, UAV, scenario): a Zenoh key chunk of at most 128 characters."""
 
 
 def get_session(request: Request) -> Iterator[Session]:

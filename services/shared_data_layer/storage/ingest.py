@@ -107,6 +107,19 @@ def valid_id(value: str, what: str, *, required: bool = True) -> str | None:
     return value
 
 
+def check_text(message: Message, where: str = "") -> None:
+    """Refuse a NUL character in any string field of ``message`` (nested ones included):
+    PostgreSQL's text cannot hold one, and no field of the contract needs it."""
+    for field, value in message.ListFields():
+        values = value if field.is_repeated else [value]
+        name = f"{where}{field.name}"
+        if field.type == field.TYPE_STRING and any("\x00" in v for v in values):
+            raise _invalid(f"{name} holds a NUL character")
+        if field.type == field.TYPE_MESSAGE:
+            for v in values:
+                check_text(v, f"{name}.")
+
+
 def _reject_constant(name: str) -> None:
     raise ValueError(f"{name} is not JSON")
 
@@ -329,6 +342,7 @@ def store(sessions: sessionmaker[Session], kind: keys.UploadKind, payload: bytes
         message = parse(message_cls, payload)
     except WireError as exc:
         raise _invalid(str(exc)) from None
+    check_text(message)
     digest = hashlib.sha256(payload).hexdigest()
     for _attempt in range(2):  # a second pass settles a race with a concurrent equal upload
         with sessions() as session:

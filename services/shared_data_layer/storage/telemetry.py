@@ -41,10 +41,11 @@ def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any
     uav_id = keys.uav_id_of(key_expr)
     if sample.uav_id and sample.uav_id != uav_id:
         raise WireError(f"telemetry of {sample.uav_id!r} published on {key_expr!r}")
-    if len(uav_id) > ID_LENGTH or len(sample.mission_id) > ID_LENGTH:
+    keys.chunk(sample.mission_id, "mission id")  # (a NUL would fail a PostgreSQL batch)
+    if sample.model_id:
+        keys.chunk(sample.model_id, "model id")
+    if max(len(uav_id), len(sample.mission_id), len(sample.model_id)) > ID_LENGTH:
         raise WireError(f"telemetry ids longer than {ID_LENGTH} characters")
-    if len(sample.model_id) > ID_LENGTH:
-        raise WireError(f"telemetry model id longer than {ID_LENGTH} characters")
     row = {name: getattr(sample, name) for name in _FIELDS}
     row["uav_id"] = uav_id
     row["mission_id"] = sample.mission_id

@@ -12,8 +12,9 @@ import pytest
 import zenoh
 
 from services.near_rt_ric.app import NearRtRic
+from services.near_rt_ric.inference.batcher import NON_FINITE_Q
 from tests.integration.near_rt_ric.conftest import publish, start_xapp, xapp_answers
-from tests.unit.near_rt_ric.models import observations, saved_model
+from tests.unit.near_rt_ric.models import OBS_DIM, observations, saved_model
 from tests.unit.wire.loopback import client_settings, wait_until
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.wire.session import open_session
@@ -120,3 +121,15 @@ def test_without_an_sdl_503_and_not_ready(router_endpoint: str) -> None:
         assert health["live"] and not health["ready"] and not health["sdl_reachable"]
     finally:
         xapp.stop()
+
+
+def test_an_observation_that_overflows_the_network_is_422(
+    api: httpx.Client, client: zenoh.Session
+) -> None:
+    """Finite float32 values far out of range made the Q-values NaN: the answer was action 0
+    with ``null`` Q-values."""
+    publish(client, saved_model(seed=1))
+    response = api.post("/v1/action", json=body(np.full(OBS_DIM, 3e38)))
+    assert response.status_code == 422
+    assert response.json() == {"detail": NON_FINITE_Q}
+    assert api.post("/v1/action", json=body(observations(1)[0])).status_code == 200

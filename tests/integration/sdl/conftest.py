@@ -7,6 +7,8 @@ from __future__ import annotations
 import os
 import uuid
 from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
 
 import pytest
 import zenoh
@@ -26,10 +28,11 @@ POSTGRES_ENV = "UAVORAN_TEST_POSTGRES_URL"
 BACKENDS = ["sqlite", *(["postgresql"] if os.environ.get(POSTGRES_ENV) else [])]
 
 
-@pytest.fixture(params=BACKENDS)
-def database_url(request: pytest.FixtureRequest, tmp_path) -> Iterator[str]:
-    """A database of its own: a SQLite file, or a fresh PostgreSQL schema dropped after."""
-    if request.param == "sqlite":
+@contextmanager
+def fresh_database(backend: str, tmp_path: Path) -> Iterator[str]:
+    """The URL of a database of its own: a SQLite file in ``tmp_path``, or a fresh
+    PostgreSQL schema (at UAVORAN_TEST_POSTGRES_URL) dropped after."""
+    if backend == "sqlite":
         yield f"sqlite:///{tmp_path / 'sdl.sqlite3'}"
         return
     base = make_url(os.environ[POSTGRES_ENV])
@@ -44,6 +47,13 @@ def database_url(request: pytest.FixtureRequest, tmp_path) -> Iterator[str]:
         with admin.begin() as connection:
             connection.execute(text(f'DROP SCHEMA "{schema}" CASCADE'))
         admin.dispose()
+
+
+@pytest.fixture(params=BACKENDS)
+def database_url(request: pytest.FixtureRequest, tmp_path: Path) -> Iterator[str]:
+    """A database of its own on each backend (:func:`fresh_database`)."""
+    with fresh_database(request.param, tmp_path) as url:
+        yield url
 
 
 @pytest.fixture

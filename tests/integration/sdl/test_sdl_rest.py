@@ -117,3 +117,33 @@ def test_the_service_serves_rest_with_uvicorn(sdl_settings: Settings) -> None:
         assert httpx.get(f"{base}/health").json()["status"] == "ok"
         assert httpx.get(f"{base}/v1/models").json() == []
         assert httpx.get(f"{base}/docs").status_code == 200
+
+
+def test_bad_parameters_are_422_on_every_database(api: TestClient) -> None:
+    """Found by schemathesis (an offset past SQLite's INTEGER: 500) and by hand on
+    PostgreSQL (a NUL in an id or a scenario: 500); now refused before any query."""
+    for path in [
+        "/v1/models?offset=100000000000000000000",
+        "/v1/missions/mission-1/telemetry?after_step=100000000000000000000",
+        "/v1/models/a%00b",
+        "/v1/models/a%00b/weights",
+        "/v1/models?scenario=a%00b",
+        "/v1/trainings/a%01b",
+        "/v1/missions/a%00b",
+        "/v1/missions/mission-1/telemetry?uav_id=%00",
+    ]:
+        response = api.get(path)
+        assert response.status_code == 422, (path, response.text)
+        assert response.json()["detail"][0]["msg"], path
+
+
+def test_weights_of_a_model_with_a_non_ascii_id_download(
+    api: TestClient, store: sessionmaker[Session]
+) -> None:
+    """A header cannot carry ``€``: the file name is also given percent-encoded (RFC 6266)."""
+    ingest.store(store, Kind.MODELS, factories.artifact("m-€", seed=5).SerializeToString())
+    response = api.get("/v1/models/m-€/weights")
+    assert response.status_code == 200 and response.content == factories.weights(5)
+    assert response.headers["content-disposition"] == (
+        "attachment; filename=\"m-_.safetensors\"; filename*=UTF-8''m-%E2%82%AC.safetensors"
+    )

@@ -208,3 +208,22 @@ def test_restart_keeps_every_row(sdl_settings: Settings, router_endpoint: str) -
             ]:
                 again = upload(client, kind, message)
                 assert again.duplicate and again.id in {a.id for a in acks}
+
+
+def test_a_nul_character_is_refused_and_loses_no_other_telemetry(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    """PostgreSQL's text cannot hold a NUL: an upload holding one was an internal error, and
+    one telemetry sample holding one failed its whole batch."""
+    record = factories.training("run-nul")
+    record.energy_method = "cpu\x00"
+    with pytest.raises(RemoteError, match="energy_method holds a NUL character") as caught:
+        upload(client, Kind.TRAININGS, record)
+    assert caught.value.code == Error.CODE_INVALID_ARGUMENT
+    for step in range(5):
+        mission = "mission-1" if step != 2 else "mission\x00"
+        sample = factories.telemetry(step, mission_id=mission)
+        codec.put(client, keys.uav_telemetry("uav-1"), sample)
+    stats = sdl.telemetry.stats
+    assert wait_until(lambda: stats.written == 4 and stats.rejected == 1), stats
+    assert upload(client, Kind.TRAININGS, factories.training("run-ok")).id == "run-ok"

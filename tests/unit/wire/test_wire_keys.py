@@ -58,7 +58,9 @@ def test_keys_parse_back() -> None:
     assert keys.scenario_of(keys.sdl_radiomap("env2")) == "env2"
 
 
-@pytest.mark.parametrize("bad", ["", "a/b", "a*", "$x", "a?b", "a#", "a b"])
+@pytest.mark.parametrize(
+    "bad", ["", "a/b", "a*", "$x", "a?b", "a#", "a b", ".", "..", "a\x00b", "\x1b[2J", "a\x7f"]
+)
 def test_bad_ids_are_refused(bad: str) -> None:
     with pytest.raises(WireError, match="invalid uav id"):
         keys.uav_telemetry(bad)

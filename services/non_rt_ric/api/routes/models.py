@@ -10,6 +10,7 @@ from services.non_rt_ric.api.deps import RegistryDep
 from services.non_rt_ric.api.schemas.common import Id, ScenarioName
 from services.non_rt_ric.api.schemas.models import ModelDetail, ModelList, ModelSummary
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
+from services.runtime import attachment
 from uavoran.wire.messages import ModelArtifact
 
 router = APIRouter(prefix="/v1/models", tags=["models"])
@@ -57,7 +58,7 @@ def get_weights(model_id: Id, registry: RegistryDep) -> Response:
         content=artifact.safetensors,
         media_type="application/octet-stream",
         headers={
-            "Content-Disposition": f'attachment; filename="{model_id}.safetensors"',
+            "Content-Disposition": attachment(f"{model_id}.safetensors"),
             "ETag": f'"{artifact.sha256}"',
         },
     )

@@ -6,7 +6,7 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query
 
-from services.shared_data_layer.api.deps import SessionDep
+from services.shared_data_layer.api.deps import MAX_SQL_INT, Id, SessionDep
 from services.shared_data_layer.api.schemas import Mission, MissionResult, TelemetryPoint
 from services.shared_data_layer.storage import reads
 
@@ -14,7 +14,7 @@ router = APIRouter(prefix="/v1/missions", tags=["missions"])
 
 
 @router.get("/{mission_id}")
-def get_mission(session: SessionDep, mission_id: str) -> Mission:
+def get_mission(session: SessionDep, mission_id: Id) -> Mission:
     """One mission, with its result once stored."""
     row = reads.mission(session, mission_id)
     if row is None:
@@ -29,9 +29,9 @@ def get_mission(session: SessionDep, mission_id: str) -> Mission:
 @router.get("/{mission_id}/telemetry")
 def get_telemetry(
     session: SessionDep,
-    mission_id: str,
-    uav_id: str | None = None,
-    after_step: Annotated[int, Query(ge=-1)] = -1,
+    mission_id: Id,
+    uav_id: Id | None = None,
+    after_step: Annotated[int, Query(ge=-1, le=MAX_SQL_INT)] = -1,
     limit: Annotated[int, Query(ge=1, le=100_000)] = 10_000,
 ) -> list[TelemetryPoint]:
     """Telemetry of a mission in step order (steps after ``after_step``, for polling)."""

@@ -6,7 +6,8 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Response
 
-from services.shared_data_layer.api.deps import SessionDep
+from services.runtime import attachment
+from services.shared_data_layer.api.deps import MAX_SQL_INT, Id, SessionDep
 from services.shared_data_layer.api.schemas import ModelDetail, ModelSummary
 from services.shared_data_layer.storage import reads
 from services.shared_data_layer.storage.tables import ModelRow
@@ -23,9 +24,9 @@ def _found(row: ModelRow | None, model_id: str) -> ModelRow:
 @router.get("")
 def list_models(
     session: SessionDep,
-    scenario: str | None = None,
+    scenario: Id | None = None,
     limit: Annotated[int, Query(ge=1, le=1000)] = 100,
-    offset: Annotated[int, Query(ge=0)] = 0,
+    offset: Annotated[int, Query(ge=0, le=MAX_SQL_INT)] = 0,
 ) -> list[ModelSummary]:
     """Models newest first (of ``scenario`` if given)."""
     rows = reads.models(session, scenario, limit=limit, offset=offset)
@@ -33,7 +34,7 @@ def list_models(
 
 
 @router.get("/{model_id}")
-def get_model(session: SessionDep, model_id: str) -> ModelDetail:
+def get_model(session: SessionDep, model_id: Id) -> ModelDetail:
     """One model with its lineage back to the root."""
     row = _found(reads.model(session, model_id), model_id)
     lineage = [ModelSummary.model_validate(r) for r in reads.lineage(session, row)]
@@ -46,14 +47,14 @@ def get_model(session: SessionDep, model_id: str) -> ModelDetail:
     response_class=Response,
     responses={200: {"content": {"application/octet-stream": {}}}},
 )
-def get_weights(session: SessionDep, model_id: str) -> Response:
+def get_weights(session: SessionDep, model_id: Id) -> Response:
     """The safetensors file of a model (``ETag``: its SHA-256)."""
     row = _found(reads.model(session, model_id, weights=True), model_id)
     return Response(
         content=row.weights,
         media_type="application/octet-stream",
         headers={
-            "Content-Disposition": f'attachment; filename="{row.id}.safetensors"',
+            "Content-Disposition": attachment(f"{row.id}.safetensors"),
             "ETag": f'"{row.sha256}"',
         },
     )
