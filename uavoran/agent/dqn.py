@@ -11,12 +11,19 @@ from uavoran.agent.network import DuelingQNetwork, PriorSpec, StraightPrior
 from uavoran.agent.replay import Transitions
 
 
-def double_q_targets(online: nn.Module, target: nn.Module, batch: Transitions) -> torch.Tensor:
-    """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target)."""
+def double_q_targets(
+    online: nn.Module,
+    target: nn.Module,
+    batch: Transitions,
+    next_prior_q: torch.Tensor | None = None,
+) -> torch.Tensor:
+    """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target);
+    ``next_prior_q`` is the networks' shared prior of ``s'``, when the caller has it."""
     with torch.no_grad():
         next_obs = torch.as_tensor(batch.next_obs)
-        best = online(next_obs).argmax(dim=1, keepdim=True)
-        q_next = target(next_obs).gather(1, best).squeeze(1)
+        extra = {} if next_prior_q is None else {"prior_q": next_prior_q}
+        best = online(next_obs, **extra).argmax(dim=1, keepdim=True)
+        q_next = target(next_obs, **extra).gather(1, best).squeeze(1)
         return (
             torch.as_tensor(batch.ret, dtype=torch.float32)
             + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
@@ -53,7 +60,9 @@ class DQNAgent:
         self.target = build_network(obs_dim, n_actions, config)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
+        self._online_params = list(self.online.parameters())
+        self._target_params = list(self.target.parameters())
         self.updates = 0
 
     def load_weights(self, state: dict[str, torch.Tensor]) -> None:
@@ -75,9 +84,13 @@ class DQNAgent:
 
     def update(self, batch: Transitions) -> float:
         """One gradient step on a minibatch; soft-updates the target network. Returns the loss."""
-        targets = double_q_targets(self.online, self.target, batch)
+        obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
+        with torch.no_grad():  # the prior has no parameters: once for s and s' together
+            prior = self.online.prior_q(torch.cat([obs, next_obs]))
+        prior_obs, prior_next = (None, None) if prior is None else prior.split(len(obs))
+        targets = double_q_targets(self.online, self.target, batch, prior_next)
         q = (
-            self.online(torch.as_tensor(batch.obs))
+            self.online(obs, prior_obs)
             .gather(1, torch.as_tensor(batch.action).unsqueeze(1))
             .squeeze(1)
         )
@@ -87,8 +100,6 @@ class DQNAgent:
         nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
         self.optimizer.step()
         with torch.no_grad():
-            tau = self.config.target_tau
-            for p_t, p in zip(self.target.parameters(), self.online.parameters(), strict=True):
-                p_t.mul_(1.0 - tau).add_(p, alpha=tau)
+            torch._foreach_lerp_(self._target_params, self._online_params, self.config.target_tau)
         self.updates += 1
         return float(loss.detach())

@@ -129,9 +129,16 @@ class DuelingQNetwork(nn.Module):
         self.prior = prior
         self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``."""
+    def forward(self, obs: torch.Tensor, prior_q: torch.Tensor | None = None) -> torch.Tensor:
+        """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_q``, when
+        given, is ``self.prior(obs)`` computed once by the caller (it has no parameters)."""
         z = self.trunk(self.features(obs))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
-        return q if self.prior is None else q + self.prior(obs)
+        if self.prior is None:
+            return q
+        return q + (self.prior(obs) if prior_q is None else prior_q)
+
+    def prior_q(self, obs: torch.Tensor) -> torch.Tensor | None:
+        """The prior's Q-values of ``obs`` (None without a prior)."""
+        return None if self.prior is None else self.prior(obs)

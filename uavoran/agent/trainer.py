@@ -97,6 +97,9 @@ def train(
     after every evaluation, on the training thread (keep it quick)."""
     seed_everything(config.seed)
     torch.set_num_threads(config.torch_threads)
+    # Adam's second moments of rarely-hit weights decay into subnormal floats, which the CPU
+    # handles up to ~100x slower: an update took 6 ms instead of 4 with them
+    torch.set_flush_denormal(True)
     venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
     obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
     agent = DQNAgent(obs_dim, n_actions, config)
