@@ -16,6 +16,8 @@ against the exact planner is <= 10 %. Then:
 A run that never converges reports ``converged: false`` and its totals instead. Because the
 10 % gap is strict, ``episodes_to_gap`` also records, for looser gaps (50 %, 25 %), the first
 evaluation with success >= 95 % and a gap at most that; it compares runs that all miss 10 %.
+The first evaluation is at episode 0, before any training: ``initial_success_rate`` and
+``initial_optimality_gap`` (for a transfer, the parent model's zero-shot score).
 """
 
 from __future__ import annotations
@@ -80,4 +82,6 @@ def table_metrics(
             f"{gap:g}": (e.episode if (e := first_within(gap)) else None)
             for gap in (*LOOSER_GAPS, gap_threshold)
         },
+        "initial_success_rate": evaluations[0].success_rate if evaluations else None,
+        "initial_optimality_gap": evaluations[0].optimality_gap if evaluations else None,
     }

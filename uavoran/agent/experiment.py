@@ -59,6 +59,9 @@ converges at ~1750 (DDQN) vs ~1000 (TL) episodes with 47.39 % less energy, Rossl
 vs 1106 with 36.97 % less."""
 
 METRICS = (
+    "initial_optimality_gap",
+    "episodes_to_gap_50pct",
+    "episodes_to_gap_25pct",
     "convergence_episode",
     "convergence_time_s",
     "episodes_to_95_success",
@@ -80,6 +83,15 @@ def quick_config(config: TrainConfig) -> TrainConfig:
         learning_starts=500,
         buffer_size=20_000,
     )
+
+
+def _metric(summary: dict[str, Any], name: str) -> float | None:
+    """A Table I metric of a run summary (``episodes_to_gap_50pct``: first episode within a 50 %
+    gap, from the summary's ``episodes_to_gap``)."""
+    if name.startswith("episodes_to_gap_"):
+        gap = int(name.removeprefix("episodes_to_gap_").removesuffix("pct")) / 100
+        return summary["episodes_to_gap"].get(f"{gap:g}")
+    return summary.get(name)
 
 
 def mean_ci(values: list[float | None]) -> tuple[float | None, float | None, int]:
@@ -133,7 +145,7 @@ def run_paper_experiment(
     for (scenario, kind), results in runs.items():
         row: dict[str, Any] = {"scenario": scenario, "method": kind, "seeds": len(results)}
         for m in METRICS:
-            mean, half, n = mean_ci([r.summary.get(m) for r in results])
+            mean, half, n = mean_ci([_metric(r.summary, m) for r in results])
             row[m], row[f"{m}_ci95"], row[f"{m}_n"] = mean, half, n
         row["converged_runs"] = sum(bool(r.summary["converged"]) for r in results)
         row["energy_method"] = results[0].summary["energy_method"]
@@ -175,10 +187,12 @@ def run_paper_experiment(
     return summary
 
 
-def _fmt(mean: float | None, half: float | None, digits: int = 1) -> str:
+def _fmt(mean: float | None, half: float | None, n: int, seeds: int, digits: int = 1) -> str:
+    """``mean ± half``, with ``(n/seeds runs)`` when some runs never got there."""
     if mean is None:
         return "n/a"
-    return f"{mean:.{digits}f}" + (f" ± {half:.{digits}f}" if half is not None else "")
+    text = f"{mean:.{digits}f}" + (f" ± {half:.{digits}f}" if half is not None else "")
+    return text + (f" ({n}/{seeds} runs)" if n < seeds else "")
 
 
 def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
@@ -193,7 +207,8 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
     lines = [
         "# Table I: Dueling DDQN with multi-step returns (from scratch) vs transfer learning",
         "",
-        "Ours: mean ± 95 % CI over seeds (n/a = never converged). Paper: its Table I.",
+        "Ours: mean ± 95 % CI over seeds, over the runs that got there when some did not"
+        " ((k/n runs); n/a = none did). Paper: its Table I.",
         f"Energy: {rows[0]['energy_method']}."
         + (" QUICK RUN: not for reporting." if quick else ""),
         "",
@@ -201,7 +216,10 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
         "|---" * (1 + 2 * len(scenarios)) + "|",
     ]
     spec = [
-        ("convergence episodes", "convergence_episode", 0),
+        ("optimality gap at episode 0 (zero-shot)", "initial_optimality_gap", 3),
+        ("episodes to gap <= 50 %", "episodes_to_gap_50pct", 0),
+        ("episodes to gap <= 25 %", "episodes_to_gap_25pct", 0),
+        ("convergence episodes (gap <= 10 %)", "convergence_episode", 0),
         ("convergence time (s)", "convergence_time_s", 1),
         ("episodes to 95 % success", "episodes_to_95_success", 0),
         ("energy (Wh)", "energy_wh", 4),
@@ -214,7 +232,10 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
         for s in scenarios:
             for k in ("scratch", "transfer"):
                 r = by.get((s, k))
-                cells.append(_fmt(r[key], r[f"{key}_ci95"], digits) if r else "")
+                if r is None:
+                    cells.append("")
+                    continue
+                cells.append(_fmt(r[key], r[f"{key}_ci95"], r[f"{key}_n"], r["seeds"], digits))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     lines += [
         "",

@@ -137,8 +137,33 @@ def train(
             latest = evaluations[-1] if evaluations else None
             on_progress(TrainProgress(len(episodes), config.max_episodes, train_time_s, latest))
 
+    def evaluate(epsilon: float) -> bool:
+        """Evaluate the greedy policy (time and energy excluded); whether it has converged."""
+        nonlocal excluded_s, excluded_wh
+        e_start, w_start = time.perf_counter(), meter.read().energy_wh
+        result, _ = eval_set.evaluate(agent.greedy)
+        evaluations.append(
+            Evaluation(
+                episode=len(episodes),
+                train_time_s=e_start - t0 - excluded_s,
+                energy_wh=w_start - excluded_wh,
+                success_rate=result.success_rate,
+                optimality_gap=result.optimality_gap,
+            )
+        )
+        excluded_s += time.perf_counter() - e_start
+        excluded_wh += meter.read().energy_wh - w_start
+        report(evaluations[-1].train_time_s)
+        bar.set_postfix(
+            eps=f"{epsilon:.2f}",
+            success=f"{result.success_rate:.2f}",
+            gap=f"{result.optimality_gap:.3f}",
+        )
+        return evaluations[-1].converged(config.success_threshold, config.gap_threshold)
+
+    # episode 0: the policy before training (for a transfer, the parent's zero-shot score)
     next_eval = config.eval_every_episodes
-    stop = False
+    stop = evaluate(epsilon_at(config, 0)) and config.stop_on_convergence
     while not stop:
         epsilon = epsilon_at(config, len(episodes))
         actions = agent.act(obs, epsilon, rng)
@@ -180,26 +205,7 @@ def train(
             report(now_s)
         if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
             next_eval += config.eval_every_episodes
-            e_start, w_start = time.perf_counter(), meter.read().energy_wh
-            result, _ = eval_set.evaluate(agent.greedy)
-            evaluations.append(
-                Evaluation(
-                    episode=len(episodes),
-                    train_time_s=e_start - t0 - excluded_s,
-                    energy_wh=w_start - excluded_wh,
-                    success_rate=result.success_rate,
-                    optimality_gap=result.optimality_gap,
-                )
-            )
-            excluded_s += time.perf_counter() - e_start
-            excluded_wh += meter.read().energy_wh - w_start
-            report(evaluations[-1].train_time_s)
-            bar.set_postfix(
-                eps=f"{epsilon:.2f}",
-                success=f"{result.success_rate:.2f}",
-                gap=f"{result.optimality_gap:.3f}",
-            )
-            converged = evaluations[-1].converged(config.success_threshold, config.gap_threshold)
+            converged = evaluate(epsilon)
             stop = (converged and config.stop_on_convergence) or len(
                 episodes
             ) >= config.max_episodes

@@ -72,6 +72,10 @@ def test_transfer_records_the_parent(base_run, tmp_path, capsys):
     parent = load_model(base_run / "model.safetensors")
     assert summary["parent"] == parent.model_id
     assert load_model(out / "model.safetensors").parent == parent.model_id
+    # the first evaluation is the parent's zero-shot score, before any training
+    first = summary["evaluations"][0]
+    assert first["episode"] == 0
+    assert summary["initial_optimality_gap"] == first["optimality_gap"]
 
 
 def test_transfer_refuses_a_non_safetensors_model_before_training(tmp_path, capsys):
@@ -121,6 +125,7 @@ def test_experiment_quick_writes_table_i(tmp_path):
     summary = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False)
     table = (tmp_path / "table.md").read_text()
     assert "env2 scratch" in table and "env2 transfer" in table and "1950" in table
+    assert "zero-shot" in table and "episodes to gap <= 25 %" in table
     rows = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
     assert {(r["scenario"], r["method"]) for r in rows} == {
         ("base", "scratch"),
