@@ -329,6 +329,64 @@ def cmd_transfer(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_evaluate(args: argparse.Namespace) -> int:
+    from dataclasses import replace
+
+    import numpy as np
+
+    from uavoran.agent.checkpoint import check_compatible, load_model
+    from uavoran.agent.config import TrainConfig
+    from uavoran.agent.evaluation import EvaluationSet
+    from uavoran.agent.policy import GreedyPolicy
+
+    model = load_model(args.model)
+    config = TrainConfig.from_dict(model.config)
+    env = replace(config.env, scenario=args.scenario or model.scenario)
+    if args.episodes < 1:
+        raise UserError("--episodes must be at least 1")
+    eval_set = EvaluationSet(env, args.episodes, config.eval_seed)
+    check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation)
+    result, paths = eval_set.evaluate(GreedyPolicy(model), record_paths=True)
+    cost = eval_set.cost
+    flown = np.array(
+        [
+            cost.step_weight * (len(p) - 1)
+            + cost.outage_weight * eval_set.core.outage_at(p[1:]).sum()
+            for p in paths
+        ]
+    )
+    gaps = flown / eval_set.optimal_cost - 1.0
+    ends = np.array([p[-1] for p in paths])
+    reached = np.linalg.norm(ends - eval_set.targets, axis=1) <= env.reach_tolerance_m
+    percentiles = np.percentile(gaps[reached], [10, 50, 90]) if reached.any() else [None] * 3
+    report = {
+        "model_id": model.model_id,
+        "scenario": env.scenario,
+        "episodes": args.episodes,
+        **result.to_dict(),
+        "gap_p10_p50_p90": [None if g is None else float(g) for g in percentiles],
+    }
+    if args.plot:
+        from uavoran.plots import plot_radiomap
+
+        shown = np.linspace(0, args.episodes - 1, min(args.routes, args.episodes)).astype(int)
+        routes = {}
+        for i in shown:
+            routes[f"policy, episode {i} (gap {gaps[i]:.0%})"] = paths[i]
+            routes[f"optimal, episode {i}"] = eval_set.optimal_paths[i]
+        report["plot"] = str(
+            plot_radiomap(
+                eval_set.core.radio_map,
+                args.plot,
+                trajectories=routes,
+                title=f"{model.model_id} in {env.scenario}: greedy policy vs the planner",
+            )
+        )
+    text = "\n".join(f"  {k}: {v}" for k, v in report.items())
+    _emit(args, report, f"evaluated {model.model_id}\n{text}")
+    return 0
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from uavoran.agent.experiment import run_paper_experiment
 
@@ -434,6 +492,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", help="target scenario")
     p.add_argument("--chain", help="continual transfer chain, e.g. base,env1,env2,munich")
     p.set_defaults(func=cmd_transfer)
+    p = sub.add_parser(
+        "evaluate", parents=[js], help="score a model's greedy policy against the planner"
+    )
+    p.add_argument("model", help="model file (.safetensors)")
+    p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
+    p.add_argument("--episodes", type=int, default=200, help="fixed evaluation episodes")
+    p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
+    p.add_argument("--routes", type=int, default=2, help="episodes drawn in --plot")
+    p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser("experiment", parents=[js], help="reproduce the paper's Table I")
     p.add_argument("which", choices=["paper"])
     p.add_argument("--seeds", type=int, default=5)

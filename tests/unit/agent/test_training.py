@@ -135,3 +135,26 @@ def test_experiment_quick_writes_table_i(tmp_path):
     for name in ("reward_curves.png", "energy.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert summary["quick"]
+
+
+def test_evaluate_scores_a_model_against_the_planner_and_draws_routes(base_run, tmp_path, capsys):
+    png = tmp_path / "routes.png"
+    argv = ["evaluate", str(base_run / "model.safetensors"), "--episodes", "12", "--json"]
+    assert main([*argv, "--plot", str(png)]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["scenario"] == "env2" and report["episodes"] == 12
+    assert 0.0 <= report["success_rate"] <= 1.0
+    # a policy can never beat the exact planner
+    p10 = report["gap_p10_p50_p90"][0]
+    assert report["success_rate"] == 0.0 or p10 >= -1e-9
+    assert png.read_bytes()[:4] == b"\x89PNG"
+    # in another scenario with the same spaces it flies there
+    assert main([*argv, "--scenario", "env1"]) == 0
+    assert json.loads(capsys.readouterr().out)["scenario"] == "env1"
+
+
+def test_evaluate_refuses_a_file_that_is_not_a_model(tmp_path, capsys):
+    bad = tmp_path / "bad.safetensors"
+    bad.write_bytes(b"not safetensors")
+    assert main(["evaluate", str(bad)]) == 2
+    assert "error:" in capsys.readouterr().err
