@@ -4,22 +4,9 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field
 
-from uavoran.wire import keys
-from uavoran.wire.errors import WireError
-
-
-def _key_chunk(what: str) -> AfterValidator:
-    """A validator of ids that become Zenoh key chunks (``uavoran.wire.keys.chunk``)."""
-
-    def check(value: str) -> str:
-        try:
-            return keys.chunk(value, what)
-        except WireError as exc:
-            raise ValueError(str(exc)) from None
-
-    return AfterValidator(check)
+from services.validation import key_chunk
 
 
 class ActionIn(BaseModel):
@@ -28,9 +15,9 @@ class ActionIn(BaseModel):
 
     model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
 
-    uav_id: Annotated[str, _key_chunk("uav id")]
-    scenario: Annotated[str, _key_chunk("scenario")]
-    model_id: Annotated[str, _key_chunk("model id")] | None = None
+    uav_id: Annotated[str, key_chunk("uav id")]
+    scenario: Annotated[str, key_chunk("scenario")]
+    model_id: Annotated[str, key_chunk("model id")] | None = None
     """Model to use; absent or null: the latest model of the scenario."""
     observation: Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=1)]
     """The environment's observation vector (its length is the model's ``obs_dim``)."""

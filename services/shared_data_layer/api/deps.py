@@ -8,28 +8,20 @@ from collections.abc import Iterator
 from typing import Annotated
 
 from fastapi import Depends, Request
-from pydantic import AfterValidator, Field
+from pydantic import Field
 from sqlalchemy.orm import Session
 
 from services.shared_data_layer.storage.tables import ID_LENGTH
-from uavoran.wire import keys
-from uavoran.wire.errors import WireError
+from services.validation import key_chunk
 
 MAX_SQL_INT = 2**63 - 1
 """Largest integer a query parameter may be (a signed 64-bit SQL integer)."""
 
 
-def _stored_id(value: str) -> str:
-    try:
-        return keys.chunk(value, "id")
-    except WireError as exc:
-        raise ValueError(str(exc)) from None
-
-
 Id = Annotated[
     str,
     Field(min_length=1, max_length=ID_LENGTH, description="without / * $ ? #, spaces, controls"),
-    AfterValidator(_stored_id),
+    key_chunk(),
 ]
 """An id (model, run, mission, UAV, scenario): a Zenoh key chunk of at most 128 characters."""
 

@@ -9,9 +9,8 @@ from typing import Annotated, Literal, Self
 import numpy as np
 from pydantic import AfterValidator, BaseModel, Field, model_validator
 
+from services.validation import key_chunk
 from uavoran.env.scenarios import Area, get_scenario
-from uavoran.wire import keys
-from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Area as AreaMessage
 
 MAX_USERS = 10_000
@@ -25,20 +24,13 @@ def _known_scenario(name: str) -> str:
     return name
 
 
-def _key_chunk(value: str) -> str:
-    try:
-        return keys.chunk(value, "id")
-    except WireError as exc:
-        raise ValueError(str(exc)) from None
-
-
 ScenarioName = Annotated[
     str, AfterValidator(_known_scenario), Field(description="a scenario (GET /v1/scenarios)")
 ]
 Id = Annotated[
     str,
     Field(min_length=1, max_length=128, description="without / * $ ? # or whitespace"),
-    AfterValidator(_key_chunk),
+    key_chunk(),
 ]
 
 
