@@ -397,8 +397,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         from uavoran.agent.transfer import default_config
 
         config = default_config(max_episodes=args.max_episodes)
+    if args.jobs < 1:
+        raise UserError("--jobs must be at least 1")
     summary = run_paper_experiment(
-        args.seeds, args.out, quick=args.quick, config=config, progress=not args.json
+        args.seeds,
+        args.out,
+        quick=args.quick,
+        config=config,
+        progress=not args.json,
+        jobs=args.jobs,
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -507,6 +514,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="CI-sized budgets (not for reporting)")
     p.add_argument("--max-episodes", type=int, help="episode budget of every run")
+    p.add_argument(
+        "--jobs", type=int, default=1, help="seeds trained at once (one process, one thread each)"
+    )
     p.set_defaults(func=cmd_experiment)
     return parser
 

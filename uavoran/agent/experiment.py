@@ -2,13 +2,16 @@
 
 For each seed: train ``base`` from scratch; then in every target scenario train from scratch
 (the paper's "DDQN") and transfer from that seed's base model ("Transfer"). Report the Table I
-metrics as mean and 95 % CI over seeds beside the paper's own figures.
+metrics as mean and 95 % CI over seeds beside the paper's own figures. Every run writes its own
+outputs, the report is built from them, and runs already written are kept: an interrupted
+experiment resumes where it stopped.
 """
 
 from __future__ import annotations
 
 import csv
 import json
+import multiprocessing
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -17,8 +20,9 @@ import numpy as np
 from scipy import stats
 from tqdm import tqdm
 
+from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.trainer import TrainResult, train, write_outputs
+from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
 
 TARGETS = ("env1", "env2", "munich", "etoile")
@@ -105,6 +109,34 @@ def mean_ci(values: list[float | None]) -> tuple[float | None, float | None, int
     return float(v.mean()), float(half), len(v)
 
 
+def run_dir(out: Path, scenario: str, kind: str, seed: int) -> Path:
+    """Where one run of the experiment writes its outputs."""
+    return out / "runs" / f"{scenario}-{kind}-seed{seed}"
+
+
+def _run_once(path: Path, config: TrainConfig, parent: SavedModel | None) -> SavedModel:
+    """Train into ``path``, or keep the run already there (a resumed experiment)."""
+    if (path / "summary.json").is_file() and (path / "model.safetensors").is_file():
+        return load_model(path / "model.safetensors")
+    result = train(config, parent, progress=False)
+    write_outputs(result, path)
+    return result.model
+
+
+def run_seed(seed: int, out_dir: str, config: dict[str, Any], targets: tuple[str, ...]) -> int:
+    """Every run of one seed: ``base`` from scratch, then each target from scratch and by
+    transfer from that base. Outputs go to :func:`run_dir`; runs already there are kept. Takes
+    and returns plain values, so it can run in a worker process."""
+    out, base_cfg = Path(out_dir), TrainConfig.from_dict(config)
+    cfg = replace(scenario_config(base_cfg, "base"), seed=seed)
+    base = _run_once(run_dir(out, "base", "scratch", seed), cfg, None)
+    for scenario in targets:
+        cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
+        _run_once(run_dir(out, scenario, "scratch", seed), cfg, None)
+        _run_once(run_dir(out, scenario, "transfer", seed), transfer_config(cfg), base)
+    return seed
+
+
 def run_paper_experiment(
     seeds: int,
     out_dir: str | Path,
@@ -112,66 +144,67 @@ def run_paper_experiment(
     targets: tuple[str, ...] = TARGETS,
     config: TrainConfig | None = None,
     progress: bool = True,
+    jobs: int = 1,
 ) -> dict[str, Any]:
-    """Run every training, write per-run outputs, ``table.md``, ``table.csv`` and the plots."""
-    from uavoran.plots import plot_energy_bars, plot_reward_bands
-
+    """Run every training (``jobs`` seeds at a time, each in its own process with one torch
+    thread when ``jobs > 1``), then write ``table.md``, ``table.csv`` and the plots from the
+    runs' outputs. Runs already in ``out_dir`` are kept, so an interrupted experiment resumes."""
     out = Path(out_dir)
     base_cfg = config or default_config()
     if quick:
         base_cfg = quick_config(base_cfg)
-    runs: dict[tuple[str, str], list[TrainResult]] = {}
-    jobs = [
-        (seed, scenario, kind)
-        for seed in range(seeds)
-        for scenario, kind in [("base", "scratch")]
-        + [(t, k) for t in targets for k in ("scratch", "transfer")]
-    ]
-    bases: dict[int, TrainResult] = {}
-    for seed, scenario, kind in tqdm(
-        jobs, desc="experiment paper", unit="run", disable=not progress
-    ):
-        cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
-        if kind == "transfer":
-            result = train(transfer_config(cfg), bases[seed].model, progress=False)
-        else:
-            result = train(cfg, progress=False)
-        if scenario == "base":
-            bases[seed] = result
-        write_outputs(result, out / "runs" / f"{scenario}-{kind}-seed{seed}")
-        runs.setdefault((scenario, kind), []).append(result)
+    if jobs > 1:
+        base_cfg = replace(base_cfg, torch_threads=1)
+    args = [(seed, str(out), base_cfg.to_dict(), tuple(targets)) for seed in range(seeds)]
+    bar = tqdm(total=seeds, desc="experiment paper", unit="seed", disable=not progress)
+    if jobs > 1:
+        with multiprocessing.get_context("spawn").Pool(min(jobs, seeds)) as pool:
+            for _ in pool.imap_unordered(_run_seed_args, args):
+                bar.update()
+    else:
+        for a in args:
+            run_seed(*a)
+            bar.update()
+    bar.close()
+    return write_report(out, seeds, targets, quick)
 
+
+def _run_seed_args(args: tuple[int, str, dict[str, Any], tuple[str, ...]]) -> int:
+    return run_seed(*args)
+
+
+def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -> dict[str, Any]:
+    """Table I and the plots from the runs' ``summary.json`` and ``episodes.csv``."""
+    from uavoran.plots import plot_energy_bars, plot_reward_bands
+
+    keys = [("base", "scratch")] + [(t, k) for t in targets for k in ("scratch", "transfer")]
+    summaries: dict[tuple[str, str], list[dict[str, Any]]] = {}
+    returns: dict[tuple[str, str], list[np.ndarray]] = {}
+    for scenario, kind in keys:
+        for seed in range(seeds):
+            path = run_dir(out, scenario, kind, seed)
+            summaries.setdefault((scenario, kind), []).append(
+                json.loads((path / "summary.json").read_text())
+            )
+            with open(path / "episodes.csv", newline="") as f:
+                rets = [float(row["return"]) for row in csv.DictReader(f)]
+            returns.setdefault((scenario, kind), []).append(np.array(rets))
     rows = []
-    for (scenario, kind), results in runs.items():
-        row: dict[str, Any] = {"scenario": scenario, "method": kind, "seeds": len(results)}
+    for (scenario, kind), runs in summaries.items():
+        row: dict[str, Any] = {"scenario": scenario, "method": kind, "seeds": len(runs)}
         for m in METRICS:
-            mean, half, n = mean_ci([_metric(r.summary, m) for r in results])
+            mean, half, n = mean_ci([_metric(r, m) for r in runs])
             row[m], row[f"{m}_ci95"], row[f"{m}_n"] = mean, half, n
-        row["converged_runs"] = sum(bool(r.summary["converged"]) for r in results)
-        row["energy_method"] = results[0].summary["energy_method"]
+        row["converged_runs"] = sum(bool(r["converged"]) for r in runs)
+        row["energy_method"] = runs[0]["energy_method"]
         rows.append(row)
     write_table(rows, out, quick)
-    curves = {
-        f"{s} {k}": [np.array([e.ret for e in r.episodes]) for r in rs]
-        for (s, k), rs in runs.items()
-        if s != "base"
-    }
-    plot_reward_bands(curves, out / "reward_curves.png")
+    plot_reward_bands(
+        {f"{s} {k}": r for (s, k), r in returns.items() if s != "base"}, out / "reward_curves.png"
+    )
+    by = {(r["scenario"], r["method"]): r for r in rows}
     plot_energy_bars(
-        {
-            s: {
-                k: next(
-                    (
-                        r["energy_wh_per_km2"]
-                        for r in rows
-                        if r["scenario"] == s and r["method"] == k
-                    ),
-                    None,
-                )
-                for k in ("scratch", "transfer")
-            }
-            for s in targets
-        },
+        {s: {k: by[(s, k)]["energy_wh_per_km2"] for k in ("scratch", "transfer")} for s in targets},
         out / "energy.png",
         method=rows[0]["energy_method"],
     )

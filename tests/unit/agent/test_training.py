@@ -158,3 +158,22 @@ def test_evaluate_refuses_a_file_that_is_not_a_model(tmp_path, capsys):
     bad.write_bytes(b"not safetensors")
     assert main(["evaluate", str(bad)]) == 2
     assert "error:" in capsys.readouterr().err
+
+
+def test_experiment_runs_seeds_in_parallel_and_resumes_from_its_outputs(tmp_path):
+    from uavoran.agent.experiment import run_dir, run_paper_experiment
+
+    first = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False, jobs=2)
+    models = sorted(tmp_path.glob("runs/*/model.safetensors"))
+    assert len(models) == 2 * 3  # base, env2 scratch, env2 transfer per seed
+    transfer = load_model(run_dir(tmp_path, "env2", "transfer", 1) / "model.safetensors")
+    assert (
+        transfer.parent
+        == load_model(run_dir(tmp_path, "base", "scratch", 1) / "model.safetensors").model_id
+    )
+    assert transfer.config["torch_threads"] == 1
+    stamps = {m: m.stat().st_mtime_ns for m in models}
+    # a rerun keeps every run it finds and rebuilds the same report
+    again = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False)
+    assert {m: m.stat().st_mtime_ns for m in models} == stamps
+    assert again["rows"] == first["rows"]
