@@ -4,7 +4,7 @@ cores). Prints JSON with the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
 exact planner, on the same evaluation set.
-Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N]``.
+Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 2]``.
 """
 
 import argparse
@@ -30,9 +30,14 @@ def main() -> dict:
     parser.add_argument("--max-episodes", type=int, default=100_000)
     parser.add_argument("--scenario", default="base")
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--torch-threads", type=int, default=2)
     args = parser.parse_args()
     config = default_config(
-        args.scenario, seed=args.seed, max_time_s=args.budget_s, max_episodes=args.max_episodes
+        args.scenario,
+        seed=args.seed,
+        max_time_s=args.budget_s,
+        max_episodes=args.max_episodes,
+        torch_threads=args.torch_threads,
     )
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     net = build_network(eval_set.core.obs_dim, 4, config)
@@ -43,6 +48,7 @@ def main() -> dict:
         "benchmark": "train_from_scratch",
         "scenario": args.scenario,
         "budget_s": args.budget_s,
+        "torch_threads": args.torch_threads,
         "converged": s["converged"],
         "convergence_time_s": s["convergence_time_s"],
         "convergence_episode": s["convergence_episode"],

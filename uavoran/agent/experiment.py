@@ -63,6 +63,7 @@ converges at ~1750 (DDQN) vs ~1000 (TL) episodes with 47.39 % less energy, Rossl
 vs 1106 with 36.97 % less."""
 
 METRICS = (
+    "initial_success_rate",
     "initial_optimality_gap",
     "episodes_to_gap_50pct",
     "episodes_to_gap_25pct",
@@ -249,7 +250,8 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
         "|---" * (1 + 2 * len(scenarios)) + "|",
     ]
     spec = [
-        ("optimality gap at episode 0 (zero-shot)", "initial_optimality_gap", 3),
+        ("greedy success at episode 0 (zero-shot)", "initial_success_rate", 3),
+        ("optimality gap at episode 0, reached episodes", "initial_optimality_gap", 3),
         ("episodes to gap <= 50 %", "episodes_to_gap_50pct", 0),
         ("episodes to gap <= 25 %", "episodes_to_gap_25pct", 0),
         ("convergence episodes (gap <= 10 %)", "convergence_episode", 0),

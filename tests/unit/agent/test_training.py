@@ -125,7 +125,7 @@ def test_experiment_quick_writes_table_i(tmp_path):
     summary = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False)
     table = (tmp_path / "table.md").read_text()
     assert "env2 scratch" in table and "env2 transfer" in table and "1950" in table
-    assert "zero-shot" in table and "episodes to gap <= 25 %" in table
+    assert "success at episode 0 (zero-shot)" in table and "episodes to gap <= 25 %" in table
     rows = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
     assert {(r["scenario"], r["method"]) for r in rows} == {
         ("base", "scratch"),
