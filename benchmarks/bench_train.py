@@ -4,7 +4,7 @@ cores). Prints JSON with the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
 exact planner, on the same evaluation set.
-Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 2]``.
+Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]``.
 """
 
 import argparse
@@ -30,7 +30,7 @@ def main() -> dict:
     parser.add_argument("--max-episodes", type=int, default=100_000)
     parser.add_argument("--scenario", default="base")
     parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--torch-threads", type=int, default=2)
+    parser.add_argument("--torch-threads", type=int, default=1)
     args = parser.parse_args()
     config = default_config(
         args.scenario,

@@ -62,7 +62,9 @@ class TrainConfig:
         eval_seed: seed of the evaluation set (fixed across runs, so runs are comparable).
         success_threshold: converged needs greedy success >= this...
         gap_threshold: ...and optimality gap <= this.
-        torch_threads: CPU threads for torch.
+        torch_threads: CPU threads for torch. One: the network is small, and on the 2-core
+            development VM one thread made 7,536 updates in a 60 s budget where two made
+            3,886 (benchmarks/bench_train.py --torch-threads).
         straight_prior: add the exact straight-flight prior to the Q-network (patch
             observations and Manhattan distance reward only), see
             :class:`uavoran.agent.network.StraightPrior`.
@@ -95,7 +97,7 @@ class TrainConfig:
     eval_seed: int = 12345
     success_threshold: float = 0.95
     gap_threshold: float = 0.10
-    torch_threads: int = 2
+    torch_threads: int = 1
     straight_prior: bool = True
     fourier_octaves: int = 7
 
