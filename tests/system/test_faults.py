@@ -10,7 +10,7 @@ import httpx
 
 from services.launcher import System, SystemConfig
 from tests.unit.wire.loopback import collect, wait_until
-from uavoran.wire import codec, keys
+from uavoran.wire import keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.query import request
@@ -40,13 +40,7 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
         assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
         telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
         results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        response = httpx.post(
-            f"{system.rapp_url}/v1/missions",
-            headers=system.auth_headers,
-            json={"uav_id": "uav-1", "scenario": "base", "finetune_episodes": 0},
-            timeout=30,
-        )
-        assert response.status_code == 202, response.text
+        _post_mission(system, "base", finetune_episodes=0)
         # let the xApp answer a few steps, then kill it without warning
         assert wait_until(lambda: sum(not t.local_fallback for t in telemetry[1:]) >= 5, 60)
         system.part("xapp").kill()
@@ -68,24 +62,15 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
     with System(small_system(tmp_path), out=lines.append) as system:
         session = system.session
         assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
-        phases: list[int] = []
-        session.declare_subscriber(
-            keys.uav_mission_status("uav-1"),
-            lambda s: phases.append(codec.decode(MissionStatus, s.payload, s.encoding).phase),
-        )
+        statuses = collect(session, keys.uav_mission_status("uav-1"), MissionStatus)
         results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        response = httpx.post(
-            f"{system.rapp_url}/v1/missions",
-            headers=system.auth_headers,
-            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 40},
-            timeout=30,
-        )
-        assert response.status_code == 202, response.text
-        mission_id = response.json()["mission_id"]
+        accepted = _post_mission(system, "env2", finetune_episodes=40)
+        mission_id = accepted["mission_id"]
         # (a shared machine may be slow to get there: the timeouts are generous on purpose)
-        assert wait_until(lambda: MissionStatus.PHASE_FINETUNING in phases, 300), phases
+        finetuning, uploading = MissionStatus.PHASE_FINETUNING, MissionStatus.PHASE_UPLOADING
+        assert wait_until(lambda: any(t.phase == finetuning for t in statuses), 300), statuses
         system.part("sdl").kill()  # a crash: no goodbye, no flush
-        assert wait_until(lambda: MissionStatus.PHASE_UPLOADING in phases, 300)
+        assert wait_until(lambda: any(t.phase == uploading for t in statuses), 300)
         assert wait_until(lambda: any("not acknowledged (attempt 3)" in line for line in lines))
         assert not results  # the UAV waits for the acknowledgement before it flies
         system.part("sdl").restart()
@@ -117,14 +102,8 @@ def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
         # the SDL, the xApp, the rApp, the UAV and the launcher's own session reconnect
         assert wait_until(lambda: _has_base_model(session), timeout_s=60)
         assert wait_until(lambda: system.alive_uavs() == ["uav-1"], timeout_s=60)
-        response = httpx.post(
-            f"{system.rapp_url}/v1/missions",
-            headers=system.auth_headers,
-            json={"uav_id": "uav-1", "scenario": "env2", "finetune_episodes": 0},
-            timeout=30,
-        )
-        assert response.status_code == 202, response.text
-        mission_id = response.json()["mission_id"]
+        accepted = _post_mission(system, "env2", finetune_episodes=0)
+        mission_id = accepted["mission_id"]
         assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
         assert wait_until(
             lambda: (
@@ -162,6 +141,18 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert "lost: the rApp stopped while the job was running" in jobs[lost["id"]]["error"]
     # the registry is still empty, so the restarted rApp bootstraps again
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
+
+
+def _post_mission(system: System, scenario: str, finetune_episodes: int) -> dict:
+    """Ask the rApp (with the system's token) for a mission of uav-1; its 202 answer."""
+    response = httpx.post(
+        f"{system.rapp_url}/v1/missions",
+        headers=system.auth_headers,
+        json={"uav_id": "uav-1", "scenario": scenario, "finetune_episodes": finetune_episodes},
+        timeout=30,
+    )
+    assert response.status_code == 202, response.text
+    return response.json()
 
 
 def _jobs(url: str) -> list[dict]:
