@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Literal
+from typing import Any, Literal
 
 from google.protobuf.json_format import MessageToDict
 from pydantic import BaseModel, Field
@@ -83,14 +83,30 @@ class TableI(BaseModel):
     optimality_gap: float | None = None
 
 
-class Stage(BaseModel):
-    """A finished stage, stored in the SDL: its model (with parent) and training run."""
+class StageRef(BaseModel):
+    """Which stored stage: its index in the chain, scenario, training run and model."""
 
     stage: int
     scenario: str
     run_id: str
     model_id: str
     parent_model_id: str | None
+
+    @staticmethod
+    def fields_of(result: StageResult) -> dict[str, Any]:
+        """The reference fields of a stored stage."""
+        return {
+            "stage": result.stage,
+            "scenario": result.scenario,
+            "run_id": result.run_id,
+            "model_id": result.model_id,
+            "parent_model_id": result.parent_model_id,
+        }
+
+
+class Stage(StageRef):
+    """A finished stage, stored in the SDL: its model (with parent) and training run."""
+
     episodes: int
     wall_time_s: float
     energy_wh: float
@@ -108,11 +124,7 @@ class Stage(BaseModel):
             always_print_fields_with_no_presence=True,
         )
         return cls(
-            stage=result.stage,
-            scenario=result.scenario,
-            run_id=result.run_id,
-            model_id=result.model_id,
-            parent_model_id=result.parent_model_id,
+            **cls.fields_of(result),
             episodes=record.episodes,
             wall_time_s=record.wall_time_s,
             energy_wh=record.energy_wh,
@@ -122,14 +134,9 @@ class Stage(BaseModel):
         )
 
 
-class StageCurve(BaseModel):
+class StageCurve(StageRef):
     """A stored stage's learning curve: one value per training episode."""
 
-    stage: int
-    scenario: str
-    run_id: str
-    model_id: str
-    parent_model_id: str | None
     returns: list[float] = Field(description="undiscounted return")
     steps: list[int]
     reached: list[bool]
@@ -145,11 +152,7 @@ class StageCurve(BaseModel):
         """The curve of a stored stage's training record."""
         record, curve = result.record, result.record.curve
         return cls(
-            stage=result.stage,
-            scenario=result.scenario,
-            run_id=result.run_id,
-            model_id=result.model_id,
-            parent_model_id=result.parent_model_id,
+            **cls.fields_of(result),
             returns=list(curve.returns),
             steps=list(curve.steps),
             reached=list(curve.reached),
