@@ -347,24 +347,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     eval_set = EvaluationSet(env, args.episodes, config.eval_seed)
     check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation)
     result, paths = eval_set.evaluate(GreedyPolicy(model), record_paths=True)
-    cost = eval_set.cost
-    flown = np.array(
-        [
-            cost.step_weight * (len(p) - 1)
-            + cost.outage_weight * eval_set.core.outage_at(p[1:]).sum()
-            for p in paths
-        ]
-    )
-    gaps = flown / eval_set.optimal_cost - 1.0
-    ends = np.array([p[-1] for p in paths])
-    reached = np.linalg.norm(ends - eval_set.targets, axis=1) <= env.reach_tolerance_m
-    percentiles = np.percentile(gaps[reached], [10, 50, 90]) if reached.any() else [None] * 3
     report = {
         "model_id": model.model_id,
         "scenario": env.scenario,
         "episodes": args.episodes,
         **result.to_dict(),
-        "gap_p10_p50_p90": [None if g is None else float(g) for g in percentiles],
     }
     if args.plot:
         from uavoran.plots import plot_radiomap
@@ -372,8 +359,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         shown = np.linspace(0, args.episodes - 1, min(args.routes, args.episodes)).astype(int)
         routes = {}
         for i in shown:
-            routes[f"policy, episode {i} (gap {gaps[i]:.0%})"] = paths[i]
-            routes[f"optimal, episode {i}"] = eval_set.optimal_paths[i]
+            routes[f"policy, episode {i} ({len(paths[i]) - 1} steps)"] = paths[i]
+            routes[f"optimal, episode {i} ({len(eval_set.optimal_paths[i]) - 1} steps)"] = (
+                eval_set.optimal_paths[i]
+            )
         report["plot"] = str(
             plot_radiomap(
                 eval_set.core.radio_map,

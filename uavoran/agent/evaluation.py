@@ -7,7 +7,8 @@ expected outage events over the cells entered; a refused move counts as a step i
 the UAV stayed in), never on the (shaped) training reward.
 
 * ``success_rate``: fraction of episodes reaching the target within S_max.
-* ``optimality_gap``: mean over the successful episodes of ``cost / optimal_cost - 1``.
+* ``optimality_gap``: mean over the successful episodes of ``cost / optimal_cost - 1``;
+  ``gap_p10_p50_p90``: its 10th, 50th and 90th percentiles (None without a successful one).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ class EvaluationResult:
     mean_optimal_cost: float
     mean_steps: float
     mean_outage_events: float
+    gap_p10_p50_p90: list[float] | None
 
     def to_dict(self) -> dict[str, float]:
         """JSON-able form."""
@@ -79,12 +81,13 @@ class EvaluationSet:
             active &= ~(out["terminated"] | out["truncated"])
         cost = self.cost.step_weight * steps + self.cost.outage_weight * outage
         ok = reached & np.isfinite(self.optimal_cost)
-        gap = float(np.mean(cost[ok] / self.optimal_cost[ok] - 1.0)) if ok.any() else float("inf")
+        gaps = cost[ok] / self.optimal_cost[ok] - 1.0
         return EvaluationResult(
             success_rate=float(reached.mean()),
-            optimality_gap=gap,
+            optimality_gap=float(gaps.mean()) if ok.any() else float("inf"),
             mean_cost=float(cost[ok].mean()) if ok.any() else float("inf"),
             mean_optimal_cost=float(self.optimal_cost[np.isfinite(self.optimal_cost)].mean()),
             mean_steps=float(steps.mean()),
             mean_outage_events=float(outage.mean()),
+            gap_p10_p50_p90=np.percentile(gaps, [10, 50, 90]).tolist() if ok.any() else None,
         ), [np.asarray(p) for p in paths]
