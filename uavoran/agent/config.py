@@ -70,6 +70,12 @@ class TrainConfig:
             :class:`uavoran.agent.network.StraightPrior`.
         fourier_octaves: Fourier features of the positions fed to the network (0 = none),
             see :class:`uavoran.agent.network.FourierPosition`.
+        grid_levels: cells per side of each learned position grid (empty = none), see
+            :class:`uavoran.agent.network.PositionGrid`.
+        grid_features: features per grid vertex.
+        explore_hold_steps: an exploratory action is held for this many steps (1 = plain
+            epsilon-greedy); a new one starts with probability epsilon / hold, so the fraction
+            of exploratory steps stays about epsilon.
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -100,6 +106,9 @@ class TrainConfig:
     torch_threads: int = 1
     straight_prior: bool = True
     fourier_octaves: int = 7
+    grid_levels: tuple[int, ...] = ()
+    grid_features: int = 4
+    explore_hold_steps: int = 1
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""

@@ -47,7 +47,15 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
                 reach_tolerance_m=env.reach_tolerance_m,
             )
         )
-    return DuelingQNetwork(obs_dim, n_actions, config.hidden, prior, config.fourier_octaves)
+    return DuelingQNetwork(
+        obs_dim,
+        n_actions,
+        config.hidden,
+        prior,
+        config.fourier_octaves,
+        tuple(config.grid_levels),
+        config.grid_features,
+    )
 
 
 class DQNAgent:
@@ -74,13 +82,6 @@ class DQNAgent:
         """``argmax_a Q(s, a)`` for a batch of observations."""
         with torch.no_grad():
             return self.online(torch.as_tensor(obs)).argmax(dim=1).numpy()
-
-    def act(self, obs: np.ndarray, epsilon: float, rng: np.random.Generator) -> np.ndarray:
-        """Epsilon-greedy actions for a batch."""
-        actions = self.greedy(obs)
-        explore = rng.random(len(actions)) < epsilon
-        actions[explore] = rng.integers(self.n_actions, size=int(explore.sum()))
-        return actions
 
     def update(self, batch: Transitions) -> float:
         """One gradient step on a minibatch; soft-updates the target network. Returns the loss."""

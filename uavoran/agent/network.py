@@ -91,6 +91,36 @@ class FourierPosition(nn.Module):
         return torch.cat([obs, torch.sin(angles), torch.cos(angles)], dim=1)
 
 
+class PositionGrid(nn.Module):
+    """Learned feature grids over the normalised UAV position (``obs[:, :2]``, in [0, 1]), one
+    per resolution, read by bilinear interpolation and concatenated (a dense multi-resolution
+    grid in the manner of Instant-NGP). A grid cell's features are a small local memory of the
+    map, which fits a sharp map-specific value far faster than an MLP does from coordinates.
+
+    Args:
+        levels: cells per side of each grid.
+        features: features per grid vertex.
+    """
+
+    def __init__(self, levels: tuple[int, ...], features: int):
+        super().__init__()
+        self.tables = nn.ParameterList(
+            nn.Parameter(torch.empty(1, features, r + 1, r + 1).uniform_(-1e-4, 1e-4))
+            for r in levels
+        )
+        self.width = features * len(levels)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        where = obs[None, :, None, :2] * 2.0 - 1.0  # (1, B, 1, 2): x, y in [-1, 1]
+        return torch.cat(
+            [
+                nn.functional.grid_sample(t, where, align_corners=True)[0, :, :, 0].T
+                for t in self.tables
+            ],
+            dim=1,
+        )
+
+
 class DuelingQNetwork(nn.Module):
     """``Q(s, a) = prior(s, a) + V(s) + A(s, a) - mean_a A(s, a)``, the mean taken per sample.
 
@@ -103,6 +133,8 @@ class DuelingQNetwork(nn.Module):
         hidden: widths of the shared MLP trunk.
         prior: the straight-flight prior, or None.
         fourier_octaves: Fourier features of the positions (0 = none).
+        grid_levels: cells per side of each learned position grid (empty = none).
+        grid_features: features per grid vertex.
     """
 
     def __init__(
@@ -112,11 +144,14 @@ class DuelingQNetwork(nn.Module):
         hidden: tuple[int, ...] = (256, 256),
         prior: StraightPrior | None = None,
         fourier_octaves: int = 0,
+        grid_levels: tuple[int, ...] = (),
+        grid_features: int = 4,
     ):
         super().__init__()
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
+        self.grid = PositionGrid(grid_levels, grid_features) if grid_levels else None
         layers: list[nn.Module] = []
-        width = obs_dim + 8 * fourier_octaves
+        width = obs_dim + 8 * fourier_octaves + (self.grid.width if self.grid else 0)
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -132,7 +167,8 @@ class DuelingQNetwork(nn.Module):
     def forward(self, obs: torch.Tensor, prior_q: torch.Tensor | None = None) -> torch.Tensor:
         """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_q``, when
         given, is ``self.prior(obs)`` computed once by the caller (it has no parameters)."""
-        z = self.trunk(self.features(obs))
+        x = self.features(obs)
+        z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         if self.prior is None:

@@ -13,6 +13,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -22,6 +23,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
 from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.energy import make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
@@ -76,6 +78,17 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
+def use_cpu_threads(n: int) -> None:
+    """Run torch and numba's parallel kernels (episode draws) on ``n`` threads.
+
+    Both use the OpenMP runtime, and a numba parallel launch sets OpenMP's thread count to
+    numba's own (every core by default). That silently undid ``torch.set_num_threads(1)`` at the
+    first episode draw: two one-thread trainings on the 2-core VM then ran 7x slower, their
+    OpenMP threads spinning against each other."""
+    torch.set_num_threads(n)
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+
+
 def epsilon_at(config: TrainConfig, episode: int) -> float:
     """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes``."""
     frac = min(1.0, episode / max(1, config.eps_decay_episodes))
@@ -96,7 +109,7 @@ def train(
     ``on_progress`` (if given) is called after every vector step that finished episodes and
     after every evaluation, on the training thread (keep it quick)."""
     seed_everything(config.seed)
-    torch.set_num_threads(config.torch_threads)
+    use_cpu_threads(config.torch_threads)
     # Adam's second moments of rarely-hit weights decay into subnormal floats, which the CPU
     # handles up to ~100x slower: an update took 6 ms instead of 4 with them
     torch.set_flush_denormal(True)
@@ -114,6 +127,7 @@ def train(
     meter = make_meter(meter_kind)
     meter.start()
     t0 = time.perf_counter()
+    explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
     collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
     buffer = ReplayBuffer(config.buffer_size, obs_dim)
     cost = config.env.cost
@@ -166,7 +180,7 @@ def train(
     stop = evaluate(epsilon_at(config, 0)) and config.stop_on_convergence
     while not stop:
         epsilon = epsilon_at(config, len(episodes))
-        actions = agent.act(obs, epsilon, rng)
+        actions = explore(agent.greedy(obs), epsilon, rng)
         next_obs, reward, terminated, truncated, info = venv.step(actions)
         done = terminated | truncated
         real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
@@ -199,6 +213,7 @@ def train(
                         train_time_s=now_s,
                     )
                 )
+            explore.end_episodes(done)
             ep_return[done] = 0.0
             ep_outage[done] = 0.0
             bar.update(int(done.sum()))

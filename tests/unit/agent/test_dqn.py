@@ -62,18 +62,6 @@ def test_epsilon_decays_linearly_then_stays():
     assert epsilon_at(cfg, 10_000) == pytest.approx(0.1)
 
 
-def test_epsilon_greedy_explores_at_the_rate_asked():
-    agent = DQNAgent(250, 4, TrainConfig())
-    obs = np.zeros((4000, 250), np.float32)
-    obs[:, 6:8] = 1.0  # target up and right: the prior prefers forward (0) or right (3)
-    rng = np.random.default_rng(0)
-    greedy = agent.greedy(obs)
-    acts = agent.act(obs, 0.3, rng)
-    changed = (acts != greedy).mean()
-    assert changed == pytest.approx(0.3 * 3 / 4, abs=0.03)
-    assert (agent.act(obs, 0.0, rng) == greedy).all()
-
-
 def test_target_network_tracks_the_online_one_softly():
     agent = DQNAgent(250, 4, TrainConfig(target_tau=0.5))
     rng = np.random.default_rng(0)
@@ -130,3 +118,23 @@ def test_episodes_to_95_success_uses_a_trailing_window_of_100():
     reached = np.r_[np.zeros(100), np.ones(200)]
     assert episodes_to_success(reached) == 100 + 95
     assert episodes_to_success(np.ones(99)) is None
+
+
+def test_position_grid_interpolates_its_vertices_bilinearly():
+    from uavoran.agent.network import PositionGrid
+
+    grid = PositionGrid((2,), features=1)
+    with torch.no_grad():  # vertex (row j = y, column i = x) holds 10 j + i
+        grid.tables[0].copy_(torch.tensor([[0.0, 1, 2], [10, 11, 12], [20, 21, 22]])[None, None])
+    # normalised positions (x, y); the grid has 2 cells per side, so x = 0.25 is column 0.5
+    obs = torch.tensor([[0.0, 0.0], [1.0, 1.0], [0.25, 0.0], [0.5, 0.75], [0.25, 0.25]])
+    torch.testing.assert_close(grid(obs)[:, 0], torch.tensor([0.0, 22, 0.5, 16, 5.5]))
+
+
+def test_position_grid_features_reach_the_trunk_and_learn():
+    net = DuelingQNetwork(4, 4, (8,), grid_levels=(4, 8), grid_features=2)
+    assert net.trunk[0].in_features == 4 + 2 * 2
+    obs = torch.rand(16, 4)
+    net.value.weight.data.normal_()
+    net(obs).sum().backward()
+    assert all(t.grad is not None and t.grad.abs().sum() > 0 for t in net.grid.tables)
