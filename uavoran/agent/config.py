@@ -22,6 +22,7 @@ def training_env_config(scenario: str = "base") -> EnvConfig:
     """
     return EnvConfig(
         scenario=scenario,
+        patch_spacings_m=(10.0, 20.0, 80.0),
         reward=RewardConfig(
             outbound_penalty=1.0,
             step_penalty=1.0,
@@ -62,9 +63,9 @@ class TrainConfig:
         eval_seed: seed of the evaluation set (fixed across runs, so runs are comparable).
         success_threshold: converged needs greedy success >= this...
         gap_threshold: ...and optimality gap <= this.
-        torch_threads: CPU threads for torch. One: the network is small, and on the 2-core
-            development VM one thread made 7,536 updates in a 60 s budget where two made
-            3,886 (benchmarks/bench_train.py --torch-threads).
+        torch_threads: CPU threads for torch (and numba's episode draws). One: the network is
+            small, one run trains as fast on one thread as on two of the 2-core development VM
+            (200 episodes: 14.5 s vs 13.5 s), and the second core is left to a second run.
         straight_prior: add the exact straight-flight prior to the Q-network (patch
             observations and Manhattan distance reward only), see
             :class:`uavoran.agent.network.StraightPrior`.
@@ -105,10 +106,10 @@ class TrainConfig:
     gap_threshold: float = 0.10
     torch_threads: int = 1
     straight_prior: bool = True
-    fourier_octaves: int = 7
-    grid_levels: tuple[int, ...] = ()
+    fourier_octaves: int = 0
+    grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
     grid_features: int = 4
-    explore_hold_steps: int = 1
+    explore_hold_steps: int = 20
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""

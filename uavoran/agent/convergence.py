@@ -14,7 +14,7 @@ against the exact planner is <= 10 %. Then:
   rate"); None if never.
 
 A run that never converges reports ``converged: false`` and its totals instead. Because the
-10 % gap is strict, ``episodes_to_gap`` also records, for looser gaps (50 %, 25 %), the first
+10 % gap is strict, ``episodes_to_gap`` also records, for looser gaps (50 %, 25 %, 15 %), the first
 evaluation with success >= 95 % and a gap at most that; it compares runs that all miss 10 %.
 The first evaluation is at episode 0, before any training: ``initial_success_rate`` and
 ``initial_optimality_gap`` (for a transfer, the parent model's zero-shot score).
@@ -28,7 +28,7 @@ from typing import Any
 import numpy as np
 
 SUCCESS_WINDOW_EPISODES = 100
-LOOSER_GAPS = (0.5, 0.25)
+LOOSER_GAPS = (0.5, 0.25, 0.15)
 
 
 @dataclass
@@ -58,6 +58,13 @@ def episodes_to_success(reached: np.ndarray, rate: float = 0.95) -> int | None:
     return int(hits[0] + SUCCESS_WINDOW_EPISODES) if len(hits) else None
 
 
+def first_within(
+    evaluations: list[Evaluation], success_threshold: float, gap: float
+) -> Evaluation | None:
+    """The first evaluation with success >= ``success_threshold`` and a gap <= ``gap``."""
+    return next((e for e in evaluations if e.converged(success_threshold, gap)), None)
+
+
 def table_metrics(
     evaluations: list[Evaluation],
     reached: np.ndarray,
@@ -66,22 +73,22 @@ def table_metrics(
 ) -> dict[str, Any]:
     """The Table I metrics of a run (see the module docstring)."""
 
-    def first_within(gap: float) -> Evaluation | None:
-        return next((e for e in evaluations if e.converged(success_threshold, gap)), None)
+    def within(gap: float) -> int | None:
+        e = first_within(evaluations, success_threshold, gap)
+        return e.episode if e else None
 
-    first = first_within(gap_threshold)
+    first = first_within(evaluations, success_threshold, gap_threshold)
     last = evaluations[-1] if evaluations else None
     at = first or last
     return {
         "converged": first is not None,
+        "success_threshold": success_threshold,
+        "gap_threshold": gap_threshold,
         "convergence_episode": first.episode if first else None,
         "convergence_time_s": first.train_time_s if first else None,
         "episodes_to_95_success": episodes_to_success(reached),
         "energy_wh": at.energy_wh if at else 0.0,
-        "episodes_to_gap": {
-            f"{gap:g}": (e.episode if (e := first_within(gap)) else None)
-            for gap in (*LOOSER_GAPS, gap_threshold)
-        },
+        "episodes_to_gap": {f"{gap:g}": within(gap) for gap in (*LOOSER_GAPS, gap_threshold)},
         "initial_success_rate": evaluations[0].success_rate if evaluations else None,
         "initial_optimality_gap": evaluations[0].optimality_gap if evaluations else None,
     }

@@ -73,10 +73,14 @@ class DQNAgent:
         self._target_params = list(self.target.parameters())
         self.updates = 0
 
-    def load_weights(self, state: dict[str, torch.Tensor]) -> None:
-        """Warm start: online and target networks both take ``state``."""
+    def load_weights(self, state: dict[str, torch.Tensor], keep_map_memory: bool = True) -> None:
+        """Warm start: online and target networks both take ``state``. Without
+        ``keep_map_memory`` the position grid, a memory of the parent's city, starts afresh
+        while the layers that read the observation keep what they learned."""
         self.online.load_state_dict(state)
-        self.target.load_state_dict(state)
+        if not keep_map_memory and self.online.grid is not None:
+            self.online.grid.reset_parameters()
+        self.target.load_state_dict(self.online.state_dict())
 
     def greedy(self, obs: np.ndarray) -> np.ndarray:
         """``argmax_a Q(s, a)`` for a batch of observations."""

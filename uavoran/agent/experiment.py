@@ -22,6 +22,7 @@ from tqdm import tqdm
 
 from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation, first_within
 from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
 
@@ -67,6 +68,7 @@ METRICS = (
     "initial_optimality_gap",
     "episodes_to_gap_50pct",
     "episodes_to_gap_25pct",
+    "episodes_to_gap_15pct",
     "convergence_episode",
     "convergence_time_s",
     "episodes_to_95_success",
@@ -91,11 +93,14 @@ def quick_config(config: TrainConfig) -> TrainConfig:
 
 
 def _metric(summary: dict[str, Any], name: str) -> float | None:
-    """A Table I metric of a run summary (``episodes_to_gap_50pct``: first episode within a 50 %
-    gap, from the summary's ``episodes_to_gap``)."""
+    """A Table I metric of a run summary (``episodes_to_gap_50pct``: the first evaluation of the
+    summary's ``evaluations`` within a 50 % gap, by :func:`first_within`)."""
     if name.startswith("episodes_to_gap_"):
         gap = int(name.removeprefix("episodes_to_gap_").removesuffix("pct")) / 100
-        return summary["episodes_to_gap"].get(f"{gap:g}")
+        evaluations = [Evaluation(**e) for e in summary["evaluations"]]
+        success = summary.get("success_threshold", TrainConfig.success_threshold)
+        first = first_within(evaluations, success, gap)
+        return first.episode if first else None
     return summary.get(name)
 
 
@@ -254,6 +259,7 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
         ("optimality gap at episode 0, reached episodes", "initial_optimality_gap", 3),
         ("episodes to gap <= 50 %", "episodes_to_gap_50pct", 0),
         ("episodes to gap <= 25 %", "episodes_to_gap_25pct", 0),
+        ("episodes to gap <= 15 %", "episodes_to_gap_15pct", 0),
         ("convergence episodes (gap <= 10 %)", "convergence_episode", 0),
         ("convergence time (s)", "convergence_time_s", 1),
         ("episodes to 95 % success", "episodes_to_95_success", 0),

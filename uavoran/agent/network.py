@@ -105,10 +105,16 @@ class PositionGrid(nn.Module):
     def __init__(self, levels: tuple[int, ...], features: int):
         super().__init__()
         self.tables = nn.ParameterList(
-            nn.Parameter(torch.empty(1, features, r + 1, r + 1).uniform_(-1e-4, 1e-4))
-            for r in levels
+            nn.Parameter(torch.empty(1, features, r + 1, r + 1)) for r in levels
         )
         self.width = features * len(levels)
+        self.reset_parameters()
+
+    def reset_parameters(self) -> None:
+        """Forget the map: every vertex back to a tiny random value."""
+        with torch.no_grad():
+            for table in self.tables:
+                table.uniform_(-1e-4, 1e-4)
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         where = obs[None, :, None, :2] * 2.0 - 1.0  # (1, B, 1, 2): x, y in [-1, 1]

@@ -104,7 +104,9 @@ def train(
     meter_kind: str = "auto",
     on_progress: ProgressCallback | None = None,
 ) -> TrainResult:
-    """Train from scratch, or warm-started from ``init`` (transfer learning).
+    """Train from scratch, or warm-started from ``init`` (transfer learning). A warm start in
+    another scenario keeps every layer but the position grid, which starts afresh (the parent's
+    grid is a memory of its own city, see :meth:`DQNAgent.load_weights`).
 
     ``on_progress`` (if given) is called after every vector step that finished episodes and
     after every evaluation, on the training thread (keep it quick)."""
@@ -119,7 +121,9 @@ def train(
     if init is not None:
         check_compatible(init, obs_dim, n_actions, config.env.observation)
         try:
-            agent.load_weights(init.state_dict)
+            agent.load_weights(
+                init.state_dict, keep_map_memory=init.scenario == config.env.scenario
+            )
         except RuntimeError as exc:  # same spaces, other architecture (hidden sizes, features)
             raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
     eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)

@@ -19,6 +19,7 @@ from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
 from uavoran.agent.transfer import default_config
+from uavoran.env.core import TrajectoryCore
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.model import model_artifact
@@ -31,14 +32,15 @@ FINETUNE = {"eval_episodes": 20, "eval_every_episodes": 20, "learning_starts": 2
 def untrained_base() -> SavedModel:
     """A base model that flies straight (the prior, zero-initialised heads): no training."""
     config = default_config("base")
+    obs_dim = TrajectoryCore(config.env, 1).obs_dim
     torch.manual_seed(0)
-    state = build_network(250, 4, config).state_dict()
+    state = build_network(obs_dim, 4, config).state_dict()
     return SavedModel(
         state,
         new_model_id("base", state),
         "base",
         None,
-        250,
+        obs_dim,
         4,
         config.hidden,
         "patch",

@@ -90,10 +90,12 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
     from uavoran.agent.config import TrainConfig
     from uavoran.agent.dqn import build_network
     from uavoran.agent.trainer import train
+    from uavoran.env.core import TrajectoryCore
 
     cfg = TrainConfig(hidden=(16,), max_episodes=1)
-    net = build_network(250, 4, cfg)
-    other = model(state_dict=net.state_dict(), hidden=(16,))
+    obs_dim = TrajectoryCore(cfg.env, 1).obs_dim
+    net = build_network(obs_dim, 4, cfg)
+    other = model(state_dict=net.state_dict(), hidden=(16,), obs_dim=obs_dim)
     with pytest.raises(UserError, match="does not fit this network"):
         train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
 

@@ -80,9 +80,9 @@ def test_target_network_tracks_the_online_one_softly():
 
 def test_straight_prior_is_the_exact_value_of_a_clear_flight():
     cfg = TrainConfig()
-    net = build_network(250, 4, cfg)
     start, target = np.array([500.0, 500.0]), np.array([1500.0, 1300.0])
     core = TrajectoryCore(cfg.env, 1)
+    net = build_network(core.obs_dim, 4, cfg)
     core.reset(np.random.default_rng(0), np.array([0]), start, target)
     prior = net(torch.as_tensor(core.observe())).detach().numpy()[0]
     for action in range(4):
@@ -138,3 +138,24 @@ def test_position_grid_features_reach_the_trunk_and_learn():
     net.value.weight.data.normal_()
     net(obs).sum().backward()
     assert all(t.grad is not None and t.grad.abs().sum() > 0 for t in net.grid.tables)
+
+
+def test_a_warm_start_in_another_city_forgets_only_the_position_grid():
+    cfg = TrainConfig(hidden=(8,), grid_levels=(2, 4))
+    parent = DQNAgent(12, 4, cfg)
+    with torch.no_grad():
+        for p in parent.online.parameters():
+            p.normal_()
+    state = parent.online.state_dict()
+    same, other = DQNAgent(12, 4, cfg), DQNAgent(12, 4, cfg)
+    same.load_weights(state)
+    other.load_weights(state, keep_map_memory=False)
+    for name, value in state.items():
+        torch.testing.assert_close(same.online.state_dict()[name], value)
+        torch.testing.assert_close(same.target.state_dict()[name], value)
+        reloaded = other.online.state_dict()[name]
+        if name.startswith("grid."):
+            assert reloaded.abs().max() <= 1e-4  # back to its initial values
+        else:
+            torch.testing.assert_close(reloaded, value)
+        torch.testing.assert_close(other.target.state_dict()[name], reloaded)
