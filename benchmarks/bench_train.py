@@ -4,7 +4,10 @@ cores). Prints JSON with the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
 exact planner, on the same evaluation set.
-Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]``.
+Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]
+[--set FIELD=JSON ...]``; ``--set`` overrides a config field for an ablation, nested fields by
+dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set env.patch_spacings_m=[20,80]
+--set stop_on_convergence=false`` (the session 3 network, trained to the episode budget).
 """
 
 import argparse
@@ -18,10 +21,26 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
+from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
+
+
+def with_overrides(config: TrainConfig, overrides: list[str]) -> TrainConfig:
+    """``config`` with ``FIELD=JSON`` overrides applied (``env.reward.distance_weight=10``)."""
+    data = config.to_dict()
+    for item in overrides:
+        path, _, value = item.partition("=")
+        *parents, leaf = path.split(".")
+        node = data
+        for key in parents:
+            node = node[key]
+        if leaf not in node:
+            raise SystemExit(f"--set {item}: no config field {path!r}")
+        node[leaf] = json.loads(value)
+    return TrainConfig.from_dict(data)
 
 
 def main() -> dict:
@@ -31,6 +50,7 @@ def main() -> dict:
     parser.add_argument("--scenario", default="base")
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--torch-threads", type=int, default=1)
+    parser.add_argument("--set", action="append", default=[], metavar="FIELD=JSON")
     args = parser.parse_args()
     config = default_config(
         args.scenario,
@@ -39,6 +59,7 @@ def main() -> dict:
         max_episodes=args.max_episodes,
         torch_threads=args.torch_threads,
     )
+    config = with_overrides(config, args.set)
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     net = build_network(eval_set.core.obs_dim, 4, config)
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
@@ -49,6 +70,7 @@ def main() -> dict:
         "scenario": args.scenario,
         "budget_s": args.budget_s,
         "torch_threads": args.torch_threads,
+        "overrides": args.set,
         "converged": s["converged"],
         "convergence_time_s": s["convergence_time_s"],
         "convergence_episode": s["convergence_episode"],

@@ -1,0 +1,158 @@
+"""Benchmark: how good can the learner be? The exact optimal Q of the training reward on
+``base``, and how well each Q-network holds it when fitted to it directly.
+
+1. Value iteration on the 10 m lattice gives the exact optimal Q of the training MDP (the
+   shaped, discounted reward of ``training_env_config``) for each distinct target of the fixed
+   evaluation set. Its greedy policy, scored on eq. 1 against the planner, is the best gap this
+   reward allows (the planner itself: 0).
+2. Each network is then regressed onto that exact Q (Huber loss on all four actions, states
+   drawn uniformly over the free cells) for ``--updates`` minibatches, the budget of a 60 s run,
+   and its greedy policy is scored the same way: the ceiling of the function class, with no RL
+   in the way.
+
+Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
+the default one (position grid, 10/20/80 m patches).
+Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 25]``.
+"""
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import torch
+from tqdm import tqdm
+
+sys.path.insert(0, str(Path(__file__).parent))
+from _machine import machine
+
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.dqn import build_network
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.transfer import default_config
+from uavoran.env.core import MOVES, TrajectoryCore
+
+NETWORKS = {
+    "session 3: Fourier features, 20/80 m patches": {
+        "fourier_octaves": 7,
+        "grid_levels": (),
+        "patch_spacings_m": (20.0, 80.0),
+    },
+    "default: position grid, 10/20/80 m patches": {},
+}
+
+
+def exact_q(config: TrainConfig, core: TrajectoryCore, target_xy_m: np.ndarray) -> np.ndarray:
+    """The optimal Q ``(4, ny, nx)`` of the training reward (times ``reward_scale``) for one
+    target, by value iteration over every free cell centre."""
+    env, rw, rm = config.env, config.env.reward, core.radio_map
+    ny, nx = rm.shape
+    xs, ys = rm.cell_centers_m()
+    gx, gy = np.meshgrid(xs, ys)
+    iy, ix = np.mgrid[0:ny, 0:nx]
+    manhattan_km = (np.abs(gx - target_xy_m[0]) + np.abs(gy - target_xy_m[1])) / 1000.0
+    reached = np.hypot(gx - target_xy_m[0], gy - target_xy_m[1]) <= env.reach_tolerance_m
+    rewards, nexts = [], []
+    for dx, dy in MOVES.astype(int):
+        jy, jx = iy + dy, ix + dx
+        ok = (jy >= 0) & (jy < ny) & (jx >= 0) & (jx < nx)
+        ok[ok] = ~rm.nofly[jy[ok], jx[ok]]
+        jy, jx = np.where(ok, jy, iy), np.where(ok, jx, ix)
+        reward = (
+            -rw.outbound_penalty * ~ok
+            - rw.step_penalty
+            - rw.distance_weight * manhattan_km[jy, jx]
+            - rw.outage_weight * rm.outage[jy, jx]
+            + rw.reach_bonus * reached[jy, jx]
+        )
+        rewards.append(config.reward_scale * reward)
+        nexts.append((jy, jx, reached[jy, jx]))
+    value = np.zeros((ny, nx))
+    while True:
+        q = np.stack(
+            [
+                r + config.gamma * np.where(done, 0.0, value[jy, jx])
+                for r, (jy, jx, done) in zip(rewards, nexts, strict=True)
+            ]
+        )
+        new = q.max(axis=0)
+        if np.abs(new - value).max() < 1e-6:
+            return q
+        value = new
+
+
+def main() -> dict:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--updates", type=int, default=7500)
+    parser.add_argument("--batch-size", type=int, default=128)
+    parser.add_argument("--distance-weight", type=float, default=25.0)
+    parser.add_argument("--seed", type=int, default=0)
+    args = parser.parse_args()
+    torch.set_num_threads(1)
+    torch.set_flush_denormal(True)
+    base = default_config("base")
+    reward = replace(base.env.reward, distance_weight=args.distance_weight)
+    base = replace(base, env=replace(base.env, reward=reward))
+    eval_set = EvaluationSet(base.env, base.eval_episodes, base.eval_seed)
+    rm = eval_set.core.radio_map
+    targets = np.unique(eval_set.targets, axis=0)
+    t0 = time.perf_counter()
+    tables = np.stack([exact_q(base, eval_set.core, t) for t in tqdm(targets, desc="exact Q")])
+    vi_s = time.perf_counter() - t0
+    size, origin = np.array(rm.size_m), np.array(rm.origin_m)
+
+    def table_policy(obs: np.ndarray) -> np.ndarray:
+        # every observation starts with the normalised UAV and target positions
+        iy, ix = eval_set.core.cells(obs[:, :2] * size + origin)
+        target = obs[:, 2:4] * size + origin
+        k = np.abs(target[:, None, :] - targets[None]).sum(axis=2).argmin(axis=1)
+        return tables[k, :, iy, ix].argmax(axis=1)
+
+    exact, _ = eval_set.evaluate(table_policy)
+    free = np.argwhere(~rm.nofly)
+    xs, ys = rm.cell_centers_m()
+    fits = {}
+    for name, over in NETWORKS.items():
+        spacings = over.get("patch_spacings_m", base.env.patch_spacings_m)
+        net_over = {k: v for k, v in over.items() if k != "patch_spacings_m"}
+        cfg = replace(base, env=replace(base.env, patch_spacings_m=spacings), **net_over)
+        evals = EvaluationSet(cfg.env, cfg.eval_episodes, cfg.eval_seed)
+        core = TrajectoryCore(cfg.env, args.batch_size)
+        torch.manual_seed(args.seed)
+        rng = np.random.default_rng(args.seed)
+        net = build_network(core.obs_dim, 4, cfg)
+        optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+        t0 = time.perf_counter()
+        for _ in tqdm(range(args.updates), desc=name[:30]):
+            cells = free[rng.integers(len(free), size=args.batch_size)]
+            k = rng.integers(len(targets), size=args.batch_size)
+            core.pos = np.stack([xs[cells[:, 1]], ys[cells[:, 0]]], axis=1)
+            core.target = targets[k].copy()
+            q = net(torch.as_tensor(core.observe()))
+            goal = torch.as_tensor(tables[k, :, cells[:, 0], cells[:, 1]], dtype=torch.float32)
+            loss = torch.nn.functional.smooth_l1_loss(q, goal)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            optimizer.step()
+        fit_s = time.perf_counter() - t0
+        with torch.no_grad():
+            result, _ = evals.evaluate(lambda o, n=net: n(torch.as_tensor(o)).argmax(dim=1).numpy())
+        fits[name] = {"fit_s": fit_s, "final_loss": float(loss), **result.to_dict()}
+    return {
+        "benchmark": "q_ceiling",
+        "scenario": "base",
+        "distance_weight_per_km": args.distance_weight,
+        "distinct_targets": len(targets),
+        "value_iteration_s": vi_s,
+        "exact_q_greedy": exact.to_dict(),
+        "updates": args.updates,
+        "supervised_fit": fits,
+        "machine": machine(),
+    }
+
+
+if __name__ == "__main__":
+    print(json.dumps(main(), indent=2))
