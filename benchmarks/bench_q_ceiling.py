@@ -12,7 +12,8 @@
 
 Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
 the default one (position grid, 10/20/80 m patches).
-Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 25]``.
+Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 25]
+[--gamma 0.99]``.
 """
 
 import argparse
@@ -89,13 +90,14 @@ def main() -> dict:
     parser.add_argument("--updates", type=int, default=7500)
     parser.add_argument("--batch-size", type=int, default=128)
     parser.add_argument("--distance-weight", type=float, default=25.0)
+    parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
     base = default_config("base")
     reward = replace(base.env.reward, distance_weight=args.distance_weight)
-    base = replace(base, env=replace(base.env, reward=reward))
+    base = replace(base, gamma=args.gamma, env=replace(base.env, reward=reward))
     eval_set = EvaluationSet(base.env, base.eval_episodes, base.eval_seed)
     rm = eval_set.core.radio_map
     targets = np.unique(eval_set.targets, axis=0)
@@ -145,6 +147,7 @@ def main() -> dict:
         "benchmark": "q_ceiling",
         "scenario": "base",
         "distance_weight_per_km": args.distance_weight,
+        "gamma": args.gamma,
         "distinct_targets": len(targets),
         "value_iteration_s": vi_s,
         "exact_q_greedy": exact.to_dict(),
