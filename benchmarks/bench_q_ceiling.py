@@ -35,6 +35,7 @@ from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import MOVES, TrajectoryCore
+from uavoran.env.scenarios import get_scenario
 
 NETWORKS = {
     "session 3: Fourier features, 20/80 m patches": {
@@ -46,42 +47,41 @@ NETWORKS = {
 }
 
 
-def exact_q(config: TrainConfig, core: TrajectoryCore, target_xy_m: np.ndarray) -> np.ndarray:
+def exact_q(config: TrainConfig, target_xy_m: np.ndarray) -> np.ndarray:
     """The optimal Q ``(4, ny, nx)`` of the training reward (times ``reward_scale``) for one
-    target, by value iteration over every free cell centre."""
-    env, rw, rm = config.env, config.env.reward, core.radio_map
-    ny, nx = rm.shape
+    target, by value iteration over every free cell centre (0 at no-fly cells). Each move's
+    reward and next cell come from the environment's own step, one UAV per free cell."""
+    rm = get_scenario(config.env.scenario).radio_map()
+    free = np.argwhere(~rm.nofly)
     xs, ys = rm.cell_centers_m()
-    gx, gy = np.meshgrid(xs, ys)
-    iy, ix = np.mgrid[0:ny, 0:nx]
-    manhattan_km = (np.abs(gx - target_xy_m[0]) + np.abs(gy - target_xy_m[1])) / 1000.0
-    reached = np.hypot(gx - target_xy_m[0], gy - target_xy_m[1]) <= env.reach_tolerance_m
-    rewards, nexts = [], []
-    for dx, dy in MOVES.astype(int):
-        jy, jx = iy + dy, ix + dx
-        ok = (jy >= 0) & (jy < ny) & (jx >= 0) & (jx < nx)
-        ok[ok] = ~rm.nofly[jy[ok], jx[ok]]
-        jy, jx = np.where(ok, jy, iy), np.where(ok, jx, ix)
-        reward = (
-            -rw.outbound_penalty * ~ok
-            - rw.step_penalty
-            - rw.distance_weight * manhattan_km[jy, jx]
-            - rw.outage_weight * rm.outage[jy, jx]
-            + rw.reach_bonus * reached[jy, jx]
+    index = np.full(rm.shape, -1)
+    index[free[:, 0], free[:, 1]] = np.arange(len(free))
+    core = TrajectoryCore(config.env, len(free))
+    rewards, nexts, ends = [], [], []
+    for action in range(len(MOVES)):
+        core.reset(
+            np.random.default_rng(0),
+            np.arange(len(free)),
+            np.stack([xs[free[:, 1]], ys[free[:, 0]]], axis=1),
+            target_xy_m,
         )
-        rewards.append(config.reward_scale * reward)
-        nexts.append((jy, jx, reached[jy, jx]))
-    value = np.zeros((ny, nx))
+        out = core.step(np.full(len(free), action))
+        rewards.append(config.reward_scale * out["reward"])
+        nexts.append(index[core.cells(core.pos)])
+        ends.append(out["terminated"])
+    value = np.zeros(len(free))
     while True:
         q = np.stack(
             [
-                r + config.gamma * np.where(done, 0.0, value[jy, jx])
-                for r, (jy, jx, done) in zip(rewards, nexts, strict=True)
+                r + config.gamma * np.where(end, 0.0, value[nxt])
+                for r, nxt, end in zip(rewards, nexts, ends, strict=True)
             ]
         )
         new = q.max(axis=0)
         if np.abs(new - value).max() < 1e-6:
-            return q
+            table = np.zeros((len(MOVES), *rm.shape))
+            table[:, free[:, 0], free[:, 1]] = q
+            return table
         value = new
 
 
@@ -102,7 +102,7 @@ def main() -> dict:
     rm = eval_set.core.radio_map
     targets = np.unique(eval_set.targets, axis=0)
     t0 = time.perf_counter()
-    tables = np.stack([exact_q(base, eval_set.core, t) for t in tqdm(targets, desc="exact Q")])
+    tables = np.stack([exact_q(base, t) for t in tqdm(targets, desc="exact Q")])
     vi_s = time.perf_counter() - t0
     size, origin = np.array(rm.size_m), np.array(rm.origin_m)
 
