@@ -55,6 +55,8 @@ class TrainConfig:
         updates_per_step: gradient updates per vector-env step.
         target_tau: soft target-network update rate per gradient update.
         grad_clip: gradient-norm clip.
+        deploy_target_network: evaluate and save the target network (the soft-updated
+            average of the online one) instead of the online network.
         eps_start, eps_end: epsilon-greedy exploration from, to.
         eps_decay_episodes: episodes over which epsilon decays linearly.
         reward_scale: rewards are multiplied by this before learning.
@@ -69,6 +71,8 @@ class TrainConfig:
         straight_prior: add the exact straight-flight prior to the Q-network (patch
             observations and Manhattan distance reward only), see
             :class:`uavoran.agent.network.StraightPrior`.
+        per_step_correction: the network learns the prior's correction per discounted step
+            left, see :class:`uavoran.agent.network.DuelingQNetwork`.
         fourier_octaves: Fourier features of the positions fed to the network (0 = none),
             see :class:`uavoran.agent.network.FourierPosition`.
         grid_levels: cells per side of each learned position grid (empty = none), see
@@ -95,6 +99,7 @@ class TrainConfig:
     updates_per_step: int = 1
     target_tau: float = 0.01
     grad_clip: float = 10.0
+    deploy_target_network: bool = False
     eps_start: float = 0.2
     eps_end: float = 0.02
     eps_decay_episodes: int = 150
@@ -106,6 +111,7 @@ class TrainConfig:
     gap_threshold: float = 0.10
     torch_threads: int = 1
     straight_prior: bool = True
+    per_step_correction: bool = False
     fourier_octaves: int = 0
     grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
     grid_features: int = 4

@@ -55,6 +55,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
         config.fourier_octaves,
         tuple(config.grid_levels),
         config.grid_features,
+        config.per_step_correction,
     )
 
 
@@ -83,9 +84,21 @@ class DQNAgent:
         self.target.load_state_dict(self.online.state_dict())
 
     def greedy(self, obs: np.ndarray) -> np.ndarray:
-        """``argmax_a Q(s, a)`` for a batch of observations."""
+        """``argmax_a Q(s, a)`` of the online network for a batch of observations (acting)."""
         with torch.no_grad():
             return self.online(torch.as_tensor(obs)).argmax(dim=1).numpy()
+
+    @property
+    def policy_network(self) -> DuelingQNetwork:
+        """The network that is evaluated and saved: the target network (the soft-updated
+        average of the online one, which moves less between updates) when the config says
+        ``deploy_target_network``, otherwise the online network."""
+        return self.target if self.config.deploy_target_network else self.online
+
+    def policy(self, obs: np.ndarray) -> np.ndarray:
+        """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
+        with torch.no_grad():
+            return self.policy_network(torch.as_tensor(obs)).argmax(dim=1).numpy()
 
     def update(self, batch: Transitions) -> float:
         """One gradient step on a minibatch; soft-updates the target network. Returns the loss."""

@@ -57,11 +57,23 @@ class StraightPrior(nn.Module):
         bonus = torch.where(n_end > 0, g ** (n_end - 1.0).clamp(min=0.0), 0.0) * s.reach_bonus
         return -s.step_penalty * geo - c * tail + bonus
 
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+    def _steps_left(self, obs: torch.Tensor) -> torch.Tensor:
+        """Manhattan lattice steps from the UAV to the target."""
         s = self.spec
-        steps_left = obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1) * (
+        return obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1) * (
             s.offset_scale_m / s.step_m
         )
+
+    def horizon(self, obs: torch.Tensor) -> torch.Tensor:
+        """``G(max(e, 1))``: the discounted number of steps of a straight flight to the target
+        (at least one). Whatever outage or detour costs remain accrue over these steps."""
+        s, g = self.spec, self.spec.gamma
+        n_end = (self._steps_left(obs) - s.reach_tolerance_m / s.step_m).clamp(min=1.0)
+        return (1.0 - g**n_end) / (1.0 - g)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        s = self.spec
+        steps_left = self._steps_left(obs)
         ux, uy = obs[:, OFFSET_INDEX + 2], obs[:, OFFSET_INDEX + 3]
         delta = torch.stack(
             [
@@ -141,6 +153,10 @@ class DuelingQNetwork(nn.Module):
         fourier_octaves: Fourier features of the positions (0 = none).
         grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
+        per_step_correction: with a prior, the dueling heads give the correction per
+            discounted step still to fly, ``Q = prior + horizon(s) (V + A - mean A)``, see
+            :meth:`StraightPrior.horizon`: the correction of a state next to its target is then
+            as small as its true one, whatever the network learned for far targets there.
     """
 
     def __init__(
@@ -152,6 +168,7 @@ class DuelingQNetwork(nn.Module):
         fourier_octaves: int = 0,
         grid_levels: tuple[int, ...] = (),
         grid_features: int = 4,
+        per_step_correction: bool = False,
     ):
         super().__init__()
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
@@ -168,6 +185,7 @@ class DuelingQNetwork(nn.Module):
             nn.init.zeros_(head.weight)
             nn.init.zeros_(head.bias)
         self.prior = prior
+        self.per_step_correction = per_step_correction and prior is not None
         self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
 
     def forward(self, obs: torch.Tensor, prior_q: torch.Tensor | None = None) -> torch.Tensor:
@@ -179,6 +197,8 @@ class DuelingQNetwork(nn.Module):
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         if self.prior is None:
             return q
+        if self.per_step_correction:
+            q = q * self.prior.horizon(obs)[:, None]
         return q + (self.prior(obs) if prior_q is None else prior_q)
 
     def prior_q(self, obs: torch.Tensor) -> torch.Tensor | None:

@@ -159,7 +159,7 @@ def train(
         """Evaluate the greedy policy (time and energy excluded); whether it has converged."""
         nonlocal excluded_s, excluded_wh
         e_start, w_start = time.perf_counter(), meter.read().energy_wh
-        result, _ = eval_set.evaluate(agent.greedy)
+        result, _ = eval_set.evaluate(agent.policy)
         evaluations.append(
             Evaluation(
                 episode=len(episodes),
@@ -231,7 +231,7 @@ def train(
             stop |= bool(config.max_time_s) and (time.perf_counter() - t0) >= config.max_time_s
     bar.close()
     reading = meter.stop()
-    final, _ = eval_set.evaluate(agent.greedy)
+    final, _ = eval_set.evaluate(agent.policy)
     rm = venv.core.radio_map
     metrics = table_metrics(
         evaluations,
@@ -252,7 +252,7 @@ def train(
         "gradient_updates": agent.updates,
         "area_km2": rm.area_km2,
     }
-    state = {k: v.clone() for k, v in agent.online.state_dict().items()}
+    state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
     model = SavedModel(
         state_dict=state,
         model_id=new_model_id(config.env.scenario, state),

@@ -100,6 +100,28 @@ def test_straight_prior_is_the_exact_value_of_a_clear_flight():
         assert prior[action] == pytest.approx(cfg.reward_scale * ret, rel=1e-3)
 
 
+def test_per_step_correction_scales_the_heads_by_the_discounted_steps_left():
+    cfg = TrainConfig(per_step_correction=True)
+    core = TrajectoryCore(cfg.env, 3)
+    net = build_network(core.obs_dim, 4, cfg)
+    torch.nn.init.normal_(net.value.weight)
+    torch.nn.init.normal_(net.advantage.weight)
+    # 100 m, 40 m and 20 m (inside the 30 m reach tolerance) of Manhattan distance to go
+    start = np.array([[500.0, 500.0], [500.0, 500.0], [500.0, 500.0]])
+    target = np.array([[560.0, 540.0], [520.0, 520.0], [510.0, 510.0]])
+    core.reset(np.random.default_rng(0), np.arange(3), start, target)
+    obs = torch.as_tensor(core.observe())
+    with torch.no_grad():
+        z = net.trunk(torch.cat([obs, net.grid(obs)], dim=1))
+        adv, value = net.advantage(z), net.value(z)
+        heads = value + adv - adv.mean(dim=1, keepdim=True)
+        correction = net(obs) - net.prior(obs)
+    # straight flight ends 3 steps short of the target (reach tolerance): 7, 1 and (at least) 1
+    # steps left, discounted by gamma = 0.99
+    steps = torch.tensor([(1 - 0.99**7) / 0.01, 1.0, 1.0])
+    torch.testing.assert_close(correction, heads * steps[:, None], rtol=1e-4, atol=1e-5)
+
+
 def test_convergence_definition():
     evals = [
         Evaluation(50, 10.0, 0.1, 0.99, 0.2),
@@ -159,3 +181,21 @@ def test_a_warm_start_in_another_city_forgets_only_the_position_grid():
         else:
             torch.testing.assert_close(reloaded, value)
         torch.testing.assert_close(other.target.state_dict()[name], reloaded)
+
+
+@pytest.mark.parametrize("deploy_target", [False, True])
+def test_policy_flies_and_saves_the_network_the_config_deploys(deploy_target):
+    agent = DQNAgent(250, 4, TrainConfig(target_tau=0.5, deploy_target_network=deploy_target))
+    rng = np.random.default_rng(1)
+    obs = rng.random((64, 250), dtype=np.float32)
+    for _ in range(20):  # online and target drift apart
+        agent.update(
+            Transitions(obs, rng.integers(0, 4, 64), rng.normal(size=64), obs, np.full(64, 0.9))
+        )
+    deployed = agent.target if deploy_target else agent.online
+    assert agent.policy_network is deployed
+    with torch.no_grad():
+        expected = deployed(torch.as_tensor(obs)).argmax(dim=1).numpy()
+        other = (agent.online if deploy_target else agent.target)(torch.as_tensor(obs))
+    np.testing.assert_array_equal(agent.policy(obs), expected)
+    assert not torch.equal(other, deployed(torch.as_tensor(obs)))
