@@ -56,7 +56,8 @@ class TrainConfig:
         target_tau: soft target-network update rate per gradient update.
         grad_clip: gradient-norm clip.
         deploy_target_network: evaluate and save the target network (the soft-updated
-            average of the online one) instead of the online network.
+            average of the online one) instead of the online network: it moves less between
+            updates, so its greedy routes do not flip with every minibatch.
         eps_start, eps_end: epsilon-greedy exploration from, to.
         eps_decay_episodes: episodes over which epsilon decays linearly.
         reward_scale: rewards are multiplied by this before learning.
@@ -72,7 +73,9 @@ class TrainConfig:
             observations and Manhattan distance reward only), see
             :class:`uavoran.agent.network.StraightPrior`.
         per_step_correction: the network learns the prior's correction per discounted step
-            left, see :class:`uavoran.agent.network.DuelingQNetwork`.
+            left, see :class:`uavoran.agent.network.DuelingQNetwork`. Without it, states next
+            to a target inherited the large corrections of far targets at the same place, and
+            the greedy policy looped there.
         fourier_octaves: Fourier features of the positions fed to the network (0 = none),
             see :class:`uavoran.agent.network.FourierPosition`.
         grid_levels: cells per side of each learned position grid (empty = none), see
@@ -99,10 +102,10 @@ class TrainConfig:
     updates_per_step: int = 1
     target_tau: float = 0.01
     grad_clip: float = 10.0
-    deploy_target_network: bool = False
+    deploy_target_network: bool = True
     eps_start: float = 0.2
     eps_end: float = 0.02
-    eps_decay_episodes: int = 150
+    eps_decay_episodes: int = 400
     reward_scale: float = 0.1
     eval_every_episodes: int = 100
     eval_episodes: int = 200
@@ -111,7 +114,7 @@ class TrainConfig:
     gap_threshold: float = 0.10
     torch_threads: int = 1
     straight_prior: bool = True
-    per_step_correction: bool = False
+    per_step_correction: bool = True
     fourier_octaves: int = 0
     grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
     grid_features: int = 4

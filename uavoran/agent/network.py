@@ -168,7 +168,7 @@ class DuelingQNetwork(nn.Module):
         fourier_octaves: int = 0,
         grid_levels: tuple[int, ...] = (),
         grid_features: int = 4,
-        per_step_correction: bool = False,
+        per_step_correction: bool = True,
     ):
         super().__init__()
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
