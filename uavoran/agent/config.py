@@ -51,6 +51,9 @@ class TrainConfig:
         lr: Adam learning rate.
         batch_size: replay minibatch size.
         buffer_size: replay capacity [transitions].
+        priority_alpha: prioritised replay's exponent (0 = uniform replay), see
+            :class:`uavoran.agent.replay.PrioritizedReplayBuffer`.
+        priority_beta: its importance-weight exponent.
         learning_starts: transitions collected before the first update.
         updates_per_step: gradient updates per vector-env step.
         target_tau: soft target-network update rate per gradient update.
@@ -98,6 +101,8 @@ class TrainConfig:
     lr: float = 1e-3
     batch_size: int = 128
     buffer_size: int = 200_000
+    priority_alpha: float = 0.0
+    priority_beta: float = 0.4
     learning_starts: int = 2_000
     updates_per_step: int = 1
     target_tau: float = 0.01

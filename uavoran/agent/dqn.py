@@ -100,8 +100,10 @@ class DQNAgent:
         with torch.no_grad():
             return self.policy_network(torch.as_tensor(obs)).argmax(dim=1).numpy()
 
-    def update(self, batch: Transitions) -> float:
-        """One gradient step on a minibatch; soft-updates the target network. Returns the loss."""
+    def update(self, batch: Transitions) -> np.ndarray:
+        """One gradient step on a minibatch (each sample's Huber loss times its importance
+        weight, if it has one); soft-updates the target network. Returns the absolute TD
+        errors, the priorities of prioritised replay."""
         obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
         with torch.no_grad():  # the prior has no parameters: once for s and s' together
             prior = self.online.prior_q(torch.cat([obs, next_obs]))
@@ -112,7 +114,10 @@ class DQNAgent:
             .gather(1, torch.as_tensor(batch.action).unsqueeze(1))
             .squeeze(1)
         )
-        loss = nn.functional.smooth_l1_loss(q, targets)
+        losses = nn.functional.smooth_l1_loss(q, targets, reduction="none")
+        if batch.weight is not None:
+            losses = losses * torch.as_tensor(batch.weight)
+        loss = losses.mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
@@ -120,4 +125,4 @@ class DQNAgent:
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._online_params, self.config.target_tau)
         self.updates += 1
-        return float(loss.detach())
+        return (targets - q.detach()).abs().numpy()

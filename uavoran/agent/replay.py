@@ -19,13 +19,16 @@ import numpy as np
 
 @dataclass
 class Transitions:
-    """A batch of n-step transitions."""
+    """A batch of n-step transitions; a prioritised sample also carries its slots in the
+    buffer and its importance-sampling weights."""
 
     obs: np.ndarray
     action: np.ndarray
     ret: np.ndarray
     next_obs: np.ndarray
     discount: np.ndarray
+    index: np.ndarray | None = None
+    weight: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.action)
@@ -129,7 +132,100 @@ class ReplayBuffer:
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
         """A uniform minibatch."""
-        idx = rng.integers(self.size, size=batch_size)
+        return self._take(rng.integers(self.size, size=batch_size))
+
+    def update_priorities(self, index: np.ndarray, td_error: np.ndarray) -> None:
+        """Uniform replay has no priorities: nothing to do."""
+
+    def _take(self, idx: np.ndarray) -> Transitions:
         return Transitions(
             self.obs[idx], self.action[idx], self.ret[idx], self.next_obs[idx], self.discount[idx]
         )
+
+
+class SumTree:
+    """Priorities in a binary tree of partial sums: set and prefix-sum search in O(log n), both
+    vectorised over a batch (one numpy call per tree level)."""
+
+    def __init__(self, capacity: int):
+        self.leaves = 1 << max(0, capacity - 1).bit_length()
+        self.tree = np.zeros(2 * self.leaves)
+
+    @property
+    def total(self) -> float:
+        """Sum of all priorities."""
+        return float(self.tree[1])
+
+    def set(self, idx: np.ndarray, values: np.ndarray) -> None:
+        """Leaves ``idx`` take ``values``; every sum above them is recomputed (a slot given
+        twice keeps its last value)."""
+        pos = np.asarray(idx) + self.leaves
+        self.tree[pos] = values
+        pos = pos // 2
+        while pos[0] >= 1:  # all leaves are at the same depth
+            self.tree[pos] = self.tree[2 * pos] + self.tree[2 * pos + 1]
+            pos = pos // 2
+
+    def leaf(self, idx: np.ndarray) -> np.ndarray:
+        """The priorities of leaves ``idx``."""
+        return self.tree[np.asarray(idx) + self.leaves]
+
+    def find(self, mass: np.ndarray) -> np.ndarray:
+        """For each ``mass`` in [0, total): the leaf where the running sum of priorities, left
+        to right, passes it."""
+        mass = np.asarray(mass, dtype=np.float64).copy()
+        pos = np.ones(len(mass), dtype=np.int64)
+        while pos[0] < self.leaves:
+            left = 2 * pos
+            left_sum = self.tree[left]
+            right = mass >= left_sum
+            mass -= np.where(right, left_sum, 0.0)
+            pos = left + right
+        return pos - self.leaves
+
+
+class PrioritizedReplayBuffer(ReplayBuffer):
+    """Proportional prioritised replay (Schaul et al. 2016): transition ``i`` is drawn with
+    probability ``p_i^alpha / sum_k p_k^alpha``, ``p_i = |TD error| + eps``, new ones at the
+    highest priority seen so far; the sample's importance weights
+    ``(N P(i))^-beta``, divided by the largest in the minibatch, correct the bias it adds to the
+    loss.
+
+    Args:
+        capacity: transitions kept.
+        obs_dim: observation size.
+        alpha: how strongly priorities skew the draws (0 = uniform).
+        beta: importance-weight exponent (1 = full correction).
+    """
+
+    EPS = 1e-3
+
+    def __init__(self, capacity: int, obs_dim: int, alpha: float, beta: float):
+        super().__init__(capacity, obs_dim)
+        self.alpha, self.beta = alpha, beta
+        self.tree = SumTree(capacity)
+        self._max_priority = 1.0
+
+    def add(self, t: Transitions) -> None:
+        """Append a batch at the highest priority so far (each is replayed soon at least once)."""
+        idx = (self._next + np.arange(len(t))) % self.capacity
+        super().add(t)
+        if len(t):
+            self.tree.set(idx, np.full(len(t), self._max_priority**self.alpha))
+
+    def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
+        """A minibatch drawn in proportion to priority, stratified over the total mass."""
+        total = self.tree.total
+        mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
+        idx = np.minimum(self.tree.find(np.minimum(mass, np.nextafter(total, 0.0))), self.size - 1)
+        prob = self.tree.leaf(idx) / total
+        weight = (self.size * prob) ** -self.beta
+        batch = self._take(idx)
+        batch.index, batch.weight = idx, (weight / weight.max()).astype(np.float32)
+        return batch
+
+    def update_priorities(self, index: np.ndarray, td_error: np.ndarray) -> None:
+        """New priorities ``|td_error| + eps`` for the slots just replayed."""
+        priority = np.abs(td_error) + self.EPS
+        self._max_priority = max(self._max_priority, float(priority.max()))
+        self.tree.set(index, priority**self.alpha)

@@ -24,7 +24,7 @@ from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.exploration import Exploration
-from uavoran.agent.replay import NStepCollector, ReplayBuffer
+from uavoran.agent.replay import NStepCollector, PrioritizedReplayBuffer, ReplayBuffer
 from uavoran.energy import make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
@@ -133,7 +133,13 @@ def train(
     t0 = time.perf_counter()
     explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
     collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
-    buffer = ReplayBuffer(config.buffer_size, obs_dim)
+    buffer = (
+        PrioritizedReplayBuffer(
+            config.buffer_size, obs_dim, config.priority_alpha, config.priority_beta
+        )
+        if config.priority_alpha
+        else ReplayBuffer(config.buffer_size, obs_dim)
+    )
     cost = config.env.cost
 
     episodes: list[EpisodeRecord] = []
@@ -198,7 +204,8 @@ def train(
         obs = next_obs
         if buffer.size >= config.learning_starts:
             for _ in range(config.updates_per_step):
-                agent.update(buffer.sample(config.batch_size, rng))
+                batch = buffer.sample(config.batch_size, rng)
+                buffer.update_priorities(batch.index, agent.update(batch))
         if done.any():
             now_s = time.perf_counter() - t0 - excluded_s
             energy_wh = meter.read().energy_wh - excluded_wh

@@ -199,3 +199,20 @@ def test_policy_flies_and_saves_the_network_the_config_deploys(deploy_target):
         other = (agent.online if deploy_target else agent.target)(torch.as_tensor(obs))
     np.testing.assert_array_equal(agent.policy(obs), expected)
     assert not torch.equal(other, deployed(torch.as_tensor(obs)))
+
+
+def test_update_returns_td_errors_and_weighs_each_sample():
+    agent = DQNAgent(3, 4, TrainConfig(straight_prior=False, grid_levels=()))
+    obs = np.zeros((2, 3), np.float32)
+    ret = np.array([-1.5, 2.0])
+    # the untrained network is zero everywhere: the TD errors are the returns
+    weightless = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.zeros(2))
+    before = [p.clone() for p in agent.online.parameters()]
+    np.testing.assert_allclose(agent.update(weightless), np.abs(ret))
+    for b, p in zip(before, agent.online.parameters(), strict=True):
+        torch.testing.assert_close(p, b)  # zero weights: no step
+    weighted = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.ones(2))
+    agent.update(weighted)
+    assert any(
+        not torch.equal(b, p) for b, p in zip(before, agent.online.parameters(), strict=True)
+    )
