@@ -302,7 +302,7 @@ def cmd_train(args: argparse.Namespace) -> int:
 def cmd_transfer(args: argparse.Namespace) -> int:
     from uavoran.agent.checkpoint import load_model
     from uavoran.agent.trainer import train, write_outputs
-    from uavoran.agent.transfer import run_chain, transfer_config
+    from uavoran.agent.transfer import run_chain
 
     parent = load_model(args.from_model) if args.from_model else None
     if args.chain:
@@ -321,9 +321,7 @@ def cmd_transfer(args: argparse.Namespace) -> int:
         return 0
     if parent is None or not args.scenario:
         raise UserError("transfer needs --from MODEL and --scenario NAME, or --chain A,B,...")
-    result = train(
-        transfer_config(_train_config(args, args.scenario)), parent, progress=not args.json
-    )
+    result = train(_train_config(args, args.scenario), parent, progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
     return 0

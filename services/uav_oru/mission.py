@@ -21,7 +21,7 @@ from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, TrainResult, train
-from uavoran.agent.transfer import scenario_config, transfer_config
+from uavoran.agent.transfer import scenario_config
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
 from uavoran.env.core import TrajectoryCore
@@ -178,7 +178,7 @@ class MissionRunner:
         if mission.tolerance_m > 0:
             config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
         return replace(
-            transfer_config(config),
+            config,
             max_episodes=int(mission.finetune_episodes),
             seed=mission_seed(mission.mission_id),
             **self._overrides,

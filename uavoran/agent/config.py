@@ -63,6 +63,9 @@ class TrainConfig:
             updates, so its greedy routes do not flip with every minibatch.
         eps_start, eps_end: epsilon-greedy exploration from, to.
         eps_decay_episodes: episodes over which epsilon decays linearly.
+        warm_eps_start, warm_eps_decay_episodes: the schedule of a warm start whose parent
+            already flies the scenario (zero-shot success >= ``success_threshold``): it
+            explores little. A parent that fails there explores like a run from scratch.
         reward_scale: rewards are multiplied by this before learning.
         eval_every_episodes: evaluate the greedy policy every this many training episodes.
         eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
@@ -111,6 +114,8 @@ class TrainConfig:
     eps_start: float = 0.2
     eps_end: float = 0.02
     eps_decay_episodes: int = 400
+    warm_eps_start: float = 0.05
+    warm_eps_decay_episodes: int = 50
     reward_scale: float = 0.1
     eval_every_episodes: int = 100
     eval_episodes: int = 200

@@ -24,7 +24,7 @@ from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, first_within
 from uavoran.agent.trainer import train, write_outputs
-from uavoran.agent.transfer import default_config, scenario_config, transfer_config
+from uavoran.agent.transfer import default_config, scenario_config
 
 TARGETS = ("env1", "env2", "munich", "etoile")
 
@@ -139,7 +139,7 @@ def run_seed(seed: int, out_dir: str, config: dict[str, Any], targets: tuple[str
     for scenario in targets:
         cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
         _run_once(run_dir(out, scenario, "scratch", seed), cfg, None)
-        _run_once(run_dir(out, scenario, "transfer", seed), transfer_config(cfg), base)
+        _run_once(run_dir(out, scenario, "transfer", seed), cfg, base)
     return seed
 
 

@@ -89,10 +89,13 @@ def use_cpu_threads(n: int) -> None:
     numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
 
 
-def epsilon_at(config: TrainConfig, episode: int) -> float:
-    """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes``."""
-    frac = min(1.0, episode / max(1, config.eps_decay_episodes))
-    return config.eps_start + frac * (config.eps_end - config.eps_start)
+def epsilon_at(config: TrainConfig, episode: int, warm: bool = False) -> float:
+    """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes`` (``warm``:
+    from ``warm_eps_start`` over ``warm_eps_decay_episodes``)."""
+    start = config.warm_eps_start if warm else config.eps_start
+    decay = config.warm_eps_decay_episodes if warm else config.eps_decay_episodes
+    frac = min(1.0, episode / max(1, decay))
+    return start + frac * (config.eps_end - start)
 
 
 def train(
@@ -188,8 +191,10 @@ def train(
     # episode 0: the policy before training (for a transfer, the parent's zero-shot score)
     next_eval = config.eval_every_episodes
     stop = evaluate(epsilon_at(config, 0)) and config.stop_on_convergence
+    # a parent that already flies this scenario explores little; one that fails explores anew
+    warm = init is not None and evaluations[0].success_rate >= config.success_threshold
     while not stop:
-        epsilon = epsilon_at(config, len(episodes))
+        epsilon = epsilon_at(config, len(episodes), warm)
         actions = explore(agent.greedy(obs), epsilon, rng)
         next_obs, reward, terminated, truncated, info = venv.step(actions)
         done = terminated | truncated
@@ -257,6 +262,7 @@ def train(
         "train_time_s": time.perf_counter() - t0 - excluded_s,
         "total_energy_wh": reading.energy_wh - excluded_wh,
         "gradient_updates": agent.updates,
+        "exploration": "warm" if warm else "full",
         "area_km2": rm.area_km2,
     }
     state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}

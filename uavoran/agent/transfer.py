@@ -15,11 +15,6 @@ def scenario_config(config: TrainConfig, scenario: str) -> TrainConfig:
     return replace(config, env=replace(config.env, scenario=scenario))
 
 
-def transfer_config(config: TrainConfig) -> TrainConfig:
-    """A transfer run's own schedule: its parent already flies, so it explores little."""
-    return replace(config, eps_start=0.05, eps_end=0.02, eps_decay_episodes=50)
-
-
 def run_chain(
     scenarios: list[str],
     config: TrainConfig,
@@ -35,7 +30,7 @@ def run_chain(
     parent = start
     for i, scenario in enumerate(scenarios):
         cfg = scenario_config(config, scenario)
-        result = train(transfer_config(cfg) if parent else cfg, parent, progress=progress)
+        result = train(cfg, parent, progress=progress)
         first = results[0].summary if results else result.summary
         result.summary["eta_time"] = result.summary["train_time_s"] / first["train_time_s"]
         result.summary["eta_energy"] = result.summary["energy_wh"] / max(first["energy_wh"], 1e-12)

@@ -22,7 +22,7 @@ from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
-from uavoran.agent.transfer import default_config, scenario_config, transfer_config
+from uavoran.agent.transfer import default_config, scenario_config
 from uavoran.wire.model import model_artifact
 from uavoran.wire.training import training_record
 
@@ -124,8 +124,6 @@ def _train_stage(
     queue: Queue[Message],
 ) -> SavedModel:
     config = scenario_config(first, scenario)
-    if parent is not None:
-        config = transfer_config(config)
     last_sent = 0.0
     last_evaluation: Evaluation | None = None
 

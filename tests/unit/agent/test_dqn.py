@@ -1,3 +1,5 @@
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -216,3 +218,13 @@ def test_update_returns_td_errors_and_weighs_each_sample():
     assert any(
         not torch.equal(b, p) for b, p in zip(before, agent.online.parameters(), strict=True)
     )
+
+
+def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
+    cfg = TrainConfig(eps_start=0.2, eps_end=0.02, eps_decay_episodes=400)
+    cfg = replace(cfg, warm_eps_start=0.05, warm_eps_decay_episodes=50)
+    assert epsilon_at(cfg, 0, warm=True) == pytest.approx(0.05)
+    assert epsilon_at(cfg, 25, warm=True) == pytest.approx(0.035)
+    assert epsilon_at(cfg, 50, warm=True) == pytest.approx(0.02)
+    assert epsilon_at(cfg, 400) == pytest.approx(0.02)
+    assert epsilon_at(cfg, 25) == pytest.approx(0.2 - 25 / 400 * 0.18)

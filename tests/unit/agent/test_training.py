@@ -76,6 +76,11 @@ def test_transfer_records_the_parent(base_run, tmp_path, capsys):
     first = summary["evaluations"][0]
     assert first["episode"] == 0
     assert summary["initial_optimality_gap"] == first["optimality_gap"]
+    # it explores little only if the parent already flies env1
+    warm = first["success_rate"] >= summary["success_threshold"]
+    assert summary["exploration"] == ("warm" if warm else "full")
+    rows = list(csv.DictReader((out / "episodes.csv").read_text().splitlines()))
+    assert float(rows[0]["epsilon"]) == pytest.approx(0.05 if warm else 0.2)
 
 
 def test_transfer_refuses_a_non_safetensors_model_before_training(tmp_path, capsys):
