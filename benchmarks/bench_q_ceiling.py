@@ -12,7 +12,7 @@
 
 Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
 the default one (position grid, 10/20/80 m patches).
-Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 10]
+Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 25]
 [--gamma 0.99]``.
 """
 
@@ -89,7 +89,7 @@ def main() -> dict:
     parser = argparse.ArgumentParser()
     parser.add_argument("--updates", type=int, default=7500)
     parser.add_argument("--batch-size", type=int, default=128)
-    parser.add_argument("--distance-weight", type=float, default=10.0)
+    parser.add_argument("--distance-weight", type=float, default=25.0)
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()

@@ -14,7 +14,7 @@ def training_env_config(scenario: str = "base") -> EnvConfig:
     """The environment the agent trains in: eq. 7 with the trajectory cost of eq. 1 inside it.
 
     Per step: the eq. 1 cost (1 per step + 10 x outage probability of the cell entered), plus
-    0.1 per lattice step of Manhattan distance still to go (10 per km), plus 1 for a refused
+    0.25 per lattice step of Manhattan distance still to go (25 per km), plus 1 for a refused
     move; no reach bonus. Every shortest path pays the same distance term, so among them the
     reward ranks paths as eq. 1 does, and the distance term makes hovering costly, which a
     discounted agent would otherwise prefer to crossing outage. Evaluation never sees this
@@ -26,7 +26,7 @@ def training_env_config(scenario: str = "base") -> EnvConfig:
         reward=RewardConfig(
             outbound_penalty=1.0,
             step_penalty=1.0,
-            distance_weight=10.0,
+            distance_weight=25.0,
             distance_metric="manhattan",
             outage_weight=10.0,
             reach_bonus=0.0,
