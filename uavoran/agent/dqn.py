@@ -83,10 +83,14 @@ class DQNAgent:
             self.online.grid.reset_parameters()
         self.target.load_state_dict(self.online.state_dict())
 
+    @staticmethod
+    def _argmax(network: DuelingQNetwork, obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return network(torch.as_tensor(obs)).argmax(dim=1).numpy()
+
     def greedy(self, obs: np.ndarray) -> np.ndarray:
         """``argmax_a Q(s, a)`` of the online network for a batch of observations (acting)."""
-        with torch.no_grad():
-            return self.online(torch.as_tensor(obs)).argmax(dim=1).numpy()
+        return self._argmax(self.online, obs)
 
     @property
     def policy_network(self) -> DuelingQNetwork:
@@ -97,8 +101,7 @@ class DQNAgent:
 
     def policy(self, obs: np.ndarray) -> np.ndarray:
         """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
-        with torch.no_grad():
-            return self.policy_network(torch.as_tensor(obs)).argmax(dim=1).numpy()
+        return self._argmax(self.policy_network, obs)
 
     def update(self, batch: Transitions) -> np.ndarray:
         """One gradient step on a minibatch (each sample's Huber loss times its importance

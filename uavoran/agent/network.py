@@ -46,12 +46,22 @@ class StraightPrior(nn.Module):
         super().__init__()
         self.spec = spec
 
+    def _flight_steps(self, n: torch.Tensor) -> torch.Tensor:
+        """``e = n - reach_tolerance_m / step_m``: steps of a straight flight from ``n`` lattice
+        steps away (unclamped)."""
+        return n - self.spec.reach_tolerance_m / self.spec.step_m
+
+    def _geometric(self, e: torch.Tensor) -> torch.Tensor:
+        """``G(e) = (1 - gamma^e) / (1 - gamma)``, the discounted count of ``e`` steps."""
+        g = self.spec.gamma
+        return (1.0 - g**e) / (1.0 - g)
+
     def _value(self, n: torch.Tensor) -> torch.Tensor:
         s, g = self.spec, self.spec.gamma
         c = s.distance_weight_per_km * s.step_m / 1000.0
-        n_end = (n - s.reach_tolerance_m / s.step_m).clamp(min=0.0)
-        geo = (1.0 - g**n_end) / (1.0 - g)
-        geo_prev = (1.0 - g ** (n_end - 1.0).clamp(min=0.0)) / (1.0 - g)
+        n_end = self._flight_steps(n).clamp(min=0.0)
+        geo = self._geometric(n_end)
+        geo_prev = self._geometric((n_end - 1.0).clamp(min=0.0))
         # distances left after each step: n - 1 - t for t < n_end
         tail = (n - n_end) * geo + ((n_end - 1.0).clamp(min=0.0) - g * geo_prev) / (1.0 - g)
         bonus = torch.where(n_end > 0, g ** (n_end - 1.0).clamp(min=0.0), 0.0) * s.reach_bonus
@@ -67,9 +77,7 @@ class StraightPrior(nn.Module):
     def horizon(self, obs: torch.Tensor) -> torch.Tensor:
         """``G(max(e, 1))``: the discounted number of steps of a straight flight to the target
         (at least one). Whatever outage or detour costs remain accrue over these steps."""
-        s, g = self.spec, self.spec.gamma
-        n_end = (self._steps_left(obs) - s.reach_tolerance_m / s.step_m).clamp(min=1.0)
-        return (1.0 - g**n_end) / (1.0 - g)
+        return self._geometric(self._flight_steps(self._steps_left(obs)).clamp(min=1.0))
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         s = self.spec

@@ -122,13 +122,14 @@ class ReplayBuffer:
         self.size = 0
         self._next = 0
 
-    def add(self, t: Transitions) -> None:
-        """Append a batch (overwriting the oldest when full)."""
+    def add(self, t: Transitions) -> np.ndarray:
+        """Append a batch (overwriting the oldest when full); returns the slots it took."""
         idx = (self._next + np.arange(len(t))) % self.capacity
         self.obs[idx], self.next_obs[idx] = t.obs, t.next_obs
         self.action[idx], self.ret[idx], self.discount[idx] = t.action, t.ret, t.discount
         self._next = int((self._next + len(t)) % self.capacity)
         self.size = min(self.size + len(t), self.capacity)
+        return idx
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
         """A uniform minibatch."""
@@ -206,12 +207,12 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         self.tree = SumTree(capacity)
         self._max_priority = 1.0
 
-    def add(self, t: Transitions) -> None:
+    def add(self, t: Transitions) -> np.ndarray:
         """Append a batch at the highest priority so far (each is replayed soon at least once)."""
-        idx = (self._next + np.arange(len(t))) % self.capacity
-        super().add(t)
+        idx = super().add(t)
         if len(t):
             self.tree.set(idx, np.full(len(t), self._max_priority**self.alpha))
+        return idx
 
     def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
         """A minibatch drawn in proportion to priority, stratified over the total mass."""
