@@ -48,6 +48,8 @@ class TrainConfig:
         hidden: widths of the shared MLP layers.
         gamma: discount factor.
         n_step: length of the multi-step return.
+        n_step_cut_exploration: end a multi-step return before an exploratory action
+            (Watkins's cut, see :class:`uavoran.agent.replay.NStepCollector`).
         lr: Adam learning rate.
         batch_size: replay minibatch size.
         buffer_size: replay capacity [transitions].
@@ -101,6 +103,7 @@ class TrainConfig:
     hidden: tuple[int, ...] = (128, 128)
     gamma: float = 0.99
     n_step: int = 3
+    n_step_cut_exploration: bool = True
     lr: float = 1e-3
     batch_size: int = 128
     buffer_size: int = 200_000
@@ -108,7 +111,7 @@ class TrainConfig:
     priority_beta: float = 0.4
     learning_starts: int = 2_000
     updates_per_step: int = 1
-    target_tau: float = 0.01
+    target_tau: float = 0.005
     grad_clip: float = 10.0
     deploy_target_network: bool = True
     eps_start: float = 0.2

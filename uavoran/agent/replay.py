@@ -7,7 +7,11 @@
 * when an episode is truncated, every pending window is flushed with its real length k and
   bootstraps from the last observation with ``discount = gamma^k``;
 * when an episode terminates, the pending windows are flushed with ``discount = 0``;
-* no window ever spans two episodes.
+* no window ever spans two episodes;
+* optionally (Watkins's cut), no window runs through an exploratory action after its first:
+  when a UAV takes one, its pending windows are flushed with their real length k and
+  bootstrap from the state where it is taken, so every multi-step return follows the greedy
+  policy and exploration does not bias it.
 """
 
 from __future__ import annotations
@@ -53,16 +57,22 @@ class NStepCollector:
         next_obs: np.ndarray,
         terminated: np.ndarray,
         truncated: np.ndarray,
+        explored: np.ndarray | None = None,
     ) -> Transitions:
         """Add one step of every env; ``next_obs`` must be the real next observation (the
-        final one for envs whose episode just ended). Returns the transitions completed."""
+        final one for envs whose episode just ended). ``explored`` (optional) marks the envs
+        whose action is exploratory: their pending windows end at ``obs`` first (Watkins's
+        cut). Returns the transitions completed."""
+        out: list[Transitions] = []
+        if explored is not None:
+            for i in np.flatnonzero(explored & (self.length > 0)):
+                out.append(self._flush(i, obs[i], bootstrap=True))
         rows = np.arange(len(actions))
         self.obs[rows, self.length] = obs
         self.act[rows, self.length] = actions
         self.rew[rows, self.length] = rewards
         self.length += 1
         done = terminated | truncated
-        out: list[Transitions] = []
 
         full = np.flatnonzero((self.length == self.n) & ~done)
         if len(full):
@@ -82,21 +92,7 @@ class NStepCollector:
             self.length[full] -= 1
 
         for i in np.flatnonzero(done):
-            k = self.length[i]
-            rew = self.rew[i, :k]
-            # R_j = sum_{m >= j} gamma^(m-j) r_m for every start j of the pending windows
-            ret = np.array([rew[j:] @ self.powers[: k - j] for j in range(k)])
-            disc = np.zeros(k) if terminated[i] else self.powers[k - np.arange(k)]
-            out.append(
-                Transitions(
-                    self.obs[i, :k].copy(),
-                    self.act[i, :k].copy(),
-                    ret,
-                    np.repeat(next_obs[i : i + 1].astype(np.float32), k, axis=0),
-                    disc,
-                )
-            )
-            self.length[i] = 0
+            out.append(self._flush(i, next_obs[i], bootstrap=not terminated[i]))
         if not out:
             d = self.obs.shape[2]
             empty = np.zeros((0, d), dtype=np.float32)
@@ -106,6 +102,23 @@ class NStepCollector:
                 np.concatenate([getattr(t, f) for t in out])
                 for f in ("obs", "action", "ret", "next_obs", "discount")
             )
+        )
+
+    def _flush(self, i: int, last_obs: np.ndarray, bootstrap: bool) -> Transitions:
+        """Every pending window of env ``i``, ending at ``last_obs`` (bootstrapping from it
+        with ``gamma^k`` over the real length ``k``, or not at all)."""
+        k = self.length[i]
+        rew = self.rew[i, :k]
+        # R_j = sum_{m >= j} gamma^(m-j) r_m for every start j of the pending windows
+        ret = np.array([rew[j:] @ self.powers[: k - j] for j in range(k)])
+        disc = self.powers[k - np.arange(k)] if bootstrap else np.zeros(k)
+        self.length[i] = 0
+        return Transitions(
+            self.obs[i, :k].copy(),
+            self.act[i, :k].copy(),
+            ret,
+            np.repeat(last_obs[None].astype(np.float32), k, axis=0),
+            disc,
         )
 
 

@@ -195,13 +195,21 @@ def train(
     warm = init is not None and evaluations[0].success_rate >= config.success_threshold
     while not stop:
         epsilon = epsilon_at(config, len(episodes), warm)
-        actions = explore(agent.greedy(obs), epsilon, rng)
+        greedy = agent.greedy(obs)
+        actions = explore(greedy, epsilon, rng)
         next_obs, reward, terminated, truncated, info = venv.step(actions)
         done = terminated | truncated
         real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
+        explored = actions != greedy if config.n_step_cut_exploration else None
         buffer.add(
             collector.push(
-                obs, actions, reward * config.reward_scale, real_next, terminated, truncated
+                obs,
+                actions,
+                reward * config.reward_scale,
+                real_next,
+                terminated,
+                truncated,
+                explored,
             )
         )
         ep_return += reward

@@ -16,9 +16,15 @@ def obs(v: float, n_envs: int = 1) -> np.ndarray:
     return np.full((n_envs, 2), v, dtype=np.float32)
 
 
-def push(c, o, a, r, nxt, term=False, trunc=False):
+def push(c, o, a, r, nxt, term=False, trunc=False, explored=None):
     return c.push(
-        obs(o), np.array([a]), np.array([r]), obs(nxt), np.array([term]), np.array([trunc])
+        obs(o),
+        np.array([a]),
+        np.array([r]),
+        obs(nxt),
+        np.array([term]),
+        np.array([trunc]),
+        None if explored is None else np.array([explored]),
     )
 
 
@@ -64,6 +70,31 @@ def test_no_window_crosses_an_episode_boundary():
     assert len(push(c, 11, 0, 5.0, 12)) == 0
     t = push(c, 12, 0, 5.0, 13)
     assert t.obs[0, 0] == 10 and t.ret[0] == pytest.approx(5 + G * 5 + G**2 * 5)
+
+
+def test_an_exploratory_action_ends_the_windows_before_it():
+    """Watkins's cut: windows that started earlier stop at the state where the exploratory
+    action is taken and bootstrap from it; the exploratory step starts a window of its own."""
+    c = NStepCollector(1, 2, n_step=3, gamma=G)
+    push(c, 0, 0, 1.0, 1, explored=False)
+    assert len(push(c, 1, 0, 2.0, 2, explored=False)) == 0
+    t = push(c, 2, 3, 4.0, 3, explored=True)
+    np.testing.assert_array_equal(t.obs[:, 0], [0, 1])
+    np.testing.assert_allclose(t.ret, [1 + G * 2, 2])
+    np.testing.assert_allclose(t.discount, [G**2, G])
+    np.testing.assert_array_equal(t.next_obs[:, 0], [2, 2])
+    push(c, 3, 0, 8.0, 4, explored=False)
+    t = push(c, 4, 0, 16.0, 5, explored=False)  # the exploratory step's own window runs on
+    assert t.obs[0, 0] == 2 and t.action[0] == 3
+    assert t.ret[0] == pytest.approx(4 + G * 8 + G**2 * 16)
+    assert t.discount[0] == pytest.approx(G**3)
+
+
+def test_a_first_exploratory_action_cuts_nothing():
+    c = NStepCollector(1, 2, n_step=2, gamma=G)
+    assert len(push(c, 0, 1, 1.0, 1, explored=True)) == 0
+    t = push(c, 1, 0, 2.0, 2, explored=False)
+    assert len(t) == 1 and t.ret[0] == pytest.approx(1 + G * 2)
 
 
 def test_parallel_envs_are_independent():
