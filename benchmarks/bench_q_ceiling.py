@@ -12,8 +12,8 @@
 
 Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
 the default one (position grid, 10/20/80 m patches).
-Run: ``python benchmarks/bench_q_ceiling.py [--updates 7500] [--distance-weight 25]
-[--gamma 0.99]``.
+Run: ``python benchmarks/bench_q_ceiling.py [--scenario base] [--updates 7500]
+[--distance-weight 25] [--gamma 0.99]`` (``--updates 0``: the exact Q alone).
 """
 
 import argparse
@@ -92,10 +92,11 @@ def main() -> dict:
     parser.add_argument("--distance-weight", type=float, default=25.0)
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--scenario", default="base")
     args = parser.parse_args()
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
-    base = default_config("base")
+    base = default_config(args.scenario)
     reward = replace(base.env.reward, distance_weight=args.distance_weight)
     base = replace(base, gamma=args.gamma, env=replace(base.env, reward=reward))
     eval_set = EvaluationSet(base.env, base.eval_episodes, base.eval_seed)
@@ -117,7 +118,7 @@ def main() -> dict:
     free = np.argwhere(~rm.nofly)
     xs, ys = rm.cell_centers_m()
     fits = {}
-    for name, over in NETWORKS.items():
+    for name, over in (NETWORKS if args.updates else {}).items():
         spacings = over.get("patch_spacings_m", base.env.patch_spacings_m)
         net_over = {k: v for k, v in over.items() if k != "patch_spacings_m"}
         cfg = replace(base, env=replace(base.env, patch_spacings_m=spacings), **net_over)
@@ -145,7 +146,7 @@ def main() -> dict:
         fits[name] = {"fit_s": fit_s, "final_loss": float(loss), **result.to_dict()}
     return {
         "benchmark": "q_ceiling",
-        "scenario": "base",
+        "scenario": args.scenario,
         "distance_weight_per_km": args.distance_weight,
         "gamma": args.gamma,
         "distinct_targets": len(targets),

@@ -111,7 +111,7 @@ class TrainConfig:
     priority_beta: float = 0.4
     learning_starts: int = 2_000
     updates_per_step: int = 1
-    target_tau: float = 0.005
+    target_tau: float = 0.01
     grad_clip: float = 10.0
     deploy_target_network: bool = True
     eps_start: float = 0.2
