@@ -92,6 +92,12 @@ class TrainConfig:
         explore_hold_steps: an exploratory action is held for this many steps (1 = plain
             epsilon-greedy); a new one starts with probability epsilon / hold, so the fraction
             of exploratory steps stays about epsilon.
+        final_distance_weight: the reward's distance weight [per km] anneals linearly from
+            ``env.reward.distance_weight`` to this over ``distance_anneal_episodes`` (None:
+            constant), see :meth:`distance_weight_at`.
+        distance_anneal_episodes: episodes of that anneal.
+        advantage_alpha: advantage learning's gap-increasing term (0 = plain double-Q
+            targets), see :func:`uavoran.agent.dqn.double_q_targets`.
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -132,6 +138,17 @@ class TrainConfig:
     grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
     grid_features: int = 4
     explore_hold_steps: int = 20
+    final_distance_weight: float | None = None
+    distance_anneal_episodes: int = 1000
+    advantage_alpha: float = 0.0
+
+    def distance_weight_at(self, episode: int) -> float:
+        """The reward's distance weight [per km] after ``episode`` training episodes."""
+        start = self.env.reward.distance_weight
+        if self.final_distance_weight is None:
+            return start
+        frac = min(1.0, episode / max(1, self.distance_anneal_episodes))
+        return start + frac * (self.final_distance_weight - start)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import torch
 from torch import nn
@@ -16,18 +18,33 @@ def double_q_targets(
     target: nn.Module,
     batch: Transitions,
     next_prior_q: torch.Tensor | None = None,
+    advantage_alpha: float = 0.0,
+    prior_q: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target);
-    ``next_prior_q`` is the networks' shared prior of ``s'``, when the caller has it."""
+    ``next_prior_q`` and ``prior_q`` are the networks' shared prior of ``s'`` and ``s``, when the
+    caller has them.
+
+    With ``advantage_alpha`` > 0 (advantage learning, Bellemare et al. 2016, "Increasing the
+    Action Gap"), the target is lowered by ``alpha (max_b Q_target(s, b) - Q_target(s, a))``:
+    the fixed point keeps the optimal actions' values and pushes every other action about
+    ``1 / (1 - alpha)`` times further below, so small errors of the network flip fewer greedy
+    choices, while the optimal policy stays the one of the reward."""
     with torch.no_grad():
         next_obs = torch.as_tensor(batch.next_obs)
         extra = {} if next_prior_q is None else {"prior_q": next_prior_q}
         best = online(next_obs, **extra).argmax(dim=1, keepdim=True)
         q_next = target(next_obs, **extra).gather(1, best).squeeze(1)
-        return (
+        y = (
             torch.as_tensor(batch.ret, dtype=torch.float32)
             + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
         )
+        if advantage_alpha:
+            extra = {} if prior_q is None else {"prior_q": prior_q}
+            q_here = target(torch.as_tensor(batch.obs), **extra)
+            taken = q_here.gather(1, torch.as_tensor(batch.action).unsqueeze(1)).squeeze(1)
+            y = y - advantage_alpha * (q_here.max(dim=1).values - taken)
+        return y
 
 
 def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQNetwork:
@@ -83,6 +100,12 @@ class DQNAgent:
             self.online.grid.reset_parameters()
         self.target.load_state_dict(self.online.state_dict())
 
+    def set_distance_weight(self, per_km: float) -> None:
+        """Both networks' straight-flight priors take a new reward distance weight [per km]."""
+        for net in (self.online, self.target):
+            if net.prior is not None:
+                net.prior.spec = replace(net.prior.spec, distance_weight_per_km=per_km)
+
     @staticmethod
     def _argmax(network: DuelingQNetwork, obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -111,7 +134,9 @@ class DQNAgent:
         with torch.no_grad():  # the prior has no parameters: once for s and s' together
             prior = self.online.prior_q(torch.cat([obs, next_obs]))
         prior_obs, prior_next = (None, None) if prior is None else prior.split(len(obs))
-        targets = double_q_targets(self.online, self.target, batch, prior_next)
+        targets = double_q_targets(
+            self.online, self.target, batch, prior_next, self.config.advantage_alpha, prior_obs
+        )
         q = (
             self.online(obs, prior_obs)
             .gather(1, torch.as_tensor(batch.action).unsqueeze(1))

@@ -41,11 +41,18 @@ class Transitions:
 class NStepCollector:
     """Sliding n-step windows for ``num_envs`` parallel episodes."""
 
-    def __init__(self, num_envs: int, obs_dim: int, n_step: int, gamma: float):
+    def __init__(
+        self,
+        num_envs: int,
+        obs_dim: int,
+        n_step: int,
+        gamma: float,
+        reward_shape: tuple[int, ...] = (),
+    ):
         self.n, self.gamma = n_step, gamma
         self.obs = np.zeros((num_envs, n_step, obs_dim), dtype=np.float32)
         self.act = np.zeros((num_envs, n_step), dtype=np.int64)
-        self.rew = np.zeros((num_envs, n_step), dtype=np.float64)
+        self.rew = np.zeros((num_envs, n_step, *reward_shape), dtype=np.float64)
         self.length = np.zeros(num_envs, dtype=np.int64)
         self.powers = gamma ** np.arange(n_step + 1)
 
@@ -76,7 +83,7 @@ class NStepCollector:
 
         full = np.flatnonzero((self.length == self.n) & ~done)
         if len(full):
-            ret = self.rew[full] @ self.powers[: self.n]
+            ret = np.tensordot(self.rew[full], self.powers[: self.n], axes=([1], [0]))
             out.append(
                 Transitions(
                     self.obs[full, 0].copy(),
@@ -96,7 +103,8 @@ class NStepCollector:
         if not out:
             d = self.obs.shape[2]
             empty = np.zeros((0, d), dtype=np.float32)
-            return Transitions(empty, np.zeros(0, np.int64), np.zeros(0), empty, np.zeros(0))
+            no_ret = np.zeros((0, *self.rew.shape[2:]))
+            return Transitions(empty, np.zeros(0, np.int64), no_ret, empty, np.zeros(0))
         return Transitions(
             *(
                 np.concatenate([getattr(t, f) for t in out])
@@ -110,7 +118,7 @@ class NStepCollector:
         k = self.length[i]
         rew = self.rew[i, :k]
         # R_j = sum_{m >= j} gamma^(m-j) r_m for every start j of the pending windows
-        ret = np.array([rew[j:] @ self.powers[: k - j] for j in range(k)])
+        ret = np.array([np.tensordot(self.powers[: k - j], rew[j:], axes=1) for j in range(k)])
         disc = self.powers[k - np.arange(k)] if bootstrap else np.zeros(k)
         self.length[i] = 0
         return Transitions(
@@ -125,12 +133,12 @@ class NStepCollector:
 class ReplayBuffer:
     """A ring buffer of n-step transitions, sampled uniformly."""
 
-    def __init__(self, capacity: int, obs_dim: int):
+    def __init__(self, capacity: int, obs_dim: int, reward_shape: tuple[int, ...] = ()):
         self.capacity = capacity
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.action = np.zeros(capacity, dtype=np.int64)
-        self.ret = np.zeros(capacity, dtype=np.float32)
+        self.ret = np.zeros((capacity, *reward_shape), dtype=np.float32)
         self.discount = np.zeros(capacity, dtype=np.float32)
         self.size = 0
         self._next = 0
@@ -214,8 +222,15 @@ class PrioritizedReplayBuffer(ReplayBuffer):
 
     EPS = 1e-3
 
-    def __init__(self, capacity: int, obs_dim: int, alpha: float, beta: float):
-        super().__init__(capacity, obs_dim)
+    def __init__(
+        self,
+        capacity: int,
+        obs_dim: int,
+        alpha: float,
+        beta: float,
+        reward_shape: tuple[int, ...] = (),
+    ):
+        super().__init__(capacity, obs_dim, reward_shape)
         self.alpha, self.beta = alpha, beta
         self.tree = SumTree(capacity)
         self._max_priority = 1.0

@@ -135,14 +135,19 @@ def train(
     meter.start()
     t0 = time.perf_counter()
     explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
-    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
+    # returns are kept in two terms, the rest of the reward and its distance term per unit
+    # weight, so replayed transitions take the distance weight in force when they are learned
+    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma, (2,))
     buffer = (
         PrioritizedReplayBuffer(
-            config.buffer_size, obs_dim, config.priority_alpha, config.priority_beta
+            config.buffer_size, obs_dim, config.priority_alpha, config.priority_beta, (2,)
         )
         if config.priority_alpha
-        else ReplayBuffer(config.buffer_size, obs_dim)
+        else ReplayBuffer(config.buffer_size, obs_dim, (2,))
     )
+    env_weight = config.env.reward.distance_weight
+    weight = config.distance_weight_at(0)
+    agent.set_distance_weight(weight)
     cost = config.env.cost
 
     episodes: list[EpisodeRecord] = []
@@ -201,11 +206,14 @@ def train(
         done = terminated | truncated
         real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
         explored = actions != greedy if config.n_step_cut_exploration else None
+        terms = np.stack(
+            [reward + env_weight * info["distance_term_km"], -info["distance_term_km"]]
+        )
         buffer.add(
             collector.push(
                 obs,
                 actions,
-                reward * config.reward_scale,
+                terms.T * config.reward_scale,
                 real_next,
                 terminated,
                 truncated,
@@ -215,9 +223,13 @@ def train(
         ep_return += reward
         ep_outage += info["outage"]
         obs = next_obs
+        if weight != (new_weight := config.distance_weight_at(len(episodes))):
+            weight = new_weight
+            agent.set_distance_weight(weight)
         if buffer.size >= config.learning_starts:
             for _ in range(config.updates_per_step):
                 batch = buffer.sample(config.batch_size, rng)
+                batch.ret = batch.ret @ np.array([1.0, weight], dtype=np.float32)
                 buffer.update_priorities(batch.index, agent.update(batch))
         if done.any():
             now_s = time.perf_counter() - t0 - excluded_s

@@ -268,7 +268,8 @@ class TrajectoryCore:
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
-        refused, reached, distance_m."""
+        refused, reached, distance_m, and distance_term_km (the distance the reward charges
+        ``distance_weight`` per km for, so a learner can re-weight it)."""
         cfg, rw = self.config, self.config.reward
         proposal = self.pos + MOVES[actions] * cfg.step_m
         ok = self.free(proposal)
@@ -279,11 +280,13 @@ class TrajectoryCore:
         dist = np.linalg.norm(delta, axis=1)
         reached = dist <= cfg.reach_tolerance_m
         refused = ~ok
-        d_reward = np.abs(delta).sum(axis=1) if rw.distance_metric == "manhattan" else dist
+        d_reward_km = (
+            np.abs(delta).sum(axis=1) if rw.distance_metric == "manhattan" else dist
+        ) / 1000.0
         reward = (
             -rw.outbound_penalty * refused
             - rw.step_penalty
-            - rw.distance_weight * d_reward / 1000.0
+            - rw.distance_weight * d_reward_km
             - rw.outage_weight * outage
             + rw.reach_bonus * reached
         )
@@ -295,4 +298,5 @@ class TrajectoryCore:
             "refused": refused,
             "reached": reached,
             "distance_m": dist,
+            "distance_term_km": d_reward_km,
         }

@@ -19,8 +19,8 @@ class UavTrajectoryVectorEnv(VectorEnv):
     Autoreset is same-step: when a UAV's episode ends, the returned observation is already the
     first of its next episode, and ``infos["final_obs"]`` (``(N, obs_dim)``, valid where
     ``infos["_final_obs"]``) holds the observation it ended in. ``infos`` also carries
-    per-UAV arrays ``outage``, ``refused``, ``reached``, ``distance_m`` and ``steps`` (the
-    length of the episode just stepped).
+    per-UAV arrays ``outage``, ``refused``, ``reached``, ``distance_m``, ``distance_term_km``
+    (see :meth:`TrajectoryCore.step`) and ``steps`` (the length of the episode just stepped).
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
@@ -58,7 +58,8 @@ class UavTrajectoryVectorEnv(VectorEnv):
         out = self.core.step(np.asarray(actions, dtype=np.int64))
         done = out["terminated"] | out["truncated"]
         infos: dict[str, Any] = {
-            key: out[key] for key in ("outage", "refused", "reached", "distance_m")
+            key: out[key]
+            for key in ("outage", "refused", "reached", "distance_m", "distance_term_km")
         }
         infos["steps"] = self.core.steps.copy()
         if done.any():

@@ -56,6 +56,21 @@ def test_double_q_target_uses_online_argmax_and_target_value():
     torch.testing.assert_close(targets, torch.tensor([2.5, 2.0]))
 
 
+def test_advantage_learning_lowers_the_target_by_the_taken_actions_gap():
+    online = Fixed([[0.0, 5.0, 1.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
+    target = Fixed([[9.0, 3.0, 7.0, 8.0], [4.0, 6.0, 1.0, 6.0]])
+    batch = Transitions(
+        obs=np.array([[1.0], [1.0]], np.float32),  # s: row 1 of the tables
+        action=np.array([0, 1]),  # gaps to max_b Q_target(s, b) = 6: 2 and 0
+        ret=np.array([1.0, 2.0]),
+        next_obs=np.zeros((2, 1), np.float32),  # s': row 0, double-Q value 3
+        discount=np.array([0.5, 0.0]),
+    )
+    targets = double_q_targets(online, target, batch, advantage_alpha=0.5)
+    # 1 + 0.5 * 3 - 0.5 * 2; the greedy action's target is the plain one
+    torch.testing.assert_close(targets, torch.tensor([1.5, 2.0]))
+
+
 def test_epsilon_decays_linearly_then_stays():
     cfg = TrainConfig(eps_start=1.0, eps_end=0.1, eps_decay_episodes=100)
     assert epsilon_at(cfg, 0) == pytest.approx(1.0)
@@ -228,3 +243,12 @@ def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
     assert epsilon_at(cfg, 50, warm=True) == pytest.approx(0.02)
     assert epsilon_at(cfg, 400) == pytest.approx(0.02)
     assert epsilon_at(cfg, 25) == pytest.approx(0.2 - 25 / 400 * 0.18)
+
+
+def test_distance_weight_anneals_linearly_then_holds():
+    config = TrainConfig(final_distance_weight=5.0, distance_anneal_episodes=100)
+    start = config.env.reward.distance_weight
+    assert config.distance_weight_at(0) == start
+    assert config.distance_weight_at(50) == pytest.approx((start + 5.0) / 2)
+    assert config.distance_weight_at(100) == config.distance_weight_at(10_000) == 5.0
+    assert TrainConfig().distance_weight_at(10_000) == start

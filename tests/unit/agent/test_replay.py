@@ -119,6 +119,17 @@ def test_parallel_envs_are_independent():
     assert len(t) == 1 and t.obs[0, 0] == 0 and t.ret[0] == pytest.approx(1 + G * 2)
 
 
+def test_reward_terms_are_discounted_and_kept_apart():
+    c = NStepCollector(1, 2, n_step=2, gamma=G, reward_shape=(2,))
+    buf = ReplayBuffer(4, 2, reward_shape=(2,))
+    assert len(push(c, 0, 0, [1.0, 10.0], 1)) == 0
+    buf.add(push(c, 1, 0, [2.0, 20.0], 2))
+    buf.add(push(c, 2, 0, [4.0, 40.0], 3, term=True))
+    expected = [[1 + G * 2, 10 + G * 20], [2 + G * 4, 20 + G * 40], [4, 40]]
+    assert buf.ret.shape == (4, 2)
+    np.testing.assert_allclose(buf.ret[:3], expected, rtol=1e-6)
+
+
 def test_replay_ring_buffer_overwrites_oldest():
     c = NStepCollector(1, 2, n_step=1, gamma=G)
     buf = ReplayBuffer(3, 2)
