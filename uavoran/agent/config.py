@@ -93,8 +93,11 @@ class TrainConfig:
             epsilon-greedy); a new one starts with probability epsilon / hold, so the fraction
             of exploratory steps stays about epsilon.
         final_distance_weight: the reward's distance weight [per km] anneals linearly from
-            ``env.reward.distance_weight`` to this over ``distance_anneal_episodes`` (None:
-            constant), see :meth:`distance_weight_at`.
+            ``env.reward.distance_weight`` (a transfer: from its parent's last weight) to this
+            over ``distance_anneal_episodes`` (None: constant), see :meth:`distance_weight_at`.
+            A strong distance term keeps early learning from looping; a weak one barely
+            biases the optimum (the exact-Q floor on ``base``: 6.2 % at 25 per km, 1.3 % at
+            2 per km). Replayed transitions always take the weight in force.
         distance_anneal_episodes: episodes of that anneal.
         advantage_alpha: advantage learning's gap-increasing term (0 = plain double-Q
             targets), see :func:`uavoran.agent.dqn.double_q_targets`.
@@ -142,13 +145,21 @@ class TrainConfig:
     distance_anneal_episodes: int = 1000
     advantage_alpha: float = 0.0
 
-    def distance_weight_at(self, episode: int) -> float:
-        """The reward's distance weight [per km] after ``episode`` training episodes."""
-        start = self.env.reward.distance_weight
+    def distance_weight_at(self, episode: int, start: float | None = None) -> float:
+        """The reward's distance weight [per km] after ``episode`` training episodes of a run
+        whose anneal starts at ``start`` (default ``env.reward.distance_weight``; a transfer
+        starts where its parent ended)."""
+        start = self.env.reward.distance_weight if start is None else start
         if self.final_distance_weight is None:
             return start
         frac = min(1.0, episode / max(1, self.distance_anneal_episodes))
         return start + frac * (self.final_distance_weight - start)
+
+    def with_distance_weight(self, per_km: float) -> TrainConfig:
+        """This config with the reward's distance weight set to ``per_km`` (what a saved model
+        records: the weight in force when it was saved, which its prior is rebuilt with)."""
+        reward = dataclasses.replace(self.env.reward, distance_weight=per_km)
+        return dataclasses.replace(self, env=dataclasses.replace(self.env, reward=reward))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""

@@ -14,7 +14,7 @@ the UAV stayed in), never on the (shaped) training reward.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -45,6 +45,7 @@ class EvaluationSet:
     """``n`` fixed episodes of a scenario with their planner optima."""
 
     def __init__(self, env_config: EnvConfig, n: int = 200, seed: int = 12345):
+        env_config = replace(env_config, exploring_start_fraction=0.0)
         self.env_config = env_config
         self.core = TrajectoryCore(env_config, n)
         self.cost = env_config.cost

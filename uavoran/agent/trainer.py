@@ -146,7 +146,11 @@ def train(
         else ReplayBuffer(config.buffer_size, obs_dim, (2,))
     )
     env_weight = config.env.reward.distance_weight
-    weight = config.distance_weight_at(0)
+    # a transfer goes on from the distance weight its parent was saved with
+    first_weight = (
+        None if init is None else TrainConfig.from_dict(init.config).env.reward.distance_weight
+    )
+    weight = config.distance_weight_at(0, first_weight)
     agent.set_distance_weight(weight)
     cost = config.env.cost
 
@@ -220,10 +224,10 @@ def train(
                 explored,
             )
         )
-        ep_return += reward
+        ep_return += terms[0] + weight * terms[1]
         ep_outage += info["outage"]
         obs = next_obs
-        if weight != (new_weight := config.distance_weight_at(len(episodes))):
+        if weight != (new_weight := config.distance_weight_at(len(episodes), first_weight)):
             weight = new_weight
             agent.set_distance_weight(weight)
         if buffer.size >= config.learning_starts:
@@ -283,6 +287,7 @@ def train(
         "total_energy_wh": reading.energy_wh - excluded_wh,
         "gradient_updates": agent.updates,
         "exploration": "warm" if warm else "full",
+        "distance_weight_per_km": weight,
         "area_km2": rm.area_km2,
     }
     state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
@@ -295,7 +300,7 @@ def train(
         n_actions=n_actions,
         hidden=tuple(config.hidden),
         observation=config.env.observation,
-        config=config.to_dict(),
+        config=config.with_distance_weight(weight).to_dict(),
         metrics=metrics,
     )
     summary = {

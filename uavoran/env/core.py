@@ -82,6 +82,10 @@ class EnvConfig:
             different cell sizes give the same observation layout.
         offset_scale_m: the target offset is divided by this [m]; one move changes it by
             ``step_m / offset_scale_m``.
+        exploring_start_fraction: the fraction of episodes that start at a free cell drawn
+            uniformly over the whole map instead of in the launch area (exploring starts, for
+            training: values are then learned along routes a greedy flight from the launch
+            area would rarely try). Evaluation sets always start in the launch area.
         reward: reward constants.
         cost: the trajectory cost of eq. 1 that evaluations score (never the reward).
         demand: demand-identification settings (who is served from where).
@@ -96,6 +100,7 @@ class EnvConfig:
     patch_cells: int = 11
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
+    exploring_start_fraction: float = 0.0
     reward: RewardConfig = field(default_factory=RewardConfig)
     cost: TrajectoryCost = field(default_factory=TrajectoryCost)
     demand: DemandConfig = field(default_factory=DemandConfig)
@@ -118,6 +123,7 @@ class EpisodeSampler:
         centers = np.stack([gx, gy], axis=-1)
         free = ~radio_map.nofly
         self.starts_m = centers[free & scenario.launch_area.contains(centers)]
+        self.free_m = centers[free]
         self.candidates_m = centers[free & scenario.target_area.contains(centers)]
         if len(self.starts_m) == 0 or len(self.candidates_m) == 0:
             raise UserError(f"scenario {scenario.name!r}: launch or target area has no free cell")
@@ -134,6 +140,9 @@ class EpisodeSampler:
         while sum(len(s) for s, _ in self._queue) < n:
             m = max(self.block, n)
             starts = self.starts_m[rng.integers(len(self.starts_m), size=m)]
+            if self.config.exploring_start_fraction:
+                anywhere = rng.random(m) < self.config.exploring_start_fraction
+                starts[anywhere] = self.free_m[rng.integers(len(self.free_m), size=anywhere.sum())]
             users = self.scenario.target_area.sample(rng, (m, self.config.n_users))
             best, _ = best_candidates(users, self.candidates_m, self.radius_m)
             self._queue.append((starts, self.candidates_m[best]))

@@ -48,7 +48,8 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     after S_max steps (the scenario's ``max_steps``, or ``EnvConfig.max_steps``).
 
     ## Info
-    ``outage`` (of the cell entered), ``refused``, ``reached``, ``distance_m``, ``target_xy_m``,
+    ``outage`` (of the cell entered), ``refused``, ``reached``, ``distance_m``,
+    ``distance_term_km`` (the distance the reward's distance weight applies to), ``target_xy_m``,
     ``position_xy_m``, ``steps``.
 
     ## Arguments
@@ -93,6 +94,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
             refused=bool(out["refused"][0]),
             reached=bool(out["reached"][0]),
             distance_m=float(out["distance_m"][0]),
+            distance_term_km=float(out["distance_term_km"][0]),
         )
         return (
             self.core.observe()[0],

@@ -35,6 +35,21 @@ def test_reset_draws_start_in_launch_area_and_target_in_target_area():
         assert scenario.target_area.contains(info["target_xy_m"])
 
 
+def test_exploring_starts_leave_the_launch_area_but_never_the_evaluation_set():
+    from uavoran.agent.evaluation import EvaluationSet
+
+    config = EnvConfig(exploring_start_fraction=0.5)
+    venv = UavTrajectoryVectorEnv(400, config)
+    venv.reset(seed=0)
+    core = venv.core
+    launch = core.scenario.launch_area.contains(core.pos)
+    assert 0.3 < 1 - launch.mean() < 0.7  # about half start elsewhere (and in free cells)
+    assert core.free(core.pos).all()
+    evals = EvaluationSet(config, 50, seed=1)
+    assert core.scenario.launch_area.contains(evals.starts).all()
+    np.testing.assert_array_equal(evals.starts, EvaluationSet(EnvConfig(), 50, seed=1).starts)
+
+
 def test_seeding_is_reproducible():
     a, b = UavTrajectoryEnv(), UavTrajectoryEnv()
     oa, ia = a.reset(seed=3)
@@ -139,9 +154,10 @@ def test_manhattan_distance_and_step_penalty():
     )
     env = UavTrajectoryEnv(EnvConfig(reward=reward))
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1000.0, 800.0]})
-    _, r, _, _, _ = env.step(3)
+    _, r, _, _, info = env.step(3)
     out = env.radio_map.outage_at(np.array([510.0, 500.0]))
     assert r == pytest.approx(-1.0 - 25.0 * (490.0 + 300.0) / 1000.0 - 10.0 * out)
+    assert info["distance_term_km"] == pytest.approx((490.0 + 300.0) / 1000.0)
 
 
 def test_vector_env_matches_single_env_step_for_step():
