@@ -9,6 +9,10 @@ the UAV stayed in), never on the (shaped) training reward.
 * ``success_rate``: fraction of episodes reaching the target within S_max.
 * ``optimality_gap``: mean over the successful episodes of ``cost / optimal_cost - 1``;
   ``gap_p10_p50_p90``: its 10th, 50th and 90th percentiles (None without a successful one).
+* where a gap comes from: ``mean_steps`` and ``mean_outage_events`` of the flights against
+  ``mean_optimal_steps`` and ``mean_optimal_outage_events`` of the planner's routes (all over
+  every episode with a finite optimum). A policy that takes fewer steps and more outage than
+  the planner cuts through outage the optimum flies around.
 """
 
 from __future__ import annotations
@@ -34,6 +38,8 @@ class EvaluationResult:
     mean_optimal_cost: float
     mean_steps: float
     mean_outage_events: float
+    mean_optimal_steps: float
+    mean_optimal_outage_events: float
     gap_p10_p50_p90: list[float] | None
 
     def to_dict(self) -> dict[str, float]:
@@ -58,6 +64,10 @@ class EvaluationSet:
         ]
         self.optimal_cost = np.array([p.cost for p in plans])
         self.optimal_paths = [p.path_xy_m for p in plans]
+        self.optimal_steps = np.array([len(p.path_xy_m) - 1 for p in plans])
+        self.optimal_outage = np.array(
+            [self.core.outage_at(p.path_xy_m[1:]).sum() for p in plans], dtype=np.float64
+        )
 
     def evaluate(self, policy: Policy, record_paths: bool = False) -> tuple[EvaluationResult, list]:
         """Fly every episode greedily with ``policy`` (batched over all episodes at once)."""
@@ -81,14 +91,17 @@ class EvaluationSet:
             reached |= active & out["reached"]
             active &= ~(out["terminated"] | out["truncated"])
         cost = self.cost.step_weight * steps + self.cost.outage_weight * outage
-        ok = reached & np.isfinite(self.optimal_cost)
+        finite = np.isfinite(self.optimal_cost)
+        ok = reached & finite
         gaps = cost[ok] / self.optimal_cost[ok] - 1.0
         return EvaluationResult(
             success_rate=float(reached.mean()),
             optimality_gap=float(gaps.mean()) if ok.any() else float("inf"),
             mean_cost=float(cost[ok].mean()) if ok.any() else float("inf"),
-            mean_optimal_cost=float(self.optimal_cost[np.isfinite(self.optimal_cost)].mean()),
-            mean_steps=float(steps.mean()),
-            mean_outage_events=float(outage.mean()),
+            mean_optimal_cost=float(self.optimal_cost[finite].mean()),
+            mean_steps=float(steps[finite].mean()),
+            mean_outage_events=float(outage[finite].mean()),
+            mean_optimal_steps=float(self.optimal_steps[finite].mean()),
+            mean_optimal_outage_events=float(self.optimal_outage[finite].mean()),
             gap_p10_p50_p90=np.percentile(gaps, [10, 50, 90]).tolist() if ok.any() else None,
         ), [np.asarray(p) for p in paths]
