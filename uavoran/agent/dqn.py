@@ -62,6 +62,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
                 distance_weight_per_km=rw.distance_weight,
                 reach_bonus=rw.reach_bonus,
                 reach_tolerance_m=env.reach_tolerance_m,
+                reversal_penalty=rw.reversal_penalty,
             )
         )
     return DuelingQNetwork(

@@ -7,6 +7,8 @@ from dataclasses import dataclass
 import torch
 from torch import nn
 
+from uavoran.env.core import REVERSE
+
 OFFSET_INDEX = 4
 """Where the patch observation keeps the target offset: metres / offset_scale_m (x, y), then
 the same offset in steps clipped to +-1 (x, y)."""
@@ -24,6 +26,7 @@ class PriorSpec:
     distance_weight_per_km: float
     reach_bonus: float
     reach_tolerance_m: float
+    reversal_penalty: float = 0.0
 
 
 class StraightPrior(nn.Module):
@@ -39,7 +42,8 @@ class StraightPrior(nn.Module):
     * (-p - c n' + gamma V(n'))``: its greedy policy flies straight to the target, and the
     network only learns the correction for outage. SNARM fits its network to such a prior before
     RL; here it is built in, exact, and never forgotten. Action order: forward (+y), backward
-    (-y), left (-x), right (+x).
+    (-y), left (-x), right (+x). With a reversal penalty, the observation ends with the last move
+    (one-hot), and the action undoing it pays the penalty in the prior too.
     """
 
     def __init__(self, spec: PriorSpec):
@@ -94,7 +98,11 @@ class StraightPrior(nn.Module):
         )
         after = (steps_left[:, None] - delta).clamp(min=0.0)
         c = s.distance_weight_per_km * s.step_m / 1000.0
-        return s.reward_scale * (-s.step_penalty - c * after + s.gamma * self._value(after))
+        q = -s.step_penalty - c * after + s.gamma * self._value(after)
+        if s.reversal_penalty:
+            # the move undoing last move L is REVERSE[L]: column a of the mask is L == REVERSE[a]
+            q = q - s.reversal_penalty * obs[:, -4:][:, REVERSE.tolist()]
+        return s.reward_scale * q
 
 
 class FourierPosition(nn.Module):

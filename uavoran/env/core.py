@@ -21,6 +21,8 @@ from uavoran.radio.radiomap import RadioMap
 MOVES = np.array([[0.0, 1.0], [0.0, -1.0], [-1.0, 0.0], [1.0, 0.0]])
 """Unit moves of the actions forward (+y), backward (-y), left (-x), right (+x)."""
 ACTION_NAMES = ("forward", "backward", "left", "right")
+REVERSE = np.array([1, 0, 3, 2])
+"""The action that undoes each action (forward <-> backward, left <-> right)."""
 
 
 def actions_along(path_xy_m: np.ndarray, step_m: float) -> np.ndarray:
@@ -37,7 +39,7 @@ class RewardConfig:
     """Reward constants: the paper's eq. 7 per step, with two optional terms,
 
     ``r = -P_outbound [refused] - step_penalty - w1 d(s', target) [km] - w2 outage(s')
-    + P_reach [reached]``.
+    + P_reach [reached] - P_reverse [reversed]``.
 
     The defaults are the paper's form (Euclidean distance, no step penalty). With
     ``distance_metric="manhattan"`` the distance is the fewest lattice steps left: then every
@@ -53,6 +55,11 @@ class RewardConfig:
         distance_metric: "euclidean" (the paper) or "manhattan".
         outage_weight: w2 of eq. 7, times the outage probability of the cell entered.
         reach_bonus: P_reach, paid when the target is reached.
+        reversal_penalty: P_reverse, charged for a move that undoes the last move made (back
+            to the cell just left). No optimal flight ever does that (it would pass a cell
+            twice), so the penalty leaves the optimum as it is, while a learner's two-cell
+            loops pay for every turn. Needs ``EnvConfig.observe_last_move``: the reward must
+            depend only on what the observation shows.
     """
 
     outbound_penalty: float = 1.0
@@ -61,6 +68,7 @@ class RewardConfig:
     distance_metric: Literal["euclidean", "manhattan"] = "euclidean"
     outage_weight: float = 1.0
     reach_bonus: float = 10.0
+    reversal_penalty: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -82,6 +90,9 @@ class EnvConfig:
             different cell sizes give the same observation layout.
         offset_scale_m: the target offset is divided by this [m]; one move changes it by
             ``step_m / offset_scale_m``.
+        observe_last_move: append the last move made to the patch observation (one-hot over
+            the four actions, all zeros before an episode's first move; a refused move is not a
+            move and leaves it as it was).
         exploring_start_fraction: the fraction of episodes that start at a free cell drawn
             uniformly over the whole map instead of in the launch area (exploring starts, for
             training: values are then learned along routes a greedy flight from the launch
@@ -100,6 +111,7 @@ class EnvConfig:
     patch_cells: int = 11
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
+    observe_last_move: bool = False
     exploring_start_fraction: float = 0.0
     reward: RewardConfig = field(default_factory=RewardConfig)
     cost: TrajectoryCost = field(default_factory=TrajectoryCost)
@@ -197,8 +209,17 @@ class TrajectoryCore:
         self.pos = np.zeros((n, 2))
         self.target = np.zeros((n, 2))
         self.steps = np.zeros(n, dtype=np.int64)
+        self.last_move = np.full(n, -1, dtype=np.int64)
+        if config.reward.reversal_penalty and not (
+            config.observe_last_move and config.observation == "patch"
+        ):
+            raise UserError(
+                "reward.reversal_penalty needs observe_last_move with the patch observation "
+                "(the reward must depend only on what the agent observes)"
+            )
         n_patch = len(config.patch_spacings_m) * config.patch_cells**2
-        self.obs_dim = 4 if config.observation == "position" else 8 + n_patch
+        n_last = 4 if config.observe_last_move else 0
+        self.obs_dim = 4 if config.observation == "position" else 8 + n_patch + n_last
 
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -254,6 +275,7 @@ class TrajectoryCore:
         self.pos[idx] = starts
         self.target[idx] = targets
         self.steps[idx] = 0
+        self.last_move[idx] = -1
 
     def observe(self, idx: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Observations ``(len(idx), obs_dim)`` float32."""
@@ -271,9 +293,11 @@ class TrajectoryCore:
             iy[:, None] + self._pad + self._patch_dy,
             ix[:, None] + self._pad + self._patch_dx,
         ]
-        return np.concatenate([rel_pos, rel_target, offset, one_step, patch], axis=1).astype(
-            np.float32
-        )
+        parts = [rel_pos, rel_target, offset, one_step, patch]
+        if self.config.observe_last_move:
+            last = self.last_move[idx]
+            parts.append((last[:, None] == np.arange(len(MOVES))) & (last[:, None] >= 0))
+        return np.concatenate(parts, axis=1).astype(np.float32)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
         """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
@@ -282,6 +306,8 @@ class TrajectoryCore:
         cfg, rw = self.config, self.config.reward
         proposal = self.pos + MOVES[actions] * cfg.step_m
         ok = self.free(proposal)
+        reversed_ = (self.last_move >= 0) & (actions == REVERSE[self.last_move])
+        self.last_move = np.where(ok, actions, self.last_move)
         self.pos = np.where(ok[:, None], proposal, self.pos)
         self.steps += 1
         outage = self.outage_at(self.pos)
@@ -298,6 +324,7 @@ class TrajectoryCore:
             - rw.distance_weight * d_reward_km
             - rw.outage_weight * outage
             + rw.reach_bonus * reached
+            - rw.reversal_penalty * reversed_
         )
         return {
             "reward": reward,

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 import torch
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import TrainConfig, training_env_config
 from uavoran.agent.convergence import Evaluation, episodes_to_success, table_metrics
 from uavoran.agent.dqn import DQNAgent, build_network, double_q_targets
 from uavoran.agent.network import DuelingQNetwork
@@ -252,3 +252,18 @@ def test_distance_weight_anneals_linearly_then_holds():
     assert config.distance_weight_at(50) == pytest.approx((start + 5.0) / 2)
     assert config.distance_weight_at(100) == config.distance_weight_at(10_000) == 5.0
     assert TrainConfig().distance_weight_at(10_000) == start
+
+
+def test_the_prior_charges_the_reversal_penalty_to_the_move_undoing_the_last_one():
+    env = training_env_config("base")
+    with_last = replace(env, observe_last_move=True)
+    penalised = replace(with_last, reward=replace(env.reward, reversal_penalty=5.0))
+    core = TrajectoryCore(with_last, 4)
+    core.reset(np.random.default_rng(0), np.arange(4))
+    core.step(np.arange(4))  # the four UAVs last moved forward, backward, left, right
+    obs = torch.as_tensor(core.observe())
+    plain = build_network(core.obs_dim, 4, TrainConfig(env=with_last)).prior(obs)
+    charged = build_network(core.obs_dim, 4, TrainConfig(env=penalised)).prior(obs)
+    scale = TrainConfig().reward_scale
+    expected = -5.0 * scale * torch.eye(4)[[1, 0, 3, 2]]  # UAV i pays for undoing move i
+    torch.testing.assert_close(charged - plain, expected)

@@ -214,3 +214,42 @@ def test_actions_along_a_path_and_a_bad_move():
     assert actions_along(path, 10.0).tolist() == [0, 3, 1, 2]
     with pytest.raises(ValueError, match="lattice step"):
         actions_along(np.array([[0.0, 0.0], [10.0, 10.0]]), 10.0)
+
+
+def test_last_move_is_observed_and_undoing_it_pays_the_reversal_penalty():
+    reward = RewardConfig(
+        step_penalty=1.0, distance_weight=0.0, outage_weight=0.0, reversal_penalty=5.0
+    )
+    env = UavTrajectoryEnv(EnvConfig(reward=reward, observe_last_move=True))
+    obs, _ = env.reset(
+        seed=0, options={"start_xy_m": [505.0, 505.0], "target_xy_m": [1500.0, 1500.0]}
+    )
+    assert obs.shape == (8 + 2 * 11 * 11 + 4,) and not obs[-4:].any()
+    obs, r, *_ = env.step(0)  # forward
+    np.testing.assert_array_equal(obs[-4:], [1, 0, 0, 0])
+    assert r == -1.0
+    obs, r, *_ = env.step(1)  # backward: undoes it
+    assert r == -1.0 - 5.0
+    np.testing.assert_array_equal(obs[-4:], [0, 1, 0, 0])
+    _, r, *_ = env.step(2)  # left: a turn, not a reversal
+    assert r == -1.0
+
+
+def test_a_refused_move_leaves_the_last_move_as_it_was():
+    reward = RewardConfig(
+        step_penalty=0.0, distance_weight=0.0, outage_weight=0.0, reversal_penalty=5.0
+    )
+    env = UavTrajectoryEnv(EnvConfig(reward=reward, observe_last_move=True))
+    x0, y0 = env.radio_map.origin_m
+    env.reset(
+        seed=0, options={"start_xy_m": [x0 + 15.0, y0 + 5.0], "target_xy_m": [1500.0, 1500.0]}
+    )
+    env.step(2)  # left, to the cell at the border
+    obs, r, *_ = env.step(2)  # left again: off the map, refused
+    assert r == -1.0  # P_outbound only: a refused move is no reversal
+    np.testing.assert_array_equal(obs[-4:], [0, 0, 1, 0])
+
+
+def test_a_reversal_penalty_the_agent_cannot_observe_is_refused():
+    with pytest.raises(UserError, match="observe_last_move"):
+        UavTrajectoryEnv(EnvConfig(reward=RewardConfig(reversal_penalty=1.0)))
