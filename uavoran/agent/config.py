@@ -14,22 +14,36 @@ def training_env_config(scenario: str = "base") -> EnvConfig:
     """The environment the agent trains in: eq. 7 with the trajectory cost of eq. 1 inside it.
 
     Per step: the eq. 1 cost (1 per step + 10 x outage probability of the cell entered), plus
-    0.25 per lattice step of Manhattan distance still to go (25 per km), plus 1 for a refused
-    move; no reach bonus. Every shortest path pays the same distance term, so among them the
-    reward ranks paths as eq. 1 does, and the distance term makes hovering costly, which a
-    discounted agent would otherwise prefer to crossing outage. Evaluation never sees this
-    reward: it measures the eq. 1 cost of the flown path.
+    0.02 per lattice step of Manhattan distance still to go (2 per km), plus 1 for a refused
+    move and 5 for a move that undoes the last one; no reach bonus.
+
+    * Every shortest path pays the same distance term, so among them the reward ranks paths
+      as eq. 1 does, and the distance term makes hovering costly, which a discounted agent
+      would otherwise prefer to crossing outage. It also charges detours for every step they
+      stay away, which biases the optimum: the exact optimal Q of this reward flies 1.3 % above
+      the planner on ``base`` at 2 per km, 6.2 % at 25 per km.
+    * The reversal penalty leaves the optimum as it is (no optimal flight passes a cell twice)
+      and makes a learner's two-cell loops, the way a weak distance term used to fail, pay for
+      every turn. The observation shows the last move, so the reward stays Markov.
+    * Half the training episodes start anywhere on the free map (exploring starts), so values
+      are learned along routes that greedy flights from the launch area would rarely try.
+      Evaluation sets always start in the launch area.
+
+    Evaluation never sees this reward: it measures the eq. 1 cost of the flown path.
     """
     return EnvConfig(
         scenario=scenario,
         patch_spacings_m=(10.0, 20.0, 80.0),
+        observe_last_move=True,
+        exploring_start_fraction=0.5,
         reward=RewardConfig(
             outbound_penalty=1.0,
             step_penalty=1.0,
-            distance_weight=25.0,
+            distance_weight=2.0,
             distance_metric="manhattan",
             outage_weight=10.0,
             reach_bonus=0.0,
+            reversal_penalty=5.0,
         ),
     )
 

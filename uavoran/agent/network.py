@@ -43,7 +43,9 @@ class StraightPrior(nn.Module):
     network only learns the correction for outage. SNARM fits its network to such a prior before
     RL; here it is built in, exact, and never forgotten. Action order: forward (+y), backward
     (-y), left (-x), right (+x). With a reversal penalty, the observation ends with the last move
-    (one-hot), and the action undoing it pays the penalty in the prior too.
+    (one-hot): the action undoing it pays the penalty, and so does, one step later, a move away
+    from a target that lies straight ahead on the other axis (the only straight flight back
+    undoes it); every other straight flight needs no reversal.
     """
 
     def __init__(self, spec: PriorSpec):
@@ -101,7 +103,12 @@ class StraightPrior(nn.Module):
         q = -s.step_penalty - c * after + s.gamma * self._value(after)
         if s.reversal_penalty:
             # the move undoing last move L is REVERSE[L]: column a of the mask is L == REVERSE[a]
-            q = q - s.reversal_penalty * obs[:, -4:][:, REVERSE.tolist()]
+            undoes = obs[:, -4:][:, REVERSE.tolist()]
+            # a move away from a target straight ahead on the other axis must be undone next
+            ox, oy = obs[:, OFFSET_INDEX], obs[:, OFFSET_INDEX + 1]
+            in_line = torch.stack([ox == 0, ox == 0, oy == 0, oy == 0], dim=1)
+            turn_back = (delta < 0) & in_line
+            q = q - s.reversal_penalty * (undoes + s.gamma * turn_back)
         return s.reward_scale * q
 
 

@@ -27,7 +27,8 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     the next useful move is explicit, also when the target is less than a step away), then one
     egocentric ``patch_cells x patch_cells`` patch per entry of ``patch_spacings_m`` (default 20
     m and 80 m): outage probability box-averaged over about the spacing and sampled every
-    spacing around the UAV (row-major, y then x; outside the map and no-fly cells read 1).
+    spacing around the UAV (row-major, y then x; outside the map and no-fly cells read 1), and,
+    with ``observe_last_move``, the last move made, one-hot (4 more values).
     ``observation="position"``, ``Box(4)``: the paper's state, position and target normalised to
     [0, 1].
 
@@ -36,7 +37,8 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     - w1 d(s', target) [km] - w2 outage(s') + P_reach [reached]``, defaults P_outbound = 1,
     no step penalty, w1 = 1 per km of Euclidean distance, w2 = 1, P_reach = 10. The distance
     may be Manhattan instead (the agent trains that way, see
-    :func:`uavoran.agent.config.training_env_config`).
+    :func:`uavoran.agent.config.training_env_config`). ``reversal_penalty`` (default 0) is
+    charged for a move that undoes the last one; it needs ``observe_last_move``.
 
     ## Starting State
     A free cell centre drawn uniformly in the launch area; M = 40 users drawn uniformly in the

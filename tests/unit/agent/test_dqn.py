@@ -10,7 +10,7 @@ from uavoran.agent.dqn import DQNAgent, build_network, double_q_targets
 from uavoran.agent.network import DuelingQNetwork
 from uavoran.agent.replay import Transitions
 from uavoran.agent.trainer import epsilon_at
-from uavoran.env.core import TrajectoryCore
+from uavoran.env.core import REVERSE, TrajectoryCore
 
 
 class Fixed(torch.nn.Module):
@@ -95,9 +95,10 @@ def test_target_network_tracks_the_online_one_softly():
         torch.testing.assert_close(p_t, 0.5 * b + 0.5 * p)
 
 
-def test_straight_prior_is_the_exact_value_of_a_clear_flight():
+@pytest.mark.parametrize("target_x_m", [1500.0, 500.0])  # the second: straight ahead
+def test_straight_prior_is_the_exact_value_of_a_clear_flight(target_x_m):
     cfg = TrainConfig()
-    start, target = np.array([500.0, 500.0]), np.array([1500.0, 1300.0])
+    start, target = np.array([500.0, 500.0]), np.array([target_x_m, 1300.0])
     core = TrajectoryCore(cfg.env, 1)
     net = build_network(core.obs_dim, 4, cfg)
     core.reset(np.random.default_rng(0), np.array([0]), start, target)
@@ -108,9 +109,14 @@ def test_straight_prior_is_the_exact_value_of_a_clear_flight():
         clear._outage[:] = 0.0
         out, ret, disc = clear.step(np.array([action])), 0.0, 1.0
         ret += out["reward"][0]
+        last = action
         while not out["terminated"][0]:
+            # a shortest flight on, along the longer axis first, never undoing its last move
             d = clear.target[0] - clear.pos[0]
-            a = (0 if d[1] > 0 else 1) if abs(d[1]) >= abs(d[0]) else (3 if d[0] > 0 else 2)
+            useful = [m for m, go in enumerate((d[1] > 0, d[1] < 0, d[0] < 0, d[0] > 0)) if go]
+            length = [abs(d[1]), abs(d[1]), abs(d[0]), abs(d[0])]
+            ok = [m for m in useful if m != REVERSE[last]] or useful
+            a = last = max(ok, key=lambda m: length[m])
             disc *= cfg.gamma
             out = clear.step(np.array([a]))
             ret += disc * out["reward"][0]
@@ -256,8 +262,8 @@ def test_distance_weight_anneals_linearly_then_holds():
 
 def test_the_prior_charges_the_reversal_penalty_to_the_move_undoing_the_last_one():
     env = training_env_config("base")
-    with_last = replace(env, observe_last_move=True)
-    penalised = replace(with_last, reward=replace(env.reward, reversal_penalty=5.0))
+    with_last = replace(env, reward=replace(env.reward, reversal_penalty=0.0))
+    penalised = replace(env, reward=replace(env.reward, reversal_penalty=5.0))
     core = TrajectoryCore(with_last, 4)
     core.reset(np.random.default_rng(0), np.arange(4))
     core.step(np.arange(4))  # the four UAVs last moved forward, backward, left, right
