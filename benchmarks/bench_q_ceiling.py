@@ -13,7 +13,8 @@
 Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
 the default one (position grid, 10/20/80 m patches).
 Run: ``python benchmarks/bench_q_ceiling.py [--scenario base] [--updates 7500]
-[--distance-weight 25] [--gamma 0.99]`` (``--updates 0``: the exact Q alone).
+[--distance-weight PER_KM] [--gamma 0.99]`` (``--updates 0``: the exact Q alone; the weight defaults
+to the training reward's).
 """
 
 import argparse
@@ -50,7 +51,9 @@ NETWORKS = {
 def exact_q(config: TrainConfig, target_xy_m: np.ndarray) -> np.ndarray:
     """The optimal Q ``(4, ny, nx)`` of the training reward (times ``reward_scale``) for one
     target, by value iteration over every free cell centre (0 at no-fly cells). Each move's
-    reward and next cell come from the environment's own step, one UAV per free cell."""
+    reward and next cell come from the environment's own step, one UAV per free cell, each with
+    no last move: so the reversal penalty is never charged, and none is due, since an optimal
+    flight never undoes a move."""
     rm = get_scenario(config.env.scenario).radio_map()
     free = np.argwhere(~rm.nofly)
     xs, ys = rm.cell_centers_m()
@@ -89,7 +92,12 @@ def main() -> dict:
     parser = argparse.ArgumentParser()
     parser.add_argument("--updates", type=int, default=7500)
     parser.add_argument("--batch-size", type=int, default=128)
-    parser.add_argument("--distance-weight", type=float, default=25.0)
+    parser.add_argument(
+        "--distance-weight",
+        type=float,
+        default=None,
+        help="per km (default: the training reward's)",
+    )
     parser.add_argument("--gamma", type=float, default=0.99)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--scenario", default="base")
@@ -97,7 +105,10 @@ def main() -> dict:
     torch.set_num_threads(1)
     torch.set_flush_denormal(True)
     base = default_config(args.scenario)
-    reward = replace(base.env.reward, distance_weight=args.distance_weight)
+    weight = (
+        base.env.reward.distance_weight if args.distance_weight is None else args.distance_weight
+    )
+    reward = replace(base.env.reward, distance_weight=weight)
     base = replace(base, gamma=args.gamma, env=replace(base.env, reward=reward))
     eval_set = EvaluationSet(base.env, base.eval_episodes, base.eval_seed)
     rm = eval_set.core.radio_map
@@ -147,7 +158,7 @@ def main() -> dict:
     return {
         "benchmark": "q_ceiling",
         "scenario": args.scenario,
-        "distance_weight_per_km": args.distance_weight,
+        "distance_weight_per_km": weight,
         "gamma": args.gamma,
         "distinct_targets": len(targets),
         "value_iteration_s": vi_s,
