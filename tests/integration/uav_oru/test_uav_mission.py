@@ -127,7 +127,11 @@ def test_a_mission_passes_every_hop(system) -> None:
     assert sum(t.local_fallback for t in steps[1:]) == result.local_fallback_actions
     assert result.local_fallback_actions == result.steps and result.xapp_actions == 0
     assert np.isclose(sum(t.outage for t in steps[1:]), result.outage_events)
-    assert result.optimal_cost > 0 and result.cost >= result.optimal_cost - 1e-9
+    assert result.optimal_cost > 0
+    if result.reached:  # no flight that arrives beats the planner
+        assert result.cost >= result.optimal_cost - 1e-9
+    else:  # one that does not flies until S_max
+        assert result.steps == TrajectoryCore(default_config("env2").env, 1).max_steps
     assert all(t.energy_wh <= result.energy_wh for t in steps)
 
     # the SDL stored the mission, the result and every telemetry row
