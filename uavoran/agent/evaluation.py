@@ -64,10 +64,8 @@ class EvaluationSet:
         ]
         self.optimal_cost = np.array([p.cost for p in plans])
         self.optimal_paths = [p.path_xy_m for p in plans]
-        self.optimal_steps = np.array([len(p.path_xy_m) - 1 for p in plans])
-        self.optimal_outage = np.array(
-            [self.core.outage_at(p.path_xy_m[1:]).sum() for p in plans], dtype=np.float64
-        )
+        self.optimal_steps = np.array([p.steps for p in plans])
+        self.optimal_outage = np.array([p.outage_events for p in plans], dtype=np.float64)
 
     def evaluate(self, policy: Policy, record_paths: bool = False) -> tuple[EvaluationResult, list]:
         """Fly every episode greedily with ``policy`` (batched over all episodes at once)."""

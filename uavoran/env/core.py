@@ -36,7 +36,7 @@ def actions_along(path_xy_m: np.ndarray, step_m: float) -> np.ndarray:
 
 @dataclass(frozen=True)
 class RewardConfig:
-    """Reward constants: the paper's eq. 7 per step, with two optional terms,
+    """Reward constants: the paper's eq. 7 per step, with optional terms,
 
     ``r = -P_outbound [refused] - step_penalty - w1 d(s', target) [km] - w2 outage(s')
     + P_reach [reached] - P_reverse [reversed]``.
@@ -296,7 +296,7 @@ class TrajectoryCore:
         parts = [rel_pos, rel_target, offset, one_step, patch]
         if self.config.observe_last_move:
             last = self.last_move[idx]
-            parts.append((last[:, None] == np.arange(len(MOVES))) & (last[:, None] >= 0))
+            parts.append(last[:, None] == np.arange(len(MOVES)))  # none yet (-1): all zeros
         return np.concatenate(parts, axis=1).astype(np.float32)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
