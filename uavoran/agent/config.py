@@ -65,6 +65,9 @@ class TrainConfig:
         n_step_cut_exploration: end a multi-step return before an exploratory action
             (Watkins's cut, see :class:`uavoran.agent.replay.NStepCollector`).
         lr: Adam learning rate.
+        lr_end: the learning rate decays linearly from ``lr`` to this over
+            ``lr_decay_episodes`` (None: constant), see :meth:`lr_at`.
+        lr_decay_episodes: episodes of that decay.
         batch_size: replay minibatch size.
         buffer_size: replay capacity [transitions].
         priority_alpha: prioritised replay's exponent (0 = uniform replay), see
@@ -128,6 +131,8 @@ class TrainConfig:
     n_step: int = 3
     n_step_cut_exploration: bool = True
     lr: float = 1e-3
+    lr_end: float | None = None
+    lr_decay_episodes: int = 1500
     batch_size: int = 128
     buffer_size: int = 200_000
     priority_alpha: float = 0.0
@@ -168,6 +173,13 @@ class TrainConfig:
             return start
         frac = min(1.0, episode / max(1, self.distance_anneal_episodes))
         return start + frac * (self.final_distance_weight - start)
+
+    def lr_at(self, episode: int) -> float:
+        """Adam's learning rate after ``episode`` training episodes."""
+        if self.lr_end is None:
+            return self.lr
+        frac = min(1.0, episode / max(1, self.lr_decay_episodes))
+        return self.lr + frac * (self.lr_end - self.lr)
 
     def with_distance_weight(self, per_km: float) -> TrainConfig:
         """This config with the reward's distance weight set to ``per_km`` (what a saved model

@@ -17,13 +17,13 @@ def double_q_targets(
     online: nn.Module,
     target: nn.Module,
     batch: Transitions,
-    next_prior_q: torch.Tensor | None = None,
+    next_prior: tuple[torch.Tensor, torch.Tensor] | None = None,
     advantage_alpha: float = 0.0,
-    prior_q: torch.Tensor | None = None,
+    prior: tuple[torch.Tensor, torch.Tensor] | None = None,
 ) -> torch.Tensor:
     """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target);
-    ``next_prior_q`` and ``prior_q`` are the networks' shared prior of ``s'`` and ``s``, when the
-    caller has them.
+    ``next_prior`` and ``prior`` are the networks' shared prior terms of ``s'`` and ``s``
+    (:meth:`DuelingQNetwork.prior_terms`), when the caller has them.
 
     With ``advantage_alpha`` > 0 (advantage learning, Bellemare et al. 2016, "Increasing the
     Action Gap"), the target is lowered by ``alpha (max_b Q_target(s, b) - Q_target(s, a))``:
@@ -32,7 +32,7 @@ def double_q_targets(
     choices, while the optimal policy stays the one of the reward."""
     with torch.no_grad():
         next_obs = torch.as_tensor(batch.next_obs)
-        extra = {} if next_prior_q is None else {"prior_q": next_prior_q}
+        extra = {} if next_prior is None else {"prior_terms": next_prior}
         best = online(next_obs, **extra).argmax(dim=1, keepdim=True)
         q_next = target(next_obs, **extra).gather(1, best).squeeze(1)
         y = (
@@ -40,7 +40,7 @@ def double_q_targets(
             + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
         )
         if advantage_alpha:
-            extra = {} if prior_q is None else {"prior_q": prior_q}
+            extra = {} if prior is None else {"prior_terms": prior}
             q_here = target(torch.as_tensor(batch.obs), **extra)
             taken = q_here.gather(1, torch.as_tensor(batch.action).unsqueeze(1)).squeeze(1)
             y = y - advantage_alpha * (q_here.max(dim=1).values - taken)
@@ -107,6 +107,11 @@ class DQNAgent:
             if net.prior is not None:
                 net.prior.spec = replace(net.prior.spec, distance_weight_per_km=per_km)
 
+    def set_lr(self, lr: float) -> None:
+        """Adam's learning rate from the next update on."""
+        for group in self.optimizer.param_groups:
+            group["lr"] = lr
+
     @staticmethod
     def _argmax(network: DuelingQNetwork, obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -133,8 +138,11 @@ class DQNAgent:
         errors, the priorities of prioritised replay."""
         obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
         with torch.no_grad():  # the prior has no parameters: once for s and s' together
-            prior = self.online.prior_q(torch.cat([obs, next_obs]))
-        prior_obs, prior_next = (None, None) if prior is None else prior.split(len(obs))
+            terms = self.online.prior_terms(torch.cat([obs, next_obs]))
+        prior_obs, prior_next = (None, None)
+        if terms is not None:
+            (q_obs, q_next), (h_obs, h_next) = (t.split(len(obs)) for t in terms)
+            prior_obs, prior_next = (q_obs, h_obs), (q_next, h_next)
         targets = double_q_targets(
             self.online, self.target, batch, prior_next, self.config.advantage_alpha, prior_obs
         )

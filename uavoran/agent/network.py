@@ -51,11 +51,18 @@ class StraightPrior(nn.Module):
     def __init__(self, spec: PriorSpec):
         super().__init__()
         self.spec = spec
-
-    def _flight_steps(self, n: torch.Tensor) -> torch.Tensor:
-        """``e = n - reach_tolerance_m / step_m``: steps of a straight flight from ``n`` lattice
-        steps away (unclamped)."""
-        return n - self.spec.reach_tolerance_m / self.spec.step_m
+        # constants, not saved with the model. The clipped offset (x, y) projected on each
+        # move's direction (forward, backward, left, right):
+        self.register_buffer(
+            "directions",
+            torch.tensor([[0.0, 0.0, -1.0, 1.0], [1.0, -1.0, 0.0, 0.0]]),
+            persistent=False,
+        )
+        # the move undoing move L is REVERSE[L]: column a of last_move[:, REVERSE] is
+        # L == REVERSE[a]
+        self.register_buffer("reverse", torch.as_tensor(REVERSE), persistent=False)
+        # a move along y is in line with a target at x offset 0, and the other way round
+        self.register_buffer("other_axis", torch.tensor([0, 0, 1, 1]), persistent=False)
 
     def _geometric(self, e: torch.Tensor) -> torch.Tensor:
         """``G(e) = (1 - gamma^e) / (1 - gamma)``, the discounted count of ``e`` steps."""
@@ -65,51 +72,58 @@ class StraightPrior(nn.Module):
     def _value(self, n: torch.Tensor) -> torch.Tensor:
         s, g = self.spec, self.spec.gamma
         c = s.distance_weight_per_km * s.step_m / 1000.0
-        n_end = self._flight_steps(n).clamp(min=0.0)
-        geo = self._geometric(n_end)
-        geo_prev = self._geometric((n_end - 1.0).clamp(min=0.0))
-        # distances left after each step: n - 1 - t for t < n_end
-        tail = (n - n_end) * geo + ((n_end - 1.0).clamp(min=0.0) - g * geo_prev) / (1.0 - g)
-        bonus = torch.where(n_end > 0, g ** (n_end - 1.0).clamp(min=0.0), 0.0) * s.reach_bonus
-        return -s.step_penalty * geo - c * tail + bonus
+        # e = n - reach_tolerance_m / step_m straight steps; the distances left after each
+        # step are n - 1 - t for t < e, which sum (discounted) to (n - e) G(e) + S(e)
+        e = (n - s.reach_tolerance_m / s.step_m).clamp(min=0.0)
+        g_e = g**e
+        geo = (1.0 - g_e) / (1.0 - g)
+        # S(e) = ((e - 1) - gamma G(e - 1)) / (1 - gamma), and G(e - 1) = (1 - gamma^e / gamma)
+        # / (1 - gamma) for e >= 1 (S vanishes for e <= 1)
+        e_1 = (e - 1.0).clamp(min=0.0)
+        tail = (n - e) * geo + (e_1 - (g - g_e.clamp(max=g)) / (1.0 - g)) / (1.0 - g)
+        value = -s.step_penalty * geo - c * tail
+        if s.reach_bonus:
+            value = value + torch.where(e > 0, g**e_1, 0.0) * s.reach_bonus
+        return value
 
     def _steps_left(self, obs: torch.Tensor) -> torch.Tensor:
-        """Manhattan lattice steps from the UAV to the target."""
+        """Manhattan lattice steps from the UAV to the target, ``(B, 1)``."""
         s = self.spec
-        return obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1) * (
+        return obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1, keepdim=True) * (
             s.offset_scale_m / s.step_m
         )
 
+    def _horizon(self, steps_left: torch.Tensor) -> torch.Tensor:
+        e = (steps_left - self.spec.reach_tolerance_m / self.spec.step_m).clamp(min=1.0)
+        return self._geometric(e)
+
     def horizon(self, obs: torch.Tensor) -> torch.Tensor:
-        """``G(max(e, 1))``: the discounted number of steps of a straight flight to the target
-        (at least one). Whatever outage or detour costs remain accrue over these steps."""
-        return self._geometric(self._flight_steps(self._steps_left(obs)).clamp(min=1.0))
+        """``G(max(e, 1))``, ``(B,)``: the discounted number of steps of a straight flight to
+        the target (at least one). Whatever outage or detour costs remain accrue over these
+        steps."""
+        return self._horizon(self._steps_left(obs))[:, 0]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        return self.terms(obs)[0]
+
+    def terms(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The prior's Q-values ``(B, 4)`` and :meth:`horizon` ``(B, 1)`` of ``obs`` at once."""
         s = self.spec
         steps_left = self._steps_left(obs)
-        ux, uy = obs[:, OFFSET_INDEX + 2], obs[:, OFFSET_INDEX + 3]
-        delta = torch.stack(
-            [
-                uy.abs() - (uy - 1).abs(),
-                uy.abs() - (uy + 1).abs(),
-                ux.abs() - (ux + 1).abs(),
-                ux.abs() - (ux - 1).abs(),
-            ],
-            dim=1,
-        )
-        after = (steps_left[:, None] - delta).clamp(min=0.0)
+        w = obs[:, OFFSET_INDEX + 2 : OFFSET_INDEX + 4] @ self.directions
+        delta = w.abs() - (w - 1.0).abs()  # Manhattan steps each move gains
+        after = (steps_left - delta).clamp(min=0.0)
         c = s.distance_weight_per_km * s.step_m / 1000.0
-        q = -s.step_penalty - c * after + s.gamma * self._value(after)
+        q = s.gamma * self._value(after) - c * after - s.step_penalty
         if s.reversal_penalty:
-            # the move undoing last move L is REVERSE[L]: column a of the mask is L == REVERSE[a]
-            undoes = obs[:, -4:][:, REVERSE.tolist()]
+            undoes = obs[:, -4:].index_select(1, self.reverse)
             # a move away from a target straight ahead on the other axis must be undone next
-            ox, oy = obs[:, OFFSET_INDEX], obs[:, OFFSET_INDEX + 1]
-            in_line = torch.stack([ox == 0, ox == 0, oy == 0, oy == 0], dim=1)
+            in_line = (obs[:, OFFSET_INDEX : OFFSET_INDEX + 2] == 0).index_select(
+                1, self.other_axis
+            )
             turn_back = (delta < 0) & in_line
             q = q - s.reversal_penalty * (undoes + s.gamma * turn_back)
-        return s.reward_scale * q
+        return s.reward_scale * q, self._horizon(steps_left)
 
 
 class FourierPosition(nn.Module):
@@ -211,19 +225,22 @@ class DuelingQNetwork(nn.Module):
         self.per_step_correction = per_step_correction and prior is not None
         self.obs_dim, self.n_actions, self.hidden = obs_dim, n_actions, tuple(hidden)
 
-    def forward(self, obs: torch.Tensor, prior_q: torch.Tensor | None = None) -> torch.Tensor:
-        """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_q``, when
-        given, is ``self.prior(obs)`` computed once by the caller (it has no parameters)."""
+    def forward(
+        self, obs: torch.Tensor, prior_terms: tuple[torch.Tensor, torch.Tensor] | None = None
+    ) -> torch.Tensor:
+        """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_terms``, when
+        given, is ``self.prior_terms(obs)`` computed once by the caller (the prior has no
+        parameters, so the online and target networks share it)."""
         x = self.features(obs)
         z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         if self.prior is None:
             return q
-        if self.per_step_correction:
-            q = q * self.prior.horizon(obs)[:, None]
-        return q + (self.prior(obs) if prior_q is None else prior_q)
+        prior_q, horizon = self.prior.terms(obs) if prior_terms is None else prior_terms
+        return (q * horizon if self.per_step_correction else q) + prior_q
 
-    def prior_q(self, obs: torch.Tensor) -> torch.Tensor | None:
-        """The prior's Q-values of ``obs`` (None without a prior)."""
-        return None if self.prior is None else self.prior(obs)
+    def prior_terms(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
+        """The prior's Q-values and horizon of ``obs`` (see :meth:`StraightPrior.terms`; None
+        without a prior)."""
+        return None if self.prior is None else self.prior.terms(obs)

@@ -152,6 +152,7 @@ def train(
     )
     weight = config.distance_weight_at(0, first_weight)
     agent.set_distance_weight(weight)
+    lr = config.lr
     cost = config.env.cost
 
     episodes: list[EpisodeRecord] = []
@@ -230,6 +231,9 @@ def train(
         if weight != (new_weight := config.distance_weight_at(len(episodes), first_weight)):
             weight = new_weight
             agent.set_distance_weight(weight)
+        if lr != (new_lr := config.lr_at(len(episodes))):
+            lr = new_lr
+            agent.set_lr(lr)
         if buffer.size >= config.learning_starts:
             for _ in range(config.updates_per_step):
                 batch = buffer.sample(config.batch_size, rng)

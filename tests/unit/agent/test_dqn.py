@@ -251,6 +251,17 @@ def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
     assert epsilon_at(cfg, 25) == pytest.approx(0.2 - 25 / 400 * 0.18)
 
 
+def test_learning_rate_decays_linearly_then_holds_and_reaches_the_optimizer():
+    config = TrainConfig(lr=1e-3, lr_end=1e-4, lr_decay_episodes=100)
+    assert config.lr_at(0) == 1e-3
+    assert config.lr_at(50) == pytest.approx(5.5e-4)
+    assert config.lr_at(100) == config.lr_at(10_000) == pytest.approx(1e-4)
+    assert TrainConfig().lr_at(10_000) == TrainConfig().lr
+    agent = DQNAgent(12, 4, TrainConfig(straight_prior=False, grid_levels=()))
+    agent.set_lr(2e-4)
+    assert [g["lr"] for g in agent.optimizer.param_groups] == [2e-4]
+
+
 def test_distance_weight_anneals_linearly_then_holds():
     config = TrainConfig(final_distance_weight=5.0, distance_anneal_episodes=100)
     start = config.env.reward.distance_weight
