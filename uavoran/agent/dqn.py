@@ -20,10 +20,12 @@ def double_q_targets(
     next_prior: tuple[torch.Tensor, torch.Tensor] | None = None,
     advantage_alpha: float = 0.0,
     prior: tuple[torch.Tensor, torch.Tensor] | None = None,
+    online_next_q: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target);
     ``next_prior`` and ``prior`` are the networks' shared prior terms of ``s'`` and ``s``
-    (:meth:`DuelingQNetwork.prior_terms`), when the caller has them.
+    (:meth:`DuelingQNetwork.prior_terms`), and ``online_next_q`` is ``Q_online(s')``, when the
+    caller has them.
 
     With ``advantage_alpha`` > 0 (advantage learning, Bellemare et al. 2016, "Increasing the
     Action Gap"), the target is lowered by ``alpha (max_b Q_target(s, b) - Q_target(s, a))``:
@@ -33,7 +35,9 @@ def double_q_targets(
     with torch.no_grad():
         next_obs = torch.as_tensor(batch.next_obs)
         extra = {} if next_prior is None else {"prior_terms": next_prior}
-        best = online(next_obs, **extra).argmax(dim=1, keepdim=True)
+        if online_next_q is None:
+            online_next_q = online(next_obs, **extra)
+        best = online_next_q.argmax(dim=1, keepdim=True)
         q_next = target(next_obs, **extra).gather(1, best).squeeze(1)
         y = (
             torch.as_tensor(batch.ret, dtype=torch.float32)
@@ -132,19 +136,34 @@ class DQNAgent:
         """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
         return self._argmax(self.policy_network, obs)
 
-    def update(self, batch: Transitions) -> np.ndarray:
+    def update(
+        self, batch: Transitions, act_obs: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray | None]:
         """One gradient step on a minibatch (each sample's Huber loss times its importance
         weight, if it has one); soft-updates the target network. Returns the absolute TD
-        errors, the priorities of prioritised replay."""
+        errors (the priorities of prioritised replay) and, given ``act_obs``, the greedy
+        actions of those observations under the online network as it was before this step
+        (what :meth:`greedy` would return): acting shares the pass over ``s'`` the double-Q
+        target needs anyway, one network call fewer per vector step."""
         obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
-        with torch.no_grad():  # the prior has no parameters: once for s and s' together
-            terms = self.online.prior_terms(torch.cat([obs, next_obs]))
-        prior_obs, prior_next = (None, None)
-        if terms is not None:
-            (q_obs, q_next), (h_obs, h_next) = (t.split(len(obs)) for t in terms)
-            prior_obs, prior_next = (q_obs, h_obs), (q_next, h_next)
+        acting = torch.as_tensor(act_obs if act_obs is not None else next_obs[:0])
+        n, n_next = len(obs), len(next_obs)
+        with torch.no_grad():  # the prior has no parameters: once for s, s' and acting
+            terms = self.online.prior_terms(torch.cat([obs, next_obs, acting]))
+            prior_obs = prior_ahead = None
+            if terms is not None:
+                prior_obs = tuple(t[:n] for t in terms)
+                prior_ahead = tuple(t[n:] for t in terms)
+            ahead = self.online(torch.cat([next_obs, acting]), prior_ahead)
+        prior_next = None if terms is None else tuple(t[:n_next] for t in prior_ahead)
         targets = double_q_targets(
-            self.online, self.target, batch, prior_next, self.config.advantage_alpha, prior_obs
+            self.online,
+            self.target,
+            batch,
+            prior_next,
+            self.config.advantage_alpha,
+            prior_obs,
+            online_next_q=ahead[:n_next],
         )
         q = (
             self.online(obs, prior_obs)
@@ -162,4 +181,5 @@ class DQNAgent:
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._online_params, self.config.target_tau)
         self.updates += 1
-        return (targets - q.detach()).abs().numpy()
+        greedy = None if act_obs is None else ahead[n_next:].argmax(dim=1).numpy()
+        return (targets - q.detach()).abs().numpy(), greedy

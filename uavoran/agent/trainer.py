@@ -205,7 +205,18 @@ def train(
     warm = init is not None and evaluations[0].success_rate >= config.success_threshold
     while not stop:
         epsilon = epsilon_at(config, len(episodes), warm)
-        greedy = agent.greedy(obs)
+        if buffer.size >= config.learning_starts:
+            # learn first: the first update also gives the greedy actions of obs, from the
+            # online network as it was before it (one forward pass shared)
+            greedy = None
+            for _ in range(config.updates_per_step):
+                batch = buffer.sample(config.batch_size, rng)
+                batch.ret = batch.ret @ np.array([1.0, weight], dtype=np.float32)
+                td_errors, acted = agent.update(batch, obs if greedy is None else None)
+                greedy = acted if greedy is None else greedy
+                buffer.update_priorities(batch.index, td_errors)
+        else:
+            greedy = agent.greedy(obs)
         actions = explore(greedy, epsilon, rng)
         next_obs, reward, terminated, truncated, info = venv.step(actions)
         done = terminated | truncated
@@ -234,11 +245,6 @@ def train(
         if lr != (new_lr := config.lr_at(len(episodes))):
             lr = new_lr
             agent.set_lr(lr)
-        if buffer.size >= config.learning_starts:
-            for _ in range(config.updates_per_step):
-                batch = buffer.sample(config.batch_size, rng)
-                batch.ret = batch.ret @ np.array([1.0, weight], dtype=np.float32)
-                buffer.update_priorities(batch.index, agent.update(batch))
         if done.any():
             now_s = time.perf_counter() - t0 - excluded_s
             energy_wh = meter.read().energy_wh - excluded_wh

@@ -224,6 +224,20 @@ def test_policy_flies_and_saves_the_network_the_config_deploys(deploy_target):
     assert not torch.equal(other, deployed(torch.as_tensor(obs)))
 
 
+def test_update_acts_with_the_online_network_from_before_its_step():
+    agent = DQNAgent(250, 4, TrainConfig(lr=0.1))
+    torch.nn.init.normal_(agent.online.advantage.weight)
+    rng = np.random.default_rng(2)
+    obs = rng.random((64, 250), dtype=np.float32)
+    act_obs = rng.random((32, 250), dtype=np.float32)
+    batch = Transitions(obs, rng.integers(0, 4, 64), rng.normal(size=64), obs, np.full(64, 0.9))
+    before = agent.greedy(act_obs)
+    td_errors, greedy = agent.update(batch, act_obs)
+    np.testing.assert_array_equal(greedy, before)
+    assert td_errors.shape == (64,) and agent.update(batch)[1] is None
+    assert not np.array_equal(agent.greedy(act_obs), before)  # the step moved the network
+
+
 def test_update_returns_td_errors_and_weighs_each_sample():
     agent = DQNAgent(3, 4, TrainConfig(straight_prior=False, grid_levels=()))
     obs = np.zeros((2, 3), np.float32)
@@ -231,7 +245,7 @@ def test_update_returns_td_errors_and_weighs_each_sample():
     # the untrained network is zero everywhere: the TD errors are the returns
     weightless = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.zeros(2))
     before = [p.clone() for p in agent.online.parameters()]
-    np.testing.assert_allclose(agent.update(weightless), np.abs(ret))
+    np.testing.assert_allclose(agent.update(weightless)[0], np.abs(ret))
     for b, p in zip(before, agent.online.parameters(), strict=True):
         torch.testing.assert_close(p, b)  # zero weights: no step
     weighted = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.ones(2))
