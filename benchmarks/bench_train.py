@@ -1,6 +1,8 @@
-"""Benchmark: training from scratch on ``base`` within a wall-time budget (issue target:
-converged, i.e. greedy success >= 95 % and optimality gap <= 10 %, in at most 60 s on 2 CPU
-cores). Prints JSON with the evaluations along the way.
+"""Benchmark: training from scratch on ``base`` within a time budget (issue target: converged,
+i.e. greedy success >= 95 % and optimality gap <= 10 %, in at most 60 s on 2 CPU cores). The
+budget is training time, the greedy evaluations every 100 episodes excluded (as in the
+summary's ``convergence_time_s``); ``wall_s`` is the whole call with them. Prints JSON with
+the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
 exact planner, on the same evaluation set.
@@ -13,6 +15,7 @@ dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set env.patch_spacin
 import argparse
 import json
 import sys
+import time
 from dataclasses import asdict
 from pathlib import Path
 
@@ -63,7 +66,9 @@ def main() -> dict:
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     net = build_network(eval_set.core.obs_dim, 4, config)
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
+    start_s = time.perf_counter()
     result = train(config, eval_set=eval_set, progress=False)
+    wall_s = time.perf_counter() - start_s
     s = result.summary
     return {
         "benchmark": "train_from_scratch",
@@ -73,6 +78,7 @@ def main() -> dict:
         "overrides": args.set,
         "converged": s["converged"],
         "convergence_time_s": s["convergence_time_s"],
+        "wall_s": wall_s,
         "convergence_episode": s["convergence_episode"],
         "episodes_to_gap": s["episodes_to_gap"],
         "final": {

@@ -474,7 +474,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", required=True, help="output folder")
     learn.add_argument("--max-episodes", type=int, help="episode budget (default 3000)")
-    learn.add_argument("--max-time-s", type=float, help="wall-time budget [s]")
+    learn.add_argument(
+        "--max-time-s", type=float, help="training-time budget [s], evaluations excluded"
+    )
     learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 32)")
     learn.add_argument("--eval-episodes", type=int, help="evaluation set size (default 200)")
     learn.add_argument("--no-stop", action="store_true", help="go on after convergence")

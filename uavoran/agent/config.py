@@ -57,7 +57,8 @@ class TrainConfig:
         seed: seeds python, numpy, torch and the env.
         num_envs: UAVs collected in parallel.
         max_episodes: stop after this many finished training episodes.
-        max_time_s: stop after this wall time [s] (0 = no limit).
+        max_time_s: stop after this much training time [s], evaluations excluded as in the
+            summary's ``train_time_s`` and ``convergence_time_s`` (0 = no limit).
         stop_on_convergence: stop at the first converged evaluation.
         hidden: widths of the shared MLP layers.
         gamma: discount factor.

@@ -274,7 +274,10 @@ def train(
             stop = (converged and config.stop_on_convergence) or len(
                 episodes
             ) >= config.max_episodes
-            stop |= bool(config.max_time_s) and (time.perf_counter() - t0) >= config.max_time_s
+            stop |= (
+                bool(config.max_time_s)
+                and (time.perf_counter() - t0 - excluded_s) >= config.max_time_s
+            )
     bar.close()
     reading = meter.stop()
     final, _ = eval_set.evaluate(agent.policy)

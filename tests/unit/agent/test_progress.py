@@ -17,3 +17,18 @@ def test_on_progress_reports_episodes_and_every_evaluation() -> None:
     evaluations = [r.latest for r in reports if r.latest is not None]
     assert evaluations and reports[-1].latest == result.evaluations[-1]
     assert {e.episode for e in evaluations} == {e.episode for e in result.evaluations}
+
+
+def test_a_time_budget_stops_training_at_the_next_evaluation() -> None:
+    config = default_config(
+        "env2",
+        max_episodes=10_000,
+        max_time_s=1e-9,
+        num_envs=4,
+        eval_episodes=10,
+        eval_every_episodes=6,
+        stop_on_convergence=False,
+    )
+    result = train(config, progress=False)
+    assert [e.episode >= 6 for e in result.evaluations] == [False, True]
+    assert result.summary["episodes"] < 10_000
