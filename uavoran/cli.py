@@ -473,11 +473,11 @@ def build_parser() -> argparse.ArgumentParser:
     learn = argparse.ArgumentParser(add_help=False)
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", required=True, help="output folder")
-    learn.add_argument("--max-episodes", type=int, help="episode budget (default 3000)")
+    learn.add_argument("--max-episodes", type=int, help="episode budget (default 6000)")
     learn.add_argument(
         "--max-time-s", type=float, help="training-time budget [s], evaluations excluded"
     )
-    learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 32)")
+    learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 64)")
     learn.add_argument("--eval-episodes", type=int, help="evaluation set size (default 200)")
     learn.add_argument("--no-stop", action="store_true", help="go on after convergence")
     p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")

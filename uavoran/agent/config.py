@@ -55,7 +55,10 @@ class TrainConfig:
     Attributes:
         env: environment settings (scenario, observation, reward).
         seed: seeds python, numpy, torch and the env.
-        num_envs: UAVs collected in parallel.
+        num_envs: UAVs collected in parallel. 64: one update per vector step serves twice
+            the transitions of 32 at about the same cost, so per second of training 64 learn
+            faster (on ``base``, 3 of 4 seeds converge in 51-52 s, against 2 of 4 with 32),
+            though slower per episode; 128 is slower again (0.100-0.101 after 58 s).
         max_episodes: stop after this many finished training episodes.
         max_time_s: stop after this much training time [s], evaluations excluded as in the
             summary's ``train_time_s`` and ``convergence_time_s`` (0 = no limit).
@@ -123,8 +126,8 @@ class TrainConfig:
 
     env: EnvConfig = field(default_factory=training_env_config)
     seed: int = 0
-    num_envs: int = 32
-    max_episodes: int = 3000
+    num_envs: int = 64
+    max_episodes: int = 6000
     max_time_s: float = 0.0
     stop_on_convergence: bool = True
     hidden: tuple[int, ...] = (128, 128)
