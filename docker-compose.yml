@@ -106,7 +106,7 @@ services:
       # start into /home/uavoran/data/api_token (docker compose exec non-rt-ric cat ...)
       UAVORAN_API_TOKEN: ${UAVORAN_API_TOKEN:-}
       UAVORAN_RAPP_BOOTSTRAP: "true"
-      UAVORAN_RAPP_BOOTSTRAP_EPISODES: "600"
+      UAVORAN_RAPP_BOOTSTRAP_EPISODES: "1200"
     ports:
       - "8000:8000"
     depends_on:

@@ -158,7 +158,7 @@ def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: int | None 
     p.add_argument(
         "--bootstrap-episodes",
         type=int,
-        default=600,
+        default=1200,
         help="episodes of the base training the rApp runs when the registry is empty",
     )
 
@@ -169,7 +169,7 @@ def build_system_parser() -> argparse.ArgumentParser:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     p = sub.add_parser("demo", help="the main job: a mission end to end in a ray-traced city")
     p.add_argument("--scenario", default="munich", help="the mission's city")
-    p.add_argument("--finetune-episodes", type=int, default=200, help="UAV fine-tune budget")
+    p.add_argument("--finetune-episodes", type=int, default=400, help="UAV fine-tune budget")
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
     p.add_argument("--timeout-s", type=float, default=1800.0, help="give up after [s]")
     p.add_argument("--verbose", action="store_true", help="show every service's log")

@@ -45,7 +45,7 @@ class DemoOptions:
 
     scenario: str = "munich"
     uav_id: str = "uav-1"
-    finetune_episodes: int = 200
+    finetune_episodes: int = 400
     out: Path = Path("out/demo")
     timeout_s: float = 1800.0
 

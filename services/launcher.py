@@ -85,7 +85,7 @@ class SystemConfig:
     xapp_port: int = 8001
     sdl_port: int = 8002
     bootstrap: bool = True
-    bootstrap_episodes: int = 600
+    bootstrap_episodes: int = 1200
     extra_env: dict[str, str] = field(default_factory=dict)
 
     def resolved(self) -> SystemConfig:

@@ -45,9 +45,12 @@ log = logging.getLogger(__name__)
 Phase = MissionStatus.Phase
 STATUS_INTERVAL_S = 0.5
 """Fine-tuning progress is published at most this often [s]."""
-FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1}
-"""Fine-tuning settings the UAV applies over the base model's own training config (one
-core per UAV, so several UAVs share a machine)."""
+FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1, "num_envs": 32}
+"""Fine-tuning settings the UAV applies over the base model's own training config: one core
+per UAV, so several UAVs share a machine, and 32 UAVs in parallel, since a short fine-tune
+learns more per episode with 32 than with the library's 64 (munich, 400 episodes from a
+1,200-episode ``base`` model, 6 seeds: greedy success 100 % in every one with 32, 80-100 %
+with 64)."""
 
 
 def now_unix_ms() -> int:

@@ -99,7 +99,7 @@ class Settings(BaseSettings):
     rapp_bootstrap: bool = True
     """Train the ``base`` model when the rApp starts with an empty registry
     [UAVORAN_RAPP_BOOTSTRAP]."""
-    rapp_bootstrap_episodes: int = Field(default=600, gt=0)
+    rapp_bootstrap_episodes: int = Field(default=1200, gt=0)
     """Episode budget of that first ``base`` training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
 
     api_token: SecretStr | None = None

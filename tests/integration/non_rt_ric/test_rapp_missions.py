@@ -100,7 +100,7 @@ def test_a_mission_with_users_publishes_the_identified_target(
     assert [(u.x_m, u.y_m) for u in mission.users] == [tuple(u) for u in users]
     assert not mission.HasField("target_area")
     assert (mission.uav_id, mission.scenario, mission.base_model_id) == ("uav-7", "env2", BASE_ID)
-    assert mission.finetune_episodes == 200 and mission.created_unix_ms > 0
+    assert mission.finetune_episodes == 400 and mission.created_unix_ms > 0
     view = stack.http.get(f"/v1/missions/{mission.mission_id}").json()
     assert view["status"] == "published" and view["trajectory_xy_m"] == []
     assert view["users_xy_m"] == users.tolist() and view["result"] is None

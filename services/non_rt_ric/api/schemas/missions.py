@@ -21,7 +21,7 @@ from services.non_rt_ric.api.schemas.scenarios import DemandOptions
 from services.non_rt_ric.bus.missions import MissionPhase, TrackedMission
 from uavoran.wire.messages import MissionResult
 
-FINETUNE_EPISODES = 200
+FINETUNE_EPISODES = 400
 """Default fine-tuning budget of a mission [episodes]."""
 MAX_FINETUNE_EPISODES = 5_000
 """Largest fine-tuning budget of a mission [episodes]."""
