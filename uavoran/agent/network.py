@@ -94,20 +94,17 @@ class StraightPrior(nn.Module):
         )
 
     def _horizon(self, steps_left: torch.Tensor) -> torch.Tensor:
+        """``G(max(e, 1))``: the discounted number of steps of a straight flight to the target
+        (at least one). Whatever outage or detour costs remain accrue over these steps."""
         e = (steps_left - self.spec.reach_tolerance_m / self.spec.step_m).clamp(min=1.0)
         return self._geometric(e)
-
-    def horizon(self, obs: torch.Tensor) -> torch.Tensor:
-        """``G(max(e, 1))``, ``(B,)``: the discounted number of steps of a straight flight to
-        the target (at least one). Whatever outage or detour costs remain accrue over these
-        steps."""
-        return self._horizon(self._steps_left(obs))[:, 0]
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
         return self.terms(obs)[0]
 
     def terms(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """The prior's Q-values ``(B, 4)`` and :meth:`horizon` ``(B, 1)`` of ``obs`` at once."""
+        """The prior's Q-values ``(B, 4)`` and its horizon ``G(max(e, 1))`` ``(B, 1)`` (see
+        :meth:`_horizon`) of ``obs`` at once."""
         s = self.spec
         steps_left = self._steps_left(obs)
         w = obs[:, OFFSET_INDEX + 2 : OFFSET_INDEX + 4] @ self.directions
@@ -192,7 +189,7 @@ class DuelingQNetwork(nn.Module):
         grid_features: features per grid vertex.
         per_step_correction: with a prior, the dueling heads give the correction per
             discounted step still to fly, ``Q = prior + horizon(s) (V + A - mean A)``, see
-            :meth:`StraightPrior.horizon`: the correction of a state next to its target is then
+            :meth:`StraightPrior.terms`: the correction of a state next to its target is then
             as small as its true one, whatever the network learned for far targets there.
     """
 
