@@ -5,7 +5,9 @@ summary's ``convergence_time_s``); ``wall_s`` is the whole call with them. Print
 the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
-exact planner, on the same evaluation set.
+exact planner, on the same evaluation set. The run evaluates in its background process as a
+user's run does (``eval_in_background``; ``--set eval_in_background=false`` evaluates between
+training steps instead).
 Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]
 [--set FIELD=JSON ...]``; ``--set`` overrides a config field for an ablation, nested fields by
 dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set env.patch_spacings_m=[20,80]
@@ -67,7 +69,7 @@ def main() -> dict:
     net = build_network(eval_set.core.obs_dim, 4, config)
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
     start_s = time.perf_counter()
-    result = train(config, eval_set=eval_set, progress=False)
+    result = train(config, progress=False)
     wall_s = time.perf_counter() - start_s
     s = result.summary
     return {

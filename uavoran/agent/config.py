@@ -93,6 +93,11 @@ class TrainConfig:
         eval_every_episodes: evaluate the greedy policy every this many training episodes.
         eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
         eval_seed: seed of the evaluation set (fixed across runs, so runs are comparable).
+        eval_in_background: evaluate in a child process on another core while training goes
+            on (:class:`uavoran.agent.evaluation_process.EvaluationProcess`). Used only where
+            it keeps every figure exact: not with a hardware energy counter (it would count
+            the child), not in a daemonic process (which may not have children), and not
+            when the caller passes its own evaluation set.
         success_threshold: converged needs greedy success >= this...
         gap_threshold: ...and optimality gap <= this.
         torch_threads: CPU threads for torch (and numba's episode draws). One: the network is
@@ -155,6 +160,7 @@ class TrainConfig:
     eval_every_episodes: int = 100
     eval_episodes: int = 200
     eval_seed: int = 12345
+    eval_in_background: bool = True
     success_threshold: float = 0.95
     gap_threshold: float = 0.10
     torch_threads: int = 1

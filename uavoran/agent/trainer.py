@@ -22,10 +22,11 @@ from uavoran.agent.checkpoint import SavedModel, check_compatible, new_model_id,
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
-from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
+from uavoran.agent.evaluation_process import EvaluationProcess, can_spawn_evaluator
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, PrioritizedReplayBuffer, ReplayBuffer
-from uavoran.energy import make_meter
+from uavoran.energy import EnergyMeter, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
 
@@ -111,27 +112,84 @@ def train(
     another scenario keeps every layer but the position grid, which starts afresh (the parent's
     grid is a memory of its own city, see :meth:`DQNAgent.load_weights`).
 
+    The greedy evaluations run in a child process on another core while training goes on
+    (``config.eval_in_background``, see :mod:`uavoran.agent.evaluation_process`), except with
+    a hardware energy counter, in a daemonic process, or when ``eval_set`` is given: then they
+    run here, between training steps. Either way their time and energy are excluded from the
+    run's training figures. A background run learns of its convergence a moment after the
+    converged snapshot was taken; it stops then and keeps that snapshot as its model.
+
     ``on_progress`` (if given) is called after every vector step that finished episodes and
     after every evaluation, on the training thread (keep it quick)."""
-    seed_everything(config.seed)
-    use_cpu_threads(config.torch_threads)
-    # Adam's second moments of rarely-hit weights decay into subnormal floats, which the CPU
-    # handles up to ~100x slower: an update took 6 ms instead of 4 with them
-    torch.set_flush_denormal(True)
-    venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
-    obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
-    agent = DQNAgent(obs_dim, n_actions, config)
-    if init is not None:
-        check_compatible(init, obs_dim, n_actions, config.env.observation)
-        try:
-            agent.load_weights(
-                init.state_dict, keep_map_memory=init.scenario == config.env.scenario
-            )
-        except RuntimeError as exc:  # same spaces, other architecture (hidden sizes, features)
-            raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
-    eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
-    rng = np.random.default_rng(config.seed)
     meter = make_meter(meter_kind)
+    background = (
+        config.eval_in_background
+        and eval_set is None
+        and not meter.measured
+        and can_spawn_evaluator()
+    )
+    # started first: the child builds its evaluation set while this process sets up
+    evaluator = EvaluationProcess(config) if background else None
+    try:
+        seed_everything(config.seed)
+        use_cpu_threads(config.torch_threads)
+        # Adam's second moments of rarely-hit weights decay into subnormal floats, which the
+        # CPU handles up to ~100x slower: an update took 6 ms instead of 4 with them
+        torch.set_flush_denormal(True)
+        venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
+        obs_dim = venv.single_observation_space.shape[0]
+        agent = DQNAgent(obs_dim, int(venv.single_action_space.n), config)
+        if init is not None:
+            check_compatible(init, obs_dim, int(venv.single_action_space.n), config.env.observation)
+            try:
+                agent.load_weights(
+                    init.state_dict, keep_map_memory=init.scenario == config.env.scenario
+                )
+            except RuntimeError as exc:  # same spaces, other architecture (hidden sizes)
+                raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
+        if evaluator is None:
+            eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        return _train_loop(
+            config, init, venv, agent, eval_set, evaluator, meter, progress, on_progress
+        )
+    finally:
+        if evaluator is not None:
+            evaluator.close()
+
+
+@dataclass
+class _Snapshot:
+    """The policy at one evaluation point, and its score once it is in."""
+
+    episode: int
+    train_time_s: float
+    energy_wh: float
+    epsilon: float
+    distance_weight: float
+    state: dict[str, torch.Tensor] | None = None
+    result: EvaluationResult | None = None
+
+
+MAX_PENDING_EVALUATIONS = 3
+"""Snapshots the evaluation process may have queued before training waits for it (it falls
+behind only while it starts up, or on a loaded machine)."""
+
+
+def _train_loop(
+    config: TrainConfig,
+    init: SavedModel | None,
+    venv: UavTrajectoryVectorEnv,
+    agent: DQNAgent,
+    eval_set: EvaluationSet | None,
+    evaluator: EvaluationProcess | None,
+    meter: EnergyMeter,
+    progress: bool,
+    on_progress: ProgressCallback | None,
+) -> TrainResult:
+    """The body of :func:`train`: collection, updates and evaluations, in this process
+    (``eval_set``) or in ``evaluator``'s."""
+    obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
+    rng = np.random.default_rng(config.seed)
     meter.start()
     t0 = time.perf_counter()
     explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
@@ -174,35 +232,67 @@ def train(
             latest = evaluations[-1] if evaluations else None
             on_progress(TrainProgress(len(episodes), config.max_episodes, train_time_s, latest))
 
-    def evaluate(epsilon: float) -> bool:
-        """Evaluate the greedy policy (time and energy excluded); whether it has converged."""
-        nonlocal excluded_s, excluded_wh
-        e_start, w_start = time.perf_counter(), meter.read().energy_wh
-        result, _ = eval_set.evaluate(agent.policy)
+    snapshots: list[_Snapshot] = []  # sent to the evaluation process, not yet scored
+    last: _Snapshot | None = None  # the latest scored
+    converged_at: _Snapshot | None = None
+
+    def note(snap: _Snapshot, result: EvaluationResult) -> None:
+        """Record a score; the first converged one ends a run that stops on convergence."""
+        nonlocal last, converged_at
+        snap.result, last = result, snap
         evaluations.append(
             Evaluation(
-                episode=len(episodes),
-                train_time_s=e_start - t0 - excluded_s,
-                energy_wh=w_start - excluded_wh,
+                episode=snap.episode,
+                train_time_s=snap.train_time_s,
+                energy_wh=snap.energy_wh,
                 success_rate=result.success_rate,
                 optimality_gap=result.optimality_gap,
             )
         )
-        excluded_s += time.perf_counter() - e_start
-        excluded_wh += meter.read().energy_wh - w_start
-        report(evaluations[-1].train_time_s)
+        report(snap.train_time_s)
         bar.set_postfix(
-            eps=f"{epsilon:.2f}",
+            eps=f"{snap.epsilon:.2f}",
             success=f"{result.success_rate:.2f}",
             gap=f"{result.optimality_gap:.3f}",
         )
-        return evaluations[-1].converged(config.success_threshold, config.gap_threshold)
+        if config.stop_on_convergence and evaluations[-1].converged(
+            config.success_threshold, config.gap_threshold
+        ):
+            converged_at = snap
+
+    def collect(wait_for: int = 0) -> None:
+        """Record the background scores that are in, waiting until at most ``wait_for`` are
+        pending (none after a converged one: the run stops there)."""
+        while converged_at is None and (evaluator.ready() or evaluator.pending > wait_for):
+            note(snapshots.pop(0), evaluator.result())
+
+    def evaluate(epsilon: float) -> None:
+        """Score the greedy policy now, or send a snapshot of it to the evaluation process.
+        Whatever this takes on the training thread (all of a foreground evaluation; a snapshot
+        and any wait in the background) is excluded from training time and energy."""
+        nonlocal excluded_s, excluded_wh
+        e_start, w_start = time.perf_counter(), meter.read().energy_wh
+        snap = _Snapshot(
+            len(episodes), e_start - t0 - excluded_s, w_start - excluded_wh, epsilon, weight
+        )
+        if evaluator is None:
+            note(snap, eval_set.evaluate(agent.policy)[0])
+        else:
+            collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
+            snap.state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
+            evaluator.submit(snap.state, weight)
+            snapshots.append(snap)
+        excluded_s += time.perf_counter() - e_start
+        excluded_wh += meter.read().energy_wh - w_start
 
     # episode 0: the policy before training (for a transfer, the parent's zero-shot score)
     next_eval = config.eval_every_episodes
-    stop = evaluate(epsilon_at(config, 0)) and config.stop_on_convergence
+    evaluate(epsilon_at(config, 0))
+    if evaluator is not None and init is not None:
+        collect()  # the warm start depends on the zero-shot score
     # a parent that already flies this scenario explores little; one that fails explores anew
     warm = init is not None and evaluations[0].success_rate >= config.success_threshold
+    stop = converged_at is not None
     while not stop:
         epsilon = epsilon_at(config, len(episodes), warm)
         if buffer.size >= config.learning_starts:
@@ -268,19 +358,27 @@ def train(
             ep_outage[done] = 0.0
             bar.update(int(done.sum()))
             report(now_s)
+        if evaluator is not None and evaluator.ready():
+            c_start = time.perf_counter()
+            collect(wait_for=evaluator.pending)
+            excluded_s += time.perf_counter() - c_start
         if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
             next_eval += config.eval_every_episodes
-            converged = evaluate(epsilon)
-            stop = (converged and config.stop_on_convergence) or len(
-                episodes
-            ) >= config.max_episodes
-            stop |= (
+            evaluate(epsilon)
+            stop = len(episodes) >= config.max_episodes or (
                 bool(config.max_time_s)
                 and (time.perf_counter() - t0 - excluded_s) >= config.max_time_s
             )
-    bar.close()
+        stop |= converged_at is not None
     reading = meter.stop()
-    final, _ = eval_set.evaluate(agent.policy)
+    if evaluator is not None:
+        collect()  # the scores still pending, up to the final policy's
+    bar.close()
+    if converged_at is not None and converged_at.state is not None:
+        # trained on while the converged snapshot was scored: that snapshot is the result
+        agent.load_weights(converged_at.state)
+        weight = converged_at.distance_weight
+    final = (converged_at or last).result
     rm = venv.core.radio_map
     metrics = table_metrics(
         evaluations,

@@ -1,0 +1,132 @@
+"""Greedy evaluations in a child process, so training never waits for them.
+
+A training run evaluates its greedy policy against the planner every
+``eval_every_episodes`` (200 episodes, about 0.75 s each on ``base``). In the training process
+that is a quarter of the wall time. :class:`EvaluationProcess` runs the same
+:class:`~uavoran.agent.evaluation.EvaluationSet` in a spawned child on another core: the
+trainer sends it a snapshot of the policy network's weights and goes on training, and reads
+the scores when they arrive. The child builds the evaluation set (the planner's optima) while
+the trainer starts, so that set-up leaves the critical path as well.
+
+The snapshot travels through a ``multiprocessing`` pipe between two processes of the same run;
+it is never written to disk (models are stored only as safetensors).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import multiprocessing
+import traceback
+from multiprocessing.connection import Connection
+from typing import Any
+
+import torch
+
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.dqn import build_network
+from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
+from uavoran.env.core import MOVES
+
+
+def can_spawn_evaluator() -> bool:
+    """Whether this process may start an evaluation process: a daemonic process (a
+    ``multiprocessing`` pool worker, the rApp's training worker) may not have children."""
+    return not multiprocessing.current_process().daemon
+
+
+class EvaluationProcess:
+    """A child process that scores policy snapshots on a run's fixed evaluation set.
+
+    One snapshot is scored at a time, in the order sent; :meth:`ready` says, without waiting,
+    whether the next score is in.
+
+    Args:
+        config: the run's config (its env, ``eval_episodes``, ``eval_seed``, network).
+    """
+
+    def __init__(self, config: TrainConfig):
+        ctx = multiprocessing.get_context("spawn")
+        self._conn, child = ctx.Pipe()
+        self._process = ctx.Process(
+            target=_serve,
+            args=(child, config.to_dict()),
+            name="uavoran-evaluation",
+            daemon=True,
+        )
+        self._process.start()
+        child.close()
+        self.pending = 0
+
+    def submit(self, state: dict[str, torch.Tensor], distance_weight_per_km: float) -> None:
+        """Score the policy network with weights ``state`` whose straight-flight prior charges
+        ``distance_weight_per_km`` (the weight in force when the snapshot was taken)."""
+        arrays = {k: v.detach().cpu().numpy().copy() for k, v in state.items()}
+        self._conn.send((arrays, distance_weight_per_km))
+        self.pending += 1
+
+    def ready(self) -> bool:
+        """Whether the score of the oldest pending snapshot has arrived (never waits)."""
+        return self.pending > 0 and self._conn.poll()
+
+    def result(self) -> EvaluationResult:
+        """The score of the oldest pending snapshot, waiting for it if need be."""
+        if self.pending == 0:
+            raise RuntimeError("no evaluation is pending")
+        try:
+            message = self._conn.recv()
+        except EOFError:
+            raise RuntimeError(
+                f"the evaluation process died (exit code {self._process.exitcode})"
+            ) from None
+        self.pending -= 1
+        if isinstance(message, str):
+            raise RuntimeError(f"the evaluation process failed:\n{message}")
+        return EvaluationResult(**message)
+
+    def close(self) -> None:
+        """Stop the child (pending scores are dropped)."""
+        with contextlib.suppress(BrokenPipeError, OSError):  # the child is gone already
+            self._conn.send(None)
+        self._process.join(timeout=10.0)
+        if self._process.is_alive():
+            self._process.terminate()
+            self._process.join()
+        self._conn.close()
+
+    def __enter__(self) -> EvaluationProcess:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+
+def _serve(conn: Connection, config_dict: dict[str, Any]) -> None:
+    """The child's loop: build the evaluation set, then score each snapshot received until
+    ``None`` arrives. A failure is sent back as its traceback."""
+    from uavoran.agent.trainer import use_cpu_threads
+
+    try:
+        config = TrainConfig.from_dict(config_dict)
+        use_cpu_threads(config.torch_threads)
+        torch.set_flush_denormal(True)
+        eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        while (message := conn.recv()) is not None:
+            arrays, weight = message
+            network = build_network(
+                eval_set.core.obs_dim, len(MOVES), config.with_distance_weight(weight)
+            )
+            network.load_state_dict({k: torch.from_numpy(v) for k, v in arrays.items()})
+            network.eval()
+
+            def policy(obs, network=network):
+                with torch.no_grad():
+                    return network(torch.as_tensor(obs)).argmax(dim=1).numpy()
+
+            result, _ = eval_set.evaluate(policy)
+            conn.send(result.to_dict())
+    except EOFError:  # the trainer went away
+        pass
+    except Exception:
+        conn.send(traceback.format_exc())
+    finally:
+        conn.close()
