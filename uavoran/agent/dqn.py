@@ -145,16 +145,18 @@ class DQNAgent:
         actions of those observations under the online network as it was before this step
         (what :meth:`greedy` would return): acting shares the pass over ``s'`` the double-Q
         target needs anyway, one network call fewer per vector step."""
-        obs, next_obs = torch.as_tensor(batch.obs), torch.as_tensor(batch.next_obs)
-        acting = torch.as_tensor(act_obs if act_obs is not None else next_obs[:0])
-        n, n_next = len(obs), len(next_obs)
+        n, n_next = len(batch.obs), len(batch.next_obs)
+        acting = batch.next_obs[:0] if act_obs is None else act_obs
+        # s, s' and the acting observations in one array, read through views
+        every = torch.as_tensor(np.concatenate([batch.obs, batch.next_obs, acting]))
+        obs = every[:n]
         with torch.no_grad():  # the prior has no parameters: once for s, s' and acting
-            terms = self.online.prior_terms(torch.cat([obs, next_obs, acting]))
+            terms = self.online.prior_terms(every)
             prior_obs = prior_ahead = None
             if terms is not None:
                 prior_obs = tuple(t[:n] for t in terms)
                 prior_ahead = tuple(t[n:] for t in terms)
-            ahead = self.online(torch.cat([next_obs, acting]), prior_ahead)
+            ahead = self.online(every[n:], prior_ahead)
         prior_next = None if terms is None else tuple(t[:n_next] for t in prior_ahead)
         targets = double_q_targets(
             self.online,

@@ -49,7 +49,8 @@ def test_action_answers_like_the_greedy_policy(
             answer = response.json()
             assert answer["model_id"] == policy.model_id
             assert answer["action"] == int(q_values.argmax())
-            np.testing.assert_allclose(answer["q_values"], q_values, rtol=1e-6, atol=1e-6)
+            # one row here, a batch of one in the xApp: float32 sums may round differently
+            np.testing.assert_allclose(answer["q_values"], q_values, rtol=1e-5, atol=1e-5)
             assert answer["latency_us"] >= 0
 
 

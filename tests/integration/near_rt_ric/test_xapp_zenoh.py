@@ -40,7 +40,7 @@ def assert_answers_like(reply: ActionReply, policy: GreedyPolicy, observation: n
     q_values = policy.q_values(observation[None])[0]
     assert reply.model_id == policy.model_id
     assert reply.action == int(q_values.argmax())
-    np.testing.assert_allclose(reply.q_values, q_values, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(reply.q_values, q_values, rtol=1e-5, atol=1e-5)  # batch rounding
     assert reply.latency_us > 0
 
 
