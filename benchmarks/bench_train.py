@@ -1,17 +1,21 @@
 """Benchmark: training from scratch on ``base`` within a time budget (issue target: converged,
 i.e. greedy success >= 95 % and optimality gap <= 10 %, in at most 60 s on 2 CPU cores). The
 budget is training time, the greedy evaluations every 100 episodes excluded (as in the
-summary's ``convergence_time_s``); ``wall_s`` is the whole call with them. Prints JSON with
-the evaluations along the way.
+summary's ``convergence_time_s``); ``wall_s`` is the whole call, set-up and evaluations
+included. The run evaluates in its background process as a user's run does
+(``eval_in_background``; ``--set eval_in_background=false`` evaluates between training steps
+instead). Prints JSON with the evaluations along the way.
 
 Baseline in the same process: the straight-flight prior alone (the untrained network) and the
-exact planner, on the same evaluation set. The run evaluates in its background process as a
-user's run does (``eval_in_background``; ``--set eval_in_background=false`` evaluates between
-training steps instead).
+exact planner, on the same evaluation set.
+
 Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]
-[--set FIELD=JSON ...]``; ``--set`` overrides a config field for an ablation, nested fields by
-dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set env.patch_spacings_m=[20,80]
---set stop_on_convergence=false`` (the session 3 network, trained to the episode budget).
+[--set FIELD=JSON ...] [--heldout-episodes N]``. ``--set`` overrides a config field for an
+ablation, nested fields by dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set
+env.patch_spacings_m=[20,80] --set stop_on_convergence=false`` (the session 3 network, trained
+to the episode budget). The final-policy target (success >= 99 %, cost within 5 %) is checked
+on held-out episodes: ``--budget-s 0 --max-episodes 15000 --set stop_on_convergence=false --set
+keep_best=true --heldout-episodes 1000``.
 """
 
 import argparse
@@ -29,8 +33,12 @@ from _machine import machine
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
+
+HELDOUT_SEED = 777
+"""Seed of the held-out episodes (the evaluation set's is ``TrainConfig.eval_seed``)."""
 
 
 def with_overrides(config: TrainConfig, overrides: list[str]) -> TrainConfig:
@@ -56,6 +64,13 @@ def main() -> dict:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--torch-threads", type=int, default=1)
     parser.add_argument("--set", action="append", default=[], metavar="FIELD=JSON")
+    parser.add_argument(
+        "--heldout-episodes",
+        type=int,
+        default=0,
+        help="also score the final model on this many held-out episodes (seed "
+        f"{HELDOUT_SEED}, none of them in the evaluation set the run was scored on)",
+    )
     args = parser.parse_args()
     config = default_config(
         args.scenario,
@@ -72,6 +87,10 @@ def main() -> dict:
     result = train(config, progress=False)
     wall_s = time.perf_counter() - start_s
     s = result.summary
+    heldout = None
+    if args.heldout_episodes:
+        held = EvaluationSet(config.env, args.heldout_episodes, HELDOUT_SEED)
+        heldout = held.evaluate(GreedyPolicy(result.model))[0].to_dict()
     return {
         "benchmark": "train_from_scratch",
         "scenario": args.scenario,
@@ -95,6 +114,8 @@ def main() -> dict:
                 "energy_method",
             )
         },
+        "model_episode": s["model_episode"],
+        "heldout": heldout,
         "evaluations": [asdict(e) for e in result.evaluations],
         "baseline_prior_only": prior.to_dict(),
         "machine": machine(),

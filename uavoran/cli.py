@@ -342,13 +342,16 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     env = replace(config.env, scenario=args.scenario or model.scenario)
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
-    eval_set = EvaluationSet(env, args.episodes, config.eval_seed)
+    seed = config.eval_seed if args.seed is None else args.seed
+    eval_set = EvaluationSet(env, args.episodes, seed)
     check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation)
     result, paths = eval_set.evaluate(GreedyPolicy(model), record_paths=True)
     report = {
         "model_id": model.model_id,
         "scenario": env.scenario,
         "episodes": args.episodes,
+        "seed": seed,
+        "held_out": seed != config.eval_seed,
         **result.to_dict(),
     }
     if args.plot:
@@ -494,6 +497,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("model", help="model file (.safetensors)")
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
     p.add_argument("--episodes", type=int, default=200, help="fixed evaluation episodes")
+    p.add_argument(
+        "--seed",
+        type=int,
+        help="seed of the episodes (default: the model's evaluation seed, the set its training "
+        "was scored on; any other seed draws held-out episodes)",
+    )
     p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
     p.add_argument("--routes", type=int, default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)

@@ -63,6 +63,10 @@ class TrainConfig:
         max_time_s: stop after this much training time [s], evaluations excluded as in the
             summary's ``train_time_s`` and ``convergence_time_s`` (0 = no limit).
         stop_on_convergence: stop at the first converged evaluation.
+        keep_best: a run that does not stop on convergence saves the evaluated snapshot with
+            the lowest gap at >= ``success_threshold`` instead of the last one (model selection
+            on the evaluation set: score the result on held-out episodes, e.g. ``uavoran
+            evaluate --seed``, since its own evaluation figures are then the best of many).
         hidden: widths of the shared MLP layers.
         gamma: discount factor.
         n_step: length of the multi-step return.
@@ -135,6 +139,7 @@ class TrainConfig:
     max_episodes: int = 6000
     max_time_s: float = 0.0
     stop_on_convergence: bool = True
+    keep_best: bool = False
     hidden: tuple[int, ...] = (128, 128)
     gamma: float = 0.99
     n_step: int = 3

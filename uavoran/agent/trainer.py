@@ -166,7 +166,7 @@ class _Snapshot:
     energy_wh: float
     epsilon: float
     distance_weight: float
-    state: dict[str, torch.Tensor] | None = None
+    state: dict[str, torch.Tensor]
     result: EvaluationResult | None = None
 
 
@@ -234,12 +234,17 @@ def _train_loop(
 
     snapshots: list[_Snapshot] = []  # sent to the evaluation process, not yet scored
     last: _Snapshot | None = None  # the latest scored
+    best: _Snapshot | None = None  # the lowest gap at >= success_threshold so far
     converged_at: _Snapshot | None = None
 
     def note(snap: _Snapshot, result: EvaluationResult) -> None:
         """Record a score; the first converged one ends a run that stops on convergence."""
-        nonlocal last, converged_at
+        nonlocal last, best, converged_at
         snap.result, last = result, snap
+        if result.success_rate >= config.success_threshold and (
+            best is None or result.optimality_gap < best.result.optimality_gap
+        ):
+            best = snap
         evaluations.append(
             Evaluation(
                 episode=snap.episode,
@@ -273,13 +278,17 @@ def _train_loop(
         nonlocal excluded_s, excluded_wh
         e_start, w_start = time.perf_counter(), meter.read().energy_wh
         snap = _Snapshot(
-            len(episodes), e_start - t0 - excluded_s, w_start - excluded_wh, epsilon, weight
+            len(episodes),
+            e_start - t0 - excluded_s,
+            w_start - excluded_wh,
+            epsilon,
+            weight,
+            {k: v.clone() for k, v in agent.policy_network.state_dict().items()},
         )
         if evaluator is None:
             note(snap, eval_set.evaluate(agent.policy)[0])
         else:
             collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
-            snap.state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
             evaluator.submit(snap.state, weight)
             snapshots.append(snap)
         excluded_s += time.perf_counter() - e_start
@@ -374,11 +383,12 @@ def _train_loop(
     if evaluator is not None:
         collect()  # the scores still pending, up to the final policy's
     bar.close()
-    if converged_at is not None and converged_at.state is not None:
-        # trained on while the converged snapshot was scored: that snapshot is the result
-        agent.load_weights(converged_at.state)
-        weight = converged_at.distance_weight
-    final = (converged_at or last).result
+    # the model is the converged snapshot (a background run trained on while it was scored),
+    # else with keep_best the best one, else the last
+    chosen = converged_at or (best if config.keep_best and best is not None else last)
+    agent.load_weights(chosen.state)
+    weight = chosen.distance_weight
+    final = chosen.result
     rm = venv.core.radio_map
     metrics = table_metrics(
         evaluations,
@@ -397,6 +407,7 @@ def _train_loop(
         "train_time_s": time.perf_counter() - t0 - excluded_s,
         "total_energy_wh": reading.energy_wh - excluded_wh,
         "gradient_updates": agent.updates,
+        "model_episode": chosen.episode,
         "exploration": "warm" if warm else "full",
         "distance_weight_per_km": weight,
         "area_km2": rm.area_km2,

@@ -1,6 +1,9 @@
-"""The trainer's ``on_progress`` callback: episode counts as they finish, and every
-evaluation, the last one included."""
+"""The trainer's ``on_progress`` callback (episode counts as they finish, and every
+evaluation, the last one included), its time budget, and the model it keeps."""
 
+from uavoran.agent.checkpoint import SavedModel
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config
 
@@ -32,3 +35,25 @@ def test_a_time_budget_stops_training_at_the_next_evaluation() -> None:
     result = train(config, progress=False)
     assert [e.episode >= 6 for e in result.evaluations] == [False, True]
     assert result.summary["episodes"] < 10_000
+
+
+def test_keep_best_saves_the_best_evaluated_snapshot() -> None:
+    config = default_config(
+        "env2",
+        max_episodes=24,
+        num_envs=4,
+        eval_episodes=10,
+        eval_every_episodes=6,
+        stop_on_convergence=False,
+        keep_best=True,
+        success_threshold=0.0,
+    )
+    result = train(config, progress=False)
+    best = min(result.evaluations, key=lambda e: e.optimality_gap)
+    assert len(result.evaluations) == 5
+    assert result.summary["model_episode"] == best.episode
+    assert result.summary["optimality_gap"] == best.optimality_gap
+    # the saved weights are that snapshot's: flown again, they score what it scored
+    model: SavedModel = result.model
+    again, _ = EvaluationSet(config.env, 10, config.eval_seed).evaluate(GreedyPolicy(model))
+    assert (again.success_rate, again.optimality_gap) == (best.success_rate, best.optimality_gap)

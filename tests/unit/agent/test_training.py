@@ -153,6 +153,12 @@ def test_evaluate_scores_a_model_against_the_planner_and_draws_routes(base_run, 
     p10 = report["gap_p10_p50_p90"][0]
     assert report["success_rate"] == 0.0 or p10 >= -1e-9
     assert png.read_bytes()[:4] == b"\x89PNG"
+    assert report["seed"] == 12345 and report["held_out"] is False  # the set training saw
+    # another seed draws other (held-out) episodes
+    assert main([*argv, "--seed", "7"]) == 0
+    held_out = json.loads(capsys.readouterr().out)
+    assert held_out["seed"] == 7 and held_out["held_out"] is True
+    assert held_out["mean_optimal_cost"] != report["mean_optimal_cost"]
     # in another scenario with the same spaces it flies there
     assert main([*argv, "--scenario", "env1"]) == 0
     assert json.loads(capsys.readouterr().out)["scenario"] == "env1"
