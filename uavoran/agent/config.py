@@ -63,10 +63,13 @@ class TrainConfig:
         max_time_s: stop after this much training time [s], evaluations excluded as in the
             summary's ``train_time_s`` and ``convergence_time_s`` (0 = no limit).
         stop_on_convergence: stop at the first converged evaluation.
-        keep_best: a run that does not stop on convergence saves the evaluated snapshot with
-            the lowest gap at >= ``success_threshold`` instead of the last one (model selection
-            on the evaluation set: score the result on held-out episodes, e.g. ``uavoran
-            evaluate --seed``, since its own evaluation figures are then the best of many).
+        keep_best: a run that does not stop on convergence saves its best evaluated snapshot
+            instead of the last one: the lowest gap among those with success >=
+            ``keep_best_success``, else the highest success (model selection on the evaluation
+            set: score the result on held-out episodes, e.g. ``uavoran evaluate --seed``, since
+            its own evaluation figures are then the best of many).
+        keep_best_success: the success rate a snapshot needs to compete on its gap (the
+            issue's final-policy target).
         hidden: widths of the shared MLP layers.
         gamma: discount factor.
         n_step: length of the multi-step return.
@@ -140,6 +143,7 @@ class TrainConfig:
     max_time_s: float = 0.0
     stop_on_convergence: bool = True
     keep_best: bool = False
+    keep_best_success: float = 0.99
     hidden: tuple[int, ...] = (128, 128)
     gamma: float = 0.99
     n_step: int = 3

@@ -170,6 +170,15 @@ class _Snapshot:
     result: EvaluationResult | None = None
 
 
+def _selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, float, float]:
+    """How ``keep_best`` ranks evaluated snapshots (the largest key wins): any that flies
+    at least ``keep_best_success`` of the episodes beats any that does not; among those, the
+    lower gap wins; among the others, the higher success, then the lower gap."""
+    if result.success_rate >= config.keep_best_success:
+        return (1, -result.optimality_gap, 0.0)
+    return (0, result.success_rate, -result.optimality_gap)
+
+
 MAX_PENDING_EVALUATIONS = 3
 """Snapshots the evaluation process may have queued before training waits for it (it falls
 behind only while it starts up, or on a loaded machine)."""
@@ -234,16 +243,14 @@ def _train_loop(
 
     snapshots: list[_Snapshot] = []  # sent to the evaluation process, not yet scored
     last: _Snapshot | None = None  # the latest scored
-    best: _Snapshot | None = None  # the lowest gap at >= success_threshold so far
+    best: _Snapshot | None = None  # the best so far by _selection_key
     converged_at: _Snapshot | None = None
 
     def note(snap: _Snapshot, result: EvaluationResult) -> None:
         """Record a score; the first converged one ends a run that stops on convergence."""
         nonlocal last, best, converged_at
         snap.result, last = result, snap
-        if result.success_rate >= config.success_threshold and (
-            best is None or result.optimality_gap < best.result.optimality_gap
-        ):
+        if best is None or _selection_key(result, config) > _selection_key(best.result, config):
             best = snap
         evaluations.append(
             Evaluation(

@@ -46,10 +46,15 @@ def test_keep_best_saves_the_best_evaluated_snapshot() -> None:
         eval_every_episodes=6,
         stop_on_convergence=False,
         keep_best=True,
-        success_threshold=0.0,
+        keep_best_success=0.5,
     )
     result = train(config, progress=False)
-    best = min(result.evaluations, key=lambda e: e.optimality_gap)
+
+    def rank(e):  # success >= 50 % competes on its gap; below, success first
+        ok = e.success_rate >= 0.5
+        return (1, -e.optimality_gap, 0.0) if ok else (0, e.success_rate, -e.optimality_gap)
+
+    best = max(result.evaluations, key=rank)
     assert len(result.evaluations) == 5
     assert result.summary["model_episode"] == best.episode
     assert result.summary["optimality_gap"] == best.optimality_gap
