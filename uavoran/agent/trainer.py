@@ -386,6 +386,7 @@ def _train_loop(
                 and (time.perf_counter() - t0 - excluded_s) >= config.max_time_s
             )
         stop |= converged_at is not None
+    train_time_s = time.perf_counter() - t0 - excluded_s
     reading = meter.stop()
     if evaluator is not None:
         collect()  # the scores still pending, up to the final policy's
@@ -411,7 +412,7 @@ def _train_loop(
         "optimality_gap": final.optimality_gap,
         "final_evaluation": final.to_dict(),
         "episodes": len(episodes),
-        "train_time_s": time.perf_counter() - t0 - excluded_s,
+        "train_time_s": train_time_s,
         "total_energy_wh": reading.energy_wh - excluded_wh,
         "gradient_updates": agent.updates,
         "model_episode": chosen.episode,
