@@ -260,7 +260,11 @@ def _train_config(args: argparse.Namespace, scenario: str):
     from uavoran.env.scenarios import get_scenario
 
     get_scenario(scenario)
-    overrides: dict[str, Any] = {"seed": args.seed, "stop_on_convergence": not args.no_stop}
+    overrides: dict[str, Any] = {
+        "seed": args.seed,
+        "stop_on_convergence": not args.no_stop,
+        "keep_best": args.keep_best,
+    }
     for name in ("max_episodes", "max_time_s", "num_envs", "eval_episodes"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
@@ -282,6 +286,7 @@ def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
         "success_rate",
         "optimality_gap",
         "episodes",
+        "model_episode",
         "train_time_s",
         "files",
     )
@@ -483,6 +488,12 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 64)")
     learn.add_argument("--eval-episodes", type=int, help="evaluation set size (default 200)")
     learn.add_argument("--no-stop", action="store_true", help="go on after convergence")
+    learn.add_argument(
+        "--keep-best",
+        action="store_true",
+        help="with --no-stop: save the best evaluated snapshot (success >= 99 %% first, then "
+        "the lowest gap) instead of the last; score it with evaluate --seed",
+    )
     p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
     p.add_argument("--scenario", required=True)
     p.set_defaults(func=cmd_train)

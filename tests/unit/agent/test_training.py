@@ -54,6 +54,17 @@ def test_train_writes_model_curve_csv_and_summary(base_run):
     assert model.metrics["episodes"] == summary["episodes"]
 
 
+def test_train_keep_best_saves_a_snapshot_and_says_which(tmp_path, capsys):
+    out = tmp_path / "best"
+    argv = ["train", "--scenario", "env2", "--out", str(out), *QUICK, "--no-stop", "--keep-best"]
+    assert main([*argv, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    summary = json.loads((out / "summary.json").read_text())
+    episodes = [e["episode"] for e in summary["evaluations"]]
+    assert report["model_episode"] == summary["model_episode"] in episodes
+    assert load_model(out / "model.safetensors").config["keep_best"] is True
+
+
 def test_transfer_records_the_parent(base_run, tmp_path, capsys):
     out = tmp_path / "tl"
     argv = [
