@@ -1,12 +1,12 @@
 """Greedy evaluations in a child process, so training never waits for them.
 
-A training run evaluates its greedy policy against the planner every
-``eval_every_episodes`` (200 episodes, about 0.75 s each on ``base``). In the training process
-that is a quarter of the wall time. :class:`EvaluationProcess` runs the same
-:class:`~uavoran.agent.evaluation.EvaluationSet` in a spawned child on another core: the
-trainer sends it a snapshot of the policy network's weights and goes on training, and reads
-the scores when they arrive. The child builds the evaluation set (the planner's optima) while
-the trainer starts, so that set-up leaves the critical path as well.
+A training run evaluates its greedy policy against the planner every ``eval_every_episodes``
+(by default every 100 training episodes, on 200 evaluation episodes: about 0.75 s each time on
+``base``). In the training process that was about a fifth of a run's wall time.
+:class:`EvaluationProcess` runs the same :class:`~uavoran.agent.evaluation.EvaluationSet` in a
+spawned child on another core: the trainer sends it a snapshot of the policy network's weights,
+goes on training, and reads the scores when they arrive. The child builds the evaluation set
+(the planner's optima) while the trainer starts, so that set-up leaves the critical path too.
 
 The snapshot travels through a ``multiprocessing`` pipe between two processes of the same run;
 it is never written to disk (models are stored only as safetensors).
