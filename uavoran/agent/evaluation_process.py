@@ -17,9 +17,11 @@ from __future__ import annotations
 import contextlib
 import multiprocessing
 import traceback
+from collections.abc import Callable
 from multiprocessing.connection import Connection
 from typing import Any
 
+import numpy as np
 import torch
 
 from uavoran.agent.config import TrainConfig
@@ -61,7 +63,12 @@ class EvaluationProcess:
         """Score the policy network with weights ``state`` whose straight-flight prior charges
         ``distance_weight_per_km`` (the weight in force when the snapshot was taken)."""
         arrays = {k: v.detach().cpu().numpy().copy() for k, v in state.items()}
-        self._conn.send((arrays, distance_weight_per_km))
+        try:
+            self._conn.send((arrays, distance_weight_per_km))
+        except OSError:  # BrokenPipeError among them
+            raise RuntimeError(
+                f"the evaluation process died (exit code {self._process.exitcode})"
+            ) from None
         self.pending += 1
 
     def ready(self) -> bool:
@@ -100,6 +107,27 @@ class EvaluationProcess:
         self.close()
 
 
+def snapshot_policy(
+    config: TrainConfig,
+    eval_set: EvaluationSet,
+    state: dict[str, torch.Tensor],
+    distance_weight_per_km: float,
+) -> Callable[[np.ndarray], np.ndarray]:
+    """The greedy policy of a network snapshot ``state`` of a run with ``config``, its prior
+    charging ``distance_weight_per_km``."""
+    network = build_network(
+        eval_set.core.obs_dim, len(MOVES), config.with_distance_weight(distance_weight_per_km)
+    )
+    network.load_state_dict(state)
+    network.eval()
+
+    def policy(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return network(torch.as_tensor(obs)).argmax(dim=1).numpy()
+
+    return policy
+
+
 def _serve(conn: Connection, config_dict: dict[str, Any]) -> None:
     """The child's loop: build the evaluation set, then score each snapshot received until
     ``None`` arrives. A failure is sent back as its traceback."""
@@ -112,17 +140,8 @@ def _serve(conn: Connection, config_dict: dict[str, Any]) -> None:
         eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
         while (message := conn.recv()) is not None:
             arrays, weight = message
-            network = build_network(
-                eval_set.core.obs_dim, len(MOVES), config.with_distance_weight(weight)
-            )
-            network.load_state_dict({k: torch.from_numpy(v) for k, v in arrays.items()})
-            network.eval()
-
-            def policy(obs, network=network):
-                with torch.no_grad():
-                    return network(torch.as_tensor(obs)).argmax(dim=1).numpy()
-
-            result, _ = eval_set.evaluate(policy)
+            state = {k: torch.from_numpy(v) for k, v in arrays.items()}
+            result, _ = eval_set.evaluate(snapshot_policy(config, eval_set, state, weight))
             conn.send(result.to_dict())
     except EOFError:  # the trainer went away
         pass

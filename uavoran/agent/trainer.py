@@ -23,7 +23,11 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
-from uavoran.agent.evaluation_process import EvaluationProcess, can_spawn_evaluator
+from uavoran.agent.evaluation_process import (
+    EvaluationProcess,
+    can_spawn_evaluator,
+    snapshot_policy,
+)
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, PrioritizedReplayBuffer, ReplayBuffer
 from uavoran.energy import EnergyMeter, make_meter
@@ -272,11 +276,28 @@ def _train_loop(
         ):
             converged_at = snap
 
+    def fall_back(exc: RuntimeError) -> None:
+        """The evaluation process failed (e.g. a script without an ``if __name__ ==
+        "__main__":`` guard, which a spawned child re-runs): evaluate here from now on, the
+        snapshots it had not scored first."""
+        nonlocal evaluator, eval_set
+        log.warning("evaluating in the training process: %s", exc)
+        evaluator.close()
+        evaluator = None
+        eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        while snapshots and converged_at is None:
+            snap = snapshots.pop(0)
+            policy = snapshot_policy(config, eval_set, snap.state, snap.distance_weight)
+            note(snap, eval_set.evaluate(policy)[0])
+
     def collect(wait_for: int = 0) -> None:
         """Record the background scores that are in, waiting until at most ``wait_for`` are
         pending (none after a converged one: the run stops there)."""
-        while converged_at is None and (evaluator.ready() or evaluator.pending > wait_for):
-            note(snapshots.pop(0), evaluator.result())
+        try:
+            while converged_at is None and (evaluator.ready() or evaluator.pending > wait_for):
+                note(snapshots.pop(0), evaluator.result())
+        except RuntimeError as exc:
+            fall_back(exc)
 
     def evaluate(epsilon: float) -> None:
         """Score the greedy policy now, or send a snapshot of it to the evaluation process.
@@ -292,12 +313,16 @@ def _train_loop(
             weight,
             {k: v.clone() for k, v in agent.policy_network.state_dict().items()},
         )
-        if evaluator is None:
-            note(snap, eval_set.evaluate(agent.policy)[0])
-        else:
+        if evaluator is not None:
             collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
-            evaluator.submit(snap.state, weight)
+        if evaluator is not None:
             snapshots.append(snap)
+            try:
+                evaluator.submit(snap.state, weight)
+            except RuntimeError as exc:
+                fall_back(exc)
+        else:
+            note(snap, eval_set.evaluate(agent.policy)[0])
         excluded_s += time.perf_counter() - e_start
         excluded_wh += meter.read().energy_wh - w_start
 

@@ -1,5 +1,10 @@
 """Evaluations in a child process: the same scores as in the training process, failures that
-surface, and a background run that keeps its converged snapshot while it trained on."""
+surface, a background run that keeps its converged snapshot while it trained on, and the fall
+back to evaluating in the training process when the child dies."""
+
+import json
+import subprocess
+import sys
 
 import pytest
 import torch
@@ -71,3 +76,29 @@ def test_a_background_run_keeps_the_converged_snapshot_it_trained_past() -> None
     torch.manual_seed(config.seed)  # as the trainer seeds before it builds the network
     untrained = build_network(result.model.obs_dim, 4, config)
     assert torch.equal(state["trunk.0.weight"], untrained.state_dict()["trunk.0.weight"])
+
+
+def test_a_script_without_a_main_guard_falls_back_to_evaluating_in_process(tmp_path) -> None:
+    # a spawned child re-runs such a script and dies trying to start its own child: the run
+    # must go on, evaluating in the training process, and score the same
+    script = tmp_path / "unguarded.py"
+    script.write_text(
+        "import json\n"
+        "from uavoran.agent.trainer import train\n"
+        "from uavoran.agent.transfer import default_config\n"
+        "config = default_config('env2', max_episodes=16, num_envs=4, eval_episodes=10,\n"
+        "                        eval_every_episodes=8, stop_on_convergence=False)\n"
+        "result = train(config, progress=False)\n"
+        "print(json.dumps([[e.episode, e.optimality_gap] for e in result.evaluations]))\n"
+    )
+    run = subprocess.run(
+        [sys.executable, str(script)], capture_output=True, text=True, timeout=300, check=False
+    )
+    assert run.returncode == 0, run.stderr
+    assert "evaluating in the training process" in run.stderr
+    scores = json.loads(run.stdout.strip().splitlines()[-1])
+    foreground = train(
+        small_config(max_episodes=16, stop_on_convergence=False, eval_in_background=False),
+        progress=False,
+    )
+    assert scores == [[e.episode, e.optimality_gap] for e in foreground.evaluations]
