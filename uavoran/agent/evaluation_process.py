@@ -25,8 +25,8 @@ import numpy as np
 import torch
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
+from uavoran.agent.policy import inference_network
 from uavoran.env.core import MOVES
 
 
@@ -115,11 +115,12 @@ def snapshot_policy(
 ) -> Callable[[np.ndarray], np.ndarray]:
     """The greedy policy of a network snapshot ``state`` of a run with ``config``, its prior
     charging ``distance_weight_per_km``."""
-    network = build_network(
-        eval_set.core.obs_dim, len(MOVES), config.with_distance_weight(distance_weight_per_km)
+    network = inference_network(
+        eval_set.core.obs_dim,
+        len(MOVES),
+        config.with_distance_weight(distance_weight_per_km),
+        state,
     )
-    network.load_state_dict(state)
-    network.eval()
 
     def policy(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():

@@ -8,7 +8,18 @@ import torch
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
+from uavoran.agent.network import DuelingQNetwork
 from uavoran.errors import UserError
+
+
+def inference_network(
+    obs_dim: int, n_actions: int, config: TrainConfig, state: dict[str, torch.Tensor]
+) -> DuelingQNetwork:
+    """The network ``config`` describes, with weights ``state``, for inference only (raises
+    ``RuntimeError`` if the weights do not fit it)."""
+    network = build_network(obs_dim, n_actions, config)
+    network.load_state_dict(state)
+    return network.eval().requires_grad_(False)
 
 
 class GreedyPolicy:
@@ -20,14 +31,15 @@ class GreedyPolicy:
 
     def __init__(self, model: SavedModel) -> None:
         self.model = model
-        self.network = build_network(
-            model.obs_dim, model.n_actions, TrainConfig.from_dict(model.config)
-        )
         try:
-            self.network.load_state_dict(model.state_dict)
+            self.network = inference_network(
+                model.obs_dim,
+                model.n_actions,
+                TrainConfig.from_dict(model.config),
+                model.state_dict,
+            )
         except RuntimeError as exc:
             raise UserError(f"model {model.model_id} does not fit its own config: {exc}") from None
-        self.network.eval().requires_grad_(False)
 
     @property
     def model_id(self) -> str:

@@ -141,10 +141,10 @@ def train(
         # CPU handles up to ~100x slower: an update took 6 ms instead of 4 with them
         torch.set_flush_denormal(True)
         venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
-        obs_dim = venv.single_observation_space.shape[0]
-        agent = DQNAgent(obs_dim, int(venv.single_action_space.n), config)
+        obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
+        agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
-            check_compatible(init, obs_dim, int(venv.single_action_space.n), config.env.observation)
+            check_compatible(init, obs_dim, n_actions, config.env.observation)
             try:
                 agent.load_weights(
                     init.state_dict, keep_map_memory=init.scenario == config.env.scenario
@@ -315,7 +315,7 @@ def _train_loop(
         )
         if evaluator is not None:
             collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
-        if evaluator is not None:
+        if evaluator is not None:  # still: collect falls back if the child has died
             snapshots.append(snap)
             try:
                 evaluator.submit(snap.state, weight)
