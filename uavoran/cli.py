@@ -11,6 +11,7 @@ import argparse
 import json
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -264,6 +265,7 @@ def _train_config(args: argparse.Namespace, scenario: str):
         "seed": args.seed,
         "stop_on_convergence": not args.no_stop,
         "keep_best": args.keep_best,
+        "straight_prior": not args.no_prior,
     }
     for name in ("max_episodes", "max_time_s", "num_envs", "eval_episodes"):
         if getattr(args, name) is not None:
@@ -333,8 +335,6 @@ def cmd_transfer(args: argparse.Namespace) -> int:
 
 
 def cmd_evaluate(args: argparse.Namespace) -> int:
-    from dataclasses import replace
-
     import numpy as np
 
     from uavoran.agent.checkpoint import check_compatible, load_model
@@ -387,11 +387,11 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
     if args.seeds < 1:
         raise UserError("--seeds must be at least 1")
-    config = None
-    if args.max_episodes:
-        from uavoran.agent.transfer import default_config
+    from uavoran.agent.transfer import default_config
 
-        config = default_config(max_episodes=args.max_episodes)
+    config = default_config(straight_prior=not args.no_prior)
+    if args.max_episodes:
+        config = replace(config, max_episodes=args.max_episodes)
     if args.jobs < 1:
         raise UserError("--jobs must be at least 1")
     summary = run_paper_experiment(
@@ -478,7 +478,14 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.set_defaults(func=cmd_demand)
 
-    learn = argparse.ArgumentParser(add_help=False)
+    no_prior = argparse.ArgumentParser(add_help=False)
+    no_prior.add_argument(
+        "--no-prior",
+        action="store_true",
+        help="learn without the straight-flight prior: the network starts from nothing, as "
+        "the paper's does (a transfer needs its parent to be trained the same way)",
+    )
+    learn = argparse.ArgumentParser(add_help=False, parents=[no_prior])
     learn.add_argument("--seed", type=int, default=0)
     learn.add_argument("--out", required=True, help="output folder")
     learn.add_argument("--max-episodes", type=int, help="episode budget (default 6000)")
@@ -517,7 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
     p.add_argument("--routes", type=int, default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
-    p = sub.add_parser("experiment", parents=[js], help="reproduce the paper's Table I")
+    p = sub.add_parser("experiment", parents=[js, no_prior], help="reproduce the paper's Table I")
     p.add_argument("which", choices=["paper"])
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--out", required=True)

@@ -19,6 +19,7 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load, save
 
+from uavoran.agent.config import TrainConfig
 from uavoran.errors import UserError
 
 FORMAT = "uavoran-dqn-v1"
@@ -154,4 +155,23 @@ def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observatio
     if problems:
         raise UserError(
             f"model {model.model_id} does not fit this environment: " + "; ".join(problems)
+        )
+
+
+def _q_form(config: TrainConfig) -> str:
+    if not config.straight_prior:
+        return "without the straight-flight prior"
+    per = "per step left" if config.per_step_correction else "in total"
+    return f"with the straight-flight prior and its correction {per}"
+
+
+def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
+    """Refuse a parent whose network means something else than the one ``config`` trains
+    (with or without the straight-flight prior, its correction per step left or in total),
+    before any training: its weights would load, and be wrong."""
+    parent, child = _q_form(TrainConfig.from_dict(model.config)), _q_form(config)
+    if parent != child:
+        raise UserError(
+            f"model {model.model_id} was trained {parent}, this run trains {child}: train the "
+            "transfer as its parent was (--no-prior goes with a parent trained with --no-prior)"
         )

@@ -204,7 +204,8 @@ def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -
         row["converged_runs"] = sum(bool(r["converged"]) for r in runs)
         row["energy_method"] = runs[0]["energy_method"]
         rows.append(row)
-    write_table(rows, out, quick)
+    prior = summaries[("base", "scratch")][0].get("straight_prior", True)
+    write_table(rows, out, quick, prior)
     plot_reward_bands(
         {f"{s} {k}": r for (s, k), r in returns.items() if s != "base"}, out / "reward_curves.png"
     )
@@ -217,6 +218,7 @@ def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -
     summary = {
         "seeds": seeds,
         "quick": quick,
+        "straight_prior": prior,
         "rows": rows,
         "files": {
             n: str(out / n) for n in ("table.md", "table.csv", "reward_curves.png", "energy.png")
@@ -234,8 +236,11 @@ def _fmt(mean: float | None, half: float | None, n: int, seeds: int, digits: int
     return text + (f" ({n}/{seeds} runs)" if n < seeds else "")
 
 
-def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
-    """``table.md`` (Table I layout, paper beside ours) and ``table.csv``."""
+def write_table(
+    rows: list[dict[str, Any]], out: Path, quick: bool, straight_prior: bool = True
+) -> None:
+    """``table.md`` (Table I layout, paper beside ours) and ``table.csv``; ``straight_prior``
+    says which learner the runs used (``experiment paper --no-prior``: without)."""
     out.mkdir(parents=True, exist_ok=True)
     with open(out / "table.csv", "w", newline="") as f:
         writer = csv.DictWriter(f, fieldnames=list(rows[0]))
@@ -250,6 +255,13 @@ def write_table(rows: list[dict[str, Any]], out: Path, quick: bool) -> None:
         " ((k/n runs); n/a = none did). Paper: its Table I.",
         f"Energy: {rows[0]['energy_method']}."
         + (" QUICK RUN: not for reporting." if quick else ""),
+        "Learner: "
+        + (
+            "the Q-network corrects the exact straight-flight prior (every run, scratch included,"
+            " starts from a policy that flies straight to its target)."
+            if straight_prior
+            else "no prior (--no-prior): the Q-network starts from nothing, as the paper's does."
+        ),
         "",
         "| metric | " + " | ".join(f"{s} scratch | {s} transfer" for s in scenarios) + " |",
         "|---" * (1 + 2 * len(scenarios)) + "|",

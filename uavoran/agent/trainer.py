@@ -18,7 +18,13 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from uavoran.agent.checkpoint import SavedModel, check_compatible, new_model_id, save_model
+from uavoran.agent.checkpoint import (
+    SavedModel,
+    check_compatible,
+    check_same_q_form,
+    new_model_id,
+    save_model,
+)
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
@@ -145,6 +151,7 @@ def train(
         agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
             check_compatible(init, obs_dim, n_actions, config.env.observation)
+            check_same_q_form(init, config)
             try:
                 agent.load_weights(
                     init.state_dict, keep_map_memory=init.scenario == config.env.scenario
@@ -443,6 +450,7 @@ def _train_loop(
         "model_episode": chosen.episode,
         "exploration": "warm" if warm else "full",
         "distance_weight_per_km": weight,
+        "straight_prior": config.straight_prior,
         "area_km2": rm.area_km2,
     }
     state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}

@@ -116,6 +116,30 @@ def test_transfer_refuses_a_non_safetensors_model_before_training(tmp_path, caps
     assert not (tmp_path / "o").exists()
 
 
+def test_no_prior_trains_the_papers_learner_and_transfers_only_to_its_kind(
+    base_run, tmp_path, capsys
+):
+    out = tmp_path / "bare"
+    argv = ["train", "--scenario", "env2", "--out", str(out), "--no-prior", *QUICK]
+    assert main([*argv, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["straight_prior"] is False
+    assert load_model(out / "model.safetensors").config["straight_prior"] is False
+    # untrained, a network without the prior does not fly straight: it is not the prior's
+    # 100 % zero-shot policy (the greedy argmax of zero heads is one fixed action)
+    assert summary["evaluations"][0]["success_rate"] < 1.0
+    # a transfer must be trained as its parent was, and says so before training
+    for parent, flag in ((out, []), (base_run, ["--no-prior"])):
+        dest = tmp_path / f"tl-{len(flag)}"
+        argv = ["transfer", "--from", str(parent / "model.safetensors"), "--scenario", "env1"]
+        assert main([*argv, "--out", str(dest), *QUICK, *flag]) == 2
+        err = capsys.readouterr().err
+        assert "without the straight-flight prior" in err and "--no-prior" in err
+        assert not dest.exists()
+    argv = ["transfer", "--from", str(out / "model.safetensors"), "--scenario", "env1"]
+    assert main([*argv, "--out", str(tmp_path / "tl"), "--no-prior", *QUICK]) == 0
+
+
 def test_chain_runs_algorithm_1(base_run, tmp_path, capsys):
     argv = [
         "transfer",
@@ -151,6 +175,7 @@ def test_experiment_quick_writes_table_i(tmp_path):
     for name in ("reward_curves.png", "energy.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert summary["quick"]
+    assert summary["straight_prior"] and "corrects the exact straight-flight prior" in table
 
 
 def test_evaluate_scores_a_model_against_the_planner_and_draws_routes(base_run, tmp_path, capsys):
