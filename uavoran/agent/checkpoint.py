@@ -159,7 +159,7 @@ def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observatio
 
 
 def _q_form(config: TrainConfig) -> str:
-    if not config.straight_prior:
+    if not config.uses_prior:
         return "without the straight-flight prior"
     per = "per step left" if config.per_step_correction else "in total"
     return f"with the straight-flight prior and its correction {per}"

@@ -183,6 +183,17 @@ class TrainConfig:
     distance_anneal_episodes: int = 1000
     advantage_alpha: float = 0.0
 
+    @property
+    def uses_prior(self) -> bool:
+        """Whether the Q-network has the straight-flight prior: ``straight_prior``, where the
+        prior exists (patch observations and the Manhattan distance reward)."""
+        env = self.env
+        return (
+            self.straight_prior
+            and env.observation == "patch"
+            and env.reward.distance_metric == "manhattan"
+        )
+
     def distance_weight_at(self, episode: int, start: float | None = None) -> float:
         """The reward's distance weight [per km] after ``episode`` training episodes of a run
         whose anneal starts at ``start`` (default ``env.reward.distance_weight``; a transfer

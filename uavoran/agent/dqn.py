@@ -55,7 +55,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
     """The Q-network a config describes (the same call rebuilds a saved model)."""
     env, rw = config.env, config.env.reward
     prior = None
-    if config.straight_prior and env.observation == "patch" and rw.distance_metric == "manhattan":
+    if config.uses_prior:
         prior = StraightPrior(
             PriorSpec(
                 reward_scale=config.reward_scale,

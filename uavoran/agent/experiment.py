@@ -25,6 +25,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, first_within
 from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config
+from uavoran.errors import UserError
 
 TARGETS = ("env1", "env2", "munich", "etoile")
 
@@ -143,6 +144,25 @@ def run_seed(seed: int, out_dir: str, config: dict[str, Any], targets: tuple[str
     return seed
 
 
+def _learner(summary: dict[str, Any]) -> bool:
+    """Whether a run's summary says it learned with the straight-flight prior (summaries from
+    before the key existed did)."""
+    return summary.get("straight_prior", True)
+
+
+def check_same_learner(out: Path, config: TrainConfig) -> None:
+    """Refuse to resume an experiment whose runs in ``out`` learned with the other learner
+    (with or without the prior): one table must not mix them."""
+    wanted = config.uses_prior
+    for path in sorted(out.glob("runs/*/summary.json")):
+        if _learner(json.loads(path.read_text())) != wanted:
+            raise UserError(
+                f"{path.parent} was trained {'without' if wanted else 'with'} the straight-flight "
+                f"prior, this experiment trains {'with' if wanted else 'without'} it: use another "
+                "--out (or the same --no-prior setting) so that one table holds one learner"
+            )
+
+
 def run_paper_experiment(
     seeds: int,
     out_dir: str | Path,
@@ -159,6 +179,7 @@ def run_paper_experiment(
     base_cfg = config or default_config()
     if quick:
         base_cfg = quick_config(base_cfg)
+    check_same_learner(out, base_cfg)
     if jobs > 1:
         base_cfg = replace(base_cfg, torch_threads=1)
     args = [(seed, str(out), base_cfg.to_dict(), tuple(targets)) for seed in range(seeds)]
@@ -204,7 +225,7 @@ def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -
         row["converged_runs"] = sum(bool(r["converged"]) for r in runs)
         row["energy_method"] = runs[0]["energy_method"]
         rows.append(row)
-    prior = summaries[("base", "scratch")][0].get("straight_prior", True)
+    prior = _learner(summaries[("base", "scratch")][0])
     write_table(rows, out, quick, prior)
     plot_reward_bands(
         {f"{s} {k}": r for (s, k), r in returns.items() if s != "base"}, out / "reward_curves.png"

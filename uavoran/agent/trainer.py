@@ -120,7 +120,9 @@ def train(
 ) -> TrainResult:
     """Train from scratch, or warm-started from ``init`` (transfer learning). A warm start in
     another scenario keeps every layer but the position grid, which starts afresh (the parent's
-    grid is a memory of its own city, see :meth:`DQNAgent.load_weights`).
+    grid is a memory of its own city, see :meth:`DQNAgent.load_weights`). A parent whose network
+    has the other form (with or without the prior, see :func:`check_same_q_form`) or does not
+    fit the environment is refused before anything starts.
 
     The greedy evaluations run in a child process on another core while training goes on
     (``config.eval_in_background``, see :mod:`uavoran.agent.evaluation_process`), except with
@@ -131,6 +133,8 @@ def train(
 
     ``on_progress`` (if given) is called after every vector step that finished episodes and
     after every evaluation, on the training thread (keep it quick)."""
+    if init is not None:
+        check_same_q_form(init, config)
     meter = make_meter(meter_kind)
     background = (
         config.eval_in_background
@@ -151,7 +155,6 @@ def train(
         agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
             check_compatible(init, obs_dim, n_actions, config.env.observation)
-            check_same_q_form(init, config)
             try:
                 agent.load_weights(
                     init.state_dict, keep_map_memory=init.scenario == config.env.scenario
@@ -450,7 +453,7 @@ def _train_loop(
         "model_episode": chosen.episode,
         "exploration": "warm" if warm else "full",
         "distance_weight_per_km": weight,
-        "straight_prior": config.straight_prior,
+        "straight_prior": config.uses_prior,
         "area_km2": rm.area_km2,
     }
     state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}

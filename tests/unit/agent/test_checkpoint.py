@@ -7,6 +7,7 @@ from safetensors.torch import save_file
 from uavoran.agent.checkpoint import (
     SavedModel,
     check_compatible,
+    check_same_q_form,
     load_model,
     model_from_bytes,
     model_to_bytes,
@@ -98,6 +99,31 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
     other = model(state_dict=net.state_dict(), hidden=(16,), obs_dim=obs_dim)
     with pytest.raises(UserError, match="does not fit this network"):
         train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
+
+
+def test_a_parent_of_another_q_form_is_refused_and_the_same_form_is_not():
+    from dataclasses import replace
+
+    from uavoran.agent.config import TrainConfig
+
+    default = TrainConfig()
+    with_prior = model(config=default.to_dict())
+    check_same_q_form(with_prior, default)
+    other_forms = (
+        replace(default, straight_prior=False),
+        replace(default, per_step_correction=False),
+    )
+    for child in other_forms:
+        with pytest.raises(UserError, match="train the transfer as its parent was"):
+            check_same_q_form(with_prior, child)
+    # without the prior, the correction's form does not exist: those networks are the same
+    bare = replace(default, straight_prior=False)
+    check_same_q_form(model(config=bare.to_dict()), replace(bare, per_step_correction=False))
+    # nor does the prior exist with the paper's Euclidean distance reward
+    euclid = replace(default.env.reward, distance_metric="euclidean")
+    no_prior_env = replace(default, env=replace(default.env, reward=euclid))
+    assert not no_prior_env.uses_prior
+    check_same_q_form(model(config=bare.to_dict()), no_prior_env)
 
 
 def _refuse_constant(name: str) -> None:

@@ -176,6 +176,25 @@ def test_experiment_quick_writes_table_i(tmp_path):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert summary["quick"]
     assert summary["straight_prior"] and "corrects the exact straight-flight prior" in table
+    base = json.loads((tmp_path / "runs" / "base-scratch-seed0" / "summary.json").read_text())
+    assert base["straight_prior"] is True
+
+
+def test_experiment_without_the_prior_says_so_and_never_mixes_learners(tmp_path):
+    from uavoran.agent.experiment import run_dir, run_paper_experiment
+    from uavoran.agent.transfer import default_config
+    from uavoran.errors import UserError
+
+    kw = dict(quick=True, targets=("env2",), progress=False)
+    summary = run_paper_experiment(1, tmp_path, config=default_config(straight_prior=False), **kw)
+    assert summary["straight_prior"] is False
+    assert "Learner: no prior (--no-prior)" in (tmp_path / "table.md").read_text()
+    for kind in ("scratch", "transfer"):
+        run = json.loads((run_dir(tmp_path, "env2", kind, 0) / "summary.json").read_text())
+        assert run["straight_prior"] is False
+    # resuming this folder with the default learner would put two learners in one table
+    with pytest.raises(UserError, match="trained without the straight-flight prior"):
+        run_paper_experiment(1, tmp_path, **kw)
 
 
 def test_evaluate_scores_a_model_against_the_planner_and_draws_routes(base_run, tmp_path, capsys):
