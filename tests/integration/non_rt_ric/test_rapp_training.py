@@ -158,6 +158,38 @@ def test_a_chain_stores_each_stage_with_its_parent(stack: Stack) -> None:
     assert [r.parent_model_id for r in runs] == [None, first["model_id"]]
 
 
+def test_a_transfer_trains_the_form_of_network_its_base_model_has(stack: Stack) -> None:
+    from uavoran.agent.checkpoint import SavedModel
+    from uavoran.agent.dqn import build_network
+    from uavoran.agent.transfer import default_config
+    from uavoran.env.core import TrajectoryCore
+    from uavoran.wire.model import model_artifact
+
+    bare = default_config("env2", straight_prior=False)  # the paper's kind of learner
+    obs_dim = TrajectoryCore(bare.env, 1).obs_dim
+    net = build_network(obs_dim, 4, bare)
+    base = SavedModel(
+        state_dict=net.state_dict(),
+        model_id="m-no-prior",
+        scenario="env2",
+        parent=None,
+        obs_dim=obs_dim,
+        n_actions=4,
+        hidden=bare.hidden,
+        observation="patch",
+        config=bare.to_dict(),
+        metrics={},
+    )
+    ack = upload(stack.zenoh, keys.UploadKind.MODELS, model_artifact(base))
+    job = run_job(stack, {"scenario": "env1", "base_model_id": ack.id, "max_episodes": 2})
+    assert job["status"] == "completed", job["error"]
+    [stage] = job["stages"]
+    child = model_from_artifact(
+        request(stack.zenoh, keys.sdl_model(stage["model_id"]), ModelArtifact)
+    )
+    assert child.parent == ack.id and child.config["straight_prior"] is False
+
+
 def test_a_base_model_that_is_not_a_uav_oran_model_is_422(stack: Stack) -> None:
     ack = upload(stack.zenoh, keys.UploadKind.MODELS, factories.artifact("m-foreign"))
     answer = stack.http.post("/v1/trainings", json={"scenario": "env1", "base_model_id": ack.id})
