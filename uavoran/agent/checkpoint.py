@@ -168,10 +168,11 @@ def _q_form(config: TrainConfig) -> str:
 def q_form_of(model: SavedModel) -> dict[str, bool]:
     """The config fields that fix the form of ``model``'s network (with or without the
     straight-flight prior, the correction per step left or in total): a warm start that sets
-    them from these trains the network its parent has."""
+    them from these trains the network its parent has (``straight_prior`` as built: off where
+    the parent's environment has no prior)."""
     config = TrainConfig.from_dict(model.config)
     return {
-        "straight_prior": config.straight_prior,
+        "straight_prior": config.uses_prior,
         "per_step_correction": config.per_step_correction,
     }
 
