@@ -256,8 +256,10 @@ def _read_users(path: Path) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- learning
-def _train_config(args: argparse.Namespace, scenario: str):
-    from uavoran.agent.transfer import default_config
+def _train_config(args: argparse.Namespace, scenario: str, parent=None):
+    """The run's config: the default learner's, or (with a ``parent``) the parent's own
+    network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`)."""
+    from uavoran.agent.transfer import default_config, transfer_config
     from uavoran.env.scenarios import get_scenario
 
     get_scenario(scenario)
@@ -270,6 +272,8 @@ def _train_config(args: argparse.Namespace, scenario: str):
     for name in ("max_episodes", "max_time_s", "num_envs", "eval_episodes"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
+    if parent is not None:
+        return transfer_config(parent, scenario, **overrides)
     return default_config(scenario, **overrides)
 
 
@@ -306,12 +310,37 @@ def cmd_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_pretrain(args: argparse.Namespace) -> int:
+    from uavoran.agent.config import generalist_config
+    from uavoran.agent.trainer import train, write_outputs
+    from uavoran.env.generated import PRETRAIN_POOL
+
+    if args.cities < 1:
+        raise UserError("--cities must be at least 1")
+    overrides: dict[str, Any] = {"seed": args.seed}
+    for name in ("max_episodes", "max_time_s"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
+    config = generalist_config(
+        f"{PRETRAIN_POOL}-{args.cities}",
+        stop_on_convergence=False,
+        keep_best=True,
+        eval_every_episodes=500,
+        max_episodes=30_000,
+        **overrides,
+    )
+    result = train(config, progress=not args.json)
+    write_outputs(result, args.out)
+    _report(args, result.summary | {"files": result.files})
+    return 0
+
+
 def cmd_transfer(args: argparse.Namespace) -> int:
-    from uavoran.agent.checkpoint import load_model
+    from uavoran.agent.generalist import load_model_ref
     from uavoran.agent.trainer import train, write_outputs
     from uavoran.agent.transfer import run_chain
 
-    parent = load_model(args.from_model) if args.from_model else None
+    parent = load_model_ref(args.from_model) if args.from_model else None
     if args.chain:
         chain = [s.strip() for s in args.chain.split(",") if s.strip()]
         results = run_chain(
@@ -328,7 +357,8 @@ def cmd_transfer(args: argparse.Namespace) -> int:
         return 0
     if parent is None or not args.scenario:
         raise UserError("transfer needs --from MODEL and --scenario NAME, or --chain A,B,...")
-    result = train(_train_config(args, args.scenario), parent, progress=not args.json)
+    config = _train_config(args, args.scenario, parent)
+    result = train(config, parent, progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
     return 0
@@ -337,12 +367,13 @@ def cmd_transfer(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from uavoran.agent.checkpoint import check_compatible, load_model
+    from uavoran.agent.checkpoint import check_compatible
     from uavoran.agent.config import TrainConfig
     from uavoran.agent.evaluation import EvaluationSet
+    from uavoran.agent.generalist import load_model_ref
     from uavoran.agent.policy import GreedyPolicy
 
-    model = load_model(args.model)
+    model = load_model_ref(args.model)
     config = TrainConfig.from_dict(model.config)
     env = replace(config.env, scenario=args.scenario or model.scenario)
     if args.episodes < 1:
@@ -504,15 +535,32 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
     p.add_argument("--scenario", required=True)
     p.set_defaults(func=cmd_train)
+    p = sub.add_parser(
+        "pretrain", parents=[js], help="pre-train the generalist over generated cities"
+    )
+    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument(
+        "--cities", type=int, default=64, help="generated cities gen-0 ... gen-(N-1) (default 64)"
+    )
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--max-episodes", type=int, help="episode budget (default 30000)")
+    p.add_argument(
+        "--max-time-s", type=float, help="training-time budget [s], evaluations excluded"
+    )
+    p.set_defaults(func=cmd_pretrain)
     p = sub.add_parser("transfer", parents=[js, learn], help="transfer learning / Algorithm 1")
-    p.add_argument("--from", dest="from_model", help="parent model (.safetensors)")
+    p.add_argument(
+        "--from",
+        dest="from_model",
+        help="parent model (.safetensors), or generalist (the shipped pre-trained one)",
+    )
     p.add_argument("--scenario", help="target scenario")
     p.add_argument("--chain", help="continual transfer chain, e.g. base,env1,env2,munich")
     p.set_defaults(func=cmd_transfer)
     p = sub.add_parser(
         "evaluate", parents=[js], help="score a model's greedy policy against the planner"
     )
-    p.add_argument("model", help="model file (.safetensors)")
+    p.add_argument("model", help="model file (.safetensors), or generalist (the shipped one)")
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
     p.add_argument("--episodes", type=int, default=200, help="fixed evaluation episodes")
     p.add_argument(

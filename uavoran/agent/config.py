@@ -7,45 +7,8 @@ import typing
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from uavoran.env.core import EnvConfig, RewardConfig
-
-
-def training_env_config(scenario: str = "base") -> EnvConfig:
-    """The environment the agent trains in: eq. 7 with the trajectory cost of eq. 1 inside it.
-
-    Per step: the eq. 1 cost (1 per step + 10 x outage probability of the cell entered), plus
-    0.02 per lattice step of Manhattan distance still to go (2 per km), plus 1 for a refused
-    move and 5 for a move that undoes the last one; no reach bonus.
-
-    * Every shortest path pays the same distance term, so among them the reward ranks paths
-      as eq. 1 does, and the distance term makes hovering costly, which a discounted agent
-      would otherwise prefer to crossing outage. It also charges detours for every step they
-      stay away, which biases the optimum: the exact optimal Q of this reward flies 1.3 % above
-      the planner on ``base`` at 2 per km, 6.2 % at 25 per km.
-    * The reversal penalty leaves the optimum as it is (no optimal flight passes a cell twice)
-      and makes a learner's two-cell loops, the way a weak distance term used to fail, pay for
-      every turn. The observation shows the last move, so the reward stays Markov.
-    * Half the training episodes start anywhere on the free map (exploring starts), so values
-      are learned along routes that greedy flights from the launch area would rarely try.
-      Evaluation sets always start in the launch area.
-
-    Evaluation never sees this reward: it measures the eq. 1 cost of the flown path.
-    """
-    return EnvConfig(
-        scenario=scenario,
-        patch_spacings_m=(10.0, 20.0, 80.0),
-        observe_last_move=True,
-        exploring_start_fraction=0.5,
-        reward=RewardConfig(
-            outbound_penalty=1.0,
-            step_penalty=1.0,
-            distance_weight=2.0,
-            distance_metric="manhattan",
-            outage_weight=10.0,
-            reach_bonus=0.0,
-            reversal_penalty=5.0,
-        ),
-    )
+from uavoran.env.core import EnvConfig
+from uavoran.env.presets import training_env_config
 
 
 @dataclass(frozen=True)
@@ -190,7 +153,7 @@ class TrainConfig:
         env = self.env
         return (
             self.straight_prior
-            and env.observation == "patch"
+            and env.observation in ("patch", "egocentric")
             and env.reward.distance_metric == "manhattan"
         )
 
@@ -242,3 +205,14 @@ def _from_dict(cls: type, data: dict[str, Any]) -> Any:
             value = tuple(value)
         values[f.name] = value
     return cls(**values)
+
+
+def generalist_config(scenario: str = "generated", **overrides: Any) -> TrainConfig:
+    """The generalist: the egocentric observation (no position, so no position grid), trained
+    over the pre-training pool (:data:`uavoran.env.generated.PRETRAIN_POOL`) or
+    fine-tuned in ``scenario``."""
+    config = TrainConfig(
+        env=training_env_config(scenario, "egocentric"),
+        grid_levels=(),
+    )
+    return dataclasses.replace(config, **overrides)

@@ -9,8 +9,10 @@ import torch
 from torch import nn
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.network import DuelingQNetwork, PriorSpec, StraightPrior
+from uavoran.agent.network import DuelingQNetwork, MirrorFrame, PriorSpec, StraightPrior
 from uavoran.agent.replay import Transitions
+from uavoran.env.core import OFFSET_INDEX
+from uavoran.errors import UserError
 
 
 def double_q_targets(
@@ -67,7 +69,18 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
                 reach_bonus=rw.reach_bonus,
                 reach_tolerance_m=env.reach_tolerance_m,
                 reversal_penalty=rw.reversal_penalty,
+                offset_index=OFFSET_INDEX[env.observation],
             )
+        )
+    mirror = None
+    if env.observation == "egocentric":
+        if config.grid_levels or config.fourier_octaves:
+            raise UserError(
+                "the egocentric observation has no position for a position grid or Fourier "
+                "features to read: set grid_levels=() and fourier_octaves=0"
+            )
+        mirror = MirrorFrame(
+            obs_dim, len(env.patch_spacings_m), env.patch_cells, env.observe_last_move
         )
     return DuelingQNetwork(
         obs_dim,
@@ -78,6 +91,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
         tuple(config.grid_levels),
         config.grid_features,
         config.per_step_correction,
+        mirror,
     )
 
 

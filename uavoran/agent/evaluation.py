@@ -48,7 +48,7 @@ class EvaluationResult:
 
 
 class EvaluationSet:
-    """``n`` fixed episodes of a scenario with their planner optima."""
+    """``n`` fixed episodes of a scenario (or a pool of cities) with their planner optima."""
 
     def __init__(self, env_config: EnvConfig, n: int = 200, seed: int = 12345):
         env_config = replace(env_config, exploring_start_fraction=0.0)
@@ -56,11 +56,13 @@ class EvaluationSet:
         self.core = TrajectoryCore(env_config, n)
         self.cost = env_config.cost
         rng = np.random.default_rng(seed)
-        self.starts, self.targets = self.core.sampler.draw(rng, n)
-        planner = Planner(self.core.radio_map, step_m=env_config.step_m, cost=self.cost)
+        self.cities, self.starts, self.targets = self.core.draw_episodes(rng, n)
+        planners = [
+            Planner(rm, step_m=env_config.step_m, cost=self.cost) for rm in self.core.radio_maps
+        ]
         plans = [
-            planner.plan(s, t, env_config.reach_tolerance_m)
-            for s, t in zip(self.starts, self.targets, strict=True)
+            planners[c].plan(s, t, env_config.reach_tolerance_m)
+            for c, s, t in zip(self.cities, self.starts, self.targets, strict=True)
         ]
         self.optimal_cost = np.array([p.cost for p in plans])
         self.optimal_paths = [p.path_xy_m for p in plans]
@@ -70,7 +72,7 @@ class EvaluationSet:
     def evaluate(self, policy: Policy, record_paths: bool = False) -> tuple[EvaluationResult, list]:
         """Fly every episode greedily with ``policy`` (batched over all episodes at once)."""
         core, n = self.core, len(self.starts)
-        core.reset(np.random.default_rng(0), np.arange(n), self.starts, self.targets)
+        core.reset(np.random.default_rng(0), np.arange(n), self.starts, self.targets, self.cities)
         active = np.ones(n, dtype=bool)
         reached = np.zeros(n, dtype=bool)
         steps = np.zeros(n)

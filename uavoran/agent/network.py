@@ -9,10 +9,6 @@ from torch import nn
 
 from uavoran.env.core import REVERSE
 
-OFFSET_INDEX = 4
-"""Where the patch observation keeps the target offset: metres / offset_scale_m (x, y), then
-the same offset in steps clipped to +-1 (x, y)."""
-
 
 @dataclass(frozen=True)
 class PriorSpec:
@@ -27,6 +23,8 @@ class PriorSpec:
     reach_bonus: float
     reach_tolerance_m: float
     reversal_penalty: float = 0.0
+    offset_index: int = 4
+    """Where the observation keeps the target offset (:data:`uavoran.env.core.OFFSET_INDEX`)."""
 
 
 class StraightPrior(nn.Module):
@@ -89,9 +87,8 @@ class StraightPrior(nn.Module):
     def _steps_left(self, obs: torch.Tensor) -> torch.Tensor:
         """Manhattan lattice steps from the UAV to the target, ``(B, 1)``."""
         s = self.spec
-        return obs[:, OFFSET_INDEX : OFFSET_INDEX + 2].abs().sum(dim=1, keepdim=True) * (
-            s.offset_scale_m / s.step_m
-        )
+        i = s.offset_index
+        return obs[:, i : i + 2].abs().sum(dim=1, keepdim=True) * (s.offset_scale_m / s.step_m)
 
     def _horizon(self, steps_left: torch.Tensor) -> torch.Tensor:
         """``G(max(e, 1))``: the discounted number of steps of a straight flight to the target
@@ -106,8 +103,9 @@ class StraightPrior(nn.Module):
         """The prior's Q-values ``(B, 4)`` and its horizon ``G(max(e, 1))`` ``(B, 1)`` (see
         :meth:`_horizon`) of ``obs`` at once."""
         s = self.spec
+        i = s.offset_index
         steps_left = self._steps_left(obs)
-        w = obs[:, OFFSET_INDEX + 2 : OFFSET_INDEX + 4] @ self.directions
+        w = obs[:, i + 2 : i + 4] @ self.directions
         delta = w.abs() - (w - 1.0).abs()  # Manhattan steps each move gains
         after = (steps_left - delta).clamp(min=0.0)
         c = s.distance_weight_per_km * s.step_m / 1000.0
@@ -115,9 +113,7 @@ class StraightPrior(nn.Module):
         if s.reversal_penalty:
             undoes = obs[:, -4:].index_select(1, self.reverse)
             # a move away from a target straight ahead on the other axis must be undone next
-            in_line = (obs[:, OFFSET_INDEX : OFFSET_INDEX + 2] == 0).index_select(
-                1, self.other_axis
-            )
+            in_line = (obs[:, i : i + 2] == 0).index_select(1, self.other_axis)
             turn_back = (delta < 0) & in_line
             q = q - s.reversal_penalty * (undoes + s.gamma * turn_back)
         return s.reward_scale * q, self._horizon(steps_left)
@@ -173,6 +169,55 @@ class PositionGrid(nn.Module):
         )
 
 
+class MirrorFrame(nn.Module):
+    """The 4-move lattice's mirror symmetry, for egocentric observations: the frame is
+    mirrored so the target lies ahead and to the right (offset x, y >= 0), the network
+    computes Q there, and the Q-values are mapped back to the world's actions.
+
+    A mirrored city is just another city, so the network learns one quadrant's worth of
+    route choices from every flight, whichever way it flew. The observation layout is the
+    egocentric one: offset (x, y), offset in steps (x, y), ``scales`` patches of
+    ``cells x cells`` (rows y, columns x), and optionally the last move one-hot (forward
+    +y, backward -y, left -x, right +x).
+    """
+
+    def __init__(self, obs_dim: int, scales: int, cells: int, last_move: bool):
+        super().__init__()
+        n_patch = scales * cells * cells
+        patches = torch.arange(4, 4 + n_patch).view(scales, cells, cells)
+        swap_y, swap_x = torch.tensor([1, 0, 2, 3]), torch.tensor([0, 1, 3, 2])
+        perms, signs, actions = [], [], []
+        for flip_x in (False, True):
+            for flip_y in (False, True):
+                perm, sign, act = torch.arange(obs_dim), torch.ones(obs_dim), torch.arange(4)
+                p = patches.flip(2) if flip_x else patches
+                p = p.flip(1) if flip_y else p
+                perm[4 : 4 + n_patch] = p.reshape(-1)
+                if flip_x:
+                    sign[[0, 2]] = -1.0
+                    act = act[swap_x]
+                if flip_y:
+                    sign[[1, 3]] = -1.0
+                    act = act[swap_y]
+                if last_move:
+                    perm[obs_dim - 4 :] = obs_dim - 4 + act
+                perms.append(perm)
+                signs.append(sign)
+                actions.append(act)
+        self.register_buffer("perms", torch.stack(perms), persistent=False)
+        self.register_buffer("signs", torch.stack(signs), persistent=False)
+        self.register_buffer("actions", torch.stack(actions), persistent=False)
+
+    def canonical(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The observations in the mirrored frame, and which mirror each took ``(B,)``."""
+        code = 2 * (obs[:, 0] < 0).long() + (obs[:, 1] < 0).long()
+        return obs.gather(1, self.perms[code]) * self.signs[code], code
+
+    def to_world(self, q: torch.Tensor, code: torch.Tensor) -> torch.Tensor:
+        """Q-values of the mirrored frame's actions, as the world's actions ``(B, 4)``."""
+        return q.gather(1, self.actions[code])
+
+
 class DuelingQNetwork(nn.Module):
     """``Q(s, a) = prior(s, a) + V(s) + A(s, a) - mean_a A(s, a)``, the mean taken per sample.
 
@@ -187,6 +232,7 @@ class DuelingQNetwork(nn.Module):
         fourier_octaves: Fourier features of the positions (0 = none).
         grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
+        mirror: the lattice's mirror symmetry (egocentric observations), or None.
         per_step_correction: with a prior, the dueling heads give the correction per
             discounted step still to fly, ``Q = prior + horizon(s) (V + A - mean A)``, see
             :meth:`StraightPrior.terms`: the correction of a state next to its target is then
@@ -203,8 +249,10 @@ class DuelingQNetwork(nn.Module):
         grid_levels: tuple[int, ...] = (),
         grid_features: int = 4,
         per_step_correction: bool = True,
+        mirror: MirrorFrame | None = None,
     ):
         super().__init__()
+        self.mirror = mirror
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
         self.grid = PositionGrid(grid_levels, grid_features) if grid_levels else None
         layers: list[nn.Module] = []
@@ -228,10 +276,13 @@ class DuelingQNetwork(nn.Module):
         """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_terms``, when
         given, is ``self.prior_terms(obs)`` computed once by the caller (the prior has no
         parameters, so the online and target networks share it)."""
-        x = self.features(obs)
+        seen, code = (obs, None) if self.mirror is None else self.mirror.canonical(obs)
+        x = self.features(seen)
         z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
+        if self.mirror is not None:
+            q = self.mirror.to_world(q, code)
         if self.prior is None:
             return q
         prior_q, horizon = self.prior.terms(obs) if prior_terms is None else prior_terms

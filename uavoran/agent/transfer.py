@@ -43,3 +43,30 @@ def run_chain(
 def default_config(scenario: str = "base", **overrides) -> TrainConfig:
     """The default training config in ``scenario``, with field overrides."""
     return replace(TrainConfig(env=training_env_config(scenario)), **overrides)
+
+
+RUN_FIELDS = (
+    "seed",
+    "max_episodes",
+    "max_time_s",
+    "stop_on_convergence",
+    "keep_best",
+    "eval_every_episodes",
+    "eval_episodes",
+    "eval_seed",
+    "eval_in_background",
+)
+"""Fields that describe one run rather than the learner: a transfer takes them from the
+defaults (and its overrides), never from its parent's run."""
+
+
+def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConfig:
+    """The config of a transfer from ``parent`` into ``scenario``: the parent's network,
+    observation, reward and hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
+    then ``overrides``. How much it explores follows the parent's zero-shot score there
+    (measured at episode 0, see :func:`uavoran.agent.trainer.train`)."""
+    inherited = TrainConfig.from_dict(parent.config)
+    defaults = TrainConfig()
+    run = {name: getattr(defaults, name) for name in RUN_FIELDS}
+    config = replace(inherited, env=replace(inherited.env, scenario=scenario), **run)
+    return replace(config, **overrides)

@@ -13,6 +13,7 @@ import numpy as np
 from scipy import ndimage
 
 from uavoran.demand import DemandConfig, best_candidates
+from uavoran.env.generated import pool_names
 from uavoran.env.scenarios import Scenario, get_scenario
 from uavoran.errors import UserError
 from uavoran.planner import TrajectoryCost
@@ -81,8 +82,10 @@ class EnvConfig:
         reach_tolerance_m: the target counts as reached within this distance [m].
         n_users: M, users drawn uniformly in the target area per episode.
         max_steps: S_max; None takes the scenario's.
-        observation: "patch" (position, target, scaled offset, local outage patch) or
-            "position" (the paper's state s = p(t), plus the target).
+        observation: "patch" (position, target, scaled offset, local outage patches),
+            "egocentric" (the same without position and target: nothing in it names a place
+            on the map, so one policy can fly any city), or "position" (the paper's state
+            s = p(t), plus the target).
         patch_cells: side of each egocentric outage patch [samples].
         patch_spacings_m: one patch per spacing [m]: samples every ``spacing`` metres of the
             outage map box-averaged over about ``spacing`` (the fine patch sees the next cells,
@@ -107,7 +110,7 @@ class EnvConfig:
     reach_tolerance_m: float = 30.0
     n_users: int = 40
     max_steps: int | None = None
-    observation: Literal["patch", "position"] = "patch"
+    observation: Literal["patch", "egocentric", "position"] = "patch"
     patch_cells: int = 11
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
@@ -118,7 +121,11 @@ class EnvConfig:
     demand: DemandConfig = field(default_factory=DemandConfig)
 
 
-OFFSET_CLIP = 10.0
+OFFSET_CLIP = 20.0
+"""The target offset (in units of ``offset_scale_m``) is clipped to +-this."""
+OFFSET_INDEX = {"patch": 4, "egocentric": 0}
+"""Where each patch observation keeps the target offset: metres / offset_scale_m (x, y), then
+the same offset in steps clipped to +-1 (x, y)."""
 
 
 class EpisodeSampler:
@@ -169,109 +176,166 @@ class EpisodeSampler:
 
 
 class TrajectoryCore:
-    """State and dynamics of ``n`` UAVs flying in one scenario."""
+    """State and dynamics of ``n`` UAVs flying one scenario, or a pool of cities.
+
+    ``config.scenario`` names one scenario or a pool (:func:`uavoran.env.generated.pool_names`):
+    in a pool every episode flies a city drawn uniformly at random, and the per-city arrays
+    (outage, no-fly, the patch layers) are stacked on a common canvas, cells outside a city
+    being blocked, so a step is still a handful of numpy calls over every UAV.
+    """
 
     def __init__(self, config: EnvConfig, n: int):
         self.config = config
-        self.scenario = get_scenario(config.scenario)
-        self.radio_map = self.scenario.radio_map()
+        names = pool_names(config.scenario)
+        self.scenarios = [get_scenario(name) for name in names]
+        self.radio_maps = [s.radio_map() for s in self.scenarios]
+        self.scenario, self.radio_map = self.scenarios[0], self.radio_maps[0]
         self.n = n
-        self.max_steps = config.max_steps or self.scenario.max_steps
-        self.sampler = EpisodeSampler(self.scenario, self.radio_map, config)
-        rm = self.radio_map
-        self._x0, self._y0 = rm.origin_m
-        self._cell = rm.cell_size_m
-        self._ny, self._nx = rm.shape
-        self._size = np.array(rm.size_m)
-        self._nofly = rm.nofly
-        self._outage = rm.outage.astype(np.float64)
+        self.samplers = [
+            EpisodeSampler(s, rm, config)
+            for s, rm in zip(self.scenarios, self.radio_maps, strict=True)
+        ]
+        self.sampler = self.samplers[0]
+        self._max_steps = np.array([config.max_steps or s.max_steps for s in self.scenarios])
+        self.max_steps = int(self._max_steps.max())
+        cells = {rm.cell_size_m for rm in self.radio_maps}
+        if len(cells) > 1:
+            raise UserError(f"a pool of cities needs one cell size, not {sorted(cells)} m")
+        self._cell = cells.pop()
+        self._origin = np.array([rm.origin_m for rm in self.radio_maps])
+        self._shape = np.array([rm.shape for rm in self.radio_maps])  # (ny, nx) per city
+        ny, nx = self._shape.max(axis=0)
+        self._nofly = np.ones((len(names), ny, nx), dtype=bool)
+        self._outage = np.zeros((len(names), ny, nx))
+        for c, rm in enumerate(self.radio_maps):
+            self._nofly[c, : rm.shape[0], : rm.shape[1]] = rm.nofly
+            self._outage[c, : rm.shape[0], : rm.shape[1]] = rm.outage
+        self.area_km2 = float(np.mean([rm.area_km2 for rm in self.radio_maps]))
         # patch sampling: one box-filtered copy of the outage map per patch scale, padded with
         # "blocked" = 1, read through integer cell offsets in a single gather
         half = config.patch_cells // 2
-        blocked = np.where(self._nofly, 1.0, self._outage)
-        layers, dy, dx = [], [], []
+        dy, dx = [], []
         for spacing_m in config.patch_spacings_m:
-            box = 2 * round(spacing_m / (2 * self._cell)) + 1
-            smooth = ndimage.uniform_filter(blocked, box, mode="constant", cval=1.0)
-            layers.append(np.clip(smooth, 0.0, 1.0))
             offsets = np.rint(np.arange(-half, half + 1) * spacing_m / self._cell).astype(np.int64)
             oy, ox = np.meshgrid(offsets, offsets, indexing="ij")
             dy.append(oy.ravel())
             dx.append(ox.ravel())
-        self._pad = int(max(np.abs(d).max() for d in dy)) if config.observation == "patch" else 0
-        self._padded = np.pad(
-            np.stack(layers).astype(np.float32),
-            ((0, 0), (self._pad, self._pad), (self._pad,) * 2),
-            constant_values=1.0,
+        patched = config.observation != "position"
+        self._pad = int(max(np.abs(d).max() for d in dy)) if patched else 0
+        scales = len(config.patch_spacings_m) if patched else 0
+        self._padded = np.ones(
+            (len(names), scales, ny + 2 * self._pad, nx + 2 * self._pad), dtype=np.float32
         )
-        self._patch_scale = np.repeat(np.arange(len(layers)), config.patch_cells**2)
+        for c, rm in enumerate(self.radio_maps):
+            blocked = np.where(rm.nofly, 1.0, rm.outage.astype(np.float64))
+            for k, spacing_m in enumerate(config.patch_spacings_m[:scales]):
+                box = 2 * round(spacing_m / (2 * self._cell)) + 1
+                smooth = ndimage.uniform_filter(blocked, box, mode="constant", cval=1.0)
+                p = self._pad
+                self._padded[c, k, p : p + rm.shape[0], p : p + rm.shape[1]] = np.clip(
+                    smooth, 0.0, 1.0
+                )
+        self._patch_scale = np.repeat(np.arange(len(dy)), config.patch_cells**2)
         self._patch_dy, self._patch_dx = np.concatenate(dy), np.concatenate(dx)
+        self.city = np.zeros(n, dtype=np.int64)
         self.pos = np.zeros((n, 2))
         self.target = np.zeros((n, 2))
         self.steps = np.zeros(n, dtype=np.int64)
         self.last_move = np.full(n, -1, dtype=np.int64)
-        if config.reward.reversal_penalty and not (
-            config.observe_last_move and config.observation == "patch"
-        ):
+        if config.reward.reversal_penalty and not (config.observe_last_move and patched):
             raise UserError(
-                "reward.reversal_penalty needs observe_last_move with the patch observation "
+                "reward.reversal_penalty needs observe_last_move with a patch observation "
                 "(the reward must depend only on what the agent observes)"
             )
         n_patch = len(config.patch_spacings_m) * config.patch_cells**2
         n_last = 4 if config.observe_last_move else 0
-        self.obs_dim = 4 if config.observation == "position" else 8 + n_patch + n_last
+        head = {"position": 4, "patch": 8, "egocentric": 4}[config.observation]
+        self.obs_dim = head if config.observation == "position" else head + n_patch + n_last
 
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Low and high bounds of one observation."""
         low = np.zeros(self.obs_dim, dtype=np.float32)
         high = np.ones(self.obs_dim, dtype=np.float32)
-        if self.config.observation == "patch":
-            low[4:8], high[4:8] = -OFFSET_CLIP, OFFSET_CLIP
+        offset = self.offset_index
+        if offset is not None:
+            low[offset : offset + 4], high[offset : offset + 4] = -OFFSET_CLIP, OFFSET_CLIP
+            low[offset + 2 : offset + 4], high[offset + 2 : offset + 4] = -1.0, 1.0
         return low, high
 
+    @property
+    def offset_index(self) -> int | None:
+        """Where the observation keeps the target offset (see :data:`OFFSET_INDEX`)."""
+        return OFFSET_INDEX.get(self.config.observation)
+
     # ------------------------------------------------------------------ geometry
-    def cells(self, xy_m: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(iy, ix)`` of points (not clipped)."""
-        ix = np.floor((xy_m[..., 0] - self._x0) / self._cell).astype(np.int64)
-        iy = np.floor((xy_m[..., 1] - self._y0) / self._cell).astype(np.int64)
+    def cells(self, xy_m: np.ndarray, city: np.ndarray | int = 0) -> tuple[np.ndarray, np.ndarray]:
+        """``(iy, ix)`` of points (not clipped) in the grid of ``city`` (an index per point)."""
+        origin = self._origin[city]
+        ix = np.floor((xy_m[..., 0] - origin[..., 0]) / self._cell).astype(np.int64)
+        iy = np.floor((xy_m[..., 1] - origin[..., 1]) / self._cell).astype(np.int64)
         return iy, ix
 
-    def free(self, xy_m: np.ndarray) -> np.ndarray:
-        """Whether points are inside the map and outside no-fly cells."""
-        iy, ix = self.cells(xy_m)
-        inside = (ix >= 0) & (iy >= 0) & (ix < self._nx) & (iy < self._ny)
+    def free(self, xy_m: np.ndarray, city: np.ndarray | int = 0) -> np.ndarray:
+        """Whether points are inside the map of ``city`` and outside its no-fly cells."""
+        iy, ix = self.cells(xy_m, city)
+        ny, nx = self._shape[city].T
+        inside = (ix >= 0) & (iy >= 0) & (ix < nx) & (iy < ny)
+        city = np.broadcast_to(city, inside.shape)
         ok = inside.copy()
-        ok[inside] = ~self._nofly[iy[inside], ix[inside]]
+        ok[inside] = ~self._nofly[city[inside], iy[inside], ix[inside]]
         return ok
 
-    def outage_at(self, xy_m: np.ndarray) -> np.ndarray:
-        """Outage probability of the cells of in-map points."""
-        iy, ix = self.cells(xy_m)
-        return self._outage[iy, ix]
+    def outage_at(self, xy_m: np.ndarray, city: np.ndarray | int = 0) -> np.ndarray:
+        """Outage probability of the cells of in-map points of ``city``."""
+        iy, ix = self.cells(xy_m, city)
+        return self._outage[city, iy, ix]
 
     # ------------------------------------------------------------------ episodes
+    def draw_episodes(
+        self, rng: np.random.Generator, n: int
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``n`` episodes: cities ``(n,)``, starts ``(n, 2)`` and targets ``(n, 2)`` [m] (one
+        scenario: city 0, and no draw spent on it)."""
+        if len(self.samplers) == 1:
+            return (np.zeros(n, dtype=np.int64), *self.sampler.draw(rng, n))
+        cities = rng.integers(len(self.samplers), size=n)
+        starts, targets = np.zeros((n, 2)), np.zeros((n, 2))
+        for c in np.unique(cities):
+            where = cities == c
+            starts[where], targets[where] = self.samplers[c].draw(rng, int(where.sum()))
+        return cities, starts, targets
+
+    def reset_queues(self) -> None:
+        """Forget pre-drawn episodes (after re-seeding)."""
+        for sampler in self.samplers:
+            sampler.reset_queue()
+
     def reset(
         self,
         rng: np.random.Generator,
         idx: np.ndarray,
         start_xy_m: np.ndarray | None = None,
         target_xy_m: np.ndarray | None = None,
+        cities: np.ndarray | None = None,
     ) -> None:
-        """Start new episodes for the UAVs ``idx``: drawn, or the given start/target [m]
-        (an episode is drawn only for what is not given)."""
+        """Start new episodes for the UAVs ``idx``: drawn, or the given start/target [m] in
+        the given cities (an episode is drawn only for what is not given)."""
         shape = (len(idx), 2)
         if start_xy_m is None or target_xy_m is None:
-            starts, targets = self.sampler.draw(rng, len(idx))
+            drawn, starts, targets = self.draw_episodes(rng, len(idx))
+            cities = drawn if cities is None else cities
+        cities = np.zeros(len(idx), dtype=np.int64) if cities is None else np.asarray(cities)
         if start_xy_m is not None:
             starts = np.broadcast_to(np.asarray(start_xy_m, dtype=np.float64), shape)
-            if not self.free(starts).all():
+            if not self.free(starts, cities).all():
                 raise UserError(
                     f"start {np.asarray(start_xy_m).tolist()} m is outside the map "
                     f"or in a no-fly cell of {self.scenario.name!r}"
                 )
         if target_xy_m is not None:
             targets = np.broadcast_to(np.asarray(target_xy_m, dtype=np.float64), shape)
+        self.city[idx] = cities
         self.pos[idx] = starts
         self.target[idx] = targets
         self.steps[idx] = 0
@@ -279,21 +343,26 @@ class TrajectoryCore:
 
     def observe(self, idx: np.ndarray | slice = slice(None)) -> np.ndarray:
         """Observations ``(len(idx), obs_dim)`` float32."""
-        pos, target = self.pos[idx], self.target[idx]
-        rel_pos = (pos - (self._x0, self._y0)) / self._size
-        rel_target = (target - (self._x0, self._y0)) / self._size
-        if self.config.observation == "position":
-            return np.concatenate([rel_pos, rel_target], axis=1).astype(np.float32)
+        pos, target, city = self.pos[idx], self.target[idx], self.city[idx]
+        kind = self.config.observation
+        if kind != "egocentric":
+            origin, size = self._origin[city], self._shape[city][:, ::-1] * self._cell
+            rel_pos, rel_target = (pos - origin) / size, (target - origin) / size
+            if kind == "position":
+                return np.concatenate([rel_pos, rel_target], axis=1).astype(np.float32)
         delta = target - pos
         offset = np.clip(delta / self.config.offset_scale_m, -OFFSET_CLIP, OFFSET_CLIP)
         one_step = np.clip(delta / self.config.step_m, -1.0, 1.0)
-        iy, ix = self.cells(pos)
+        iy, ix = self.cells(pos, city)
         patch = self._padded[
+            city[:, None],
             self._patch_scale,
             iy[:, None] + self._pad + self._patch_dy,
             ix[:, None] + self._pad + self._patch_dx,
         ]
-        parts = [rel_pos, rel_target, offset, one_step, patch]
+        parts = [offset, one_step, patch]
+        if kind == "patch":
+            parts = [rel_pos, rel_target, *parts]
         if self.config.observe_last_move:
             last = self.last_move[idx]
             parts.append(last[:, None] == np.arange(len(MOVES)))  # none yet (-1): all zeros
@@ -305,12 +374,12 @@ class TrajectoryCore:
         ``distance_weight`` per km for, so a learner can re-weight it)."""
         cfg, rw = self.config, self.config.reward
         proposal = self.pos + MOVES[actions] * cfg.step_m
-        ok = self.free(proposal)
+        ok = self.free(proposal, self.city)
         reversed_ = (self.last_move >= 0) & (actions == REVERSE[self.last_move])
         self.last_move = np.where(ok, actions, self.last_move)
         self.pos = np.where(ok[:, None], proposal, self.pos)
         self.steps += 1
-        outage = self.outage_at(self.pos)
+        outage = self.outage_at(self.pos, self.city)
         delta = self.target - self.pos
         dist = np.linalg.norm(delta, axis=1)
         reached = dist <= cfg.reach_tolerance_m
@@ -329,7 +398,7 @@ class TrajectoryCore:
         return {
             "reward": reward,
             "terminated": reached,
-            "truncated": (self.steps >= self.max_steps) & ~reached,
+            "truncated": (self.steps >= self._max_steps[self.city]) & ~reached,
             "outage": outage,
             "refused": refused,
             "reached": reached,

@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from uavoran.env.generated import PREFIX, generated_city, generated_seed
 from uavoran.errors import UserError
 from uavoran.paths import child
 from uavoran.radio.channel import SiteLayout
@@ -212,13 +213,35 @@ SCENARIOS: dict[str, Scenario] = {
 
 
 def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name``; a :class:`UserError` listing the known ones otherwise."""
-    try:
+    """The scenario called ``name`` (a named one, or a generated city ``gen-<seed>``, see
+    :mod:`uavoran.env.generated`); a :class:`UserError` listing the known ones otherwise."""
+    if name in SCENARIOS:
         return SCENARIOS[name]
-    except KeyError:
+    seed = generated_seed(name)
+    if seed is None:
         raise UserError(
-            f"unknown scenario {name!r}; known scenarios: {', '.join(sorted(SCENARIOS))}"
-        ) from None
+            f"unknown scenario {name!r}; known scenarios: {', '.join(sorted(SCENARIOS))}, "
+            "or gen-<seed> (a generated city)"
+        )
+    return _generated_scenario(seed)
+
+
+@cache
+def _generated_scenario(seed: int) -> Scenario:
+    spec, areas = generated_city(seed)
+    return Scenario(
+        name=f"{PREFIX}{seed}",
+        description=f"generated city {seed} ({spec.city.size_m / 1000:g} km, for pre-training)",
+        launch_area=Area(*areas["launch"]),
+        target_area=Area(*areas["target"]),
+        max_steps=int(areas["max_steps"]),
+        simulated=spec,
+        seed=GENERATED_SEED_OFFSET + seed,
+    )
+
+
+GENERATED_SEED_OFFSET = 10_000
+"""A generated city's map is drawn from this plus its seed (the named ones use 0-2)."""
 
 
 def cache_dir() -> Path:

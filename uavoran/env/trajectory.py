@@ -9,6 +9,7 @@ import gymnasium as gym
 import numpy as np
 
 from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.presets import default_env_config
 
 
 class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
@@ -65,7 +66,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     metadata = {"render_modes": []}  # noqa: RUF012  (gymnasium's class attribute)
 
     def __init__(self, config: EnvConfig | None = None, **overrides: Any):
-        self.config = replace(config or EnvConfig(), **overrides)
+        self.config = replace(config, **overrides) if config else default_env_config(**overrides)
         self.core = TrajectoryCore(self.config, 1)
         low, high = self.core.observation_bounds()
         self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
@@ -81,7 +82,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     ) -> tuple[np.ndarray, dict[str, Any]]:
         super().reset(seed=seed)
         if seed is not None:
-            self.core.sampler.reset_queue()
+            self.core.reset_queues()
         options = options or {}
         self.core.reset(
             self.np_random, np.array([0]), options.get("start_xy_m"), options.get("target_xy_m")

@@ -10,6 +10,7 @@ import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
 from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.presets import default_env_config
 
 
 class UavTrajectoryVectorEnv(VectorEnv):
@@ -26,7 +27,7 @@ class UavTrajectoryVectorEnv(VectorEnv):
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
 
     def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any):
-        self.config = replace(config or EnvConfig(), **overrides)
+        self.config = replace(config, **overrides) if config else default_env_config(**overrides)
         self.num_envs = num_envs
         self.core = TrajectoryCore(self.config, num_envs)
         low, high = self.core.observation_bounds()
@@ -45,7 +46,7 @@ class UavTrajectoryVectorEnv(VectorEnv):
             self._np_random, self._np_random_seed = gym.utils.seeding.np_random(
                 seed if isinstance(seed, int) else seed[0]
             )
-            self.core.sampler.reset_queue()
+            self.core.reset_queues()
         options = options or {}
         self.core.reset(
             self.np_random, self._all, options.get("start_xy_m"), options.get("target_xy_m")

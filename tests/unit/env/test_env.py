@@ -8,13 +8,14 @@ from gymnasium.utils.env_checker import check_env
 import uavoran  # noqa: F401  (registers the env)
 from uavoran.env import ENV_ID, EnvConfig, RewardConfig
 from uavoran.env.core import actions_along
+from uavoran.env.presets import default_env_config
 from uavoran.env.trajectory import UavTrajectoryEnv
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
 from uavoran.planner import Planner, TrajectoryCost
 
 
-@pytest.mark.parametrize("observation", ["patch", "position"])
+@pytest.mark.parametrize("observation", ["egocentric", "patch", "position"])
 def test_check_env_passes(observation):
     check_env(gym.make(ENV_ID, observation=observation).unwrapped, skip_render_check=True)
 
@@ -23,11 +24,24 @@ def test_make_vec_uses_the_native_vector_env():
     venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
     assert isinstance(venv, UavTrajectoryVectorEnv)
     obs, _ = venv.reset(seed=0)
-    assert obs.shape == (8, 8 + 2 * 11 * 11)
+    assert obs.shape == (8, 4 + 4 * 11 * 11 + 4)
+
+
+def test_the_registered_env_is_the_one_the_generalist_trains_on():
+    from uavoran.agent.config import generalist_config
+
+    env = gym.make(ENV_ID).unwrapped
+    trained = generalist_config("base").env
+    assert env.config == trained
+    obs, _ = env.reset(seed=0)
+    assert obs.shape == (4 + 4 * 11 * 11 + 4,)
+    # nothing names a place: two UAVs at the same offset from their targets over the same
+    # outage see the same observation wherever they are
+    assert env.observation_space.shape == obs.shape
 
 
 def test_reset_draws_start_in_launch_area_and_target_in_target_area():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     scenario = env.core.scenario
     for seed in range(20):
         _, info = env.reset(seed=seed)
@@ -51,7 +65,7 @@ def test_exploring_starts_leave_the_launch_area_but_never_the_evaluation_set():
 
 
 def test_seeding_is_reproducible():
-    a, b = UavTrajectoryEnv(), UavTrajectoryEnv()
+    a, b = UavTrajectoryEnv(EnvConfig()), UavTrajectoryEnv(EnvConfig())
     oa, ia = a.reset(seed=3)
     ob, ib = b.reset(seed=3)
     np.testing.assert_array_equal(oa, ob)
@@ -59,7 +73,7 @@ def test_seeding_is_reproducible():
 
 
 def test_observation_layout_and_patch_values():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     start, target = np.array([500.0, 500.0]), np.array([1000.0, 700.0])
     obs, _ = env.reset(seed=0, options={"start_xy_m": start, "target_xy_m": target})
     rm = env.radio_map
@@ -84,14 +98,14 @@ def test_observation_layout_and_patch_values():
 
 
 def test_patch_reads_one_outside_the_map():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     obs, _ = env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 500.0]})
     for patch in obs[8:].reshape(2, 11, 11):
         assert (patch[:5, :] == 1.0).all() and (patch[:, :5] == 1.0).all()
 
 
 def test_paper_reward_by_hand():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     start, target = np.array([500.0, 500.0]), np.array([1000.0, 500.0])
     env.reset(seed=0, options={"start_xy_m": start, "target_xy_m": target})
     _, reward, terminated, truncated, info = env.step(3)  # right: +x
@@ -103,7 +117,7 @@ def test_paper_reward_by_hand():
 
 
 def test_refused_move_at_the_border_pays_the_outbound_penalty():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     env.reset(seed=0, options={"start_xy_m": [0.0, 0.0], "target_xy_m": [500.0, 0.0]})
     _, reward, _, _, info = env.step(2)  # left, off the map
     assert info["refused"]
@@ -112,25 +126,25 @@ def test_refused_move_at_the_border_pays_the_outbound_penalty():
 
 
 def test_no_fly_cells_block_moves():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     core = env.core
     core._nofly = np.zeros_like(core._nofly)
     iy, ix = core.cells(np.array([510.0, 500.0]))
-    core._nofly[iy, ix] = True
+    core._nofly[0, iy, ix] = True
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [900.0, 500.0]})
     _, _, _, _, info = env.step(3)
     assert info["refused"]
 
 
 def test_start_in_no_fly_cell_is_a_user_error():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     env.core._nofly = np.ones_like(env.core._nofly)
     with pytest.raises(UserError, match="no-fly"):
         env.reset(seed=0, options={"start_xy_m": [500.0, 500.0]})
 
 
 def test_reaching_the_target_terminates_with_the_bonus():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [540.0, 500.0]})
     _, reward, terminated, _, info = env.step(3)  # 30 m away: within the tolerance
     assert terminated and info["reached"]
@@ -138,7 +152,7 @@ def test_reaching_the_target_terminates_with_the_bonus():
 
 
 def test_truncation_at_s_max():
-    env = UavTrajectoryEnv(max_steps=3)
+    env = UavTrajectoryEnv(EnvConfig(), max_steps=3)
     env.reset(seed=0, options={"start_xy_m": [500.0, 500.0], "target_xy_m": [1500.0, 500.0]})
     flags = [env.step(0)[3] for _ in range(3)]
     assert flags == [False, False, True]
@@ -190,7 +204,7 @@ def test_vector_env_same_step_autoreset_reports_final_obs():
 
 
 def test_flying_the_optimal_plan_in_the_env_costs_what_the_planner_says():
-    env = UavTrajectoryEnv()
+    env = UavTrajectoryEnv(EnvConfig())
     _, info = env.reset(seed=11)
     start, target = info["position_xy_m"], info["target_xy_m"]
     cost = TrajectoryCost()
@@ -206,7 +220,9 @@ def test_flying_the_optimal_plan_in_the_env_costs_what_the_planner_says():
 
 def test_config_replace_via_make_kwargs():
     env = gym.make(ENV_ID, scenario="env2", step_m=20.0).unwrapped
-    assert env.config == replace(EnvConfig(), scenario="env2", step_m=20.0)
+    assert env.config == replace(default_env_config(), scenario="env2", step_m=20.0)
+    paper = gym.make(ENV_ID, observation="position").unwrapped
+    assert paper.config == replace(EnvConfig(), observation="position")
 
 
 def test_actions_along_a_path_and_a_bad_move():

@@ -1,0 +1,28 @@
+"""The generalist: one model pre-trained over many generated cities, shipped in the package.
+
+It sees the egocentric observation (nothing in it names a place on the map) and flies a
+city it has never seen from its first episode; a transfer from it fine-tunes that in the new
+city. ``generalist`` names the shipped model wherever a model path is accepted.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from uavoran.agent.checkpoint import SavedModel, load_model
+
+NAME = "generalist"
+"""The word that names the shipped generalist wherever a model path is accepted."""
+SHIPPED = Path(__file__).with_name("data") / "generalist.safetensors"
+"""Where the package keeps the shipped generalist."""
+
+
+def model_path(ref: str | Path) -> Path:
+    """The file a model reference names: :data:`NAME` is the shipped generalist, anything
+    else a path."""
+    return SHIPPED if str(ref) == NAME else Path(ref)
+
+
+def load_model_ref(ref: str | Path) -> SavedModel:
+    """Load the model ``ref`` names (see :func:`model_path`)."""
+    return load_model(model_path(ref))
