@@ -317,18 +317,17 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
     if args.cities < 1:
         raise UserError("--cities must be at least 1")
-    overrides: dict[str, Any] = {"seed": args.seed}
+    overrides: dict[str, Any] = {
+        "seed": args.seed,
+        "stop_on_convergence": False,
+        "keep_best": True,
+        "eval_every_episodes": 500,
+        "max_episodes": 30_000,
+    }
     for name in ("max_episodes", "max_time_s"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
-    config = generalist_config(
-        f"{PRETRAIN_POOL}-{args.cities}",
-        stop_on_convergence=False,
-        keep_best=True,
-        eval_every_episodes=500,
-        max_episodes=30_000,
-        **overrides,
-    )
+    config = generalist_config(f"{PRETRAIN_POOL}-{args.cities}", **overrides)
     result = train(config, progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
@@ -418,13 +417,15 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
     if args.seeds < 1:
         raise UserError("--seeds must be at least 1")
+    if args.jobs < 1:
+        raise UserError("--jobs must be at least 1")
+    if args.which == "transfer":
+        return _transfer_study(args)
     from uavoran.agent.transfer import default_config
 
     config = default_config(straight_prior=not args.no_prior)
     if args.max_episodes:
         config = replace(config, max_episodes=args.max_episodes)
-    if args.jobs < 1:
-        raise UserError("--jobs must be at least 1")
     summary = run_paper_experiment(
         args.seeds,
         args.out,
@@ -432,6 +433,35 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         config=config,
         progress=not args.json,
         jobs=args.jobs,
+    )
+    table = Path(summary["files"]["table.md"]).read_text()
+    _emit(args, summary, table + f"\nwrote {args.out}")
+    return 0
+
+
+def _transfer_study(args: argparse.Namespace) -> int:
+    from uavoran.agent.generalist import SHIPPED
+    from uavoran.agent.study import run_transfer_study
+    from uavoran.env.scenarios import get_scenario
+
+    cities = tuple(c.strip() for c in args.cities.split(",") if c.strip())
+    arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
+    for city in cities:
+        get_scenario(city)
+    budget = args.max_episodes or (16 if args.quick else 3000)
+    if budget < 1:
+        raise UserError("--max-episodes must be at least 1")
+    if "generalist" in arms and not SHIPPED.is_file():
+        raise UserError(f"the generalist arm needs the shipped model {SHIPPED}")
+    summary = run_transfer_study(
+        args.seeds,
+        args.out,
+        cities=cities,
+        arms=arms,
+        budget=budget,
+        quick=args.quick,
+        jobs=args.jobs,
+        progress=not args.json,
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -573,11 +603,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=int, default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser("experiment", parents=[js, no_prior], help="reproduce the paper's Table I")
-    p.add_argument("which", choices=["paper"])
+    p.add_argument(
+        "which",
+        choices=["paper", "transfer"],
+        help="paper: Table I; transfer: the paired study of every arm in held-out cities",
+    )
+    p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
+    p.add_argument(
+        "--arms",
+        default="scratch,base,generalist,paper-scratch,paper-base",
+        help="transfer: arms (scratch is always compared against)",
+    )
     p.add_argument("--seeds", type=int, default=5)
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="CI-sized budgets (not for reporting)")
-    p.add_argument("--max-episodes", type=int, help="episode budget of every run")
+    p.add_argument(
+        "--max-episodes",
+        type=int,
+        help="episode budget of every run (transfer: the fixed budget, default 3000)",
+    )
     p.add_argument(
         "--jobs", type=int, default=1, help="seeds trained at once (one process, one thread each)"
     )

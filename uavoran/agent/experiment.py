@@ -121,7 +121,7 @@ def run_dir(out: Path, scenario: str, kind: str, seed: int) -> Path:
     return out / "runs" / f"{scenario}-{kind}-seed{seed}"
 
 
-def _run_once(path: Path, config: TrainConfig, parent: SavedModel | None) -> SavedModel:
+def train_or_keep(path: Path, config: TrainConfig, parent: SavedModel | None) -> SavedModel:
     """Train into ``path``, or keep the run already there (a resumed experiment)."""
     if (path / "summary.json").is_file() and (path / "model.safetensors").is_file():
         return load_model(path / "model.safetensors")
@@ -136,11 +136,11 @@ def run_seed(seed: int, out_dir: str, config: dict[str, Any], targets: tuple[str
     and returns plain values, so it can run in a worker process."""
     out, base_cfg = Path(out_dir), TrainConfig.from_dict(config)
     cfg = replace(scenario_config(base_cfg, "base"), seed=seed)
-    base = _run_once(run_dir(out, "base", "scratch", seed), cfg, None)
+    base = train_or_keep(run_dir(out, "base", "scratch", seed), cfg, None)
     for scenario in targets:
         cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
-        _run_once(run_dir(out, scenario, "scratch", seed), cfg, None)
-        _run_once(run_dir(out, scenario, "transfer", seed), cfg, base)
+        train_or_keep(run_dir(out, scenario, "scratch", seed), cfg, None)
+        train_or_keep(run_dir(out, scenario, "transfer", seed), cfg, base)
     return seed
 
 

@@ -1,0 +1,508 @@
+"""``uavoran experiment transfer``: does transfer pay? Paired arms, censored milestones, CIs.
+
+In every held-out city and for every seed, each arm trains for the same fixed budget of
+episodes (it does not stop at convergence), is scored on the same evaluation set every
+``eval_every_episodes``, and its final model flies the same held-out episodes. The arms differ
+only in where the network starts and, for the paper's learner, in what it is:
+
+* ``scratch``: the best learner from scratch (the default: patch observation, position grid,
+  straight-flight prior);
+* ``base``: the same learner transferred from a model it trained in ``base`` (the paper's
+  protocol, one base city; the parent has the same seed);
+* ``generalist``: transfer from the shipped generalist (:mod:`uavoran.agent.generalist`);
+* ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
+  reward, no prior, no grid) from scratch and by transfer from its own ``base`` model.
+
+Metrics (Taylor & Stone's): the jumpstart (greedy success and gap at episode 0); episodes,
+training time and energy to a gap <= 50 %, <= 25 % and to convergence (success >= 95 % each
+time, and gap <= 10 % for convergence), as Kaplan-Meier medians, a run that never got there
+being censored at its budget, never dropped; the area under the gap curve; the final gap on
+held-out episodes. Reductions against ``scratch`` come with 95 % paired bootstrap CIs
+(seeds resampled together). Runs already written are kept, so a study resumes.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import multiprocessing
+from collections.abc import Callable
+from dataclasses import replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from tqdm import tqdm
+
+from uavoran.agent.checkpoint import SavedModel, strict_json
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation, first_within
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.experiment import run_dir, train_or_keep
+from uavoran.agent.generalist import load_model_ref
+from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.transfer import default_config, transfer_config
+from uavoran.env.core import EnvConfig
+from uavoran.errors import UserError
+
+CITIES = ("env1", "env2", "munich", "etoile")
+ARMS = ("scratch", "base", "generalist", "paper-scratch", "paper-base")
+PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
+"""The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
+MILESTONES = {"gap50": 0.5, "gap25": 0.25, "converged": TrainConfig.gap_threshold}
+HELD_OUT_SEED = 777
+"""Seed of the held-out episodes (the evaluation set's is 12345)."""
+BOOTSTRAP_RESAMPLES = 2000
+PAPER_REDUCTIONS = {
+    "env1": {"episodes": 1 - 1050 / 1950, "energy": 1 - 1.62 / 2.34},
+    "env2": {"episodes": 1 - 1350 / 2430, "energy": 1 - 0.89 / 2.15},
+    "Ottawa": {"episodes": 1 - 1000 / 1750, "energy": 0.4739},
+    "Rosslyn": {"episodes": 1 - 1106 / 1648, "energy": 0.3697},
+}
+"""The paper's transfer savings (Table I, and its text for the ray-traced cities): single
+runs, one base city, its own learner."""
+
+
+def paper_config(scenario: str, **overrides: Any) -> TrainConfig:
+    """The paper's learner: position observation, eq. 7 reward, a plain dueling MLP."""
+    env = EnvConfig(scenario=scenario, observation="position")
+    config = TrainConfig(env=env, straight_prior=False, grid_levels=())
+    return replace(config, **overrides)
+
+
+def _learner(arm: str, scenario: str, run: dict[str, Any]) -> TrainConfig:
+    return (paper_config if arm.startswith("paper") else default_config)(scenario, **run)
+
+
+def run_settings(budget: int, quick: bool) -> dict[str, Any]:
+    """What every target run shares: the fixed budget, no early stop, the evaluations."""
+    if quick:
+        return {
+            "max_episodes": budget,
+            "stop_on_convergence": False,
+            "eval_every_episodes": 8,
+            "eval_episodes": 20,
+            "num_envs": 8,
+            "learning_starts": 200,
+            "buffer_size": 20_000,
+            "eval_in_background": False,
+        }
+    return {"max_episodes": budget, "stop_on_convergence": False}
+
+
+def train_parent(out: Path, arm: str, seed: int, budget: int, quick: bool) -> SavedModel:
+    """The ``base`` model a transferring arm starts from (or the one already trained): its
+    learner, trained to convergence in ``base`` as in the paper, within twice the budget."""
+    run = {"seed": seed, **run_settings(budget, quick)}
+    run |= {"max_episodes": 2 * budget, "stop_on_convergence": True}
+    config = _learner(PARENTS[arm], "base", run)
+    return train_or_keep(run_dir(out, "base", PARENTS[arm], seed), config, None)
+
+
+def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bool) -> str:
+    """One run of the study (its parent first, if it transfers from ``base``), scored on the
+    held-out episodes. Outputs go to :func:`uavoran.agent.experiment.run_dir`; a run already
+    there is kept. Takes and returns plain values, so it can run in a worker process."""
+    out = Path(out_dir)
+    run = {"seed": seed, **run_settings(budget, quick)}
+    parent = train_parent(out, arm, seed, budget, quick) if arm in PARENTS else None
+    if arm == "generalist":
+        parent = load_model_ref("generalist")
+        config = transfer_config(parent, city, **run)
+    else:
+        config = _learner(arm, city, run)
+    path = run_dir(out, city, arm, seed)
+    model = train_or_keep(path, config, parent)
+    held_out = path / "heldout.json"
+    if not held_out.is_file():
+        episodes = 20 if quick else 500
+        result, _ = EvaluationSet(config.env, episodes, HELD_OUT_SEED).evaluate(GreedyPolicy(model))
+        held_out.write_text(strict_json(result.to_dict() | {"episodes": episodes}))
+    return str(path)
+
+
+def _run_args(args: tuple[str, str, str, int, int, bool]) -> str:
+    return run_one(*args)
+
+
+# ----------------------------------------------------------------------------- statistics
+def kaplan_meier(times: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The Kaplan-Meier estimate of P(not yet there): event times and the survival after each."""
+    order = np.argsort(times, kind="stable")
+    times, observed = np.asarray(times, float)[order], np.asarray(observed, bool)[order]
+    at_risk, survival, steps, values = len(times), 1.0, [], []
+    for t in np.unique(times):
+        here = times == t
+        events = int((observed & here).sum())
+        if events:
+            survival *= 1.0 - events / at_risk
+            steps.append(float(t))
+            values.append(survival)
+        at_risk -= int(here.sum())
+    return np.array(steps), np.array(values)
+
+
+def km_median(times: np.ndarray, observed: np.ndarray) -> float | None:
+    """The Kaplan-Meier median: the first time at which half the runs got there (None if
+    fewer than half did before they were censored)."""
+    steps, survival = kaplan_meier(times, observed)
+    hit = np.flatnonzero(survival <= 0.5)
+    return float(steps[hit[0]]) if len(hit) else None
+
+
+def bootstrap_reduction(
+    arm: tuple[np.ndarray, np.ndarray],
+    scratch: tuple[np.ndarray, np.ndarray],
+    budget: float,
+    rng: np.random.Generator,
+) -> tuple[float | None, float | None, float | None, str]:
+    """``1 - median(arm) / median(scratch)`` of Kaplan-Meier medians, its 95 % paired
+    bootstrap CI (the same seeds resampled in both arms), and what it is: ``"="``, or ``">="``
+    where only ``scratch``'s median lies past the budget (taken as the budget, so the figure
+    is a lower bound), ``"<="`` where only the arm's does; None where neither got there."""
+    a = km_median(*arm)
+    s = km_median(*scratch)
+    if a is None and s is None:
+        return None, None, None, "n/a"
+    kind = "=" if a is not None and s is not None else (">=" if a is not None else "<=")
+
+    def reduction(idx: np.ndarray) -> float:
+        a = km_median(arm[0][idx], arm[1][idx])
+        s = km_median(scratch[0][idx], scratch[1][idx])
+        return 1.0 - (budget if a is None else a) / (budget if s is None else s)
+
+    n = len(arm[0])
+    draws = [reduction(rng.integers(n, size=n)) for _ in range(BOOTSTRAP_RESAMPLES)]
+    low, high = np.percentile(draws, [2.5, 97.5])
+    return reduction(np.arange(n)), float(low), float(high), kind
+
+
+def median_ci(values: list[float], rng: np.random.Generator) -> tuple[float | None, ...]:
+    """Median and its 95 % bootstrap CI."""
+    v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
+    if len(v) == 0:
+        return None, None, None
+    draws = [np.median(v[rng.integers(len(v), size=len(v))]) for _ in range(BOOTSTRAP_RESAMPLES)]
+    low, high = np.percentile(draws, [2.5, 97.5])
+    return float(np.median(v)), float(low), float(high)
+
+
+def gap_curve(evaluations: list[Evaluation], success_threshold: float) -> np.ndarray:
+    """The gap at each evaluation, 1 (capped) where success was under the threshold."""
+    return np.array(
+        [
+            min(e.optimality_gap, 1.0) if e.success_rate >= success_threshold else 1.0
+            for e in evaluations
+        ]
+    )
+
+
+# ----------------------------------------------------------------------------- the report
+def _events(runs: list[dict[str, Any]], gap: float) -> dict[str, np.ndarray]:
+    """Per run: episodes, training time and energy to the first evaluation within ``gap``
+    (success >= 95 %), or the run's totals where it never got there (censored)."""
+    out: dict[str, list] = {"episodes": [], "time_s": [], "energy_wh": [], "observed": []}
+    for run in runs:
+        evaluations = [Evaluation(**e) for e in run["evaluations"]]
+        first = first_within(evaluations, run.get("success_threshold", 0.95), gap)
+        last = evaluations[-1]
+        at = first or last
+        out["episodes"].append(at.episode if first else run["episodes"])
+        out["time_s"].append(at.train_time_s if first else run["train_time_s"])
+        out["energy_wh"].append(at.energy_wh if first else run["energy_wh"])
+        out["observed"].append(first is not None)
+    return {k: np.array(v) for k, v in out.items()}
+
+
+def load_runs(out: Path, city: str, arm: str, seeds: int) -> list[dict[str, Any]]:
+    """The summaries (with their held-out scores) of one city and arm, seeds in order."""
+    runs = []
+    for seed in range(seeds):
+        path = run_dir(out, city, arm, seed)
+        summary = json.loads((path / "summary.json").read_text())
+        summary["held_out"] = json.loads((path / "heldout.json").read_text())
+        runs.append(summary)
+    return runs
+
+
+def study_rows(
+    out: Path, seeds: int, cities: tuple[str, ...], arms: tuple[str, ...], budget: int
+) -> list[dict[str, Any]]:
+    """One row per city and arm: every metric, and each reduction against ``scratch``."""
+    rng = np.random.default_rng(0)
+    rows = []
+    for city in cities:
+        runs = {arm: load_runs(out, city, arm, seeds) for arm in arms}
+        scratch = {m: _events(runs["scratch"], g) for m, g in MILESTONES.items()}
+        for arm in arms:
+            row: dict[str, Any] = {"city": city, "arm": arm, "seeds": seeds, "budget": budget}
+            first = [r["evaluations"][0] for r in runs[arm]]
+            for key in ("success_rate", "optimality_gap"):
+                row[f"jumpstart_{key}"] = median_ci([e[key] for e in first], rng)
+            for m, gap in MILESTONES.items():
+                ev = _events(runs[arm], gap)
+                row[f"{m}_runs"] = int(ev["observed"].sum())
+                for unit in ("episodes", "time_s", "energy_wh"):
+                    row[f"{m}_{unit}"] = km_median(ev[unit], ev["observed"])
+                    if arm != "scratch":
+                        limit = budget if unit == "episodes" else float(scratch[m][unit].max())
+                        row[f"{m}_{unit}_reduction"] = bootstrap_reduction(
+                            (ev[unit], ev["observed"]),
+                            (scratch[m][unit], scratch[m]["observed"]),
+                            limit,
+                            rng,
+                        )
+            row["gap_auc"] = median_ci(
+                [
+                    float(gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95).mean())
+                    for r in runs[arm]
+                ],
+                rng,
+            )
+            for key in ("success_rate", "optimality_gap"):
+                row[f"held_out_{key}"] = median_ci([r["held_out"][key] for r in runs[arm]], rng)
+            rows.append(row)
+    return rows
+
+
+def _num(x: float | None, digits: int) -> str:
+    return "n/a" if x is None else f"{x:.{digits}f}"
+
+
+def _ci(triple: tuple[Any, ...], digits: int = 3, pct: bool = False) -> str:
+    """``point [low, high]``, with ``>=``/``<=`` where a reduction is a bound."""
+    point, low, high = triple[:3]
+    kind = triple[3] if len(triple) > 3 else "="
+    if point is None:
+        return "n/a"
+    scale, unit = (100.0, " %") if pct else (1.0, "")
+    text = ("" if kind == "=" else f"{kind} ") + f"{point * scale:.{digits}f}{unit}"
+    if low is None:
+        return text
+    return text + f" [{low * scale:.{digits}f}, {high * scale:.{digits}f}]"
+
+
+def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) -> None:
+    """``table.md`` (with the paper's figures beside) and ``table.csv``."""
+    out.mkdir(parents=True, exist_ok=True)
+    flat = [
+        {k: (json.dumps(v) if isinstance(v, tuple | list) else v) for k, v in r.items()}
+        for r in rows
+    ]
+    with open(out / "table.csv", "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in flat for k in r)))
+        writer.writeheader()
+        writer.writerows(flat)
+    budget = rows[0]["budget"]
+    lines = [
+        "# Transfer study: paired arms in held-out cities",
+        "",
+        f"{meta['seeds']} paired seeds per arm and city, a fixed budget of {budget} episodes"
+        " per run (no early stop), the same evaluation set in every arm of a city."
+        + (" QUICK RUN: not for reporting." if meta["quick"] else ""),
+        "Medians with 95 % bootstrap CIs in brackets. Episodes, time and energy to a milestone"
+        " are Kaplan-Meier medians: a run that never got there is censored at its budget"
+        " (n/a: fewer than half got there); `k/n` counts the runs that did.",
+        f"Energy: {meta['energy_method']}. Machine speed index: {meta['speed_index']:.0f}"
+        " updates/s (the fixed torch loop of `uavoran.speed`).",
+        "",
+        "| city | arm | jumpstart success | jumpstart gap | episodes to gap <= 50 % |"
+        " episodes to gap <= 25 % | episodes to convergence | time to convergence (s) |"
+        " energy to convergence (Wh) | gap AUC | held-out gap at the budget |"
+        " held-out success |",
+        "|---" * 12 + "|",
+    ]
+    for r in rows:
+        cells = [
+            r["city"],
+            r["arm"],
+            _ci(r["jumpstart_success_rate"]),
+            _ci(r["jumpstart_optimality_gap"]),
+        ]
+        for m in MILESTONES:
+            cells.append(f"{_num(r[f'{m}_episodes'], 0)} ({r[f'{m}_runs']}/{r['seeds']})")
+        cells += [
+            _num(r["converged_time_s"], 1),
+            _num(r["converged_energy_wh"], 4),
+            _ci(r["gap_auc"]),
+            _ci(r["held_out_optimality_gap"]),
+            _ci(r["held_out_success_rate"]),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "## Reductions against `scratch` (1 - arm / scratch, Kaplan-Meier medians)",
+        "",
+        "A median past the budget is taken as the budget: `>=` marks a lower bound (`scratch`"
+        " did not get there), `<=` an upper bound (the arm did not); n/a: neither did. A CI"
+        " that contains 0 is inside the seed spread.",
+        "",
+        "| city | arm | episodes to gap <= 25 % | episodes to convergence |"
+        " time to convergence | energy to convergence |",
+        "|---|---|---|---|---|---|",
+    ]
+    for r in rows:
+        if r["arm"] == "scratch":
+            continue
+        cells = [
+            r["city"],
+            r["arm"],
+            _ci(r["gap25_episodes_reduction"], 1, pct=True),
+            _ci(r["converged_episodes_reduction"], 1, pct=True),
+            _ci(r["converged_time_s_reduction"], 1, pct=True),
+            _ci(r["converged_energy_wh_reduction"], 1, pct=True),
+        ]
+        lines.append("| " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "The paper (single runs, one base city, its own learner): episodes to convergence "
+        + ", ".join(f"{c} {100 * p['episodes']:.0f} % fewer" for c, p in PAPER_REDUCTIONS.items())
+        + "; energy "
+        + ", ".join(f"{c} {100 * p['energy']:.0f} % less" for c, p in PAPER_REDUCTIONS.items())
+        + ".",
+    ]
+    if meta.get("break_even"):
+        lines += ["", meta["break_even"]]
+    (out / "table.md").write_text("\n".join(lines) + "\n")
+
+
+def break_even(rows: list[dict[str, Any]], generalist: SavedModel) -> str | None:
+    """How many new cities the generalist's pre-training energy takes to pay back, from the
+    median saving in energy to convergence per city (None when it saves nothing)."""
+    by = {(r["city"], r["arm"]): r for r in rows}
+    savings = []
+    for city in dict.fromkeys(r["city"] for r in rows):
+        s, g = by.get((city, "scratch")), by.get((city, "generalist"))
+        if s and g and s["converged_energy_wh"] is not None:
+            spent = g["converged_energy_wh"]
+            savings.append(s["converged_energy_wh"] - (spent if spent is not None else np.inf))
+    cost = generalist.metrics.get("total_energy_wh")
+    if not savings or cost is None:
+        return None
+    saving = float(np.median(savings))
+    if not np.isfinite(saving) or saving <= 0:
+        return (
+            f"The generalist's pre-training ({cost:.3f} Wh) does not pay back: it saves no "
+            f"energy to convergence per city here (median saving {saving:.4f} Wh)."
+        )
+    return (
+        f"The generalist's pre-training took {cost:.3f} Wh "
+        f"({generalist.metrics.get('episodes')} episodes); the median saving per new city is "
+        f"{saving:.4f} Wh of energy to convergence, so it pays for itself after "
+        f"{int(np.ceil(cost / saving))} new cities."
+    )
+
+
+def plot_study(rows_runs: dict[tuple[str, str], list[dict[str, Any]]], out: Path) -> list[Path]:
+    """``km.png`` (the share of runs not yet converged, per city) and ``gap_curves.png``
+    (median gap with the inter-quartile band, per city and arm)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cities = list(dict.fromkeys(c for c, _ in rows_runs))
+    files = []
+    for name, draw in (("km.png", _draw_km), ("gap_curves.png", _draw_gaps)):
+        fig, axes = plt.subplots(
+            1, len(cities), figsize=(4 * len(cities), 3.6), dpi=100, squeeze=False
+        )
+        for ax, city in zip(axes[0], cities, strict=True):
+            for (c, arm), runs in rows_runs.items():
+                if c == city:
+                    draw(ax, arm, runs)
+            ax.set_title(city)
+            ax.grid(alpha=0.3)
+            ax.set_xlabel("training episode")
+        axes[0][0].legend(fontsize=7)
+        fig.tight_layout()
+        fig.savefig(out / name)
+        plt.close(fig)
+        files.append(out / name)
+    return files
+
+
+def _draw_km(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
+    ev = _events(runs, TrainConfig.gap_threshold)
+    steps, survival = kaplan_meier(ev["episodes"], ev["observed"])
+    budget = max(r["episodes"] for r in runs)
+    x = np.concatenate([[0.0], np.repeat(steps, 2), [budget]])
+    y = np.concatenate([[1.0, 1.0], np.repeat(survival, 2)])[: len(x)]
+    ax.plot(x, y, label=f"{arm} ({int(ev['observed'].sum())}/{len(runs)})")
+    ax.set_ylabel("share not yet converged")
+    ax.set_ylim(-0.02, 1.02)
+
+
+def _draw_gaps(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
+    curves = [gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95) for r in runs]
+    n = min(len(c) for c in curves)
+    episodes = [e["episode"] for e in runs[0]["evaluations"][:n]]
+    stack = np.stack([c[:n] for c in curves])
+    (line,) = ax.plot(episodes, np.median(stack, axis=0), label=arm)
+    low, high = np.percentile(stack, [25, 75], axis=0)
+    ax.fill_between(episodes, low, high, alpha=0.2, color=line.get_color())
+    ax.set_ylabel("optimality gap (1 = under 95 % success)")
+    ax.set_ylim(0.0, 1.02)
+
+
+def run_transfer_study(
+    seeds: int,
+    out_dir: str | Path,
+    *,
+    cities: tuple[str, ...] = CITIES,
+    arms: tuple[str, ...] = ARMS,
+    budget: int = 3000,
+    quick: bool = False,
+    jobs: int = 1,
+    progress: bool = True,
+    speed: Callable[[], float] | None = None,
+) -> dict[str, Any]:
+    """Every run (``jobs`` at a time, each in its own process on one thread when ``jobs >
+    1``), then the table and plots from the runs' outputs in ``out_dir``."""
+    from uavoran.speed import speed_index
+
+    if "scratch" not in arms:
+        raise UserError("the study compares every arm with 'scratch': include it in --arms")
+    unknown = sorted(set(arms) - set(ARMS))
+    if unknown:
+        raise UserError(f"unknown arms {unknown}; known: {', '.join(ARMS)}")
+    out = Path(out_dir)
+    index = (speed or speed_index)()
+    work = [(str(out), c, a, s, budget, quick) for s in range(seeds) for c in cities for a in arms]
+    bar = tqdm(total=len(work), desc="experiment transfer", unit="run", disable=not progress)
+    if jobs > 1:
+        # the parents a seed's transfers share are trained first, one per seed and learner
+        parents = {(str(out), a, s, budget, quick) for s in range(seeds) for a in PARENTS}
+        parents = {p for p in parents if p[1] in arms}
+        with multiprocessing.get_context("spawn").Pool(min(jobs, len(work))) as pool:
+            list(pool.imap_unordered(_parent_args, sorted(parents)))
+            for _ in pool.imap_unordered(_run_args, work):
+                bar.update()
+    else:
+        for w in work:
+            run_one(*w)
+            bar.update()
+    bar.close()
+    rows = study_rows(out, seeds, cities, arms, budget)
+    runs = {(c, a): load_runs(out, c, a, seeds) for c in cities for a in arms}
+    meta: dict[str, Any] = {
+        "seeds": seeds,
+        "quick": quick,
+        "speed_index": index,
+        "energy_method": runs[(cities[0], "scratch")][0]["energy_method"],
+    }
+    if "generalist" in arms:
+        meta["break_even"] = break_even(rows, load_model_ref("generalist"))
+    write_study_table(rows, out, meta)
+    plots = plot_study(runs, out)
+    summary = meta | {
+        "rows": rows,
+        "files": {p.name: str(p) for p in [out / "table.md", out / "table.csv", *plots]},
+    }
+    (out / "summary.json").write_text(strict_json(summary))
+    return summary
+
+
+def _parent_args(args: tuple[str, str, int, int, bool]) -> str:
+    out, arm, seed, budget, quick = args
+    return train_parent(Path(out), arm, seed, budget, quick).model_id
