@@ -21,7 +21,7 @@ def test_censored_runs_count_they_are_not_dropped():
     observed = np.array([True, True, False, False, False])
     assert km_median(times, observed) is None
     # a censoring before the event time lowers the risk set, as Kaplan-Meier has it
-    steps, survival = kaplan_meier(np.array([50, 100, 200]), np.array([False, True, True]))
+    _, survival = kaplan_meier(np.array([50, 100, 200]), np.array([False, True, True]))
     np.testing.assert_allclose(survival, [0.5, 0.0])
 
 
