@@ -158,6 +158,23 @@ def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observatio
         )
 
 
+def is_base_of(model: SavedModel, config: TrainConfig) -> bool:
+    """Whether ``model`` is a generalist that ``config``'s network takes as its frozen base:
+    the parent sees the egocentric observation, mirrored, with the same trunk; the child the
+    patch observation with the same patches, and a generalist base."""
+    parent = TrainConfig.from_dict(model.config)
+    pe, ce = parent.env, config.env
+    return (
+        config.generalist_base
+        and pe.observation == "egocentric"
+        and ce.observation == "patch"
+        and parent.mirror_frame
+        and (pe.patch_spacings_m, pe.patch_cells, pe.observe_last_move)
+        == (ce.patch_spacings_m, ce.patch_cells, ce.observe_last_move)
+        and tuple(parent.hidden) == tuple(config.hidden)
+    )
+
+
 def _q_form(config: TrainConfig) -> str:
     if not config.uses_prior:
         return "without the straight-flight prior"

@@ -97,6 +97,11 @@ class TrainConfig:
         distance_anneal_episodes: episodes of that anneal.
         advantage_alpha: advantage learning's gap-increasing term (0 = plain double-Q
             targets), see :func:`uavoran.agent.dqn.double_q_targets`.
+        mirror_frame: the network computes Q in the frame mirrored so the target lies ahead
+            and to the right (:class:`uavoran.agent.network.MirrorFrame`): the generalist's.
+        generalist_base: the network adds its correction to a frozen generalist's (a
+            transfer from the generalist learns the new city's residual; the generalist's
+            weights are part of the model), see :class:`uavoran.agent.network.DuelingQNetwork`.
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -145,6 +150,8 @@ class TrainConfig:
     final_distance_weight: float | None = None
     distance_anneal_episodes: int = 1000
     advantage_alpha: float = 0.0
+    mirror_frame: bool = False
+    generalist_base: bool = False
 
     @property
     def uses_prior(self) -> bool:
@@ -214,5 +221,6 @@ def generalist_config(scenario: str = "generated", **overrides: Any) -> TrainCon
     config = TrainConfig(
         env=training_env_config(scenario, "egocentric"),
         grid_levels=(),
+        mirror_frame=True,
     )
     return dataclasses.replace(config, **overrides)

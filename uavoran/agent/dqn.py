@@ -9,7 +9,13 @@ import torch
 from torch import nn
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.network import DuelingQNetwork, MirrorFrame, PriorSpec, StraightPrior
+from uavoran.agent.network import (
+    BASE_START,
+    DuelingQNetwork,
+    MirrorFrame,
+    PriorSpec,
+    StraightPrior,
+)
 from uavoran.agent.replay import Transitions
 from uavoran.env.core import OFFSET_INDEX
 from uavoran.errors import UserError
@@ -72,15 +78,33 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
                 offset_index=OFFSET_INDEX[env.observation],
             )
         )
-    mirror = None
-    if env.observation == "egocentric":
-        if config.grid_levels or config.fourier_octaves:
-            raise UserError(
-                "the egocentric observation has no position for a position grid or Fourier "
-                "features to read: set grid_levels=() and fourier_octaves=0"
-            )
+    if env.observation == "egocentric" and (config.grid_levels or config.fourier_octaves):
+        raise UserError(
+            "the egocentric observation has no position for a position grid or Fourier "
+            "features to read: set grid_levels=() and fourier_octaves=0"
+        )
+    mirror, ego_start = None, 0
+    if config.mirror_frame:
+        ego_start = OFFSET_INDEX.get(env.observation, 0)
+        if env.observation == "position" or config.fourier_octaves:
+            raise UserError("mirror_frame needs a patch observation and no Fourier features")
         mirror = MirrorFrame(
-            obs_dim, len(env.patch_spacings_m), env.patch_cells, env.observe_last_move
+            obs_dim - ego_start, len(env.patch_spacings_m), env.patch_cells, env.observe_last_move
+        )
+    base = None
+    if config.generalist_base:
+        if env.observation != "patch" or config.mirror_frame:
+            raise UserError("a generalist base goes with the patch observation, unmirrored")
+        base = DuelingQNetwork(
+            obs_dim - BASE_START,
+            n_actions,
+            config.hidden,
+            mirror=MirrorFrame(
+                obs_dim - BASE_START,
+                len(env.patch_spacings_m),
+                env.patch_cells,
+                env.observe_last_move,
+            ),
         )
     return DuelingQNetwork(
         obs_dim,
@@ -92,6 +116,8 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
         config.grid_features,
         config.per_step_correction,
         mirror,
+        ego_start,
+        base,
     )
 
 
@@ -117,6 +143,12 @@ class DQNAgent:
         self.online.load_state_dict(state)
         if not keep_map_memory and self.online.grid is not None:
             self.online.grid.reset_parameters()
+        self.target.load_state_dict(self.online.state_dict())
+
+    def load_base(self, state: dict[str, torch.Tensor]) -> None:
+        """Warm start from a generalist: both networks take ``state`` as their frozen base
+        (:meth:`DuelingQNetwork.load_base`); what they learn starts from zero."""
+        self.online.load_base(state)
         self.target.load_state_dict(self.online.state_dict())
 
     def set_distance_weight(self, per_km: float) -> None:

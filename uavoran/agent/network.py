@@ -169,6 +169,10 @@ class PositionGrid(nn.Module):
         )
 
 
+BASE_START = 4
+"""Where the patch observation's egocentric part starts (after the position and the target)."""
+
+
 class MirrorFrame(nn.Module):
     """The 4-move lattice's mirror symmetry, for egocentric observations: the frame is
     mirrored so the target lies ahead and to the right (offset x, y >= 0), the network
@@ -232,7 +236,14 @@ class DuelingQNetwork(nn.Module):
         fourier_octaves: Fourier features of the positions (0 = none).
         grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
-        mirror: the lattice's mirror symmetry (egocentric observations), or None.
+        mirror: the lattice's mirror symmetry, read from the observation's egocentric part
+            (from ``ego_start`` on), or None.
+        ego_start: where the egocentric part of the observation starts (0: all of it; 4 in
+            the patch observation, after the position and the target).
+        base: a frozen generalist (a network without prior over the egocentric observation,
+            which the patch observation holds from :data:`BASE_START` on), whose correction
+            this network's is added to: a transfer from it starts as the generalist flies, and
+            learns the new city's residual (:meth:`load_base`).
         per_step_correction: with a prior, the dueling heads give the correction per
             discounted step still to fly, ``Q = prior + horizon(s) (V + A - mean A)``, see
             :meth:`StraightPrior.terms`: the correction of a state next to its target is then
@@ -250,13 +261,16 @@ class DuelingQNetwork(nn.Module):
         grid_features: int = 4,
         per_step_correction: bool = True,
         mirror: MirrorFrame | None = None,
+        ego_start: int = 0,
+        base: DuelingQNetwork | None = None,
     ):
         super().__init__()
-        self.mirror = mirror
+        self.mirror, self.ego_start = mirror, ego_start
+        self.base = base.requires_grad_(False) if base is not None else None
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
         self.grid = PositionGrid(grid_levels, grid_features) if grid_levels else None
         layers: list[nn.Module] = []
-        width = obs_dim + 8 * fourier_octaves + (self.grid.width if self.grid else 0)
+        width = obs_dim - ego_start + 8 * fourier_octaves + (self.grid.width if self.grid else 0)
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -276,17 +290,28 @@ class DuelingQNetwork(nn.Module):
         """Q-values ``(B, n_actions)`` of observations ``(B, obs_dim)``; ``prior_terms``, when
         given, is ``self.prior_terms(obs)`` computed once by the caller (the prior has no
         parameters, so the online and target networks share it)."""
-        seen, code = (obs, None) if self.mirror is None else self.mirror.canonical(obs)
-        x = self.features(seen)
+        if self.mirror is None:
+            x, code = self.features(obs), None
+        else:
+            x, code = self.mirror.canonical(obs[:, self.ego_start :])
         z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         if self.mirror is not None:
             q = self.mirror.to_world(q, code)
+        if self.base is not None:
+            q = q + self.base(obs[:, BASE_START:])
         if self.prior is None:
             return q
         prior_q, horizon = self.prior.terms(obs) if prior_terms is None else prior_terms
         return (q * horizon if self.per_step_correction else q) + prior_q
+
+    def load_base(self, state: dict[str, torch.Tensor]) -> None:
+        """Load a generalist's weights into the frozen base (raises ``RuntimeError`` if they
+        do not fit it)."""
+        if self.base is None:
+            raise RuntimeError("this network has no generalist base")
+        self.base.load_state_dict(state)
 
     def prior_terms(self, obs: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor] | None:
         """The prior's Q-values and horizon of ``obs`` (see :meth:`StraightPrior.terms`; None

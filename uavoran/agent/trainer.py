@@ -22,6 +22,7 @@ from uavoran.agent.checkpoint import (
     SavedModel,
     check_compatible,
     check_same_q_form,
+    is_base_of,
     new_model_id,
     save_model,
 )
@@ -120,7 +121,9 @@ def train(
 ) -> TrainResult:
     """Train from scratch, or warm-started from ``init`` (transfer learning). A warm start in
     another scenario keeps every layer but the position grid, which starts afresh (the parent's
-    grid is a memory of its own city, see :meth:`DQNAgent.load_weights`). A parent whose network
+    grid is a memory of its own city, see :meth:`DQNAgent.load_weights`); a generalist parent
+    becomes the frozen base of a network that learns the city's residual
+    (:func:`uavoran.agent.checkpoint.is_base_of`). A parent whose network
     has the other form (with or without the prior, see :func:`check_same_q_form`) or does not
     fit the environment is refused before anything starts.
 
@@ -154,11 +157,16 @@ def train(
         obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
         agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
-            check_compatible(init, obs_dim, n_actions, config.env.observation)
+            as_base = is_base_of(init, config)
+            if not as_base:
+                check_compatible(init, obs_dim, n_actions, config.env.observation)
             try:
-                agent.load_weights(
-                    init.state_dict, keep_map_memory=init.scenario == config.env.scenario
-                )
+                if as_base:
+                    agent.load_base(init.state_dict)
+                else:
+                    agent.load_weights(
+                        init.state_dict, keep_map_memory=init.scenario == config.env.scenario
+                    )
             except RuntimeError as exc:  # same spaces, other architecture (hidden sizes)
                 raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
         if evaluator is None:

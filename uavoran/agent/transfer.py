@@ -63,10 +63,18 @@ defaults (and its overrides), never from its parent's run."""
 def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConfig:
     """The config of a transfer from ``parent`` into ``scenario``: the parent's network,
     observation, reward and hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
-    then ``overrides``. How much it explores follows the parent's zero-shot score there
+    then ``overrides``. A generalist parent becomes the frozen base of the default learner
+    (with a position grid, the memory of its own city), which learns the residual. How much it explores follows the parent's zero-shot score there
     (measured at episode 0, see :func:`uavoran.agent.trainer.train`)."""
     inherited = TrainConfig.from_dict(parent.config)
     defaults = TrainConfig()
     run = {name: getattr(defaults, name) for name in RUN_FIELDS}
-    config = replace(inherited, env=replace(inherited.env, scenario=scenario), **run)
+    env = replace(inherited.env, scenario=scenario)
+    if env.observation == "egocentric":
+        # a generalist is the frozen base of the default learner, which sees the position the
+        # patch observation adds in front of the egocentric one and learns the city's residual
+        env = replace(env, observation="patch")
+        run |= {"grid_levels": defaults.grid_levels, "mirror_frame": False}
+        run["generalist_base"] = True
+    config = replace(inherited, env=env, **run)
     return replace(config, **overrides)

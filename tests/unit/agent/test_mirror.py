@@ -50,3 +50,43 @@ def test_mirrored_worlds_get_mirrored_q_values():
                 expect[:, [0, 1]] = expect[:, [1, 0]]
             np.testing.assert_allclose(q_m, expect, rtol=1e-5, atol=1e-5)
     assert np.abs(q - net.prior(torch.from_numpy(obs)).numpy()).max() > 0.1  # not the prior
+
+
+def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
+    from uavoran.agent.checkpoint import SavedModel, is_base_of
+    from uavoran.agent.transfer import transfer_config
+
+    config = generalist_config("base")
+    core = TrajectoryCore(config.env, 16)
+    torch.manual_seed(0)
+    parent_net = build_network(core.obs_dim, 4, config)
+    with torch.no_grad():
+        for p in parent_net.parameters():
+            p.normal_(0.0, 0.1)
+    parent = SavedModel(
+        state_dict=parent_net.state_dict(),
+        model_id="generated-x",
+        scenario="generated",
+        parent=None,
+        obs_dim=core.obs_dim,
+        n_actions=4,
+        hidden=config.hidden,
+        observation="egocentric",
+        config=config.to_dict(),
+        metrics={},
+    )
+    child = transfer_config(parent, "env2")
+    assert is_base_of(parent, child)
+    assert child.env.observation == "patch" and child.grid_levels and not child.mirror_frame
+    city = TrajectoryCore(child.env, 16)
+    city.reset(np.random.default_rng(0), np.arange(16))
+    obs = city.observe()
+    net = build_network(obs.shape[1], 4, child)
+    net.load_base(parent_net.state_dict())
+    with torch.no_grad():
+        before = parent_net(torch.from_numpy(obs[:, 4:])).numpy()
+        np.testing.assert_allclose(net(torch.from_numpy(obs)).numpy(), before, atol=1e-5)
+    # only the city's own stream learns; the generalist stays as it was
+    assert all(not p.requires_grad for p in net.base.parameters())
+    assert any(p.requires_grad for p in net.parameters())
+    assert not is_base_of(parent, transfer_config(parent, "env2", generalist_base=False))
