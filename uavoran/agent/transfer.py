@@ -64,8 +64,9 @@ def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConf
     """The config of a transfer from ``parent`` into ``scenario``: the parent's network,
     observation, reward and hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
     then ``overrides``. A generalist parent becomes the frozen base of the default learner
-    (with a position grid, the memory of its own city), which learns the residual. How much it explores follows the parent's zero-shot score there
-    (measured at episode 0, see :func:`uavoran.agent.trainer.train`)."""
+    (with a position grid, the memory of its own city), which learns the residual. How much
+    it explores follows the parent's zero-shot score there (measured at episode 0, see
+    :func:`uavoran.agent.trainer.train`)."""
     inherited = TrainConfig.from_dict(parent.config)
     defaults = TrainConfig()
     run = {name: getattr(defaults, name) for name in RUN_FIELDS}
