@@ -85,7 +85,10 @@ class NonRtRic(Service):
             self._server.start()
         if self.settings.rapp_bootstrap:
             self.bootstrap = Bootstrap(
-                self.registry, self.trainings, self.settings.rapp_bootstrap_episodes
+                self.registry,
+                self.trainings,
+                self.settings.rapp_bootstrap_episodes,
+                root=self.settings.rapp_bootstrap_root,
             ).start()
         log.info(
             "non-RT RIC rApp up%s",

@@ -21,7 +21,7 @@ from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, TrainResult, train
-from uavoran.agent.transfer import scenario_config
+from uavoran.agent.transfer import transfer_config
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
 from uavoran.env.core import TrajectoryCore
@@ -46,7 +46,8 @@ Phase = MissionStatus.Phase
 STATUS_INTERVAL_S = 0.5
 """Fine-tuning progress is published at most this often [s]."""
 FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1, "num_envs": 32}
-"""Fine-tuning settings the UAV applies over the base model's own training config: one core
+"""Fine-tuning settings the UAV applies over the transfer config of its base model
+(:func:`uavoran.agent.transfer.transfer_config`): one core
 per UAV, so several UAVs share a machine, and 32 UAVs in parallel, since a short fine-tune
 learns more per episode with 32 than with the library's 64 (munich, 400 episodes from a
 1,200-episode ``base`` model, 6 seeds: greedy success 100 % in every one with 32, 80-100 %
@@ -177,15 +178,16 @@ class MissionRunner:
         return model_from_artifact(request(self._session, selector, ModelArtifact))
 
     def _finetune_config(self, base: SavedModel, mission: Mission) -> TrainConfig:
-        config = scenario_config(TrainConfig.from_dict(base.config), mission.scenario)
-        if mission.tolerance_m > 0:
-            config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
-        return replace(
-            config,
+        config = transfer_config(
+            base,
+            mission.scenario,
             max_episodes=int(mission.finetune_episodes),
             seed=mission_seed(mission.mission_id),
             **self._overrides,
         )
+        if mission.tolerance_m > 0:
+            config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
+        return config
 
     def _finetune(self, mission: Mission, config: TrainConfig, base: SavedModel) -> TrainResult:
         budget = config.max_episodes

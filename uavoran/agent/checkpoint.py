@@ -182,18 +182,6 @@ def _q_form(config: TrainConfig) -> str:
     return f"with the straight-flight prior and its correction {per}"
 
 
-def q_form_of(model: SavedModel) -> dict[str, bool]:
-    """The config fields that fix the form of ``model``'s network (with or without the
-    straight-flight prior, the correction per step left or in total): a warm start that sets
-    them from these trains the network its parent has (``straight_prior`` as built: off where
-    the parent's environment has no prior)."""
-    config = TrainConfig.from_dict(model.config)
-    return {
-        "straight_prior": config.uses_prior,
-        "per_step_correction": config.per_step_correction,
-    }
-
-
 def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
     """Refuse a parent whose network means something else than the one ``config`` trains
     (with or without the straight-flight prior, its correction per step left or in total),

@@ -97,10 +97,12 @@ class Settings(BaseSettings):
     rapp_port: int = Field(default=8000, ge=0, le=65535)
     """Port of the rApp's REST API [UAVORAN_RAPP_PORT]; 0 picks a free port."""
     rapp_bootstrap: bool = True
-    """Train the ``base`` model when the rApp starts with an empty registry
-    [UAVORAN_RAPP_BOOTSTRAP]."""
+    """Give an empty registry its root model when the rApp starts [UAVORAN_RAPP_BOOTSTRAP]."""
+    rapp_bootstrap_root: Literal["base", "generalist"] = "base"
+    """That root: ``base`` trained from scratch, or the shipped ``generalist`` registered
+    [UAVORAN_RAPP_BOOTSTRAP_ROOT]."""
     rapp_bootstrap_episodes: int = Field(default=1200, gt=0)
-    """Episode budget of that first ``base`` training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
+    """Episode budget of a ``base`` root's training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
 
     api_token: SecretStr | None = None
     """Bearer token the rApp's mutating endpoints require [UAVORAN_API_TOKEN]; unset: the

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import time
 
-from uavoran.agent.checkpoint import strict_json
+from uavoran.agent.checkpoint import SavedModel, strict_json
 from uavoran.agent.trainer import TrainResult
 from uavoran.wire.messages import EpisodeCurve, TableIMetrics, TrainingRecord
 
@@ -57,6 +57,31 @@ def training_record(
         metrics=table_i_metrics(s),
         started_unix_ms=finished - int(wall_time_s * 1e3),
         finished_unix_ms=finished,
+    )
+
+
+def model_record(model: SavedModel, run_id: str) -> TrainingRecord:
+    """The record of a model trained elsewhere (the shipped generalist), from the figures it
+    carries (its metrics and config); no episode curve travels with a model."""
+    m = model.metrics
+    wall_time_s = float(m.get("train_time_s", 0.0))
+    created = int(time.time() * 1e3)
+    return TrainingRecord(
+        run_id=run_id,
+        scenario=model.scenario,
+        model_id=model.model_id,
+        parent_model_id=model.parent or "",
+        episodes=int(m.get("episodes", 0)),
+        seed=int(model.config.get("seed", 0)),
+        config_json=strict_json(model.config),
+        curve=EpisodeCurve(),
+        energy_wh=float(m.get("total_energy_wh", m.get("energy_wh", 0.0))),
+        energy_method=str(m.get("energy_method", "")),
+        energy_measured=bool(m.get("energy_measured", False)),
+        wall_time_s=wall_time_s,
+        metrics=table_i_metrics(m),
+        started_unix_ms=created - int(wall_time_s * 1e3),
+        finished_unix_ms=created,
     )
 
 

@@ -1,4 +1,5 @@
-"""The first ``base`` model: when the rApp starts on an empty registry, it queues a normal
+"""The root of the lineage: when the rApp starts on an empty registry it registers the
+shipped generalist (with its training record), or with ``root="base"`` queues a normal
 training job of ``base`` from scratch, so that a new system can fly missions without a
 manual step. It first waits for the Shared Data Layer to answer (an unanswered query says
 nothing about the registry)."""
@@ -11,7 +12,11 @@ import time
 
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.training.jobs import TrainingJobs, TrainingOrder
+from uavoran.agent.generalist import NAME as GENERALIST
+from uavoran.agent.generalist import load_model_ref
 from uavoran.wire.errors import WireError
+from uavoran.wire.model import model_artifact
+from uavoran.wire.training import model_record
 
 log = logging.getLogger(__name__)
 
@@ -22,21 +27,30 @@ RETRY_S = 1.0
 
 
 class Bootstrap:
-    """Queues a ``base`` training of ``episodes`` episodes if the registry holds no model.
+    """Registers the generalist, or queues a ``base`` training of ``episodes`` episodes, if the
+    registry holds no model.
 
     Args:
         registry: the SDL's registry.
-        trainings: where the job goes.
+        trainings: where a ``base`` job goes.
         episodes: its episode budget.
+        root: ``"generalist"`` (register the shipped one) or ``"base"`` (train it).
         wait_s: how long to wait for the SDL to answer [s].
     """
 
     def __init__(
-        self, registry: Registry, trainings: TrainingJobs, episodes: int, *, wait_s: float = WAIT_S
+        self,
+        registry: Registry,
+        trainings: TrainingJobs,
+        episodes: int,
+        *,
+        root: str = "base",
+        wait_s: float = WAIT_S,
     ) -> None:
         self._registry = registry
         self._trainings = trainings
         self._episodes = episodes
+        self._root = root
         self._wait_s = wait_s
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._run, name="rapp-bootstrap", daemon=True)
@@ -66,6 +80,9 @@ class Bootstrap:
             try:
                 latest = self._registry.latest()
             except NotStored:
+                if self._root == "generalist":
+                    self._register_generalist()
+                    return
                 order = TrainingOrder(
                     stages=("base",), max_episodes=self._episodes, origin="bootstrap"
                 )
@@ -91,3 +108,14 @@ class Bootstrap:
             else:
                 log.info("the registry holds models (latest %s): no bootstrap", latest.model_id)
                 return
+
+    def _register_generalist(self) -> None:
+        """Upload the shipped generalist and its training record (acknowledged uploads)."""
+        model = load_model_ref(GENERALIST)
+        try:
+            self._registry.upload_model(model_artifact(model))
+            self._registry.upload_training(model_record(model, f"pretrain-{model.model_id}"))
+        except WireError as exc:
+            log.warning("the registry is empty and the generalist was not stored: %s", exc)
+            return
+        log.info("the registry is empty: the generalist %s is the root model", model.model_id)

@@ -18,11 +18,11 @@ from multiprocessing.queues import Queue
 from typing import Any
 
 from services.runtime import setup_logging
-from uavoran.agent.checkpoint import SavedModel, model_from_bytes, q_form_of
+from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
-from uavoran.agent.transfer import default_config, scenario_config
+from uavoran.agent.transfer import default_config, scenario_config, transfer_config
 from uavoran.wire.model import model_artifact
 from uavoran.wire.training import training_record
 
@@ -105,9 +105,12 @@ def run(spec: JobSpec, queue: Queue[Message]) -> None:
     setup_logging()
     try:
         parent = model_from_bytes(spec.base_model, "base model") if spec.base_model else None
-        # a transfer trains the form of network its base model has (with or without the prior)
-        inherited = q_form_of(parent) if parent else {}
-        first = default_config(spec.stages[0], **(inherited | spec.config))
+        # a transfer trains its parent's network (transfer_config), every stage alike
+        first = (
+            transfer_config(parent, spec.stages[0], **spec.config)
+            if parent
+            else default_config(spec.stages[0], **spec.config)
+        )
         for stage, scenario in enumerate(spec.stages, start=1):
             parent = _train_stage(spec, stage, scenario, first, parent, queue)
     except Exception as exc:

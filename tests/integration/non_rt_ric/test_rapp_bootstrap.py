@@ -48,3 +48,21 @@ def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None
                 assert rapp.bootstrap.wait(timeout_s=120)
                 [job] = rapp.trainings.list()
                 assert (job.order.origin, job.order.stages) == ("bootstrap", ("base",))
+
+
+def test_an_empty_registry_can_get_the_generalist_as_its_root(tmp_path: Path) -> None:
+    from uavoran.agent.generalist import load_model_ref
+
+    shipped = load_model_ref("generalist")
+    with running_stack(tmp_path, rapp_bootstrap=True, rapp_bootstrap_root="generalist") as stack:
+        assert stack.rapp.bootstrap is not None and stack.rapp.bootstrap.wait(timeout_s=120)
+        assert stack.rapp.trainings.list() == []  # nothing trained
+        latest = request(stack.zenoh, keys.sdl_model_latest(weights=False), ModelArtifact)
+        assert latest.model_id == shipped.model_id and latest.parent_model_id == ""
+        run = stack.http.get(f"/v1/models/{shipped.model_id}").json()
+        assert run["id"] == shipped.model_id
+        answer = stack.http.post("/v1/missions", json={"uav_id": "uav-1", "scenario": "env2"})
+        assert answer.status_code == 202 and answer.json()["base_model_id"] == shipped.model_id
+        named = {"uav_id": "uav-2", "scenario": "env2", "base_model_id": "generalist"}
+        answer = stack.http.post("/v1/missions", json=named)
+        assert answer.status_code == 202 and answer.json()["base_model_id"] == shipped.model_id

@@ -20,25 +20,40 @@ from services.non_rt_ric.api.schemas.missions import (
 from services.non_rt_ric.bus.missions import TrackedMission
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
+from uavoran.agent.generalist import NAME as GENERALIST
+from uavoran.env.generated import PRETRAIN_POOL
 from uavoran.env.scenarios import get_scenario
 from uavoran.wire.messages import Area, Mission, Point2
 
 router = APIRouter(prefix="/v1/missions", tags=["missions"])
 
 
+ROOT_SCENARIOS = ("base", PRETRAIN_POOL)
+"""Where a mission's default base model comes from: the latest ``base`` model, else the
+latest generalist (pre-trained over the generated cities)."""
+
+
 def _base_model_id(registry: Registry, requested: str | None) -> str:
-    """The requested base model if stored (422 otherwise), else the latest ``base`` model
-    (409 while there is none)."""
-    try:
-        return registry.model(requested).model_id if requested else registry.latest("base").model_id
-    except NotStored as exc:
-        if requested:
+    """The requested base model if stored (422 otherwise; ``generalist`` names the latest
+    generalist), else the latest root model (see :data:`ROOT_SCENARIOS`; 409 while there is
+    none)."""
+    if requested:
+        try:
+            if requested == GENERALIST:
+                return registry.latest(PRETRAIN_POOL).model_id
+            return registry.model(requested).model_id
+        except NotStored as exc:
             raise HTTPException(status_code=422, detail=f"base model: {exc}") from None
-        raise HTTPException(
-            status_code=409,
-            detail="no 'base' model is registered yet: train one (POST /v1/trainings "
-            '{"scenario": "base"}) or wait for the bootstrap training (GET /v1/trainings)',
-        ) from None
+    for scenario in ROOT_SCENARIOS:
+        try:
+            return registry.latest(scenario).model_id
+        except NotStored:
+            continue
+    raise HTTPException(
+        status_code=409,
+        detail="no root model ('base' or the generalist) is registered yet: train one (POST "
+        '/v1/trainings {"scenario": "base"}) or wait for the bootstrap (GET /v1/trainings)',
+    )
 
 
 def _demand(body: MissionRequest) -> tuple[np.ndarray, Area | None]:
