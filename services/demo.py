@@ -21,6 +21,8 @@ import zenoh
 from tqdm import tqdm
 
 from services.launcher import System
+from uavoran.agent.checkpoint import strict_json
+from uavoran.agent.reference import compare_with_scratch
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
@@ -226,7 +228,8 @@ def summarise(
     result = watch.result
     assert result is not None
     chain = lineage(system, result.model_id)
-    finetune, root = training_figures(chain[0]), training_figures(chain[-1])
+    finetune = training_figures(chain[0])
+    comparison = compare_with_scratch(finetune)
     gap = result.cost / result.optimal_cost - 1 if result.optimal_cost else None
     trajectory = np.array([[p.x_m, p.y_m] for p in result.trajectory])
     target = np.array([accepted["target"]["x_m"], accepted["target"]["y_m"]])
@@ -266,22 +269,61 @@ def summarise(
         "telemetry_samples": len(watch.telemetry),
         "mission_energy_wh": result.energy_wh,
         "finetune": finetune,
-        "from_scratch": root,
+        "scratch_reference": {k: v for k, v in comparison.items() if k != "finetune"},
         "lineage": [m.model_id for m in chain],
         "picture": str(png),
     }
-    (out / "demo_summary.json").write_text(json.dumps(summary, indent=2))
+    # strict JSON: a non-finite number (an unknown gap) is null
+    (out / "demo_summary.json").write_text(json.dumps(json.loads(strict_json(summary)), indent=2))
     print_summary(summary)
     return summary
 
 
-def _ratio(a: Any, b: Any) -> str:
-    return f"{a / b:.2f}x" if a is not None and b else "n/a"
+def _num(x: Any, digits: int) -> str:
+    return f"{x:.{digits}f}" if x is not None else "n/a"
+
+
+def _pct(x: Any) -> str:
+    return f"{100 * x:.1f} %" if x is not None else "n/a"
+
+
+def comparison_lines(ft: dict[str, Any], ref: dict[str, Any]) -> list[str]:
+    """The fine-tune, and beside it the from-scratch reference in its city at the gap it
+    reached (or the line saying there is none): never its parent's training elsewhere."""
+    lines = [
+        f"fine-tune ({ft['scenario']}): {ft['episodes']} episodes, "
+        f"{ft['train_time_s'] or 0:.1f} s, {ft['energy_wh'] or 0:.4f} Wh; reached gap "
+        f"{_pct(ft['optimality_gap'])} at {_pct(ft['success_rate'])} success (evaluation set)"
+    ]
+    r = ref["reference"]
+    if r is None:
+        reason = f" ({ref['reason']})" if ref.get("reason") else ""
+        return [*lines, f"{ref['note']}{reason}"]
+    got = f"{r['reached']} of {r['n']} seeds got there"
+    if r["episodes"] is None:
+        budget = max(r["budget_episodes"])
+        return [*lines, f"{r['label']}: median not reached within {budget} episodes ({got})"]
+    ratio = ref["ratio"]
+    ratios = ", ".join(
+        f"{name} {ratio[key]:.2f}x" if ratio[key] is not None else f"{name} n/a"
+        for name, key in (
+            ("episodes", "episodes"),
+            ("time", "train_time_s"),
+            ("energy", "energy_wh"),
+        )
+    )
+    return [
+        *lines,
+        f"{r['label']}: {r['episodes']} episodes, {_num(r['train_time_s'], 1)} s, "
+        f"{_num(r['energy_wh'], 4)} Wh ({got}) -> fine-tune/scratch {ratios}",
+        f"reference measured by: {'; '.join(r['commands'])}",
+    ]
 
 
 def print_summary(s: dict[str, Any]) -> None:
     """The summary as a few readable lines."""
-    ft, fs = s["finetune"], s["from_scratch"]
+    ft = s["finetune"]
+    compared = "".join(f"  {line}\n" for line in comparison_lines(ft, s["scratch_reference"]))
     gap = f"{100 * s['optimality_gap']:.1f} %" if s["optimality_gap"] is not None else "n/a"
     served = (
         f", serves {s['served_users']} users ({100 * s['served_fraction']:.0f} %)"
@@ -295,12 +337,7 @@ def print_summary(s: dict[str, Any]) -> None:
         f"outage events, cost {s['cost']:.1f} vs optimum {s['optimal_cost']:.1f} (gap {gap})\n"
         f"  actions: {s['xapp_actions']} from the xApp, {s['local_fallback_actions']} local "
         f"fallback; {s['telemetry_samples']} telemetry samples\n"
-        f"  fine-tune ({ft['scenario']}): {ft['episodes']} episodes, "
-        f"{ft['train_time_s'] or 0:.1f} s, {ft['energy_wh'] or 0:.4f} Wh\n"
-        f"  from scratch ({fs['scenario']}): {fs['episodes']} episodes, "
-        f"{fs['train_time_s'] or 0:.1f} s, {fs['energy_wh'] or 0:.4f} Wh "
-        f"-> fine-tune/scratch time {_ratio(ft['train_time_s'], fs['train_time_s'])}, "
-        f"energy {_ratio(ft['energy_wh'], fs['energy_wh'])}\n"
+        f"{compared}"
         f"  energy method: {ft['energy_method']}\n"
         f"  lineage: {' <- '.join(s['lineage'])}\n"
         f"  picture: {s['picture']}"

@@ -3,7 +3,8 @@
 system (the launcher's embedded router, SDL, xApp, rApp and one UAV, a tiny bootstrap
 training), sees the bootstrap model in the registry, starts a mission from the form, watches
 the UAV's trail grow from the live telemetry stream, and finds the mission completed, the
-fine-tuned model's lineage, the training curves and the energy bars on screen.
+fine-tuned model's lineage, the training curves and the fine-tune beside its
+from-scratch reference on screen.
 
 Skipped when Chromium is not installed, unless UAVORAN_REQUIRE_BROWSER is set (CI sets it):
 then a missing browser fails."""
@@ -161,7 +162,12 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     assert "(estimate)" in find("#lineage")[0].text  # no energy counters on this machine
 
     wait("the training curves", lambda d: find("#curve-return path"), 30)
-    bars = find("#energy-charts svg")
-    assert len(bars) == 3 and "(estimate)" in bars[2].text
-    assert len(bars[2].find_elements(By.TAG_NAME, "rect")) > 2  # bars beside the legend's two
+    # the fine-tune beside training from scratch in env2 to the same gap, or the line saying
+    # there is no such reference: never beside the base model's training
+    [compared] = wait("the fine-tune's comparison", lambda d: find("#comparisons li"), 30)
+    assert "(estimate)" in compared.text and "base" not in compared.text, compared.text
+    assert (
+        "no from-scratch reference at this quality in env2" in compared.text
+        or "from scratch in env2, to the same gap (reference, " in compared.text
+    ), compared.text
     driver.save_screenshot(str(tmp_path / "dashboard.png"))

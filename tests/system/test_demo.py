@@ -33,8 +33,13 @@ def test_demo_flies_a_mission_through_the_system(tmp_path, capsys) -> None:
     assert summary["cost"] >= summary["optimal_cost"] > 0
     assert len(summary["lineage"]) == 2  # fine-tuned <- base (from scratch)
     assert summary["finetune"]["scenario"] == "env2"
-    assert summary["from_scratch"]["scenario"] == "base"
+    # beside the fine-tune: from scratch in env2 at its gap, or a line; never base's training
+    assert "from_scratch" not in summary
+    compared = summary["scratch_reference"]
+    none = "no from-scratch reference at this quality in env2"
+    assert (compared["reference"] is None) == (compared["note"] == none)
     assert summary["finetune"]["episodes"] >= 16
     assert (out / "demo_trajectory.png").read_bytes()[:4] == b"\x89PNG"
     printed = capsys.readouterr().out
     assert "lineage" in printed and "gap" in printed
+    assert none in printed or "from scratch in env2, to the same gap (reference, " in printed

@@ -1,11 +1,13 @@
 // The uav-oran dashboard: plain JavaScript over the rApp's REST API, no build step.
 // Live: GET /v1/telemetry/stream (server-sent events: telemetry, status, result).
-// Polled: /v1/uavs, /v1/missions, /v1/models (+ /v1/models/{id}), /v1/trainings.
+// Polled: /v1/uavs, /v1/missions, /v1/models (+ /v1/models/{id}, and for a fine-tune
+// /v1/models/{id}/scratch-reference), /v1/trainings.
 "use strict";
 
 const POLL_MISSIONS_MS = 3000;
 const POLL_UAVS_MS = 5000;
 const POLL_REGISTRY_MS = 10000;
+const COMPARED_FINETUNES = 6; // the newest fine-tunes beside their from-scratch reference
 const PALETTE = ["#111827", "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
 const SVG_NS = "http://www.w3.org/2000/svg";
 
@@ -17,6 +19,7 @@ const state = {
   missions: [], // GET /v1/missions, newest first
   models: [], // GET /v1/models, newest first
   details: new Map(), // model id -> GET /v1/models/{id} (models never change)
+  comparisons: new Map(), // fine-tune id -> GET /v1/models/{id}/scratch-reference
   trainings: [], // GET /v1/trainings, newest first
   curvesShown: null, // "job id:status:stages" of the curves drawn (stages are stored as it runs)
 };
@@ -315,6 +318,12 @@ async function refreshRegistry() {
   await Promise.all(state.models.filter((m) => !state.details.has(m.id)).map(async (m) => {
     state.details.set(m.id, await api(`/v1/models/${encodeURIComponent(m.id)}`));
   }));
+  const finetunes = state.models.filter((m) => m.parent_id).slice(0, COMPARED_FINETUNES);
+  await Promise.all(finetunes.filter((m) => !state.comparisons.has(m.id)).map(async (m) => {
+    const path = `/v1/models/${encodeURIComponent(m.id)}/scratch-reference`;
+    try { state.comparisons.set(m.id, await api(path)); } catch (error) { report(error); } // asked again
+  }));
+  renderComparisons();
   const body = $("#models tbody");
   if (!changed(body, state.models.map((m) => m.id).join(" "))) return;
   const rows = state.models.map((m) => {
@@ -324,7 +333,6 @@ async function refreshRegistry() {
     return row;
   });
   body.replaceChildren(...rows);
-  renderEnergy();
 }
 
 function showLineage(modelId) {
@@ -424,55 +432,47 @@ async function drawCurves(jobId) {
     + `${fmt(s.energy_wh.at(-1), 3)} Wh ${s.energy_measured ? "measured" : `estimated (${s.energy_method})`}`).join(" · ");
 }
 
-function renderEnergy() {
-  const groups = new Map(); // scenario -> {scratch: [metrics], transfer: [metrics]}
-  for (const m of state.models) {
-    const detail = state.details.get(m.id);
-    if (!detail || detail.metrics.episodes === undefined) continue;
-    const group = groups.get(m.scenario) || {scratch: [], transfer: []};
-    group[m.parent_id ? "transfer" : "scratch"].push(detail.metrics);
-    groups.set(m.scenario, group);
+// A fine-tune is only ever set beside training from scratch in its own city to the gap it
+// reached (the rApp's shipped reference), never beside its parent's training elsewhere.
+const pct = (x) => (x === null || x === undefined ? "—" : `${(100 * Number(x)).toFixed(1)} %`);
+const spent = (x, estimate) => `${x.episodes ?? "—"} episodes · ${fmt(x.train_time_s)} s · `
+  + `${fmt(x.energy_wh, 4)} Wh${estimate ? " (estimate)" : ""}`;
+
+function comparisonItem(m, c) {
+  const f = c.finetune;
+  const r = c.reference;
+  const lines = [el("div", {class: "finetune"},
+    `fine-tune ${short(m.id)} (${f.scenario}): ${spent(f, !f.energy_measured)}; reached gap `
+    + `${pct(f.optimality_gap)} at ${pct(f.success_rate)} success`)];
+  if (!r) {
+    lines.push(el("div", {class: "reference", title: c.reason || ""},
+      c.note + (c.reason ? ` (${c.reason})` : "")));
+  } else if (r.episodes === null) {
+    lines.push(el("div", {class: "reference"}, `${r.label}: median not reached within `
+      + `${Math.max(...r.budget_episodes)} episodes (${r.reached} of ${r.n} seeds got there)`));
+  } else {
+    const ratio = [["episodes", "episodes"], ["time", "train_time_s"], ["energy", "energy_wh"]]
+      .map(([name, key]) => `${name} ${c.ratio[key] === null ? "n/a" : `${fmt(c.ratio[key], 2)}x`}`);
+    lines.push(
+      el("div", {class: "reference", title: r.commands.join("; ")}, `${r.label}: `
+        + `${spent(r, !r.energy_measured)} (${r.reached} of ${r.n} seeds got there)`),
+      el("div", {class: "ratio"}, `fine-tune / scratch: ${ratio.join(" · ")}`));
   }
-  const all = [...groups.values()].flatMap((g) => [...g.scratch, ...g.transfer]);
-  const estimated = all.some((x) => !x.energy_measured);
-  const charts = [
-    ["episodes", "training episodes"],
-    ["train_time_s", "training time [s]"],
-    ["total_energy_wh", `training energy [Wh]${estimated ? " (estimate)" : ""}`],
-  ].map(([key, title]) => barChart(title, groups, key));
-  $("#energy-charts").replaceChildren(...charts);
-  const methods = [...new Set(all.map((x) => x.energy_method))].join(", ");
-  $("#energy-note").textContent = all.length
-    ? `Mean per scenario over the registered models: from scratch (no parent) vs transfer (warm-started, `
-      + `UAV fine-tunes included). Energy ${estimated ? "is an estimate, not a measurement" : "is measured"}: ${methods}.`
-    : "No model with metrics yet.";
+  return el("li", {"data-model-id": m.id, "data-reference": r ? "yes" : "no"}, ...lines);
 }
 
-function barChart(title, groups, key) {
-  const svg = svgEl("svg", {viewBox: "0 0 260 200", class: "chart", role: "img", "aria-label": title});
-  svg.append(svgEl("text", {x: 130, y: 14, "text-anchor": "middle"}, title));
-  const mean = (xs) => (xs.length ? xs.reduce((a, x) => a + Number(x[key] || 0), 0) / xs.length : null);
-  const rows = [...groups.entries()].map(([scenario, g]) => [scenario, mean(g.scratch), mean(g.transfer)]);
-  const top = Math.max(1e-9, ...rows.flatMap(([, a, b]) => [a || 0, b || 0]));
-  const width = 220 / Math.max(1, rows.length);
-  rows.forEach(([scenario, scratch, transfer], i) => {
-    const x = 30 + i * width;
-    [[scratch, "var(--scratch)", 0], [transfer, "var(--transfer)", 1]].forEach(([value, color, j]) => {
-      if (value === null) return;
-      const h = (value / top) * 140;
-      const bx = x + 4 + j * (width / 2 - 4);
-      svg.append(svgEl("rect", {x: bx, y: 170 - h, width: width / 2 - 6, height: h, fill: color}));
-      svg.append(svgEl("text", {x: bx + (width / 2 - 6) / 2, y: 166 - h, "text-anchor": "middle"},
-        Number(value.toPrecision(3))));
-    });
-    svg.append(svgEl("text", {x: x + width / 2, y: 186, "text-anchor": "middle"}, scenario));
-  });
-  svg.append(svgEl("line", {class: "axis", x1: 28, x2: 252, y1: 170, y2: 170}));
-  svg.append(svgEl("rect", {x: 40, y: 190, width: 8, height: 8, fill: "var(--scratch)"}));
-  svg.append(svgEl("text", {x: 52, y: 198, class: "muted"}, "from scratch"));
-  svg.append(svgEl("rect", {x: 140, y: 190, width: 8, height: 8, fill: "var(--transfer)"}));
-  svg.append(svgEl("text", {x: 152, y: 198, class: "muted"}, "transfer"));
-  return svg;
+function renderComparisons() {
+  const shown = state.models.filter((m) => m.parent_id && state.comparisons.get(m.id))
+    .slice(0, COMPARED_FINETUNES);
+  const list = $("#comparisons");
+  if (!changed(list, shown.map((m) => m.id).join(" "))) return;
+  list.replaceChildren(...shown.map((m) => comparisonItem(m, state.comparisons.get(m.id))));
+  $("#energy-note").textContent = shown.length
+    ? `The newest ${shown.length} fine-tune(s), each beside training from scratch in its own city `
+      + "to the same optimality gap (greedy success >= 95 %, the same evaluation set): the reference "
+      + "shipped with the rApp, Kaplan-Meier medians over its seeds. A fine-tune is never compared "
+      + "with its parent's training in another city."
+    : "No fine-tuned model yet.";
 }
 
 // ------------------------------------------------------------------ start

@@ -1,7 +1,8 @@
 """``GET /``: the dashboard, a page of plain HTML, JavaScript and CSS (no build step) served
 from ``services/non_rt_ric/static`` (``/static/...``). It draws what the rest of the API
 answers: the radio map with live UAV trails (``/v1/telemetry/stream``), missions, the model
-registry with lineage, training curves and the energy of transfer vs from scratch."""
+registry with lineage, training curves, and each fine-tune beside training from scratch in
+the same city to the same gap (``/v1/models/{id}/scratch-reference``)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""``/v1/models``: the model registry, read from the SDL over Zenoh."""
+"""``/v1/models``: the model registry, read from the SDL over Zenoh, and a fine-tuned model
+beside the from-scratch reference in its own city at the quality it reached."""
 
 from __future__ import annotations
 
@@ -8,9 +9,15 @@ from fastapi import APIRouter, HTTPException, Response
 
 from services.non_rt_ric.api.deps import RegistryDep
 from services.non_rt_ric.api.schemas.common import Id, ScenarioName
-from services.non_rt_ric.api.schemas.models import ModelDetail, ModelList, ModelSummary
+from services.non_rt_ric.api.schemas.models import (
+    ModelDetail,
+    ModelList,
+    ModelSummary,
+    ScratchComparison,
+)
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from services.runtime import attachment
+from uavoran.agent.reference import compare_with_scratch
 from uavoran.wire.messages import ModelArtifact
 
 router = APIRouter(prefix="/v1/models", tags=["models"])
@@ -39,6 +46,33 @@ def get_model(model_id: Id, registry: RegistryDep) -> ModelDetail:
         metrics=json.loads(artifact.metrics_json or "{}"),
         lineage=[ModelSummary.of(a) for a in registry.lineage(artifact)],
     )
+
+
+@router.get("/{model_id}/scratch-reference")
+def get_scratch_reference(model_id: Id, registry: RegistryDep) -> ScratchComparison:
+    """A fine-tuned model's episodes, training time and energy, and the gap it reached,
+    beside what training from scratch *in the same city* needed to first reach that gap
+    (success >= 95 %): the reference shipped with the package (Kaplan-Meier medians over its
+    seeds), or a note that there is none. Never its parent's training in another city. 409
+    for a model trained from scratch: nothing to compare."""
+    artifact = _model(registry, model_id)
+    if not artifact.parent_model_id:
+        raise HTTPException(
+            status_code=409, detail=f"model {model_id} was trained from scratch: no fine-tune"
+        )
+    m = json.loads(artifact.metrics_json or "{}")
+    figures = {
+        "model_id": artifact.model_id,
+        "scenario": artifact.scenario,
+        "episodes": m.get("episodes"),
+        "train_time_s": m.get("train_time_s"),
+        "energy_wh": m.get("total_energy_wh"),
+        "energy_method": m.get("energy_method"),
+        "energy_measured": m.get("energy_measured"),
+        "success_rate": m.get("success_rate"),
+        "optimality_gap": m.get("optimality_gap"),
+    }
+    return ScratchComparison(**compare_with_scratch(figures))
 
 
 @router.get(
