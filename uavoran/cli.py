@@ -40,7 +40,11 @@ def _load_map_or_scenario(ref: str):
     from uavoran.env.scenarios import SCENARIOS, get_scenario
     from uavoran.radio.radiomap import RadioMap
 
-    if ref not in SCENARIOS and (ref.endswith(".npz") or Path(ref).exists()):
+    if (
+        ref not in SCENARIOS
+        and not ref.lower().endswith(".toml")  # a scenario file
+        and (ref.endswith(".npz") or Path(ref).exists())
+    ):
         return RadioMap.load(ref), None
     scenario = get_scenario(ref)  # a UserError listing the known scenarios if unknown
     return scenario.radio_map(), scenario
@@ -256,13 +260,20 @@ def _read_users(path: Path) -> np.ndarray:
 
 
 # ---------------------------------------------------------------------------- learning
+def _scenario_ref(ref: str) -> str:
+    """A scenario reference as configs keep it: a name as given, a scenario file (``.toml``)
+    as its absolute path, so that a saved model finds its city again from any folder."""
+    return str(Path(ref).expanduser().resolve()) if ref.lower().endswith(".toml") else ref
+
+
 def _train_config(args: argparse.Namespace, scenario: str, parent=None):
     """The run's config: the default learner's, or (with a ``parent``) the parent's own
     network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`)."""
     from uavoran.agent.transfer import default_config, transfer_config
     from uavoran.env.scenarios import get_scenario
 
-    get_scenario(scenario)
+    get_scenario(scenario)  # checks a scenario file before any work
+    scenario = _scenario_ref(scenario)
     overrides: dict[str, Any] = {
         "seed": args.seed,
         "stop_on_convergence": not args.no_stop,
@@ -342,6 +353,12 @@ def cmd_transfer(args: argparse.Namespace) -> int:
     parent = load_model_ref(args.from_model) if args.from_model else None
     if args.chain:
         chain = [s.strip() for s in args.chain.split(",") if s.strip()]
+        files = [s for s in chain if s.lower().endswith(".toml")]
+        if files:
+            raise UserError(
+                f"--chain takes scenario names (each stage writes <out>/<index>-<name>), not "
+                f"scenario files such as {files[0]}; transfer into a file with --scenario"
+            )
         results = run_chain(
             chain, _train_config(args, chain[0]), args.out, start=parent, progress=not args.json
         )
@@ -374,7 +391,9 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
     model = load_model_ref(args.model)
     config = TrainConfig.from_dict(model.config)
-    env = replace(config.env, scenario=args.scenario or model.scenario)
+    env = replace(
+        config.env, scenario=_scenario_ref(args.scenario) if args.scenario else model.scenario
+    )
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
     seed = config.eval_seed if args.seed is None else args.seed
@@ -404,7 +423,8 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 eval_set.core.radio_map,
                 args.plot,
                 trajectories=routes,
-                title=f"{model.model_id} in {env.scenario}: greedy policy vs the planner",
+                title=f"{model.model_id} in {eval_set.core.scenario.name}: "
+                "greedy policy vs the planner",
             )
         )
     text = "\n".join(f"  {k}: {v}" for k, v in report.items())

@@ -10,6 +10,7 @@ from __future__ import annotations
 import hashlib
 import json
 import math
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,7 +43,16 @@ class SavedModel:
 
 
 def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
-    """``{scenario}-{utc time}-{first 8 hex of the weights' sha256}``."""
+    """``{scenario}-{utc time}-{first 8 hex of the weights' sha256}``.
+
+    A scenario file (a ``.toml`` path) counts by its scenario's name: a path never enters a
+    model id, and neither does any character outside ``[A-Za-z0-9_.-]`` (each run of them
+    becomes ``-``)."""
+    if scenario.lower().endswith(".toml"):
+        from uavoran.env.scenarios import get_scenario
+
+        scenario = get_scenario(scenario).name
+    scenario = re.sub(r"[^A-Za-z0-9_.-]+", "-", scenario)
     digest = hashlib.sha256()
     for key in sorted(state_dict):
         digest.update(key.encode())

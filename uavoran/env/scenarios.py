@@ -10,6 +10,8 @@ Simulated cities (2 x 2 km, 10 m grid, regenerated from their seed and cached on
 
 Ray-traced real cities (Sionna RT, shipped precomputed in ``uavoran/radio/data``): ``munich``,
 ``etoile``, ``florence``, ``san_francisco``.
+
+Any other city: a scenario file, a path ending in ``.toml`` (:mod:`uavoran.env.scenario_file`).
 """
 
 from __future__ import annotations
@@ -73,8 +75,11 @@ class Scenario:
         launch_area: where episodes start [m].
         target_area: where the M users are drawn [m].
         max_steps: S_max, the step budget (battery) of an episode.
-        simulated: the city specification for simulated scenarios; None for ray-traced ones.
+        simulated: the city specification for simulated scenarios; None for the others.
         seed: seed of the simulated city.
+        scenario_file: the resolved path of the TOML file a file scenario was read from
+            (:mod:`uavoran.env.scenario_file`), where its radio map is named; None for the
+            built-in scenarios.
     """
 
     name: str
@@ -84,14 +89,22 @@ class Scenario:
     max_steps: int
     simulated: SimulatedCity | None = None
     seed: int = 0
+    scenario_file: str | None = None
 
     @property
     def source(self) -> str:
-        """``"simulated"`` or ``"raytraced"``."""
+        """``"simulated"``, ``"raytraced"`` or ``"file"`` (a scenario file's map)."""
+        if self.scenario_file is not None:
+            return "file"
         return "simulated" if self.simulated is not None else "raytraced"
 
     def radio_map(self) -> RadioMap:
-        """The scenario's radio map (generated once per process, cached on disk)."""
+        """The scenario's radio map (generated once per process, cached on disk; a scenario
+        file's map is read once per process)."""
+        if self.scenario_file is not None:
+            from uavoran.env.scenario_file import scenario_file_map
+
+            return scenario_file_map(self.scenario_file)
         return _radio_map(self.name)
 
     def to_dict(self) -> dict[str, Any]:
@@ -213,15 +226,21 @@ SCENARIOS: dict[str, Scenario] = {
 
 
 def get_scenario(name: str) -> Scenario:
-    """The scenario called ``name`` (a named one, or a generated city ``gen-<seed>``, see
-    :mod:`uavoran.env.generated`); a :class:`UserError` listing the known ones otherwise."""
+    """The scenario called ``name`` (a named one, a generated city ``gen-<seed>``, see
+    :mod:`uavoran.env.generated`, or a scenario file: a path ending in ``.toml``, see
+    :mod:`uavoran.env.scenario_file`, read once per resolved path); a :class:`UserError`
+    listing the known ones otherwise."""
     if name in SCENARIOS:
         return SCENARIOS[name]
+    if name.lower().endswith(".toml"):
+        from uavoran.env.scenario_file import load_scenario_file
+
+        return load_scenario_file(name)
     seed = generated_seed(name)
     if seed is None:
         raise UserError(
             f"unknown scenario {name!r}; known scenarios: {', '.join(sorted(SCENARIOS))}, "
-            "or gen-<seed> (a generated city)"
+            "gen-<seed> (a generated city), or a scenario file (.toml)"
         )
     return _generated_scenario(seed)
 

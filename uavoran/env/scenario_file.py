@@ -1,0 +1,303 @@
+"""Scenario files: a city nobody here has seen, described in TOML.
+
+Wherever a scenario name is accepted, a path ending in ``.toml`` names a scenario file::
+
+    name = "ottawa"                 # optional; default: the file's stem
+    description = "Ottawa centre"   # optional
+    radio_map = "ottawa.npz"        # a RadioMap .npz, or a list of Wireless InSite .p2m files
+    max_steps = 300                 # S_max
+
+    [launch_area]                   # metres, in the map's coordinates
+    x_min_m = 50.0
+    x_max_m = 250.0
+    y_min_m = 50.0
+    y_max_m = 250.0
+
+    [target_area]
+    x_min_m = 600.0
+    x_max_m = 900.0
+    y_min_m = 350.0
+    y_max_m = 600.0
+
+    [p2m]                           # optional, .p2m maps only: options of the importer
+    noise_dbm = -95.0               # (uavoran.radio.p2m.import_p2m: kind, noise_dbm,
+    area_m = [960.0, 630.0]         # threshold_db, k_factor_db, area_m, cell_size_m, ...)
+
+Relative map paths are relative to the TOML file's folder. ``.p2m`` files go through
+:func:`uavoran.radio.p2m.import_p2m_command`, as ``uavoran radiomap import-p2m`` does; the
+imported map is cached in ``<cache dir>/radiomaps`` under a hash of the files and options.
+
+Everything is checked before any work, and each mistake is one :class:`UserError` line
+naming the field. Files are parsed once per process (cached by resolved path, and reloaded
+when the file changes).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import re
+import tempfile
+import tomllib
+from functools import lru_cache
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavoran.env.generated import generated_seed, pool_names
+from uavoran.env.scenarios import SCENARIOS, Area, Scenario, cache_dir
+from uavoran.errors import UserError
+from uavoran.radio.radiomap import RadioMap
+
+SUFFIX = ".toml"
+"""A scenario reference ending in this (any case) is a scenario file."""
+
+KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "target_area", "p2m")
+"""The top-level keys a scenario file may hold."""
+
+AREA_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+
+
+def is_scenario_file(ref: str) -> bool:
+    """Whether the scenario reference ``ref`` names a scenario file (ends in ``.toml``)."""
+    return str(ref).lower().endswith(SUFFIX)
+
+
+def load_scenario_file(path: str | os.PathLike[str]) -> Scenario:
+    """The :class:`Scenario` a TOML scenario file describes (see the module docstring).
+
+    The scenario's ``scenario_file`` is the file's resolved path, through which
+    :meth:`Scenario.radio_map` finds the map again.
+
+    Raises:
+        UserError: one line naming the field at fault: a missing or unreadable file, invalid
+            TOML, unknown keys, a missing or unreadable map (``radio_map``), an area that is
+            not a proper rectangle inside the map's extent or has no free cell
+            (``launch_area``, ``target_area``), ``max_steps`` missing or not an int > 0.
+    """
+    return _load(*_stamp(path))[0]
+
+
+def scenario_file_map(path: str | os.PathLike[str]) -> RadioMap:
+    """The radio map of the scenario file at ``path`` (loaded once per process)."""
+    return _load(*_stamp(path))[1]
+
+
+# ---------------------------------------------------------------------------- internals
+def _stamp(path: str | os.PathLike[str]) -> tuple[str, int, int]:
+    """The cache key of a scenario file: resolved path, modification time and size."""
+    file = Path(path).expanduser()
+    try:
+        resolved = file.resolve()
+        st = resolved.stat()
+    except OSError:
+        raise UserError(f"scenario file {file} not found") from None
+    if not resolved.is_file():
+        raise UserError(f"scenario file {file} is not a file")
+    return str(resolved), st.st_mtime_ns, st.st_size
+
+
+class _Fail:
+    """Raises one-line UserErrors naming the file and the field."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __call__(self, field: str, message: str) -> UserError:
+        text = " ".join(str(message).split())  # one line, whatever the cause printed
+        return UserError(f"scenario file {self.path}: {field}: {text}")
+
+
+@lru_cache(maxsize=64)
+def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap]:
+    path = Path(resolved)
+    fail = _Fail(path)
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise UserError(f"scenario file {path}: cannot read it: {exc.strerror or exc}") from None
+    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        text = " ".join(str(exc).split())
+        raise UserError(f"scenario file {path}: not valid TOML: {text}") from None
+
+    # every check that needs no map first
+    unknown = sorted(set(data) - set(KEYS))
+    if unknown:
+        raise UserError(
+            f"scenario file {path}: unknown key{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(unknown)}; known keys: {', '.join(KEYS)}"
+        )
+    name = _name(data, path, fail)
+    description = data.get("description", f"scenario file {path.name}")
+    if not isinstance(description, str):
+        raise fail("description", f"must be a string, got {description!r}")
+    max_steps = data.get("max_steps")
+    if max_steps is None:
+        raise fail("max_steps", "missing; give S_max, the step budget of an episode (an int > 0)")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps <= 0:
+        raise fail("max_steps", f"must be an int > 0, got {max_steps!r}")
+    launch = _area(data, "launch_area", fail)
+    target = _area(data, "target_area", fail)
+    files, options = _map_ref(data, path.parent, fail)
+
+    # then the map, and the areas against it
+    radio_map = _read_map(files, options, fail)
+    _check_area(radio_map, launch, "launch_area", fail)
+    _check_area(radio_map, target, "target_area", fail)
+    scenario = Scenario(
+        name=name,
+        description=description,
+        launch_area=launch,
+        target_area=target,
+        max_steps=max_steps,
+        scenario_file=resolved,
+    )
+    return scenario, radio_map
+
+
+def _builtin(name: str) -> bool:
+    return name in SCENARIOS or generated_seed(name) is not None or pool_names(name) != (name,)
+
+
+def _name(data: dict[str, Any], path: Path, fail: _Fail) -> str:
+    if "name" in data:
+        name = data["name"]
+        if not isinstance(name, str) or not _NAME.fullmatch(name) or is_scenario_file(name):
+            raise fail(
+                "name",
+                f"{name!r} is not a scenario name: 1-64 letters, digits, '_', '.' or '-', "
+                "starting with a letter or digit",
+            )
+        origin = ""
+    else:
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "-", path.stem).strip("-._")[:64] or "scenario"
+        origin = " (the file's stem)"
+    if _builtin(name):
+        raise fail("name", f"{name!r}{origin} is a built-in scenario; give the city its own name")
+    return name
+
+
+def _number(value: Any, field: str, fail: _Fail) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+        raise fail(field, f"must be a finite number of metres, got {value!r}")
+    return float(value)
+
+
+def _area(data: dict[str, Any], key: str, fail: _Fail) -> Area:
+    table = data.get(key)
+    want = f"a table [{key}] with {', '.join(AREA_KEYS)} in metres"
+    if table is None:
+        raise fail(key, f"missing; give {want}")
+    if not isinstance(table, dict):
+        raise fail(key, f"must be {want}, got {table!r}")
+    unknown = sorted(set(table) - set(AREA_KEYS))
+    if unknown:
+        raise fail(key, f"unknown key(s) {', '.join(unknown)}; known: {', '.join(AREA_KEYS)}")
+    missing = [k for k in AREA_KEYS if k not in table]
+    if missing:
+        raise fail(key, f"missing {', '.join(missing)}")
+    x0, x1, y0, y1 = (_number(table[k], f"{key}.{k}", fail) for k in AREA_KEYS)
+    if not (x0 < x1 and y0 < y1):
+        raise fail(
+            key,
+            f"not a proper rectangle: x [{x0:g}, {x1:g}] m, y [{y0:g}, {y1:g}] m "
+            "(x_min_m < x_max_m and y_min_m < y_max_m needed)",
+        )
+    return Area(x0, x1, y0, y1)
+
+
+def _map_ref(
+    data: dict[str, Any], folder: Path, fail: _Fail
+) -> tuple[list[Path], dict[str, Any] | None]:
+    """The map's files (one .npz, or .p2m files) and the .p2m import options."""
+    ref = data.get("radio_map")
+    if ref is None:
+        raise fail("radio_map", "missing; give a .npz radio map or a list of .p2m files")
+    refs = [ref] if isinstance(ref, str) else ref
+    if not isinstance(refs, list) or not refs or not all(isinstance(r, str) and r for r in refs):
+        raise fail("radio_map", f"must be a .npz path or a list of .p2m paths, got {ref!r}")
+    files = [folder / Path(r).expanduser() for r in refs]  # an absolute path stays absolute
+    suffixes = [f.suffix.lower() for f in files]
+    p2m = all(s == ".p2m" for s in suffixes)
+    if not (p2m or suffixes == [".npz"]):
+        raise fail("radio_map", f"must be one .npz file or .p2m files, got {ref!r}")
+    for f in files:
+        if not f.is_file():
+            raise fail("radio_map", f"file not found: {f}")
+    options = data.get("p2m")
+    if options is not None and not p2m:
+        raise fail("p2m", "import options apply to .p2m radio maps only")
+    if options is not None and not isinstance(options, dict):
+        raise fail("p2m", f"must be a table of import options, got {options!r}")
+    return files, (options or {}) if p2m else None
+
+
+def _read_map(files: list[Path], options: dict[str, Any] | None, fail: _Fail) -> RadioMap:
+    try:
+        if options is None:
+            return RadioMap.load(files[0])
+        return _import_p2m(files, options)
+    except UserError as exc:
+        field = "p2m" if options is not None and str(exc).startswith("import-p2m:") else "radio_map"
+        raise fail(field, exc) from None
+    except OSError as exc:
+        raise fail("radio_map", f"cannot read {exc.filename or files[0]}: {exc.strerror}") from None
+
+
+def _import_p2m(files: list[Path], options: dict[str, Any]) -> RadioMap:
+    """The map of Wireless InSite files, imported as ``radiomap import-p2m`` does (cached)."""
+    from uavoran.radio.p2m import import_p2m_command
+
+    digest = hashlib.sha256(json.dumps(options, sort_keys=True, default=str).encode())
+    for f in files:
+        digest.update(f.name.encode())
+        digest.update(hashlib.sha256(f.read_bytes()).digest())
+    cached = cache_dir() / "radiomaps" / f"p2m-{digest.hexdigest()[:16]}.npz"
+    if cached.is_file():
+        try:
+            return RadioMap.load(cached)
+        except UserError:
+            cached.unlink(missing_ok=True)
+    names = [str(f) for f in files]
+    try:
+        cached.parent.mkdir(parents=True, exist_ok=True)
+        tmp = cached.with_name(f"{cached.stem}.{os.getpid()}.tmp.npz")
+        radio_map = import_p2m_command(names, str(tmp), **options)
+        tmp.replace(cached)
+        return radio_map
+    except OSError:  # a read-only cache: import into a scratch folder instead
+        with tempfile.TemporaryDirectory() as scratch:
+            return import_p2m_command(names, str(Path(scratch) / "map.npz"), **options)
+
+
+def _check_area(radio_map: RadioMap, area: Area, key: str, fail: _Fail) -> None:
+    x0, x1, y0, y1 = radio_map.extent_m
+    eps = 1e-6 * radio_map.cell_size_m
+    rect = f"[{area.x_min_m:g}, {area.x_max_m:g}] x [{area.y_min_m:g}, {area.y_max_m:g}] m"
+    if (
+        area.x_min_m < x0 - eps
+        or area.x_max_m > x1 + eps
+        or area.y_min_m < y0 - eps
+        or area.y_max_m > y1 + eps
+    ):
+        raise fail(
+            key, f"{rect} is not inside the map's extent [{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m"
+        )
+    xs, ys = radio_map.cell_centers_m()
+    gx, gy = np.meshgrid(xs, ys)
+    inside = area.contains(np.stack([gx, gy], axis=-1))
+    if not inside.any():
+        raise fail(
+            key, f"{rect} holds no cell centre (the map's cells are {radio_map.cell_size_m:g} m)"
+        )
+    if not (inside & ~radio_map.nofly).any():
+        raise fail(
+            key,
+            f"{rect} has no free cell: every cell in it is no-fly (roof at or above the "
+            f"{radio_map.altitude_m:g} m flight altitude)",
+        )
