@@ -245,6 +245,17 @@ def get_scenario(name: str) -> Scenario:
     return _generated_scenario(seed)
 
 
+def get_named_scenario(name: str) -> Scenario:
+    """:func:`get_scenario` for a name that came over the network: a named scenario or a
+    generated city, never a file on this machine (a :class:`UserError` for a ``.toml``)."""
+    if name.lower().endswith(".toml"):
+        raise UserError(
+            f"scenario {name[:80]!r}: scenario files are read by the command line only; "
+            "name a known scenario (GET /v1/scenarios)"
+        )
+    return get_scenario(name)
+
+
 @cache
 def _generated_scenario(seed: int) -> Scenario:
     spec, areas = generated_city(seed)

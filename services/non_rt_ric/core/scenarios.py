@@ -15,7 +15,7 @@ import numpy as np
 from uavoran.cli import scenario_areas
 from uavoran.demand import DemandConfig, DemandResult, identify_target
 from uavoran.env.core import EnvConfig, EpisodeSampler
-from uavoran.env.scenarios import SCENARIOS, Area, get_scenario
+from uavoran.env.scenarios import SCENARIOS, Area, get_named_scenario
 
 Within = Literal["target-area", "map"]
 """Where p* may be: a free cell of the scenario's target area (as in the environment's
@@ -35,7 +35,7 @@ def describe(name: str) -> dict[str, Any]:
     """Area, cell size, altitude, O-RU sites, launch and target areas, S_max of a scenario
     (:meth:`Scenario.to_dict`) and the map's extent; UserError naming the known ones if
     unknown."""
-    scenario = get_scenario(name)
+    scenario = get_named_scenario(name)
     return {**scenario.to_dict(), "extent_m": list(scenario.radio_map().extent_m)}
 
 
@@ -43,7 +43,7 @@ def describe(name: str) -> dict[str, Any]:
 def candidates(name: str, within: Within) -> np.ndarray:
     """Admissible UAV positions ``(C, 2)`` [m]: the free cell centres of the map or of the
     target area (then exactly the environment's)."""
-    scenario = get_scenario(name)
+    scenario = get_named_scenario(name)
     radio_map = scenario.radio_map()
     if within == "target-area":
         return EpisodeSampler(scenario, radio_map, EnvConfig(scenario=name)).candidates_m
@@ -57,7 +57,7 @@ def identify(
     name: str, users_xy_m: np.ndarray, within: Within, sinr_threshold_db: float
 ) -> DemandResult:
     """p* for users ``(M, 2)`` [m] in scenario ``name`` (:func:`identify_target`)."""
-    altitude_m = get_scenario(name).radio_map().altitude_m
+    altitude_m = get_named_scenario(name).radio_map().altitude_m
     config = DemandConfig(sinr_threshold_db=sinr_threshold_db)
     return identify_target(users_xy_m, candidates(name, within), altitude_m, config)
 
@@ -77,7 +77,7 @@ def radiomap_png(name: str) -> bytes:
     UserError if unknown."""
     from uavoran.plots import plot_radiomap
 
-    scenario = get_scenario(name)
+    scenario = get_named_scenario(name)
     with _PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
         path = plot_radiomap(
             scenario.radio_map(), Path(folder) / "radiomap.png", areas=scenario_areas(scenario)
@@ -94,7 +94,7 @@ def outage_png(name: str) -> bytes:
 
     from uavoran.plots import outage_image
 
-    image = outage_image(get_scenario(name).radio_map())
+    image = outage_image(get_named_scenario(name).radio_map())
     with _PLOTTING:
         buffer = io.BytesIO()
         imsave(buffer, image, format="png")

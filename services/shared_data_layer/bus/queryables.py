@@ -25,7 +25,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from services.shared_data_layer.bus.replies import model_artifact, model_registered
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
-from uavoran.env.scenarios import get_scenario
+from uavoran.env.scenarios import get_named_scenario
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.codec import check_encoding, encode, encoding_of, put, reply, reply_error
@@ -134,7 +134,7 @@ class SdlQueryables:
         """Generate (or load) the library's map of ``scenario``, store it, return its bytes."""
         with self._radiomap_lock:
             try:
-                radio_map = get_scenario(scenario).radio_map()
+                radio_map = get_named_scenario(scenario).radio_map()
             except UserError as exc:
                 raise Rejected(Error.CODE_NOT_FOUND, str(exc)) from None
             message = radiomap_to_proto(radio_map)

@@ -51,3 +51,11 @@ def test_scenario_maps_are_reproducible_from_the_seed():
     s = get_scenario("env1")
     fresh = simulate_radiomap(s.simulated, s.seed, name="env1")
     np.testing.assert_array_equal(fresh.outage, s.radio_map().outage)
+
+
+def test_a_name_from_the_network_is_never_a_file():
+    from uavoran.env.scenarios import get_named_scenario
+
+    assert get_named_scenario("gen-3").name == "gen-3"
+    with pytest.raises(UserError, match="command line only"):
+        get_named_scenario("city.toml")

@@ -22,7 +22,7 @@ from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
 from uavoran.agent.generalist import NAME as GENERALIST
 from uavoran.env.generated import PRETRAIN_POOL
-from uavoran.env.scenarios import get_scenario
+from uavoran.env.scenarios import get_named_scenario
 from uavoran.wire.messages import Area, Mission, Point2
 
 router = APIRouter(prefix="/v1/missions", tags=["missions"])
@@ -60,7 +60,11 @@ def _demand(body: MissionRequest) -> tuple[np.ndarray, Area | None]:
     """The users p* is identified from, and the area they were drawn in (None when given)."""
     if body.users is not None:
         return points_xy_m(body.users), None
-    area = body.target_area.area() if body.target_area else get_scenario(body.scenario).target_area
+    area = (
+        body.target_area.area()
+        if body.target_area
+        else get_named_scenario(body.scenario).target_area
+    )
     message = Area(
         x_min_m=area.x_min_m, x_max_m=area.x_max_m, y_min_m=area.y_min_m, y_max_m=area.y_max_m
     )

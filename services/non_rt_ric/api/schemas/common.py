@@ -10,7 +10,7 @@ import numpy as np
 from pydantic import AfterValidator, BaseModel, Field, model_validator
 
 from services.validation import key_chunk
-from uavoran.env.scenarios import Area, get_scenario
+from uavoran.env.scenarios import Area, get_named_scenario
 from uavoran.wire.messages import Area as AreaMessage
 
 MAX_USERS = 10_000
@@ -20,7 +20,7 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
 def _known_scenario(name: str) -> str:
-    get_scenario(name)  # a UserError (a ValueError) naming the known scenarios
+    get_named_scenario(name)  # a UserError (a ValueError) naming the known scenarios
     return name
 
 
@@ -69,7 +69,7 @@ class AreaBody(BaseModel):
 
 def check_inside(scenario: str, points_xy_m: np.ndarray, what: str) -> None:
     """ValueError unless every point ``(N, 2)`` [m] lies in the scenario's map."""
-    radio_map = get_scenario(scenario).radio_map()
+    radio_map = get_named_scenario(scenario).radio_map()
     inside = radio_map.contains(points_xy_m)
     if not inside.all():
         x0, x1, y0, y1 = radio_map.extent_m
