@@ -368,28 +368,33 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
 
 def break_even(rows: list[dict[str, Any]], generalist: SavedModel) -> str | None:
     """How many new cities the generalist's pre-training energy takes to pay back, from the
-    median saving in energy to convergence per city (None when it saves nothing)."""
+    median saving in energy to convergence per city (None without both arms)."""
     by = {(r["city"], r["arm"]): r for r in rows}
-    savings = []
-    for city in dict.fromkeys(r["city"] for r in rows):
-        s, g = by.get((city, "scratch")), by.get((city, "generalist"))
-        if s and g and s["converged_energy_wh"] is not None:
-            spent = g["converged_energy_wh"]
-            savings.append(s["converged_energy_wh"] - (spent if spent is not None else np.inf))
     cost = generalist.metrics.get("total_energy_wh")
-    if not savings or cost is None:
+    pairs = [
+        (by[(c, "scratch")]["converged_energy_wh"], by[(c, "generalist")]["converged_energy_wh"])
+        for c in dict.fromkeys(r["city"] for r in rows)
+        if (c, "scratch") in by and (c, "generalist") in by
+    ]
+    if not pairs or cost is None:
         return None
-    saving = float(np.median(savings))
-    if not np.isfinite(saving) or saving <= 0:
-        return (
-            f"The generalist's pre-training ({cost:.3f} Wh) does not pay back: it saves no "
-            f"energy to convergence per city here (median saving {saving:.4f} Wh)."
+    head = (
+        f"The generalist's pre-training took {cost:.3f} Wh ({generalist.metrics.get('episodes')} "
+    )
+    head += "episodes). "
+    measured = [s - g for s, g in pairs if s is not None and g is not None]
+    if len(measured) < len(pairs):
+        return head + (
+            f"It cannot be said to pay back: in {len(pairs) - len(measured)} of {len(pairs)} "
+            "cities one arm or both did not converge in most runs within the budget, so no "
+            "saving of energy to convergence was measured there."
         )
-    return (
-        f"The generalist's pre-training took {cost:.3f} Wh "
-        f"({generalist.metrics.get('episodes')} episodes); the median saving per new city is "
-        f"{saving:.4f} Wh of energy to convergence, so it pays for itself after "
-        f"{int(np.ceil(cost / saving))} new cities."
+    saving = float(np.median(measured))
+    if saving <= 0:
+        return head + f"It does not pay back: the median saving per city is {saving:.4f} Wh."
+    return head + (
+        f"The median saving per new city is {saving:.4f} Wh of energy to convergence, so it "
+        f"pays for itself after {int(np.ceil(cost / saving))} new cities."
     )
 
 
