@@ -102,8 +102,6 @@ class TrainConfig:
         generalist_base: the network adds its correction to a frozen generalist's (a
             transfer from the generalist learns the new city's residual; the generalist's
             weights are part of the model), see :class:`uavoran.agent.network.DuelingQNetwork`.
-        conv_channels: channels of a convolutional encoder of the mirrored patches (empty =
-            none, the trunk reads them flat), see :class:`uavoran.agent.network.PatchEncoder`.
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -154,7 +152,6 @@ class TrainConfig:
     advantage_alpha: float = 0.0
     mirror_frame: bool = False
     generalist_base: bool = False
-    conv_channels: tuple[int, ...] = ()
 
     @property
     def uses_prior(self) -> bool:

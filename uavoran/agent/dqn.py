@@ -13,7 +13,6 @@ from uavoran.agent.network import (
     BASE_START,
     DuelingQNetwork,
     MirrorFrame,
-    PatchEncoder,
     PriorSpec,
     StraightPrior,
 )
@@ -84,16 +83,7 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
             "the egocentric observation has no position for a position grid or Fourier "
             "features to read: set grid_levels=() and fourier_octaves=0"
         )
-    mirror, ego_start, encoder = None, 0, None
-    if config.conv_channels:
-        if not config.mirror_frame:
-            raise UserError("conv_channels needs mirror_frame (it reads the egocentric part)")
-        encoder = PatchEncoder(
-            obs_dim - OFFSET_INDEX.get(env.observation, 0),
-            len(env.patch_spacings_m),
-            env.patch_cells,
-            tuple(config.conv_channels),
-        )
+    mirror, ego_start = None, 0
     if config.mirror_frame:
         ego_start = OFFSET_INDEX.get(env.observation, 0)
         if env.observation == "position" or config.fourier_octaves:
@@ -128,7 +118,6 @@ def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQ
         mirror,
         ego_start,
         base,
-        encoder,
     )
 
 

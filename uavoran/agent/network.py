@@ -222,38 +222,6 @@ class MirrorFrame(nn.Module):
         return q.gather(1, self.actions[code])
 
 
-class PatchEncoder(nn.Module):
-    """A small convolutional encoder of the egocentric patches (the scales as channels), for
-    observations laid out as offset (4 values), ``scales`` patches of ``cells x cells``, and
-    the rest (the last move): convolutions with ReLU, the second and later of stride 2, then
-    the flattened maps beside the offset and the rest.
-
-    Args:
-        obs_dim: size of the egocentric observation it reads.
-        scales: patches per observation.
-        cells: side of each patch.
-        channels: output channels of each convolution (3 x 3).
-    """
-
-    def __init__(self, obs_dim: int, scales: int, cells: int, channels: tuple[int, ...]):
-        super().__init__()
-        layers: list[nn.Module] = []
-        width, side = scales, cells
-        for i, c in enumerate(channels):
-            stride = 1 if i == 0 else 2
-            layers += [nn.Conv2d(width, c, 3, stride=stride, padding=1), nn.ReLU()]
-            width, side = c, (side - 1) // stride + 1
-        self.conv = nn.Sequential(*layers)
-        self.scales, self.cells = scales, cells
-        self.patch_end = 4 + scales * cells * cells
-        self.width = 4 + width * side * side + (obs_dim - self.patch_end)
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        patches = obs[:, 4 : self.patch_end].reshape(-1, self.scales, self.cells, self.cells)
-        maps = self.conv(patches).flatten(1)
-        return torch.cat([obs[:, :4], maps, obs[:, self.patch_end :]], dim=1)
-
-
 class DuelingQNetwork(nn.Module):
     """``Q(s, a) = prior(s, a) + V(s) + A(s, a) - mean_a A(s, a)``, the mean taken per sample.
 
@@ -276,7 +244,6 @@ class DuelingQNetwork(nn.Module):
             which the patch observation holds from :data:`BASE_START` on), whose correction
             this network's is added to: a transfer from it starts as the generalist flies, and
             learns the new city's residual (:meth:`load_base`).
-        encoder: a convolutional encoder of the (mirrored) egocentric patches, or None.
         per_step_correction: with a prior, the dueling heads give the correction per
             discounted step still to fly, ``Q = prior + horizon(s) (V + A - mean A)``, see
             :meth:`StraightPrior.terms`: the correction of a state next to its target is then
@@ -296,7 +263,6 @@ class DuelingQNetwork(nn.Module):
         mirror: MirrorFrame | None = None,
         ego_start: int = 0,
         base: DuelingQNetwork | None = None,
-        encoder: PatchEncoder | None = None,
     ):
         super().__init__()
         self.mirror, self.ego_start = mirror, ego_start
@@ -304,9 +270,7 @@ class DuelingQNetwork(nn.Module):
         self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
         self.grid = PositionGrid(grid_levels, grid_features) if grid_levels else None
         layers: list[nn.Module] = []
-        self.encoder = encoder
-        width = encoder.width if encoder else obs_dim - ego_start + 8 * fourier_octaves
-        width += self.grid.width if self.grid else 0
+        width = obs_dim - ego_start + 8 * fourier_octaves + (self.grid.width if self.grid else 0)
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -330,8 +294,6 @@ class DuelingQNetwork(nn.Module):
             x, code = self.features(obs), None
         else:
             x, code = self.mirror.canonical(obs[:, self.ego_start :])
-        if self.encoder is not None:
-            x = self.encoder(x)
         z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)

@@ -17,6 +17,7 @@ from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
 from tests.unit.wire.loopback import wait_until
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.env.core import EnvConfig
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encoding_of
 from uavoran.wire.errors import RemoteError
@@ -24,8 +25,9 @@ from uavoran.wire.messages import ActionReply, ActionRequest, Error, Telemetry
 
 
 def env_observations(n: int) -> np.ndarray:
-    """``n`` real observations of the base scenario, along a random flight."""
-    env = gymnasium.make("uavoran/UavTrajectory-v0", scenario="base").unwrapped
+    """``n`` real observations of the base scenario (the paper's patch form, which the stub
+    models take), along a random flight."""
+    env = gymnasium.make("uavoran/UavTrajectory-v0", config=EnvConfig(scenario="base")).unwrapped
     obs, _ = env.reset(seed=0)
     rows = [obs]
     rng = np.random.default_rng(0)

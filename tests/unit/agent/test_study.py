@@ -1,6 +1,9 @@
 """The transfer study's statistics: Kaplan-Meier medians with censoring, paired bootstrap."""
 
+import json
+
 import numpy as np
+import pytest
 
 from uavoran.agent.study import bootstrap_reduction, kaplan_meier, km_median
 
@@ -37,3 +40,25 @@ def test_paired_bootstrap_reduction_and_its_bounds():
     assert bootstrap_reduction(half, never, 3000, rng)[3] == ">="
     assert bootstrap_reduction(never, scratch, 3000, rng)[3] == "<="
     assert bootstrap_reduction(never, never, 3000, rng)[0] is None
+
+
+@pytest.mark.slow
+def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
+    from uavoran.cli import main
+
+    out = tmp_path / "study"
+    argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2"]
+    argv += ["--arms", "scratch,base,generalist,paper-scratch", "--out", str(out), "--json"]
+    assert main(argv) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert {r["arm"] for r in summary["rows"]} == {"scratch", "base", "generalist", "paper-scratch"}
+    for arm in ("scratch", "base", "generalist", "paper-scratch"):
+        assert (out / "runs" / f"env2-{arm}-seed0" / "heldout.json").is_file()
+    assert (out / "runs" / "base-scratch-seed0" / "model.safetensors").is_file()  # the parent
+    table = (out / "table.md").read_text()
+    assert "QUICK RUN" in table and "Kaplan-Meier" in table
+    first = (out / "runs" / "env2-scratch-seed0" / "summary.json").stat().st_mtime
+    assert main(argv) == 0  # resumes: nothing is trained again
+    assert (out / "runs" / "env2-scratch-seed0" / "summary.json").stat().st_mtime == first
+    capsys.readouterr()
+    assert main([*argv[:-3], "--arms", "generalist", "--out", str(out)]) == 2
