@@ -198,7 +198,7 @@ def test_an_empty_registry_lists_no_model_and_refuses_missions_and_transfers(
     assert stack.http.get("/v1/models", params={"scenario": "base"}).json()["models"] == []
     assert stack.http.get("/v1/models", params={"scenario": "atlantis"}).status_code == 422
     mission = stack.http.post("/v1/missions", json={"uav_id": "u1", "scenario": "base"})
-    assert mission.status_code == 409 and "no 'base' model" in mission.json()["detail"]
+    assert mission.status_code == 409 and "no root model" in mission.json()["detail"]
     transfer = stack.http.post("/v1/trainings", json={"scenario": "env1", "base_model_id": "m-0"})
     assert transfer.status_code == 422 and "not stored" in transfer.json()["detail"]
     assert stack.http.get("/v1/trainings").json() == {"trainings": []}
