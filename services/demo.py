@@ -293,7 +293,8 @@ def comparison_lines(ft: dict[str, Any], ref: dict[str, Any]) -> list[str]:
     lines = [
         f"fine-tune ({ft['scenario']}): {ft['episodes']} episodes, "
         f"{ft['train_time_s'] or 0:.1f} s, {ft['energy_wh'] or 0:.4f} Wh; reached gap "
-        f"{_pct(ft['optimality_gap'])} at {_pct(ft['success_rate'])} success (evaluation set)"
+        f"{_pct(ft['optimality_gap'])} at {_pct(ft['success_rate'])} success (evaluation set;"
+        " its parent's own training, elsewhere, is not counted)"
     ]
     r = ref["reference"]
     if r is None:
