@@ -5,6 +5,7 @@ workers terminated when the rApp stops."""
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 from multiprocessing.process import BaseProcess
 from pathlib import Path
@@ -140,6 +141,14 @@ def test_a_transfer_records_its_parent(stack: Stack, scratch: dict[str, Any]) ->
         lineage = stack.http.get(f"/v1/models/{stage['model_id']}").json()["lineage"]
         assert [m["id"] for m in lineage] == [stage["model_id"], base_id]
         assert wait_until(lambda: stage["model_id"] in [e.model_id for e in announced])
+        # the fine-tune beside training from scratch in env1 at its own quality, never beside
+        # its parent's training in base
+        compared = stack.http.get(f"/v1/models/{stage['model_id']}/scratch-reference").json()
+        assert compared["finetune"]["scenario"] == "env1"
+        assert compared["finetune"]["episodes"] == 2
+        assert "base" not in json.dumps(compared["reference"] or {})
+        answer = stack.http.get(f"/v1/models/{base_id}/scratch-reference")
+        assert answer.status_code == 409
     finally:
         subscriber.undeclare()
 
