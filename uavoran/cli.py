@@ -360,7 +360,11 @@ def cmd_transfer(args: argparse.Namespace) -> int:
                 f"scenario files such as {files[0]}; transfer into a file with --scenario"
             )
         results = run_chain(
-            chain, _train_config(args, chain[0]), args.out, start=parent, progress=not args.json
+            chain,
+            _train_config(args, chain[0], parent),
+            args.out,
+            start=parent,
+            progress=not args.json,
         )
         stages = [r.summary | {"files": r.files} for r in results]
         lines = [
