@@ -147,11 +147,14 @@ def cmd_import_p2m(args: argparse.Namespace) -> int:
         altitude_m=args.altitude_m,
         name=args.name,
     )
-    stats = radio_map.stats() | {"path": args.out}
+    filled = radio_map.meta["gaps_filled"]
+    stats = radio_map.stats() | {"path": args.out, "gaps_filled": filled}
     _emit(
         args,
         stats,
-        f"wrote {args.out}: {stats['shape']} cells, mean outage {stats['mean_outage']:.3f}",
+        f"wrote {args.out}: {stats['shape']} cells, mean outage {stats['mean_outage']:.3f}; "
+        f"{filled['missing_receivers']} missing and {filled['unreached_receivers']} unreached "
+        f"receivers filled ({filled['method']})",
     )
     return 0
 

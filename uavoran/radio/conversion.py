@@ -4,7 +4,7 @@ SINR -> outage conversion (the paper's pipeline for its Wireless InSite maps).""
 from __future__ import annotations
 
 import numpy as np
-from scipy import ndimage, stats
+from scipy import interpolate, ndimage, stats
 
 
 def fill_gaps_median(values: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
@@ -17,6 +17,35 @@ def fill_gaps_median(values: np.ndarray, valid: np.ndarray | None = None) -> np.
     if not ok.any():
         raise ValueError("no valid value to fill the gaps with")
     out[~ok] = np.median(out[ok])
+    return out
+
+
+INTERPOLATION = "linear between the nearest present cells (Delaunay), nearest outside their hull"
+"""How :func:`fill_gaps_interpolated` fills a gap, in words (written into import reports)."""
+
+
+def fill_gaps_interpolated(values: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+    """Replace missing entries of a 2-D grid (NaN, +-inf, or ``~valid``) by spatial
+    interpolation over the valid ones: linear inside the convex hull of the valid cells, the
+    nearest valid cell outside it (and everywhere when they are too few or collinear for a
+    triangulation), so a gap takes its neighbours' values rather than the map's.
+
+    Raises ValueError when no entry is valid.
+    """
+    out = np.array(values, dtype=np.float64, copy=True)
+    ok = np.isfinite(out) if valid is None else (np.asarray(valid, dtype=bool) & np.isfinite(out))
+    if not ok.any():
+        raise ValueError("no valid value to fill the gaps with")
+    if ok.all():
+        return out
+    known = np.argwhere(ok)
+    wanted = np.argwhere(~ok)
+    nearest = interpolate.NearestNDInterpolator(known, out[ok])(wanted)
+    try:
+        linear = interpolate.LinearNDInterpolator(known, out[ok])(wanted)
+    except Exception:  # scipy.spatial.QhullError: too few or collinear points
+        linear = np.full(len(wanted), np.nan)
+    out[~ok] = np.where(np.isfinite(linear), linear, nearest)
     return out
 
 

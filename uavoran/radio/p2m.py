@@ -17,8 +17,9 @@ both are gaps.
 
 :func:`import_p2m` turns one power file per transmitter (all on the same receiver grid)
 into SINR = best transmitter / (sum of the others + noise), or takes a single SINR file,
-fills the gaps with the median SINR, optionally rescales or resamples the grid, and converts
-SINR to outage probability (:mod:`uavoran.radio.conversion`).
+fills the gaps by spatial interpolation over the receivers around them, optionally
+rescales or resamples the grid, and converts SINR to outage probability
+(:mod:`uavoran.radio.conversion`).
 
 Geometry of the resulting map: every receiver is the centre of one cell, so the receiver
 grid's lower-left corner is ``(x_min - dx / 2, y_min - dy / 2)`` in scene coordinates. The
@@ -39,7 +40,12 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from uavoran.errors import UserError
-from uavoran.radio.conversion import fill_gaps_median, rescale_grid, sinr_to_outage
+from uavoran.radio.conversion import (
+    INTERPOLATION,
+    fill_gaps_interpolated,
+    rescale_grid,
+    sinr_to_outage,
+)
 from uavoran.radio.radiomap import RadioMap
 
 #: Values at or below this level [dBm or dB] mark a receiver no path reached.
@@ -517,12 +523,16 @@ def import_p2m(
 
     Returns:
         the map, with ``origin_m = (0, 0)`` at the receiver grid's lower-left corner (a
-        receiver is a cell centre), SINR gaps (cells no transmitter reached) filled with
-        the median SINR before any rescaling, bilinear rescaling of the SINR [dB], and
-        outage from :func:`~uavoran.radio.conversion.sinr_to_outage`. ``meta`` holds
+        receiver is a cell centre), SINR gaps (missing receivers, and receivers no
+        transmitter reached) filled by spatial interpolation
+        (:func:`~uavoran.radio.conversion.fill_gaps_interpolated`) before any rescaling,
+        bilinear rescaling of the SINR [dB], and outage from
+        :func:`~uavoran.radio.conversion.sinr_to_outage`. ``meta`` holds
         ``source``, ``files``, ``kind``, ``noise_dbm``, ``gap_fraction`` (of the receiver
-        grid's cells), ``transmitters``, and also ``scene_origin_m`` (the corner in scene
-        coordinates), ``receiver_grid_shape`` ``[ny, nx]`` and ``receiver_spacing_m``.
+        grid's cells), ``gaps_filled`` (how many cells had no receiver row, how many had no
+        transmitter reaching them, and how they were filled), ``transmitters``, and also
+        ``scene_origin_m`` (the corner in scene coordinates), ``receiver_grid_shape``
+        ``[ny, nx]`` and ``receiver_spacing_m``.
 
     Raises:
         UserError: bad options, unreadable or malformed files, files of different grids or
@@ -571,15 +581,18 @@ def import_p2m(
     x_axis = _infer_axis(all_x, None, f"{label} (x)", resolution)
     y_axis = _infer_axis(all_y, None, f"{label} (y)", resolution)
     shape = (y_axis.n, x_axis.n)
+    present = np.zeros(shape, dtype=bool)  # a receiver row exists there (in any file)
 
     if file_kind == "sinr":
         g = grids[0]
-        sinr, _ = _place(g.x_m, g.y_m, g.values, x_axis, y_axis, str(g.path))
+        sinr, cells = _place(g.x_m, g.y_m, g.values, x_axis, y_axis, str(g.path))
+        present[cells[:, 0], cells[:, 1]] = True
         noise = None
     else:
         power_mw = np.zeros((len(grids), *shape))
         for t, g in enumerate(grids):
-            p_dbm, _ = _place(g.x_m, g.y_m, g.values, x_axis, y_axis, str(g.path))
+            p_dbm, cells = _place(g.x_m, g.y_m, g.values, x_axis, y_axis, str(g.path))
+            present[cells[:, 0], cells[:, 1]] = True
             power_mw[t] = np.where(np.isfinite(p_dbm), 10.0 ** (np.nan_to_num(p_dbm) / 10.0), 0.0)
         best = power_mw.max(axis=0)
         interference = power_mw.sum(axis=0) - best
@@ -590,7 +603,7 @@ def import_p2m(
     valid = np.isfinite(sinr)
     gap_fraction = float(1.0 - valid.mean())
     try:
-        sinr = fill_gaps_median(sinr, valid)
+        sinr = fill_gaps_interpolated(sinr, valid)
     except ValueError:
         raise UserError(
             f"{label}: no receiver was reached by any transmitter (every value missing or "
@@ -642,6 +655,11 @@ def import_p2m(
         "kind": file_kind,
         "noise_dbm": noise,
         "gap_fraction": gap_fraction,
+        "gaps_filled": {
+            "missing_receivers": int((~present).sum()),
+            "unreached_receivers": int((present & ~valid).sum()),
+            "method": INTERPOLATION,
+        },
         "transmitters": len(grids) if file_kind == "power" else None,
         "scene_origin_m": [corner_x, corner_y],
         "receiver_grid_shape": [ny, nx],

@@ -179,21 +179,38 @@ def test_grid_from_points_rejects_irregular_and_duplicates() -> None:
 # ---------------------------------------------------------------------- import
 
 
-def test_missing_receivers_and_flags_filled_with_median(tmp_path: Path) -> None:
-    pts = grid_points(3, 3)
-    sinr = {1: 1.0, 2: 2.0, 3: 3.0, 4: 4.0, 5: -250.0, 6: 8.0, 7: 16.0, 8: 32.0, 9: 64.0}
-    # receiver 9 missing, receiver 5 flagged: valid 1, 2, 3, 4, 8, 16, 32 -> median 4
-    f = write_p2m(tmp_path / "s.p2m", sinr_rows(pts, sinr, skip={9}), header=[SINR_HEADER])
+def test_missing_and_unreached_receivers_interpolated_from_their_neighbours(
+    tmp_path: Path,
+) -> None:
+    pts = grid_points(4, 4)
+    # a linear field (SINR = ix + 2 iy dB): any interpolation between neighbours recovers it
+    # exactly, while the map's median (4.5 dB) would not
+    sinr = {rid: float((rid - 1) % 4 + 2 * ((rid - 1) // 4)) for rid, _, _ in pts}
+    sinr[6] = -250.0  # receiver (iy 1, ix 1): present, no transmitter reached it
+    # receiver 11 (iy 2, ix 2) missing
+    f = write_p2m(tmp_path / "s.p2m", sinr_rows(pts, sinr, skip={11}), header=[SINR_HEADER])
     m = import_p2m([f], threshold_db=0.0)
-    assert m.shape == (3, 3) and m.cell_size_m == 5.0
-    assert m.sinr_db[1, 1] == np.float32(4.0)  # flagged centre receiver
-    assert m.sinr_db[2, 2] == np.float32(4.0)  # missing top-right receiver
-    assert m.sinr_db[0, 0] == np.float32(1.0) and m.sinr_db[2, 1] == np.float32(32.0)
-    assert m.meta["gap_fraction"] == pytest.approx(2 / 9)
+    assert m.shape == (4, 4) and m.cell_size_m == 5.0
+    assert m.sinr_db[1, 1] == pytest.approx(1 + 2 * 1, abs=1e-5)  # unreached receiver
+    assert m.sinr_db[2, 2] == pytest.approx(2 + 2 * 2, abs=1e-5)  # missing receiver
+    assert m.sinr_db[0, 0] == np.float32(0.0) and m.sinr_db[3, 1] == np.float32(7.0)
+    assert m.meta["gap_fraction"] == pytest.approx(2 / 16)
+    filled = m.meta["gaps_filled"]
+    assert filled["missing_receivers"] == 1 and filled["unreached_receivers"] == 1
+    assert "linear" in filled["method"]
     assert m.meta["kind"] == "sinr" and m.meta["noise_dbm"] is None
     assert m.meta["transmitters"] is None
-    expected = -np.expm1(-(10 ** (-4.0 / 10)))  # Rayleigh, 0 dB threshold, SINR 4 dB
-    assert m.outage[1, 1] == pytest.approx(expected, rel=1e-6)
+    expected = -np.expm1(-(10 ** (-3.0 / 10)))  # Rayleigh, 0 dB threshold, SINR 3 dB
+    assert m.outage[1, 1] == pytest.approx(expected, rel=1e-5)
+
+
+def test_a_gap_outside_the_present_receivers_takes_the_nearest(tmp_path: Path) -> None:
+    pts = grid_points(3, 1)
+    f = write_p2m(
+        tmp_path / "s.p2m", sinr_rows(pts, {1: 3.0, 2: 9.0, 3: -250.0}), header=[SINR_HEADER]
+    )
+    m = import_p2m([f])
+    assert m.sinr_db[0, 2] == np.float32(9.0)  # collinear receivers: the nearest one
 
 
 def test_two_transmitters_sinr_by_hand(tmp_path: Path) -> None:
@@ -207,9 +224,10 @@ def test_two_transmitters_sinr_by_hand(tmp_path: Path) -> None:
     assert m.sinr_db[0, 0] == pytest.approx(-70.0 - db(mw(-80.0) + noise), abs=1e-4)
     assert m.sinr_db[0, 1] == pytest.approx(-60.0 - db(mw(-65.0) + noise), abs=1e-4)
     assert m.sinr_db[1, 1] == pytest.approx(-75.0 + 95.0, abs=1e-4)  # no interferer there
-    # receiver 3: no transmitter reached it -> median of the other three cells
-    others = [-70.0 - db(mw(-80.0) + noise), -60.0 - db(mw(-65.0) + noise), 20.0]
-    assert m.sinr_db[1, 0] == pytest.approx(np.median(others), abs=1e-4)
+    # receiver 3 (iy 1, ix 0): no transmitter reached it; outside the hull of the three
+    # others, so it takes the value of one of its two nearest (equidistant) neighbours
+    neighbours = [-70.0 - db(mw(-80.0) + noise), 20.0]
+    assert min(abs(m.sinr_db[1, 0] - v) for v in neighbours) < 1e-4
     assert m.meta["transmitters"] == 2 and m.meta["gap_fraction"] == 0.25
     assert m.meta["files"] == ["ottawa_tx1.p2m", "ottawa_tx2.p2m"]
     assert m.meta["source"] == "wireless-insite-p2m" and m.meta["noise_dbm"] == -95.0
