@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from dataclasses import replace
 from typing import Any
 
@@ -10,6 +11,11 @@ import numpy as np
 
 from uavoran.env.core import EnvConfig, TrajectoryCore
 from uavoran.env.presets import default_env_config
+
+
+def has_display() -> bool:
+    """Whether a window can be opened here (an X11 or Wayland display is set)."""
+    return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
 
 
 class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
@@ -22,16 +28,16 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     no-fly cell (a roof at or above the UAV) is refused: the UAV stays and pays P_outbound.
 
     ## Observation Space
-    ``observation="patch"`` (default), ``Box(8 + 2 * 11^2 = 250)`` float32: UAV position and target
-    normalised to [0, 1] by the map size, the target offset ``(target - position) /
-    offset_scale_m`` clipped to +-10, the same offset in steps clipped to +-1 (so the sign of
-    the next useful move is explicit, also when the target is less than a step away), then one
-    egocentric ``patch_cells x patch_cells`` patch per entry of ``patch_spacings_m`` (default 20
-    m and 80 m): outage probability box-averaged over about the spacing and sampled every
-    spacing around the UAV (row-major, y then x; outside the map and no-fly cells read 1), and,
-    with ``observe_last_move``, the last move made, one-hot (4 more values).
-    ``observation="position"``, ``Box(4)``: the paper's state, position and target normalised to
-    [0, 1].
+    ``observation="egocentric"`` (the default), ``Box(492)`` float32, nothing in it names a
+    place: the target offset ``(target - position) / offset_scale_m`` clipped to
+    +-``OFFSET_CLIP``, the same offset in steps clipped to +-1 (so the sign of the next useful
+    move is explicit), then one egocentric ``patch_cells x patch_cells`` patch per entry of
+    ``patch_spacings_m`` (11 x 11 every 10, 20, 80 and 320 m): outage probability box-averaged
+    over about the spacing and sampled every spacing around the UAV (row-major, y then x;
+    outside the map and no-fly cells read 1), and the last move made, one-hot.
+    ``observation="patch"``: the same with the UAV position and target normalised to [0, 1] by
+    the map size in front. ``observation="position"``, ``Box(4)``: the paper's state,
+    position and target normalised to [0, 1].
 
     ## Rewards
     Paper eq. 7 per step (``RewardConfig``): ``-P_outbound [refused] - step_penalty
@@ -55,17 +61,39 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     ``distance_term_km`` (the distance the reward's distance weight applies to), ``target_xy_m``,
     ``position_xy_m``, ``steps``.
 
+    ## Rendering
+    ``render_mode="rgb_array"``: :meth:`render` returns the outage map ``(ny, nx, 3)`` uint8
+    (north up, one pixel per cell, no-fly cells darkened) with the episode's trail in white,
+    the target in blue and the UAV in black. ``render_mode="human"`` shows the same picture in
+    a matplotlib window, updated every step; it is offered where a display exists.
+
     ## Arguments
-    ``gym.make("uavoran/UavTrajectory-v0", scenario="base", config=None, **overrides)``: an
-    :class:`~uavoran.env.core.EnvConfig`, or its fields as keyword arguments.
+    ``gym.make("uavoran/UavTrajectory-v0", config=None, render_mode=None, **overrides)``: an
+    :class:`~uavoran.env.core.EnvConfig`, or its fields as keyword arguments (``scenario``,
+    ``observation``, ...).
 
     ## Version History
     * v0: initial version.
     """
 
-    metadata = {"render_modes": []}  # noqa: RUF012  (gymnasium's class attribute)
+    metadata = {  # noqa: RUF012  (gymnasium's class attribute)
+        "render_modes": ["rgb_array", "human"] if has_display() else ["rgb_array"],
+        "render_fps": 4,
+    }
 
-    def __init__(self, config: EnvConfig | None = None, **overrides: Any):
+    def __init__(
+        self, config: EnvConfig | None = None, render_mode: str | None = None, **overrides: Any
+    ):
+        if render_mode == "human" and not has_display():
+            raise ValueError(
+                "render_mode 'human' needs a display (none here: DISPLAY and WAYLAND_DISPLAY "
+                "are unset); use render_mode='rgb_array'"
+            )
+        if render_mode is not None and render_mode not in ("rgb_array", "human"):
+            raise ValueError(f"render_mode {render_mode!r} is not one of ['rgb_array', 'human']")
+        self.render_mode = render_mode
+        self._trail: list[np.ndarray] = []
+        self._window: Any = None
         self.config = replace(config, **overrides) if config else default_env_config(**overrides)
         self.core = TrajectoryCore(self.config, 1)
         low, high = self.core.observation_bounds()
@@ -87,6 +115,9 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
         self.core.reset(
             self.np_random, np.array([0]), options.get("start_xy_m"), options.get("target_xy_m")
         )
+        self._trail = [self.core.pos[0].copy()]
+        if self.render_mode == "human":
+            self.render()
         return self.core.observe()[0], self._info()
 
     def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -99,6 +130,9 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
             distance_m=float(out["distance_m"][0]),
             distance_term_km=float(out["distance_term_km"][0]),
         )
+        self._trail.append(self.core.pos[0].copy())
+        if self.render_mode == "human":
+            self.render()
         return (
             self.core.observe()[0],
             float(out["reward"][0]),
@@ -113,3 +147,48 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
             "position_xy_m": self.core.pos[0].copy(),
             "steps": int(self.core.steps[0]),
         }
+
+    def render(self) -> np.ndarray | None:
+        """The picture of :attr:`render_mode` (see the class's Rendering section): an RGB
+        array for ``"rgb_array"``, drawn in a window for ``"human"``; None without a mode."""
+        if self.render_mode is None:
+            gym.logger.warn("render() called without a render_mode; give one to gym.make")
+            return None
+        frame = self._frame()
+        if self.render_mode == "rgb_array":
+            return frame
+        import matplotlib.pyplot as plt
+
+        if self._window is None:
+            plt.ion()
+            _, ax = plt.subplots()
+            ax.set_axis_off()
+            self._window = ax.imshow(frame)
+        else:
+            self._window.set_data(frame)
+        plt.pause(1.0 / self.metadata["render_fps"])
+        return None
+
+    def close(self) -> None:
+        if self._window is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(self._window.figure)
+            self._window = None
+
+    def _frame(self) -> np.ndarray:
+        from uavoran.plots import outage_image
+
+        radio_map = self.core.radio_maps[int(self.core.city[0])]
+        image = outage_image(radio_map)[..., :3].copy()
+        ny = radio_map.shape[0]
+
+        def paint(xy_m: np.ndarray, colour: tuple[int, int, int]) -> None:
+            iy, ix = radio_map.to_cell(np.asarray(xy_m)).T
+            image[ny - 1 - iy, ix] = colour  # row 0 is the map's top edge
+
+        if self._trail:
+            paint(np.array(self._trail), (255, 255, 255))
+        paint(self.core.target[0][None], (0, 0, 255))
+        paint(self.core.pos[0][None], (0, 0, 0))
+        return image

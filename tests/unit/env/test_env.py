@@ -20,6 +20,37 @@ def test_check_env_passes(observation):
     check_env(gym.make(ENV_ID, observation=observation).unwrapped, skip_render_check=True)
 
 
+def test_check_env_passes_with_rgb_array_rendering():
+    env = gym.make(ENV_ID, scenario="base", render_mode="rgb_array")
+    check_env(env.unwrapped)
+    assert "rgb_array" in env.metadata["render_modes"]
+
+
+def test_rgb_array_shows_the_trail_the_uav_and_the_target():
+    env = gym.make(ENV_ID, scenario="base", render_mode="rgb_array").unwrapped
+    env.reset(seed=3)
+    for _ in range(5):
+        env.step(3)  # east
+    frame = env.render()
+    radio_map = env.radio_map
+    assert frame.shape == (*radio_map.shape, 3) and frame.dtype == np.uint8
+    ny = radio_map.shape[0]
+    iy, ix = radio_map.to_cell(env.core.pos[0])
+    assert tuple(frame[ny - 1 - iy, ix]) == (0, 0, 0)  # the UAV, north up
+    ty, tx = radio_map.to_cell(env.core.target[0])
+    assert tuple(frame[ny - 1 - ty, tx]) == (0, 0, 255)
+    assert (frame == 255).all(axis=2).sum() >= 1  # the trail behind it
+
+
+def test_render_modes_checked_up_front(monkeypatch):
+    with pytest.raises(ValueError, match="not one of"):
+        gym.make(ENV_ID, render_mode="ansi")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(ValueError, match="needs a display"):
+        UavTrajectoryEnv(render_mode="human")
+
+
 def test_make_vec_uses_the_native_vector_env():
     venv = gym.make_vec(ENV_ID, num_envs=8, vectorization_mode="vector_entry_point")
     assert isinstance(venv, UavTrajectoryVectorEnv)
