@@ -1,0 +1,37 @@
+"""A short seeded run in the foreground gives the same episodes and evaluations as it did
+when these figures were recorded: a refactoring of the training loop must not change them."""
+
+import math
+
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.trainer import train
+from uavoran.agent.transfer import default_config
+
+EVALUATIONS = [(0, 1.0, 0.707417), (18, 0.0, math.inf), (32, 0.0, math.inf), (40, 0.0, math.inf)]
+FIRST_RETURNS = [
+    -674.83, -1005.39, -873.05, -1007.76, -1197.26, -1332.03,
+    -1167.7, -1074.24, -1103.63, -1619.28, -31.13, -1388.58,
+]  # fmt: skip
+GRADIENT_UPDATES = 1472
+STEPS = 10660
+
+
+def test_a_seeded_foreground_run_is_reproduced_exactly():
+    config = default_config(
+        "env2",
+        seed=3,
+        max_episodes=40,
+        num_envs=8,
+        eval_episodes=10,
+        eval_every_episodes=16,
+        learning_starts=100,
+        stop_on_convergence=False,
+        eval_in_background=False,
+    )
+    eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    result = train(config, progress=False, eval_set=eval_set, meter_kind="estimate")
+    got = [(e.episode, e.success_rate, round(e.optimality_gap, 6)) for e in result.evaluations]
+    assert got == EVALUATIONS
+    assert [round(e.ret, 2) for e in result.episodes[:12]] == FIRST_RETURNS
+    assert result.summary["gradient_updates"] == GRADIENT_UPDATES
+    assert sum(e.steps for e in result.episodes) == STEPS
