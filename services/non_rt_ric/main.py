@@ -6,6 +6,7 @@ from __future__ import annotations
 from fastapi import FastAPI
 from fastapi.exceptions import RequestValidationError
 
+from services.api_docs import api_app
 from services.non_rt_ric.api import responses
 from services.non_rt_ric.api.routes import (
     dashboard,
@@ -34,7 +35,7 @@ def create_app(
 ) -> FastAPI:
     """The rApp's REST API; the mutating endpoints require ``api_token`` as a bearer token.
     An SDL that does not answer is a 503, one that refuses a 502."""
-    app = FastAPI(
+    app = api_app(
         title="uav-oran Non-RT RIC rApp",
         description="Trainings and transfer chains, the model registry, demand "
         "identification and missions.",

@@ -5,12 +5,13 @@ from __future__ import annotations
 from fastapi import FastAPI
 from sqlalchemy.orm import Session, sessionmaker
 
+from services.api_docs import api_app
 from services.shared_data_layer.api.routes import health, missions, models, trainings
 
 
 def create_app(sessions: sessionmaker[Session]) -> FastAPI:
     """The SDL's read-only REST API over the database of ``sessions``."""
-    app = FastAPI(
+    app = api_app(
         title="uav-oran Shared Data Layer",
         description="Read-only view of the SDL's store: models, training runs, missions.",
         version="1",

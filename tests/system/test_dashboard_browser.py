@@ -171,3 +171,16 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
         or "from scratch in env2, to the same gap (reference, " in compared.text
     ), compared.text
     driver.save_screenshot(str(tmp_path / "dashboard.png"))
+
+    # the API docs work offline: Swagger UI's script and styles come from the rApp itself
+    driver.get(f"{running.rapp_url}/docs")
+    operations = wait(
+        "the API docs' operations", lambda d: find(".swagger-ui .opblock-summary-path"), 30
+    )
+    paths = {op.text.replace("\u200b", "") for op in operations}
+    assert "/v1/missions" in paths, paths
+    assert not [
+        entry["name"]
+        for entry in js("return performance.getEntriesByType('resource')")
+        if not entry["name"].startswith(running.rapp_url)
+    ]
