@@ -13,9 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from services.launcher import System, SystemConfig
+from uavoran.argtypes import at_least, real
 from uavoran.cli import build_parser, run
 from uavoran.errors import UserError
-from uavoran.wire.settings import default_data_dir
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -32,7 +32,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     )
     out = (lambda line: print(line, flush=True)) if args.verbose else (lambda _line: None)
     print("starting uav-oran: Zenoh router, SDL, xApp, rApp, UAV agent ...", flush=True)
-    with System(system_config(args), out=out) as system:
+    with System(system_config(args, default_port=0), out=out) as system:
         print(f"system up (rApp {system.rapp_url}/docs, data in {system.config.data_dir})")
         run_demo(system, options)
     return 0
@@ -74,18 +74,31 @@ def cmd_serve(args: argparse.Namespace) -> int:
         raise UserError(str(exc)) from None
 
 
-def system_config(args: argparse.Namespace) -> SystemConfig:
-    """The :class:`SystemConfig` of ``up``'s and ``demo``'s options."""
-    return SystemConfig(
-        uavs=args.uavs,
-        data_dir=Path(args.data_dir) if args.data_dir else default_data_dir(),
-        database_url=args.database_url,
-        zenoh_port=args.zenoh_port,
-        rapp_port=args.rapp_port,
-        xapp_port=args.xapp_port,
-        sdl_port=args.sdl_port,
-        bootstrap_episodes=args.bootstrap_episodes,
-    )
+def system_config(args: argparse.Namespace, default_port: int | None = None) -> SystemConfig:
+    """The :class:`SystemConfig` of ``up``'s and ``demo``'s options: an option given wins,
+    else its ``UAVORAN_*`` variable, else the default (``default_port``: every port's, for
+    ``demo``, which runs on free ports; None: the standard ones)."""
+    from uavoran.wire.settings import Settings
+
+    try:
+        settings = Settings()
+    except ValueError as exc:  # pydantic's ValidationError: a malformed UAVORAN_* value
+        raise UserError(f"bad UAVORAN_* setting: {exc}".replace("\n", " ")) from None
+    given = {
+        "uavs": args.uavs,
+        "data_dir": Path(args.data_dir) if args.data_dir else None,
+        "database_url": args.database_url,
+        "zenoh_port": args.zenoh_port,
+        "rapp_port": args.rapp_port,
+        "xapp_port": args.xapp_port,
+        "sdl_port": args.sdl_port,
+        "bootstrap_episodes": args.bootstrap_episodes,
+    }
+    if default_port is not None:
+        for name in ("zenoh_port", "rapp_port", "xapp_port", "sdl_port"):
+            if given[name] is None and name not in settings.model_fields_set:
+                given[name] = default_port
+    return SystemConfig.from_settings(settings, **{k: v for k, v in given.items() if v is not None})
 
 
 def cmd_up(args: argparse.Namespace) -> int:
@@ -103,8 +116,7 @@ def cmd_up(args: argparse.Namespace) -> int:
             flush=True,
         )
         while not stop.wait(1.0):
-            if dead := system.dead_parts():
-                raise UserError(f"{', '.join(dead)} exited (see its log above); stopping")
+            system.supervise()  # restarts a part that died; raises if one keeps dying
     return 0
 
 
@@ -128,38 +140,30 @@ def cmd_watch(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: int | None = None) -> None:
-    """Options shared by ``up`` and ``demo``: UAVs, data, ports (``ports``: every port's
-    default, None for the standard ones)."""
-    p.add_argument("--uavs", type=int, default=uavs, help="number of UAV agents")
-    p.add_argument("--data-dir", help="database and files (default ~/.local/share/uavoran)")
-    p.add_argument("--database-url", default="", help="SQLAlchemy URL (default SQLite)")
+def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: str) -> None:
+    """Options shared by ``up`` and ``demo``: UAVs, data, ports (``ports``: what an unset
+    port means, for the help). An option left out takes its ``UAVORAN_*`` variable."""
+    p.add_argument("--uavs", type=at_least(1), default=uavs, help="number of UAV agents")
     p.add_argument(
-        "--zenoh-port",
-        type=int,
-        default=7447 if ports is None else ports,
-        help="embedded router (0: free)",
+        "--data-dir",
+        help="database and files (default $UAVORAN_DATA_DIR, else ~/.local/share/uavoran)",
     )
     p.add_argument(
-        "--rapp-port",
-        type=int,
-        default=8000 if ports is None else ports,
-        help="rApp REST (0: free)",
+        "--database-url", help="SQLAlchemy URL (default $UAVORAN_DATABASE_URL, else SQLite)"
     )
-    p.add_argument(
-        "--xapp-port",
-        type=int,
-        default=8001 if ports is None else ports,
-        help="xApp REST (0: free)",
-    )
-    p.add_argument(
-        "--sdl-port", type=int, default=8002 if ports is None else ports, help="SDL REST (0: free)"
-    )
+    port = at_least(0, at_most=65535)
+    p.add_argument("--zenoh-port", type=port, help=f"embedded router (0: free; default {ports})")
+    for name, var in (("rapp", "RAPP"), ("xapp", "XAPP"), ("sdl", "SDL")):
+        p.add_argument(
+            f"--{name}-port",
+            type=port,
+            help=f"{name} REST (0: free; default $UAVORAN_{var}_PORT, else {ports})",
+        )
     p.add_argument(
         "--bootstrap-episodes",
-        type=int,
-        default=1200,
-        help="episodes of the base training the rApp runs when the registry is empty",
+        type=at_least(1),
+        help="episodes of the base training the rApp runs when the registry is empty "
+        "(default $UAVORAN_RAPP_BOOTSTRAP_EPISODES, else 1200)",
     )
 
 
@@ -169,21 +173,25 @@ def build_system_parser() -> argparse.ArgumentParser:
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     p = sub.add_parser("demo", help="the main job: a mission end to end in a ray-traced city")
     p.add_argument("--scenario", default="munich", help="the mission's city")
-    p.add_argument("--finetune-episodes", type=int, default=400, help="UAV fine-tune budget")
+    p.add_argument(
+        "--finetune-episodes", type=at_least(1), default=400, help="UAV fine-tune budget"
+    )
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
-    p.add_argument("--timeout-s", type=float, default=1800.0, help="give up after [s]")
+    p.add_argument("--timeout-s", type=real(above=0), default=1800.0, help="give up after [s]")
     p.add_argument("--verbose", action="store_true", help="show every service's log")
-    add_system_options(p, uavs=1, ports=0)
+    add_system_options(p, uavs=1, ports="free ports")
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")
     p.add_argument("part", choices=["router", *SERVICES])
     p.set_defaults(func=cmd_serve)
     p = sub.add_parser("up", help="the whole system on this machine, until Ctrl-C")
-    add_system_options(p, uavs=1)
+    add_system_options(p, uavs=1, ports="7447, 8000, 8001, 8002")
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("watch", help="print telemetry and mission status live")
     p.add_argument("uav_id", nargs="?", default="*", help="one UAV (default: every UAV)")
-    p.add_argument("--count", type=int, default=0, help="stop after this many samples")
+    p.add_argument(
+        "--count", type=at_least(0), default=0, help="stop after this many samples (0: never)"
+    )
     p.set_defaults(func=cmd_watch)
     return parser
 

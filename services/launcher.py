@@ -8,6 +8,11 @@ Zenoh user/password authentication is on when ``UAVORAN_ZENOH_USER`` and
 ``UAVORAN_ZENOH_AUTH_DICTIONARY_FILE``, else a dictionary written into the data directory) and
 every part connects with it. Unset (the default), the router is open to any local client.
 
+A part that dies while the system runs is restarted with back-off (1, 2, 4 ... 30 s, as
+compose's ``restart: unless-stopped`` does), and logged; one that dies
+:data:`MAX_DEATHS_PER_MINUTE` times within a minute stops the system with the reason
+(:meth:`System.supervise`).
+
 This is the one module that knows every service (ARCHITECTURE section 1).
 """
 
@@ -49,6 +54,30 @@ def free_port() -> int:
         return s.getsockname()[1]
 
 
+def port_in_use(port: int) -> bool:
+    """Whether something already listens on (or holds) TCP ``port`` of 127.0.0.1."""
+    with socket.socket() as s:
+        try:
+            s.bind(("127.0.0.1", port))
+        except OSError:
+            return True
+        return False
+
+
+PORT_SOURCES = {
+    "zenoh_port": "--zenoh-port",
+    "rapp_port": "--rapp-port / UAVORAN_RAPP_PORT",
+    "xapp_port": "--xapp-port / UAVORAN_XAPP_PORT",
+    "sdl_port": "--sdl-port / UAVORAN_SDL_PORT",
+}
+"""Where each of :class:`SystemConfig`'s ports is set, for error messages."""
+
+RESTART_BACKOFF_S = (1.0, 2.0, 4.0, 8.0, 16.0, 30.0)
+"""Wait before restarting a part that died, by how often it died in the last minute."""
+MAX_DEATHS_PER_MINUTE = 5
+"""A part that dies this often within 60 s stops the system instead of restarting."""
+
+
 def zenoh_credentials(settings: Settings) -> tuple[str, SecretStr] | None:
     """The Zenoh user and password every part connects with (UAVORAN_ZENOH_USER and
     UAVORAN_ZENOH_PASSWORD); ``None``: no authentication. Half a configuration (one of the two,
@@ -88,6 +117,43 @@ class SystemConfig:
     bootstrap_episodes: int = 1200
     extra_env: dict[str, str] = field(default_factory=dict)
 
+    @classmethod
+    def from_settings(cls, settings: Settings, **overrides: object) -> SystemConfig:
+        """The config the ``UAVORAN_*`` environment describes (``settings``): data directory,
+        database, REST ports and the rApp's bootstrap; ``overrides`` (command-line options)
+        win. The Zenoh port is the launcher's own (``--zenoh-port``)."""
+        from_env = {
+            "data_dir": settings.data_dir,
+            "database_url": settings.database_url
+            if "database_url" in settings.model_fields_set
+            else "",
+            "rapp_port": settings.rapp_port,
+            "xapp_port": settings.xapp_port,
+            "sdl_port": settings.sdl_port,
+            "bootstrap": settings.rapp_bootstrap,
+            "bootstrap_episodes": settings.rapp_bootstrap_episodes,
+        }
+        return cls(**{**from_env, **overrides})  # type: ignore[arg-type]
+
+    def check_ports(self) -> None:
+        """One-line :class:`UserError` for a port given twice or already in use, before
+        anything starts (port 0 is always fine: a free one is picked)."""
+        seen: dict[int, str] = {}
+        for name, source in PORT_SOURCES.items():
+            port = getattr(self, name)
+            if not 0 <= port <= 65535:
+                raise UserError(f"port {port} ({source}) is not a TCP port (0-65535)")
+            if port == 0:
+                continue
+            if port in seen:
+                raise UserError(f"port {port} is given twice: {seen[port]} and {source}")
+            seen[port] = source
+            if port_in_use(port):
+                raise UserError(
+                    f"port {port} ({source}) is already in use on 127.0.0.1: stop what holds "
+                    "it, or choose another port (0 picks a free one)"
+                )
+
     def resolved(self) -> SystemConfig:
         """A copy with every port 0 replaced by a free port."""
         ports = {
@@ -102,6 +168,10 @@ class Part:
 
     def __init__(self, name: str, module: str, env: dict[str, str], out: Callable[[str], None]):
         self.name, self.module, self.env, self._out = name, module, env, out
+        self.deaths: list[float] = []
+        """When (``time.monotonic()``) the supervisor found this part dead."""
+        self.restart_at: float | None = None
+        """When the supervisor restarts it (None: it is not waiting for a restart)."""
         self._spawn()
 
     def _spawn(self) -> None:
@@ -160,6 +230,7 @@ class System:
     """
 
     def __init__(self, config: SystemConfig, out: Callable[[str], None] | None = None) -> None:
+        config.check_ports()
         self.config = config.resolved()
         self._out = out or (lambda line: print(line, file=sys.stderr, flush=True))
         self.parts: list[Part] = []
@@ -347,6 +418,40 @@ class System:
         assert self.session is not None
         replies = self.session.liveliness().get(keys.uav_alive(keys.ANY), timeout=1.0)
         return sorted(keys.uav_id_of(r.ok.key_expr) for r in replies if r.ok is not None)
+
+    def supervise(self, now: float | None = None) -> list[str]:
+        """Restart the parts that died, with back-off (:data:`RESTART_BACKOFF_S`); call it
+        every second or so. Returns the names restarted by this call. A part found dead
+        :data:`MAX_DEATHS_PER_MINUTE` times within 60 s raises :class:`UserError` naming it
+        (the caller stops the system)."""
+        now = time.monotonic() if now is None else now
+        restarted = []
+        for part in self.parts:
+            if part.alive:
+                continue
+            if part.restart_at is None:
+                part.deaths = [t for t in part.deaths if now - t < 60.0] + [now]
+                code = part.process.returncode
+                if len(part.deaths) >= MAX_DEATHS_PER_MINUTE:
+                    raise UserError(
+                        f"{part.name} died {len(part.deaths)} times within a minute (last exit "
+                        f"code {code}, see its log above); stopping the system"
+                    )
+                wait_s = RESTART_BACKOFF_S[min(len(part.deaths), len(RESTART_BACKOFF_S)) - 1]
+                part.restart_at = now + wait_s
+                log.warning(
+                    "%s exited (code %s): restarting in %.0f s (%d death(s) in the last minute)",
+                    part.name,
+                    code,
+                    wait_s,
+                    len(part.deaths),
+                )
+            elif now >= part.restart_at:
+                part.restart_at = None
+                part.restart()
+                restarted.append(part.name)
+                log.warning("%s restarted", part.name)
+        return restarted
 
     def part(self, name: str) -> Part:
         """The part called ``name`` (``sdl``, ``xapp``, ``rapp``, ``uav-1``...)."""

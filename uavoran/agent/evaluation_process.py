@@ -27,7 +27,7 @@ import torch
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
 from uavoran.agent.policy import inference_network
-from uavoran.env.core import MOVES
+from uavoran.agent.spec import ModelSpec, spec_from_dict
 
 
 def can_spawn_evaluator() -> bool:
@@ -59,12 +59,12 @@ class EvaluationProcess:
         child.close()
         self.pending = 0
 
-    def submit(self, state: dict[str, torch.Tensor], distance_weight_per_km: float) -> None:
-        """Score the policy network with weights ``state`` whose straight-flight prior charges
-        ``distance_weight_per_km`` (the weight in force when the snapshot was taken)."""
+    def submit(self, state: dict[str, torch.Tensor], spec: ModelSpec) -> None:
+        """Score the policy network ``spec`` describes with weights ``state`` (its prior
+        charging the distance weight in force when the snapshot was taken)."""
         arrays = {k: v.detach().cpu().numpy().copy() for k, v in state.items()}
         try:
-            self._conn.send((arrays, distance_weight_per_km))
+            self._conn.send((arrays, spec.to_dict()))
         except OSError:  # BrokenPipeError among them
             raise RuntimeError(
                 f"the evaluation process died (exit code {self._process.exitcode})"
@@ -108,19 +108,11 @@ class EvaluationProcess:
 
 
 def snapshot_policy(
-    config: TrainConfig,
-    eval_set: EvaluationSet,
-    state: dict[str, torch.Tensor],
-    distance_weight_per_km: float,
+    spec: ModelSpec, state: dict[str, torch.Tensor]
 ) -> Callable[[np.ndarray], np.ndarray]:
-    """The greedy policy of a network snapshot ``state`` of a run with ``config``, its prior
-    charging ``distance_weight_per_km``."""
-    network = inference_network(
-        eval_set.core.obs_dim,
-        len(MOVES),
-        config.with_distance_weight(distance_weight_per_km),
-        state,
-    )
+    """The greedy policy of a network snapshot: the network ``spec`` describes, weights
+    ``state``."""
+    network = inference_network(spec, state)
 
     def policy(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -140,9 +132,9 @@ def _serve(conn: Connection, config_dict: dict[str, Any]) -> None:
         torch.set_flush_denormal(True)
         eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
         while (message := conn.recv()) is not None:
-            arrays, weight = message
+            arrays, spec = message
             state = {k: torch.from_numpy(v) for k, v in arrays.items()}
-            result, _ = eval_set.evaluate(snapshot_policy(config, eval_set, state, weight))
+            result, _ = eval_set.evaluate(snapshot_policy(spec_from_dict(spec), state))
             conn.send(result.to_dict())
     except EOFError:  # the trainer went away
         pass

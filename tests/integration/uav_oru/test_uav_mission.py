@@ -18,6 +18,7 @@ from services.uav_oru.app import UavAgent
 from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
+from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import TrajectoryCore
 from uavoran.wire import codec, keys
@@ -34,19 +35,9 @@ def untrained_base() -> SavedModel:
     config = default_config("base")
     obs_dim = TrajectoryCore(config.env, 1).obs_dim
     torch.manual_seed(0)
-    state = build_network(obs_dim, 4, config).state_dict()
-    return SavedModel(
-        state,
-        new_model_id("base", state),
-        "base",
-        None,
-        obs_dim,
-        4,
-        config.hidden,
-        "patch",
-        config.to_dict(),
-        {},
-    )
+    spec = model_spec(config, obs_dim, 4)
+    state = build_network(spec).state_dict()
+    return SavedModel(state, new_model_id("base", state), "base", None, spec, config.to_dict(), {})
 
 
 @pytest.fixture

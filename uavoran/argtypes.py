@@ -1,0 +1,45 @@
+"""Command-line number types that are checked as the line is parsed: a bad value is one line
+from argparse (``error: argument --x: ...``) and exit status 2, before any work starts."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from collections.abc import Callable
+
+
+def at_least(low: int, at_most: int | None = None) -> Callable[[str], int]:
+    """An integer type accepting ``low <= n`` (and ``n <= at_most`` if given)."""
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not an integer") from None
+        if value < low or (at_most is not None and value > at_most):
+            bound = f"between {low} and {at_most}" if at_most is not None else f">= {low}"
+            raise argparse.ArgumentTypeError(f"{value} is not {bound}")
+        return value
+
+    parse.__name__ = "integer"  # argparse names the type in its messages
+    return parse
+
+
+def real(low: float = -math.inf, *, above: float | None = None) -> Callable[[str], float]:
+    """A finite float type accepting ``value >= low`` (or ``value > above`` if given)."""
+
+    def parse(text: str) -> float:
+        try:
+            value = float(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+        if not math.isfinite(value):
+            raise argparse.ArgumentTypeError(f"{text!r} is not a finite number")
+        if above is not None and value <= above:
+            raise argparse.ArgumentTypeError(f"{value:g} is not > {above:g}")
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{value:g} is not >= {low:g}")
+        return value
+
+    parse.__name__ = "number"
+    return parse
