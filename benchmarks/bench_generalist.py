@@ -26,14 +26,15 @@ from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.generalist import load_model_ref
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.spec import ModelSpec, apply_spec
 from uavoran.speed import speed_index
 
 HELD_OUT_SEED = 777
 
 
-def prior_policy(config: TrainConfig, obs_dim: int):
+def prior_policy(spec: ModelSpec):
     """The untrained network of the same form: the straight-flight prior alone."""
-    network = build_network(obs_dim, 4, config).eval()
+    network = build_network(spec).eval()
 
     def act(obs):
         with torch.inference_mode():
@@ -49,14 +50,14 @@ def main() -> None:
     parser.add_argument("--cities", default="env1,env2,munich,etoile,florence,san_francisco")
     args = parser.parse_args()
     model = load_model_ref(args.model)
-    config = TrainConfig.from_dict(model.config)
+    config = apply_spec(TrainConfig.from_dict(model.config), model.spec)
     policy = GreedyPolicy(model)
     rows = {}
     for city in args.cities.split(","):
         start = time.perf_counter()
         eval_set = EvaluationSet(replace(config.env, scenario=city), args.episodes, HELD_OUT_SEED)
         flown, _ = eval_set.evaluate(policy)
-        prior, _ = eval_set.evaluate(prior_policy(config, model.obs_dim))
+        prior, _ = eval_set.evaluate(prior_policy(model.spec))
         rows[city] = {
             "success_rate": flown.success_rate,
             "optimality_gap": flown.optimality_gap,

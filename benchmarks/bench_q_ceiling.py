@@ -34,6 +34,7 @@ from _machine import machine
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import MOVES, TrajectoryCore
 from uavoran.env.scenarios import get_scenario
@@ -137,7 +138,7 @@ def main() -> dict:
         core = TrajectoryCore(cfg.env, args.batch_size)
         torch.manual_seed(args.seed)
         rng = np.random.default_rng(args.seed)
-        net = build_network(core.obs_dim, 4, cfg)
+        net = build_network(model_spec(cfg, core.obs_dim, 4))
         optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
         t0 = time.perf_counter()
         for _ in tqdm(range(args.updates), desc=name[:30]):

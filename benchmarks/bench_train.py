@@ -34,6 +34,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
 
@@ -81,7 +82,7 @@ def main() -> dict:
     )
     config = with_overrides(config, args.set)
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
-    net = build_network(eval_set.core.obs_dim, 4, config)
+    net = build_network(model_spec(config, eval_set.core.obs_dim, 4))
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
     start_s = time.perf_counter()
     result = train(config, progress=False)

@@ -205,18 +205,19 @@ def bench_model() -> SavedModel:
 
     from uavoran.agent.checkpoint import SavedModel, new_model_id
     from uavoran.agent.dqn import build_network
+    from uavoran.agent.spec import model_spec
     from uavoran.agent.transfer import default_config
 
     config = default_config("base")
     torch.manual_seed(0)
-    network = build_network(OBS_DIM, 4, config)
+    spec = model_spec(config, OBS_DIM, 4)
+    network = build_network(spec)
     with torch.no_grad():
         for parameter in network.parameters():
             parameter.add_(0.05 * torch.randn_like(parameter))
     state = {k: v.clone() for k, v in network.state_dict().items()}
     return SavedModel(
-        state, new_model_id("base", state), "base", None, OBS_DIM, 4, config.hidden, "patch",
-        config.to_dict(), {},
+        state, new_model_id("base", state), "base", None, spec, config.to_dict(), {},
     )  # fmt: skip
 
 

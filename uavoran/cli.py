@@ -395,9 +395,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from uavoran.agent.evaluation import EvaluationSet
     from uavoran.agent.generalist import load_model_ref
     from uavoran.agent.policy import GreedyPolicy
+    from uavoran.agent.spec import apply_spec
 
     model = load_model_ref(args.model)
-    config = TrainConfig.from_dict(model.config)
+    # the observation is the model's own (its spec), the rest of the env its run's
+    config = apply_spec(TrainConfig.from_dict(model.config), model.spec)
     env = replace(
         config.env, scenario=_scenario_ref(args.scenario) if args.scenario else model.scenario
     )
@@ -405,7 +407,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         raise UserError("--episodes must be at least 1")
     seed = config.eval_seed if args.seed is None else args.seed
     eval_set = EvaluationSet(env, args.episodes, seed)
-    check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation)
+    check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation, env)
     result, paths = eval_set.evaluate(GreedyPolicy(model), record_paths=True)
     report = {
         "model_id": model.model_id,

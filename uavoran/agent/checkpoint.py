@@ -1,8 +1,13 @@
 """Models on disk: safetensors weights plus JSON metadata (never pickle).
 
-Metadata keys (all strings, as safetensors stores them): ``format`` (``uavoran-dqn-v1``),
-``model_id``, ``scenario``, ``parent`` (model id or empty), ``obs_dim``, ``n_actions``,
-``hidden``, ``observation``, ``config`` (the TrainConfig as JSON), ``metrics`` (JSON).
+Metadata keys (all strings, as safetensors stores them): ``format`` (:data:`FORMAT`),
+``model_id``, ``scenario``, ``parent`` (model id or empty), ``spec`` (the
+:class:`~uavoran.agent.spec.ModelSpec` as JSON: what the network is and reads, which it is
+rebuilt from), ``config`` (the TrainConfig of the run that trained it, as JSON: a record, never
+read to rebuild the network) and ``metrics`` (JSON).
+
+A file of the old format (:data:`OLD_FORMATS`) has no spec and is refused; ``python
+scripts/convert_model_v1.py`` converts one whose config records every setting the spec needs.
 """
 
 from __future__ import annotations
@@ -12,7 +17,7 @@ import json
 import math
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -21,25 +26,57 @@ from safetensors import SafetensorError
 from safetensors.torch import load, save
 
 from uavoran.agent.config import TrainConfig
+from uavoran.agent.spec import ModelSpec, observation_spec, q_form, spec_from_dict
+from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
 
-FORMAT = "uavoran-dqn-v1"
+FORMAT = "uavoran-dqn-v2"
+"""The model file format this version writes and reads."""
+OLD_FORMATS = ("uavoran-dqn-v1",)
+"""Earlier formats, refused with a way to a new file."""
 
 
 @dataclass
 class SavedModel:
-    """A loaded model: weights and metadata."""
+    """A loaded model: weights, the spec they are the weights of, and metadata.
+
+    Attributes:
+        state_dict: the network's weights.
+        model_id: unique id (:func:`new_model_id`).
+        scenario: the scenario it was trained in.
+        parent: the model it was warm-started from, or None.
+        spec: what the network is and reads; it is rebuilt from this alone.
+        config: the training run's config (:meth:`TrainConfig.to_dict`), a record.
+        metrics: the run's metrics.
+    """
 
     state_dict: dict[str, torch.Tensor]
     model_id: str
     scenario: str
     parent: str | None
-    obs_dim: int
-    n_actions: int
-    hidden: tuple[int, ...]
-    observation: str
+    spec: ModelSpec
     config: dict[str, Any]
     metrics: dict[str, Any]
+
+    @property
+    def obs_dim(self) -> int:
+        """Length of the observation the network reads."""
+        return self.spec.obs_dim
+
+    @property
+    def n_actions(self) -> int:
+        """Number of discrete actions."""
+        return self.spec.n_actions
+
+    @property
+    def hidden(self) -> tuple[int, ...]:
+        """Widths of the network's shared trunk."""
+        return self.spec.hidden
+
+    @property
+    def observation(self) -> str:
+        """The observation's kind ("patch", "egocentric" or "position")."""
+        return self.spec.observation.kind
 
 
 def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
@@ -82,10 +119,7 @@ def _metadata(model: SavedModel) -> dict[str, str]:
         "model_id": model.model_id,
         "scenario": model.scenario,
         "parent": model.parent or "",
-        "obs_dim": str(model.obs_dim),
-        "n_actions": str(model.n_actions),
-        "hidden": json.dumps(list(model.hidden)),
-        "observation": model.observation,
+        "spec": strict_json(model.spec.to_dict()),
         "config": strict_json(model.config),
         "metrics": strict_json(model.metrics),
     }
@@ -105,7 +139,7 @@ def save_model(path: str | Path, model: SavedModel) -> Path:
     return path
 
 
-def _header_metadata(data: bytes) -> dict[str, str]:
+def header_metadata(data: bytes) -> dict[str, str]:
     """The ``__metadata__`` of a safetensors file's JSON header (8-byte little-endian size)."""
     if len(data) < 8:
         raise ValueError("shorter than a safetensors header")
@@ -122,22 +156,27 @@ def model_from_bytes(data: bytes, source: str = "model") -> SavedModel:
     """Parse the bytes of a model file; :class:`UserError` naming ``source`` if they are not
     a safetensors uav-oran model."""
     try:
-        meta = _header_metadata(data)
+        meta = header_metadata(data)
         state = load(data)
     except (SafetensorError, ValueError, UnicodeDecodeError) as exc:
         raise UserError(f"{source} is not a safetensors model file: {exc}") from None
-    if meta.get("format") != FORMAT:
+    found = meta.get("format")
+    if found in OLD_FORMATS:
+        raise UserError(
+            f"{source} is a uav-oran model of the old format {found}, which does not record "
+            f"its network's spec ({FORMAT} does): retrain it (uavoran train / transfer), or "
+            "convert it with python scripts/convert_model_v1.py"
+        )
+    if found != FORMAT:
         raise UserError(f"{source} is a safetensors file but not a uav-oran model ({FORMAT})")
     try:
+        spec = spec_from_dict(json.loads(meta["spec"]), source)
         return SavedModel(
             state_dict=state,
             model_id=meta["model_id"],
             scenario=meta["scenario"],
             parent=meta["parent"] or None,
-            obs_dim=int(meta["obs_dim"]),
-            n_actions=int(meta["n_actions"]),
-            hidden=tuple(json.loads(meta["hidden"])),
-            observation=meta["observation"],
+            spec=spec,
             config=json.loads(meta["config"]),
             metrics=json.loads(meta["metrics"]),
         )
@@ -153,8 +192,16 @@ def load_model(path: str | Path) -> SavedModel:
     return model_from_bytes(path.read_bytes(), str(path))
 
 
-def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observation: str) -> None:
-    """Refuse a model whose spaces do not match the environment's, before any training."""
+def check_compatible(
+    model: SavedModel,
+    obs_dim: int,
+    n_actions: int,
+    observation: str,
+    env: EnvConfig | None = None,
+) -> None:
+    """Refuse a model whose spaces do not match the environment's, before any training;
+    given ``env``, also one whose observation has other settings (patches, offset scale,
+    last move, ...) than the env gives, naming them."""
     problems = []
     if model.obs_dim != obs_dim:
         problems.append(f"observation size {model.obs_dim} != env's {obs_dim}")
@@ -162,6 +209,13 @@ def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observatio
         problems.append(f"{model.n_actions} actions != env's {n_actions}")
     if model.observation != observation:
         problems.append(f"observation mode {model.observation!r} != env's {observation!r}")
+    elif env is not None:
+        ours, theirs = asdict(model.spec.observation), asdict(observation_spec(env, obs_dim))
+        problems += [
+            f"observation {k} {v!r} != env's {theirs[k]!r}"
+            for k, v in ours.items()
+            if k != "obs_dim" and v != theirs[k]
+        ]
     if problems:
         raise UserError(
             f"model {model.model_id} does not fit this environment: " + "; ".join(problems)
@@ -170,33 +224,27 @@ def check_compatible(model: SavedModel, obs_dim: int, n_actions: int, observatio
 
 def is_base_of(model: SavedModel, config: TrainConfig) -> bool:
     """Whether ``model`` is a generalist that ``config``'s network takes as its frozen base:
-    the parent sees the egocentric observation, mirrored, with the same trunk; the child the
-    patch observation with the same patches, and a generalist base."""
-    parent = TrainConfig.from_dict(model.config)
-    pe, ce = parent.env, config.env
+    the parent sees the egocentric observation, mirrored, with the same trunk and no base of
+    its own; the child the patch observation with the same patches, and a generalist base."""
+    parent, po, env = model.spec, model.spec.observation, config.env
+    child = observation_spec(env, po.obs_dim)
     return (
         config.generalist_base
-        and pe.observation == "egocentric"
-        and ce.observation == "patch"
+        and po.kind == "egocentric"
+        and env.observation == "patch"
         and parent.mirror_frame
-        and (pe.patch_spacings_m, pe.patch_cells, pe.observe_last_move)
-        == (ce.patch_spacings_m, ce.patch_cells, ce.observe_last_move)
-        and tuple(parent.hidden) == tuple(config.hidden)
+        and not parent.generalist_base
+        and replace(po, kind="patch") == child
+        and parent.hidden == tuple(config.hidden)
     )
-
-
-def _q_form(config: TrainConfig) -> str:
-    if not config.uses_prior:
-        return "without the straight-flight prior"
-    per = "per step left" if config.per_step_correction else "in total"
-    return f"with the straight-flight prior and its correction {per}"
 
 
 def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
     """Refuse a parent whose network means something else than the one ``config`` trains
     (with or without the straight-flight prior, its correction per step left or in total),
     before any training: its weights would load, and be wrong."""
-    parent, child = _q_form(TrainConfig.from_dict(model.config)), _q_form(config)
+    parent = model.spec.q_form()
+    child = q_form(config.uses_prior, config.per_step_correction and config.uses_prior)
     if parent != child:
         raise UserError(
             f"model {model.model_id} was trained {parent}, this run trains {child}: train the "

@@ -9,14 +9,9 @@ import torch
 from torch import nn
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.network import (
-    BASE_START,
-    DuelingQNetwork,
-    MirrorFrame,
-    PriorSpec,
-    StraightPrior,
-)
+from uavoran.agent.network import BASE_START, DuelingQNetwork, MirrorFrame, StraightPrior
 from uavoran.agent.replay import Transitions
+from uavoran.agent.spec import ModelSpec, model_spec
 from uavoran.env.core import OFFSET_INDEX
 from uavoran.errors import UserError
 
@@ -59,62 +54,48 @@ def double_q_targets(
         return y
 
 
-def build_network(obs_dim: int, n_actions: int, config: TrainConfig) -> DuelingQNetwork:
-    """The Q-network a config describes (the same call rebuilds a saved model)."""
-    env, rw = config.env, config.env.reward
-    prior = None
-    if config.uses_prior:
-        prior = StraightPrior(
-            PriorSpec(
-                reward_scale=config.reward_scale,
-                gamma=config.gamma,
-                step_m=env.step_m,
-                offset_scale_m=env.offset_scale_m,
-                step_penalty=rw.step_penalty,
-                distance_weight_per_km=rw.distance_weight,
-                reach_bonus=rw.reach_bonus,
-                reach_tolerance_m=env.reach_tolerance_m,
-                reversal_penalty=rw.reversal_penalty,
-                offset_index=OFFSET_INDEX[env.observation],
-            )
-        )
-    if env.observation == "egocentric" and (config.grid_levels or config.fourier_octaves):
+def build_network(spec: ModelSpec) -> DuelingQNetwork:
+    """The Q-network ``spec`` describes (the same call rebuilds a saved model: nothing but
+    the spec decides its form)."""
+    obs, obs_dim = spec.observation, spec.obs_dim
+    prior = StraightPrior(spec.prior) if spec.prior is not None else None
+    if obs.kind == "egocentric" and spec.grid_levels:
         raise UserError(
-            "the egocentric observation has no position for a position grid or Fourier "
-            "features to read: set grid_levels=() and fourier_octaves=0"
+            "the egocentric observation has no position for a position grid to read: set "
+            "grid_levels=()"
         )
     mirror, ego_start = None, 0
-    if config.mirror_frame:
-        ego_start = OFFSET_INDEX.get(env.observation, 0)
-        if env.observation == "position" or config.fourier_octaves:
-            raise UserError("mirror_frame needs a patch observation and no Fourier features")
+    if spec.mirror_frame:
+        if obs.kind == "position":
+            raise UserError("mirror_frame needs a patch observation")
+        ego_start = OFFSET_INDEX[obs.kind]
         mirror = MirrorFrame(
-            obs_dim - ego_start, len(env.patch_spacings_m), env.patch_cells, env.observe_last_move
+            obs_dim - ego_start, len(obs.patch_spacings_m), obs.patch_cells, obs.observe_last_move
         )
     base = None
-    if config.generalist_base:
-        if env.observation != "patch" or config.mirror_frame:
+    if spec.generalist_base:
+        if obs.kind != "patch" or spec.mirror_frame:
             raise UserError("a generalist base goes with the patch observation, unmirrored")
         base = DuelingQNetwork(
             obs_dim - BASE_START,
-            n_actions,
-            config.hidden,
+            spec.n_actions,
+            spec.hidden,
             mirror=MirrorFrame(
                 obs_dim - BASE_START,
-                len(env.patch_spacings_m),
-                env.patch_cells,
-                env.observe_last_move,
+                len(obs.patch_spacings_m),
+                obs.patch_cells,
+                obs.observe_last_move,
             ),
         )
     return DuelingQNetwork(
         obs_dim,
-        n_actions,
-        config.hidden,
+        spec.n_actions,
+        spec.hidden,
         prior,
-        config.fourier_octaves,
-        tuple(config.grid_levels),
-        config.grid_features,
-        config.per_step_correction,
+        0,
+        spec.grid_levels,
+        spec.grid_features,
+        spec.per_step_correction,
         mirror,
         ego_start,
         base,
@@ -126,9 +107,11 @@ class DQNAgent:
 
     def __init__(self, obs_dim: int, n_actions: int, config: TrainConfig):
         self.config = config
+        self.spec = model_spec(config, obs_dim, n_actions)
+        """What the networks are (:func:`build_network` builds them from this alone)."""
         self.n_actions = n_actions
-        self.online = build_network(obs_dim, n_actions, config)
-        self.target = build_network(obs_dim, n_actions, config)
+        self.online = build_network(self.spec)
+        self.target = build_network(self.spec)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)

@@ -6,18 +6,16 @@ import numpy as np
 import torch
 
 from uavoran.agent.checkpoint import SavedModel
-from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.network import DuelingQNetwork
+from uavoran.agent.spec import ModelSpec
 from uavoran.errors import UserError
 
 
-def inference_network(
-    obs_dim: int, n_actions: int, config: TrainConfig, state: dict[str, torch.Tensor]
-) -> DuelingQNetwork:
-    """The network ``config`` describes, with weights ``state``, for inference only (raises
+def inference_network(spec: ModelSpec, state: dict[str, torch.Tensor]) -> DuelingQNetwork:
+    """The network ``spec`` describes, with weights ``state``, for inference only (raises
     ``RuntimeError`` if the weights do not fit it)."""
-    network = build_network(obs_dim, n_actions, config)
+    network = build_network(spec)
     network.load_state_dict(state)
     return network.eval().requires_grad_(False)
 
@@ -25,21 +23,17 @@ def inference_network(
 class GreedyPolicy:
     """``argmax_a Q(s, a)`` of a saved model, on batches of observations.
 
-    The network is rebuilt from the model's own config (so its prior and features match
-    the ones it was trained with) and its weights loaded; it only ever runs inference.
+    The network is rebuilt from the model's own spec (so its observation, layers and prior
+    are the ones it was trained with, whatever today's defaults) and its weights loaded; it
+    only ever runs inference.
     """
 
     def __init__(self, model: SavedModel) -> None:
         self.model = model
         try:
-            self.network = inference_network(
-                model.obs_dim,
-                model.n_actions,
-                TrainConfig.from_dict(model.config),
-                model.state_dict,
-            )
+            self.network = inference_network(model.spec, model.state_dict)
         except RuntimeError as exc:
-            raise UserError(f"model {model.model_id} does not fit its own config: {exc}") from None
+            raise UserError(f"model {model.model_id} does not fit its own spec: {exc}") from None
 
     @property
     def model_id(self) -> str:

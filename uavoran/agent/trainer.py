@@ -37,6 +37,7 @@ from uavoran.agent.evaluation_process import (
 )
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, PrioritizedReplayBuffer, ReplayBuffer
+from uavoran.agent.spec import ModelSpec, model_spec
 from uavoran.energy import EnergyMeter, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
@@ -159,7 +160,7 @@ def train(
         if init is not None:
             as_base = is_base_of(init, config)
             if not as_base:
-                check_compatible(init, obs_dim, n_actions, config.env.observation)
+                check_compatible(init, obs_dim, n_actions, config.env.observation, config.env)
             try:
                 if as_base:
                     agent.load_base(init.state_dict)
@@ -188,6 +189,7 @@ class _Snapshot:
     energy_wh: float
     epsilon: float
     distance_weight: float
+    spec: ModelSpec
     state: dict[str, torch.Tensor]
     result: EvaluationResult | None = None
 
@@ -241,6 +243,11 @@ def _train_loop(
     )
     weight = config.distance_weight_at(0, first_weight)
     agent.set_distance_weight(weight)
+
+    def spec_at(per_km: float) -> ModelSpec:
+        """The policy network's spec while the reward's distance weight is ``per_km``."""
+        return model_spec(config.with_distance_weight(per_km), obs_dim, n_actions)
+
     lr = config.lr
     cost = config.env.cost
 
@@ -305,7 +312,7 @@ def _train_loop(
         eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
         while snapshots and converged_at is None:
             snap = snapshots.pop(0)
-            policy = snapshot_policy(config, eval_set, snap.state, snap.distance_weight)
+            policy = snapshot_policy(snap.spec, snap.state)
             note(snap, eval_set.evaluate(policy)[0])
 
     def collect(wait_for: int = 0) -> None:
@@ -329,6 +336,7 @@ def _train_loop(
             w_start - excluded_wh,
             epsilon,
             weight,
+            spec_at(weight),
             {k: v.clone() for k, v in agent.policy_network.state_dict().items()},
         )
         if evaluator is not None:
@@ -336,7 +344,7 @@ def _train_loop(
         if evaluator is not None:  # still: collect falls back if the child has died
             snapshots.append(snap)
             try:
-                evaluator.submit(snap.state, weight)
+                evaluator.submit(snap.state, snap.spec)
             except RuntimeError as exc:
                 fall_back(exc)
         else:
@@ -470,10 +478,7 @@ def _train_loop(
         model_id=new_model_id(config.env.scenario, state),
         scenario=config.env.scenario,
         parent=init.model_id if init else None,
-        obs_dim=obs_dim,
-        n_actions=n_actions,
-        hidden=tuple(config.hidden),
-        observation=config.env.observation,
+        spec=chosen.spec,
         config=config.with_distance_weight(weight).to_dict(),
         metrics=metrics,
     )

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig, training_env_config
+from uavoran.agent.spec import apply_spec
 from uavoran.agent.trainer import TrainResult, train, write_outputs
 
 
@@ -61,13 +62,16 @@ defaults (and its overrides), never from its parent's run."""
 
 
 def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConfig:
-    """The config of a transfer from ``parent`` into ``scenario``: the parent's network,
-    observation, reward and hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
+    """The config of a transfer from ``parent`` into ``scenario``: the parent's network and
+    observation (from its spec, :func:`uavoran.agent.spec.apply_spec`), reward and
+    hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
     then ``overrides``. A generalist parent becomes the frozen base of the default learner
     (with a position grid, the memory of its own city), which learns the residual. How much
     it explores follows the parent's zero-shot score there (measured at episode 0, see
     :func:`uavoran.agent.trainer.train`)."""
-    inherited = TrainConfig.from_dict(parent.config)
+    # the network and what it reads from the parent's spec, its training settings from the
+    # record of its run
+    inherited = apply_spec(TrainConfig.from_dict(parent.config), parent.spec)
     defaults = TrainConfig()
     run = {name: getattr(defaults, name) for name in RUN_FIELDS}
     env = replace(inherited.env, scenario=scenario)

@@ -23,6 +23,8 @@ from services.shared_data_layer.app import SharedDataLayer
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.spec import model_spec
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.model import model_artifact
 from uavoran.wire.session import open_session
@@ -117,10 +119,7 @@ def stub_model(
         model_id=model_id,
         scenario=scenario,
         parent=parent,
-        obs_dim=obs_dim,
-        n_actions=4,
-        hidden=(8,),
-        observation="patch",
+        spec=model_spec(TrainConfig(hidden=(8,)), obs_dim, 4),
         config={"note": "stub"},
         metrics={"success_rate": 0.5},
     )

@@ -170,22 +170,21 @@ def test_a_chain_stores_each_stage_with_its_parent(stack: Stack) -> None:
 def test_a_transfer_trains_the_form_of_network_its_base_model_has(stack: Stack) -> None:
     from uavoran.agent.checkpoint import SavedModel
     from uavoran.agent.dqn import build_network
+    from uavoran.agent.spec import model_spec
     from uavoran.agent.transfer import default_config
     from uavoran.env.core import TrajectoryCore
     from uavoran.wire.model import model_artifact
 
     bare = default_config("env2", straight_prior=False)  # the paper's kind of learner
     obs_dim = TrajectoryCore(bare.env, 1).obs_dim
-    net = build_network(obs_dim, 4, bare)
+    spec = model_spec(bare, obs_dim, 4)
+    net = build_network(spec)
     base = SavedModel(
         state_dict=net.state_dict(),
         model_id="m-no-prior",
         scenario="env2",
         parent=None,
-        obs_dim=obs_dim,
-        n_actions=4,
-        hidden=bare.hidden,
-        observation="patch",
+        spec=spec,
         config=bare.to_dict(),
         metrics={},
     )

@@ -13,22 +13,22 @@ from uavoran.agent.checkpoint import (
     model_to_bytes,
     save_model,
 )
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.spec import model_spec
 from uavoran.errors import UserError
 from uavoran.wire.errors import WireError
 from uavoran.wire.model import model_artifact, model_from_artifact
 
 
-def model(**kw) -> SavedModel:
+def model(config: TrainConfig | None = None, obs_dim: int = 250, **kw) -> SavedModel:
+    config = config or TrainConfig()
     args = dict(
         state_dict={"w": torch.arange(6, dtype=torch.float32).reshape(2, 3)},
         model_id="base-1",
         scenario="base",
         parent=None,
-        obs_dim=250,
-        n_actions=4,
-        hidden=(128, 128),
-        observation="patch",
-        config={"gamma": 0.98},
+        spec=model_spec(config, obs_dim, 4),
+        config=config.to_dict(),
         metrics={"x": 1.5},
     )
     args.update(kw)
@@ -45,6 +45,65 @@ def test_round_trip_keeps_weights_and_metadata(tmp_path):
         (128, 128),
         {"x": 1.5},
     )
+    assert loaded.spec == model().spec
+
+
+def _with_metadata(path, **changes: str | None) -> None:
+    """Rewrite a model file's metadata: each key set to its value, or dropped for None."""
+    from safetensors.torch import load_file
+
+    from uavoran.agent.checkpoint import header_metadata
+
+    meta = header_metadata(path.read_bytes())
+    for key, value in changes.items():
+        if value is None:
+            meta.pop(key)
+        else:
+            meta[key] = value
+    save_file(load_file(str(path)), str(path), metadata=meta)
+
+
+def test_a_model_carries_its_spec_and_loading_fills_no_gap(tmp_path):
+    path = save_model(tmp_path / "m.safetensors", model())
+    spec = model().spec.to_dict()
+    del spec["prior"]["reversal_penalty"]
+    _with_metadata(path, spec=json.dumps(spec))
+    with pytest.raises(UserError, match=r"spec\.prior lacks reversal_penalty"):
+        load_model(path)
+    spec = model().spec.to_dict() | {"dropout": 0.1}
+    _with_metadata(path, spec=json.dumps(spec))
+    with pytest.raises(UserError, match="unknown keys dropout"):
+        load_model(path)
+    _with_metadata(path, spec=None)
+    with pytest.raises(UserError, match="malformed"):
+        load_model(path)
+
+
+def test_a_model_of_the_old_format_is_refused_with_a_way_to_a_new_one(tmp_path):
+    path = save_model(tmp_path / "m.safetensors", model())
+    _with_metadata(path, format="uavoran-dqn-v1")
+    with pytest.raises(UserError, match=r"old format uavoran-dqn-v1.*retrain.*convert_model_v1"):
+        load_model(path)
+
+
+def test_the_network_is_rebuilt_from_the_spec_whatever_the_config_says(tmp_path):
+    """The config is a record: a model whose config no longer parses, or says something else
+    than its network, is still rebuilt as it was trained."""
+    import numpy as np
+
+    from uavoran.agent.dqn import build_network
+    from uavoran.agent.policy import GreedyPolicy
+
+    config = TrainConfig(per_step_correction=False, hidden=(16,), grid_levels=(4,))
+    spec = model_spec(config, 250, 4)
+    net = build_network(spec)
+    saved = model(config, state_dict=net.state_dict())
+    saved.config = {"per_step_correction": True}
+    loaded = load_model(save_model(tmp_path / "m.safetensors", saved))
+    obs = np.random.default_rng(0).random((8, 250), dtype=np.float32)
+    with torch.no_grad():
+        expected = net(torch.from_numpy(obs)).numpy()
+    np.testing.assert_allclose(GreedyPolicy(loaded).q_values(obs), expected)
 
 
 def test_not_safetensors_is_refused_before_training(tmp_path):
@@ -88,15 +147,13 @@ def test_no_pickle_anywhere_in_the_library():
 
 
 def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
-    from uavoran.agent.config import TrainConfig
     from uavoran.agent.dqn import build_network
     from uavoran.agent.trainer import train
     from uavoran.env.core import TrajectoryCore
 
     cfg = TrainConfig(hidden=(16,), max_episodes=1)
     obs_dim = TrajectoryCore(cfg.env, 1).obs_dim
-    net = build_network(obs_dim, 4, cfg)
-    other = model(state_dict=net.state_dict(), hidden=(16,), obs_dim=obs_dim)
+    other = model(cfg, obs_dim, state_dict=build_network(model_spec(cfg, obs_dim, 4)).state_dict())
     with pytest.raises(UserError, match="does not fit this network"):
         train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
 
@@ -104,10 +161,8 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
 def test_a_parent_of_another_q_form_is_refused_and_the_same_form_is_not():
     from dataclasses import replace
 
-    from uavoran.agent.config import TrainConfig
-
     default = TrainConfig()
-    with_prior = model(config=default.to_dict())
+    with_prior = model(default)
     check_same_q_form(with_prior, default)
     other_forms = (
         replace(default, straight_prior=False),
@@ -118,12 +173,12 @@ def test_a_parent_of_another_q_form_is_refused_and_the_same_form_is_not():
             check_same_q_form(with_prior, child)
     # without the prior, the correction's form does not exist: those networks are the same
     bare = replace(default, straight_prior=False)
-    check_same_q_form(model(config=bare.to_dict()), replace(bare, per_step_correction=False))
+    check_same_q_form(model(bare), replace(bare, per_step_correction=False))
     # nor does the prior exist with the paper's Euclidean distance reward
     euclid = replace(default.env.reward, distance_metric="euclidean")
     no_prior_env = replace(default, env=replace(default.env, reward=euclid))
     assert not no_prior_env.uses_prior
-    check_same_q_form(model(config=bare.to_dict()), no_prior_env)
+    check_same_q_form(model(bare), no_prior_env)
 
 
 def _refuse_constant(name: str) -> None:

@@ -9,6 +9,7 @@ from uavoran.agent.convergence import Evaluation, episodes_to_success, table_met
 from uavoran.agent.dqn import DQNAgent, build_network, double_q_targets
 from uavoran.agent.network import DuelingQNetwork
 from uavoran.agent.replay import Transitions
+from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import epsilon_at
 from uavoran.env.core import REVERSE, TrajectoryCore
 
@@ -100,7 +101,7 @@ def test_straight_prior_is_the_exact_value_of_a_clear_flight(target_x_m):
     cfg = TrainConfig()
     start, target = np.array([500.0, 500.0]), np.array([target_x_m, 1300.0])
     core = TrajectoryCore(cfg.env, 1)
-    net = build_network(core.obs_dim, 4, cfg)
+    net = build_network(model_spec(cfg, core.obs_dim, 4))
     core.reset(np.random.default_rng(0), np.array([0]), start, target)
     prior = net(torch.as_tensor(core.observe())).detach().numpy()[0]
     for action in range(4):
@@ -126,7 +127,7 @@ def test_straight_prior_is_the_exact_value_of_a_clear_flight(target_x_m):
 def test_per_step_correction_scales_the_heads_by_the_discounted_steps_left():
     cfg = TrainConfig(per_step_correction=True)
     core = TrajectoryCore(cfg.env, 3)
-    net = build_network(core.obs_dim, 4, cfg)
+    net = build_network(model_spec(cfg, core.obs_dim, 4))
     torch.nn.init.normal_(net.value.weight)
     torch.nn.init.normal_(net.advantage.weight)
     # 100 m, 40 m and 20 m (inside the 30 m reach tolerance) of Manhattan distance to go
@@ -293,8 +294,8 @@ def test_the_prior_charges_the_reversal_penalty_to_the_move_undoing_the_last_one
     core.reset(np.random.default_rng(0), np.arange(4))
     core.step(np.arange(4))  # the four UAVs last moved forward, backward, left, right
     obs = torch.as_tensor(core.observe())
-    plain = build_network(core.obs_dim, 4, TrainConfig(env=with_last)).prior(obs)
-    charged = build_network(core.obs_dim, 4, TrainConfig(env=penalised)).prior(obs)
+    plain = build_network(model_spec(TrainConfig(env=with_last), core.obs_dim, 4)).prior(obs)
+    charged = build_network(model_spec(TrainConfig(env=penalised), core.obs_dim, 4)).prior(obs)
     scale = TrainConfig().reward_scale
     expected = -5.0 * scale * torch.eye(4)[[1, 0, 3, 2]]  # UAV i pays for undoing move i
     torch.testing.assert_close(charged - plain, expected)

@@ -12,6 +12,7 @@ import torch
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.evaluation_process import EvaluationProcess
+from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
 
@@ -25,22 +26,24 @@ def small_config(**overrides):
 def test_the_child_scores_a_snapshot_as_the_training_process_does() -> None:
     config = small_config()
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
-    network = build_network(eval_set.core.obs_dim, 4, config)
+    spec = model_spec(config, eval_set.core.obs_dim, 4)
+    network = build_network(spec)
     torch.manual_seed(1)
     with torch.no_grad():  # not the prior alone: heads with random weights
         network.advantage.weight.normal_(0.0, 0.1)
     here, _ = eval_set.evaluate(lambda o: network(torch.as_tensor(o)).argmax(1).numpy())
     with EvaluationProcess(config) as child:
-        child.submit(network.state_dict(), config.env.reward.distance_weight)
-        child.submit(network.state_dict(), config.env.reward.distance_weight)
+        child.submit(network.state_dict(), spec)
+        child.submit(network.state_dict(), spec)
         first, second = child.result(), child.result()
         assert child.pending == 0 and not child.ready()
     assert first == here == second
 
 
 def test_a_failure_in_the_child_is_raised_with_its_traceback() -> None:
-    with EvaluationProcess(small_config()) as child:
-        child.submit({"no.such.weight": torch.zeros(1)}, 2.0)
+    config = small_config()
+    with EvaluationProcess(config) as child:
+        child.submit({"no.such.weight": torch.zeros(1)}, model_spec(config, 250, 4))
         with pytest.raises(RuntimeError, match=r"(?s)evaluation process failed.*Missing key"):
             child.result()
         with pytest.raises(RuntimeError, match="no evaluation is pending"):
@@ -74,7 +77,7 @@ def test_a_background_run_keeps_the_converged_snapshot_it_trained_past() -> None
     state = result.model.state_dict
     assert not state["value.weight"].any() and not state["advantage.weight"].any()
     torch.manual_seed(config.seed)  # as the trainer seeds before it builds the network
-    untrained = build_network(result.model.obs_dim, 4, config)
+    untrained = build_network(model_spec(config, result.model.obs_dim, 4))
     assert torch.equal(state["trunk.0.weight"], untrained.state_dict()["trunk.0.weight"])
 
 

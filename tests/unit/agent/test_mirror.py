@@ -5,6 +5,7 @@ import torch
 
 from uavoran.agent.config import generalist_config
 from uavoran.agent.dqn import build_network
+from uavoran.agent.spec import model_spec
 from uavoran.env.core import TrajectoryCore
 
 CELLS, SCALES = 11, 4
@@ -36,7 +37,7 @@ def test_mirrored_worlds_get_mirrored_q_values():
         core.step(np.random.default_rng(2).integers(4, size=32))
     obs = core.observe()
     torch.manual_seed(0)
-    net = build_network(obs.shape[1], 4, config)
+    net = build_network(model_spec(config, obs.shape[1], 4))
     with torch.no_grad():
         for p in net.parameters():
             p.normal_(0.0, 0.1)  # heads start at zero: give them something to get wrong
@@ -59,7 +60,8 @@ def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
     config = generalist_config("base")
     core = TrajectoryCore(config.env, 16)
     torch.manual_seed(0)
-    parent_net = build_network(core.obs_dim, 4, config)
+    parent_spec = model_spec(config, core.obs_dim, 4)
+    parent_net = build_network(parent_spec)
     with torch.no_grad():
         for p in parent_net.parameters():
             p.normal_(0.0, 0.1)
@@ -68,10 +70,7 @@ def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
         model_id="generated-x",
         scenario="generated",
         parent=None,
-        obs_dim=core.obs_dim,
-        n_actions=4,
-        hidden=config.hidden,
-        observation="egocentric",
+        spec=parent_spec,
         config=config.to_dict(),
         metrics={},
     )
@@ -81,7 +80,7 @@ def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
     city = TrajectoryCore(child.env, 16)
     city.reset(np.random.default_rng(0), np.arange(16))
     obs = city.observe()
-    net = build_network(obs.shape[1], 4, child)
+    net = build_network(model_spec(child, obs.shape[1], 4))
     net.load_base(parent_net.state_dict())
     with torch.no_grad():
         before = parent_net(torch.from_numpy(obs[:, 4:])).numpy()

@@ -8,6 +8,7 @@ import torch
 
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
+from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
 
 OBS_DIM = 250
@@ -18,7 +19,8 @@ def saved_model(seed: int, scenario: str = "base") -> SavedModel:
     """A model of the default config whose weights are drawn from ``seed``."""
     config = default_config(scenario)
     torch.manual_seed(seed)
-    network = build_network(OBS_DIM, N_ACTIONS, config)
+    spec = model_spec(config, OBS_DIM, N_ACTIONS)
+    network = build_network(spec)
     with torch.no_grad():
         for parameter in network.parameters():
             parameter.add_(0.05 * torch.randn_like(parameter))
@@ -28,10 +30,7 @@ def saved_model(seed: int, scenario: str = "base") -> SavedModel:
         model_id=f"{new_model_id(scenario, state)}-s{seed}",
         scenario=scenario,
         parent=None,
-        obs_dim=OBS_DIM,
-        n_actions=N_ACTIONS,
-        hidden=config.hidden,
-        observation="patch",
+        spec=spec,
         config=config.to_dict(),
         metrics={},
     )
