@@ -1,5 +1,6 @@
 """The Non-RT RIC rApp service: Zenoh session, model registry client, training jobs (worker
-processes), mission board, UAV feed, REST API (and dashboard) and the bootstrap training.
+processes), mission board, UAV feed, REST API (and dashboard) and the bootstrap training; a
+scenario name it does not know is looked for among the SDL's registered scenarios.
 
 The launcher drives a :class:`NonRtRic` (``start()`` / ``stop()``, or ``with``);
 ``python -m services.non_rt_ric`` runs :func:`main`.
@@ -21,6 +22,8 @@ from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
 from services.non_rt_ric.training.journal import JOURNAL_FILE, JobJournal
 from services.runtime import RestServer, Service, api_token, serve
+from uavoran.env.scenarios import add_resolver, remove_resolver
+from uavoran.wire.scenario import SdlScenarios
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
@@ -55,6 +58,7 @@ class NonRtRic(Service):
         self._zenoh: zenoh.Session | None = None
         self._declared: list[Any] = []
         self._server: RestServer | None = None
+        self._scenarios: SdlScenarios | None = None
         self.registry: Registry | None = None
         self.trainings: TrainingJobs | None = None
         self.missions: MissionBoard | None = None
@@ -66,6 +70,8 @@ class NonRtRic(Service):
         """Open Zenoh, start the training dispatcher, subscribe, serve REST, decide on the
         bootstrap."""
         self._zenoh = open_session(self.settings)
+        self._scenarios = SdlScenarios(self._zenoh)
+        add_resolver(self._scenarios)
         self.registry = Registry(self._zenoh)
         self.trainings = TrainingJobs(
             self.registry,
@@ -111,6 +117,9 @@ class NonRtRic(Service):
         if self.trainings is not None:
             self.trainings.stop()
             self.trainings = None
+        if self._scenarios is not None:
+            remove_resolver(self._scenarios)
+            self._scenarios = None
         if self._zenoh is not None:
             self._zenoh.close()
             self._zenoh = None

@@ -17,10 +17,12 @@ import zenoh
 
 from services.runtime import Service, serve
 from services.uav_oru.mission import MissionRunner, Phase
+from uavoran.env.scenarios import add_resolver, remove_resolver
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Mission, MissionResult
+from uavoran.wire.scenario import SdlScenarios
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import Settings
 
@@ -47,6 +49,7 @@ class UavAgent(Service):
         self._seen: set[str] = set()
         self._stop = threading.Event()
         self._zenoh: zenoh.Session | None = None
+        self._scenarios: SdlScenarios | None = None
         self._declared: list[Any] = []
         self._worker: threading.Thread | None = None
         self.results: list[MissionResult] = []
@@ -54,8 +57,11 @@ class UavAgent(Service):
 
     def _start(self) -> None:
         """Open Zenoh, start the mission worker, declare the liveliness token and the
-        mission subscriber."""
+        mission subscriber. A mission's scenario this UAV does not know is looked for among
+        the SDL's registered scenarios."""
         self._zenoh = open_session(self.settings)
+        self._scenarios = SdlScenarios(self._zenoh)
+        add_resolver(self._scenarios)
         self._runner = MissionRunner(
             self._zenoh,
             self.uav_id,
@@ -125,6 +131,9 @@ class UavAgent(Service):
             self._missions.put(None)
             self._worker.join()
             self._worker = None
+        if self._scenarios is not None:
+            remove_resolver(self._scenarios)
+            self._scenarios = None
         if self._zenoh is not None:
             self._zenoh.close()
             self._zenoh = None

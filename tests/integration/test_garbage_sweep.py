@@ -110,6 +110,7 @@ QUERIED: dict[str, Message] = {
     keys.sdl_upload(Kind.MISSIONS): factories.mission("x-sweep"),
     keys.sdl_upload(Kind.MISSION_RESULTS): factories.mission_result("x-sweep"),
     keys.sdl_upload(Kind.RADIOMAPS): radiomap_to_proto(factories.radio_map("sweep")),
+    keys.sdl_upload(Kind.SCENARIOS): factories.scenario("sweep-city"),
     keys.xapp_action(): ActionRequest(uav_id=UAV, scenario="base", observation=[0.5] * OBS_DIM),
 }
 """Queryables that read their payload: key -> a valid message of the type they expect."""
@@ -178,6 +179,7 @@ SWEPT = {
     "sdl_model_latest": "queried (no payload read): garbage payloads ignored",
     "sdl_model_list": "queried (no payload read): garbage payloads ignored",
     "sdl_radiomap": "queried (no payload read): garbage payloads ignored, bad names refused",
+    "sdl_scenario": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_upload": "queried: every upload kind gets every garbage",
     "sdl_upload_any": "queried: an unknown upload kind is refused",
     "registry_events": "subscribed: the xApp (hot reload)",
@@ -228,7 +230,14 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
             assert expected.encode() in replies[0].ok.payload.to_bytes()
     listed = answers(session, keys.sdl_model_list(), garbage(Telemetry(uav_id=UAV, step=3))[0])
     assert len(listed) == 2 and all(r.ok is not None for r in listed)
-    for key in ("oran/v1/sdl/models/..", "oran/v1/sdl/radiomaps/..", "oran/v1/sdl/models/."):
+    listed = answers(session, keys.sdl_scenario(keys.ANY), garbage(Telemetry(uav_id=UAV))[0])
+    assert all(r.ok is not None for r in listed)
+    for key in (
+        "oran/v1/sdl/models/..",
+        "oran/v1/sdl/radiomaps/..",
+        "oran/v1/sdl/models/.",
+        "oran/v1/sdl/scenarios/..",
+    ):
         assert refusal(session, key, Garbage("none", None, None)).code == (
             Error.CODE_INVALID_ARGUMENT
         )

@@ -9,7 +9,8 @@ goes on training, and reads the scores when they arrive. The child builds the ev
 (the planner's optima) while the trainer starts, so that set-up leaves the critical path too.
 
 The snapshot travels through a ``multiprocessing`` pipe between two processes of the same run;
-it is never written to disk (models are stored only as safetensors).
+it is never written to disk (models are stored only as safetensors). A registered scenario the
+run flies (:func:`uavoran.env.scenarios.register`) is passed to the child and registered there.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
 from uavoran.agent.policy import inference_network
 from uavoran.agent.spec import ModelSpec, spec_from_dict
+from uavoran.env.scenarios import export_registered, import_registered
 
 
 def can_spawn_evaluator() -> bool:
@@ -51,7 +53,7 @@ class EvaluationProcess:
         self._conn, child = ctx.Pipe()
         self._process = ctx.Process(
             target=_serve,
-            args=(child, config.to_dict()),
+            args=(child, config.to_dict(), export_registered(config.env.scenario)),
             name="uavoran-evaluation",
             daemon=True,
         )
@@ -121,12 +123,14 @@ def snapshot_policy(
     return policy
 
 
-def _serve(conn: Connection, config_dict: dict[str, Any]) -> None:
-    """The child's loop: build the evaluation set, then score each snapshot received until
-    ``None`` arrives. A failure is sent back as its traceback."""
+def _serve(conn: Connection, config_dict: dict[str, Any], scenarios: list[dict[str, Any]]) -> None:
+    """The child's loop: register the run's registered scenarios, build the evaluation set,
+    then score each snapshot received until ``None`` arrives. A failure is sent back as its
+    traceback."""
     from uavoran.agent.trainer import use_cpu_threads
 
     try:
+        import_registered(scenarios)
         config = TrainConfig.from_dict(config_dict)
         use_cpu_threads(config.torch_threads)
         torch.set_flush_denormal(True)

@@ -30,6 +30,9 @@ imported map is cached in ``<cache dir>/radiomaps`` under a hash of the files an
 Everything is checked before any work, and each mistake is one :class:`UserError` line
 naming the field. Files are parsed once per process (cached by resolved path, and reloaded
 when the file changes).
+
+A service receives the same keys as a table instead of a file, with the map itself in
+``radio_map`` (:func:`scenario_from_table`), and checks them the same way.
 """
 
 from __future__ import annotations
@@ -41,14 +44,14 @@ import os
 import re
 import tempfile
 import tomllib
+from collections.abc import Mapping
 from functools import lru_cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavoran.env.generated import generated_seed, pool_names
-from uavoran.env.scenarios import SCENARIOS, Area, Scenario, cache_dir
+from uavoran.env.scenarios import NAME, Area, Scenario, cache_dir, is_library
 from uavoran.errors import UserError
 from uavoran.radio.radiomap import RadioMap
 
@@ -58,9 +61,11 @@ SUFFIX = ".toml"
 KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "target_area", "p2m")
 """The top-level keys a scenario file may hold."""
 
-AREA_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+TABLE_KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "target_area")
+"""The keys of a scenario given as a table (:func:`scenario_from_table`): a file's but
+``p2m``, ``name`` required."""
 
-_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+AREA_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
 
 
 def is_scenario_file(ref: str) -> bool:
@@ -88,6 +93,41 @@ def scenario_file_map(path: str | os.PathLike[str]) -> RadioMap:
     return _load(*_stamp(path))[1]
 
 
+def scenario_from_table(
+    data: Mapping[str, Any], where: str = "scenario"
+) -> tuple[Scenario, RadioMap]:
+    """The scenario a table of a scenario file's keys (:data:`TABLE_KEYS`) defines, and its
+    map: ``radio_map`` holds the map itself, the content of its ``.npz`` file (bytes) or a
+    :class:`RadioMap`, not a path; ``name`` is required (there is no file stem). What a
+    service receives instead of a file (``POST /v1/scenarios``).
+
+    Raises:
+        UserError: one line ``{where}: {field}: {reason}``, the checks of
+            :func:`load_scenario_file`: a missing or unreadable map (``radio_map``), an area
+            outside the map or without a free cell, ``max_steps`` not an int > 0, a name
+            that is not a scenario name or is a built-in one, an unknown key.
+    """
+    fail = _Fail(where)
+    if not isinstance(data, Mapping):
+        raise UserError(f"{where}: must be a table of {', '.join(TABLE_KEYS)}")
+    _known_keys(data, TABLE_KEYS, where)
+    name, description, max_steps, launch, target = _definition(
+        data, fail, stem=None, description="registered scenario"
+    )
+    radio_map = _table_map(data.get("radio_map"), fail)
+    _check_map(radio_map, fail)
+    _check_area(radio_map, launch, "launch_area", fail)
+    _check_area(radio_map, target, "target_area", fail)
+    scenario = Scenario(
+        name=name,
+        description=description,
+        launch_area=launch,
+        target_area=target,
+        max_steps=max_steps,
+    )
+    return scenario, radio_map
+
+
 # ---------------------------------------------------------------------------- internals
 def _stamp(path: str | os.PathLike[str]) -> tuple[str, int, int]:
     """The cache key of a scenario file: resolved path, modification time and size."""
@@ -103,20 +143,20 @@ def _stamp(path: str | os.PathLike[str]) -> tuple[str, int, int]:
 
 
 class _Fail:
-    """Raises one-line UserErrors naming the file and the field."""
+    """Raises one-line UserErrors naming the file (or what else was read) and the field."""
 
-    def __init__(self, path: Path):
-        self.path = path
+    def __init__(self, where: str):
+        self.where = where
 
-    def __call__(self, field: str, message: str) -> UserError:
+    def __call__(self, field: str, message: str | Exception) -> UserError:
         text = " ".join(str(message).split())  # one line, whatever the cause printed
-        return UserError(f"scenario file {self.path}: {field}: {text}")
+        return UserError(f"{self.where}: {field}: {text}")
 
 
 @lru_cache(maxsize=64)
 def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap]:
     path = Path(resolved)
-    fail = _Fail(path)
+    fail = _Fail(f"scenario file {path}")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except OSError as exc:
@@ -126,27 +166,15 @@ def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap
         raise UserError(f"scenario file {path}: not valid TOML: {text}") from None
 
     # every check that needs no map first
-    unknown = sorted(set(data) - set(KEYS))
-    if unknown:
-        raise UserError(
-            f"scenario file {path}: unknown key{'s' if len(unknown) > 1 else ''} "
-            f"{', '.join(unknown)}; known keys: {', '.join(KEYS)}"
-        )
-    name = _name(data, path, fail)
-    description = data.get("description", f"scenario file {path.name}")
-    if not isinstance(description, str):
-        raise fail("description", f"must be a string, got {description!r}")
-    max_steps = data.get("max_steps")
-    if max_steps is None:
-        raise fail("max_steps", "missing; give S_max, the step budget of an episode (an int > 0)")
-    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps <= 0:
-        raise fail("max_steps", f"must be an int > 0, got {max_steps!r}")
-    launch = _area(data, "launch_area", fail)
-    target = _area(data, "target_area", fail)
+    _known_keys(data, KEYS, f"scenario file {path}")
+    name, description, max_steps, launch, target = _definition(
+        data, fail, stem=path.stem, description=f"scenario file {path.name}"
+    )
     files, options = _map_ref(data, path.parent, fail)
 
     # then the map, and the areas against it
     radio_map = _read_map(files, options, fail)
+    _check_map(radio_map, fail)
     _check_area(radio_map, launch, "launch_area", fail)
     _check_area(radio_map, target, "target_area", fail)
     scenario = Scenario(
@@ -160,24 +188,50 @@ def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap
     return scenario, radio_map
 
 
-def _builtin(name: str) -> bool:
-    return name in SCENARIOS or generated_seed(name) is not None or pool_names(name) != (name,)
+def _known_keys(data: Mapping[str, Any], known: tuple[str, ...], where: str) -> None:
+    unknown = sorted(set(data) - set(known))
+    if unknown:
+        raise UserError(
+            f"{where}: unknown key{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(map(str, unknown))}; known keys: {', '.join(known)}"
+        )
 
 
-def _name(data: dict[str, Any], path: Path, fail: _Fail) -> str:
+def _definition(
+    data: Mapping[str, Any], fail: _Fail, *, stem: str | None, description: str
+) -> tuple[str, str, int, Area, Area]:
+    """Name, description, S_max and the two areas: every check that needs no map."""
+    name = _name(data, stem, fail)
+    description = data.get("description", description)
+    if not isinstance(description, str):
+        raise fail("description", f"must be a string, got {description!r}")
+    max_steps = data.get("max_steps")
+    if max_steps is None:
+        raise fail("max_steps", "missing; give S_max, the step budget of an episode (an int > 0)")
+    if isinstance(max_steps, bool) or not isinstance(max_steps, int) or max_steps <= 0:
+        raise fail("max_steps", f"must be an int > 0, got {max_steps!r}")
+    return (
+        name,
+        description,
+        max_steps,
+        _area(data, "launch_area", fail),
+        _area(data, "target_area", fail),
+    )
+
+
+def _name(data: Mapping[str, Any], stem: str | None, fail: _Fail) -> str:
+    rule = "1-64 letters, digits, '_', '.' or '-', starting with a letter or digit"
     if "name" in data:
         name = data["name"]
-        if not isinstance(name, str) or not _NAME.fullmatch(name) or is_scenario_file(name):
-            raise fail(
-                "name",
-                f"{name!r} is not a scenario name: 1-64 letters, digits, '_', '.' or '-', "
-                "starting with a letter or digit",
-            )
+        if not isinstance(name, str) or not NAME.fullmatch(name) or is_scenario_file(name):
+            raise fail("name", f"{name!r} is not a scenario name: {rule}")
         origin = ""
+    elif stem is None:
+        raise fail("name", f"missing; give the scenario a name: {rule}")
     else:
-        name = re.sub(r"[^A-Za-z0-9_.-]+", "-", path.stem).strip("-._")[:64] or "scenario"
+        name = re.sub(r"[^A-Za-z0-9_.-]+", "-", stem).strip("-._")[:64] or "scenario"
         origin = " (the file's stem)"
-    if _builtin(name):
+    if is_library(name):
         raise fail("name", f"{name!r}{origin} is a built-in scenario; give the city its own name")
     return name
 
@@ -188,7 +242,7 @@ def _number(value: Any, field: str, fail: _Fail) -> float:
     return float(value)
 
 
-def _area(data: dict[str, Any], key: str, fail: _Fail) -> Area:
+def _area(data: Mapping[str, Any], key: str, fail: _Fail) -> Area:
     table = data.get(key)
     want = f"a table [{key}] with {', '.join(AREA_KEYS)} in metres"
     if table is None:
@@ -212,7 +266,7 @@ def _area(data: dict[str, Any], key: str, fail: _Fail) -> Area:
 
 
 def _map_ref(
-    data: dict[str, Any], folder: Path, fail: _Fail
+    data: Mapping[str, Any], folder: Path, fail: _Fail
 ) -> tuple[list[Path], dict[str, Any] | None]:
     """The map's files (one .npz, or .p2m files) and the .p2m import options."""
     ref = data.get("radio_map")
@@ -247,6 +301,37 @@ def _read_map(files: list[Path], options: dict[str, Any] | None, fail: _Fail) ->
         raise fail(field, exc) from None
     except OSError as exc:
         raise fail("radio_map", f"cannot read {exc.filename or files[0]}: {exc.strerror}") from None
+
+
+def _table_map(value: Any, fail: _Fail) -> RadioMap:
+    """The map of a table's ``radio_map``: a :class:`RadioMap`, or a ``.npz`` file's content."""
+    if value is None:
+        raise fail("radio_map", "missing; give the radio map, the content of its .npz file")
+    if isinstance(value, RadioMap):
+        return value
+    if not isinstance(value, bytes | bytearray | memoryview):
+        raise fail("radio_map", f"must be the content of a .npz radio map, got {value!r:.40}")
+    try:
+        return RadioMap.from_npz_bytes(bytes(value), "the map")
+    except UserError as exc:
+        raise fail("radio_map", exc) from None
+
+
+def _check_map(radio_map: RadioMap, fail: _Fail) -> None:
+    """What the map's users read from its metadata: a JSON object, O-RU sites as
+    ``[x_m, y_m, height_m]`` (pictures draw them)."""
+    if not isinstance(radio_map.meta, dict):
+        raise fail("radio_map", f"its meta must be a JSON object, got {radio_map.meta!r:.40}")
+    sites = radio_map.meta.get("sites_m", [])
+    try:
+        ok = isinstance(sites, list) and np.isfinite(np.asarray(sites, dtype=float)).all()
+        ok = ok and np.asarray(sites, dtype=float).reshape(-1, 3).shape[0] == len(sites)
+    except (TypeError, ValueError):
+        ok = False
+    if not ok:
+        raise fail(
+            "radio_map", f"its meta sites_m must be [[x_m, y_m, height_m], ...], got {sites!r:.60}"
+        )
 
 
 def _import_p2m(files: list[Path], options: dict[str, Any]) -> RadioMap:

@@ -11,7 +11,9 @@ Simulated cities (2 x 2 km, 10 m grid, regenerated from their seed and cached on
 Ray-traced real cities (Sionna RT, shipped precomputed in ``uavoran/radio/data``): ``munich``,
 ``etoile``, ``florence``, ``san_francisco``.
 
-Any other city: a scenario file, a path ending in ``.toml`` (:mod:`uavoran.env.scenario_file`).
+Any other city: a scenario file, a path ending in ``.toml`` (:mod:`uavoran.env.scenario_file`),
+or a scenario registered in this process (:func:`register`), which a service may also fetch
+by name when it is first asked for (:func:`add_resolver`).
 """
 
 from __future__ import annotations
@@ -19,14 +21,17 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-from dataclasses import asdict, dataclass
+import re
+import threading
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
 from functools import cache
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavoran.env.generated import PREFIX, generated_city, generated_seed
+from uavoran.env.generated import PREFIX, generated_city, generated_seed, pool_names
 from uavoran.errors import UserError
 from uavoran.paths import child
 from uavoran.radio.channel import SiteLayout
@@ -80,6 +85,8 @@ class Scenario:
         scenario_file: the resolved path of the TOML file a file scenario was read from
             (:mod:`uavoran.env.scenario_file`), where its radio map is named; None for the
             built-in scenarios.
+        registered_map: the radio map of a registered scenario (:func:`register`); None
+            for the others.
     """
 
     name: str
@@ -90,10 +97,14 @@ class Scenario:
     simulated: SimulatedCity | None = None
     seed: int = 0
     scenario_file: str | None = None
+    registered_map: RadioMap | None = field(default=None, repr=False, compare=False)
 
     @property
     def source(self) -> str:
-        """``"simulated"``, ``"raytraced"`` or ``"file"`` (a scenario file's map)."""
+        """``"simulated"``, ``"raytraced"``, ``"file"`` (a scenario file's map) or
+        ``"registered"`` (:func:`register`)."""
+        if self.registered_map is not None:
+            return "registered"
         if self.scenario_file is not None:
             return "file"
         return "simulated" if self.simulated is not None else "raytraced"
@@ -101,6 +112,8 @@ class Scenario:
     def radio_map(self) -> RadioMap:
         """The scenario's radio map (generated once per process, cached on disk; a scenario
         file's map is read once per process)."""
+        if self.registered_map is not None:
+            return self.registered_map
         if self.scenario_file is not None:
             from uavoran.env.scenario_file import scenario_file_map
 
@@ -121,6 +134,17 @@ class Scenario:
             "launch_area": self.launch_area.to_dict(),
             "target_area": self.target_area.to_dict(),
             "sites_m": rm.meta.get("sites_m", []),
+        }
+
+    def definition(self) -> dict[str, Any]:
+        """The keys of a scenario file, without its map: ``name``, ``description``,
+        ``max_steps`` and the two areas as tables (:mod:`uavoran.env.scenario_file`)."""
+        return {
+            "name": self.name,
+            "description": self.description,
+            "max_steps": self.max_steps,
+            "launch_area": self.launch_area.to_dict(),
+            "target_area": self.target_area.to_dict(),
         }
 
 
@@ -225,29 +249,140 @@ SCENARIOS: dict[str, Scenario] = {
 }
 
 
+NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.-]{0,63}")
+"""What a scenario of a file or a registered one may be called: 1-64 letters, digits, ``_``,
+``.`` or ``-``, starting with a letter or digit (never a path)."""
+
+Resolver = Callable[[str], tuple[Scenario, RadioMap] | None]
+"""Finds a scenario this process does not know by name (a service asks the Shared Data
+Layer): its definition and map, or None when there is no such scenario."""
+
+_REGISTERED: dict[str, Scenario] = {}
+_RESOLVERS: list[Resolver] = []
+_LOCK = threading.Lock()
+
+
+def is_library(name: str) -> bool:
+    """Whether ``name`` is the library's: a named scenario, a generated city or a pool."""
+    return name in SCENARIOS or generated_seed(name) is not None or pool_names(name) != (name,)
+
+
+def register(scenario: Scenario, radio_map: RadioMap) -> Scenario:
+    """Make ``scenario``, flown on ``radio_map``, known to :func:`get_scenario` by its name in
+    this process (again: the latest registration of a name wins); the registered scenario.
+    Check it first (:func:`uavoran.env.scenario_file.scenario_from_table` does); a
+    :class:`UserError` for a name of the library's or one that is not a scenario name."""
+    if not NAME.fullmatch(scenario.name) or scenario.name.lower().endswith(".toml"):
+        raise UserError(f"{scenario.name[:80]!r} is not a scenario name")
+    if is_library(scenario.name):
+        raise UserError(f"{scenario.name!r} is a built-in scenario; give the city its own name")
+    if radio_map.name != scenario.name:
+        radio_map = replace(radio_map, name=scenario.name)
+    registered = replace(scenario, simulated=None, scenario_file=None, registered_map=radio_map)
+    with _LOCK:
+        _REGISTERED[scenario.name] = registered
+    return registered
+
+
+def unregister(name: str) -> None:
+    """Forget the registered scenario ``name`` (nothing if there is none)."""
+    with _LOCK:
+        _REGISTERED.pop(name, None)
+
+
+def registered_names() -> list[str]:
+    """The scenarios registered in this process, sorted."""
+    with _LOCK:
+        return sorted(_REGISTERED)
+
+
+def add_resolver(resolver: Resolver) -> None:
+    """Ask ``resolver`` for a valid scenario name :func:`get_scenario` does not know; what it
+    finds is registered (resolvers are asked in the order added, until one finds it)."""
+    with _LOCK:
+        _RESOLVERS.append(resolver)
+
+
+def remove_resolver(resolver: Resolver) -> None:
+    """Stop asking ``resolver`` (nothing if it was not added)."""
+    with _LOCK:
+        if resolver in _RESOLVERS:
+            _RESOLVERS.remove(resolver)
+
+
+def _resolve(name: str) -> Scenario | None:
+    if not NAME.fullmatch(name) or name.lower().endswith(".toml") or is_library(name):
+        return None  # never a path, a key expression or a library name: nothing to ask for
+    with _LOCK:
+        resolvers = list(_RESOLVERS)
+    for resolver in resolvers:
+        found = resolver(name)
+        if found is not None:
+            scenario, radio_map = found
+            if scenario.name != name:
+                raise UserError(f"asked for scenario {name!r}, found {scenario.name!r}")
+            return register(scenario, radio_map)
+    return None
+
+
+def export_registered(ref: str) -> list[dict[str, Any]]:
+    """The registered scenarios among those ``ref`` names (one scenario or a pool) in a form
+    another process can register again (:func:`import_registered`; a spawned child knows no
+    registration): each one's :meth:`Scenario.definition` with ``radio_map``, the content of
+    its ``.npz`` file. A name not registered yet is resolved here first."""
+    found = []
+    for name in pool_names(ref):
+        if is_library(name) or name.lower().endswith(".toml"):
+            continue
+        scenario = get_scenario(name)
+        if scenario.registered_map is not None:
+            found.append(
+                {**scenario.definition(), "radio_map": scenario.registered_map.to_npz_bytes()}
+            )
+    return found
+
+
+def import_registered(entries: list[dict[str, Any]]) -> None:
+    """Register the scenarios :func:`export_registered` exported (each checked again)."""
+    from uavoran.env.scenario_file import scenario_from_table
+
+    for entry in entries:
+        register(*scenario_from_table(entry))
+
+
 def get_scenario(name: str) -> Scenario:
     """The scenario called ``name`` (a named one, a generated city ``gen-<seed>``, see
-    :mod:`uavoran.env.generated`, or a scenario file: a path ending in ``.toml``, see
-    :mod:`uavoran.env.scenario_file`, read once per resolved path); a :class:`UserError`
-    listing the known ones otherwise."""
+    :mod:`uavoran.env.generated`, a registered one, see :func:`register`, or a scenario file:
+    a path ending in ``.toml``, see :mod:`uavoran.env.scenario_file`, read once per resolved
+    path); a :class:`UserError` listing the known ones otherwise. A name nothing here knows
+    is looked for by the resolvers (:func:`add_resolver`), if any."""
     if name in SCENARIOS:
         return SCENARIOS[name]
+    with _LOCK:
+        registered = _REGISTERED.get(name)
+    if registered is not None:
+        return registered
     if name.lower().endswith(".toml"):
         from uavoran.env.scenario_file import load_scenario_file
 
         return load_scenario_file(name)
     seed = generated_seed(name)
-    if seed is None:
-        raise UserError(
-            f"unknown scenario {name!r}; known scenarios: {', '.join(sorted(SCENARIOS))}, "
-            "gen-<seed> (a generated city), or a scenario file (.toml)"
-        )
-    return _generated_scenario(seed)
+    if seed is not None:
+        return _generated_scenario(seed)
+    resolved = _resolve(name)
+    if resolved is not None:
+        return resolved
+    known = [*sorted(SCENARIOS), *registered_names()]
+    raise UserError(
+        f"unknown scenario {name[:80]!r}; known scenarios: {', '.join(known)}, "
+        "gen-<seed> (a generated city), or a scenario file (.toml)"
+    )
 
 
 def get_named_scenario(name: str) -> Scenario:
-    """:func:`get_scenario` for a name that came over the network: a named scenario or a
-    generated city, never a file on this machine (a :class:`UserError` for a ``.toml``)."""
+    """:func:`get_scenario` for a name that came over the network: a named scenario, a
+    generated city or a registered one, never a file on this machine (a :class:`UserError`
+    for a ``.toml``)."""
     if name.lower().endswith(".toml"):
         raise UserError(
             f"scenario {name[:80]!r}: scenario files are read by the command line only; "

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -156,12 +157,7 @@ class RadioMap:
         }
 
     # ------------------------------------------------------------------ persistence
-    def save(self, path: str | Path) -> Path:
-        """Write the map to a ``.npz`` file (no pickle); returns the path written."""
-        path = Path(path)
-        if path.suffix != ".npz":
-            path = path.with_suffix(".npz")
-        path.parent.mkdir(parents=True, exist_ok=True)
+    def _arrays(self) -> dict[str, np.ndarray]:
         arrays: dict[str, np.ndarray] = {
             "sinr_db": self.sinr_db,
             "outage": self.outage,
@@ -173,8 +169,22 @@ class RadioMap:
         }
         if self.building_height_m is not None:
             arrays["building_height_m"] = self.building_height_m
-        np.savez_compressed(path, **arrays)
+        return arrays
+
+    def save(self, path: str | Path) -> Path:
+        """Write the map to a ``.npz`` file (no pickle); returns the path written."""
+        path = Path(path)
+        if path.suffix != ".npz":
+            path = path.with_suffix(".npz")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        np.savez_compressed(path, **self._arrays())
         return path
+
+    def to_npz_bytes(self) -> bytes:
+        """The content of the ``.npz`` file :meth:`save` writes."""
+        buffer = io.BytesIO()
+        np.savez_compressed(buffer, **self._arrays())
+        return buffer.getvalue()
 
     @classmethod
     def load(cls, path: str | Path) -> RadioMap:
@@ -182,22 +192,34 @@ class RadioMap:
         path = Path(path)
         if not path.is_file():
             raise UserError(f"radio map file not found: {path}")
+        return cls._read(path, str(path), path.stem)
+
+    @classmethod
+    def from_npz_bytes(cls, data: bytes, what: str = "radio map") -> RadioMap:
+        """The map of a ``.npz`` file's content (:meth:`to_npz_bytes`, or a file :meth:`save`
+        wrote); a clear :class:`UserError` naming ``what`` if it is not one."""
+        if not data.startswith(b"PK"):  # else numpy reads it as a .npy or pickle
+            raise UserError(f"{what} is not a .npz file (a zip archive)")
+        return cls._read(io.BytesIO(data), what, "radiomap")
+
+    @classmethod
+    def _read(cls, source: Path | io.BytesIO, what: str, default_name: str) -> RadioMap:
         try:
-            with np.load(path, allow_pickle=False) as data:
+            with np.load(source, allow_pickle=False) as data:
                 missing = {"sinr_db", "outage", "cell_size_m"} - set(data.files)
                 if missing:
-                    raise UserError(f"{path} is not a radio map: missing {sorted(missing)}")
+                    raise UserError(f"{what} is not a radio map: missing {sorted(missing)}")
                 return cls(
                     sinr_db=data["sinr_db"],
                     outage=data["outage"],
                     cell_size_m=float(data["cell_size_m"]),
                     origin_m=tuple(data["origin_m"]) if "origin_m" in data else (0.0, 0.0),
                     altitude_m=float(data["altitude_m"]) if "altitude_m" in data else 100.0,
-                    name=str(data["name"]) if "name" in data else path.stem,
+                    name=str(data["name"]) if "name" in data else default_name,
                     meta=json.loads(str(data["meta_json"])) if "meta_json" in data else {},
                     building_height_m=data.get("building_height_m"),
                 )
         except UserError:
             raise
         except Exception as exc:  # zip/npy format errors from numpy
-            raise UserError(f"{path} is not a readable .npz radio map: {exc}") from exc
+            raise UserError(f"{what} is not a readable .npz radio map: {exc}") from exc

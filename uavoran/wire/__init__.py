@@ -7,7 +7,9 @@
 - :mod:`uavoran.wire.session`: :func:`open_session` from settings;
 - :mod:`uavoran.wire.codec`: encode / decode with ``application/protobuf;<message name>``;
 - :mod:`uavoran.wire.query`: :func:`request` and acknowledged :func:`upload`;
-- :mod:`uavoran.wire.radiomap`: RadioMap <-> protobuf.
+- :mod:`uavoran.wire.radiomap`: RadioMap <-> protobuf;
+- :mod:`uavoran.wire.scenario`: registered scenarios <-> protobuf, and the SDL as a resolver
+  of scenario names.
 
 See ``docs/wire.md`` for the whole contract.
 """

@@ -15,6 +15,7 @@ function is used to subscribe to all ids.
 | ``oran/v1/sdl/models/{model_id}`` | :func:`sdl_model`, ``_latest``, ``_list`` |
 | ``oran/v1/sdl/upload/{kind}`` | :func:`sdl_upload`, :func:`sdl_upload_any` |
 | ``oran/v1/sdl/radiomaps/{scenario}`` | :func:`sdl_radiomap` |
+| ``oran/v1/sdl/scenarios/{scenario}`` | :func:`sdl_scenario` |
 | ``oran/v1/registry/events`` | :func:`registry_events` |
 | ``oran/v1/xapp/action`` | :func:`xapp_action` |
 """
@@ -46,6 +47,7 @@ _SDL = f"{ROOT}/sdl"
 _SDL_MODELS = f"{_SDL}/models"
 _SDL_UPLOAD = f"{_SDL}/upload"
 _SDL_RADIOMAPS = f"{_SDL}/radiomaps"
+_SDL_SCENARIOS = f"{_SDL}/scenarios"
 _BAD_CHUNK = re.compile(r"[/*$?#\s\x00-\x1f\x7f-\x9f]")
 _DOTS = (".", "..")
 
@@ -58,6 +60,7 @@ class UploadKind(StrEnum):
     MISSIONS = "missions"  # Mission
     MISSION_RESULTS = "missions/results"  # MissionResult
     RADIOMAPS = "radiomaps"  # RadioMap
+    SCENARIOS = "scenarios"  # Scenario
 
 
 def chunk(value: str, what: str, *, wildcard: bool = False) -> str:
@@ -149,13 +152,23 @@ def sdl_radiomap(scenario: str) -> str:
     return f"{_SDL_RADIOMAPS}/{chunk(scenario, 'scenario', wildcard=True)}"
 
 
+def sdl_scenario(scenario: str) -> str:
+    """``oran/v1/sdl/scenarios/{scenario}``: a registered Scenario with its radio map
+    (queryable); ``sdl_scenario(ANY)`` lists the registered ones, without their maps."""
+    return f"{_SDL_SCENARIOS}/{chunk(scenario, 'scenario', wildcard=True)}"
+
+
 def scenario_of(key_expr: str) -> str:
-    """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}`` key."""
-    prefix = f"{_SDL_RADIOMAPS}/"
+    """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}`` or
+    ``oran/v1/sdl/scenarios/{scenario}`` key."""
     key = str(key_expr)
-    if not key.startswith(prefix):
-        raise WireError(f"{key!r} is not a radio map key ({prefix}{{scenario}})")
-    return chunk(key[len(prefix) :], "scenario")
+    for prefix in (f"{_SDL_RADIOMAPS}/", f"{_SDL_SCENARIOS}/"):
+        if key.startswith(prefix):
+            return chunk(key[len(prefix) :], "scenario")
+    raise WireError(
+        f"{key!r} is not a radio map or scenario key ({_SDL_RADIOMAPS}/{{scenario}}, "
+        f"{_SDL_SCENARIOS}/{{scenario}})"
+    )
 
 
 def sdl_upload(kind: UploadKind) -> str:

@@ -9,6 +9,7 @@ from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
 from uavoran.wire.mission_pb2 import Mission, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
 from uavoran.wire.radiomap_pb2 import Float32Grid, RadioMap
+from uavoran.wire.scenario_pb2 import Scenario
 from uavoran.wire.telemetry_pb2 import Telemetry
 from uavoran.wire.training_pb2 import EpisodeCurve, TableIMetrics, TrainingRecord
 
@@ -26,6 +27,7 @@ __all__ = [
     "ModelRegistered",
     "Point2",
     "RadioMap",
+    "Scenario",
     "TableIMetrics",
     "Telemetry",
     "TrainingRecord",

@@ -1,5 +1,5 @@
 """The model registry as the rApp sees it: the Shared Data Layer's model queryables and its
-acknowledged uploads, over one Zenoh session."""
+acknowledged uploads, over one Zenoh session; and the scenarios registered there."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ import zenoh
 
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
-from uavoran.wire.messages import Error, ModelArtifact, TrainingRecord, UploadAck
+from uavoran.wire.messages import Error, ModelArtifact, Scenario, TrainingRecord, UploadAck
 from uavoran.wire.model import model_from_artifact
 from uavoran.wire.query import request, request_all, sdl_answers, upload
 
@@ -99,6 +99,18 @@ class Registry:
     def upload_training(self, record: TrainingRecord) -> UploadAck:
         """Store a training run's record and wait for the acknowledgement."""
         return upload(self.session, keys.UploadKind.TRAININGS, record, timeout_s=self.timeout_s)
+
+    def scenarios(self) -> list[Scenario]:
+        """The scenarios registered in the SDL (without their maps), by name."""
+        selector = keys.sdl_scenario(keys.ANY)
+        found = request_all(self.session, selector, Scenario, timeout_s=self.timeout_s)
+        if not found and not self.reachable():  # no reply at all: the SDL is not there
+            raise ReplyTimeout(f"no reply to {selector}")
+        return sorted(found, key=lambda s: s.name)
+
+    def upload_scenario(self, scenario: Scenario) -> UploadAck:
+        """Register a scenario (with its map) and wait for the acknowledgement."""
+        return upload(self.session, keys.UploadKind.SCENARIOS, scenario, timeout_s=self.timeout_s)
 
     def _fetch(self, selector: str, what: str) -> ModelArtifact:
         try:

@@ -1,5 +1,7 @@
-"""The library's scenarios as the rApp serves them: descriptions, radio-map pictures (drawn
-once per scenario) and demand identification over the scenario's candidate positions."""
+"""The library's scenarios, and the registered ones, as the rApp serves them: descriptions,
+radio-map pictures (drawn once per scenario) and demand identification over the scenario's
+candidate positions. A registered scenario's name is immutable (the SDL refuses other content
+under it), so what is drawn or computed once per name stays right."""
 
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ USERS_PER_AREA = EnvConfig().n_users
 
 
 def names() -> list[str]:
-    """The scenario names, as the library lists them."""
+    """The library's scenario names, as it lists them (the registered ones are the SDL's)."""
     return list(SCENARIOS)
 
 

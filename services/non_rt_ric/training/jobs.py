@@ -26,6 +26,7 @@ from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.training import worker
 from services.non_rt_ric.training.journal import JobJournal, decode_record, encode_record
+from uavoran.env.scenarios import export_registered
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ModelArtifact, TrainingRecord
@@ -236,8 +237,13 @@ class TrainingJobs:
         order = order.resolved(self._defaults)
         base = self._registry.weights(order.base_model_id) if order.base_model_id else None
         job = Job(id=f"train-{uuid.uuid4().hex[:12]}", order=order)
+        registered = {e["name"]: e for stage in order.stages for e in export_registered(stage)}
         spec = worker.JobSpec(
-            job.id, order.stages, order.config(), base.safetensors if base else None
+            job.id,
+            order.stages,
+            order.config(),
+            base.safetensors if base else None,
+            scenarios=tuple(registered.values()),
         )
         with self._lock:
             self._jobs[job.id] = job

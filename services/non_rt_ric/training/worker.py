@@ -1,8 +1,9 @@
 """What runs in a training worker process, and the messages it sends back.
 
-The parent passes a :class:`JobSpec` (the base model, if any, as safetensors bytes) and a
-queue; the worker trains each stage (Algorithm 1: every stage after the first, or every
-stage when a base model is given, warm-starts from the model before it) and sends
+The parent passes a :class:`JobSpec` (the base model, if any, as safetensors bytes, and the
+registered scenarios the job flies, which the worker registers again) and a queue; the
+worker trains each stage (Algorithm 1: every stage after the first, or every stage when a
+base model is given, warm-starts from the model before it) and sends
 :class:`Progress` while it trains, one :class:`StageDone` per stage (the ``ModelArtifact``
 and ``TrainingRecord`` as protobuf bytes, ready to upload), then :class:`Finished` or
 :class:`Failed`. Nothing holding a tensor crosses the process boundary.
@@ -23,6 +24,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
+from uavoran.env.scenarios import import_registered
 from uavoran.wire.model import model_artifact
 from uavoran.wire.training import training_record
 
@@ -45,6 +47,9 @@ class JobSpec:
             first stage trains from scratch.
         parent_pid: the rApp's process id (where the spec is made); the worker exits when
             its parent is gone.
+        scenarios: the registered scenarios among the stages
+            (:func:`uavoran.env.scenarios.export_registered`: definitions, maps as ``.npz``
+            bytes).
     """
 
     job_id: str
@@ -52,6 +57,7 @@ class JobSpec:
     config: dict[str, Any] = field(default_factory=dict)
     base_model: bytes | None = None
     parent_pid: int = field(default_factory=os.getpid)
+    scenarios: tuple[dict[str, Any], ...] = ()
 
 
 @dataclass(frozen=True)
@@ -104,6 +110,7 @@ def run(spec: JobSpec, queue: Queue[Message]) -> None:
     """The worker process: train every stage of ``spec``, reporting on ``queue``."""
     setup_logging()
     try:
+        import_registered(list(spec.scenarios))
         parent = model_from_bytes(spec.base_model, "base model") if spec.base_model else None
         # a transfer trains its parent's network (transfer_config), every stage alike
         first = (

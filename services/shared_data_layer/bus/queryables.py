@@ -7,6 +7,8 @@ SDL keeps serving.
   optional ``?scenario=S``) -> one metadata-only ModelArtifact per model (the newest 1000);
 - ``oran/v1/sdl/radiomaps/{scenario}`` -> RadioMap (a library scenario is stored on its
   first request);
+- ``oran/v1/sdl/scenarios/{name}`` -> the registered Scenario with its map;
+  ``oran/v1/sdl/scenarios/*`` -> one Scenario without its map per registered scenario;
 - ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a new model is announced on
   ``oran/v1/registry/events``.
 """
@@ -22,10 +24,14 @@ import zenoh
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from services.shared_data_layer.bus.replies import model_artifact, model_registered
+from services.shared_data_layer.bus.replies import (
+    model_artifact,
+    model_registered,
+    scenario_message,
+)
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
-from uavoran.env.scenarios import get_named_scenario
+from uavoran.env.scenarios import get_named_scenario, is_library
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.codec import check_encoding, encode, encoding_of, put, reply, reply_error
@@ -39,6 +45,8 @@ Handler = Callable[[zenoh.Query], None]
 
 MODEL_LIST_LIMIT = 1000
 """Most models a listing query on ``oran/v1/sdl/models/*`` answers (the newest)."""
+SCENARIO_LIST_LIMIT = 1000
+"""Most scenarios a listing query on ``oran/v1/sdl/scenarios/*`` answers (by name)."""
 
 
 class SdlQueryables:
@@ -60,10 +68,11 @@ class SdlQueryables:
         self._radiomap_lock = threading.Lock()
 
     def declare(self) -> list[zenoh.Queryable]:
-        """Declare the three queryables on the Zenoh session."""
+        """Declare the queryables on the Zenoh session."""
         routes: dict[str, Handler] = {
             keys.sdl_model(keys.ANY): self.on_model,
             keys.sdl_radiomap(keys.ANY): self.on_radiomap,
+            keys.sdl_scenario(keys.ANY): self.on_scenario,
             keys.sdl_upload_any(): self.on_upload,
         }
         return [
@@ -130,8 +139,29 @@ class SdlQueryables:
         data = row.message if row is not None else self._library_radiomap(scenario)
         query.reply(query.key_expr, data, encoding=encoding_of(RadioMap))
 
+    def on_scenario(self, query: zenoh.Query) -> None:
+        """A registered scenario with its map; on ``oran/v1/sdl/scenarios/*`` one reply per
+        registered scenario, without its map."""
+        with self._sessions() as session:
+            if str(query.key_expr) == keys.sdl_scenario(keys.ANY):
+                for row in reads.scenarios(session, limit=SCENARIO_LIST_LIMIT):
+                    data, encoding = encode(scenario_message(row, None))
+                    query.reply(keys.sdl_scenario(row.name), data, encoding=encoding)
+                return
+            name = keys.scenario_of(query.key_expr)
+            row = reads.scenario(session, name)
+            stored_map = reads.radio_map(session, name) if row is not None else None
+            if row is None or stored_map is None:
+                raise Rejected(Error.CODE_NOT_FOUND, f"scenario {name!r} is not registered")
+            reply(query, scenario_message(row, stored_map.message))
+
     def _library_radiomap(self, scenario: str) -> bytes:
         """Generate (or load) the library's map of ``scenario``, store it, return its bytes."""
+        if not is_library(scenario):  # a registered scenario's map is stored with it
+            raise Rejected(
+                Error.CODE_NOT_FOUND,
+                f"unknown scenario {scenario[:80]!r}: neither the library's nor registered",
+            )
         with self._radiomap_lock:
             try:
                 radio_map = get_named_scenario(scenario).radio_map()

@@ -1,11 +1,11 @@
-"""Building replies from rows: ModelArtifact, ModelRegistered."""
+"""Building replies from rows: ModelArtifact, ModelRegistered, Scenario."""
 
 from __future__ import annotations
 
 import json
 
-from services.shared_data_layer.storage.tables import ModelRow
-from uavoran.wire.messages import ModelArtifact, ModelRegistered
+from services.shared_data_layer.storage.tables import ModelRow, ScenarioRow
+from uavoran.wire.messages import Area, ModelArtifact, ModelRegistered, RadioMap, Scenario
 
 
 def model_artifact(row: ModelRow, *, weights: bool) -> ModelArtifact:
@@ -33,3 +33,18 @@ def model_registered(row: ModelRow) -> ModelRegistered:
         created_unix_ms=row.created_unix_ms,
         size_bytes=row.size_bytes,
     )
+
+
+def scenario_message(row: ScenarioRow, radio_map: bytes | None) -> Scenario:
+    """The Scenario of a registered scenario, with its map (the stored ``RadioMap`` bytes)
+    unless ``radio_map`` is None."""
+    message = Scenario(
+        name=row.name,
+        description=row.description,
+        launch_area=Area(**row.launch_area),
+        target_area=Area(**row.target_area),
+        max_steps=row.max_steps,
+    )
+    if radio_map is not None:
+        message.radio_map.CopyFrom(RadioMap.FromString(radio_map))
+    return message

@@ -29,8 +29,10 @@ from services.shared_data_layer.storage.tables import (
     MissionRow,
     ModelRow,
     RadioMapRow,
+    ScenarioRow,
     TrainingRunRow,
 )
+from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
@@ -40,10 +42,12 @@ from uavoran.wire.messages import (
     MissionResult,
     ModelArtifact,
     RadioMap,
+    Scenario,
     TrainingRecord,
     UploadAck,
 )
 from uavoran.wire.radiomap import radiomap_from_proto
+from uavoran.wire.scenario import scenario_from_proto
 
 
 class Rejected(Exception):
@@ -307,6 +311,39 @@ def _radiomap(_session: Session, m: RadioMap, digest: str) -> tuple[str, Base, s
     return name, row, digest
 
 
+def _scenario(session: Session, m: Scenario, digest: str) -> tuple[str, Base, str]:
+    """A registered scenario, checked as a scenario file is; its map is stored with it (in
+    ``radio_maps``, under the scenario's name) unless that very map is stored already."""
+    name = valid_id(m.name, "scenario name")
+    try:
+        scenario, _radio_map = scenario_from_proto(m)
+    except (UserError, WireError) as exc:
+        raise _invalid(str(exc)) from None
+    if m.radio_map.name != name:
+        raise _invalid(f"radio_map.name {m.radio_map.name[:40]!r} is not the scenario's {name!r}")
+    row = ScenarioRow(
+        name=name,
+        description=scenario.description,
+        launch_area=scenario.launch_area.to_dict(),
+        target_area=scenario.target_area.to_dict(),
+        max_steps=scenario.max_steps,
+        upload_sha256=digest,
+        stored_unix_ms=now_unix_ms(),
+    )
+    if session.get(ScenarioRow, name) is not None:
+        return name, row, digest  # refused or acked by the caller, as any id taken
+    map_digest = hashlib.sha256(m.radio_map.SerializeToString()).hexdigest()
+    stored_map = session.get(RadioMapRow, name)
+    if stored_map is None:
+        row.radio_map = _radiomap(session, m.radio_map, map_digest)[1]
+    elif stored_map.upload_sha256 != map_digest:
+        raise Rejected(
+            Error.CODE_ALREADY_EXISTS,
+            f"radio map {name!r} is already stored with different content",
+        )
+    return name, row, digest
+
+
 Builder = Callable[[Session, Any, str], tuple[str, Base, str]]
 KINDS: dict[keys.UploadKind, tuple[type[Message], type[Base], Builder]] = {
     keys.UploadKind.MODELS: (ModelArtifact, ModelRow, _model),
@@ -314,6 +351,7 @@ KINDS: dict[keys.UploadKind, tuple[type[Message], type[Base], Builder]] = {
     keys.UploadKind.MISSIONS: (Mission, MissionRow, _mission),
     keys.UploadKind.MISSION_RESULTS: (MissionResult, MissionResultRow, _mission_result),
     keys.UploadKind.RADIOMAPS: (RadioMap, RadioMapRow, _radiomap),
+    keys.UploadKind.SCENARIOS: (Scenario, ScenarioRow, _scenario),
 }
 """Per upload kind: the message it carries, the table it lands in, its row builder."""
 
@@ -328,7 +366,7 @@ def _content_sha(row: Any) -> str:
 
 
 def _row_id(row: Any) -> str:
-    return row.name if isinstance(row, RadioMapRow) else row.id
+    return row.name if isinstance(row, RadioMapRow | ScenarioRow) else row.id
 
 
 def store(sessions: sessionmaker[Session], kind: keys.UploadKind, payload: bytes) -> Stored:

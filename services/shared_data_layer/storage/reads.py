@@ -1,4 +1,5 @@
-"""Reads of the store: models (by id, latest, lineage, list), runs, missions, telemetry."""
+"""Reads of the store: models (by id, latest, lineage, list), radio maps, registered
+scenarios, runs, missions, telemetry."""
 
 from __future__ import annotations
 
@@ -12,6 +13,7 @@ from services.shared_data_layer.storage.tables import (
     MissionRow,
     ModelRow,
     RadioMapRow,
+    ScenarioRow,
     TelemetryRow,
     TrainingRunRow,
 )
@@ -63,6 +65,16 @@ def models(
 def radio_map(session: Session, name: str) -> RadioMapRow | None:
     """The stored radio map ``name`` with its message bytes, or None."""
     return session.get(RadioMapRow, name, options=[undefer(RadioMapRow.message)])
+
+
+def scenario(session: Session, name: str) -> ScenarioRow | None:
+    """The registered scenario ``name``, or None."""
+    return session.get(ScenarioRow, name)
+
+
+def scenarios(session: Session, *, limit: int = 1000) -> Sequence[ScenarioRow]:
+    """Registered scenarios by name."""
+    return session.scalars(select(ScenarioRow).order_by(ScenarioRow.name).limit(limit)).all()
 
 
 def training_run(session: Session, run_id: str) -> TrainingRunRow | None:

@@ -1,4 +1,5 @@
-"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of migration ``0001``).
+"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of migrations ``0001`` and
+``0002``).
 
 Every uploaded row keeps ``upload_sha256``, the SHA-256 of the exact payload bytes it came
 from: an upload retried with the same bytes finds its row and gets the same id back.
@@ -22,7 +23,7 @@ from sqlalchemy import (
     String,
     Text,
 )
-from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column
+from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
 ID_LENGTH = 128
 """Longest id (model, run, mission, uav, scenario) the tables hold [characters]."""
@@ -68,6 +69,23 @@ class RadioMapRow(Base):
     message: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
+
+
+class ScenarioRow(Base):
+    """A registered scenario: launch and target areas [m] (``Area`` fields) and S_max; its
+    radio map is the ``radio_maps`` row of the same name."""
+
+    __tablename__ = "scenarios"
+
+    name: Mapped[str] = _id(ForeignKey("radio_maps.name"), primary_key=True)
+    description: Mapped[str] = mapped_column(Text)
+    launch_area: Mapped[dict[str, Any]]
+    target_area: Mapped[dict[str, Any]]
+    max_steps: Mapped[int] = mapped_column(Integer)
+    upload_sha256: Mapped[str] = _digest(unique=True)
+    stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
+    radio_map: Mapped[RadioMapRow] = relationship()
+    """The map (stored before the scenario when both are new)."""
 
 
 class ModelRow(Base):

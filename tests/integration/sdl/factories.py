@@ -15,6 +15,7 @@ from uavoran.wire.messages import (
     MissionResult,
     ModelArtifact,
     Point2,
+    Scenario,
     TableIMetrics,
     Telemetry,
     TrainingRecord,
@@ -146,3 +147,49 @@ def radio_map(name: str = "tiny", shape: tuple[int, int] = (3, 5)) -> RadioMap:
         meta={"source": "test"},
         building_height_m=rng.uniform(0, 150, shape),
     )
+
+
+CITY_LAUNCH = {"x_min_m": 20.0, "x_max_m": 120.0, "y_min_m": 20.0, "y_max_m": 120.0}
+CITY_TARGET = {"x_min_m": 450.0, "x_max_m": 580.0, "y_min_m": 250.0, "y_max_m": 380.0}
+CITY_TOWER = {"x_min_m": 300.0, "x_max_m": 400.0, "y_min_m": 100.0, "y_max_m": 200.0}
+"""A block of roofs above the flight altitude: every cell in it is no-fly."""
+
+
+def city_map(name: str = "city") -> RadioMap:
+    """A small city nobody ships: 600 x 400 m on a 10 m grid at 100 m, outage low in the
+    west and higher east, a tower block (:data:`CITY_TOWER`) of no-fly cells, one O-RU."""
+    rng = np.random.default_rng(1)
+    ny, nx = 40, 60
+    xs = (np.arange(nx) + 0.5) * 10.0
+    outage = np.clip(0.1 + 0.4 * xs / xs.max() + rng.uniform(-0.05, 0.05, (ny, nx)), 0, 1)
+    heights = np.full((ny, nx), 10.0)
+    heights[10:20, 30:40] = 150.0
+    return RadioMap(
+        sinr_db=10.0 - 20.0 * outage,
+        outage=outage,
+        cell_size_m=10.0,
+        altitude_m=100.0,
+        name=name,
+        meta={"source": "test", "sites_m": [[100.0, 300.0, 25.0]]},
+        building_height_m=heights,
+    )
+
+
+def city_table(name: str = "city") -> dict:
+    """The keys of a scenario file for :func:`city_map`, its map as ``.npz`` bytes."""
+    return {
+        "name": name,
+        "description": f"{name}, a test city",
+        "max_steps": 200,
+        "launch_area": dict(CITY_LAUNCH),
+        "target_area": dict(CITY_TARGET),
+        "radio_map": city_map(name).to_npz_bytes(),
+    }
+
+
+def scenario(name: str = "city") -> Scenario:
+    """The Scenario message of :func:`city_table`."""
+    from uavoran.env.scenario_file import scenario_from_table
+    from uavoran.wire.scenario import scenario_to_proto
+
+    return scenario_to_proto(*scenario_from_table(city_table(name)))

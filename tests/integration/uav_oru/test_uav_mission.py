@@ -1,7 +1,7 @@
 """One whole mission through the UAV agent over real Zenoh and a real SDL (SQLite): base
 model download, fine-tune, acked uploads, flight with telemetry for every step, and the
-stored result. No xApp runs here, so every action is the UAV's own (local fallback); the
-xApp hop is covered by the system tests."""
+stored result; and a mission to a scenario registered in the SDL only. No xApp runs here, so
+every action is the UAV's own (local fallback); the xApp hop is covered by the system tests."""
 
 from __future__ import annotations
 
@@ -15,12 +15,14 @@ import zenoh
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
+from tests.integration.sdl import factories
 from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
 from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import TrajectoryCore
+from uavoran.env.scenarios import registered_names, unregister
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.model import model_artifact
@@ -139,3 +141,37 @@ def _stored(sdl: SharedDataLayer, mission_id: str, samples: int) -> bool:
             and reads.mission_result(session, mission_id) is not None
             and len(reads.telemetry(session, mission_id)) == samples
         )
+
+
+def test_a_mission_to_a_registered_scenario_gets_it_from_the_sdl(system) -> None:
+    client, _sdl, endpoint = system
+    base = untrained_base()
+    upload(client, keys.UploadKind.MODELS, model_artifact(base))
+    upload(client, keys.UploadKind.SCENARIOS, factories.scenario("orleans"))
+    assert "orleans" not in registered_names()  # this process knows it only from the SDL
+
+    statuses = collect(client, keys.uav_mission_status("uav-8"), MissionStatus)
+    results = collect(client, keys.uav_mission_result("uav-8"), MissionResult)
+    try:
+        with UavAgent(client_settings(endpoint, uav_id="uav-8", uav_action_deadline_ms=20)):
+            alive = client.liveliness()
+            assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-8")))) == 1)
+            mission = Mission(
+                mission_id="m-orleans",
+                uav_id="uav-8",
+                scenario="orleans",
+                base_model_id=base.model_id,
+                finetune_episodes=0,
+            )
+            mission.target.x_m, mission.target.y_m = 500.0, 300.0
+            codec.put(client, keys.uav_mission("uav-8"), mission)
+            assert wait_until(lambda: bool(results), timeout_s=120), [
+                (MissionStatus.Phase.Name(s.phase), s.detail) for s in statuses
+            ]
+    finally:
+        unregister("orleans")
+    result = results[0]
+    assert result.scenario == "orleans" and result.steps > 0
+    flown = np.array([(p.x_m, p.y_m) for p in result.trajectory])
+    city = factories.city_map()
+    assert city.contains(flown).all() and not city.nofly[tuple(city.to_cell(flown).T)].any()

@@ -15,6 +15,7 @@ CONTRACT = [
     (keys.sdl_model("m-1"), "oran/v1/sdl/models/m-1"),
     (keys.sdl_upload_any(), "oran/v1/sdl/upload/**"),
     (keys.sdl_radiomap("base"), "oran/v1/sdl/radiomaps/base"),
+    (keys.sdl_scenario("ottawa"), "oran/v1/sdl/scenarios/ottawa"),
     (keys.registry_events(), "oran/v1/registry/events"),
     (keys.xapp_action(), "oran/v1/xapp/action"),
 ]
@@ -56,6 +57,9 @@ def test_keys_parse_back() -> None:
     assert keys.uav_id_of(keys.uav_mission_result("u9")) == "u9"
     assert keys.model_id_of(keys.sdl_model("abc")) == "abc"
     assert keys.scenario_of(keys.sdl_radiomap("env2")) == "env2"
+    assert keys.scenario_of(keys.sdl_scenario("ottawa")) == "ottawa"
+    pattern = zenoh.KeyExpr(keys.sdl_scenario(keys.ANY))
+    assert pattern.includes(zenoh.KeyExpr(keys.sdl_scenario("ottawa")))
 
 
 @pytest.mark.parametrize(

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Literal, Self
+from typing import Annotated, Any, Literal, Self
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, model_validator
 
 from services.non_rt_ric.api.schemas.common import (
     MAX_USERS,
@@ -25,7 +25,9 @@ class ScenarioInfo(BaseModel):
 
     name: str
     description: str
-    source: Literal["simulated", "raytraced"]
+    source: Literal["simulated", "raytraced", "registered"] = Field(
+        description="registered: POST /v1/scenarios"
+    )
     size_m: list[float] = Field(description="width and height of the map [m]")
     extent_m: list[float] = Field(description="x_min, x_max, y_min, y_max of the map [m]")
     cell_size_m: float
@@ -40,6 +42,47 @@ class ScenarioList(BaseModel):
     """``GET /v1/scenarios``."""
 
     scenarios: list[ScenarioInfo]
+
+
+_AREA = {
+    "type": "object",
+    "description": "x_min_m, x_max_m, y_min_m, y_max_m [m], in the map's coordinates",
+    "properties": {k: {"type": "number"} for k in ("x_min_m", "x_max_m", "y_min_m", "y_max_m")},
+}
+# fields the library checks (any JSON value passes pydantic), documented as what they should be
+NameField = Annotated[
+    Any,
+    WithJsonSchema({"type": "string", "description": "1-64 of A-Z a-z 0-9 _ . -, not a library's"}),
+]
+TextField = Annotated[Any, WithJsonSchema({"type": "string"})]
+StepsField = Annotated[Any, WithJsonSchema({"type": "integer", "description": "S_max, > 0"})]
+AreaField = Annotated[Any, WithJsonSchema(_AREA)]
+MapField = Annotated[
+    Any,
+    WithJsonSchema(
+        {"type": "string", "format": "byte", "description": "base64 of the map's .npz file"}
+    ),
+]
+
+
+class ScenarioUpload(BaseModel):
+    """``POST /v1/scenarios``: the keys of a scenario file (``uavoran.env.scenario_file``),
+    with the radio map itself in ``radio_map``: the base64 of its ``.npz`` file. Every key is
+    checked as the command line checks a scenario file; a mistake is a 422 whose detail is
+    one line naming the field."""
+
+    model_config = ConfigDict(extra="allow")
+
+    name: NameField = None
+    description: TextField = None
+    max_steps: StepsField = None
+    launch_area: AreaField = None
+    target_area: AreaField = None
+    radio_map: MapField = None
+
+    def table(self) -> dict[str, Any]:
+        """The keys given (null ones left out, unknown ones kept for the checks to name)."""
+        return {k: v for k, v in self.model_dump().items() if v is not None}
 
 
 class DemandOptions(BaseModel):
