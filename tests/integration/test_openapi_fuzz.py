@@ -8,10 +8,17 @@ Left out: ``GET /v1/telemetry/stream`` (an endless event stream; its own tests a
 runs no training worker here, so every job it accepts stays queued and costs no CPU.
 
 Run with ``-s`` to see how many cases each API got and the status codes they drew.
+
+Deterministic by default (Hypothesis derandomized: the same cases on every run, so a random
+find never fails an unrelated change). ``UAVORAN_FUZZ_RANDOM=1`` draws new cases and
+``UAVORAN_FUZZ_EXAMPLES`` sets how many: ``benchmarks/bench_fuzz.py`` runs that longer search;
+what it finds becomes a regression case in the tests (e.g. an id starting with ``@``, a
+verbatim chunk in Zenoh's key grammar, in ``tests/unit/wire/test_wire_keys.py``).
 """
 
 from __future__ import annotations
 
+import os
 from collections import Counter
 from collections.abc import Iterator
 from typing import Any
@@ -29,8 +36,10 @@ from services.shared_data_layer.main import create_app as sdl_app
 from tests.integration.everything import Everything, running_sdl
 from tests.integration.sdl.conftest import BACKENDS
 
-EXAMPLES = 30
+EXAMPLES = int(os.environ.get("UAVORAN_FUZZ_EXAMPLES", "30"))
 """Most generated examples per operation and phase (schemathesis adds its boundary cases)."""
+RANDOM = os.environ.get("UAVORAN_FUZZ_RANDOM") == "1"
+"""Draw new cases on each run (the benchmark) instead of the fixed, derandomized ones."""
 
 CASES: Counter[tuple[str, int]] = Counter()
 """(API, status code) of every case sent."""
@@ -39,6 +48,7 @@ fuzzed = settings(
     max_examples=EXAMPLES,
     deadline=None,
     database=None,
+    derandomize=not RANDOM,
     suppress_health_check=list(HealthCheck),
 )
 

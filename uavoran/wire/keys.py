@@ -67,9 +67,10 @@ def chunk(value: str, what: str, *, wildcard: bool = False) -> str:
     """``value`` checked as one key chunk (an id); a :class:`WireError` naming ``what`` if not."""
     if wildcard and value == ANY:
         return value
-    if not value or value in _DOTS or _BAD_CHUNK.search(value):
+    if not value or value in _DOTS or value.startswith("@") or _BAD_CHUNK.search(value):
         raise WireError(
-            f"invalid {what} {value[:40]!r}: must be non-empty, not . or .., without "
+            f"invalid {what} {value[:40]!r}: must be non-empty, not . or .., not start with @ "
+            "(a verbatim chunk in Zenoh's key grammar, which no wildcard matches), without "
             "/ * $ ? #, spaces or control characters"
         )
     return value

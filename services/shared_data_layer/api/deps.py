@@ -20,7 +20,11 @@ MAX_SQL_INT = 2**63 - 1
 
 Id = Annotated[
     str,
-    Field(min_length=1, max_length=ID_LENGTH, description="without / * $ ? #, spaces, controls"),
+    Field(
+        min_length=1,
+        max_length=ID_LENGTH,
+        description="not starting with @, without / * $ ? #, spaces, controls",
+    ),
     key_chunk(),
 ]
 """An id (model, run, mission, UAV, scenario): a Zenoh key chunk of at most 128 characters."""

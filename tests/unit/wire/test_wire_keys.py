@@ -63,7 +63,8 @@ def test_keys_parse_back() -> None:
 
 
 @pytest.mark.parametrize(
-    "bad", ["", "a/b", "a*", "$x", "a?b", "a#", "a b", ".", "..", "a\x00b", "\x1b[2J", "a\x7f"]
+    "bad",
+    ["", "a/b", "a*", "$x", "a?b", "a#", "a b", ".", "..", "a\x00b", "\x1b[2J", "a\x7f", "@a", "@"],
 )
 def test_bad_ids_are_refused(bad: str) -> None:
     with pytest.raises(WireError, match="invalid uav id"):

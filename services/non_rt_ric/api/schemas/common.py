@@ -29,7 +29,11 @@ ScenarioName = Annotated[
 ]
 Id = Annotated[
     str,
-    Field(min_length=1, max_length=128, description="without / * $ ? # or whitespace"),
+    Field(
+        min_length=1,
+        max_length=128,
+        description="not starting with @, without / * $ ? # or whitespace",
+    ),
     key_chunk(),
 ]
 
