@@ -245,7 +245,7 @@ def test_the_token_is_generated_once_and_kept_owner_only(stack: Stack) -> None:
 def test_an_id_zenoh_reserves_is_refused_before_any_query(stack: Stack) -> None:
     # a chunk starting with @ is verbatim in Zenoh's key grammar: no queryable would match it,
     # so the query could only time out; it is a 422 with the reason instead
-    for path in ("/v1/models/@x/weights", "/v1/models/@x", "/v1/missions/@m"):
+    for path in ("/v1/models/@x/weights", "/v1/models/@x", "/v1/models/@x/scratch-reference"):
         answer = stack.http.get(path)
         assert answer.status_code == 422, (path, answer.text)
         assert "not start with @" in answer.text
