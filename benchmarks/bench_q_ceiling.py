@@ -10,7 +10,7 @@
    and its greedy policy is scored the same way: the ceiling of the function class, with no RL
    in the way.
 
-Baseline in the same process: the session 3 network (Fourier features, 20/80 m patches) against
+Baseline in the same process: a network without the position grid, on 20/80 m patches, against
 the default one (position grid, 10/20/80 m patches).
 Run: ``python benchmarks/bench_q_ceiling.py [--scenario base] [--updates 7500]
 [--distance-weight PER_KM] [--gamma 0.99]`` (``--updates 0``: the exact Q alone; the weight defaults
@@ -40,11 +40,7 @@ from uavoran.env.core import MOVES, TrajectoryCore
 from uavoran.env.scenarios import get_scenario
 
 NETWORKS = {
-    "session 3: Fourier features, 20/80 m patches": {
-        "fourier_octaves": 7,
-        "grid_levels": (),
-        "patch_spacings_m": (20.0, 80.0),
-    },
+    "no position grid, 20/80 m patches": {"grid_levels": (), "patch_spacings_m": (20.0, 80.0)},
     "default: position grid, 10/20/80 m patches": {},
 }
 

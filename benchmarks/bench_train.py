@@ -11,9 +11,9 @@ exact planner, on the same evaluation set.
 
 Run: ``python benchmarks/bench_train.py [--budget-s 60] [--max-episodes N] [--torch-threads 1]
 [--set FIELD=JSON ...] [--heldout-episodes N]``. ``--set`` overrides a config field for an
-ablation, nested fields by dots, e.g. ``--set fourier_octaves=7 --set grid_levels=[] --set
-env.patch_spacings_m=[20,80] --set stop_on_convergence=false`` (the session 3 network, trained
-to the episode budget). The final-policy target (success >= 99 %, cost within 5 %) is checked
+ablation, nested fields by dots, e.g. ``--set grid_levels=[] --set env.patch_spacings_m=[20,80]
+--set stop_on_convergence=false`` (no position grid, coarser patches, trained to the episode
+budget). The final-policy target (success >= 99 %, cost within 5 %) is checked
 on held-out episodes: ``--budget-s 0 --max-episodes 15000 --set stop_on_convergence=false --set
 keep_best=true --heldout-episodes 1000``.
 """
@@ -30,7 +30,6 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
-from uavoran.agent.config import TrainConfig
 from uavoran.agent.dqn import build_network
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.policy import GreedyPolicy
@@ -40,21 +39,6 @@ from uavoran.agent.transfer import default_config
 
 HELDOUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is ``TrainConfig.eval_seed``)."""
-
-
-def with_overrides(config: TrainConfig, overrides: list[str]) -> TrainConfig:
-    """``config`` with ``FIELD=JSON`` overrides applied (``env.reward.distance_weight=10``)."""
-    data = config.to_dict()
-    for item in overrides:
-        path, _, value = item.partition("=")
-        *parents, leaf = path.split(".")
-        node = data
-        for key in parents:
-            node = node[key]
-        if leaf not in node:
-            raise SystemExit(f"--set {item}: no config field {path!r}")
-        node[leaf] = json.loads(value)
-    return TrainConfig.from_dict(data)
 
 
 def main() -> dict:
@@ -80,7 +64,7 @@ def main() -> dict:
         max_episodes=args.max_episodes,
         torch_threads=args.torch_threads,
     )
-    config = with_overrides(config, args.set)
+    config = config.with_settings(args.set)
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     net = build_network(model_spec(config, eval_set.core.obs_dim, 4))
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())

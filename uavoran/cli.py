@@ -8,8 +8,10 @@ status 2 and a one-line ``error: ...`` on stderr, never a traceback.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import sys
+import typing
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -269,26 +271,90 @@ def _scenario_ref(ref: str) -> str:
     return str(Path(ref).expanduser().resolve()) if ref.lower().endswith(".toml") else ref
 
 
+CONFIG_ALIASES = {
+    "stop_on_convergence": ("--no-stop", "go on after convergence"),
+    "straight_prior": (
+        "--no-prior",
+        "learn without the straight-flight prior: the network starts from nothing, as the "
+        "paper's does (a transfer needs its parent to be trained the same way)",
+    ),
+}
+"""Boolean config fields with an older option of their own, which sets them false."""
+ALWAYS_SET = ("seed", "straight_prior")
+"""Config fields a learning command always sets, to their default unless given: a transfer
+from a parent trained without the prior is refused unless ``--no-prior`` says so too."""
+
+
+def config_fields() -> list[tuple[str, Any]]:
+    """The :class:`~uavoran.agent.config.TrainConfig` fields the training commands expose
+    one option each (every field but the nested ``env``), with their types."""
+    from uavoran.agent.config import TrainConfig
+
+    hints = typing.get_type_hints(TrainConfig)
+    return [(f.name, hints[f.name]) for f in dataclasses.fields(TrainConfig) if f.name != "env"]
+
+
+def add_config_options(parser: argparse.ArgumentParser) -> None:
+    """One ``--field-name`` option per :func:`config_fields` field (help: the field's line in
+    :class:`~uavoran.agent.config.TrainConfig`'s docstring, and its default; unset options
+    leave the field to the defaults, or to a transfer's parent), and ``--set PATH=JSON`` for
+    the env's nested settings."""
+    from uavoran.agent.config import TrainConfig, field_docs
+
+    docs, defaults = field_docs(TrainConfig), TrainConfig()
+    group = parser.add_argument_group("training config (TrainConfig fields)")
+    for name, hint in config_fields():
+        flag = "--" + name.replace("_", "-")
+        default = getattr(defaults, name)
+        shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
+        text = f"{docs[name]} (default: {shown})".replace("%", "%%")
+        given = {"default": default} if name in ALWAYS_SET else {}
+        if hint is bool:
+            group.add_argument(flag, action=argparse.BooleanOptionalAction, help=text, **given)
+            if name in CONFIG_ALIASES:
+                alias, alias_help = CONFIG_ALIASES[name]
+                group.add_argument(alias, dest=name, action="store_false", help=alias_help)
+        elif typing.get_origin(hint) is tuple:
+            group.add_argument(
+                flag, type=typing.get_args(hint)[0], nargs="*", metavar="N", help=text
+            )
+        else:
+            metavar = hint.__name__.upper()
+            group.add_argument(flag, type=hint, metavar=metavar, help=text, **given)
+    group.add_argument(
+        "--set",
+        action="append",
+        default=[],
+        metavar="PATH=JSON",
+        help="an env setting by its dotted path, e.g. env.reward.distance_weight=10 (repeatable)",
+    )
+
+
+def _config_overrides(args: argparse.Namespace) -> dict[str, Any]:
+    """The config fields the command line sets (see :func:`add_config_options`)."""
+    overrides = {}
+    for name, hint in config_fields():
+        value = getattr(args, name, None)
+        if value is not None:
+            overrides[name] = tuple(value) if typing.get_origin(hint) is tuple else value
+    return overrides
+
+
 def _train_config(args: argparse.Namespace, scenario: str, parent=None):
     """The run's config: the default learner's, or (with a ``parent``) the parent's own
-    network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`)."""
+    network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`), then
+    the fields and settings the command line gives."""
     from uavoran.agent.transfer import default_config, transfer_config
     from uavoran.env.scenarios import get_scenario
 
     get_scenario(scenario)  # checks a scenario file before any work
     scenario = _scenario_ref(scenario)
-    overrides: dict[str, Any] = {
-        "seed": args.seed,
-        "stop_on_convergence": not args.no_stop,
-        "keep_best": args.keep_best,
-        "straight_prior": not args.no_prior,
-    }
-    for name in ("max_episodes", "max_time_s", "num_envs", "eval_episodes"):
-        if getattr(args, name) is not None:
-            overrides[name] = getattr(args, name)
+    overrides = _config_overrides(args)
     if parent is not None:
-        return transfer_config(parent, scenario, **overrides)
-    return default_config(scenario, **overrides)
+        config = transfer_config(parent, scenario, **overrides)
+    else:
+        config = default_config(scenario, **overrides)
+    return config.with_settings(args.set) if args.set else config
 
 
 def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
@@ -570,27 +636,11 @@ def build_parser() -> argparse.ArgumentParser:
 
     no_prior = argparse.ArgumentParser(add_help=False)
     no_prior.add_argument(
-        "--no-prior",
-        action="store_true",
-        help="learn without the straight-flight prior: the network starts from nothing, as "
-        "the paper's does (a transfer needs its parent to be trained the same way)",
+        "--no-prior", action="store_true", help=CONFIG_ALIASES["straight_prior"][1]
     )
-    learn = argparse.ArgumentParser(add_help=False, parents=[no_prior])
-    learn.add_argument("--seed", type=int, default=0)
+    learn = argparse.ArgumentParser(add_help=False)
     learn.add_argument("--out", required=True, help="output folder")
-    learn.add_argument("--max-episodes", type=int, help="episode budget (default 6000)")
-    learn.add_argument(
-        "--max-time-s", type=float, help="training-time budget [s], evaluations excluded"
-    )
-    learn.add_argument("--num-envs", type=int, help="UAVs collected in parallel (default 64)")
-    learn.add_argument("--eval-episodes", type=int, help="evaluation set size (default 200)")
-    learn.add_argument("--no-stop", action="store_true", help="go on after convergence")
-    learn.add_argument(
-        "--keep-best",
-        action="store_true",
-        help="with --no-stop: save the best evaluated snapshot (success >= 99 %% first, then "
-        "the lowest gap) instead of the last; score it with evaluate --seed",
-    )
+    add_config_options(learn)
     p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
     p.add_argument("--scenario", required=True)
     p.set_defaults(func=cmd_train)

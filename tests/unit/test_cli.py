@@ -149,3 +149,28 @@ def test_import_p2m_malformed_is_a_clear_error(capsys, tmp_path):
     assert main(["radiomap", "import-p2m", str(bad), "--out", str(tmp_path / "o.npz")]) == 2
     err = capsys.readouterr().err
     assert "bad.p2m" in err and "Traceback" not in err
+
+
+def test_every_train_config_field_is_an_option_of_train_and_transfer():
+    import dataclasses
+
+    from uavoran.agent.config import TrainConfig
+    from uavoran.cli import _train_config, build_parser
+
+    parser = build_parser()
+    fields = [f.name for f in dataclasses.fields(TrainConfig) if f.name != "env"]
+    for command in ("train", "transfer"):
+        sub = parser._subparsers._group_actions[0].choices[command]
+        flags = {s for a in sub._actions for s in a.option_strings}
+        assert {"--" + name.replace("_", "-") for name in fields} <= flags
+        assert {"--no-stop", "--no-prior", "--keep-best", "--set"} <= flags
+    argv = ["train", "--scenario", "base", "--out", "x", "--lr", "3e-4", "--hidden", "64"]
+    args = parser.parse_args([*argv, "--grid-levels", "--no-stop", "--set", "env.n_users=7"])
+    config = _train_config(args, "base")
+    assert (config.lr, config.hidden, config.grid_levels) == (3e-4, (64,), ())
+    assert not config.stop_on_convergence and config.env.n_users == 7
+    assert config.n_step == TrainConfig().n_step  # an option not given keeps the default
+    from uavoran.errors import UserError
+
+    with pytest.raises(UserError, match=r"no config field 'env\.nope'"):
+        _train_config(parser.parse_args([*argv, "--set", "env.nope=1"]), "base")

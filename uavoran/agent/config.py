@@ -3,12 +3,14 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import typing
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 from uavoran.env.core import EnvConfig
 from uavoran.env.presets import training_env_config
+from uavoran.errors import UserError
 
 
 @dataclass(frozen=True)
@@ -18,90 +20,43 @@ class TrainConfig:
     Attributes:
         env: environment settings (scenario, observation, reward).
         seed: seeds python, numpy, torch and the env.
-        num_envs: UAVs collected in parallel. 64: one update per vector step serves twice
-            the transitions of 32 at about the same cost, so per second of training 64 learn
-            faster (on ``base``, 3 of 4 seeds converge in 51-52 s, against 2 of 4 with 32),
-            though slower per episode; 128 is slower again (0.100-0.101 after 58 s).
+        num_envs: UAVs collected in parallel.
         max_episodes: stop after this many finished training episodes.
-        max_time_s: stop after this much training time [s], evaluations excluded as in the
-            summary's ``train_time_s`` and ``convergence_time_s`` (0 = no limit).
+        max_time_s: stop after this much training time [s], evaluations excluded (0 = no limit).
         stop_on_convergence: stop at the first converged evaluation.
-        keep_best: a run that does not stop on convergence saves its best evaluated snapshot
-            instead of the last one: the lowest gap among those with success >=
-            ``keep_best_success``, else the highest success (model selection on the evaluation
-            set: score the result on held-out episodes, e.g. ``uavoran evaluate --seed``, since
-            its own evaluation figures are then the best of many).
-        keep_best_success: the success rate a snapshot needs to compete on its gap (the
-            issue's final-policy target).
+        keep_best: without stopping on convergence, save the best evaluated snapshot, not the last.
+        keep_best_success: the success rate a snapshot needs for keep_best to rank it by its gap.
         hidden: widths of the shared MLP layers.
         gamma: discount factor.
         n_step: length of the multi-step return.
-        n_step_cut_exploration: end a multi-step return before an exploratory action
-            (Watkins's cut, see :class:`uavoran.agent.replay.NStepCollector`).
+        n_step_cut_exploration: end a multi-step return before an exploratory action (Watkins).
         lr: Adam learning rate.
-        lr_end: the learning rate decays linearly from ``lr`` to this over
-            ``lr_decay_episodes`` (None: constant), see :meth:`lr_at`.
-        lr_decay_episodes: episodes of that decay.
         batch_size: replay minibatch size.
         buffer_size: replay capacity [transitions].
-        priority_alpha: prioritised replay's exponent (0 = uniform replay), see
-            :class:`uavoran.agent.replay.PrioritizedReplayBuffer`.
-        priority_beta: its importance-weight exponent.
         learning_starts: transitions collected before the first update.
-        updates_per_step: gradient updates per vector-env step.
         target_tau: soft target-network update rate per gradient update.
         grad_clip: gradient-norm clip.
-        deploy_target_network: evaluate and save the target network (the soft-updated
-            average of the online one) instead of the online network: it moves less between
-            updates, so its greedy routes do not flip with every minibatch.
-        eps_start, eps_end: epsilon-greedy exploration from, to.
+        deploy_target_network: evaluate and save the target network instead of the online one.
+        eps_start: epsilon-greedy exploration's first epsilon.
+        eps_end: its last epsilon.
         eps_decay_episodes: episodes over which epsilon decays linearly.
-        warm_eps_start, warm_eps_decay_episodes: the schedule of a warm start whose parent
-            already flies the scenario (zero-shot success >= ``success_threshold``): it
-            explores little. A parent that fails there explores like a run from scratch.
+        warm_eps_start: first epsilon of a transfer whose parent already flies the scenario.
+        warm_eps_decay_episodes: episodes of that transfer's decay.
         reward_scale: rewards are multiplied by this before learning.
         eval_every_episodes: evaluate the greedy policy every this many training episodes.
         eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
-        eval_seed: seed of the evaluation set (fixed across runs, so runs are comparable).
-        eval_in_background: evaluate in a child process on another core while training goes
-            on (:class:`uavoran.agent.evaluation_process.EvaluationProcess`). Used only where
-            it keeps every figure exact: not with a hardware energy counter (it would count
-            the child), not in a daemonic process (which may not have children), and not
-            when the caller passes its own evaluation set.
+        eval_seed: seed of the evaluation set (fixed across runs, so runs compare).
+        eval_in_background: evaluate in a child process while training goes on, where exact.
         success_threshold: converged needs greedy success >= this...
         gap_threshold: ...and optimality gap <= this.
-        torch_threads: CPU threads for torch (and numba's episode draws). One: the network is
-            small, one run trains as fast on one thread as on two of the 2-core development VM
-            (200 episodes: 14.5 s vs 13.5 s), and the second core is left to a second run.
-        straight_prior: add the exact straight-flight prior to the Q-network (patch
-            observations and Manhattan distance reward only), see
-            :class:`uavoran.agent.network.StraightPrior`.
-        per_step_correction: the network learns the prior's correction per discounted step
-            left, see :class:`uavoran.agent.network.DuelingQNetwork`. Without it, states next
-            to a target inherited the large corrections of far targets at the same place, and
-            the greedy policy looped there.
-        fourier_octaves: Fourier features of the positions fed to the network (0 = none),
-            see :class:`uavoran.agent.network.FourierPosition`.
-        grid_levels: cells per side of each learned position grid (empty = none), see
-            :class:`uavoran.agent.network.PositionGrid`.
+        torch_threads: CPU threads for torch and numba's episode draws.
+        straight_prior: add the exact straight-flight prior to Q (patch observations, Manhattan).
+        per_step_correction: learn the prior's correction per discounted step left.
+        grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
-        explore_hold_steps: an exploratory action is held for this many steps (1 = plain
-            epsilon-greedy); a new one starts with probability epsilon / hold, so the fraction
-            of exploratory steps stays about epsilon.
-        final_distance_weight: the reward's distance weight [per km] anneals linearly from
-            ``env.reward.distance_weight`` (a transfer: from its parent's last weight) to this
-            over ``distance_anneal_episodes`` (None: constant), see :meth:`distance_weight_at`.
-            A strong distance term keeps early learning from looping; a weak one barely
-            biases the optimum (the exact-Q floor on ``base``: 6.2 % at 25 per km, 1.3 % at
-            2 per km). Replayed transitions always take the weight in force.
-        distance_anneal_episodes: episodes of that anneal.
-        advantage_alpha: advantage learning's gap-increasing term (0 = plain double-Q
-            targets), see :func:`uavoran.agent.dqn.double_q_targets`.
-        mirror_frame: the network computes Q in the frame mirrored so the target lies ahead
-            and to the right (:class:`uavoran.agent.network.MirrorFrame`): the generalist's.
-        generalist_base: the network adds its correction to a frozen generalist's (a
-            transfer from the generalist learns the new city's residual; the generalist's
-            weights are part of the model), see :class:`uavoran.agent.network.DuelingQNetwork`.
+        explore_hold_steps: steps an exploratory action is held (1 = plain epsilon-greedy).
+        mirror_frame: compute Q in the frame mirrored so the target lies ahead and to the right.
+        generalist_base: add the correction to a frozen generalist's (a generalist's transfer).
     """
 
     env: EnvConfig = field(default_factory=training_env_config)
@@ -117,14 +72,9 @@ class TrainConfig:
     n_step: int = 3
     n_step_cut_exploration: bool = True
     lr: float = 1e-3
-    lr_end: float | None = None
-    lr_decay_episodes: int = 1500
     batch_size: int = 128
     buffer_size: int = 200_000
-    priority_alpha: float = 0.0
-    priority_beta: float = 0.4
     learning_starts: int = 2_000
-    updates_per_step: int = 1
     target_tau: float = 0.01
     grad_clip: float = 10.0
     deploy_target_network: bool = True
@@ -143,13 +93,9 @@ class TrainConfig:
     torch_threads: int = 1
     straight_prior: bool = True
     per_step_correction: bool = True
-    fourier_octaves: int = 0
     grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
     grid_features: int = 4
     explore_hold_steps: int = 20
-    final_distance_weight: float | None = None
-    distance_anneal_episodes: int = 1000
-    advantage_alpha: float = 0.0
     mirror_frame: bool = False
     generalist_base: bool = False
 
@@ -164,29 +110,6 @@ class TrainConfig:
             and env.reward.distance_metric == "manhattan"
         )
 
-    def distance_weight_at(self, episode: int, start: float | None = None) -> float:
-        """The reward's distance weight [per km] after ``episode`` training episodes of a run
-        whose anneal starts at ``start`` (default ``env.reward.distance_weight``; a transfer
-        starts where its parent ended)."""
-        start = self.env.reward.distance_weight if start is None else start
-        if self.final_distance_weight is None:
-            return start
-        frac = min(1.0, episode / max(1, self.distance_anneal_episodes))
-        return start + frac * (self.final_distance_weight - start)
-
-    def lr_at(self, episode: int) -> float:
-        """Adam's learning rate after ``episode`` training episodes."""
-        if self.lr_end is None:
-            return self.lr
-        frac = min(1.0, episode / max(1, self.lr_decay_episodes))
-        return self.lr + frac * (self.lr_end - self.lr)
-
-    def with_distance_weight(self, per_km: float) -> TrainConfig:
-        """This config with the reward's distance weight set to ``per_km`` (what a saved model
-        records: the weight in force when it was saved, which its prior is rebuilt with)."""
-        reward = dataclasses.replace(self.env.reward, distance_weight=per_km)
-        return dataclasses.replace(self, env=dataclasses.replace(self.env, reward=reward))
-
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""
         return asdict(self)
@@ -194,8 +117,41 @@ class TrainConfig:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
         """The config :meth:`to_dict` wrote (nested env, reward, cost and demand settings);
-        keys it does not know are ignored, missing ones take their defaults."""
+        keys it does not know are ignored, missing ones take their defaults (a config is a
+        run's record: a saved network is rebuilt from its spec, never from this)."""
         return _from_dict(cls, data)
+
+    def with_settings(self, settings: list[str]) -> TrainConfig:
+        """This config with ``PATH=JSON`` settings applied, nested fields by dots (e.g.
+        ``env.reward.distance_weight=10``); :class:`UserError` naming a path that is no
+        field or a value that is not JSON."""
+        data = self.to_dict()
+        for item in settings:
+            path, eq, value = item.partition("=")
+            *parents, leaf = path.split(".")
+            node = data
+            for key in parents:
+                node = node.get(key) if isinstance(node, dict) else None
+            if not eq or not isinstance(node, dict) or leaf not in node:
+                raise UserError(f"{item!r}: no config field {path!r} (PATH=JSON expected)")
+            try:
+                node[leaf] = json.loads(value)
+            except json.JSONDecodeError:
+                raise UserError(f"{item!r}: {value!r} is not JSON") from None
+        return TrainConfig.from_dict(data)
+
+
+def field_docs(cls: type) -> dict[str, str]:
+    """Each field's line in the ``Attributes:`` section of dataclass ``cls``'s docstring."""
+    docs, inside = {}, False
+    for line in (cls.__doc__ or "").splitlines():
+        text = line.strip()
+        if text == "Attributes:":
+            inside = True
+        elif inside and ":" in text:
+            name, _, doc = text.partition(":")
+            docs[name.strip()] = doc.strip()
+    return {f.name: docs.get(f.name, "") for f in dataclasses.fields(cls)}
 
 
 def _from_dict(cls: type, data: dict[str, Any]) -> Any:

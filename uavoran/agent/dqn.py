@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from dataclasses import replace
-
 import numpy as np
 import torch
 from torch import nn
@@ -21,20 +19,12 @@ def double_q_targets(
     target: nn.Module,
     batch: Transitions,
     next_prior: tuple[torch.Tensor, torch.Tensor] | None = None,
-    advantage_alpha: float = 0.0,
-    prior: tuple[torch.Tensor, torch.Tensor] | None = None,
     online_next_q: torch.Tensor | None = None,
 ) -> torch.Tensor:
     """``R + discount * Q_target(s', argmax_a Q_online(s', a))`` (the double-Q target);
-    ``next_prior`` and ``prior`` are the networks' shared prior terms of ``s'`` and ``s``
-    (:meth:`DuelingQNetwork.prior_terms`), and ``online_next_q`` is ``Q_online(s')``, when the
-    caller has them.
-
-    With ``advantage_alpha`` > 0 (advantage learning, Bellemare et al. 2016, "Increasing the
-    Action Gap"), the target is lowered by ``alpha (max_b Q_target(s, b) - Q_target(s, a))``:
-    the fixed point keeps the optimal actions' values and pushes every other action about
-    ``1 / (1 - alpha)`` times further below, so small errors of the network flip fewer greedy
-    choices, while the optimal policy stays the one of the reward."""
+    ``next_prior`` is the networks' shared prior terms of ``s'``
+    (:meth:`DuelingQNetwork.prior_terms`) and ``online_next_q`` is ``Q_online(s')``, when the
+    caller has them."""
     with torch.no_grad():
         next_obs = torch.as_tensor(batch.next_obs)
         extra = {} if next_prior is None else {"prior_terms": next_prior}
@@ -42,16 +32,10 @@ def double_q_targets(
             online_next_q = online(next_obs, **extra)
         best = online_next_q.argmax(dim=1, keepdim=True)
         q_next = target(next_obs, **extra).gather(1, best).squeeze(1)
-        y = (
+        return (
             torch.as_tensor(batch.ret, dtype=torch.float32)
             + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
         )
-        if advantage_alpha:
-            extra = {} if prior is None else {"prior_terms": prior}
-            q_here = target(torch.as_tensor(batch.obs), **extra)
-            taken = q_here.gather(1, torch.as_tensor(batch.action).unsqueeze(1)).squeeze(1)
-            y = y - advantage_alpha * (q_here.max(dim=1).values - taken)
-        return y
 
 
 def build_network(spec: ModelSpec) -> DuelingQNetwork:
@@ -92,7 +76,6 @@ def build_network(spec: ModelSpec) -> DuelingQNetwork:
         spec.n_actions,
         spec.hidden,
         prior,
-        0,
         spec.grid_levels,
         spec.grid_features,
         spec.per_step_correction,
@@ -134,17 +117,6 @@ class DQNAgent:
         self.online.load_base(state)
         self.target.load_state_dict(self.online.state_dict())
 
-    def set_distance_weight(self, per_km: float) -> None:
-        """Both networks' straight-flight priors take a new reward distance weight [per km]."""
-        for net in (self.online, self.target):
-            if net.prior is not None:
-                net.prior.spec = replace(net.prior.spec, distance_weight_per_km=per_km)
-
-    def set_lr(self, lr: float) -> None:
-        """Adam's learning rate from the next update on."""
-        for group in self.optimizer.param_groups:
-            group["lr"] = lr
-
     @staticmethod
     def _argmax(network: DuelingQNetwork, obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
@@ -165,15 +137,12 @@ class DQNAgent:
         """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
         return self._argmax(self.policy_network, obs)
 
-    def update(
-        self, batch: Transitions, act_obs: np.ndarray | None = None
-    ) -> tuple[np.ndarray, np.ndarray | None]:
-        """One gradient step on a minibatch (each sample's Huber loss times its importance
-        weight, if it has one); soft-updates the target network. Returns the absolute TD
-        errors (the priorities of prioritised replay) and, given ``act_obs``, the greedy
-        actions of those observations under the online network as it was before this step
-        (what :meth:`greedy` would return): acting shares the pass over ``s'`` the double-Q
-        target needs anyway, one network call fewer per vector step."""
+    def update(self, batch: Transitions, act_obs: np.ndarray | None = None) -> np.ndarray | None:
+        """One gradient step on a minibatch (Huber loss); soft-updates the target network.
+        Given ``act_obs``, returns the greedy actions of those observations under the online
+        network as it was before this step (what :meth:`greedy` would return): acting shares
+        the pass over ``s'`` the double-Q target needs anyway, one network call fewer per
+        vector step."""
         n, n_next = len(batch.obs), len(batch.next_obs)
         acting = batch.next_obs[:0] if act_obs is None else act_obs
         # s, s' and the acting observations in one array, read through views
@@ -188,23 +157,14 @@ class DQNAgent:
             ahead = self.online(every[n:], prior_ahead)
         prior_next = None if terms is None else tuple(t[:n_next] for t in prior_ahead)
         targets = double_q_targets(
-            self.online,
-            self.target,
-            batch,
-            prior_next,
-            self.config.advantage_alpha,
-            prior_obs,
-            online_next_q=ahead[:n_next],
+            self.online, self.target, batch, prior_next, online_next_q=ahead[:n_next]
         )
         q = (
             self.online(obs, prior_obs)
             .gather(1, torch.as_tensor(batch.action).unsqueeze(1))
             .squeeze(1)
         )
-        losses = nn.functional.smooth_l1_loss(q, targets, reduction="none")
-        if batch.weight is not None:
-            losses = losses * torch.as_tensor(batch.weight)
-        loss = losses.mean()
+        loss = nn.functional.smooth_l1_loss(q, targets, reduction="none").mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
         nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
@@ -212,5 +172,4 @@ class DQNAgent:
         with torch.no_grad():
             torch._foreach_lerp_(self._target_params, self._online_params, self.config.target_tau)
         self.updates += 1
-        greedy = None if act_obs is None else ahead[n_next:].argmax(dim=1).numpy()
-        return (targets - q.detach()).abs().numpy(), greedy
+        return None if act_obs is None else ahead[n_next:].argmax(dim=1).numpy()

@@ -62,8 +62,7 @@ class EvaluationProcess:
         self.pending = 0
 
     def submit(self, state: dict[str, torch.Tensor], spec: ModelSpec) -> None:
-        """Score the policy network ``spec`` describes with weights ``state`` (its prior
-        charging the distance weight in force when the snapshot was taken)."""
+        """Score the policy network ``spec`` describes with weights ``state``."""
         arrays = {k: v.detach().cpu().numpy().copy() for k, v in state.items()}
         try:
             self._conn.send((arrays, spec.to_dict()))

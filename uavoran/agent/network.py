@@ -119,20 +119,6 @@ class StraightPrior(nn.Module):
         return s.reward_scale * q, self._horizon(steps_left)
 
 
-class FourierPosition(nn.Module):
-    """Appends ``sin`` and ``cos`` of ``2^k pi`` times the normalised UAV and target positions
-    (``obs[:, :4]``, in [0, 1]) for ``k < octaves``: an MLP fits a map-specific value over
-    position far faster from these than from raw coordinates."""
-
-    def __init__(self, octaves: int):
-        super().__init__()
-        self.register_buffer("freqs", torch.pi * 2.0 ** torch.arange(octaves, dtype=torch.float32))
-
-    def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        angles = (obs[:, :4, None] * self.freqs).flatten(1)
-        return torch.cat([obs, torch.sin(angles), torch.cos(angles)], dim=1)
-
-
 class PositionGrid(nn.Module):
     """Learned feature grids over the normalised UAV position (``obs[:, :2]``, in [0, 1]), one
     per resolution, read by bilinear interpolation and concatenated (a dense multi-resolution
@@ -233,7 +219,6 @@ class DuelingQNetwork(nn.Module):
         n_actions: number of discrete actions.
         hidden: widths of the shared MLP trunk.
         prior: the straight-flight prior, or None.
-        fourier_octaves: Fourier features of the positions (0 = none).
         grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
         mirror: the lattice's mirror symmetry, read from the observation's egocentric part
@@ -256,7 +241,6 @@ class DuelingQNetwork(nn.Module):
         n_actions: int,
         hidden: tuple[int, ...] = (256, 256),
         prior: StraightPrior | None = None,
-        fourier_octaves: int = 0,
         grid_levels: tuple[int, ...] = (),
         grid_features: int = 4,
         per_step_correction: bool = True,
@@ -267,10 +251,9 @@ class DuelingQNetwork(nn.Module):
         super().__init__()
         self.mirror, self.ego_start = mirror, ego_start
         self.base = base.requires_grad_(False) if base is not None else None
-        self.features = FourierPosition(fourier_octaves) if fourier_octaves else nn.Identity()
         self.grid = PositionGrid(grid_levels, grid_features) if grid_levels else None
         layers: list[nn.Module] = []
-        width = obs_dim - ego_start + 8 * fourier_octaves + (self.grid.width if self.grid else 0)
+        width = obs_dim - ego_start + (self.grid.width if self.grid else 0)
         for h in hidden:
             layers += [nn.Linear(width, h), nn.ReLU()]
             width = h
@@ -291,7 +274,7 @@ class DuelingQNetwork(nn.Module):
         given, is ``self.prior_terms(obs)`` computed once by the caller (the prior has no
         parameters, so the online and target networks share it)."""
         if self.mirror is None:
-            x, code = self.features(obs), None
+            x, code = obs, None
         else:
             x, code = self.mirror.canonical(obs[:, self.ego_start :])
         z = self.trunk(x if self.grid is None else torch.cat([x, self.grid(obs)], dim=1))

@@ -23,16 +23,13 @@ import numpy as np
 
 @dataclass
 class Transitions:
-    """A batch of n-step transitions; a prioritised sample also carries its slots in the
-    buffer and its importance-sampling weights."""
+    """A batch of n-step transitions."""
 
     obs: np.ndarray
     action: np.ndarray
     ret: np.ndarray
     next_obs: np.ndarray
     discount: np.ndarray
-    index: np.ndarray | None = None
-    weight: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.action)
@@ -47,12 +44,11 @@ class NStepCollector:
         obs_dim: int,
         n_step: int,
         gamma: float,
-        reward_shape: tuple[int, ...] = (),
     ):
         self.n, self.gamma = n_step, gamma
         self.obs = np.zeros((num_envs, n_step, obs_dim), dtype=np.float32)
         self.act = np.zeros((num_envs, n_step), dtype=np.int64)
-        self.rew = np.zeros((num_envs, n_step, *reward_shape), dtype=np.float64)
+        self.rew = np.zeros((num_envs, n_step), dtype=np.float64)
         self.length = np.zeros(num_envs, dtype=np.int64)
         self.powers = gamma ** np.arange(n_step + 1)
 
@@ -103,8 +99,7 @@ class NStepCollector:
         if not out:
             d = self.obs.shape[2]
             empty = np.zeros((0, d), dtype=np.float32)
-            no_ret = np.zeros((0, *self.rew.shape[2:]))
-            return Transitions(empty, np.zeros(0, np.int64), no_ret, empty, np.zeros(0))
+            return Transitions(empty, np.zeros(0, np.int64), np.zeros(0), empty, np.zeros(0))
         return Transitions(
             *(
                 np.concatenate([getattr(t, f) for t in out])
@@ -133,12 +128,12 @@ class NStepCollector:
 class ReplayBuffer:
     """A ring buffer of n-step transitions, sampled uniformly."""
 
-    def __init__(self, capacity: int, obs_dim: int, reward_shape: tuple[int, ...] = ()):
+    def __init__(self, capacity: int, obs_dim: int):
         self.capacity = capacity
         self.obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.next_obs = np.zeros((capacity, obs_dim), dtype=np.float32)
         self.action = np.zeros(capacity, dtype=np.int64)
-        self.ret = np.zeros((capacity, *reward_shape), dtype=np.float32)
+        self.ret = np.zeros(capacity, dtype=np.float32)
         self.discount = np.zeros(capacity, dtype=np.float32)
         self.size = 0
         self._next = 0
@@ -156,105 +151,7 @@ class ReplayBuffer:
         """A uniform minibatch."""
         return self._take(rng.integers(self.size, size=batch_size))
 
-    def update_priorities(self, index: np.ndarray, td_error: np.ndarray) -> None:
-        """Uniform replay has no priorities: nothing to do."""
-
     def _take(self, idx: np.ndarray) -> Transitions:
         return Transitions(
             self.obs[idx], self.action[idx], self.ret[idx], self.next_obs[idx], self.discount[idx]
         )
-
-
-class SumTree:
-    """Priorities in a binary tree of partial sums: set and prefix-sum search in O(log n), both
-    vectorised over a batch (one numpy call per tree level)."""
-
-    def __init__(self, capacity: int):
-        self.leaves = 1 << max(0, capacity - 1).bit_length()
-        self.tree = np.zeros(2 * self.leaves)
-
-    @property
-    def total(self) -> float:
-        """Sum of all priorities."""
-        return float(self.tree[1])
-
-    def set(self, idx: np.ndarray, values: np.ndarray) -> None:
-        """Leaves ``idx`` take ``values``; every sum above them is recomputed (a slot given
-        twice keeps its last value)."""
-        pos = np.asarray(idx) + self.leaves
-        self.tree[pos] = values
-        pos = pos // 2
-        while pos[0] >= 1:  # all leaves are at the same depth
-            self.tree[pos] = self.tree[2 * pos] + self.tree[2 * pos + 1]
-            pos = pos // 2
-
-    def leaf(self, idx: np.ndarray) -> np.ndarray:
-        """The priorities of leaves ``idx``."""
-        return self.tree[np.asarray(idx) + self.leaves]
-
-    def find(self, mass: np.ndarray) -> np.ndarray:
-        """For each ``mass`` in [0, total): the leaf where the running sum of priorities, left
-        to right, passes it."""
-        mass = np.asarray(mass, dtype=np.float64).copy()
-        pos = np.ones(len(mass), dtype=np.int64)
-        while pos[0] < self.leaves:
-            left = 2 * pos
-            left_sum = self.tree[left]
-            right = mass >= left_sum
-            mass -= np.where(right, left_sum, 0.0)
-            pos = left + right
-        return pos - self.leaves
-
-
-class PrioritizedReplayBuffer(ReplayBuffer):
-    """Proportional prioritised replay (Schaul et al. 2016): transition ``i`` is drawn with
-    probability ``p_i^alpha / sum_k p_k^alpha``, ``p_i = |TD error| + eps``, new ones at the
-    highest priority seen so far; the sample's importance weights
-    ``(N P(i))^-beta``, divided by the largest in the minibatch, correct the bias it adds to the
-    loss.
-
-    Args:
-        capacity: transitions kept.
-        obs_dim: observation size.
-        alpha: how strongly priorities skew the draws (0 = uniform).
-        beta: importance-weight exponent (1 = full correction).
-    """
-
-    EPS = 1e-3
-
-    def __init__(
-        self,
-        capacity: int,
-        obs_dim: int,
-        alpha: float,
-        beta: float,
-        reward_shape: tuple[int, ...] = (),
-    ):
-        super().__init__(capacity, obs_dim, reward_shape)
-        self.alpha, self.beta = alpha, beta
-        self.tree = SumTree(capacity)
-        self._max_priority = 1.0
-
-    def add(self, t: Transitions) -> np.ndarray:
-        """Append a batch at the highest priority so far (each is replayed soon at least once)."""
-        idx = super().add(t)
-        if len(t):
-            self.tree.set(idx, np.full(len(t), self._max_priority**self.alpha))
-        return idx
-
-    def sample(self, batch_size: int, rng: np.random.Generator) -> Transitions:
-        """A minibatch drawn in proportion to priority, stratified over the total mass."""
-        total = self.tree.total
-        mass = (np.arange(batch_size) + rng.random(batch_size)) * (total / batch_size)
-        idx = np.minimum(self.tree.find(np.minimum(mass, np.nextafter(total, 0.0))), self.size - 1)
-        prob = self.tree.leaf(idx) / total
-        weight = (self.size * prob) ** -self.beta
-        batch = self._take(idx)
-        batch.index, batch.weight = idx, (weight / weight.max()).astype(np.float32)
-        return batch
-
-    def update_priorities(self, index: np.ndarray, td_error: np.ndarray) -> None:
-        """New priorities ``|td_error| + eps`` for the slots just replayed."""
-        priority = np.abs(td_error) + self.EPS
-        self._max_priority = max(self._max_priority, float(priority.max()))
-        self.tree.set(index, priority**self.alpha)

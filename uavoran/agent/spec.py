@@ -116,8 +116,6 @@ def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
     """The spec of the network ``config`` trains over an observation ``obs_dim`` long; its
     prior charges the config's reward distance weight."""
     env, rw = config.env, config.env.reward
-    if config.fourier_octaves:
-        raise UserError("a saved model's spec has no Fourier features: set fourier_octaves=0")
     prior = None
     if config.uses_prior:
         prior = PriorSpec(

@@ -36,8 +36,7 @@ from uavoran.agent.evaluation_process import (
     snapshot_policy,
 )
 from uavoran.agent.exploration import Exploration
-from uavoran.agent.replay import NStepCollector, PrioritizedReplayBuffer, ReplayBuffer
-from uavoran.agent.spec import ModelSpec, model_spec
+from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.energy import EnergyMeter, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
@@ -188,8 +187,6 @@ class _Snapshot:
     train_time_s: float
     energy_wh: float
     epsilon: float
-    distance_weight: float
-    spec: ModelSpec
     state: dict[str, torch.Tensor]
     result: EvaluationResult | None = None
 
@@ -226,29 +223,8 @@ def _train_loop(
     meter.start()
     t0 = time.perf_counter()
     explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
-    # returns are kept in two terms, the rest of the reward and its distance term per unit
-    # weight, so replayed transitions take the distance weight in force when they are learned
-    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma, (2,))
-    buffer = (
-        PrioritizedReplayBuffer(
-            config.buffer_size, obs_dim, config.priority_alpha, config.priority_beta, (2,)
-        )
-        if config.priority_alpha
-        else ReplayBuffer(config.buffer_size, obs_dim, (2,))
-    )
-    env_weight = config.env.reward.distance_weight
-    # a transfer goes on from the distance weight its parent was saved with
-    first_weight = (
-        None if init is None else TrainConfig.from_dict(init.config).env.reward.distance_weight
-    )
-    weight = config.distance_weight_at(0, first_weight)
-    agent.set_distance_weight(weight)
-
-    def spec_at(per_km: float) -> ModelSpec:
-        """The policy network's spec while the reward's distance weight is ``per_km``."""
-        return model_spec(config.with_distance_weight(per_km), obs_dim, n_actions)
-
-    lr = config.lr
+    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
+    buffer = ReplayBuffer(config.buffer_size, obs_dim)
     cost = config.env.cost
 
     episodes: list[EpisodeRecord] = []
@@ -312,7 +288,7 @@ def _train_loop(
         eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
         while snapshots and converged_at is None:
             snap = snapshots.pop(0)
-            policy = snapshot_policy(snap.spec, snap.state)
+            policy = snapshot_policy(agent.spec, snap.state)
             note(snap, eval_set.evaluate(policy)[0])
 
     def collect(wait_for: int = 0) -> None:
@@ -335,8 +311,6 @@ def _train_loop(
             e_start - t0 - excluded_s,
             w_start - excluded_wh,
             epsilon,
-            weight,
-            spec_at(weight),
             {k: v.clone() for k, v in agent.policy_network.state_dict().items()},
         )
         if evaluator is not None:
@@ -344,7 +318,7 @@ def _train_loop(
         if evaluator is not None:  # still: collect falls back if the child has died
             snapshots.append(snap)
             try:
-                evaluator.submit(snap.state, snap.spec)
+                evaluator.submit(snap.state, agent.spec)
             except RuntimeError as exc:
                 fall_back(exc)
         else:
@@ -363,15 +337,9 @@ def _train_loop(
     while not stop:
         epsilon = epsilon_at(config, len(episodes), warm)
         if buffer.size >= config.learning_starts:
-            # learn first: the first update also gives the greedy actions of obs, from the
-            # online network as it was before it (one forward pass shared)
-            greedy = None
-            for _ in range(config.updates_per_step):
-                batch = buffer.sample(config.batch_size, rng)
-                batch.ret = batch.ret @ np.array([1.0, weight], dtype=np.float32)
-                td_errors, acted = agent.update(batch, obs if greedy is None else None)
-                greedy = acted if greedy is None else greedy
-                buffer.update_priorities(batch.index, td_errors)
+            # learn first: the update also gives the greedy actions of obs, from the online
+            # network as it was before it (one forward pass shared)
+            greedy = agent.update(buffer.sample(config.batch_size, rng), obs)
         else:
             greedy = agent.greedy(obs)
         actions = explore(greedy, epsilon, rng)
@@ -379,29 +347,20 @@ def _train_loop(
         done = terminated | truncated
         real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
         explored = actions != greedy if config.n_step_cut_exploration else None
-        terms = np.stack(
-            [reward + env_weight * info["distance_term_km"], -info["distance_term_km"]]
-        )
         buffer.add(
             collector.push(
                 obs,
                 actions,
-                terms.T * config.reward_scale,
+                reward * config.reward_scale,
                 real_next,
                 terminated,
                 truncated,
                 explored,
             )
         )
-        ep_return += terms[0] + weight * terms[1]
+        ep_return += reward
         ep_outage += info["outage"]
         obs = next_obs
-        if weight != (new_weight := config.distance_weight_at(len(episodes), first_weight)):
-            weight = new_weight
-            agent.set_distance_weight(weight)
-        if lr != (new_lr := config.lr_at(len(episodes))):
-            lr = new_lr
-            agent.set_lr(lr)
         if done.any():
             now_s = time.perf_counter() - t0 - excluded_s
             energy_wh = meter.read().energy_wh - excluded_wh
@@ -446,7 +405,6 @@ def _train_loop(
     # else with keep_best the best one, else the last
     chosen = converged_at or (best if config.keep_best and best is not None else last)
     agent.load_weights(chosen.state)
-    weight = chosen.distance_weight
     final = chosen.result
     rm = venv.core.radio_map
     metrics = table_metrics(
@@ -468,7 +426,7 @@ def _train_loop(
         "gradient_updates": agent.updates,
         "model_episode": chosen.episode,
         "exploration": "warm" if warm else "full",
-        "distance_weight_per_km": weight,
+        "distance_weight_per_km": config.env.reward.distance_weight,
         "straight_prior": config.uses_prior,
         "area_km2": rm.area_km2,
     }
@@ -478,8 +436,8 @@ def _train_loop(
         model_id=new_model_id(config.env.scenario, state),
         scenario=config.env.scenario,
         parent=init.model_id if init else None,
-        spec=chosen.spec,
-        config=config.with_distance_weight(weight).to_dict(),
+        spec=agent.spec,
+        config=config.to_dict(),
         metrics=metrics,
     )
     summary = {

@@ -57,21 +57,6 @@ def test_double_q_target_uses_online_argmax_and_target_value():
     torch.testing.assert_close(targets, torch.tensor([2.5, 2.0]))
 
 
-def test_advantage_learning_lowers_the_target_by_the_taken_actions_gap():
-    online = Fixed([[0.0, 5.0, 1.0, 2.0], [0.0, 0.0, 0.0, 0.0]])
-    target = Fixed([[9.0, 3.0, 7.0, 8.0], [4.0, 6.0, 1.0, 6.0]])
-    batch = Transitions(
-        obs=np.array([[1.0], [1.0]], np.float32),  # s: row 1 of the tables
-        action=np.array([0, 1]),  # gaps to max_b Q_target(s, b) = 6: 2 and 0
-        ret=np.array([1.0, 2.0]),
-        next_obs=np.zeros((2, 1), np.float32),  # s': row 0, double-Q value 3
-        discount=np.array([0.5, 0.0]),
-    )
-    targets = double_q_targets(online, target, batch, advantage_alpha=0.5)
-    # 1 + 0.5 * 3 - 0.5 * 2; the greedy action's target is the plain one
-    torch.testing.assert_close(targets, torch.tensor([1.5, 2.0]))
-
-
 def test_epsilon_decays_linearly_then_stays():
     cfg = TrainConfig(eps_start=1.0, eps_end=0.1, eps_decay_episodes=100)
     assert epsilon_at(cfg, 0) == pytest.approx(1.0)
@@ -233,27 +218,10 @@ def test_update_acts_with_the_online_network_from_before_its_step():
     act_obs = rng.random((32, 250), dtype=np.float32)
     batch = Transitions(obs, rng.integers(0, 4, 64), rng.normal(size=64), obs, np.full(64, 0.9))
     before = agent.greedy(act_obs)
-    td_errors, greedy = agent.update(batch, act_obs)
+    greedy = agent.update(batch, act_obs)
     np.testing.assert_array_equal(greedy, before)
-    assert td_errors.shape == (64,) and agent.update(batch)[1] is None
+    assert agent.update(batch) is None
     assert not np.array_equal(agent.greedy(act_obs), before)  # the step moved the network
-
-
-def test_update_returns_td_errors_and_weighs_each_sample():
-    agent = DQNAgent(3, 4, TrainConfig(straight_prior=False, grid_levels=()))
-    obs = np.zeros((2, 3), np.float32)
-    ret = np.array([-1.5, 2.0])
-    # the untrained network is zero everywhere: the TD errors are the returns
-    weightless = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.zeros(2))
-    before = [p.clone() for p in agent.online.parameters()]
-    np.testing.assert_allclose(agent.update(weightless)[0], np.abs(ret))
-    for b, p in zip(before, agent.online.parameters(), strict=True):
-        torch.testing.assert_close(p, b)  # zero weights: no step
-    weighted = Transitions(obs, np.array([0, 1]), ret, obs, np.zeros(2), weight=np.ones(2))
-    agent.update(weighted)
-    assert any(
-        not torch.equal(b, p) for b, p in zip(before, agent.online.parameters(), strict=True)
-    )
 
 
 def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
@@ -264,26 +232,6 @@ def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
     assert epsilon_at(cfg, 50, warm=True) == pytest.approx(0.02)
     assert epsilon_at(cfg, 400) == pytest.approx(0.02)
     assert epsilon_at(cfg, 25) == pytest.approx(0.2 - 25 / 400 * 0.18)
-
-
-def test_learning_rate_decays_linearly_then_holds_and_reaches_the_optimizer():
-    config = TrainConfig(lr=1e-3, lr_end=1e-4, lr_decay_episodes=100)
-    assert config.lr_at(0) == 1e-3
-    assert config.lr_at(50) == pytest.approx(5.5e-4)
-    assert config.lr_at(100) == config.lr_at(10_000) == pytest.approx(1e-4)
-    assert TrainConfig().lr_at(10_000) == TrainConfig().lr
-    agent = DQNAgent(12, 4, TrainConfig(straight_prior=False, grid_levels=()))
-    agent.set_lr(2e-4)
-    assert [g["lr"] for g in agent.optimizer.param_groups] == [2e-4]
-
-
-def test_distance_weight_anneals_linearly_then_holds():
-    config = TrainConfig(final_distance_weight=5.0, distance_anneal_episodes=100)
-    start = config.env.reward.distance_weight
-    assert config.distance_weight_at(0) == start
-    assert config.distance_weight_at(50) == pytest.approx((start + 5.0) / 2)
-    assert config.distance_weight_at(100) == config.distance_weight_at(10_000) == 5.0
-    assert TrainConfig().distance_weight_at(10_000) == start
 
 
 def test_the_prior_charges_the_reversal_penalty_to_the_move_undoing_the_last_one():

@@ -3,9 +3,7 @@ import pytest
 
 from uavoran.agent.replay import (
     NStepCollector,
-    PrioritizedReplayBuffer,
     ReplayBuffer,
-    SumTree,
     Transitions,
 )
 
@@ -119,17 +117,6 @@ def test_parallel_envs_are_independent():
     assert len(t) == 1 and t.obs[0, 0] == 0 and t.ret[0] == pytest.approx(1 + G * 2)
 
 
-def test_reward_terms_are_discounted_and_kept_apart():
-    c = NStepCollector(1, 2, n_step=2, gamma=G, reward_shape=(2,))
-    buf = ReplayBuffer(4, 2, reward_shape=(2,))
-    assert len(push(c, 0, 0, [1.0, 10.0], 1)) == 0
-    buf.add(push(c, 1, 0, [2.0, 20.0], 2))
-    buf.add(push(c, 2, 0, [4.0, 40.0], 3, term=True))
-    expected = [[1 + G * 2, 10 + G * 20], [2 + G * 4, 20 + G * 40], [4, 40]]
-    assert buf.ret.shape == (4, 2)
-    np.testing.assert_allclose(buf.ret[:3], expected, rtol=1e-6)
-
-
 def test_replay_ring_buffer_overwrites_oldest():
     c = NStepCollector(1, 2, n_step=1, gamma=G)
     buf = ReplayBuffer(3, 2)
@@ -145,49 +132,3 @@ def batch_of(values: list[float]) -> Transitions:
     n = len(values)
     o = np.array(values, dtype=np.float32)[:, None].repeat(2, axis=1)
     return Transitions(o, np.zeros(n, np.int64), np.zeros(n), o, np.zeros(n))
-
-
-def test_sum_tree_finds_the_leaf_whose_running_sum_passes_the_mass():
-    tree = SumTree(5)  # rounded up to 8 leaves
-    tree.set(np.arange(5), np.array([1.0, 0.0, 2.0, 3.0, 4.0]))
-    assert tree.total == 10.0
-    # running sums: [0, 1) -> 0, [1, 3) -> 2 (leaf 1 is empty), [3, 6) -> 3, [6, 10) -> 4
-    found = tree.find(np.array([0.0, 0.99, 1.0, 2.99, 3.0, 5.99, 6.0, 9.99]))
-    np.testing.assert_array_equal(found, [0, 0, 2, 2, 3, 3, 4, 4])
-    tree.set(np.array([4, 4]), np.array([7.0, 0.5]))  # the last value given wins
-    assert tree.total == 6.5 and tree.leaf(np.array([4]))[0] == 0.5
-
-
-def test_prioritized_replay_draws_in_proportion_to_priority_with_importance_weights():
-    buf = PrioritizedReplayBuffer(4, 2, alpha=1.0, beta=1.0)
-    buf.add(batch_of([0, 1, 2, 3]))
-    # |TD| + eps: priorities 1, 2, 3, 4 (eps is tiny next to them)
-    buf.update_priorities(np.arange(4), np.array([1.0, 2.0, 3.0, 4.0]) - buf.EPS)
-    rng = np.random.default_rng(0)
-    counts = np.zeros(4)
-    for _ in range(500):
-        t = buf.sample(40, rng)
-        counts += np.bincount(t.obs[:, 0].astype(int), minlength=4)
-        np.testing.assert_array_equal(t.index, t.obs[:, 0].astype(int))
-    np.testing.assert_allclose(counts / counts.sum(), [0.1, 0.2, 0.3, 0.4], atol=0.01)
-    # weights (N P(i))^-1 over their largest in the batch, i.e. min_batch(p) / p
-    t = buf.sample(4, rng)
-    priority = t.obs[:, 0].astype(np.float64) + 1.0
-    np.testing.assert_allclose(t.weight, priority.min() / priority, rtol=1e-5)
-
-
-def test_new_transitions_enter_at_the_highest_priority_so_far():
-    buf = PrioritizedReplayBuffer(8, 2, alpha=0.5, beta=0.4)
-    buf.add(batch_of([0, 1]))
-    buf.update_priorities(np.array([0, 1]), np.array([9.0, 0.0]))
-    buf.add(batch_of([2]))
-    leaf = buf.tree.leaf(np.arange(3))
-    np.testing.assert_allclose(leaf, np.array([9.0 + buf.EPS, buf.EPS, 9.0 + buf.EPS]) ** 0.5)
-
-
-def test_uniform_replay_ignores_priorities():
-    buf = ReplayBuffer(4, 2)
-    buf.add(batch_of([0, 1, 2]))
-    t = buf.sample(8, np.random.default_rng(0))
-    assert t.index is None and t.weight is None
-    buf.update_priorities(t.index, np.ones(8))  # a no-op, not an error

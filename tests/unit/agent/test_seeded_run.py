@@ -9,11 +9,11 @@ from uavoran.agent.transfer import default_config
 
 EVALUATIONS = [(0, 1.0, 0.707417), (18, 0.0, math.inf), (32, 0.0, math.inf), (40, 0.0, math.inf)]
 FIRST_RETURNS = [
-    -674.83, -1005.39, -873.05, -1007.76, -1197.26, -1332.03,
-    -1167.7, -1074.24, -1103.63, -1619.28, -31.13, -1388.58,
+    -674.83, -1011.99, -871.1, -1006.3, -1194.59, -1326.38,
+    -1284.36, -1074.03, -1205.96, -1410.97, -38.63, -54.43,
 ]  # fmt: skip
-GRADIENT_UPDATES = 1472
-STEPS = 10660
+GRADIENT_UPDATES = 1446
+STEPS = 10369
 
 
 def test_a_seeded_foreground_run_is_reproduced_exactly():

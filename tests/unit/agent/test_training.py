@@ -243,19 +243,3 @@ def test_experiment_runs_seeds_in_parallel_and_resumes_from_its_outputs(tmp_path
     again = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False)
     assert {m: m.stat().st_mtime_ns for m in models} == stamps
     assert again["rows"] == first["rows"]
-
-
-def test_annealed_distance_weight_is_saved_and_a_transfer_goes_on_from_it():
-    from dataclasses import replace
-
-    from uavoran.agent.trainer import train
-    from uavoran.agent.transfer import default_config
-
-    tiny = dict(max_episodes=16, eval_episodes=20, num_envs=16, learning_starts=64)
-    config = default_config("env2", final_distance_weight=5.0, distance_anneal_episodes=8, **tiny)
-    parent = train(config, progress=False).model
-    assert parent.metrics["distance_weight_per_km"] == 5.0
-    assert parent.config["env"]["reward"]["distance_weight"] == 5.0  # its prior's weight
-    assert parent.config["final_distance_weight"] == 5.0
-    child = train(replace(config, final_distance_weight=None), parent, progress=False).model
-    assert child.metrics["distance_weight_per_km"] == 5.0  # not its own config's 25
