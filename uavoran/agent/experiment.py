@@ -1,10 +1,16 @@
 """``uavoran experiment paper``: the paper's Table I, reproduced and compared.
 
 For each seed: train ``base`` from scratch; then in every target scenario train from scratch
-(the paper's "DDQN") and transfer from that seed's base model ("Transfer"). Report the Table I
-metrics as mean and 95 % CI over seeds beside the paper's own figures. Every run writes its own
-outputs, the report is built from them, and runs already written are kept: an interrupted
-experiment resumes where it stopped.
+(the paper's "DDQN") and transfer from that seed's base model ("Transfer"), each run stopping
+at convergence or at its budget. Runs are paired by seed. The report, per scenario and arm:
+the runs that converged (n/N); episodes, training time and energy to convergence (and to the
+looser gaps, and to 95 % training success) as Kaplan-Meier medians with 95 % bootstrap CIs, a
+run that never got there censored where it stopped, never dropped (``>= X`` where fewer than
+half got there); the zero-shot and final scores as medians with 95 % bootstrap CIs; and for
+transfer the reduction against scratch, ``1 - transfer / scratch``, with a 95 % paired
+bootstrap CI (:mod:`uavoran.agent.survival`, as ``experiment transfer`` reports). The paper's
+own figures stand beside. Every run writes its own outputs, the report is built from them, and
+runs already written are kept: an interrupted experiment resumes where it stopped.
 """
 
 from __future__ import annotations
@@ -17,12 +23,18 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from scipy import stats
 from tqdm import tqdm
 
-from uavoran.agent.checkpoint import SavedModel, load_model
+from uavoran.agent.checkpoint import SavedModel, load_model, strict_json
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation, first_within
+from uavoran.agent.survival import (
+    bootstrap_reduction,
+    format_ci,
+    format_km,
+    km_median_ci,
+    median_ci,
+    milestone_events,
+)
 from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config
 from uavoran.errors import UserError
@@ -64,9 +76,44 @@ Its ray-traced cities (Wireless InSite, Ottawa and Rosslyn) have no table: in th
 converges at ~1750 (DDQN) vs ~1000 (TL) episodes with 47.39 % less energy, Rosslyn at 1648
 vs 1106 with 36.97 % less."""
 
-METRICS = (
-    "initial_success_rate",
-    "initial_optimality_gap",
+
+def _paper_cut(scenario: str, key: str) -> float:
+    table = PAPER_TABLE_I[scenario]
+    return 1.0 - table["transfer"][key] / table["scratch"][key]
+
+
+PAPER_REDUCTIONS: dict[str, dict[str, float]] = {
+    **{
+        s: {
+            "episodes": _paper_cut(s, "convergence_episode"),
+            "time": _paper_cut(s, "convergence_time_h"),
+            "energy": _paper_cut(s, "energy_wh"),
+            "episodes_to_95_success": _paper_cut(s, "episodes_to_95_success"),
+        }
+        for s in PAPER_TABLE_I
+    },
+    "Ottawa": {"episodes": 1 - 1000 / 1750, "energy": 0.4739},
+    "Rosslyn": {"episodes": 1 - 1106 / 1648, "energy": 0.3697},
+}
+"""The paper's transfer savings, ``1 - transfer / DDQN`` (Table I, and its text for the
+ray-traced cities): single runs, one base city, its own learner."""
+
+
+def paper_reductions_text() -> str:
+    """The paper's savings in one sentence, for a table's foot."""
+    items = PAPER_REDUCTIONS.items()
+    return (
+        "The paper (single runs, one base city, its own learner): episodes to convergence "
+        + ", ".join(f"{c} {100 * p['episodes']:.0f} % fewer" for c, p in items)
+        + "; energy "
+        + ", ".join(f"{c} {100 * p['energy']:.0f} % less" for c, p in items)
+        + "."
+    )
+
+
+MEDIANS = ("initial_success_rate", "initial_optimality_gap", "success_rate", "optimality_gap")
+"""The metrics of a run that are a score (median over the runs that have one, bootstrap CI)."""
+TIMES = (
     "episodes_to_gap_50pct",
     "episodes_to_gap_25pct",
     "episodes_to_gap_15pct",
@@ -75,9 +122,16 @@ METRICS = (
     "episodes_to_95_success",
     "energy_wh",
     "energy_wh_per_km2",
-    "success_rate",
-    "optimality_gap",
 )
+"""The metrics of a run that are a time to an event (Kaplan-Meier median, censored)."""
+REDUCED = (
+    "episodes_to_gap_25pct",
+    "convergence_episode",
+    "convergence_time_s",
+    "energy_wh",
+    "episodes_to_95_success",
+)
+"""The times whose transfer-vs-scratch reduction the report gives."""
 
 
 def quick_config(config: TrainConfig) -> TrainConfig:
@@ -93,27 +147,35 @@ def quick_config(config: TrainConfig) -> TrainConfig:
     )
 
 
-def _metric(summary: dict[str, Any], name: str) -> float | None:
-    """A Table I metric of a run summary (``episodes_to_gap_50pct``: the first evaluation of the
-    summary's ``evaluations`` within a 50 % gap, by :func:`first_within`)."""
+def event_times(runs: list[dict[str, Any]], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """Per run summary, seeds in order: the time of the event ``name`` (one of
+    :data:`TIMES`) and whether it happened. A run that never got there is censored where it
+    stopped: its episodes, training time or energy then. ``episodes_to_gap_25pct``: the first
+    evaluation with success >= 95 % and a gap <= 25 %; ``convergence_*`` and ``energy_wh*``:
+    to convergence; ``episodes_to_95_success``: the trailing-100 training success."""
+    if name == "episodes_to_95_success":
+        at = [r.get(name) for r in runs]
+        times = [r["episodes"] if t is None else t for r, t in zip(runs, at, strict=True)]
+        return np.array(times, dtype=float), np.array([t is not None for t in at])
     if name.startswith("episodes_to_gap_"):
         gap = int(name.removeprefix("episodes_to_gap_").removesuffix("pct")) / 100
-        evaluations = [Evaluation(**e) for e in summary["evaluations"]]
-        success = summary.get("success_threshold", TrainConfig.success_threshold)
-        first = first_within(evaluations, success, gap)
-        return first.episode if first else None
-    return summary.get(name)
+        ev = milestone_events(runs, gap)
+        return ev["episodes"], ev["observed"]
+    ev = milestone_events(runs, runs[0].get("gap_threshold", TrainConfig.gap_threshold))
+    unit = {"convergence_episode": "episodes", "convergence_time_s": "time_s"}.get(
+        name, "energy_wh"
+    )
+    times = ev[unit]
+    if name == "energy_wh_per_km2":
+        times = times / np.array([_area_km2(r) for r in runs])
+    return times, ev["observed"]
 
 
-def mean_ci(values: list[float | None]) -> tuple[float | None, float | None, int]:
-    """Mean, 95 % CI half-width (Student t) and count of the non-missing values."""
-    v = np.array([x for x in values if x is not None and np.isfinite(x)], dtype=float)
-    if len(v) == 0:
-        return None, None, 0
-    if len(v) == 1:
-        return float(v[0]), None, 1
-    half = stats.t.ppf(0.975, len(v) - 1) * v.std(ddof=1) / np.sqrt(len(v))
-    return float(v.mean()), float(half), len(v)
+def _area_km2(summary: dict[str, Any]) -> float:
+    """The area of a run's city (summaries from before the key existed: from its energies)."""
+    if "area_km2" in summary:
+        return float(summary["area_km2"])
+    return summary["energy_wh"] / summary["energy_wh_per_km2"]
 
 
 def run_dir(out: Path, scenario: str, kind: str, seed: int) -> Path:
@@ -193,15 +255,19 @@ def run_paper_experiment(
             run_seed(*a)
             bar.update()
     bar.close()
-    return write_report(out, seeds, targets, quick)
+    return write_report(out, seeds, targets, quick, budget=base_cfg.max_episodes)
 
 
 def _run_seed_args(args: tuple[int, str, dict[str, Any], tuple[str, ...]]) -> int:
     return run_seed(*args)
 
 
-def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -> dict[str, Any]:
-    """Table I and the plots from the runs' ``summary.json`` and ``episodes.csv``."""
+def write_report(
+    out: Path, seeds: int, targets: tuple[str, ...], quick: bool, budget: int | None = None
+) -> dict[str, Any]:
+    """Table I (:func:`report_rows`, :func:`write_table`) and the plots from the runs'
+    ``summary.json`` and ``episodes.csv``; ``budget``: the runs' episode budget, for the
+    table's header. The JSON report (``summary.json``) holds the rows."""
     from uavoran.plots import plot_energy_bars, plot_reward_bands
 
     keys = [("base", "scratch")] + [(t, k) for t in targets for k in ("scratch", "transfer")]
@@ -216,66 +282,187 @@ def write_report(out: Path, seeds: int, targets: tuple[str, ...], quick: bool) -
             with open(path / "episodes.csv", newline="") as f:
                 rets = [float(row["return"]) for row in csv.DictReader(f)]
             returns.setdefault((scenario, kind), []).append(np.array(rets))
-    rows = []
-    for (scenario, kind), runs in summaries.items():
-        row: dict[str, Any] = {"scenario": scenario, "method": kind, "seeds": len(runs)}
-        for m in METRICS:
-            mean, half, n = mean_ci([_metric(r, m) for r in runs])
-            row[m], row[f"{m}_ci95"], row[f"{m}_n"] = mean, half, n
-        row["converged_runs"] = sum(bool(r["converged"]) for r in runs)
-        row["energy_method"] = runs[0]["energy_method"]
-        rows.append(row)
+    rows = report_rows(summaries)
     prior = _learner(summaries[("base", "scratch")][0])
-    write_table(rows, out, quick, prior)
+    write_table(rows, out, quick, prior, budget)
     plot_reward_bands(
         {f"{s} {k}": r for (s, k), r in returns.items() if s != "base"}, out / "reward_curves.png"
     )
     by = {(r["scenario"], r["method"]): r for r in rows}
+
+    def energy(row: dict[str, Any]) -> float:
+        # the KM median, or where it is not reached the longest run's (which it lies past)
+        median = row["energy_wh_per_km2"]
+        return row["energy_wh_per_km2_bound"] if median is None else median
+
     plot_energy_bars(
-        {s: {k: by[(s, k)]["energy_wh_per_km2"] for k in ("scratch", "transfer")} for s in targets},
+        {s: {k: energy(by[(s, k)]) for k in ("scratch", "transfer")} for s in targets},
         out / "energy.png",
         method=rows[0]["energy_method"],
     )
     summary = {
         "seeds": seeds,
         "quick": quick,
+        "budget": budget,
         "straight_prior": prior,
         "rows": rows,
         "files": {
             n: str(out / n) for n in ("table.md", "table.csv", "reward_curves.png", "energy.png")
         },
     }
-    (out / "summary.json").write_text(json.dumps(summary, indent=2, default=str))
+    (out / "summary.json").write_text(json.dumps(json.loads(strict_json(summary)), indent=2))
     return summary
 
 
-def _fmt(mean: float | None, half: float | None, n: int, seeds: int, digits: int = 1) -> str:
-    """``mean ± half``, with ``(n/seeds runs)`` when some runs never got there."""
-    if mean is None:
-        return "n/a"
-    text = f"{mean:.{digits}f}" + (f" ± {half:.{digits}f}" if half is not None else "")
-    return text + (f" ({n}/{seeds} runs)" if n < seeds else "")
+def report_rows(summaries: dict[tuple[str, str], list[dict[str, Any]]]) -> list[dict[str, Any]]:
+    """One row per ``(scenario, method)`` of ``summaries`` (each list: the run summaries,
+    seeds in order, so seed ``k`` of ``transfer`` pairs with seed ``k`` of ``scratch``):
+
+    * a score ``m`` of :data:`MEDIANS`: ``m`` the median over the runs that have one (the
+      initial gap needs an episode that reached its target), ``m_ci95`` its 95 % bootstrap CI,
+      ``m_n`` how many runs have one;
+    * a time ``m`` of :data:`TIMES`: ``m`` its Kaplan-Meier median (None where fewer than half
+      got there), ``m_ci95`` its 95 % bootstrap CI (a None end lies past the longest run),
+      ``m_reached`` the runs that got there, ``m_bound`` the longest run, which a median not
+      reached lies past;
+    * for ``transfer``, ``m_reduction`` for each of :data:`REDUCED`: ``1 - transfer /
+      scratch`` of the medians, its 95 % paired bootstrap CI and its kind (``=``, or ``>=``/
+      ``<=`` where it is a bound; :func:`uavoran.agent.survival.bootstrap_reduction`).
+    """
+    rng = np.random.default_rng(0)
+    rows = []
+    for (scenario, kind), runs in summaries.items():
+        row: dict[str, Any] = {"scenario": scenario, "method": kind, "seeds": len(runs)}
+        row["converged_runs"] = sum(bool(r["converged"]) for r in runs)
+        for m in MEDIANS:
+            values = [r.get(m) for r in runs]
+            median, low, high = median_ci(values, rng)
+            row[m], row[f"{m}_ci95"] = median, (low, high)
+            row[f"{m}_n"] = sum(v is not None and bool(np.isfinite(v)) for v in values)
+        for m in TIMES:
+            times, observed = event_times(runs, m)
+            median, low, high = km_median_ci(times, observed, rng)
+            row[m], row[f"{m}_ci95"] = median, (low, high)
+            row[f"{m}_reached"], row[f"{m}_bound"] = int(observed.sum()), float(times.max())
+        if kind == "transfer" and (scenario, "scratch") in summaries:
+            scratch = summaries[(scenario, "scratch")]
+            if len(scratch) != len(runs):
+                raise UserError(f"{scenario}: {len(runs)} transfer runs, {len(scratch)} scratch")
+            for m in REDUCED:
+                row[f"{m}_reduction"] = bootstrap_reduction(
+                    event_times(runs, m), event_times(scratch, m), rng
+                )
+        row["energy_method"] = runs[0]["energy_method"]
+        rows.append(row)
+    return rows
+
+
+def write_csv(rows: list[dict[str, Any]], path: Path) -> None:
+    """``rows`` as CSV: the union of their keys, a tuple or list as its JSON."""
+    flat = [
+        {k: (json.dumps(v) if isinstance(v, tuple | list) else v) for k, v in r.items()}
+        for r in rows
+    ]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in flat for k in r)))
+        writer.writeheader()
+        writer.writerows(flat)
+
+
+def _cell(row: dict[str, Any], key: str, digits: int) -> str:
+    """A metric of a row as its table cell (:func:`report_rows` says what the keys hold)."""
+    if key in TIMES:
+        return format_km(
+            row[key],
+            row[f"{key}_ci95"],
+            row[f"{key}_bound"],
+            row[f"{key}_reached"],
+            row["seeds"],
+            digits,
+        )
+    if key == "converged_runs":
+        return f"{row[key]}/{row['seeds']}"
+    text = format_ci((row[key], *row[f"{key}_ci95"]), digits)
+    n = row[f"{key}_n"]
+    return text + (f" ({n}/{row['seeds']} runs)" if n < row["seeds"] and n else "")
+
+
+TABLE_ROWS = (
+    ("runs converged (success >= 95 % and gap <= 10 %), n/N", "converged_runs", 0),
+    ("greedy success at episode 0 (zero-shot), median [95 % CI]", "initial_success_rate", 3),
+    (
+        "optimality gap at episode 0, reached episodes, median [95 % CI]",
+        "initial_optimality_gap",
+        3,
+    ),
+    ("episodes to gap <= 50 %, KM median [95 % CI] (n reached / N)", "episodes_to_gap_50pct", 0),
+    ("episodes to gap <= 25 %, KM median [95 % CI] (n reached / N)", "episodes_to_gap_25pct", 0),
+    ("episodes to gap <= 15 %, KM median [95 % CI] (n reached / N)", "episodes_to_gap_15pct", 0),
+    (
+        "episodes to convergence (gap <= 10 %), KM median [95 % CI] (n converged / N)",
+        "convergence_episode",
+        0,
+    ),
+    (
+        "training time to convergence (s), KM median [95 % CI] (n converged / N)",
+        "convergence_time_s",
+        1,
+    ),
+    (
+        "episodes to 95 % training success, KM median [95 % CI] (n reached / N)",
+        "episodes_to_95_success",
+        0,
+    ),
+    ("energy to convergence (Wh), KM median [95 % CI] (n converged / N)", "energy_wh", 4),
+    (
+        "energy to convergence per 1000 x 1000 m (Wh), KM median [95 % CI] (n converged / N)",
+        "energy_wh_per_km2",
+        4,
+    ),
+    ("final greedy success, median [95 % CI]", "success_rate", 3),
+    ("final optimality gap, median [95 % CI]", "optimality_gap", 3),
+)
+"""The rows of ``table.md``: label, key of :func:`report_rows`, decimals."""
+REDUCTION_COLUMNS = (
+    ("episodes to gap <= 25 %", "episodes_to_gap_25pct", None),
+    ("episodes to convergence", "convergence_episode", "episodes"),
+    ("time to convergence", "convergence_time_s", "time"),
+    ("energy to convergence", "energy_wh", "energy"),
+    ("episodes to 95 % training success", "episodes_to_95_success", "episodes_to_95_success"),
+)
+"""The columns of the reductions: label, key of :data:`REDUCED`, key of the paper's."""
 
 
 def write_table(
-    rows: list[dict[str, Any]], out: Path, quick: bool, straight_prior: bool = True
+    rows: list[dict[str, Any]],
+    out: Path,
+    quick: bool,
+    straight_prior: bool = True,
+    budget: int | None = None,
 ) -> None:
-    """``table.md`` (Table I layout, paper beside ours) and ``table.csv``; ``straight_prior``
-    says which learner the runs used (``experiment paper --no-prior``: without)."""
+    """``table.md`` (Table I layout, then the reductions, the paper's figures beside) and
+    ``table.csv`` from :func:`report_rows`; ``straight_prior`` says which learner the runs used
+    (``experiment paper --no-prior``: without), ``budget`` their episode budget."""
     out.mkdir(parents=True, exist_ok=True)
-    with open(out / "table.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(rows[0]))
-        writer.writeheader()
-        writer.writerows(rows)
+    write_csv(rows, out / "table.csv")
     by = {(r["scenario"], r["method"]): r for r in rows}
     scenarios = [s for s in dict.fromkeys(r["scenario"] for r in rows) if s != "base"]
+    seeds = rows[0]["seeds"]
     lines = [
         "# Table I: Dueling DDQN with multi-step returns (from scratch) vs transfer learning",
         "",
-        "Ours: mean ± 95 % CI over seeds, over the runs that got there when some did not"
-        " ((k/n runs); n/a = none did). Paper: its Table I.",
-        f"Energy: {rows[0]['energy_method']}."
+        f"{seeds} seeds, paired: each seed's transfer starts from that seed's `base` model;"
+        + (f" up to {budget} episodes per run," if budget else "")
+        + " every run stops at convergence (greedy success >= 95 % and gap <= 10 %)."
         + (" QUICK RUN: not for reporting." if quick else ""),
+        "Episodes, time and energy to a milestone: Kaplan-Meier (KM) medians over the seeds,"
+        " 95 % bootstrap CIs in brackets; a run that never got there is censored where it"
+        " stopped (its budget), never dropped; `>= X`: fewer than half got there (or, for a CI"
+        " end, too few in the resamples), so it lies past X, the longest run;"
+        " `(n reached / N)` counts the runs that got there. Scores: medians over the runs, 95 %"
+        " bootstrap CIs (the gap at episode 0 over the runs whose policy reached a target then,"
+        " `(k/N runs)` where not all did). Paper: its Table I.",
+        f"Energy: {rows[0]['energy_method']}.",
         "Learner: "
         + (
             "the Q-network corrects the exact straight-flight prior (every run, scratch included,"
@@ -287,30 +474,49 @@ def write_table(
         "| metric | " + " | ".join(f"{s} scratch | {s} transfer" for s in scenarios) + " |",
         "|---" * (1 + 2 * len(scenarios)) + "|",
     ]
-    spec = [
-        ("greedy success at episode 0 (zero-shot)", "initial_success_rate", 3),
-        ("optimality gap at episode 0, reached episodes", "initial_optimality_gap", 3),
-        ("episodes to gap <= 50 %", "episodes_to_gap_50pct", 0),
-        ("episodes to gap <= 25 %", "episodes_to_gap_25pct", 0),
-        ("episodes to gap <= 15 %", "episodes_to_gap_15pct", 0),
-        ("convergence episodes (gap <= 10 %)", "convergence_episode", 0),
-        ("convergence time (s)", "convergence_time_s", 1),
-        ("episodes to 95 % success", "episodes_to_95_success", 0),
-        ("energy (Wh)", "energy_wh", 4),
-        ("energy per 1000 x 1000 m (Wh)", "energy_wh_per_km2", 4),
-        ("final greedy success", "success_rate", 3),
-        ("final optimality gap", "optimality_gap", 3),
-    ]
-    for label, key, digits in spec:
+    for label, key, digits in TABLE_ROWS:
         cells = []
         for s in scenarios:
             for k in ("scratch", "transfer"):
                 r = by.get((s, k))
-                if r is None:
-                    cells.append("")
-                    continue
-                cells.append(_fmt(r[key], r[f"{key}_ci95"], r[f"{key}_n"], r["seeds"], digits))
+                cells.append("" if r is None else _cell(r, key, digits))
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
+    base = by.get(("base", "scratch"))
+    if base is not None:
+        lines += [
+            "",
+            f"`base` (the parents): {base['converged_runs']}/{base['seeds']} converged; episodes"
+            " to convergence, KM median [95 % CI] (n converged / N): "
+            + _cell(base, "convergence_episode", 0)
+            + "; training time to convergence (s): "
+            + _cell(base, "convergence_time_s", 1)
+            + ".",
+        ]
+    lines += [
+        "",
+        "## Transfer against scratch: reductions (1 - transfer / scratch, KM medians)",
+        "",
+        "95 % paired bootstrap CIs in brackets (the seeds resampled, the same in both arms). A"
+        " median not reached is taken as its arm's longest run (the budget, for episodes):"
+        " `>=` marks a lower bound (scratch did not get there), `<=` an upper bound (transfer"
+        " did not); n/a: neither did. A CI that contains 0 is inside the seed spread. The"
+        " paper's rows: its single runs (Table I; its text for the ray-traced cities).",
+        "",
+        "| scenario | " + " | ".join(label for label, _, _ in REDUCTION_COLUMNS) + " |",
+        "|---" * (1 + len(REDUCTION_COLUMNS)) + "|",
+    ]
+    for s in scenarios:
+        r = by.get((s, "transfer"))
+        if r is None or f"{REDUCED[0]}_reduction" not in r:
+            continue
+        cells = [format_ci(r[f"{key}_reduction"], 1, pct=True) for _, key, _ in REDUCTION_COLUMNS]
+        lines.append(f"| {s} | " + " | ".join(cells) + " |")
+    for city, cuts in PAPER_REDUCTIONS.items():
+        cells = [
+            "" if paper is None or paper not in cuts else f"{100 * cuts[paper]:.1f} %"
+            for _, _, paper in REDUCTION_COLUMNS
+        ]
+        lines.append(f"| paper: {city} | " + " | ".join(cells) + " |")
     lines += [
         "",
         "Paper (RTX 3070 Ti laptop GPU): ",

@@ -15,18 +15,19 @@ only in where the network starts and, for the paper's learner, in what it is:
 
 Metrics (Taylor & Stone's): the jumpstart (greedy success and gap at episode 0); episodes,
 training time and energy to a gap <= 50 %, <= 25 % and to convergence (success >= 95 % each
-time, and gap <= 10 % for convergence), as Kaplan-Meier medians, a run that never got there
-being censored at its budget, never dropped; the area under the gap curve; the final gap on
-held-out episodes. Reductions against ``scratch`` come with 95 % paired bootstrap CIs
-(seeds resampled together). Runs already written are kept, so a study resumes.
+time, and gap <= 10 % for convergence), as Kaplan-Meier medians with bootstrap CIs, a run
+that never got there being censored at its budget, never dropped; the area under the gap
+curve; the final gap on held-out episodes. Reductions against ``scratch`` come with 95 %
+paired bootstrap CIs (seeds resampled together). The statistics are
+:mod:`uavoran.agent.survival`'s, as ``experiment paper``'s are. Runs already written are
+kept, so a study resumes.
 """
 
 from __future__ import annotations
 
-import csv
 import json
 import multiprocessing
-from collections.abc import Callable
+from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -36,11 +37,21 @@ from tqdm import tqdm
 
 from uavoran.agent.checkpoint import SavedModel, strict_json
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation, first_within
+from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.experiment import run_dir, train_or_keep
+from uavoran.agent.experiment import paper_reductions_text, run_dir, train_or_keep, write_csv
 from uavoran.agent.generalist import load_model_ref
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.survival import (
+    bootstrap_reduction,
+    format_ci,
+    format_km,
+    kaplan_meier,
+    km_median_ci,
+    median_ci,
+    milestone_events,
+)
+from uavoran.agent.survival import km_median as km_median  # re-exported: reference.py's
 from uavoran.agent.transfer import default_config, transfer_config
 from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
@@ -52,15 +63,6 @@ PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 MILESTONES = {"gap50": 0.5, "gap25": 0.25, "converged": TrainConfig.gap_threshold}
 HELD_OUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is 12345)."""
-BOOTSTRAP_RESAMPLES = 2000
-PAPER_REDUCTIONS = {
-    "env1": {"episodes": 1 - 1050 / 1950, "energy": 1 - 1.62 / 2.34},
-    "env2": {"episodes": 1 - 1350 / 2430, "energy": 1 - 0.89 / 2.15},
-    "Ottawa": {"episodes": 1 - 1000 / 1750, "energy": 0.4739},
-    "Rosslyn": {"episodes": 1 - 1106 / 1648, "energy": 0.3697},
-}
-"""The paper's transfer savings (Table I, and its text for the ray-traced cities): single
-runs, one base city, its own learner."""
 
 
 def paper_config(scenario: str, **overrides: Any) -> TrainConfig:
@@ -126,67 +128,6 @@ def _run_args(args: tuple[str, str, str, int, int, bool]) -> str:
 
 
 # ----------------------------------------------------------------------------- statistics
-def kaplan_meier(times: np.ndarray, observed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """The Kaplan-Meier estimate of P(not yet there): event times and the survival after each."""
-    order = np.argsort(times, kind="stable")
-    times, observed = np.asarray(times, float)[order], np.asarray(observed, bool)[order]
-    at_risk, survival, steps, values = len(times), 1.0, [], []
-    for t in np.unique(times):
-        here = times == t
-        events = int((observed & here).sum())
-        if events:
-            survival *= 1.0 - events / at_risk
-            steps.append(float(t))
-            values.append(survival)
-        at_risk -= int(here.sum())
-    return np.array(steps), np.array(values)
-
-
-def km_median(times: np.ndarray, observed: np.ndarray) -> float | None:
-    """The Kaplan-Meier median: the first time at which half the runs got there (None if
-    fewer than half did before they were censored)."""
-    steps, survival = kaplan_meier(times, observed)
-    hit = np.flatnonzero(survival <= 0.5)
-    return float(steps[hit[0]]) if len(hit) else None
-
-
-def bootstrap_reduction(
-    arm: tuple[np.ndarray, np.ndarray],
-    scratch: tuple[np.ndarray, np.ndarray],
-    budget: float,
-    rng: np.random.Generator,
-) -> tuple[float | None, float | None, float | None, str]:
-    """``1 - median(arm) / median(scratch)`` of Kaplan-Meier medians, its 95 % paired
-    bootstrap CI (the same seeds resampled in both arms), and what it is: ``"="``, or ``">="``
-    where only ``scratch``'s median lies past the budget (taken as the budget, so the figure
-    is a lower bound), ``"<="`` where only the arm's does; None where neither got there."""
-    a = km_median(*arm)
-    s = km_median(*scratch)
-    if a is None and s is None:
-        return None, None, None, "n/a"
-    kind = "=" if a is not None and s is not None else (">=" if a is not None else "<=")
-
-    def reduction(idx: np.ndarray) -> float:
-        a = km_median(arm[0][idx], arm[1][idx])
-        s = km_median(scratch[0][idx], scratch[1][idx])
-        return 1.0 - (budget if a is None else a) / (budget if s is None else s)
-
-    n = len(arm[0])
-    draws = [reduction(rng.integers(n, size=n)) for _ in range(BOOTSTRAP_RESAMPLES)]
-    low, high = np.percentile(draws, [2.5, 97.5])
-    return reduction(np.arange(n)), float(low), float(high), kind
-
-
-def median_ci(values: list[float], rng: np.random.Generator) -> tuple[float | None, ...]:
-    """Median and its 95 % bootstrap CI."""
-    v = np.array([x for x in values if x is not None and np.isfinite(x)], float)
-    if len(v) == 0:
-        return None, None, None
-    draws = [np.median(v[rng.integers(len(v), size=len(v))]) for _ in range(BOOTSTRAP_RESAMPLES)]
-    low, high = np.percentile(draws, [2.5, 97.5])
-    return float(np.median(v)), float(low), float(high)
-
-
 def gap_curve(evaluations: list[Evaluation], success_threshold: float) -> np.ndarray:
     """The gap at each evaluation, 1 (capped) where success was under the threshold."""
     return np.array(
@@ -198,22 +139,6 @@ def gap_curve(evaluations: list[Evaluation], success_threshold: float) -> np.nda
 
 
 # ----------------------------------------------------------------------------- the report
-def _events(runs: list[dict[str, Any]], gap: float) -> dict[str, np.ndarray]:
-    """Per run: episodes, training time and energy to the first evaluation within ``gap``
-    (success >= 95 %), or the run's totals where it never got there (censored)."""
-    out: dict[str, list] = {"episodes": [], "time_s": [], "energy_wh": [], "observed": []}
-    for run in runs:
-        evaluations = [Evaluation(**e) for e in run["evaluations"]]
-        first = first_within(evaluations, run.get("success_threshold", 0.95), gap)
-        last = evaluations[-1]
-        at = first or last
-        out["episodes"].append(at.episode if first else run["episodes"])
-        out["time_s"].append(at.train_time_s if first else run["train_time_s"])
-        out["energy_wh"].append(at.energy_wh if first else run["energy_wh"])
-        out["observed"].append(first is not None)
-    return {k: np.array(v) for k, v in out.items()}
-
-
 def load_runs(out: Path, city: str, arm: str, seeds: int) -> list[dict[str, Any]]:
     """The summaries (with their held-out scores) of one city and arm, seeds in order."""
     runs = []
@@ -226,89 +151,86 @@ def load_runs(out: Path, city: str, arm: str, seeds: int) -> list[dict[str, Any]
 
 
 def study_rows(
-    out: Path, seeds: int, cities: tuple[str, ...], arms: tuple[str, ...], budget: int
+    runs: Mapping[tuple[str, str], list[dict[str, Any]]], budget: int
 ) -> list[dict[str, Any]]:
-    """One row per city and arm: every metric, and each reduction against ``scratch``."""
+    """One row per city and arm of ``runs`` (:func:`load_runs`, keyed by city and arm, in
+    order; every city has ``scratch``): every metric, and each reduction against ``scratch``.
+    A time to a milestone ``m`` (``gap50``, ``gap25``, ``converged``) in ``unit``
+    (``episodes``, ``time_s``, ``energy_wh``) is ``{m}_{unit}``, its Kaplan-Meier median (None:
+    not reached), with ``{m}_{unit}_ci95`` (a None end: past the longest run) and
+    ``{m}_{unit}_bound`` (the longest run, which an unreached median lies past); ``{m}_runs``
+    counts the runs that got there."""
     rng = np.random.default_rng(0)
+    ci_rng = np.random.default_rng(1)
     rows = []
-    for city in cities:
-        runs = {arm: load_runs(out, city, arm, seeds) for arm in arms}
-        scratch = {m: _events(runs["scratch"], g) for m, g in MILESTONES.items()}
-        for arm in arms:
-            row: dict[str, Any] = {"city": city, "arm": arm, "seeds": seeds, "budget": budget}
-            first = [r["evaluations"][0] for r in runs[arm]]
-            for key in ("success_rate", "optimality_gap"):
-                row[f"jumpstart_{key}"] = median_ci([e[key] for e in first], rng)
-            for m, gap in MILESTONES.items():
-                ev = _events(runs[arm], gap)
-                row[f"{m}_runs"] = int(ev["observed"].sum())
-                for unit in ("episodes", "time_s", "energy_wh"):
-                    row[f"{m}_{unit}"] = km_median(ev[unit], ev["observed"])
-                    if arm != "scratch":
-                        limit = budget if unit == "episodes" else float(scratch[m][unit].max())
-                        row[f"{m}_{unit}_reduction"] = bootstrap_reduction(
-                            (ev[unit], ev["observed"]),
-                            (scratch[m][unit], scratch[m]["observed"]),
-                            limit,
-                            rng,
-                        )
-            row["gap_auc"] = median_ci(
-                [
-                    float(gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95).mean())
-                    for r in runs[arm]
-                ],
-                rng,
-            )
-            for key in ("success_rate", "optimality_gap"):
-                row[f"held_out_{key}"] = median_ci([r["held_out"][key] for r in runs[arm]], rng)
-            rows.append(row)
+    for (city, arm), arm_runs in runs.items():
+        scratch = {m: milestone_events(runs[(city, "scratch")], g) for m, g in MILESTONES.items()}
+        seeds = len(arm_runs)
+        row: dict[str, Any] = {"city": city, "arm": arm, "seeds": seeds, "budget": budget}
+        first = [r["evaluations"][0] for r in arm_runs]
+        for key in ("success_rate", "optimality_gap"):
+            row[f"jumpstart_{key}"] = median_ci([e[key] for e in first], rng)
+        for m, gap in MILESTONES.items():
+            ev = milestone_events(arm_runs, gap)
+            row[f"{m}_runs"] = int(ev["observed"].sum())
+            for unit in ("episodes", "time_s", "energy_wh"):
+                median, low, high = km_median_ci(ev[unit], ev["observed"], ci_rng)
+                row[f"{m}_{unit}"] = median
+                row[f"{m}_{unit}_ci95"] = (low, high)
+                row[f"{m}_{unit}_bound"] = float(ev[unit].max())
+                if arm != "scratch":
+                    limit = budget if unit == "episodes" else float(scratch[m][unit].max())
+                    row[f"{m}_{unit}_reduction"] = bootstrap_reduction(
+                        (ev[unit], ev["observed"]),
+                        (scratch[m][unit], scratch[m]["observed"]),
+                        rng,
+                        limit,
+                    )
+        row["gap_auc"] = median_ci(
+            [
+                float(gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95).mean())
+                for r in arm_runs
+            ],
+            rng,
+        )
+        for key in ("success_rate", "optimality_gap"):
+            row[f"held_out_{key}"] = median_ci([r["held_out"][key] for r in arm_runs], rng)
+        rows.append(row)
     return rows
 
 
-def _num(x: float | None, digits: int) -> str:
-    return "n/a" if x is None else f"{x:.{digits}f}"
-
-
-def _ci(triple: tuple[Any, ...], digits: int = 3, pct: bool = False) -> str:
-    """``point [low, high]``, with ``>=``/``<=`` where a reduction is a bound."""
-    point, low, high = triple[:3]
-    kind = triple[3] if len(triple) > 3 else "="
-    if point is None:
-        return "n/a"
-    scale, unit = (100.0, " %") if pct else (1.0, "")
-    text = ("" if kind == "=" else f"{kind} ") + f"{point * scale:.{digits}f}{unit}"
-    if low is None:
-        return text
-    return text + f" [{low * scale:.{digits}f}, {high * scale:.{digits}f}]"
+def _km_cell(row: dict[str, Any], m: str, unit: str, digits: int) -> str:
+    name = f"{m}_{unit}"
+    return format_km(
+        row[name], row[f"{name}_ci95"], row[f"{name}_bound"], row[f"{m}_runs"], row["seeds"], digits
+    )
 
 
 def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) -> None:
     """``table.md`` (with the paper's figures beside) and ``table.csv``."""
     out.mkdir(parents=True, exist_ok=True)
-    flat = [
-        {k: (json.dumps(v) if isinstance(v, tuple | list) else v) for k, v in r.items()}
-        for r in rows
-    ]
-    with open(out / "table.csv", "w", newline="") as f:
-        writer = csv.DictWriter(f, fieldnames=list(dict.fromkeys(k for r in flat for k in r)))
-        writer.writeheader()
-        writer.writerows(flat)
+    write_csv(rows, out / "table.csv")
     budget = rows[0]["budget"]
+    km = "KM median [95 % CI] (n reached / N)"
     lines = [
         "# Transfer study: paired arms in held-out cities",
         "",
         f"{meta['seeds']} paired seeds per arm and city, a fixed budget of {budget} episodes"
         " per run (no early stop), the same evaluation set in every arm of a city."
         + (" QUICK RUN: not for reporting." if meta["quick"] else ""),
-        "Medians with 95 % bootstrap CIs in brackets. Episodes, time and energy to a milestone"
-        " are Kaplan-Meier medians: a run that never got there is censored at its budget"
-        " (n/a: fewer than half got there); `k/n` counts the runs that did.",
+        "Jumpstart, gap AUC and held-out scores: medians over the seeds, 95 % bootstrap CIs in"
+        " brackets. Episodes, time and energy to a milestone (greedy success >= 95 % and a gap"
+        " at most the one named): Kaplan-Meier (KM) medians over the seeds, a run that never got"
+        " there censored at its budget, never dropped; `>= X`: fewer than half got there (or,"
+        " for a CI end, too few in the resamples), so it lies past X, the longest run;"
+        " `(n reached / N)` counts the runs that got there.",
         f"Energy: {meta['energy_method']}. Machine speed index: {meta['speed_index']:.0f}"
         " updates/s (the fixed torch loop of `uavoran.speed`).",
         "",
-        "| city | arm | jumpstart success | jumpstart gap | episodes to gap <= 50 % |"
-        " episodes to gap <= 25 % | episodes to convergence | time to convergence (s) |"
-        " energy to convergence (Wh) | gap AUC | held-out gap at the budget |"
+        "| city | arm | jumpstart success | jumpstart gap |"
+        f" episodes to gap <= 50 %, {km} | episodes to gap <= 25 %, {km} |"
+        f" episodes to convergence (gap <= 10 %), {km} | time to convergence (s), {km} |"
+        f" energy to convergence (Wh), {km} | gap AUC | held-out gap at the budget |"
         " held-out success |",
         "|---" * 12 + "|",
     ]
@@ -316,26 +238,26 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
         cells = [
             r["city"],
             r["arm"],
-            _ci(r["jumpstart_success_rate"]),
-            _ci(r["jumpstart_optimality_gap"]),
+            format_ci(r["jumpstart_success_rate"]),
+            format_ci(r["jumpstart_optimality_gap"]),
         ]
-        for m in MILESTONES:
-            cells.append(f"{_num(r[f'{m}_episodes'], 0)} ({r[f'{m}_runs']}/{r['seeds']})")
+        cells += [_km_cell(r, m, "episodes", 0) for m in MILESTONES]
         cells += [
-            _num(r["converged_time_s"], 1),
-            _num(r["converged_energy_wh"], 4),
-            _ci(r["gap_auc"]),
-            _ci(r["held_out_optimality_gap"]),
-            _ci(r["held_out_success_rate"]),
+            _km_cell(r, "converged", "time_s", 1),
+            _km_cell(r, "converged", "energy_wh", 4),
+            format_ci(r["gap_auc"]),
+            format_ci(r["held_out_optimality_gap"]),
+            format_ci(r["held_out_success_rate"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
         "## Reductions against `scratch` (1 - arm / scratch, Kaplan-Meier medians)",
         "",
-        "A median past the budget is taken as the budget: `>=` marks a lower bound (`scratch`"
-        " did not get there), `<=` an upper bound (the arm did not); n/a: neither did. A CI"
-        " that contains 0 is inside the seed spread.",
+        "95 % paired bootstrap CIs (the same seeds resampled in both arms). A median not reached"
+        " is taken as the budget (time and energy: the longest `scratch` run): `>=` marks a"
+        " lower bound (`scratch` did not get there), `<=` an upper bound (the arm did not);"
+        " n/a: neither did. A CI that contains 0 is inside the seed spread.",
         "",
         "| city | arm | episodes to gap <= 25 % | episodes to convergence |"
         " time to convergence | energy to convergence |",
@@ -347,20 +269,13 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
         cells = [
             r["city"],
             r["arm"],
-            _ci(r["gap25_episodes_reduction"], 1, pct=True),
-            _ci(r["converged_episodes_reduction"], 1, pct=True),
-            _ci(r["converged_time_s_reduction"], 1, pct=True),
-            _ci(r["converged_energy_wh_reduction"], 1, pct=True),
+            format_ci(r["gap25_episodes_reduction"], 1, pct=True),
+            format_ci(r["converged_episodes_reduction"], 1, pct=True),
+            format_ci(r["converged_time_s_reduction"], 1, pct=True),
+            format_ci(r["converged_energy_wh_reduction"], 1, pct=True),
         ]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += [
-        "",
-        "The paper (single runs, one base city, its own learner): episodes to convergence "
-        + ", ".join(f"{c} {100 * p['episodes']:.0f} % fewer" for c, p in PAPER_REDUCTIONS.items())
-        + "; energy "
-        + ", ".join(f"{c} {100 * p['energy']:.0f} % less" for c, p in PAPER_REDUCTIONS.items())
-        + ".",
-    ]
+    lines += ["", paper_reductions_text()]
     if meta.get("break_even"):
         lines += ["", meta["break_even"]]
     (out / "table.md").write_text("\n".join(lines) + "\n")
@@ -428,7 +343,7 @@ def plot_study(rows_runs: dict[tuple[str, str], list[dict[str, Any]]], out: Path
 
 
 def _draw_km(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
-    ev = _events(runs, TrainConfig.gap_threshold)
+    ev = milestone_events(runs, TrainConfig.gap_threshold)
     steps, survival = kaplan_meier(ev["episodes"], ev["observed"])
     budget = max(r["episodes"] for r in runs)
     x = np.concatenate([[0.0], np.repeat(steps, 2), [budget]])
@@ -460,7 +375,6 @@ def run_transfer_study(
     quick: bool = False,
     jobs: int = 1,
     progress: bool = True,
-    speed: Callable[[], float] | None = None,
 ) -> dict[str, Any]:
     """Every run (``jobs`` at a time, each in its own process on one thread when ``jobs >
     1``), then the table and plots from the runs' outputs in ``out_dir``."""
@@ -472,7 +386,7 @@ def run_transfer_study(
     if unknown:
         raise UserError(f"unknown arms {unknown}; known: {', '.join(ARMS)}")
     out = Path(out_dir)
-    index = (speed or speed_index)()
+    index = speed_index()
     work = [(str(out), c, a, s, budget, quick) for s in range(seeds) for c in cities for a in arms]
     bar = tqdm(total=len(work), desc="experiment transfer", unit="run", disable=not progress)
     if jobs > 1:
@@ -488,8 +402,8 @@ def run_transfer_study(
             run_one(*w)
             bar.update()
     bar.close()
-    rows = study_rows(out, seeds, cities, arms, budget)
     runs = {(c, a): load_runs(out, c, a, seeds) for c in cities for a in arms}
+    rows = study_rows(runs, budget)
     meta: dict[str, Any] = {
         "seeds": seeds,
         "quick": quick,

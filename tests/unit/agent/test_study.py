@@ -1,45 +1,64 @@
-"""The transfer study's statistics: Kaplan-Meier medians with censoring, paired bootstrap."""
+"""The transfer study: its rows from loaded runs, its table, a quick study end to end (the
+statistics themselves: test_survival.py)."""
 
 import json
 
-import numpy as np
 import pytest
 
-from uavoran.agent.study import bootstrap_reduction, kaplan_meier, km_median
+from uavoran.agent.study import MILESTONES, study_rows, write_study_table
 
 
-def test_kaplan_meier_by_hand():
-    # 5 runs: events at 100, 200, 300; two censored at the budget 400
-    times = np.array([300, 100, 400, 200, 400])
-    observed = np.array([True, True, False, True, False])
-    steps, survival = kaplan_meier(times, observed)
-    np.testing.assert_allclose(steps, [100, 200, 300])
-    np.testing.assert_allclose(survival, [4 / 5, 3 / 5, 2 / 5])
-    assert km_median(times, observed) == 300
+def _run(gaps: list[float], every: int = 100) -> dict:
+    """A run summary of the study's shape: one evaluation per ``every`` episodes with these
+    gaps (success 100 %), no early stop, its held-out score."""
+    evaluations = [
+        {
+            "episode": every * i,
+            "train_time_s": every * i / 100,
+            "energy_wh": every * i / 1e4,
+            "success_rate": 1.0,
+            "optimality_gap": g,
+        }
+        for i, g in enumerate(gaps)
+    ]
+    last = evaluations[-1]
+    return {
+        "evaluations": evaluations,
+        "episodes": last["episode"],
+        "train_time_s": last["train_time_s"],
+        "energy_wh": last["energy_wh"],
+        "energy_method": "estimate: synthetic",
+        "held_out": {"success_rate": 1.0, "optimality_gap": gaps[-1]},
+    }
 
 
-def test_censored_runs_count_they_are_not_dropped():
-    # 2 of 5 converge early: dropping the censored ones would give a median of 150
-    times = np.array([100, 200, 1000, 1000, 1000])
-    observed = np.array([True, True, False, False, False])
-    assert km_median(times, observed) is None
-    # a censoring before the event time lowers the risk set, as Kaplan-Meier has it
-    _, survival = kaplan_meier(np.array([50, 100, 200]), np.array([False, True, True]))
-    np.testing.assert_allclose(survival, [0.5, 0.0])
+def test_study_rows_take_loaded_runs_and_the_table_says_what_a_cell_is(tmp_path):
+    budget = 1000
+    # scratch: 2 of 3 seeds get within 25 % (at 300 and 500); base: 1 of 3 (at 200)
+    scratch = [_run([0.9, 0.6, 0.4, 0.2] + [0.2] * 7), _run([0.9] * 5 + [0.2] * 6)]
+    scratch.append(_run([0.9] * 11))
+    base = [_run([0.9, 0.6, 0.2] + [0.2] * 8), _run([0.9] * 11), _run([0.9] * 11)]
+    runs = {("env2", "scratch"): scratch, ("env2", "base"): base}
+    rows = study_rows(runs, budget)  # no files: the runs are passed in
+    by = {r["arm"]: r for r in rows}
+    assert by["scratch"]["gap25_episodes"] == 500 and by["scratch"]["gap25_runs"] == 2
+    assert by["base"]["gap25_episodes"] is None and by["base"]["gap25_episodes_bound"] == budget
+    assert by["base"]["gap25_episodes_reduction"][3] == "<="
+    assert set(MILESTONES) == {"gap50", "gap25", "converged"}
+    meta = {"seeds": 3, "quick": True, "speed_index": 500.0, "energy_method": "estimate"}
+    write_study_table(rows, tmp_path, meta)
+    table = (tmp_path / "table.md").read_text()
+    header = next(line for line in table.splitlines() if line.startswith("| city | arm |"))
+    assert "episodes to gap <= 25 %, KM median [95 % CI] (n reached / N)" in header
 
+    def cells(arm: str) -> list[str]:
+        row = next(line for line in table.splitlines() if line.startswith(f"| env2 | {arm} |"))
+        return [c.strip() for c in row.strip("|").split("|")]
 
-def test_paired_bootstrap_reduction_and_its_bounds():
-    rng = np.random.default_rng(0)
-    scratch = (np.array([1000.0, 1200, 900, 1100, 1000, 950]), np.ones(6, bool))
-    half = (scratch[0] / 2, np.ones(6, bool))
-    point, low, high, kind = bootstrap_reduction(half, scratch, 3000, rng)
-    assert kind == "=" and abs(point - 0.5) < 1e-9 and low <= 0.5 <= high
-    same = bootstrap_reduction(scratch, scratch, 3000, rng)
-    assert same[:3] == (0.0, 0.0, 0.0)
-    never = (np.full(6, 3000.0), np.zeros(6, bool))
-    assert bootstrap_reduction(half, never, 3000, rng)[3] == ">="
-    assert bootstrap_reduction(never, scratch, 3000, rng)[3] == "<="
-    assert bootstrap_reduction(never, never, 3000, rng)[0] is None
+    # episodes to gap <= 25 %: a median past the budget is a bound, never n/a
+    assert cells("base")[5].startswith(">= 1000 [") and cells("base")[5].endswith("(1/3)")
+    assert cells("scratch")[5].startswith("500 [") and cells("scratch")[5].endswith("(2/3)")
+    assert "n/a" not in cells("base")[4:9]
 
 
 @pytest.mark.slow

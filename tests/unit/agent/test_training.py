@@ -9,6 +9,8 @@ import pytest
 from services.cli import main
 from uavoran.agent.checkpoint import load_model
 
+pytestmark = pytest.mark.slow  # every test here trains, but two quick refusals
+
 QUICK = ["--max-episodes", "16", "--eval-episodes", "20", "--num-envs", "16"]
 
 
@@ -166,6 +168,8 @@ def test_experiment_quick_writes_table_i(tmp_path):
     table = (tmp_path / "table.md").read_text()
     assert "env2 scratch" in table and "env2 transfer" in table and "1950" in table
     assert "success at episode 0 (zero-shot)" in table and "episodes to gap <= 25 %" in table
+    assert "episodes to convergence (gap <= 10 %), KM median [95 % CI] (n converged / N)" in table
+    assert "## Transfer against scratch: reductions" in table
     rows = list(csv.DictReader((tmp_path / "table.csv").read_text().splitlines()))
     assert {(r["scenario"], r["method"]) for r in rows} == {
         ("base", "scratch"),
@@ -175,6 +179,12 @@ def test_experiment_quick_writes_table_i(tmp_path):
     for name in ("reward_curves.png", "energy.png"):
         assert (tmp_path / name).read_bytes()[:4] == b"\x89PNG"
     assert summary["quick"]
+    by = {(r["scenario"], r["method"]): r for r in summary["rows"]}
+    transfer = by[("env2", "transfer")]
+    assert transfer["convergence_episode_reduction"][3] in ("=", ">=", "<=", "n/a")
+    # a median not reached lies past the longest run: the quick budget
+    median, bound = transfer["convergence_episode"], transfer["convergence_episode_bound"]
+    assert median is not None or bound == 16
     assert summary["straight_prior"] and "corrects the exact straight-flight prior" in table
     base = json.loads((tmp_path / "runs" / "base-scratch-seed0" / "summary.json").read_text())
     assert base["straight_prior"] is True
