@@ -28,7 +28,7 @@ import numpy as np
 
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, first_within
-from uavoran.agent.study import km_median
+from uavoran.agent.survival import km_median
 
 REFERENCE_FILE = Path(__file__).resolve().parent / "data" / "scratch_reference.json"
 """The shipped reference."""

@@ -51,7 +51,6 @@ from uavoran.agent.survival import (
     median_ci,
     milestone_events,
 )
-from uavoran.agent.survival import km_median as km_median  # re-exported: reference.py's
 from uavoran.agent.transfer import default_config, transfer_config
 from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
