@@ -37,7 +37,7 @@ class Mission(_message.Message):
     def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., users: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., target_area: _Optional[_Union[_common_pb2.Area, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., start: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., base_model_id: _Optional[str] = ..., finetune_episodes: _Optional[int] = ..., created_unix_ms: _Optional[int] = ..., tolerance_m: _Optional[float] = ...) -> None: ...
 
 class MissionResult(_message.Message):
-    __slots__ = ("mission_id", "uav_id", "scenario", "model_id", "training_run_id", "reached", "steps", "outage_events", "cost", "optimal_cost", "trajectory", "energy_wh", "xapp_actions", "local_fallback_actions", "started_unix_ms", "finished_unix_ms")
+    __slots__ = ("mission_id", "uav_id", "scenario", "model_id", "training_run_id", "reached", "steps", "outage_events", "cost", "optimal_cost", "trajectory", "energy_wh", "xapp_actions", "local_fallback_actions", "started_unix_ms", "finished_unix_ms", "finetuned_model_id", "finetune_promoted", "gate_detail")
     MISSION_ID_FIELD_NUMBER: _ClassVar[int]
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
@@ -54,6 +54,9 @@ class MissionResult(_message.Message):
     LOCAL_FALLBACK_ACTIONS_FIELD_NUMBER: _ClassVar[int]
     STARTED_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
     FINISHED_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
+    FINETUNED_MODEL_ID_FIELD_NUMBER: _ClassVar[int]
+    FINETUNE_PROMOTED_FIELD_NUMBER: _ClassVar[int]
+    GATE_DETAIL_FIELD_NUMBER: _ClassVar[int]
     mission_id: str
     uav_id: str
     scenario: str
@@ -70,7 +73,10 @@ class MissionResult(_message.Message):
     local_fallback_actions: int
     started_unix_ms: int
     finished_unix_ms: int
-    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., training_run_id: _Optional[str] = ..., reached: _Optional[bool] = ..., steps: _Optional[int] = ..., outage_events: _Optional[float] = ..., cost: _Optional[float] = ..., optimal_cost: _Optional[float] = ..., trajectory: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., energy_wh: _Optional[float] = ..., xapp_actions: _Optional[int] = ..., local_fallback_actions: _Optional[int] = ..., started_unix_ms: _Optional[int] = ..., finished_unix_ms: _Optional[int] = ...) -> None: ...
+    finetuned_model_id: str
+    finetune_promoted: bool
+    gate_detail: str
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., training_run_id: _Optional[str] = ..., reached: _Optional[bool] = ..., steps: _Optional[int] = ..., outage_events: _Optional[float] = ..., cost: _Optional[float] = ..., optimal_cost: _Optional[float] = ..., trajectory: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., energy_wh: _Optional[float] = ..., xapp_actions: _Optional[int] = ..., local_fallback_actions: _Optional[int] = ..., started_unix_ms: _Optional[int] = ..., finished_unix_ms: _Optional[int] = ..., finetuned_model_id: _Optional[str] = ..., finetune_promoted: _Optional[bool] = ..., gate_detail: _Optional[str] = ...) -> None: ...
 
 class MissionStatus(_message.Message):
     __slots__ = ("mission_id", "uav_id", "phase", "episodes_done", "episodes_budget", "model_id", "step", "detail", "time_unix_ms")
@@ -84,6 +90,7 @@ class MissionStatus(_message.Message):
         PHASE_FLYING: _ClassVar[MissionStatus.Phase]
         PHASE_COMPLETED: _ClassVar[MissionStatus.Phase]
         PHASE_FAILED: _ClassVar[MissionStatus.Phase]
+        PHASE_NOT_REACHED: _ClassVar[MissionStatus.Phase]
     PHASE_UNSPECIFIED: MissionStatus.Phase
     PHASE_ACCEPTED: MissionStatus.Phase
     PHASE_DOWNLOADING: MissionStatus.Phase
@@ -92,6 +99,7 @@ class MissionStatus(_message.Message):
     PHASE_FLYING: MissionStatus.Phase
     PHASE_COMPLETED: MissionStatus.Phase
     PHASE_FAILED: MissionStatus.Phase
+    PHASE_NOT_REACHED: MissionStatus.Phase
     MISSION_ID_FIELD_NUMBER: _ClassVar[int]
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     PHASE_FIELD_NUMBER: _ClassVar[int]

@@ -24,7 +24,7 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16uavoran/v1/model.proto\x12\nuavoran.v1\"\xc9\x01\n\rModelArtifact\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x17\n\x0fparent_model_id\x18\x03 \x01(\t\x12\x0e\n\x06sha256\x18\x04 \x01(\t\x12\x13\n\x0b\x63onfig_json\x18\x05 \x01(\t\x12\x14\n\x0cmetrics_json\x18\x06 \x01(\t\x12\x17\n\x0f\x63reated_unix_ms\x18\x07 \x01(\x03\x12\x13\n\x0bsafetensors\x18\x08 \x01(\x0c\x12\x12\n\nsize_bytes\x18\t \x01(\x04\"\x8b\x01\n\x0fModelRegistered\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x17\n\x0fparent_model_id\x18\x03 \x01(\t\x12\x0e\n\x06sha256\x18\x04 \x01(\t\x12\x17\n\x0f\x63reated_unix_ms\x18\x05 \x01(\x03\x12\x12\n\nsize_bytes\x18\x06 \x01(\x04\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x16uavoran/v1/model.proto\x12\nuavoran.v1\"\xdb\x01\n\rModelArtifact\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x17\n\x0fparent_model_id\x18\x03 \x01(\t\x12\x0e\n\x06sha256\x18\x04 \x01(\t\x12\x13\n\x0b\x63onfig_json\x18\x05 \x01(\t\x12\x14\n\x0cmetrics_json\x18\x06 \x01(\t\x12\x17\n\x0f\x63reated_unix_ms\x18\x07 \x01(\x03\x12\x13\n\x0bsafetensors\x18\x08 \x01(\x0c\x12\x12\n\nsize_bytes\x18\t \x01(\x04\x12\x10\n\x08withheld\x18\n \x01(\x08\"\x9d\x01\n\x0fModelRegistered\x12\x10\n\x08model_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x17\n\x0fparent_model_id\x18\x03 \x01(\t\x12\x0e\n\x06sha256\x18\x04 \x01(\t\x12\x17\n\x0f\x63reated_unix_ms\x18\x05 \x01(\x03\x12\x12\n\nsize_bytes\x18\x06 \x01(\x04\x12\x10\n\x08withheld\x18\x07 \x01(\x08\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -32,7 +32,7 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'uavoran.v1.model_pb2', _glo
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_MODELARTIFACT']._serialized_start=39
-  _globals['_MODELARTIFACT']._serialized_end=240
-  _globals['_MODELREGISTERED']._serialized_start=243
-  _globals['_MODELREGISTERED']._serialized_end=382
+  _globals['_MODELARTIFACT']._serialized_end=258
+  _globals['_MODELREGISTERED']._serialized_start=261
+  _globals['_MODELREGISTERED']._serialized_end=418
 # @@protoc_insertion_point(module_scope)
