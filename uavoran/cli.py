@@ -484,20 +484,15 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         **result.to_dict(),
     }
     if args.plot:
-        from uavoran.plots import plot_radiomap
+        from uavoran.plots import EpisodeRoute, plot_radiomap
 
         shown = np.linspace(0, args.episodes - 1, min(args.routes, args.episodes)).astype(int)
-        routes = {}
-        for i in shown:
-            routes[f"policy, episode {i} ({len(paths[i]) - 1} steps)"] = paths[i]
-            routes[f"optimal, episode {i} ({len(eval_set.optimal_paths[i]) - 1} steps)"] = (
-                eval_set.optimal_paths[i]
-            )
+        routes = [EpisodeRoute(f"episode {i}", paths[i], eval_set.optimal_paths[i]) for i in shown]
         report["plot"] = str(
             plot_radiomap(
                 eval_set.core.radio_map,
                 args.plot,
-                trajectories=routes,
+                routes=routes,
                 title=f"{model.model_id} in {eval_set.core.scenario.name}: "
                 "greedy policy vs the planner",
             )

@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import textwrap
 from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from pathlib import Path
 
 import matplotlib
+import matplotlib.text
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt
@@ -22,6 +25,26 @@ NOFLY_SHADE = 0.55
 """How much no-fly cells (buildings above the UAV) are darkened."""
 
 
+ROUTE_COLORS = "tab10"
+"""Colour cycle of :func:`plot_radiomap`'s episode routes: one colour per episode."""
+
+
+@dataclass(frozen=True)
+class EpisodeRoute:
+    """One evaluation episode as :func:`plot_radiomap` draws it: the policy's route solid,
+    the planner's dashed, both in the episode's colour.
+
+    Attributes:
+        label: the episode, as the legend names it (e.g. ``"episode 3"``).
+        policy_xy_m: ``(N, 2)`` positions the policy flew [m], the start first.
+        optimal_xy_m: ``(K, 2)`` the exact planner's route from the same start [m].
+    """
+
+    label: str
+    policy_xy_m: np.ndarray
+    optimal_xy_m: np.ndarray
+
+
 def _save(fig: plt.Figure, out: str | Path) -> Path:
     """Write ``fig`` as a PNG (creating the folder) and close it."""
     out = Path(out)
@@ -30,6 +53,27 @@ def _save(fig: plt.Figure, out: str | Path) -> Path:
     fig.savefig(out)
     plt.close(fig)
     return out
+
+
+def fit_title(ax: plt.Axes, text: str, *, fontsize: float = 11.0) -> None:
+    """Set ``ax``'s title to ``text``, wrapped onto as many lines as it needs (up to three,
+    then in a smaller font) so that it lies inside the figure once it is laid out."""
+    fig = ax.figure
+    title = ax.set_title(text, fontsize=fontsize)
+    for size in (fontsize, fontsize * 0.85, fontsize * 0.7):
+        for lines in (1, 2, 3):
+            width = max(8, -(-len(text) // lines) + 2)
+            title.set_text(textwrap.fill(text, width, break_long_words=True))
+            title.set_fontsize(size)
+            if title_inside(fig, title):
+                return
+
+
+def title_inside(fig: plt.Figure, title: matplotlib.text.Text) -> bool:
+    """Whether ``title`` lies inside ``fig`` after its tight layout (in display pixels)."""
+    fig.tight_layout()
+    box = title.get_window_extent(fig.canvas.get_renderer())
+    return box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
 
 
 def outage_image(radio_map: RadioMap) -> np.ndarray:
@@ -49,6 +93,7 @@ def plot_radiomap(
     trajectories: Mapping[str, np.ndarray] | None = None,
     points: Mapping[str, Sequence[float]] | None = None,
     users_xy_m: np.ndarray | None = None,
+    routes: Sequence[EpisodeRoute] = (),
     title: str | None = None,
 ) -> Path:
     """Outage heat map with the O-RU sites, areas, trajectories and marked points, as a PNG.
@@ -60,7 +105,9 @@ def plot_radiomap(
         trajectories: ``label -> (N, 2)`` paths [m].
         points: ``label -> (x, y)`` [m] markers (e.g. start, target).
         users_xy_m: ``(M, 2)`` user positions [m].
-        title: figure title; defaults to the map's name.
+        routes: evaluation episodes, each in its own colour: the policy's route solid and
+            the planner's dashed (:class:`EpisodeRoute`).
+        title: figure title (wrapped to fit the figure); defaults to the map's name.
     """
     fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
     img = ax.imshow(
@@ -122,13 +169,34 @@ def plot_radiomap(
                 patheffects.Normal(),
             ],
         )
+    colors = matplotlib.colormaps[ROUTE_COLORS].colors
+    for i, route in enumerate(routes):
+        color = colors[i % len(colors)]
+        for path, style, what in (
+            (route.policy_xy_m, "-", "policy"),
+            (route.optimal_xy_m, "--", "optimal"),
+        ):
+            p = np.asarray(path)
+            ax.plot(
+                p[:, 0],
+                p[:, 1],
+                ls=style,
+                lw=2.0,
+                color=color,
+                label=f"{route.label}: {what} ({len(p) - 1} steps)",
+                zorder=7,
+                path_effects=[
+                    patheffects.Stroke(linewidth=3.6, foreground="white"),
+                    patheffects.Normal(),
+                ],
+            )
     for label, (x, y) in (points or {}).items():
         ax.scatter([x], [y], s=120, marker="*", edgecolors="black", label=label, zorder=8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
-    ax.set_title(title or f"{radio_map.name}: outage at {radio_map.altitude_m:.0f} m")
     ax.legend(loc="upper left", fontsize=7, framealpha=0.8)
     ax.set_aspect("equal")
+    fit_title(ax, title or f"{radio_map.name}: outage at {radio_map.altitude_m:.0f} m")
     return _save(fig, out)
 
 
