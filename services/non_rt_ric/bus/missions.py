@@ -1,6 +1,7 @@
 """Missions: published to their UAV on ``oran/v1/uav/{uav_id}/mission`` and followed from
 what the UAVs publish (kept in memory): ``MissionStatus`` phases, ``Telemetry`` (flying, the
-positions so far) and the ``MissionResult`` (completed). Samples that do not decode, or whose
+positions so far) and the ``MissionResult`` (completed when it reached its target, not
+reached when it did not: logged as a warning). Samples that do not decode, or whose
 UAV disagrees with their key, are logged and dropped; samples of missions this rApp did not
 publish are ignored."""
 
@@ -32,7 +33,9 @@ MAX_TRACKED_STEPS = 100_000
 
 
 class MissionPhase(StrEnum):
-    """Where a mission is, in the order it goes (``failed`` can end any phase)."""
+    """Where a mission is, in the order it goes (``failed`` can end any phase); a flown
+    mission ends ``completed`` (its target reached) or ``not_reached`` (S_max steps flown
+    without reaching it)."""
 
     PUBLISHED = "published"
     ACCEPTED = "accepted"
@@ -42,11 +45,12 @@ class MissionPhase(StrEnum):
     FLYING = "flying"
     COMPLETED = "completed"
     FAILED = "failed"
+    NOT_REACHED = "not_reached"
 
     @property
     def final(self) -> bool:
         """Whether nothing comes after it."""
-        return self in (MissionPhase.COMPLETED, MissionPhase.FAILED)
+        return self in (MissionPhase.COMPLETED, MissionPhase.FAILED, MissionPhase.NOT_REACHED)
 
     @classmethod
     def of_status(cls, phase: int) -> MissionPhase | None:
@@ -107,7 +111,7 @@ class TrackedMission:
         """Move on to ``phase`` unless the mission is already there or beyond."""
         if self.phase.final:
             return
-        if phase is MissionPhase.FAILED or _ORDER.index(phase) > _ORDER.index(self.phase):
+        if phase.final or _ORDER.index(phase) > _ORDER.index(self.phase):
             self.phase = phase
 
 
@@ -162,6 +166,14 @@ class MissionBoard:
         with self._lock:
             return copy.deepcopy(list(reversed(self._missions.values())))
 
+    def counts(self) -> dict[str, int]:
+        """How many of this rApp's missions are in each phase (every phase named)."""
+        counts = dict.fromkeys(MissionPhase, 0)
+        with self._lock:
+            for tracked in self._missions.values():
+                counts[tracked.phase] += 1
+        return {str(phase): n for phase, n in counts.items()}
+
     def _on_status(self, uav_id: str, status: MissionStatus) -> None:
         with self._tracked(uav_id, status.uav_id, status.mission_id) as tracked:
             if tracked is None:
@@ -190,8 +202,20 @@ class MissionBoard:
                 return
             tracked.result = result
             tracked.model_id = result.model_id or tracked.model_id
-            tracked.advance(MissionPhase.COMPLETED)
-            log.info("mission %s completed: reached=%s", result.mission_id, result.reached)
+            if result.reached:
+                tracked.advance(MissionPhase.COMPLETED)
+                log.info("mission %s completed: target reached", result.mission_id)
+                return
+            tracked.advance(MissionPhase.NOT_REACHED)
+            log.warning(
+                "mission %s NOT REACHED: %d steps flown without reaching the target "
+                "(cost %.1f, optimum %.1f) with model %s",
+                result.mission_id,
+                result.steps,
+                result.cost,
+                result.optimal_cost,
+                result.model_id,
+            )
 
     @contextmanager
     def _tracked(

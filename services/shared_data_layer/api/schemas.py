@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict
+from pydantic import BaseModel, ConfigDict, Field
 
 
 class _FromRow(BaseModel):
@@ -17,6 +17,9 @@ class Health(BaseModel):
     status: str
     database: str
     schema_revision: str | None
+    mission_results: dict[str, int] = Field(
+        description="stored mission results that reached their target and that did not"
+    )
 
 
 class ModelSummary(_FromRow):
@@ -29,6 +32,10 @@ class ModelSummary(_FromRow):
     size_bytes: int
     created_unix_ms: int
     stored_unix_ms: int
+    withheld: bool = Field(
+        description="stored, never the latest of its scenario: a fine-tune that failed its "
+        "promotion gate (metrics.gate says why)"
+    )
 
 
 class ModelDetail(ModelSummary):
@@ -79,6 +86,11 @@ class MissionResult(_FromRow):
     local_fallback_actions: int
     started_unix_ms: int
     finished_unix_ms: int
+    finetuned_model_id: str | None = Field(description="the mission's fine-tune, if any")
+    finetune_promoted: bool = Field(
+        description="the fine-tune passed its promotion gate and flew (else its parent flew)"
+    )
+    gate_detail: str = Field(description="the gate's verdict and the scores it compared")
 
 
 class Mission(_FromRow):

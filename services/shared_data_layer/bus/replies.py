@@ -20,6 +20,7 @@ def model_artifact(row: ModelRow, *, weights: bool) -> ModelArtifact:
         created_unix_ms=row.created_unix_ms,
         safetensors=row.weights if weights else b"",
         size_bytes=row.size_bytes,
+        withheld=row.withheld,
     )
 
 
@@ -32,6 +33,7 @@ def model_registered(row: ModelRow) -> ModelRegistered:
         sha256=row.sha256,
         created_unix_ms=row.created_unix_ms,
         size_bytes=row.size_bytes,
+        withheld=row.withheld,
     )
 
 

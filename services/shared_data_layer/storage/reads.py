@@ -30,8 +30,9 @@ def model(session: Session, model_id: str, *, weights: bool = False) -> ModelRow
 def latest_model(
     session: Session, scenario: str | None = None, *, weights: bool = False
 ) -> ModelRow | None:
-    """The newest model (largest ``created_unix_ms``), of ``scenario`` if given, or None."""
-    query = select(ModelRow).order_by(*_NEWEST_FIRST).limit(1)
+    """The newest model (largest ``created_unix_ms``) that is not withheld, of ``scenario``
+    if given, or None."""
+    query = select(ModelRow).where(ModelRow.withheld.is_(False)).order_by(*_NEWEST_FIRST).limit(1)
     if scenario is not None:
         query = query.where(ModelRow.scenario == scenario)
     if weights:

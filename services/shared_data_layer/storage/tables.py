@@ -1,5 +1,5 @@
-"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of migrations ``0001`` and
-``0002``).
+"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of migrations ``0001`` to
+``0003``).
 
 Every uploaded row keeps ``upload_sha256``, the SHA-256 of the exact payload bytes it came
 from: an upload retried with the same bytes finds its row and gets the same id back.
@@ -22,6 +22,7 @@ from sqlalchemy import (
     MetaData,
     String,
     Text,
+    false,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
@@ -89,7 +90,9 @@ class ScenarioRow(Base):
 
 
 class ModelRow(Base):
-    """A trained model: metadata, lineage (``parent_id``) and its safetensors weights."""
+    """A trained model: metadata, lineage (``parent_id``) and its safetensors weights;
+    ``withheld``: stored, never the latest of its scenario (a fine-tune that failed its
+    promotion gate)."""
 
     __tablename__ = "models"
     __table_args__ = (Index("ix_models_scenario_created", "scenario", "created_unix_ms"),)
@@ -102,6 +105,7 @@ class ModelRow(Base):
     config: Mapped[dict[str, Any]]
     metrics: Mapped[dict[str, Any]]
     created_unix_ms: Mapped[int] = mapped_column(BigInteger, index=True)
+    withheld: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     weights: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
@@ -176,6 +180,9 @@ class MissionResultRow(Base):
     local_fallback_actions: Mapped[int] = mapped_column(Integer)
     started_unix_ms: Mapped[int] = mapped_column(BigInteger)
     finished_unix_ms: Mapped[int] = mapped_column(BigInteger)
+    finetuned_model_id: Mapped[str | None] = _id(nullable=True)
+    finetune_promoted: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    gate_detail: Mapped[str] = mapped_column(Text, default="", server_default="")
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
 

@@ -228,6 +228,69 @@ def test_a_failure_reported_by_the_uav_fails_the_mission(stack: Stack) -> None:
     assert view["detail"] == "no model"
 
 
+def test_a_flight_that_does_not_reach_its_target_ends_not_reached(
+    stack: Stack, caplog: pytest.LogCaptureFixture
+) -> None:
+    uav = "uav-9"
+    before = stack.http.get("/health").json()["missions"]
+    mission_id = post_mission(stack, {"uav_id": uav, "scenario": "env2"})["mission_id"]
+    path = f"/v1/missions/{mission_id}"
+    put(stack.zenoh, keys.uav_telemetry(uav), telemetry(mission_id, uav, 0))
+    poll(stack.http, path, lambda v: v["status"] == "flying", timeout_s=10)
+    result = MissionResult(
+        mission_id=mission_id,
+        uav_id=uav,
+        scenario="env2",
+        model_id=BASE_ID,
+        finetuned_model_id="env2-ft-withheld",
+        finetune_promoted=False,
+        gate_detail="withheld, the parent flies: its success is below the parent's",
+        reached=False,
+        steps=300,
+        cost=304.8,
+        optimal_cost=127.1,
+        trajectory=[Point2(x_m=100.0, y_m=200.0)] * 301,
+    )
+    with caplog.at_level("WARNING", logger="services.non_rt_ric.bus.missions"):
+        put(stack.zenoh, keys.uav_mission_result(uav), result)
+        view = poll(stack.http, path, lambda v: v["status"] == "not_reached", timeout_s=10)
+    assert not view["result"]["reached"] and view["result"]["steps"] == 300
+    assert view["result"]["model_id"] == BASE_ID and not view["result"]["finetune_promoted"]
+    assert view["result"]["finetuned_model_id"] == "env2-ft-withheld"
+    warnings = [r for r in caplog.records if r.levelname == "WARNING" and mission_id in r.message]
+    assert warnings and "NOT REACHED" in warnings[0].message, caplog.text
+
+    # counted on /health; a late status does not make it completed
+    after = stack.http.get("/health").json()["missions"]
+    assert after["not_reached"] == before["not_reached"] + 1
+    assert after["completed"] == before["completed"]
+    put(
+        stack.zenoh,
+        keys.uav_mission_status(uav),
+        status(mission_id, uav, MissionStatus.PHASE_COMPLETED),
+    )
+    put(
+        stack.zenoh,
+        keys.uav_mission_status(uav),
+        status(mission_id, uav, MissionStatus.PHASE_FLYING),
+    )
+    time.sleep(0.3)
+    assert stack.http.get(path).json()["status"] == "not_reached"
+
+
+def test_a_not_reached_status_from_the_uav_is_final(stack: Stack) -> None:
+    uav = "uav-10"
+    mission_id = post_mission(stack, {"uav_id": uav, "scenario": "env2"})["mission_id"]
+    ended = status(
+        mission_id, uav, MissionStatus.PHASE_NOT_REACHED, detail="not reached: 300 steps"
+    )
+    put(stack.zenoh, keys.uav_mission_status(uav), ended)
+    view = poll(
+        stack.http, f"/v1/missions/{mission_id}", lambda v: v["status"] == "not_reached", 10
+    )
+    assert view["detail"] == "not reached: 300 steps"
+
+
 def test_missions_are_listed_newest_first(stack: Stack) -> None:
     first = post_mission(stack, {"uav_id": "uav-6", "scenario": "env2"})["mission_id"]
     second = post_mission(stack, {"uav_id": "uav-6", "scenario": "env2"})["mission_id"]

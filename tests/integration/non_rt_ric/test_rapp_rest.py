@@ -28,6 +28,20 @@ def test_health_is_ok_when_zenoh_and_the_sdl_answer(stack: Stack) -> None:
         "zenoh": "open",
         "sdl": "reachable",
         "trainings": {"queued": 0, "running": 0, "completed": 0, "failed": 0},
+        "missions": {
+            phase: 0
+            for phase in (
+                "published",
+                "accepted",
+                "downloading",
+                "finetuning",
+                "uploading",
+                "flying",
+                "completed",
+                "failed",
+                "not_reached",
+            )
+        },
     }
 
 

@@ -96,6 +96,10 @@ class Health(BaseModel):
     zenoh: Literal["open", "closed"]
     sdl: Literal["reachable", "unreachable"]
     trainings: dict[str, int] = Field(description="training jobs per status")
+    missions: dict[str, int] = Field(
+        description="this rApp's missions per status (not_reached: flown without reaching "
+        "the target)"
+    )
 
 
 class Target(BaseModel):

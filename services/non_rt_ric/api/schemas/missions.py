@@ -74,8 +74,16 @@ class MissionOutcome(BaseModel):
     cost: float
     optimal_cost: float | None
     energy_wh: float
-    model_id: str
+    model_id: str = Field(
+        description="the model that flew: the fine-tune if promoted, else its parent"
+    )
     training_run_id: str
+    finetuned_model_id: str = Field(description="the mission's fine-tune, stored either way")
+    finetune_promoted: bool = Field(
+        description="the fine-tune passed its promotion gate (it flew and is served as the "
+        "latest of its scenario); false: stored withheld, its parent flew"
+    )
+    gate_detail: str = Field(description="the gate's verdict and the scores it compared")
     xapp_actions: int
     local_fallback_actions: int
     started_unix_ms: int
@@ -93,6 +101,9 @@ class MissionOutcome(BaseModel):
             energy_wh=result.energy_wh,
             model_id=result.model_id,
             training_run_id=result.training_run_id,
+            finetuned_model_id=result.finetuned_model_id,
+            finetune_promoted=result.finetune_promoted,
+            gate_detail=result.gate_detail,
             xapp_actions=result.xapp_actions,
             local_fallback_actions=result.local_fallback_actions,
             started_unix_ms=result.started_unix_ms,
