@@ -29,6 +29,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
 from uavoran.agent.policy import inference_network
 from uavoran.agent.spec import ModelSpec, spec_from_dict
+from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.scenarios import export_registered, import_registered
 
 
@@ -126,8 +127,6 @@ def _serve(conn: Connection, config_dict: dict[str, Any], scenarios: list[dict[s
     """The child's loop: register the run's registered scenarios, build the evaluation set,
     then score each snapshot received until ``None`` arrives. A failure is sent back as its
     traceback."""
-    from uavoran.agent.trainer import use_cpu_threads
-
     try:
         import_registered(scenarios)
         config = TrainConfig.from_dict(config_dict)

@@ -1,5 +1,6 @@
 """Training loop: vectorised epsilon-greedy collection, n-step replay, Dueling Double DQN,
-periodic greedy evaluation against the planner, energy metering, and the run's outputs."""
+periodic greedy evaluation against the planner (:mod:`uavoran.agent.evaluator`), energy
+metering, and the run's outputs."""
 
 from __future__ import annotations
 
@@ -8,12 +9,12 @@ import json
 import logging
 import random
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numba
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -29,15 +30,18 @@ from uavoran.agent.checkpoint import (
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
-from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
-from uavoran.agent.evaluation_process import (
-    EvaluationProcess,
-    can_spawn_evaluator,
-    snapshot_policy,
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.evaluation_process import EvaluationProcess, can_spawn_evaluator
+from uavoran.agent.evaluator import (
+    BackgroundEvaluator,
+    Evaluator,
+    InProcessEvaluator,
+    Snapshot,
 )
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
-from uavoran.energy import EnergyMeter, make_meter
+from uavoran.agent.threads import use_cpu_threads
+from uavoran.energy import EnergyMeter, EnergyReading, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
 
@@ -90,17 +94,6 @@ def seed_everything(seed: int) -> None:
     torch.manual_seed(seed)
 
 
-def use_cpu_threads(n: int) -> None:
-    """Run torch and numba's parallel kernels (episode draws) on ``n`` threads.
-
-    Both use the OpenMP runtime, and a numba parallel launch sets OpenMP's thread count to
-    numba's own (every core by default). That silently undid ``torch.set_num_threads(1)`` at the
-    first episode draw: two one-thread trainings on the 2-core VM then ran 7x slower, their
-    OpenMP threads spinning against each other."""
-    torch.set_num_threads(n)
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-
-
 def epsilon_at(config: TrainConfig, episode: int, warm: bool = False) -> float:
     """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes`` (``warm``:
     from ``warm_eps_start`` over ``warm_eps_decay_episodes``)."""
@@ -128,11 +121,12 @@ def train(
     fit the environment is refused before anything starts.
 
     The greedy evaluations run in a child process on another core while training goes on
-    (``config.eval_in_background``, see :mod:`uavoran.agent.evaluation_process`), except with
-    a hardware energy counter, in a daemonic process, or when ``eval_set`` is given: then they
-    run here, between training steps. Either way their time and energy are excluded from the
-    run's training figures. A background run learns of its convergence a moment after the
-    converged snapshot was taken; it stops then and keeps that snapshot as its model.
+    (``config.eval_in_background``, see :class:`uavoran.agent.evaluator.BackgroundEvaluator`),
+    except with a hardware energy counter, in a daemonic process, or when ``eval_set`` is
+    given: then they run here, between training steps. Either way their time and energy are
+    excluded from the run's training figures. A background run learns of its convergence a
+    moment after the converged snapshot was taken; it stops then and keeps that snapshot as
+    its model.
 
     ``on_progress`` (if given) is called after every vector step that finished episodes and
     after every evaluation, on the training thread (keep it quick)."""
@@ -146,7 +140,7 @@ def train(
         and can_spawn_evaluator()
     )
     # started first: the child builds its evaluation set while this process sets up
-    evaluator = EvaluationProcess(config) if background else None
+    process = EvaluationProcess(config) if background else None
     try:
         seed_everything(config.seed)
         use_cpu_threads(config.torch_threads)
@@ -157,52 +151,182 @@ def train(
         obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
         agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
-            as_base = is_base_of(init, config)
-            if not as_base:
-                check_compatible(init, obs_dim, n_actions, config.env.observation, config.env)
-            try:
-                if as_base:
-                    agent.load_base(init.state_dict)
-                else:
-                    agent.load_weights(
-                        init.state_dict, keep_map_memory=init.scenario == config.env.scenario
-                    )
-            except RuntimeError as exc:  # same spaces, other architecture (hidden sizes)
-                raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
-        if evaluator is None:
+            _warm_start(agent, init, config, obs_dim, n_actions)
+        evaluator: Evaluator
+        if process is not None:
+            evaluator = BackgroundEvaluator(config, agent.spec, agent.policy, process)
+        else:
             eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
-        return _train_loop(
-            config, init, venv, agent, eval_set, evaluator, meter, progress, on_progress
-        )
+            evaluator = InProcessEvaluator(config, agent.spec, agent.policy, eval_set)
+        return _train_loop(config, init, venv, agent, evaluator, meter, progress, on_progress)
     finally:
-        if evaluator is not None:
-            evaluator.close()
+        if process is not None:
+            process.close()
 
 
-@dataclass
-class _Snapshot:
-    """The policy at one evaluation point, and its score once it is in."""
-
-    episode: int
-    train_time_s: float
-    energy_wh: float
-    epsilon: float
-    state: dict[str, torch.Tensor]
-    result: EvaluationResult | None = None
-
-
-def _selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, float, float]:
-    """How ``keep_best`` ranks evaluated snapshots (the largest key wins): any that flies
-    at least ``keep_best_success`` of the episodes beats any that does not; among those, the
-    lower gap wins; among the others, the higher success, then the lower gap."""
-    if result.success_rate >= config.keep_best_success:
-        return (1, -result.optimality_gap, 0.0)
-    return (0, result.success_rate, -result.optimality_gap)
+def _warm_start(
+    agent: DQNAgent, init: SavedModel, config: TrainConfig, obs_dim: int, n_actions: int
+) -> None:
+    """Load ``init`` into ``agent``: as its frozen base (a generalist) or as its weights."""
+    as_base = is_base_of(init, config)
+    if not as_base:
+        check_compatible(init, obs_dim, n_actions, config.env.observation, config.env)
+    try:
+        if as_base:
+            agent.load_base(init.state_dict)
+        else:
+            agent.load_weights(
+                init.state_dict, keep_map_memory=init.scenario == config.env.scenario
+            )
+    except RuntimeError as exc:  # same spaces, other architecture (hidden sizes)
+        raise UserError(f"model {init.model_id} does not fit this network: {exc}") from None
 
 
-MAX_PENDING_EVALUATIONS = 3
-"""Snapshots the evaluation process may have queued before training waits for it (it falls
-behind only while it starts up, or on a loaded machine)."""
+class _Clock:
+    """A run's training time [s] and energy [Wh], with what :meth:`excluded` covers taken out
+    (the evaluations)."""
+
+    def __init__(self, meter: EnergyMeter):
+        self.meter = meter
+        meter.start()
+        self.t0 = time.perf_counter()
+        self.excluded_s = self.excluded_wh = 0.0
+
+    def train_time_s(self) -> float:
+        """Training time so far [s]."""
+        return time.perf_counter() - self.t0 - self.excluded_s
+
+    def energy_wh(self) -> float:
+        """Training energy so far [Wh]."""
+        return self.meter.read().energy_wh - self.excluded_wh
+
+    @contextmanager
+    def excluded(self, energy: bool = True) -> Iterator[None]:
+        """What runs inside is not training time, nor (``energy``) training energy."""
+        start_s = time.perf_counter()
+        start_wh = self.meter.read().energy_wh if energy else 0.0
+        try:
+            yield
+        finally:
+            self.excluded_s += time.perf_counter() - start_s
+            if energy:
+                self.excluded_wh += self.meter.read().energy_wh - start_wh
+
+
+class _Collection:
+    """Experience from the vector env: each step explores around the greedy actions, feeds
+    the n-step transitions to replay, and records the episodes that end.
+
+    Attributes:
+        buffer: the replay buffer.
+        episodes: the finished training episodes, in order.
+        obs: the current observations.
+    """
+
+    def __init__(self, config: TrainConfig, venv: UavTrajectoryVectorEnv):
+        obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
+        self.config, self.venv = config, venv
+        self.explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
+        self.collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
+        self.buffer = ReplayBuffer(config.buffer_size, obs_dim)
+        self.episodes: list[EpisodeRecord] = []
+        self._return = np.zeros(config.num_envs)
+        self._outage = np.zeros(config.num_envs)
+        self.obs, _ = venv.reset(seed=config.seed)
+
+    def step(
+        self, greedy: np.ndarray, epsilon: float, rng: np.random.Generator, clock: _Clock
+    ) -> int:
+        """One vector step from the ``greedy`` actions explored at ``epsilon``; returns the
+        number of episodes it ended."""
+        config, cost = self.config, self.config.env.cost
+        actions = self.explore(greedy, epsilon, rng)
+        next_obs, reward, terminated, truncated, info = self.venv.step(actions)
+        done = terminated | truncated
+        real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
+        explored = actions != greedy if config.n_step_cut_exploration else None
+        scaled = reward * config.reward_scale
+        self.buffer.add(
+            self.collector.push(
+                self.obs, actions, scaled, real_next, terminated, truncated, explored
+            )
+        )
+        self._return += reward
+        self._outage += info["outage"]
+        self.obs = next_obs
+        if not done.any():
+            return 0
+        now_s, energy_wh = clock.train_time_s(), clock.energy_wh()
+        for i in np.flatnonzero(done):
+            steps, outage = int(info["steps"][i]), float(self._outage[i])
+            self.episodes.append(
+                EpisodeRecord(
+                    episode=len(self.episodes) + 1,
+                    ret=float(self._return[i]),
+                    steps=steps,
+                    reached=bool(terminated[i]),
+                    outage_events=outage,
+                    cost=cost.step_weight * steps + cost.outage_weight * outage,
+                    epsilon=epsilon,
+                    energy_wh=energy_wh,
+                    train_time_s=now_s,
+                )
+            )
+        self.explore.end_episodes(done)
+        self._return[done] = 0.0
+        self._outage[done] = 0.0
+        return int(done.sum())
+
+
+class _Progress:
+    """What a run shows while it trains: the progress bar and the ``on_progress`` calls."""
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        run: _Collection,
+        evaluator: Evaluator,
+        progress: bool,
+        on_progress: ProgressCallback | None,
+    ):
+        self.config, self.run, self.evaluator = config, run, evaluator
+        self.on_progress = on_progress
+        self.bar = tqdm(
+            total=config.max_episodes,
+            desc=f"train {config.env.scenario}",
+            unit="ep",
+            disable=not progress,
+            leave=False,
+        )
+
+    def report(self, train_time_s: float) -> None:
+        """Call ``on_progress`` with where the run stands."""
+        if self.on_progress is not None:
+            evaluations = self.evaluator.evaluations
+            latest = evaluations[-1] if evaluations else None
+            episodes = len(self.run.episodes)
+            self.on_progress(
+                TrainProgress(episodes, self.config.max_episodes, train_time_s, latest)
+            )
+
+    def ended(self, n: int) -> None:
+        """``n`` episodes just ended."""
+        self.bar.update(n)
+        self.report(self.run.episodes[-1].train_time_s)
+
+    def scored(self, snap: Snapshot) -> None:
+        """``snap``'s score was just recorded."""
+        self.report(snap.train_time_s)
+        result = snap.result
+        self.bar.set_postfix(
+            eps=f"{snap.epsilon:.2f}",
+            success=f"{result.success_rate:.2f}",
+            gap=f"{result.optimality_gap:.3f}",
+        )
+
+    def close(self) -> None:
+        """Remove the bar."""
+        self.bar.close()
 
 
 def _train_loop(
@@ -210,202 +334,86 @@ def _train_loop(
     init: SavedModel | None,
     venv: UavTrajectoryVectorEnv,
     agent: DQNAgent,
-    eval_set: EvaluationSet | None,
-    evaluator: EvaluationProcess | None,
+    evaluator: Evaluator,
     meter: EnergyMeter,
     progress: bool,
     on_progress: ProgressCallback | None,
 ) -> TrainResult:
-    """The body of :func:`train`: collection, updates and evaluations, in this process
-    (``eval_set``) or in ``evaluator``'s."""
-    obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
+    """The body of :func:`train`: collect, learn, maybe evaluate, until the episode or time
+    budget is spent or an evaluation converges."""
     rng = np.random.default_rng(config.seed)
-    meter.start()
-    t0 = time.perf_counter()
-    explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
-    collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
-    buffer = ReplayBuffer(config.buffer_size, obs_dim)
-    cost = config.env.cost
-
-    episodes: list[EpisodeRecord] = []
-    evaluations: list[Evaluation] = []
-    ep_return = np.zeros(config.num_envs)
-    ep_outage = np.zeros(config.num_envs)
-    excluded_s = excluded_wh = 0.0
-    obs, _ = venv.reset(seed=config.seed)
-    bar = tqdm(
-        total=config.max_episodes,
-        desc=f"train {config.env.scenario}",
-        unit="ep",
-        disable=not progress,
-        leave=False,
-    )
-
-    def report(train_time_s: float) -> None:
-        if on_progress is not None:
-            latest = evaluations[-1] if evaluations else None
-            on_progress(TrainProgress(len(episodes), config.max_episodes, train_time_s, latest))
-
-    snapshots: list[_Snapshot] = []  # sent to the evaluation process, not yet scored
-    last: _Snapshot | None = None  # the latest scored
-    best: _Snapshot | None = None  # the best so far by _selection_key
-    converged_at: _Snapshot | None = None
-
-    def note(snap: _Snapshot, result: EvaluationResult) -> None:
-        """Record a score; the first converged one ends a run that stops on convergence."""
-        nonlocal last, best, converged_at
-        snap.result, last = result, snap
-        if best is None or _selection_key(result, config) > _selection_key(best.result, config):
-            best = snap
-        evaluations.append(
-            Evaluation(
-                episode=snap.episode,
-                train_time_s=snap.train_time_s,
-                energy_wh=snap.energy_wh,
-                success_rate=result.success_rate,
-                optimality_gap=result.optimality_gap,
-            )
-        )
-        report(snap.train_time_s)
-        bar.set_postfix(
-            eps=f"{snap.epsilon:.2f}",
-            success=f"{result.success_rate:.2f}",
-            gap=f"{result.optimality_gap:.3f}",
-        )
-        if config.stop_on_convergence and evaluations[-1].converged(
-            config.success_threshold, config.gap_threshold
-        ):
-            converged_at = snap
-
-    def fall_back(exc: RuntimeError) -> None:
-        """The evaluation process failed (e.g. a script without an ``if __name__ ==
-        "__main__":`` guard, which a spawned child re-runs): evaluate here from now on, the
-        snapshots it had not scored first."""
-        nonlocal evaluator, eval_set
-        log.warning("evaluating in the training process: %s", exc)
-        evaluator.close()
-        evaluator = None
-        eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
-        while snapshots and converged_at is None:
-            snap = snapshots.pop(0)
-            policy = snapshot_policy(agent.spec, snap.state)
-            note(snap, eval_set.evaluate(policy)[0])
-
-    def collect(wait_for: int = 0) -> None:
-        """Record the background scores that are in, waiting until at most ``wait_for`` are
-        pending (none after a converged one: the run stops there)."""
-        try:
-            while converged_at is None and (evaluator.ready() or evaluator.pending > wait_for):
-                note(snapshots.pop(0), evaluator.result())
-        except RuntimeError as exc:
-            fall_back(exc)
+    clock = _Clock(meter)
+    run = _Collection(config, venv)
+    shown = _Progress(config, run, evaluator, progress, on_progress)
+    evaluator.on_score = shown.scored
 
     def evaluate(epsilon: float) -> None:
-        """Score the greedy policy now, or send a snapshot of it to the evaluation process.
-        Whatever this takes on the training thread (all of a foreground evaluation; a snapshot
-        and any wait in the background) is excluded from training time and energy."""
-        nonlocal excluded_s, excluded_wh
-        e_start, w_start = time.perf_counter(), meter.read().energy_wh
-        snap = _Snapshot(
-            len(episodes),
-            e_start - t0 - excluded_s,
-            w_start - excluded_wh,
-            epsilon,
-            {k: v.clone() for k, v in agent.policy_network.state_dict().items()},
-        )
-        if evaluator is not None:
-            collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
-        if evaluator is not None:  # still: collect falls back if the child has died
-            snapshots.append(snap)
-            try:
-                evaluator.submit(snap.state, agent.spec)
-            except RuntimeError as exc:
-                fall_back(exc)
-        else:
-            note(snap, eval_set.evaluate(agent.policy)[0])
-        excluded_s += time.perf_counter() - e_start
-        excluded_wh += meter.read().energy_wh - w_start
+        """Submit a snapshot of the policy network; what that takes here is not training."""
+        with clock.excluded():
+            state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
+            episode, now_s, energy_wh = len(run.episodes), clock.train_time_s(), clock.energy_wh()
+            evaluator.submit(Snapshot(episode, now_s, energy_wh, epsilon, state))
 
-    # episode 0: the policy before training (for a transfer, the parent's zero-shot score)
-    next_eval = config.eval_every_episodes
-    evaluate(epsilon_at(config, 0))
-    if evaluator is not None and init is not None:
-        collect()  # the warm start depends on the zero-shot score
+    evaluate(epsilon_at(config, 0))  # the policy before training (a parent's zero-shot score)
+    if init is not None:
+        evaluator.drain()  # the warm start depends on the zero-shot score
     # a parent that already flies this scenario explores little; one that fails explores anew
-    warm = init is not None and evaluations[0].success_rate >= config.success_threshold
-    stop = converged_at is not None
-    while not stop:
-        epsilon = epsilon_at(config, len(episodes), warm)
-        if buffer.size >= config.learning_starts:
+    warm = init is not None and evaluator.evaluations[0].success_rate >= config.success_threshold
+    next_eval = config.eval_every_episodes
+    while evaluator.converged is None:
+        epsilon = epsilon_at(config, len(run.episodes), warm)
+        if run.buffer.size >= config.learning_starts:
             # learn first: the update also gives the greedy actions of obs, from the online
             # network as it was before it (one forward pass shared)
-            greedy = agent.update(buffer.sample(config.batch_size, rng), obs)
+            greedy = agent.update(run.buffer.sample(config.batch_size, rng), run.obs)
         else:
-            greedy = agent.greedy(obs)
-        actions = explore(greedy, epsilon, rng)
-        next_obs, reward, terminated, truncated, info = venv.step(actions)
-        done = terminated | truncated
-        real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
-        explored = actions != greedy if config.n_step_cut_exploration else None
-        buffer.add(
-            collector.push(
-                obs,
-                actions,
-                reward * config.reward_scale,
-                real_next,
-                terminated,
-                truncated,
-                explored,
-            )
-        )
-        ep_return += reward
-        ep_outage += info["outage"]
-        obs = next_obs
-        if done.any():
-            now_s = time.perf_counter() - t0 - excluded_s
-            energy_wh = meter.read().energy_wh - excluded_wh
-            for i in np.flatnonzero(done):
-                steps = int(info["steps"][i])
-                episodes.append(
-                    EpisodeRecord(
-                        episode=len(episodes) + 1,
-                        ret=float(ep_return[i]),
-                        steps=steps,
-                        reached=bool(terminated[i]),
-                        outage_events=float(ep_outage[i]),
-                        cost=cost.step_weight * steps + cost.outage_weight * float(ep_outage[i]),
-                        epsilon=epsilon,
-                        energy_wh=energy_wh,
-                        train_time_s=now_s,
-                    )
-                )
-            explore.end_episodes(done)
-            ep_return[done] = 0.0
-            ep_outage[done] = 0.0
-            bar.update(int(done.sum()))
-            report(now_s)
-        if evaluator is not None and evaluator.ready():
-            c_start = time.perf_counter()
-            collect(wait_for=evaluator.pending)
-            excluded_s += time.perf_counter() - c_start
-        if len(episodes) >= next_eval or len(episodes) >= config.max_episodes:
+            greedy = agent.greedy(run.obs)
+        if ended := run.step(greedy, epsilon, rng, clock):
+            shown.ended(ended)
+        if evaluator.ready():
+            with clock.excluded(energy=False):
+                evaluator.poll()
+        if len(run.episodes) >= min(next_eval, config.max_episodes):
             next_eval += config.eval_every_episodes
             evaluate(epsilon)
-            stop = len(episodes) >= config.max_episodes or (
-                bool(config.max_time_s)
-                and (time.perf_counter() - t0 - excluded_s) >= config.max_time_s
-            )
-        stop |= converged_at is not None
-    train_time_s = time.perf_counter() - t0 - excluded_s
+            out_of_time = config.max_time_s and clock.train_time_s() >= config.max_time_s
+            if len(run.episodes) >= config.max_episodes or out_of_time:
+                break
+    train_time_s = clock.train_time_s()
     reading = meter.stop()
-    if evaluator is not None:
-        collect()  # the scores still pending, up to the final policy's
-    bar.close()
-    # the model is the converged snapshot (a background run trained on while it was scored),
-    # else with keep_best the best one, else the last
-    chosen = converged_at or (best if config.keep_best and best is not None else last)
+    evaluator.drain()  # the scores still pending, up to the final policy's
+    shown.close()
+    return _result(
+        config,
+        init,
+        venv,
+        agent,
+        evaluator,
+        run.episodes,
+        train_time_s,
+        reading,
+        clock.excluded_wh,
+        warm,
+    )
+
+
+def _result(
+    config: TrainConfig,
+    init: SavedModel | None,
+    venv: UavTrajectoryVectorEnv,
+    agent: DQNAgent,
+    evaluator: Evaluator,
+    episodes: list[EpisodeRecord],
+    train_time_s: float,
+    reading: EnergyReading,
+    excluded_wh: float,
+    warm: bool,
+) -> TrainResult:
+    """What a run produced: the model is the converged snapshot (a background run trained on
+    while it was scored), else with keep_best the best one, else the last."""
+    chosen = evaluator.chosen()
     agent.load_weights(chosen.state)
-    final = chosen.result
+    final, evaluations = chosen.result, evaluator.evaluations
     rm = venv.core.radio_map
     metrics = table_metrics(
         evaluations,

@@ -1,0 +1,245 @@
+"""The greedy evaluations of a training run: snapshots of its policy network, their scores,
+and the snapshots a run keeps (the last, the best, the first converged).
+
+:class:`InProcessEvaluator` scores a snapshot at once, between training steps;
+:class:`BackgroundEvaluator` sends it to an :class:`~uavoran.agent.evaluation_process.
+EvaluationProcess` and records the score when it arrives, training going on meanwhile. Both
+record the same figures for the same snapshots; the training loop only submits, polls and
+drains (:func:`uavoran.agent.trainer.train`).
+"""
+
+from __future__ import annotations
+
+import logging
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from uavoran.agent.config import TrainConfig
+from uavoran.agent.convergence import Evaluation
+from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
+from uavoran.agent.evaluation_process import EvaluationProcess, snapshot_policy
+from uavoran.agent.spec import ModelSpec
+
+log = logging.getLogger(__name__)
+
+MAX_PENDING_EVALUATIONS = 3
+"""Snapshots the evaluation process may have queued before training waits for it (it falls
+behind only while it starts up, or on a loaded machine)."""
+
+
+@dataclass
+class Snapshot:
+    """The policy network at one evaluation point, and its score once it is in.
+
+    Attributes:
+        episode: training episodes finished when it was taken.
+        train_time_s: training time then [s], evaluations excluded.
+        energy_wh: training energy then [Wh], evaluations excluded.
+        epsilon: the exploration rate then.
+        state: the policy network's weights.
+        result: its score (None until scored).
+    """
+
+    episode: int
+    train_time_s: float
+    energy_wh: float
+    epsilon: float
+    state: dict[str, torch.Tensor]
+    result: EvaluationResult | None = None
+
+
+def selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, float, float]:
+    """How ``keep_best`` ranks evaluated snapshots (the largest key wins): any that flies
+    at least ``keep_best_success`` of the episodes beats any that does not; among those, the
+    lower gap wins; among the others, the higher success, then the lower gap."""
+    if result.success_rate >= config.keep_best_success:
+        return (1, -result.optimality_gap, 0.0)
+    return (0, result.success_rate, -result.optimality_gap)
+
+
+class Evaluator:
+    """Scores a run's snapshots in the order submitted and keeps what the run needs of them.
+
+    Args:
+        config: the run's config (thresholds, ``keep_best``, the evaluation set's size and
+            seed).
+        spec: the policy network's spec.
+        policy: the live greedy policy of the policy network (a snapshot scored at once is
+            scored through it: it is the snapshot's network).
+        on_score: called with each snapshot once its score is recorded.
+    """
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        spec: ModelSpec,
+        policy: Callable[[np.ndarray], np.ndarray],
+        on_score: Callable[[Snapshot], None] | None = None,
+    ):
+        self.config, self.spec, self.policy = config, spec, policy
+        self.on_score = on_score
+        self.evaluations: list[Evaluation] = []
+        """The scores recorded so far, in order."""
+        self.last: Snapshot | None = None
+        """The latest scored snapshot."""
+        self.best: Snapshot | None = None
+        """The best scored snapshot by :func:`selection_key`."""
+        self.converged: Snapshot | None = None
+        """The first converged snapshot of a run that stops on convergence (no score after
+        it is recorded)."""
+
+    def submit(self, snap: Snapshot) -> None:
+        """Score ``snap`` (at once, or when the evaluator gets to it)."""
+        raise NotImplementedError
+
+    def ready(self) -> bool:
+        """Whether a score is in that :meth:`poll` would record (never waits)."""
+        return False
+
+    def poll(self) -> None:
+        """Record the scores that are in, without waiting."""
+
+    def drain(self) -> None:
+        """Record every pending score, waiting for them."""
+
+    def close(self) -> None:
+        """Release what the evaluator holds (pending scores are dropped)."""
+
+    def chosen(self) -> Snapshot:
+        """The snapshot the run saves: the converged one, else with ``keep_best`` the best,
+        else the last."""
+        best = self.best if self.config.keep_best else None
+        chosen = self.converged or best or self.last
+        if chosen is None:
+            raise RuntimeError("no snapshot was scored")
+        return chosen
+
+    def _record(self, snap: Snapshot, result: EvaluationResult) -> None:
+        """Record a score; the first converged one ends a run that stops on convergence."""
+        config = self.config
+        snap.result, self.last = result, snap
+        if self.best is None or selection_key(result, config) > selection_key(
+            self.best.result, config
+        ):
+            self.best = snap
+        evaluation = Evaluation(
+            episode=snap.episode,
+            train_time_s=snap.train_time_s,
+            energy_wh=snap.energy_wh,
+            success_rate=result.success_rate,
+            optimality_gap=result.optimality_gap,
+        )
+        self.evaluations.append(evaluation)
+        if self.on_score is not None:
+            self.on_score(snap)
+        if config.stop_on_convergence and evaluation.converged(
+            config.success_threshold, config.gap_threshold
+        ):
+            self.converged = snap
+
+
+class InProcessEvaluator(Evaluator):
+    """Scores each snapshot at once, on ``eval_set``, in this process.
+
+    Args:
+        eval_set: the run's fixed evaluation set.
+        (the rest as :class:`Evaluator`'s)
+    """
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        spec: ModelSpec,
+        policy: Callable[[np.ndarray], np.ndarray],
+        eval_set: EvaluationSet,
+        on_score: Callable[[Snapshot], None] | None = None,
+    ):
+        super().__init__(config, spec, policy, on_score)
+        self.eval_set = eval_set
+
+    def submit(self, snap: Snapshot) -> None:
+        """Score ``snap`` now (through the live policy: the snapshot was just taken)."""
+        self._record(snap, self.eval_set.evaluate(self.policy)[0])
+
+
+class BackgroundEvaluator(Evaluator):
+    """Scores snapshots in an :class:`EvaluationProcess` while training goes on.
+
+    If the process fails (e.g. a script without an ``if __name__ == "__main__":`` guard,
+    which a spawned child re-runs), it scores here from then on, the snapshots the process
+    had not scored first.
+
+    Args:
+        process: the started evaluation process (it owns the evaluation set).
+        (the rest as :class:`Evaluator`'s)
+    """
+
+    def __init__(
+        self,
+        config: TrainConfig,
+        spec: ModelSpec,
+        policy: Callable[[np.ndarray], np.ndarray],
+        process: EvaluationProcess,
+        on_score: Callable[[Snapshot], None] | None = None,
+    ):
+        super().__init__(config, spec, policy, on_score)
+        self.process: EvaluationProcess | None = process
+        self._sent: list[Snapshot] = []  # sent to the process, not yet scored
+        self._here: EvaluationSet | None = None  # after a failure: scored here
+
+    def submit(self, snap: Snapshot) -> None:
+        """Send ``snap`` to the process, once at most ``MAX_PENDING_EVALUATIONS - 1`` others
+        wait there."""
+        if self.process is not None:
+            self._collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
+        if self.process is None:  # it failed, now or before
+            self._record(snap, self._here.evaluate(self.policy)[0])
+            return
+        self._sent.append(snap)
+        try:
+            self.process.submit(snap.state, self.spec)
+        except RuntimeError as exc:
+            self._fall_back(exc)
+
+    def ready(self) -> bool:
+        """Whether the process has a score in."""
+        return self.process is not None and self.process.ready()
+
+    def poll(self) -> None:
+        """Record the scores the process has sent."""
+        if self.process is not None:
+            self._collect(wait_for=self.process.pending)
+
+    def drain(self) -> None:
+        """Record every score still pending, waiting for them."""
+        if self.process is not None:
+            self._collect(wait_for=0)
+
+    def close(self) -> None:
+        """Stop the process."""
+        if self.process is not None:
+            self.process.close()
+
+    def _collect(self, wait_for: int) -> None:
+        """Record the scores that are in, waiting until at most ``wait_for`` are pending
+        (none after a converged one: the run stops there)."""
+        process = self.process
+        try:
+            while self.converged is None and (process.ready() or process.pending > wait_for):
+                self._record(self._sent.pop(0), process.result())
+        except RuntimeError as exc:
+            self._fall_back(exc)
+
+    def _fall_back(self, exc: RuntimeError) -> None:
+        """Score here from now on, the snapshots the process had not scored first."""
+        log.warning("evaluating in the training process: %s", exc)
+        self.process.close()
+        self.process = None
+        config = self.config
+        self._here = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        while self._sent and self.converged is None:
+            snap = self._sent.pop(0)
+            self._record(snap, self._here.evaluate(snapshot_policy(self.spec, snap.state))[0])
