@@ -1,10 +1,13 @@
 """The dashboard as a person uses it, in a real browser: headless Chromium (Debian's
 ``chromium``, driven through ``chromedriver`` by Selenium) opens the rApp's page on a running
 system (the launcher's embedded router, SDL, xApp, rApp and one UAV, a tiny bootstrap
-training), sees the bootstrap model in the registry, starts a mission from the form, watches
-the UAV's trail grow from the live telemetry stream, and finds the mission completed, the
-fine-tuned model's lineage, the training curves and the fine-tune beside its
-from-scratch reference on screen.
+training), sees the bootstrap training's progress while it runs and its model in the
+registry, starts a mission from the form, watches the UAV's trail grow from the live
+telemetry stream (the missions table counting the same steps as the UAV's line), and finds
+the mission ended (completed, or not reached), the fine-tuned model's lineage, the training
+curves and the fine-tune beside its from-scratch reference on screen; a page opened after the
+flight describes the UAV from the mission's record; a narrow window shows the whole missions
+table; a mission that did not reach its target is shown in red.
 
 Skipped when Chromium is not installed, unless UAVORAN_REQUIRE_BROWSER is set (CI sets it):
 then a missing browser fails."""
@@ -35,7 +38,11 @@ CHROMIUM_FLAGS = (
 )
 """What Chromium needs on a machine without a screen or a network beyond loopback."""
 BOOTSTRAP_S = 300.0
-"""Bound for the tiny bootstrap training of ``base`` on a busy 2-core machine [s]."""
+"""Bound for the small bootstrap training of ``base`` on a busy 2-core machine [s]."""
+BOOTSTRAP_EPISODES = 320
+"""Long enough (several seconds) for the page to show the training while it runs."""
+STEP_INTERVAL_MS = 15
+"""Wall time of a flight step: the page sees the UAV in flight."""
 MISSION_S = 600.0
 """Bound for the mission: fine-tune 16 episodes, upload, fly [s]."""
 
@@ -84,7 +91,8 @@ def system(tmp_path: Path) -> Iterator[tuple[System, list[str]]]:
         rapp_port=0,
         xapp_port=0,
         sdl_port=0,
-        bootstrap_episodes=24,
+        bootstrap_episodes=BOOTSTRAP_EPISODES,
+        extra_env={"UAVORAN_UAV_STEP_INTERVAL_MS": str(STEP_INTERVAL_MS)},
     )
     with System(config, out=lines.append) as running:
         yield running, lines
@@ -92,9 +100,24 @@ def system(tmp_path: Path) -> Iterator[tuple[System, list[str]]]:
 
 TRAIL_POINTS = """return Number(document.querySelector('#uavs li[data-uav="uav-1"]')
     ?.dataset.trailPoints || 0)"""
-COMPLETED_ROWS = """return [...document.querySelectorAll(
-    '#missions tbody tr[data-status="completed"]')].map((row) => [...row.cells].map((cell) =>
+ENDED_ROWS = """return [...document.querySelectorAll('#missions tbody tr[data-status="completed"],'
+    + '#missions tbody tr[data-status="not_reached"]')].map((row) => [...row.cells].map((cell) =>
     cell.textContent))"""
+STEPS_IN_FLIGHT = """const row = document.querySelector('#missions tbody tr[data-status="flying"]');
+const line = document.querySelector('#uavs li[data-uav="uav-1"]')?.textContent || "";
+const step = line.match(/· step (\\d+) ·/);
+return row && step ? [Number(row.cells[5].textContent), Number(step[1]), line] : null"""
+TRAINING_TEXT = """return document.querySelector('#curve-return text.empty')?.textContent
+    || (document.querySelector('#curve-return path') ? "curves" : "")"""
+MISSIONS_FIT = """const panel = document.querySelector('#mission-panel');
+const table = document.querySelector('#missions');
+const energy = document.querySelector('#missions th.energy').getBoundingClientRect();
+const box = panel.getBoundingClientRect();
+return [panel.scrollWidth, panel.clientWidth, table.getBoundingClientRect().right, energy.right,
+    box.right]"""
+STATUS_STYLE = """const s = document.querySelector(
+    `#missions tbody tr[data-mission-id="${arguments[0]}"] .status`);
+return s ? [s.textContent, getComputedStyle(s).backgroundColor] : null"""
 MODEL_ROWS = """return [...document.querySelectorAll('#models tbody tr[data-model-id]')]
     .map((row) => [...row.cells].map((cell) => cell.textContent))"""
 
@@ -130,10 +153,25 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     def js(script: str) -> object:
         return driver.execute_script(script)
 
+    def js_args(script: str, *args: object) -> object:
+        found = driver.execute_script(script, *args)
+        return found if found and found[0] != "published" else None
+
     driver.get(running.rapp_url)
     assert driver.title.startswith("uav-oran")
     wait("the live telemetry stream", lambda d: find('#stream-state[data-state="live"]'), 30)
+    # while the bootstrap runs, the curves panel says what it is doing, not "no stored stage"
+    seen: list[str] = []
+    wait("the bootstrap training", lambda d: seen.append(js(TRAINING_TEXT)) or seen[-1], 60)
+    running_text = wait(
+        "the bootstrap's progress",
+        lambda d: seen.append(js(TRAINING_TEXT)) or ("episode" in seen[-1] and seen[-1]),
+        BOOTSTRAP_S,
+    )
+    assert running_text.startswith("bootstrap training base: stage 1/1, episode "), seen
+    assert "no stored stage yet" not in seen, seen
     wait("the bootstrap model", lambda d: js(MODEL_ROWS), BOOTSTRAP_S)
+    wait("the bootstrap's curves", lambda d: js(TRAINING_TEXT) == "curves", 60)
     wait("the UAV in the form", lambda d: find('#mission-uav option[value="uav-1"]'), 30)
 
     Select(find("#mission-uav")[0]).select_by_value("uav-1")
@@ -146,13 +184,20 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     wait("the mission's acceptance", lambda d: "published" in find("#mission-message")[0].text, 30)
 
     wait("the UAV's trail", lambda d: js(TRAIL_POINTS) > 1, MISSION_S)
-    [cells] = wait("the completed mission", lambda d: js(COMPLETED_ROWS), MISSION_S)
-    assert cells[1:4] == ["uav-1", "env2", "completed"], cells
-    assert cells[4] in ("yes", "no") and int(cells[5]) > 0
-    assert js(TRAIL_POINTS) > 1
+    # in flight, the missions table counts the steps the UAV's line shows
+    in_flight = wait("the mission in flight", lambda d: js(STEPS_IN_FLIGHT), MISSION_S)
+    table_steps, line_step, _line = in_flight
+    assert table_steps == line_step > 0, in_flight
+    [cells] = wait("the ended mission", lambda d: js(ENDED_ROWS), MISSION_S)
+    reached = cells[4] == "yes"
+    assert cells[1:4] == ["uav-1", "env2", "completed" if reached else "not reached"], cells
+    assert cells[4] in ("yes", "no")
+    steps = int(cells[5])
+    assert steps > 0
+    assert js(TRAIL_POINTS) == steps + 1
     assert js("return document.querySelector('#map-scenario').value") == "env2"
     uav_row = find('#uavs li[data-uav="uav-1"]')[0].text
-    assert "uav-1" in uav_row and "step" in uav_row
+    assert "uav-1" in uav_row and f"step {steps} " in uav_row, uav_row
 
     # the UAV's fine-tuned model, a child of the base model, with its lineage
     models = wait("the fine-tuned model", lambda d: len(js(MODEL_ROWS)) >= 2 and js(MODEL_ROWS), 60)
@@ -171,6 +216,55 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
         or "from scratch in env2, to the same gap (reference, " in compared.text
     ), compared.text
     driver.save_screenshot(str(tmp_path / "dashboard.png"))
+
+    # a page opened after the flight describes the UAV from the mission it flew
+    driver.refresh()
+    wait("the trail after a reload", lambda d: js(TRAIL_POINTS) == steps + 1, 30)
+    uav_row = wait(
+        "the UAV's line after a reload",
+        lambda d: (t := find('#uavs li[data-uav="uav-1"]')[0].text) and "step" in t and t,
+        30,
+    )
+    assert "no telemetry yet" not in uav_row and f"step {steps} " in uav_row, uav_row
+    assert ("completed" if reached else "not reached") in uav_row, uav_row
+
+    # a narrow window: the missions table fits its panel, the energy column on screen
+    driver.set_window_size(1100, 1400)
+    fit = wait("the narrow layout", lambda d: js(MISSIONS_FIT), 10)
+    scroll_width, client_width, table_right, energy_right, panel_right = fit
+    assert scroll_width <= client_width and energy_right <= panel_right, fit
+    assert table_right <= panel_right, fit
+
+    # a mission that did not reach its target is red (the UAV says so; none flies it here)
+    ghost = running.rapp_url + "/v1/missions"
+    import httpx
+
+    from uavoran.wire import keys
+    from uavoran.wire.codec import put
+    from uavoran.wire.messages import MissionStatus
+    from uavoran.wire.session import open_session
+
+    answer = httpx.post(
+        ghost, json={"uav_id": "uav-ghost", "scenario": "env2"}, headers=running.auth_headers
+    )
+    assert answer.status_code == 202, answer.text
+    mission_id = answer.json()["mission_id"]
+    with open_session(running.settings()) as session:
+        put(
+            session,
+            keys.uav_mission_status("uav-ghost"),
+            MissionStatus(
+                mission_id=mission_id,
+                uav_id="uav-ghost",
+                phase=MissionStatus.PHASE_NOT_REACHED,
+                detail="not reached: 300 steps",
+            ),
+        )
+        text, color = wait(
+            "the not-reached mission", lambda d: js_args(STATUS_STYLE, mission_id), 30
+        )
+    assert text == "not reached" and color == "rgb(217, 45, 32)", (text, color)
+    driver.save_screenshot(str(tmp_path / "dashboard-narrow.png"))
 
     # the API docs work offline: Swagger UI's script and styles come from the rApp itself
     driver.get(f"{running.rapp_url}/docs")

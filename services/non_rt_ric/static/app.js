@@ -7,6 +7,7 @@
 const POLL_MISSIONS_MS = 3000;
 const POLL_UAVS_MS = 5000;
 const POLL_REGISTRY_MS = 10000;
+const POLL_TRAININGS_MS = 3000; // a running job's progress
 const COMPARED_FINETUNES = 6; // the newest fine-tunes beside their from-scratch reference
 const PALETTE = ["#111827", "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
 const SVG_NS = "http://www.w3.org/2000/svg";
@@ -176,16 +177,45 @@ function marker(ctx, x, y, shape, fill) {
   ctx.restore();
 }
 
+const STATUS_TEXT = {not_reached: "not reached"}; // a status as people read it
+const statusText = (status) => STATUS_TEXT[status] || status;
+
+function missionOf(id) { return state.missions.find((m) => m.mission_id === id); }
+
+function flownSteps(m) { // flight steps so far: the result's, else the most the page has seen
+  if (m.result) return m.result.steps;
+  const u = state.uavs.get(m.uav_id);
+  const live = u && u.missionId === m.mission_id && u.last && u.last.mission_id === m.mission_id
+    ? Number(u.last.step) : 0;
+  const trail = u && u.missionId === m.mission_id ? u.trail.size : 0;
+  return Math.max(live, trail - 1, m.trajectory_xy_m.length - 1, 0);
+}
+
+function uavFacts(u) { // the live sample of the UAV's mission, else what its mission record says
+  const t = u.last;
+  if (t && t.mission_id === u.missionId) {
+    const m = missionOf(t.mission_id);
+    return ` · ${short(t.mission_id)}${m && m.status !== "flying" ? ` · ${statusText(m.status)}` : ""}`
+      + ` · step ${t.step} · (${fmt(t.x_m, 0)}, ${fmt(t.y_m, 0)}) m · `
+      + `SINR ${fmt(t.sinr_db)} dB · outage ${fmt(t.outage, 2)} · ${fmt(t.energy_wh, 3)} Wh`
+      + (t.model_id ? ` · model ${short(t.model_id)}` : "")
+      + (t.reached ? " · reached" : "") + (t.local_fallback ? " · local model" : "");
+  }
+  const m = u.missionId ? missionOf(u.missionId) : undefined;
+  if (!m) return " · no mission yet";
+  const points = [...u.trail.entries()].sort((a, b) => a[0] - b[0]);
+  const at = points.length ? points[points.length - 1][1] : null;
+  return ` · ${short(m.mission_id)} · ${statusText(m.status)} · step ${flownSteps(m)}`
+    + (at ? ` · (${fmt(at[0], 0)}, ${fmt(at[1], 0)}) m` : "")
+    + (m.result ? ` · ${fmt(m.result.energy_wh, 3)} Wh · ${m.result.reached ? "reached" : "not reached"}` : "")
+    + (m.model_id ? ` · model ${short(m.model_id)}` : "") + " · from the mission record";
+}
+
 function renderUavs() {
   const list = $("#uavs");
   list.replaceChildren();
   for (const u of [...state.uavs.values()].sort((a, b) => a.id.localeCompare(b.id))) {
-    const t = u.last;
-    const facts = t
-      ? ` · ${short(t.mission_id)} · step ${t.step} · (${fmt(t.x_m, 0)}, ${fmt(t.y_m, 0)}) m · `
-        + `SINR ${fmt(t.sinr_db)} dB · outage ${fmt(t.outage, 2)} · ${fmt(t.energy_wh, 3)} Wh`
-        + (t.reached ? " · reached" : "") + (t.local_fallback ? " · local model" : "")
-      : " · no telemetry yet";
+    const facts = uavFacts(u);
     list.append(el("li", {
       "data-uav": u.id, "data-trail-points": String(u.trail.size), class: u.alive ? "" : "down",
     }, el("span", {class: "swatch", style: `background:${u.color}`}), el("b", {}, u.id),
@@ -193,7 +223,7 @@ function renderUavs() {
   }
 }
 
-const redraw = schedule(() => { drawMap(); renderUavs(); });
+const redraw = schedule(() => { drawMap(); renderUavs(); renderMissions(); });
 
 // ------------------------------------------------------------------ live telemetry
 function onTelemetry(t) {
@@ -269,18 +299,22 @@ const refreshMissionsSoon = schedule(() => refreshMissions().catch(report), 300)
 
 function renderMissions() {
   const body = $("#missions tbody");
-  if (!changed(body, JSON.stringify(state.missions))) return;
-  const rows = state.missions.map((m) => {
+  const steps = state.missions.map(flownSteps);
+  if (!changed(body, JSON.stringify([state.missions, steps]))) return;
+  const rows = state.missions.map((m, i) => {
     const r = m.result;
     const progress = m.status === "finetuning" && m.finetune
       ? ` ${m.finetune.episodes_done}/${m.finetune.episodes_budget}` : "";
-    return el("tr", {"data-mission-id": m.mission_id, "data-status": m.status, title: m.detail || m.mission_id},
+    const flew = !r ? "" : !r.finetuned_model_id ? "base"
+      : r.finetune_promoted ? "fine-tune" : "parent";
+    return el("tr", {"data-mission-id": m.mission_id, "data-status": m.status, "data-flown": flew,
+      title: [m.mission_id, m.detail, r && r.gate_detail].filter(Boolean).join("\n")},
       el("td", {}, short(m.mission_id)), el("td", {}, m.uav_id), el("td", {}, m.scenario),
-      el("td", {}, el("span", {class: "status", "data-status": m.status}, m.status + progress)),
+      el("td", {}, el("span", {class: "status", "data-status": m.status}, statusText(m.status) + progress)),
       el("td", {}, r ? (r.reached ? "yes" : "no") : "—"),
-      el("td", {}, r ? String(r.steps) : String(m.trajectory_xy_m.length)),
+      el("td", {"data-steps": String(steps[i])}, String(steps[i])),
       el("td", {}, r ? `${fmt(r.cost)} / ${fmt(r.optimal_cost)}` : "—"),
-      el("td", {}, r ? fmt(r.energy_wh, 3) : "—"));
+      el("td", {class: "energy"}, r ? fmt(r.energy_wh, 3) : "—"));
   });
   body.replaceChildren(...rows);
 }
@@ -327,7 +361,10 @@ async function refreshRegistry() {
   const body = $("#models tbody");
   if (!changed(body, state.models.map((m) => m.id).join(" "))) return;
   const rows = state.models.map((m) => {
-    const row = el("tr", {"data-model-id": m.id}, el("td", {}, short(m.id)), el("td", {}, m.scenario),
+    const row = el("tr", {"data-model-id": m.id, "data-withheld": String(Boolean(m.withheld))},
+      el("td", {}, short(m.id), m.withheld ? el("span", {class: "withheld", title: "failed its promotion "
+        + "gate: stored with its lineage, never served as the latest of its scenario"}, " withheld") : ""),
+      el("td", {}, m.scenario),
       el("td", {}, m.parent_id ? short(m.parent_id) : "— (from scratch)"), el("td", {}, when(m.created_unix_ms)));
     row.addEventListener("click", () => showLineage(m.id));
     return row;
@@ -347,6 +384,7 @@ function showLineage(modelId) {
     ["energy method", m.energy_method], ["success rate", fmt(m.success_rate, 2)],
     ["optimality gap", fmt(m.optimality_gap, 3)], ["converged", m.converged === undefined ? "—" : String(m.converged)],
   ];
+  if (m.gate) facts.push(["promotion gate", m.gate.detail]);
   $("#lineage").replaceChildren(
     el("b", {}, `lineage of ${detail.id}`),
     el("ol", {}, ...detail.lineage.map((a) => el("li", {title: a.id}, `${short(a.id)} (${a.scenario})`))),
@@ -376,11 +414,11 @@ function axes(svg, xs, ys, labels) {
   return {sx, sy};
 }
 
-function lineChart(svg, series, labels) {
+function lineChart(svg, series, labels, empty = "no stored stage yet") {
   svg.replaceChildren();
   const all = series.flatMap((s) => s.points);
   if (!all.length) {
-    svg.append(svgEl("text", {x: 280, y: 110, "text-anchor": "middle", class: "muted"}, "no stored stage yet"));
+    svg.append(svgEl("text", {x: 280, y: 110, "text-anchor": "middle", class: "muted empty"}, empty));
     return;
   }
   const {sx, sy} = axes(svg, all.map((p) => p[0]), all.map((p) => p[1]), labels);
@@ -412,12 +450,47 @@ async function refreshTrainings() {
     if (state.trainings.some((t) => t.id === chosen)) select.value = chosen;
   }
   const job = state.trainings.find((t) => t.id === select.value);
-  if (job && `${job.id}:${job.status}:${job.stages.length}` !== state.curvesShown) await drawCurves(job.id);
+  if (!job) {
+    for (const id of ["#curve-return", "#curve-success"]) lineChart($(id), [], {}, "no training job yet");
+    return;
+  }
+  const key = `${job.id}:${job.status}:${job.stages.length}`;
+  const shownFor = (state.curvesShown || "").split(":")[0];
+  if (key !== state.curvesShown) await drawCurves(job.id);
+  else if (shownFor === job.id && !job.stages.length) showJobState(job);
+}
+
+function jobState(job) { // what a job with no stored stage is doing, in words
+  const p = job.progress;
+  if (job.status === "running" && p) {
+    const e = p.latest_evaluation;
+    return `${job.origin === "bootstrap" ? "bootstrap " : ""}training ${p.scenario}: stage ${p.stage}/${p.stages}, `
+      + `episode ${p.episodes}/${p.max_episodes}, ${fmt(p.train_time_s)} s`
+      + (e ? ` · last evaluation: success ${pct(e.success_rate)}, gap ${pct(e.optimality_gap)}` : "")
+      + " · the curves appear when the stage is stored";
+  }
+  if (job.status === "running") return `training ${job.scenario}: starting…`;
+  if (job.status === "queued") return `training ${job.scenario}: queued`;
+  if (job.status === "failed") return `training ${job.scenario} failed: ${job.error || "no reason given"}`;
+  return "no stored stage";
+}
+
+function showJobState(job) {
+  const text = jobState(job);
+  for (const id of ["#curve-return", "#curve-success"]) {
+    const note = $(`${id} text.empty`);
+    if (note) note.textContent = text; else lineChart($(id), [], {}, text);
+  }
+  $("#training-note").textContent = text;
+  $("#training-panel").dataset.jobStatus = job.status;
 }
 
 async function drawCurves(jobId) {
   const curves = await api(`/v1/trainings/${encodeURIComponent(jobId)}/curves`);
   state.curvesShown = `${jobId}:${curves.status}:${curves.stages.length}`;
+  const job = state.trainings.find((t) => t.id === jobId);
+  if (!curves.stages.length && job) { showJobState({...job, status: curves.status}); return; }
+  $("#training-panel").dataset.jobStatus = curves.status;
   const series = (pick, window) => curves.stages.map((s, i) => ({
     label: `stage ${s.stage}: ${s.scenario}${s.parent_model_id ? " (transfer)" : " (from scratch)"}`,
     color: PALETTE[(i + 1) % PALETTE.length],
@@ -496,7 +569,7 @@ async function start() {
   every(POLL_UAVS_MS, refreshUavs);
   setInterval(() => refreshMissions().catch(report), POLL_MISSIONS_MS);
   every(POLL_REGISTRY_MS, refreshRegistry);
-  every(POLL_REGISTRY_MS, refreshTrainings);
+  every(POLL_TRAININGS_MS, refreshTrainings);
 }
 
 start().catch((error) => { $("#mission-message").textContent = `dashboard failed to start: ${error.message}`; });

@@ -19,6 +19,11 @@ class ModelSummary(BaseModel):
     sha256: str
     size_bytes: int
     created_unix_ms: int
+    withheld: bool = Field(
+        False,
+        description="stored, never served as the latest of its scenario: a mission's "
+        "fine-tune that failed its promotion gate (metrics.gate says why)",
+    )
 
     @classmethod
     def of(cls, artifact: ModelArtifact) -> Self:
@@ -30,6 +35,7 @@ class ModelSummary(BaseModel):
             sha256=artifact.sha256,
             size_bytes=artifact.size_bytes,
             created_unix_ms=artifact.created_unix_ms,
+            withheld=artifact.withheld,
         )
 
 
