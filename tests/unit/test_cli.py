@@ -108,6 +108,7 @@ def test_start_in_a_no_fly_cell_is_refused(capsys, tmp_path):
         _check_free(rm, (55.0, 55.0), "start")
 
 
+@pytest.mark.slow
 def test_console_script_reports_errors_without_traceback():
     beside = Path(sys.executable).with_name("uavoran")
     exe = str(beside) if beside.exists() else shutil.which("uavoran")

@@ -154,8 +154,10 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
     cfg = TrainConfig(hidden=(16,), max_episodes=1)
     obs_dim = TrajectoryCore(cfg.env, 1).obs_dim
     other = model(cfg, obs_dim, state_dict=build_network(model_spec(cfg, obs_dim, 4)).state_dict())
+    # in the foreground: no evaluation process to start and stop around the refusal
+    child = TrainConfig(hidden=(32,), max_episodes=1, eval_in_background=False)
     with pytest.raises(UserError, match="does not fit this network"):
-        train(TrainConfig(hidden=(32,), max_episodes=1), other, progress=False)
+        train(child, other, progress=False)
 
 
 def test_a_parent_of_another_q_form_is_refused_and_the_same_form_is_not():

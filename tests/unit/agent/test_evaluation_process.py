@@ -16,6 +16,8 @@ from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
 
+pytestmark = pytest.mark.slow  # each test spawns an evaluation process or trains
+
 
 def small_config(**overrides):
     """A run of a few seconds in ``env2``."""

@@ -1,11 +1,15 @@
 """The trainer's ``on_progress`` callback (episode counts as they finish, and every
 evaluation, the last one included), its time budget, and the model it keeps."""
 
+import pytest
+
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config
+
+pytestmark = pytest.mark.slow  # real trainings
 
 
 def test_on_progress_reports_episodes_and_every_evaluation() -> None:

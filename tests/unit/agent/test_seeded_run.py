@@ -3,6 +3,8 @@ when these figures were recorded: a refactoring of the training loop must not ch
 
 import math
 
+import pytest
+
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
@@ -16,6 +18,7 @@ GRADIENT_UPDATES = 1446
 STEPS = 10369
 
 
+@pytest.mark.slow
 def test_a_seeded_foreground_run_is_reproduced_exactly():
     config = default_config(
         "env2",

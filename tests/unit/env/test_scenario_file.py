@@ -156,6 +156,7 @@ def trained(tmp_path_factory) -> tuple[Path, Path, dict, list[str]]:
     return city, folder / "run" / "model.safetensors", summary, records.messages
 
 
+@pytest.mark.slow
 def test_train_in_a_scenario_file(trained):
     city, model, summary, warnings = trained
     assert model.is_file() and summary["episodes"] >= 16
@@ -165,6 +166,7 @@ def test_train_in_a_scenario_file(trained):
     assert not [w for w in warnings if "evaluating in the training process" in w], warnings
 
 
+@pytest.mark.slow
 def test_evaluate_and_transfer_in_a_scenario_file(trained, capsys, tmp_path):
     city, model, summary, _ = trained
     assert main(["evaluate", str(model), "--episodes", "3", "--json"]) == 0  # its own city
@@ -265,9 +267,22 @@ def test_a_missing_scenario_file_is_refused(tmp_path, capsys):
     assert "gone.toml not found" in capsys.readouterr().err
 
 
+@pytest.fixture(scope="module")
+def parent(tmp_path_factory) -> Path:
+    """A model trained (one episode, evaluated in this process) in a scenario file."""
+    folder = tmp_path_factory.mktemp("parent")
+    city_map().save(folder / "city.npz")
+    city = write_toml(folder, good_body())
+    one = ["--max-episodes", "1", "--eval-episodes", "2", "--num-envs", "2"]
+    argv = ["train", "--scenario", str(city), *one, "--no-eval-in-background", "--json"]
+    with contextlib.redirect_stdout(io.StringIO()):
+        assert main([*argv, "--out", str(folder / "run")]) == 0
+    return folder / "run" / "model.safetensors"
+
+
 @pytest.mark.parametrize("command", ["train", "transfer", "evaluate", "demand", "plot"])
-def test_every_command_refuses_a_bad_file_before_any_work(command, trained, tmp_path, capsys):
-    model = trained[1]  # a real parent, so that the file is what fails
+def test_every_command_refuses_a_bad_file_before_any_work(command, parent, tmp_path, capsys):
+    model = parent  # a real parent, so that the file is what fails
     city_map().save(tmp_path / "city.npz")
     bad = write_toml(tmp_path, good_body(max_steps="max_steps = 0\n"), stem="bad")
     out = tmp_path / "out"

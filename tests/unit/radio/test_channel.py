@@ -101,6 +101,7 @@ def test_received_power_uses_the_sector_facing_the_uav():
     assert np.argmax(p[0]) == 1 and np.argmax(p[1]) == 2
 
 
+@pytest.mark.slow
 def test_snarm_reference_statistics():
     """SNARM's published model (its footprint LoS rule) gives, over random cities, mean outage
     0.32-0.33, P(outage < 0.5) 0.69-0.72, median 0.29-0.32, p10 0.00-0.01, p90 0.67-0.69 at
@@ -120,6 +121,7 @@ def test_snarm_reference_statistics():
     assert p90 == pytest.approx(0.68, abs=0.03)
 
 
+@pytest.mark.slow
 def test_geometric_los_city_is_reproducible_and_has_more_los():
     a = simulate_radiomap(SimulatedCity(), 5)
     b = simulate_radiomap(SimulatedCity(), 5)
