@@ -8,7 +8,6 @@ Run: ``python benchmarks/bench_energy.py [--reads 2000]``; prints JSON.
 """
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -19,6 +18,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
 from uavoran.energy import CpuTimeEstimateMeter, EnergyMeter, make_meter
+from uavoran.jsonio import strict_json
 
 
 def profile(meter: EnergyMeter, n_reads: int) -> dict:
@@ -52,7 +52,7 @@ def main() -> None:
         "auto": profile(make_meter("auto"), args.reads),
         "machine": machine(),
     }
-    print(json.dumps(result, indent=2))
+    print(strict_json(result, indent=2))
 
 
 if __name__ == "__main__":

@@ -5,7 +5,6 @@ Baseline in the same process: gymnasium's SyncVectorEnv over 256 single envs.
 Run: ``python benchmarks/bench_env.py``; prints JSON.
 """
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -18,6 +17,7 @@ from _machine import machine
 
 from uavoran.env.trajectory import UavTrajectoryEnv
 from uavoran.env.vector import UavTrajectoryVectorEnv
+from uavoran.jsonio import strict_json
 
 
 def rate(venv, n_envs: int, n_steps: int) -> float:
@@ -53,4 +53,4 @@ def main(n_envs: int = 256, n_steps: int = 4000) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

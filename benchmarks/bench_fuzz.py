@@ -9,7 +9,6 @@ failing cases' names.
 """
 
 import argparse
-import json
 import os
 import re
 import subprocess
@@ -19,6 +18,8 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
+
+from uavoran.jsonio import strict_json
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -62,4 +63,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

@@ -10,7 +10,6 @@ Run: ``python benchmarks/bench_generalist.py [--model generalist] [--episodes 50
 """
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
@@ -27,6 +26,7 @@ from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.generalist import load_model_ref
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.spec import ModelSpec, apply_spec
+from uavoran.jsonio import strict_json
 from uavoran.speed import speed_index
 
 HELD_OUT_SEED = 777
@@ -74,7 +74,7 @@ def main() -> None:
         }
     m = model.metrics
     print(
-        json.dumps(
+        strict_json(
             {
                 "machine": machine(),
                 "speed_index_updates_per_s": speed_index(),

@@ -14,7 +14,6 @@ Run from the repository root, with the package installed (``pip install -e .``) 
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import platform
 import time
@@ -23,6 +22,7 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 from scipy.sparse.csgraph import dijkstra
 
+from uavoran.jsonio import strict_json
 from uavoran.planner import Planner, TrajectoryCost
 from uavoran.radio.radiomap import RadioMap
 
@@ -99,7 +99,7 @@ def main() -> None:
     warm_p50 = percentile_ms(warm_s, 50)
     base_p50 = percentile_ms(base_s, 50)
     print(
-        json.dumps(
+        strict_json(
             {
                 "benchmark": "planner",
                 "map": {

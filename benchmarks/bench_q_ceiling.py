@@ -18,7 +18,6 @@ to the training reward's).
 """
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
@@ -38,6 +37,7 @@ from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import MOVES, TrajectoryCore
 from uavoran.env.scenarios import get_scenario
+from uavoran.jsonio import strict_json
 
 NETWORKS = {
     "no position grid, 20/80 m patches": {"grid_levels": (), "patch_spacings_m": (20.0, 80.0)},
@@ -167,4 +167,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

@@ -6,7 +6,6 @@ Baseline in the same process: the same Monte Carlo written as plain vectorised n
 Run: ``python benchmarks/bench_radiomap.py``; prints JSON.
 """
 
-import json
 import sys
 import time
 from pathlib import Path
@@ -17,6 +16,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
 from uavoran.env.scenarios import get_scenario
+from uavoran.jsonio import strict_json
 from uavoran.radio.channel import fading_power_gains
 from uavoran.radio.simulated import simulate_radiomap
 
@@ -66,4 +66,4 @@ def main(repeats: int = 5) -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

@@ -19,7 +19,6 @@ keep_best=true --heldout-episodes 1000``.
 """
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import asdict
@@ -36,6 +35,7 @@ from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
+from uavoran.jsonio import strict_json
 
 HELDOUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is ``TrainConfig.eval_seed``)."""
@@ -108,4 +108,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

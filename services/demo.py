@@ -21,9 +21,9 @@ import zenoh
 from tqdm import tqdm
 
 from services.launcher import System
-from uavoran.agent.checkpoint import strict_json
 from uavoran.agent.reference import compare_with_scratch
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
@@ -274,7 +274,7 @@ def summarise(
         "picture": str(png),
     }
     # strict JSON: a non-finite number (an unknown gap) is null
-    (out / "demo_summary.json").write_text(json.dumps(json.loads(strict_json(summary)), indent=2))
+    (out / "demo_summary.json").write_text(strict_json(summary, indent=2))
     print_summary(summary)
     return summary
 

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 Handler = Callable[[argparse.Namespace], int]
 
@@ -34,7 +35,7 @@ def parse_xy(text: str) -> tuple[float, float]:
 
 
 def _emit(args: argparse.Namespace, payload: dict[str, Any], text: str) -> None:
-    print(json.dumps(payload, indent=2) if getattr(args, "json", False) else text)
+    print(strict_json(payload, indent=2) if getattr(args, "json", False) else text)
 
 
 def _load_map_or_scenario(ref: str):

@@ -14,7 +14,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import re
 import time
 from dataclasses import asdict, dataclass, replace
@@ -29,6 +28,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.spec import ModelSpec, observation_spec, q_form, spec_from_dict
 from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 FORMAT = "uavoran-dqn-v2"
 """The model file format this version writes and reads."""
@@ -95,22 +95,6 @@ def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
         digest.update(key.encode())
         digest.update(state_dict[key].detach().cpu().numpy().tobytes())
     return f"{scenario}-{time.strftime('%Y%m%dT%H%M%S', time.gmtime())}-{digest.hexdigest()[:8]}"
-
-
-def strict_json(value: Any) -> str:
-    """``value`` as standard JSON: non-finite floats (an optimality gap of ``inf`` when no
-    episode reached the target, say) become ``null``, which every JSON parser reads."""
-
-    def clean(v: Any) -> Any:
-        if isinstance(v, float) and not math.isfinite(v):
-            return None
-        if isinstance(v, dict):
-            return {k: clean(x) for k, x in v.items()}
-        if isinstance(v, list | tuple):
-            return [clean(x) for x in v]
-        return v
-
-    return json.dumps(clean(value), sort_keys=True, default=str, allow_nan=False)
 
 
 def _metadata(model: SavedModel) -> dict[str, str]:

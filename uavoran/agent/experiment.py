@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from uavoran.agent.checkpoint import SavedModel, load_model, strict_json
+from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.survival import (
     bootstrap_reduction,
@@ -38,6 +38,7 @@ from uavoran.agent.survival import (
 from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 TARGETS = ("env1", "env2", "munich", "etoile")
 
@@ -310,7 +311,7 @@ def write_report(
             n: str(out / n) for n in ("table.md", "table.csv", "reward_curves.png", "energy.png")
         },
     }
-    (out / "summary.json").write_text(json.dumps(json.loads(strict_json(summary)), indent=2))
+    (out / "summary.json").write_text(strict_json(summary, indent=2))
     return summary
 
 

@@ -35,7 +35,7 @@ from typing import Any
 import numpy as np
 from tqdm import tqdm
 
-from uavoran.agent.checkpoint import SavedModel, strict_json
+from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationSet
@@ -54,6 +54,7 @@ from uavoran.agent.survival import (
 from uavoran.agent.transfer import default_config, transfer_config
 from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 CITIES = ("env1", "env2", "munich", "etoile")
 ARMS = ("scratch", "base", "generalist", "paper-scratch", "paper-base")

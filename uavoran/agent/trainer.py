@@ -5,7 +5,6 @@ metering, and the run's outputs."""
 from __future__ import annotations
 
 import csv
-import json
 import logging
 import random
 import time
@@ -44,6 +43,7 @@ from uavoran.agent.threads import use_cpu_threads
 from uavoran.energy import EnergyMeter, EnergyReading, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 log = logging.getLogger(__name__)
 
@@ -507,5 +507,5 @@ def write_outputs(result: TrainResult, out_dir: str | Path) -> dict[str, str]:
         title=f"{result.model.model_id}",
     )
     result.files = files
-    Path(files["summary"]).write_text(json.dumps(result.summary | {"files": files}, indent=2))
+    Path(files["summary"]).write_text(strict_json(result.summary | {"files": files}, indent=2))
     return files

@@ -11,7 +11,7 @@ from fastapi.encoders import jsonable_encoder
 from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
-from uavoran.agent.checkpoint import strict_json
+from uavoran.jsonio import strict_json
 
 
 class FiniteJSONResponse(JSONResponse):

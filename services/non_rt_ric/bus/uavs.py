@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import contextlib
-import json
 import logging
 import threading
 from collections.abc import AsyncIterator, Callable, Iterator
@@ -24,6 +23,7 @@ from google.protobuf.json_format import MessageToDict
 from google.protobuf.message import Message
 
 from services.non_rt_ric.bus.missions import decoding
+from uavoran.jsonio import strict_json
 from uavoran.wire import keys
 from uavoran.wire.messages import MissionResult, MissionStatus, Telemetry
 
@@ -166,7 +166,7 @@ class UavFeed:
                 preserving_proto_field_name=True,
                 always_print_fields_with_no_presence=True,
             )
-            event = Event(kind, json.dumps(data, separators=(",", ":")))
+            event = Event(kind, strict_json(data, sort_keys=False))
             with self._lock:
                 listeners = list(self._listeners)
             for listener in listeners:

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-import json
-
 from services.shared_data_layer.storage.tables import ModelRow, ScenarioRow
+from uavoran.jsonio import strict_json
 from uavoran.wire.messages import Area, ModelArtifact, ModelRegistered, RadioMap, Scenario
 
 
@@ -15,8 +14,8 @@ def model_artifact(row: ModelRow, *, weights: bool) -> ModelArtifact:
         scenario=row.scenario,
         parent_model_id=row.parent_id or "",
         sha256=row.sha256,
-        config_json=json.dumps(row.config, sort_keys=True),
-        metrics_json=json.dumps(row.metrics, sort_keys=True),
+        config_json=strict_json(row.config),
+        metrics_json=strict_json(row.metrics),
         created_unix_ms=row.created_unix_ms,
         safetensors=row.weights if weights else b"",
         size_bytes=row.size_bytes,
