@@ -560,9 +560,46 @@ def _transfer_study(args: argparse.Namespace) -> int:
 
 
 # ---------------------------------------------------------------------------- parser
+DESCRIPTION = (
+    "uav-oran: a UAV as a mobile O-RAN radio unit learns to fly to its users while avoiding "
+    "radio outage (Dueling DDQN, transfer between cities), and the O-RAN system that runs it "
+    "(Zenoh, Shared Data Layer, xApp, rApp, UAV agents). Every command takes --json."
+)
+
+
+class DefaultsHelpFormatter(argparse.HelpFormatter):
+    """Help that shows each option's default, unless it has none (None, False) or its help
+    already says it."""
+
+    def _get_help_string(self, action: argparse.Action) -> str | None:
+        text = action.help or ""
+        default = action.default
+        if (
+            text
+            and "default" not in text.lower()
+            and default not in (None, False, argparse.SUPPRESS)
+            and action.option_strings
+        ):
+            text += " (default: %(default)s)"
+        return text
+
+
+def use_defaults_help(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """Give ``parser`` and all its subcommands :class:`DefaultsHelpFormatter`."""
+    parser.formatter_class = DefaultsHelpFormatter
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for child in action.choices.values():
+                use_defaults_help(child)
+    return parser
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The library's command parser; services add their subcommands to it."""
-    parser = argparse.ArgumentParser(prog="uavoran", description=__doc__.splitlines()[0])
+    from uavoran import __version__
+
+    parser = argparse.ArgumentParser(prog="uavoran", description=DESCRIPTION)
+    parser.add_argument("--version", action="version", version=f"uavoran {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
     js = argparse.ArgumentParser(add_help=False)
     js.add_argument("--json", action="store_true", help="print JSON")
@@ -607,7 +644,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scenarios", parents=[js], help="list the named scenarios")
     p.set_defaults(func=cmd_scenarios)
 
-    p = sub.add_parser("plan", parents=[js], help="exact optimal trajectory (Dijkstra)")
+    p = sub.add_parser("plan", parents=[js], help="exact optimal trajectory (A*, eq. 1 cost)")
     p.add_argument("--scenario", required=True)
     p.add_argument("--start", type=parse_xy, required=True, help="X,Y [m]")
     p.add_argument("--target", type=parse_xy, required=True, help="X,Y [m]")
@@ -706,7 +743,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
     """Parse and dispatch; user errors become ``error: ...`` and exit status 2."""
-    args = parser.parse_args(argv)
+    args = use_defaults_help(parser).parse_args(argv)
     try:
         return args.func(args)
     except UserError as exc:

@@ -175,3 +175,18 @@ def test_every_train_config_field_is_an_option_of_train_and_transfer():
 
     with pytest.raises(UserError, match=r"no config field 'env\.nope'"):
         _train_config(parser.parse_args([*argv, "--set", "env.nope=1"]), "base")
+
+
+def test_version_and_defaults_in_help(capsys) -> None:
+    from uavoran import __version__
+    from uavoran.cli import build_parser, run
+
+    with pytest.raises(SystemExit) as exit_:
+        run(build_parser(), ["--version"])
+    assert exit_.value.code == 0
+    assert capsys.readouterr().out.strip() == f"uavoran {__version__}"
+    with pytest.raises(SystemExit):
+        run(build_parser(), ["plan", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert "w2 of eq. 1 (default: 10.0)" in text
+    assert "(A*, eq. 1 cost)" in " ".join(build_parser().format_help().split())
