@@ -46,13 +46,14 @@ from _machine import machine
 from bench_sdl import free_endpoint, postgres_schema
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from uavoran.wire import keys
 from uavoran.wire.codec import parse
 from uavoran.wire.messages import Telemetry
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 DRAIN_TIMEOUT_S = 60.0
 """Longest wait, after the last put, for the SDL to write every received sample [s]."""
@@ -76,7 +77,7 @@ def publish_uavs(
 
     from uavoran.wire.codec import encode
 
-    sessions = [open_session(Settings(zenoh_connect=[endpoint])) for _ in range(uavs)]
+    sessions = [open_session(ZenohSettings(zenoh_connect=[endpoint])) for _ in range(uavs)]
     publishers = [
         session.declare_publisher(
             keys.uav_telemetry(uav_id_of(i)), congestion_control=zenoh.CongestionControl.BLOCK
@@ -193,9 +194,9 @@ def run_load(
     router = None
     if endpoint is None:
         endpoint = free_endpoint()
-        router = open_session(Settings(zenoh_mode="router", zenoh_listen=[endpoint]))
+        router = open_session(ZenohSettings(zenoh_mode="router", zenoh_listen=[endpoint]))
     mission_id = f"load-{uuid.uuid4().hex[:12]}"
-    settings = Settings(zenoh_connect=[endpoint], database_url=database_url)
+    settings = SdlSettings(zenoh_connect=[endpoint], database_url=database_url)
     ctx = mp.get_context("spawn")
     try:
         with SharedDataLayer(settings, rest=False) as sdl:

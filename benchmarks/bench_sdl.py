@@ -38,12 +38,13 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import ModelArtifact, Telemetry
 from uavoran.wire.query import sdl_answers, upload
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 UPLOAD_P50_TARGET_MS = 50.0
 INGEST_TARGET_PER_S = 5_000.0
@@ -160,8 +161,8 @@ def bench_telemetry(sdl: SharedDataLayer, client: zenoh.Session, n: int) -> dict
 def run_backend(database_url: str, uploads: int, messages: int) -> dict:
     """Both benchmarks against one database."""
     endpoint = free_endpoint()
-    router = open_session(Settings(zenoh_mode="router", zenoh_listen=[endpoint]))
-    settings = Settings(zenoh_connect=[endpoint], database_url=database_url)
+    router = open_session(ZenohSettings(zenoh_mode="router", zenoh_listen=[endpoint]))
+    settings = SdlSettings(zenoh_connect=[endpoint], database_url=database_url)
     try:
         with SharedDataLayer(settings, rest=False) as sdl, open_session(settings) as client:
             wait_reachable(client)

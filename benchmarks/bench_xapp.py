@@ -86,14 +86,14 @@ def free_endpoint() -> str:
 def uav_process(conn: Connection, endpoint: str, url: str) -> None:
     """Serve :class:`Job` s received on ``conn`` until None arrives; send back each result."""
     from uavoran.wire.session import open_session
-    from uavoran.wire.settings import Settings
+    from uavoran.wire.settings import ZenohSettings
 
     sessions: list[zenoh.Session] = []
     try:
         while (job := conn.recv()) is not None:
             needed = -(-job.uavs // THREADS_PER_CONNECTION)
             while len(sessions) < needed:
-                sessions.append(open_session(Settings(zenoh_connect=[endpoint])))
+                sessions.append(open_session(ZenohSettings(zenoh_connect=[endpoint])))
             conn.send(run_uavs(job, sessions, url))
     finally:
         for session in sessions:
@@ -252,12 +252,12 @@ def wait_answering(
 def bench_mode(endpoint: str, max_batch: int, jobs: list[Job], ctx: mp.context.BaseContext) -> list:
     """Start an xApp taking up to ``max_batch`` requests per pass; run ``jobs`` against it."""
     from services.near_rt_ric.app import NearRtRic
+    from services.near_rt_ric.settings import XappSettings
     from uavoran.wire import keys
     from uavoran.wire.messages import ActionReply, ActionRequest
     from uavoran.wire.session import open_session
-    from uavoran.wire.settings import Settings
 
-    settings = Settings(zenoh_connect=[endpoint], xapp_port=0, xapp_max_batch=max_batch)
+    settings = XappSettings(zenoh_connect=[endpoint], xapp_port=0, xapp_max_batch=max_batch)
     with NearRtRic(settings) as xapp, open_session(settings) as client:
         wait_answering(client, keys.xapp_action(), ActionReply, ActionRequest(scenario="probe"))
         url = f"http://127.0.0.1:{xapp.rest_port}/v1/action"
@@ -323,19 +323,20 @@ def main() -> dict:
     jobs += [Job(t, max(counts), args.seconds, args.pace_hz) for t in ("zenoh", "rest")]
 
     from services.shared_data_layer.app import SharedDataLayer
+    from services.shared_data_layer.settings import SdlSettings
+    from uavoran.agent.wire import model_artifact
     from uavoran.wire import keys
     from uavoran.wire.messages import ModelArtifact
-    from uavoran.wire.model import model_artifact
     from uavoran.wire.query import upload
     from uavoran.wire.session import open_session
-    from uavoran.wire.settings import Settings
+    from uavoran.wire.settings import ZenohSettings
 
     ctx = mp.get_context("spawn")
     endpoint = free_endpoint()
-    router = open_session(Settings(zenoh_mode="router", zenoh_listen=[endpoint]))
+    router = open_session(ZenohSettings(zenoh_mode="router", zenoh_listen=[endpoint]))
     try:
         with tempfile.TemporaryDirectory(prefix="uavoran-bench-xapp-") as tmp:
-            settings = Settings(
+            settings = SdlSettings(
                 zenoh_connect=[endpoint], database_url=f"sqlite:///{Path(tmp) / 'sdl.sqlite3'}"
             )
             with SharedDataLayer(settings, rest=False), open_session(settings) as client:

@@ -12,7 +12,7 @@ import logging
 from collections.abc import Sequence
 from pathlib import Path
 
-from services.launcher import System, SystemConfig
+from services.launcher import System, SystemConfig, SystemSettings
 from uavoran.argtypes import at_least, real
 from uavoran.cli import build_parser, run
 from uavoran.errors import UserError
@@ -41,10 +41,10 @@ def cmd_demo(args: argparse.Namespace) -> int:
 def serve_router() -> int:
     """A Zenoh router session (for machines without ``zenohd``) until SIGINT/SIGTERM."""
     from services.runtime import setup_logging, stop_signals
-    from uavoran.wire import Settings, open_session
+    from uavoran.wire import ZenohSettings, open_session
 
     setup_logging()
-    settings = Settings(zenoh_mode="router")
+    settings = ZenohSettings(zenoh_mode="router")
     with stop_signals() as stop, open_session(settings):
         logging.getLogger("uavoran.router").info(
             "Zenoh router listening on %s", settings.zenoh_listen
@@ -78,10 +78,8 @@ def system_config(args: argparse.Namespace, default_port: int | None = None) -> 
     """The :class:`SystemConfig` of ``up``'s and ``demo``'s options: an option given wins,
     else its ``UAVORAN_*`` variable, else the default (``default_port``: every port's, for
     ``demo``, which runs on free ports; None: the standard ones)."""
-    from uavoran.wire.settings import Settings
-
     try:
-        settings = Settings()
+        settings = SystemSettings()
     except ValueError as exc:  # pydantic's ValidationError: a malformed UAVORAN_* value
         raise UserError(f"bad UAVORAN_* setting: {exc}".replace("\n", " ")) from None
     given = {
@@ -124,11 +122,11 @@ def cmd_watch(args: argparse.Namespace) -> int:
     """Print telemetry and mission status live until Ctrl-C (or ``--count`` samples)."""
     from services.runtime import stop_signals
     from services.watch import watch
-    from uavoran.wire import Settings, open_session
+    from uavoran.wire import ZenohSettings, open_session
     from uavoran.wire.errors import WireError
 
     try:
-        session = open_session(Settings())
+        session = open_session(ZenohSettings())
     except WireError as exc:
         raise UserError(f"{exc} (is `uavoran up` running?)") from None
     try:

@@ -20,10 +20,14 @@ from pathlib import Path
 
 import httpx
 
+from services.near_rt_ric.settings import XappSettings
+from services.non_rt_ric.settings import RappSettings
+from services.shared_data_layer.settings import SdlSettings
+from services.uav_oru.settings import UavSettings
 from uavoran.wire import keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 TIMEOUT_S = 3.0
 """How long a check waits for an answer [s]."""
@@ -37,8 +41,10 @@ def rest_healthy(port: int) -> bool:
         return False
 
 
-def uav_alive(settings: Settings) -> bool:
-    """Whether the liveliness token of ``settings.uav_id`` is up."""
+def uav_alive(settings: UavSettings | None = None) -> bool:
+    """Whether the liveliness token of ``settings.uav_id`` is up (default: the environment's
+    UAV agent)."""
+    settings = settings or UavSettings()
     try:
         with open_session(settings) as session:
             replies = session.liveliness().get(keys.uav_alive(settings.uav_id), timeout=TIMEOUT_S)
@@ -47,9 +53,11 @@ def uav_alive(settings: Settings) -> bool:
         return False
 
 
-def router_answers(settings: Settings) -> bool:
-    """Whether a client session opens on the endpoints the router listens on."""
-    router = Settings(zenoh_mode="router")
+def router_answers(settings: ZenohSettings | None = None) -> bool:
+    """Whether a client session opens on the endpoints the router listens on (``settings``:
+    the client's, default the environment's)."""
+    settings = settings or ZenohSettings()
+    router = ZenohSettings(zenoh_mode="router")
     client = settings.model_copy(
         update={"zenoh_mode": "client", "zenoh_connect": router.zenoh_listen, "zenoh_listen": []}
     )
@@ -60,14 +68,15 @@ def router_answers(settings: Settings) -> bool:
         return False
 
 
-CHECKS: dict[str, Callable[[Settings], bool]] = {
+CHECKS: dict[str, Callable[[], bool]] = {
     "router": router_answers,
-    "sdl": lambda s: rest_healthy(s.sdl_port),
-    "rapp": lambda s: rest_healthy(s.rapp_port),
-    "xapp": lambda s: rest_healthy(s.xapp_port),
+    "sdl": lambda: rest_healthy(SdlSettings().sdl_port),
+    "rapp": lambda: rest_healthy(RappSettings().rapp_port),
+    "xapp": lambda: rest_healthy(XappSettings().xapp_port),
     "uav": uav_alive,
 }
-"""The check of each part of ``uavoran serve PART``."""
+"""The check of each part of ``uavoran serve PART``, with the part's settings from the
+environment."""
 
 
 def served_part(cmdline: Path = Path("/proc/1/cmdline")) -> str | None:
@@ -87,7 +96,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if part not in CHECKS:
         print(f"unhealthy: no part to check (process 1 serves {part!r})")
         return 1
-    healthy = CHECKS[part](Settings())
+    healthy = CHECKS[part]()
     print(f"{part}: {'healthy' if healthy else 'unhealthy'}")
     return 0 if healthy else 1
 

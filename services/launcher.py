@@ -13,7 +13,8 @@ compose's ``restart: unless-stopped`` does), and logged; one that dies
 :data:`MAX_DEATHS_PER_MINUTE` times within a minute stops the system with the reason
 (:meth:`System.supervise`).
 
-This is the one module that knows every service (ARCHITECTURE section 1).
+This is the one module that knows every service (ARCHITECTURE section 1): it reads the
+union of their settings (:class:`SystemSettings`).
 """
 
 from __future__ import annotations
@@ -34,12 +35,17 @@ import httpx
 import zenoh
 from pydantic import SecretStr
 
+from services.near_rt_ric.settings import XappSettings
+from services.non_rt_ric.settings import RappSettings
 from services.runtime import api_token
+from services.settings import default_data_dir
+from services.shared_data_layer.settings import SdlSettings
+from services.uav_oru.settings import UavSettings
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.query import sdl_answers
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings, default_data_dir
+from uavoran.wire.settings import ZenohSettings
 
 log = logging.getLogger("uavoran.up")
 
@@ -78,7 +84,13 @@ MAX_DEATHS_PER_MINUTE = 5
 """A part that dies this often within 60 s stops the system instead of restarting."""
 
 
-def zenoh_credentials(settings: Settings) -> tuple[str, SecretStr] | None:
+class SystemSettings(SdlSettings, RappSettings, XappSettings, UavSettings):
+    """Every ``UAVORAN_*`` variable a part of the system reads: the union of the SDL's, the
+    rApp's, the xApp's and the UAV agent's settings (what ``uavoran up`` takes from the
+    environment, and checks before anything starts)."""
+
+
+def zenoh_credentials(settings: ZenohSettings) -> tuple[str, SecretStr] | None:
     """The Zenoh user and password every part connects with (UAVORAN_ZENOH_USER and
     UAVORAN_ZENOH_PASSWORD); ``None``: no authentication. Half a configuration (one of the two,
     or a dictionary file without them) is a :class:`UserError`: the parts could not connect."""
@@ -118,7 +130,7 @@ class SystemConfig:
     extra_env: dict[str, str] = field(default_factory=dict)
 
     @classmethod
-    def from_settings(cls, settings: Settings, **overrides: object) -> SystemConfig:
+    def from_settings(cls, settings: SystemSettings, **overrides: object) -> SystemConfig:
         """The config the ``UAVORAN_*`` environment describes (``settings``): data directory,
         database, REST ports and the rApp's bootstrap; ``overrides`` (command-line options)
         win. The Zenoh port is the launcher's own (``--zenoh-port``)."""
@@ -239,7 +251,7 @@ class System:
         """A client session of the router, for the launcher's own queries."""
         self.api_token = ""
         """The rApp's REST bearer token (known once the rApp is up)."""
-        self._zenoh = Settings()
+        self._zenoh = ZenohSettings()
         """The UAVORAN_ZENOH_* environment (user/password authentication)."""
         self._credentials = zenoh_credentials(self._zenoh)
 
@@ -273,10 +285,10 @@ class System:
         """``Authorization: Bearer <token>`` for the rApp's mutating endpoints."""
         return {"Authorization": f"Bearer {self.api_token}"}
 
-    def settings(self) -> Settings:
+    def settings(self) -> ZenohSettings:
         """Client settings of the embedded router (what the launcher's session uses)."""
         user, password = self._credentials or (None, None)
-        return Settings(
+        return ZenohSettings(
             zenoh_mode="client",
             zenoh_connect=[self.zenoh_endpoint],
             zenoh_user=user,
@@ -349,7 +361,7 @@ class System:
         self._wait("rapp", lambda: self._healthy(self.rapp_url), timeout_s)
         self.api_token = (
             self.config.extra_env.get("UAVORAN_API_TOKEN")
-            or api_token(Settings(data_dir=self.config.data_dir))
+            or api_token(RappSettings(data_dir=self.config.data_dir))
             or ""
         )
         for i in range(1, self.config.uavs + 1):
@@ -368,7 +380,7 @@ class System:
 
     def _open_router(self) -> None:
         dictionary = self._auth_dictionary()
-        router_settings = Settings(
+        router_settings = ZenohSettings(
             zenoh_mode="router",
             zenoh_listen=[self.zenoh_endpoint],
             zenoh_auth_dictionary_file=dictionary,

@@ -12,13 +12,13 @@ import threading
 from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
-from typing import Self
+from pathlib import Path
+from typing import Protocol, Self
 from urllib.parse import quote
 
 import uvicorn
 from fastapi import FastAPI
-
-from uavoran.wire.settings import Settings
+from pydantic import SecretStr
 
 LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
 
@@ -38,7 +38,16 @@ API_TOKEN_FILE = "api_token"
 """File in the data directory holding the generated REST bearer token (mode 0600)."""
 
 
-def api_token(settings: Settings, *, create: bool = False) -> str | None:
+class TokenSettings(Protocol):
+    """Where the rApp's bearer token comes from (its settings have both)."""
+
+    api_token: SecretStr | None
+    """UAVORAN_API_TOKEN."""
+    data_dir: Path
+    """UAVORAN_DATA_DIR, where a generated token is kept."""
+
+
+def api_token(settings: TokenSettings, *, create: bool = False) -> str | None:
     """The REST bearer token: ``UAVORAN_API_TOKEN`` if set, else the one kept in
     ``{data_dir}/api_token``; with ``create``, a new random one is written there (readable by
     its owner only) when there is none. None when there is none and ``create`` is false."""

@@ -15,11 +15,11 @@ import zenoh
 
 from services.near_rt_ric.bus.queryables import ActionQueryable
 from services.near_rt_ric.bus.subscribers import declare_registry_events
-from services.near_rt_ric.core.config import Settings
 from services.near_rt_ric.inference.actions import Actions
 from services.near_rt_ric.inference.batcher import Batcher
 from services.near_rt_ric.inference.policies import PolicyStore
 from services.near_rt_ric.main import create_app
+from services.near_rt_ric.settings import XappSettings
 from services.runtime import RestServer, Service, serve
 from uavoran.wire.session import open_session
 
@@ -41,7 +41,7 @@ class NearRtRic(Service):
 
     def __init__(
         self,
-        settings: Settings,
+        settings: XappSettings,
         *,
         rest: bool = True,
         fetch_timeout_s: float = 5.0,
@@ -120,4 +120,4 @@ class NearRtRic(Service):
 def main() -> int:
     """``uavoran serve xapp``: the xApp with the settings of the environment until SIGINT
     or SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
-    return serve(NearRtRic(Settings()))
+    return serve(NearRtRic(XappSettings()))

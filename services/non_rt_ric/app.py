@@ -18,14 +18,14 @@ from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.main import create_app
+from services.non_rt_ric.settings import RappSettings
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
 from services.non_rt_ric.training.journal import JOURNAL_FILE, JobJournal
 from services.runtime import RestServer, Service, api_token, serve
 from uavoran.env.scenarios import add_resolver, remove_resolver
-from uavoran.wire.scenario import SdlScenarios
+from uavoran.env.wire import SdlScenarios
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
 
 log = logging.getLogger(__name__)
 
@@ -45,7 +45,7 @@ class NonRtRic(Service):
 
     def __init__(
         self,
-        settings: Settings,
+        settings: RappSettings,
         *,
         rest: bool = True,
         training_defaults: TrainingDefaults | None = None,
@@ -129,4 +129,4 @@ class NonRtRic(Service):
 def main() -> int:
     """``uavoran serve rapp``: the rApp with the settings of the environment until SIGINT or
     SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
-    return serve(NonRtRic(Settings()))
+    return serve(NonRtRic(RappSettings()))

@@ -19,9 +19,9 @@ from services.shared_data_layer.bus.subscribers import (
     declare_published_records,
     declare_telemetry,
 )
-from services.shared_data_layer.core.config import Settings, get_settings
 from services.shared_data_layer.core.db import make_engine, session_factory
 from services.shared_data_layer.main import create_app
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.migrate import upgrade
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from uavoran.wire.session import open_session
@@ -38,7 +38,7 @@ class SharedDataLayer(Service):
         workers: threads serving queries and storing published records.
     """
 
-    def __init__(self, settings: Settings, *, rest: bool = True, workers: int = 4) -> None:
+    def __init__(self, settings: SdlSettings, *, rest: bool = True, workers: int = 4) -> None:
         self.settings = settings
         self._rest = rest
         self._workers = workers
@@ -108,4 +108,4 @@ class SharedDataLayer(Service):
 def main() -> int:
     """``uavoran serve sdl``: the SDL with the settings of the environment until SIGINT or
     SIGTERM (logging level from UAVORAN_LOG_LEVEL, default INFO)."""
-    return serve(SharedDataLayer(get_settings()))
+    return serve(SharedDataLayer(SdlSettings()))

@@ -17,14 +17,14 @@ import zenoh
 
 from services.runtime import Service, serve
 from services.uav_oru.mission import MissionRunner, Phase
+from services.uav_oru.settings import UavSettings
 from uavoran.env.scenarios import add_resolver, remove_resolver
+from uavoran.env.wire import SdlScenarios
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Mission, MissionResult
-from uavoran.wire.scenario import SdlScenarios
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
 
 log = logging.getLogger(__name__)
 
@@ -40,7 +40,7 @@ class UavAgent(Service):
     """
 
     def __init__(
-        self, settings: Settings, *, finetune_overrides: Mapping[str, Any] | None = None
+        self, settings: UavSettings, *, finetune_overrides: Mapping[str, Any] | None = None
     ) -> None:
         self.settings = settings
         self.uav_id = keys.chunk(settings.uav_id, "uav id")
@@ -142,4 +142,4 @@ class UavAgent(Service):
 def main() -> int:
     """``uavoran serve uav``: one UAV agent with the settings of the environment until
     SIGINT or SIGTERM."""
-    return serve(UavAgent(Settings()))
+    return serve(UavAgent(UavSettings()))

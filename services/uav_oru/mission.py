@@ -22,6 +22,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, TrainResult, train
 from uavoran.agent.transfer import transfer_config
+from uavoran.agent.wire import model_artifact, model_from_artifact, training_record
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
 from uavoran.env.core import TrajectoryCore
@@ -36,9 +37,7 @@ from uavoran.wire.messages import (
     ModelArtifact,
     Point2,
 )
-from uavoran.wire.model import model_artifact, model_from_artifact
 from uavoran.wire.query import request
-from uavoran.wire.training import training_record
 
 log = logging.getLogger(__name__)
 

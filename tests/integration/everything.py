@@ -13,6 +13,7 @@ from typing import Any
 
 import zenoh
 
+from services.launcher import SystemSettings
 from services.near_rt_ric.app import NearRtRic
 from services.non_rt_ric.app import NonRtRic
 from services.runtime import api_token
@@ -24,12 +25,11 @@ from tests.integration.sdl import factories
 from tests.integration.sdl.conftest import fresh_database, reachable
 from tests.unit.near_rt_ric.models import saved_model
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from uavoran.agent.wire import model_artifact
+from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys
-from uavoran.wire.model import model_artifact
 from uavoran.wire.query import upload
-from uavoran.wire.radiomap import radiomap_to_proto
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
 
 Kind = keys.UploadKind
 
@@ -53,7 +53,7 @@ class Seeded:
 class Everything:
     """The running services, a Zenoh client of their router, and the rApp's token."""
 
-    settings: Settings
+    settings: SystemSettings
     sdl: SharedDataLayer
     xapp: NearRtRic
     rapp: NonRtRic
@@ -105,7 +105,7 @@ def seed_store(session: zenoh.Session) -> Seeded:
 class RunningSdl:
     """A router's endpoint, an SDL (REST on) on it with a seeded store, a client session."""
 
-    settings: Settings
+    settings: SystemSettings
     sdl: SharedDataLayer
     zenoh: zenoh.Session
     seeded: Seeded
@@ -121,12 +121,13 @@ def running_sdl(
     tmp_path: Path, *, backend: str = "sqlite", **overrides: Any
 ) -> Iterator[RunningSdl]:
     """A router of its own and the SDL on a fresh database of ``backend`` (``sqlite`` in
-    ``tmp_path``, or ``postgresql``), seeded (:func:`seed_store`); ``overrides``: Settings
+    ``tmp_path``, or ``postgresql``), seeded (:func:`seed_store`); ``overrides``: settings
     fields shared with the services started beside it."""
     with ExitStack() as stack:
         _router, endpoint = stack.enter_context(zenoh_router())
         settings = client_settings(
             endpoint,
+            SystemSettings,
             database_url=stack.enter_context(fresh_database(backend, tmp_path)),
             data_dir=tmp_path,
             sdl_port=0,

@@ -28,6 +28,7 @@ from tests.integration.everything import Everything
 from tests.integration.sdl import factories
 from tests.unit.near_rt_ric.models import OBS_DIM
 from tests.unit.wire.loopback import collect, wait_until
+from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import (
@@ -40,7 +41,6 @@ from uavoran.wire.messages import (
     Telemetry,
 )
 from uavoran.wire.query import request, upload
-from uavoran.wire.radiomap import radiomap_to_proto
 
 Kind = keys.UploadKind
 UAV = "sweep-uav"

@@ -10,6 +10,7 @@ from fastapi import FastAPI, Response
 from services.healthcheck import main, served_part
 from services.runtime import RestServer
 from services.uav_oru.app import UavAgent
+from services.uav_oru.settings import UavSettings
 from tests.unit.wire.loopback import client_settings, zenoh_router
 
 
@@ -37,7 +38,7 @@ def test_uav_is_healthy_while_its_liveliness_token_is_up(monkeypatch: pytest.Mon
     with zenoh_router() as (_router, endpoint):
         _env(monkeypatch, zenoh_mode="client", zenoh_connect=endpoint, uav_id="uav-9")
         assert main(["uav"]) == 1
-        with UavAgent(client_settings(endpoint, uav_id="uav-9")):
+        with UavAgent(client_settings(endpoint, UavSettings, uav_id="uav-9")):
             assert main(["uav"]) == 0
             _env(monkeypatch, uav_id="uav-8")
             assert main(["uav"]) == 1

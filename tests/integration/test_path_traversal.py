@@ -19,9 +19,9 @@ from uavoran.env.scenarios import cache_dir
 from uavoran.errors import UserError
 from uavoran.paths import child
 from uavoran.radio.raytrace import SHIPPED_DIR, load_shipped
+from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Error, Mission, MissionStatus
-from uavoran.wire.radiomap import radiomap_to_proto
 
 TRAVERSALS = [
     "..",

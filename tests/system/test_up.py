@@ -14,12 +14,13 @@ import httpx
 import pytest
 
 from services.launcher import free_port
+from services.non_rt_ric.settings import RappSettings
 from services.runtime import api_token
 from tests.unit.wire.loopback import wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionResult, MissionStatus
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 
 @pytest.fixture
@@ -77,7 +78,7 @@ def test_up_runs_three_concurrent_missions(system) -> None:
         "".join(lines[-50:])
     )
     session = open_session(
-        Settings(zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{ports['zenoh']}"])
+        ZenohSettings(zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{ports['zenoh']}"])
     )
     results: dict[str, MissionResult] = {}
     failed: dict[str, str] = {}
@@ -97,7 +98,7 @@ def test_up_runs_three_concurrent_missions(system) -> None:
         # the rApp bootstraps the base model on its first start; missions need it
         assert wait_until(lambda: _base_model(rapp), timeout_s=300), "".join(lines[-50:])
         missions = {}
-        token = api_token(Settings(data_dir=data_dir))
+        token = api_token(RappSettings(data_dir=data_dir))
         assert any(token in line for line in lines)  # `uavoran up` prints it
         unauthorised = httpx.post(f"{rapp}/v1/missions", json={"uav_id": "uav-1"}, timeout=30)
         assert unauthorised.status_code == 401

@@ -23,15 +23,29 @@ import zenoh
 
 from services.cli import build_system_parser
 from services.healthcheck import CHECKS
+from services.launcher import SystemSettings
+from services.near_rt_ric.settings import XappSettings
+from services.non_rt_ric.settings import RappSettings
+from services.shared_data_layer.settings import SdlSettings
+from services.uav_oru.settings import HOSTNAME, UavSettings
 from tests.unit.wire.loopback import free_endpoint
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import HOSTNAME, Settings
+from uavoran.wire.settings import ENV_PREFIX as PREFIX
+from uavoran.wire.settings import ZenohSettings
 
 ROOT = Path(__file__).resolve().parents[2]
-PREFIX = Settings.model_config["env_prefix"]
+SETTINGS: dict[str, type[ZenohSettings]] = {
+    "sdl": SdlSettings,
+    "rapp": RappSettings,
+    "xapp": XappSettings,
+    "uav": UavSettings,
+}
+"""The settings class each part of ``uavoran serve PART`` reads."""
 REST_PORT = {"sdl": "sdl_port", "rapp": "rapp_port", "xapp": "xapp_port"}
-"""The Settings field of each part's REST port."""
+"""The settings field of each part's REST port."""
+READ_BY_EVERY_PART = {"UAVORAN_LOG_LEVEL", "UAVORAN_CACHE_DIR"}
+"""Variables read with ``os.environ.get`` by every service process."""
 ROUTER_CONFIG = ROOT / "deploy/zenoh/router.json5"
 DEFAULT = re.compile(r"\$\{(\w+)(?::-([^}]*))?\}")
 """``${NAME}`` or ``${NAME:-default}`` in compose: what compose substitutes from its shell."""
@@ -75,8 +89,9 @@ def instructions(keyword: str) -> list[str]:
 
 
 def variables_read_by_the_code() -> set[str]:
-    """UAVORAN_* variables: the Settings fields, and those read with ``os.environ.get``."""
-    names = {f"{PREFIX}{field}".upper() for field in Settings.model_fields}
+    """UAVORAN_* variables: the settings fields of every part (:class:`SystemSettings`), and
+    those read with ``os.environ.get``."""
+    names = {f"{PREFIX}{field}".upper() for field in SystemSettings.model_fields}
     pattern = re.compile(r"environ\.get\(\s*\"(UAVORAN_[A-Z0-9_]+)\"")
     for package in ("uavoran", "services"):
         for path in (ROOT / package).rglob("*.py"):
@@ -99,14 +114,15 @@ def router_config(key: str) -> Any:
     return json.loads(zenoh.Config.from_file(str(ROUTER_CONFIG)).get_json(key))
 
 
-def settings_of(service: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> Settings:
-    """The Settings a service builds from its environment (and nothing else of this one)."""
+def settings_of(service: dict[str, Any], monkeypatch: pytest.MonkeyPatch) -> Any:
+    """The settings a project service builds from its environment (and nothing else of this
+    one): those of its part's class."""
     for name in list(os.environ):
         if name.startswith(PREFIX):
             monkeypatch.delenv(name)
     for name, value in environment(service).items():
         monkeypatch.setenv(name, value)
-    return Settings()
+    return SETTINGS[part_of(service)]()
 
 
 def test_every_uavoran_variable_is_read_by_the_code() -> None:
@@ -117,6 +133,15 @@ def test_every_uavoran_variable_is_read_by_the_code() -> None:
         assert not unknown, f"{name}: {sorted(unknown)} are read by no code"
     dockerfile_env = " ".join(instructions("ENV"))
     assert set(re.findall(r"UAVORAN_[A-Z0-9_]+", dockerfile_env)) <= known
+
+
+@pytest.mark.parametrize("name", sorted(project_services()))
+def test_every_uavoran_variable_of_a_service_is_one_its_part_reads(name: str) -> None:
+    service = project_services()[name]
+    fields = SETTINGS[part_of(service)].model_fields
+    reads = {f"{PREFIX}{field}".upper() for field in fields} | READ_BY_EVERY_PART
+    unread = {v for v in environment(service) if v.startswith(PREFIX)} - reads
+    assert not unread, f"{name}: its part ({part_of(service)}) does not read {sorted(unread)}"
 
 
 @pytest.mark.parametrize("name", sorted(project_services()))
@@ -155,7 +180,7 @@ def test_rest_apis_are_published_on_the_settings_default_ports(
     part = part_of(service)
     settings = settings_of(service, monkeypatch)
     port = getattr(settings, REST_PORT[part])
-    assert port == Settings.model_fields[REST_PORT[part]].default
+    assert port == SETTINGS[part].model_fields[REST_PORT[part]].default
     assert service["ports"] == [f"{port}:{port}"]
     assert getattr(settings, f"{part}_host") == "0.0.0.0"  # reachable from outside
 
@@ -226,7 +251,7 @@ def test_the_router_configuration_runs_and_refuses_clients_without_credentials(
     """deploy/zenoh/router.json5 opened by this Zenoh (on a loopback port, with the dictionary
     of the compose secret): a service's settings get a session, no credentials do not."""
     endpoint = free_endpoint()
-    router = Settings(
+    router = ZenohSettings(
         zenoh_mode="router",
         zenoh_config_file=ROUTER_CONFIG,
         zenoh_listen=[endpoint],

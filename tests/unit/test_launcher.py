@@ -34,6 +34,22 @@ def test_up_takes_the_uavoran_variables_unless_an_option_overrides(monkeypatch, 
     assert config.data_dir == tmp_path / "opt" and config.rapp_port == 9200
 
 
+@pytest.mark.parametrize(
+    ("name", "value", "field"),
+    [
+        ("UAVORAN_XAPP_MAX_BATCH", "0", "xapp_max_batch"),
+        ("UAVORAN_UAV_ACTION_DEADLINE_MS", "soon", "uav_action_deadline_ms"),
+        ("UAVORAN_TELEMETRY_BATCH_SIZE", "-1", "telemetry_batch_size"),
+    ],
+)
+def test_up_refuses_a_malformed_variable_of_any_part_before_anything_starts(
+    monkeypatch, name, value, field
+):
+    monkeypatch.setenv(name, value)
+    with pytest.raises(UserError, match=rf"bad UAVORAN_\* setting: .*{field}"):
+        _config()
+
+
 def test_demo_runs_on_free_ports_unless_told_otherwise(monkeypatch):
     for name in ("RAPP", "XAPP", "SDL"):
         monkeypatch.delenv(f"UAVORAN_{name}_PORT", raising=False)

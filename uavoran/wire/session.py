@@ -1,4 +1,4 @@
-"""Zenoh sessions from :class:`~uavoran.wire.settings.Settings`."""
+"""Zenoh sessions from :class:`~uavoran.wire.settings.ZenohSettings`."""
 
 from __future__ import annotations
 
@@ -9,7 +9,7 @@ from pathlib import Path
 import zenoh
 
 from uavoran.wire.errors import WireError
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 log = logging.getLogger(__name__)
 
@@ -24,7 +24,7 @@ def _insert(config: zenoh.Config, key: str, value: object) -> None:
         config.insert_json5(key, json.dumps(str(value) if isinstance(value, Path) else value))
 
 
-def zenoh_config(settings: Settings) -> zenoh.Config:
+def zenoh_config(settings: ZenohSettings) -> zenoh.Config:
     """The Zenoh configuration of ``settings``: mode, endpoints, scouting, user/password
     authentication and TLS, applied on top of ``settings.zenoh_config_file`` when one is given.
 
@@ -52,7 +52,7 @@ def zenoh_config(settings: Settings) -> zenoh.Config:
     return config
 
 
-def open_session(settings: Settings) -> zenoh.Session:
+def open_session(settings: ZenohSettings) -> zenoh.Session:
     """Open a Zenoh session; a :class:`WireError` saying where it tried if that fails."""
     try:
         session = zenoh.open(zenoh_config(settings))

@@ -25,11 +25,11 @@ from services.near_rt_ric.inference.errors import (
     Stopping,
 )
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.wire import model_from_artifact
 from uavoran.errors import UserError
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, ModelRegistered
-from uavoran.wire.model import model_from_artifact
 from uavoran.wire.query import request, sdl_answers
 
 log = logging.getLogger(__name__)

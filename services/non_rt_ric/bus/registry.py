@@ -7,10 +7,10 @@ import logging
 
 import zenoh
 
+from uavoran.agent.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, Scenario, TrainingRecord, UploadAck
-from uavoran.wire.model import model_from_artifact
 from uavoran.wire.query import request, request_all, sdl_answers, upload
 
 log = logging.getLogger(__name__)

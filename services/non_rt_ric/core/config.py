@@ -1,7 +1,5 @@
-"""The rApp's configuration: the system's :class:`~uavoran.wire.settings.Settings` (REST
-host/port [UAVORAN_RAPP_HOST, UAVORAN_RAPP_PORT], bootstrap [UAVORAN_RAPP_BOOTSTRAP,
-UAVORAN_RAPP_BOOTSTRAP_EPISODES] and Zenoh) plus the budgets of a training request that does
-not set them."""
+"""The budgets of a training request that does not set them (the rApp's settings from the
+environment are :class:`~services.non_rt_ric.settings.RappSettings`)."""
 
 from __future__ import annotations
 

@@ -14,9 +14,8 @@ from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.training.jobs import TrainingJobs, TrainingOrder
 from uavoran.agent.generalist import NAME as GENERALIST
 from uavoran.agent.generalist import load_model_ref
+from uavoran.agent.wire import model_artifact, model_record
 from uavoran.wire.errors import WireError
-from uavoran.wire.model import model_artifact
-from uavoran.wire.training import model_record
 
 log = logging.getLogger(__name__)
 

@@ -24,9 +24,8 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
+from uavoran.agent.wire import model_artifact, training_record
 from uavoran.env.scenarios import import_registered
-from uavoran.wire.model import model_artifact
-from uavoran.wire.training import training_record
 
 log = logging.getLogger(__name__)
 

@@ -31,13 +31,12 @@ from services.shared_data_layer.bus.replies import (
 )
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
-from uavoran.env.scenarios import get_named_scenario, is_library
 from uavoran.errors import UserError
+from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import keys
 from uavoran.wire.codec import check_encoding, encode, encoding_of, put, reply, reply_error
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Error, RadioMap
-from uavoran.wire.radiomap import radiomap_to_proto
 
 log = logging.getLogger(__name__)
 
@@ -157,6 +156,9 @@ class SdlQueryables:
 
     def _library_radiomap(self, scenario: str) -> bytes:
         """Generate (or load) the library's map of ``scenario``, store it, return its bytes."""
+        # the scenario library on first need only: it loads the channel models (numba, scipy)
+        from uavoran.env.scenarios import get_named_scenario, is_library
+
         if not is_library(scenario):  # a registered scenario's map is stored with it
             raise Rejected(
                 Error.CODE_NOT_FOUND,

@@ -33,6 +33,7 @@ from services.shared_data_layer.storage.tables import (
     TrainingRunRow,
 )
 from uavoran.errors import UserError
+from uavoran.radio.wire import radiomap_from_proto
 from uavoran.wire import keys
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
@@ -46,8 +47,6 @@ from uavoran.wire.messages import (
     TrainingRecord,
     UploadAck,
 )
-from uavoran.wire.radiomap import radiomap_from_proto
-from uavoran.wire.scenario import scenario_from_proto
 
 
 class Rejected(Exception):
@@ -314,6 +313,9 @@ def _radiomap(_session: Session, m: RadioMap, digest: str) -> tuple[str, Base, s
 def _scenario(session: Session, m: Scenario, digest: str) -> tuple[str, Base, str]:
     """A registered scenario, checked as a scenario file is; its map is stored with it (in
     ``radio_maps``, under the scenario's name) unless that very map is stored already."""
+    # the scenario checks on first need only: they load the scenario library (numba, scipy)
+    from uavoran.env.wire import scenario_from_proto
+
     name = valid_id(m.name, "scenario name")
     try:
         scenario, _radio_map = scenario_from_proto(m)

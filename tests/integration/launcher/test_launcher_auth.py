@@ -14,12 +14,12 @@ from services.launcher import ZENOH_USERS_FILE, System, SystemConfig, zenoh_cred
 from uavoran.errors import UserError
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 
 def test_credentials_are_both_or_none(tmp_path: Path) -> None:
-    assert zenoh_credentials(Settings()) is None
-    credentials = zenoh_credentials(Settings(zenoh_user="u", zenoh_password="p"))
+    assert zenoh_credentials(ZenohSettings()) is None
+    credentials = zenoh_credentials(ZenohSettings(zenoh_user="u", zenoh_password="p"))
     assert credentials is not None
     assert (credentials[0], credentials[1].get_secret_value()) == ("u", "p")
     for half in (
@@ -28,7 +28,7 @@ def test_credentials_are_both_or_none(tmp_path: Path) -> None:
         {"zenoh_auth_dictionary_file": tmp_path / "users.txt"},
     ):
         with pytest.raises(UserError, match="needs both"):
-            zenoh_credentials(Settings(**half))
+            zenoh_credentials(ZenohSettings(**half))
 
 
 def test_up_with_authentication(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -45,9 +45,11 @@ def test_up_with_authentication(tmp_path: Path, monkeypatch: pytest.MonkeyPatch)
         assert stat.S_IMODE(dictionary.stat().st_mode) == 0o600
         endpoint = [system.zenoh_endpoint]
         with pytest.raises(WireError, match="cannot open"):
-            open_session(Settings(zenoh_connect=endpoint, zenoh_user=None, zenoh_password=None))
+            open_session(
+                ZenohSettings(zenoh_connect=endpoint, zenoh_user=None, zenoh_password=None)
+            )
         with pytest.raises(WireError, match="cannot open"):
-            open_session(Settings(zenoh_connect=endpoint, zenoh_password="wrong"))
-        with open_session(Settings(zenoh_connect=endpoint)) as session:  # the environment's
+            open_session(ZenohSettings(zenoh_connect=endpoint, zenoh_password="wrong"))
+        with open_session(ZenohSettings(zenoh_connect=endpoint)) as session:  # the environment's
             assert session.info.routers_zid()
     assert "launcher-secret" not in "\n".join(lines)

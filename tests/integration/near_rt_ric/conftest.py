@@ -13,14 +13,16 @@ import pytest
 import zenoh
 
 from services.near_rt_ric.app import NearRtRic
+from services.near_rt_ric.settings import XappSettings
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel
+from uavoran.agent.wire import model_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout
 from uavoran.wire.messages import ActionReply, ActionRequest
-from uavoran.wire.model import model_artifact
 from uavoran.wire.query import request, upload
 from uavoran.wire.session import open_session
 
@@ -37,6 +39,7 @@ def sdl(router_endpoint: str, tmp_path: Path) -> Iterator[SharedDataLayer]:
     """A started SDL on a SQLite file of its own, without REST."""
     settings = client_settings(
         router_endpoint,
+        SdlSettings,
         database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
         data_dir=tmp_path,
     )
@@ -58,7 +61,7 @@ def xapp_answers(session: zenoh.Session) -> bool:
 def start_xapp(router_endpoint: str, *, max_batch: int = 256, **keywords: Any) -> NearRtRic:
     """A started xApp, client of the router, REST on a free port (``keywords``: those of
     :class:`NearRtRic`)."""
-    settings = client_settings(router_endpoint, xapp_port=0, xapp_max_batch=max_batch)
+    settings = client_settings(router_endpoint, XappSettings, xapp_port=0, xapp_max_batch=max_batch)
     return NearRtRic(settings, **keywords).start()
 
 

@@ -14,6 +14,7 @@ import httpx
 import pytest
 
 from services.near_rt_ric.app import NearRtRic
+from services.near_rt_ric.settings import XappSettings
 from services.shared_data_layer.app import SharedDataLayer
 from tests.integration.near_rt_ric.conftest import ask, publish, xapp_answers
 from tests.unit.near_rt_ric.models import observations, saved_model
@@ -52,7 +53,7 @@ def test_a_failed_start_releases_what_it_opened(router_endpoint: str) -> None:
         taken.bind(("127.0.0.1", 0))
         taken.listen()
         port = taken.getsockname()[1]
-        xapp = NearRtRic(client_settings(router_endpoint, xapp_port=port))
+        xapp = NearRtRic(client_settings(router_endpoint, XappSettings, xapp_port=port))
         with pytest.raises(RuntimeError, match="could not start"):
             xapp.start()
     with pytest.raises(RuntimeError, match="not started"):

@@ -16,6 +16,7 @@ import pytest
 import torch
 import zenoh
 
+from services.launcher import SystemSettings
 from services.non_rt_ric.app import NonRtRic
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.runtime import api_token
@@ -25,8 +26,8 @@ from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.spec import model_spec
+from uavoran.agent.wire import model_artifact
 from uavoran.wire.messages import ModelArtifact
-from uavoran.wire.model import model_artifact
 from uavoran.wire.session import open_session
 
 TINY = TrainingDefaults(max_episodes=4, num_envs=2, eval_episodes=5)
@@ -57,6 +58,7 @@ def running_stack(
     with zenoh_router() as (_router, endpoint):
         settings = client_settings(
             endpoint,
+            SystemSettings,
             database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
             data_dir=tmp_path,
             rapp_port=0,

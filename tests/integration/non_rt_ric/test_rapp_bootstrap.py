@@ -6,6 +6,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from services.launcher import SystemSettings
 from services.non_rt_ric.app import NonRtRic
 from services.shared_data_layer.app import SharedDataLayer
 from tests.integration.non_rt_ric.conftest import TINY, finished, poll, running_stack
@@ -35,6 +36,7 @@ def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None
     with zenoh_router() as (_router, endpoint):
         settings = client_settings(
             endpoint,
+            SystemSettings,
             database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
             data_dir=tmp_path,
             rapp_bootstrap=True,

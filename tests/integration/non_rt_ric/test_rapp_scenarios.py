@@ -15,14 +15,15 @@ import pytest
 
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
+from services.uav_oru.settings import UavSettings
 from tests.integration.non_rt_ric.conftest import Stack, finished, poll, running_stack
 from tests.integration.sdl import factories
 from tests.integration.uav_oru.test_uav_mission import FINETUNE, untrained_base
 from tests.unit.wire.loopback import client_settings, wait_until
+from uavoran.agent.wire import model_artifact
 from uavoran.env.scenarios import Area, get_scenario, unregister
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact
-from uavoran.wire.model import model_artifact
 from uavoran.wire.query import request, upload
 
 PNG = b"\x89PNG\r\n\x1a\n"
@@ -173,7 +174,7 @@ def city(tmp_path: Path) -> Iterator[Stack]:
 def test_a_mission_to_a_registered_scenario_is_flown_to_completion(city: Stack) -> None:
     assert city.http.post("/v1/scenarios", json=body("kanata")).status_code == 201
     endpoint = city.rapp.settings.zenoh_connect[0]
-    settings = client_settings(endpoint, uav_id="uav-k", uav_action_deadline_ms=20)
+    settings = client_settings(endpoint, UavSettings, uav_id="uav-k", uav_action_deadline_ms=20)
     with UavAgent(settings, finetune_overrides=FINETUNE):
         assert wait_until(lambda: city.http.get("/v1/uavs").json()["uavs"] == ["uav-k"])
         mission = {"uav_id": "uav-k", "scenario": "kanata", "finetune_episodes": 24}

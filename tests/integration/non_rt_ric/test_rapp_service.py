@@ -12,6 +12,7 @@ from pathlib import Path
 import httpx
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until, zenoh_router
 from uavoran.wire.session import open_session
@@ -28,7 +29,7 @@ def test_service_process_serves_and_stops_on_sigterm(tmp_path: Path) -> None:
     port = int(free_endpoint().rsplit(":", 1)[1])
     url = f"http://127.0.0.1:{port}"
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(endpoint, data_dir=tmp_path)
+        settings = client_settings(endpoint, SdlSettings, data_dir=tmp_path)
         with SharedDataLayer(settings, rest=False), open_session(settings) as client:
             assert wait_until(lambda: reachable(client))
             env = {

@@ -23,10 +23,10 @@ from tests.integration.non_rt_ric.conftest import (
 )
 from tests.integration.sdl import factories
 from tests.unit.wire.loopback import wait_until
+from uavoran.agent.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.messages import ModelArtifact, ModelRegistered
-from uavoran.wire.model import model_from_artifact
 from uavoran.wire.query import request, upload
 
 TABLE_I = {
@@ -172,8 +172,8 @@ def test_a_transfer_trains_the_form_of_network_its_base_model_has(stack: Stack) 
     from uavoran.agent.dqn import build_network
     from uavoran.agent.spec import model_spec
     from uavoran.agent.transfer import default_config
+    from uavoran.agent.wire import model_artifact
     from uavoran.env.core import TrajectoryCore
-    from uavoran.wire.model import model_artifact
 
     bare = default_config("env2", straight_prior=False)  # the paper's kind of learner
     obs_dim = TrajectoryCore(bare.env, 1).obs_dim

@@ -18,11 +18,11 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.core.db import make_engine, session_factory
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.migrate import upgrade
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
 from uavoran.wire.query import sdl_answers
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
 
 POSTGRES_ENV = "UAVORAN_TEST_POSTGRES_URL"
 BACKENDS = ["sqlite", *(["postgresql"] if os.environ.get(POSTGRES_ENV) else [])]
@@ -73,10 +73,11 @@ def router_endpoint() -> Iterator[str]:
 
 
 @pytest.fixture
-def sdl_settings(database_url: str, router_endpoint: str, tmp_path) -> Settings:
+def sdl_settings(database_url: str, router_endpoint: str, tmp_path) -> SdlSettings:
     """SDL settings: client of the test router, the test database, a free REST port."""
     return client_settings(
         router_endpoint,
+        SdlSettings,
         database_url=database_url,
         data_dir=tmp_path,
         sdl_port=0,
@@ -91,7 +92,7 @@ def reachable(session: zenoh.Session) -> bool:
 
 
 @pytest.fixture
-def sdl(sdl_settings: Settings) -> Iterator[SharedDataLayer]:
+def sdl(sdl_settings: SdlSettings) -> Iterator[SharedDataLayer]:
     """A started SDL without REST."""
     service = SharedDataLayer(sdl_settings, rest=False).start()
     yield service

@@ -190,6 +190,6 @@ def city_table(name: str = "city") -> dict:
 def scenario(name: str = "city") -> Scenario:
     """The Scenario message of :func:`city_table`."""
     from uavoran.env.scenario_file import scenario_from_table
-    from uavoran.wire.scenario import scenario_to_proto
+    from uavoran.env.wire import scenario_to_proto
 
     return scenario_to_proto(*scenario_from_table(city_table(name)))

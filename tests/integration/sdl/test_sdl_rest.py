@@ -12,12 +12,12 @@ from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.main import create_app
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage import ingest
 from services.shared_data_layer.storage.migrate import head_revision
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from tests.integration.sdl import factories
 from uavoran.wire import codec, keys
-from uavoran.wire.settings import Settings
 
 Kind = keys.UploadKind
 
@@ -111,7 +111,7 @@ def test_unknown_ids_are_404_with_a_reason(api: TestClient) -> None:
         assert response.json() == {"detail": reason}
 
 
-def test_the_service_serves_rest_with_uvicorn(sdl_settings: Settings) -> None:
+def test_the_service_serves_rest_with_uvicorn(sdl_settings: SdlSettings) -> None:
     with SharedDataLayer(sdl_settings) as sdl:
         base = f"http://{sdl_settings.sdl_host}:{sdl.rest_port}"
         assert httpx.get(f"{base}/health").json()["status"] == "ok"

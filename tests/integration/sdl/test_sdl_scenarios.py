@@ -12,12 +12,12 @@ from sqlalchemy import func, select
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.storage.tables import RadioMapRow, ScenarioRow
 from tests.integration.sdl import factories
+from uavoran.env.wire import SdlScenarios
+from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError
 from uavoran.wire.messages import Error, RadioMap, Scenario
 from uavoran.wire.query import request, request_all, upload
-from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
-from uavoran.wire.scenario import SdlScenarios
 
 Kind = keys.UploadKind
 

@@ -18,9 +18,9 @@ from services.shared_data_layer.storage.migrate import current_revision, head_re
 from services.shared_data_layer.storage.tables import Base, TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from tests.integration.sdl import factories
+from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Error, ModelArtifact
-from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
 
 Kind = keys.UploadKind
 

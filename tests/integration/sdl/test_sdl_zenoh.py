@@ -11,10 +11,12 @@ import zenoh
 from sqlalchemy import func, select
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import Base
 from tests.integration.sdl import factories
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until
+from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import RemoteError
 from uavoran.wire.messages import (
@@ -26,9 +28,7 @@ from uavoran.wire.messages import (
     UploadAck,
 )
 from uavoran.wire.query import request, request_all, upload
-from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
 
 Kind = keys.UploadKind
 
@@ -174,7 +174,7 @@ def _counts(sdl: SharedDataLayer) -> dict[str, int]:
         }
 
 
-def test_restart_keeps_every_row(sdl_settings: Settings, router_endpoint: str) -> None:
+def test_restart_keeps_every_row(sdl_settings: SdlSettings, router_endpoint: str) -> None:
     with open_session(client_settings(router_endpoint)) as client:
         with SharedDataLayer(sdl_settings, rest=False) as first:
             assert wait_until(lambda: reachable(client))

@@ -13,19 +13,21 @@ import torch
 import zenoh
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
+from services.uav_oru.settings import UavSettings
 from tests.integration.sdl import factories
 from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
 from uavoran.agent.checkpoint import SavedModel, new_model_id
 from uavoran.agent.dqn import build_network
 from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
+from uavoran.agent.wire import model_artifact
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenarios import registered_names, unregister
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
-from uavoran.wire.model import model_artifact
 from uavoran.wire.query import request, upload
 from uavoran.wire.session import open_session
 
@@ -48,6 +50,7 @@ def system(tmp_path) -> Iterator[tuple[zenoh.Session, SharedDataLayer, str]]:
     with zenoh_router() as (_router, endpoint):
         settings = client_settings(
             endpoint,
+            SdlSettings,
             database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
             data_dir=tmp_path,
             telemetry_flush_interval_s=0.05,
@@ -70,7 +73,7 @@ def test_a_mission_passes_every_hop(system) -> None:
     results = collect(client, keys.uav_mission_result("uav-7"), MissionResult)
     alive = client.liveliness()
     with UavAgent(
-        client_settings(endpoint, uav_id="uav-7", uav_action_deadline_ms=20),
+        client_settings(endpoint, UavSettings, uav_id="uav-7", uav_action_deadline_ms=20),
         finetune_overrides=FINETUNE,
     ):
         assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-7")))) == 1)
@@ -153,7 +156,9 @@ def test_a_mission_to_a_registered_scenario_gets_it_from_the_sdl(system) -> None
     statuses = collect(client, keys.uav_mission_status("uav-8"), MissionStatus)
     results = collect(client, keys.uav_mission_result("uav-8"), MissionResult)
     try:
-        with UavAgent(client_settings(endpoint, uav_id="uav-8", uav_action_deadline_ms=20)):
+        with UavAgent(
+            client_settings(endpoint, UavSettings, uav_id="uav-8", uav_action_deadline_ms=20)
+        ):
             alive = client.liveliness()
             assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-8")))) == 1)
             mission = Mission(

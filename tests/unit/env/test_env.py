@@ -5,8 +5,7 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import uavoran  # noqa: F401  (registers the env)
-from uavoran.env import ENV_ID, EnvConfig, RewardConfig
+from uavoran.env import ENV_ID, EnvConfig, RewardConfig  # (importing it registers the env)
 from uavoran.env.core import actions_along
 from uavoran.env.presets import default_env_config
 from uavoran.env.trajectory import UavTrajectoryEnv

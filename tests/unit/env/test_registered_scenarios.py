@@ -12,9 +12,9 @@ import pytest
 from uavoran.env import scenarios
 from uavoran.env.core import EnvConfig, TrajectoryCore
 from uavoran.env.scenario_file import scenario_from_table
+from uavoran.env.wire import scenario_from_proto, scenario_to_proto
 from uavoran.errors import UserError
 from uavoran.radio.radiomap import RadioMap
-from uavoran.wire.scenario import scenario_from_proto, scenario_to_proto
 
 LAUNCH = {"x_min_m": 20.0, "x_max_m": 120.0, "y_min_m": 20.0, "y_max_m": 120.0}
 TARGET = {"x_min_m": 300.0, "x_max_m": 380.0, "y_min_m": 200.0, "y_max_m": 280.0}

@@ -13,9 +13,10 @@ from google.protobuf.message import Message
 
 from uavoran.wire.codec import decode
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 M = TypeVar("M", bound=Message)
+S = TypeVar("S", bound=ZenohSettings)
 
 
 def free_endpoint() -> str:
@@ -25,16 +26,25 @@ def free_endpoint() -> str:
         return f"tcp/127.0.0.1:{s.getsockname()[1]}"
 
 
-def client_settings(endpoint: str, **overrides: Any) -> Settings:
-    """Settings of a client of the router at ``endpoint`` (no multicast scouting)."""
-    return Settings(zenoh_mode="client", zenoh_connect=[endpoint], **overrides)
+def client_settings(
+    endpoint: str,
+    kind: type[S] = ZenohSettings,  # type: ignore[assignment]
+    **overrides: Any,
+) -> S:
+    """Settings of class ``kind`` (a service's) of a client of the router at ``endpoint``
+    (no multicast scouting); TypeError for an override ``kind`` has no field for (the
+    settings would ignore it)."""
+    unknown = set(overrides) - set(kind.model_fields)
+    if unknown:
+        raise TypeError(f"{kind.__name__} has no field {sorted(unknown)}")
+    return kind(zenoh_mode="client", zenoh_connect=[endpoint], **overrides)
 
 
 @contextmanager
 def zenoh_router(**overrides: Any) -> Iterator[tuple[zenoh.Session, str]]:
     """A router-mode session listening on a free loopback port, and its endpoint."""
     endpoint = free_endpoint()
-    settings = Settings(zenoh_mode="router", zenoh_listen=[endpoint], **overrides)
+    settings = ZenohSettings(zenoh_mode="router", zenoh_listen=[endpoint], **overrides)
     session = open_session(settings)
     try:
         yield session, endpoint

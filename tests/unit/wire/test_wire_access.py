@@ -29,7 +29,7 @@ from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Telemetry
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import Settings
+from uavoran.wire.settings import ZenohSettings
 
 ROOT = Path(__file__).resolve().parents[3]
 USER, PASSWORD = "uav", "s3cret"
@@ -87,7 +87,7 @@ def test_a_client_without_valid_credentials_cannot_open_a_session(
 def test_a_peer_with_a_wrong_password_is_connected_to_nothing(dictionary: Path) -> None:
     with zenoh_router(zenoh_auth_dictionary_file=dictionary) as (_router, endpoint):
         good = client_settings(endpoint, zenoh_user=USER, zenoh_password=PASSWORD)
-        bad = Settings(
+        bad = ZenohSettings(
             zenoh_mode="peer", zenoh_connect=[endpoint], zenoh_user=USER, zenoh_password="wrong"
         )
         with open_session(good) as receiver, open_session(bad) as peer:
@@ -120,10 +120,10 @@ def certs(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return directory
 
 
-def tls_router(certs: Path, **overrides: Any) -> tuple[Settings, str]:
+def tls_router(certs: Path, **overrides: Any) -> tuple[ZenohSettings, str]:
     """Settings of a router listening on a free ``tls/127.0.0.1`` port with its certificate."""
     endpoint = free_endpoint().replace("tcp/", "tls/", 1)
-    settings = Settings(
+    settings = ZenohSettings(
         zenoh_mode="router",
         zenoh_listen=[endpoint],
         zenoh_tls_certificate=certs / "router.pem",

@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from uavoran.radio.radiomap import RadioMap
+from uavoran.radio.wire import grid_from_proto, radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import RadioMap as RadioMapMessage
-from uavoran.wire.radiomap import grid_from_proto, radiomap_from_proto, radiomap_to_proto
 
 
 def _map(heights: bool) -> RadioMap:

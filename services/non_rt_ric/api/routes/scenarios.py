@@ -16,10 +16,10 @@ from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core import scenarios
 from uavoran.env.scenario_file import scenario_from_table
 from uavoran.env.scenarios import is_library, register, registered_names
+from uavoran.env.wire import scenario_to_proto
 from uavoran.errors import UserError
 from uavoran.wire.errors import RemoteError, WireError
 from uavoran.wire.messages import Error
-from uavoran.wire.scenario import scenario_to_proto
 
 log = logging.getLogger(__name__)
 

@@ -11,13 +11,13 @@ import zenoh
 from uavoran.env.scenario_file import scenario_from_table
 from uavoran.env.scenarios import Area, Scenario
 from uavoran.radio.radiomap import RadioMap
+from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError
 from uavoran.wire.messages import Area as AreaMessage
 from uavoran.wire.messages import Error
 from uavoran.wire.messages import Scenario as ScenarioMessage
 from uavoran.wire.query import request
-from uavoran.wire.radiomap import radiomap_from_proto, radiomap_to_proto
 
 
 def _area(area: Area) -> AreaMessage:

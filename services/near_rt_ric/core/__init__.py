@@ -1,1 +1,0 @@
-"""The xApp's configuration."""
