@@ -25,8 +25,11 @@ def at_least(low: int, at_most: int | None = None) -> Callable[[str], int]:
     return parse
 
 
-def real(low: float = -math.inf, *, above: float | None = None) -> Callable[[str], float]:
-    """A finite float type accepting ``value >= low`` (or ``value > above`` if given)."""
+def real(
+    low: float = -math.inf, *, above: float | None = None, at_most: float | None = None
+) -> Callable[[str], float]:
+    """A finite float type accepting ``value >= low`` (or ``value > above`` if given), and
+    ``value <= at_most`` if given."""
 
     def parse(text: str) -> float:
         try:
@@ -39,6 +42,8 @@ def real(low: float = -math.inf, *, above: float | None = None) -> Callable[[str
             raise argparse.ArgumentTypeError(f"{value:g} is not > {above:g}")
         if value < low:
             raise argparse.ArgumentTypeError(f"{value:g} is not >= {low:g}")
+        if at_most is not None and value > at_most:
+            raise argparse.ArgumentTypeError(f"{value:g} is not <= {at_most:g}")
         return value
 
     parse.__name__ = "number"

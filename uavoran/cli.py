@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import json
+import os
 import sys
 import typing
 from collections.abc import Callable, Sequence
@@ -19,6 +20,7 @@ from typing import Any
 
 import numpy as np
 
+from uavoran.argtypes import at_least, real
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 
@@ -295,6 +297,48 @@ def config_fields() -> list[tuple[str, Any]]:
     return [(f.name, hints[f.name]) for f in dataclasses.fields(TrainConfig) if f.name != "env"]
 
 
+POSITIVE_FIELDS = {
+    "num_envs", "max_episodes", "n_step", "batch_size", "buffer_size", "eval_every_episodes",
+    "eval_episodes", "torch_threads", "grid_features", "explore_hold_steps", "hidden",
+    "grid_levels", "lr", "gamma", "target_tau", "grad_clip", "reward_scale",
+}  # fmt: skip
+"""TrainConfig fields that must be > 0 (every other number must be >= 0)."""
+FRACTION_FIELDS = {
+    "gamma", "target_tau", "eps_start", "eps_end", "warm_eps_start", "success_threshold",
+    "keep_best_success",
+}  # fmt: skip
+"""TrainConfig fields that are at most 1."""
+
+
+def field_type(name: str, hint: type) -> Any:
+    """The argparse type of a TrainConfig number (or of a tuple's items): checked as it is
+    parsed (:data:`POSITIVE_FIELDS`, :data:`FRACTION_FIELDS`)."""
+    if hint is int:
+        return at_least(1 if name in POSITIVE_FIELDS else 0)
+    return real(
+        0.0,
+        above=0.0 if name in POSITIVE_FIELDS else None,
+        at_most=1.0 if name in FRACTION_FIELDS else None,
+    )
+
+
+def check_out_dir(out: str, overwrite: bool) -> Path:
+    """``--out`` checked before any training: a folder (not a file) that can be created and
+    written, and not an earlier run's unless ``overwrite``; :class:`UserError` otherwise."""
+    path = Path(out)
+    if path.exists() and not path.is_dir():
+        raise UserError(f"--out {out}: is a file, not a folder")
+    earlier = [name for name in ("summary.json", "model.safetensors") if (path / name).exists()]
+    if earlier and not overwrite:
+        raise UserError(f"--out {out}: holds a run already (give --overwrite to replace it)")
+    existing = path
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir() or not os.access(existing, os.W_OK | os.X_OK):
+        raise UserError(f"--out {out}: {existing} is not a writable folder")
+    return path
+
+
 def add_config_options(parser: argparse.ArgumentParser) -> None:
     """One ``--field-name`` option per :func:`config_fields` field (help: the field's line in
     :class:`~uavoran.agent.config.TrainConfig`'s docstring, and its default; unset options
@@ -316,12 +360,12 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
                 alias, alias_help = CONFIG_ALIASES[name]
                 group.add_argument(alias, dest=name, action="store_false", help=alias_help)
         elif typing.get_origin(hint) is tuple:
-            group.add_argument(
-                flag, type=typing.get_args(hint)[0], nargs="*", metavar="N", help=text
-            )
+            kind = field_type(name, typing.get_args(hint)[0])
+            group.add_argument(flag, type=kind, nargs="*", metavar="N", help=text)
         else:
             metavar = hint.__name__.upper()
-            group.add_argument(flag, type=hint, metavar=metavar, help=text, **given)
+            kind = field_type(name, hint)
+            group.add_argument(flag, type=kind, metavar=metavar, help=text, **given)
     group.add_argument(
         "--set",
         action="append",
@@ -385,6 +429,7 @@ def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
 def cmd_train(args: argparse.Namespace) -> int:
     from uavoran.agent.trainer import train, write_outputs
 
+    check_out_dir(args.out, args.overwrite)
     result = train(_train_config(args, args.scenario), progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
@@ -396,8 +441,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     from uavoran.agent.trainer import train, write_outputs
     from uavoran.env.generated import PRETRAIN_POOL
 
-    if args.cities < 1:
-        raise UserError("--cities must be at least 1")
+    check_out_dir(args.out, args.overwrite)
     overrides: dict[str, Any] = {
         "seed": args.seed,
         "stop_on_convergence": False,
@@ -429,6 +473,8 @@ def cmd_transfer(args: argparse.Namespace) -> int:
                 f"--chain takes scenario names (each stage writes <out>/<index>-<name>), not "
                 f"scenario files such as {files[0]}; transfer into a file with --scenario"
             )
+        for i, stage in enumerate(chain):
+            check_out_dir(str(Path(args.out) / f"{i}-{stage}"), args.overwrite)
         results = run_chain(
             chain,
             _train_config(args, chain[0], parent),
@@ -447,6 +493,7 @@ def cmd_transfer(args: argparse.Namespace) -> int:
         return 0
     if parent is None or not args.scenario:
         raise UserError("transfer needs --from MODEL and --scenario NAME, or --chain A,B,...")
+    check_out_dir(args.out, args.overwrite)
     config = _train_config(args, args.scenario, parent)
     result = train(config, parent, progress=not args.json)
     write_outputs(result, args.out)
@@ -618,26 +665,26 @@ def build_parser() -> argparse.ArgumentParser:
     p = rsub.add_parser("raytrace", parents=[js], help="ray-trace a real city with Sionna RT")
     p.add_argument("--scene", required=True, help="munich, etoile, florence or san_francisco")
     p.add_argument("--out", help="output .npz (default: the shipped map in the package)")
-    p.add_argument("--cell-size-m", type=float, default=5.0)
-    p.add_argument("--altitude-m", type=float, default=None)
+    p.add_argument("--cell-size-m", type=real(above=0), default=5.0)
+    p.add_argument("--altitude-m", type=real(above=0), default=None)
     p.add_argument(
         "--samples-per-tx",
-        type=int,
+        type=at_least(1),
         default=2 * 10**7,
         help="rays per sector (default: as the shipped maps; 10**6 is ~10x faster)",
     )
-    p.add_argument("--max-depth", type=int, default=3)
+    p.add_argument("--max-depth", type=at_least(0), default=3)
     p.set_defaults(func=cmd_raytrace)
     p = rsub.add_parser("import-p2m", parents=[js], help="import Wireless InSite .p2m grids")
     p.add_argument("files", nargs="+", help="one power file per transmitter, or one SINR file")
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--kind", choices=["auto", "power", "sinr"], default="auto")
-    p.add_argument("--noise-dbm", type=float, default=-95.0, help="noise floor [dBm]")
+    p.add_argument("--noise-dbm", type=real(), default=-95.0, help="noise floor [dBm]")
     p.add_argument("--sir", action="store_true", help="no noise: SIR instead of SINR")
-    p.add_argument("--threshold-db", type=float, default=0.0, help="outage threshold [dB]")
+    p.add_argument("--threshold-db", type=real(), default=0.0, help="outage threshold [dB]")
     p.add_argument("--area-m", type=parse_xy, help="rescale to W,H metres")
-    p.add_argument("--cell-size-m", type=float, help="resample to this cell size [m]")
-    p.add_argument("--altitude-m", type=float, help="UAV altitude (default: the z column)")
+    p.add_argument("--cell-size-m", type=real(above=0), help="resample to this cell size [m]")
+    p.add_argument("--altitude-m", type=real(above=0), help="UAV altitude (default: the z column)")
     p.add_argument("--name", help="map name (default: the first file's stem)")
     p.set_defaults(func=cmd_import_p2m)
 
@@ -648,17 +695,17 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True)
     p.add_argument("--start", type=parse_xy, required=True, help="X,Y [m]")
     p.add_argument("--target", type=parse_xy, required=True, help="X,Y [m]")
-    p.add_argument("--tolerance-m", type=float, default=30.0)
-    p.add_argument("--step-m", type=float, default=10.0)
-    p.add_argument("--step-weight", type=float, default=1.0, help="w1 of eq. 1")
-    p.add_argument("--outage-weight", type=float, default=10.0, help="w2 of eq. 1")
+    p.add_argument("--tolerance-m", type=real(0), default=30.0)
+    p.add_argument("--step-m", type=real(above=0), default=10.0)
+    p.add_argument("--step-weight", type=real(0), default=1.0, help="w1 of eq. 1")
+    p.add_argument("--outage-weight", type=real(0), default=10.0, help="w2 of eq. 1")
     p.add_argument("--plot", help="also write the path over the radio map to this PNG")
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("demand", parents=[js], help="UAV position serving the most users")
     p.add_argument("--scenario", required=True)
     p.add_argument("--users", required=True, help="JSON file of user positions [m]")
-    p.add_argument("--sinr-threshold-db", type=float, default=15.0)
+    p.add_argument("--sinr-threshold-db", type=real(), default=15.0)
     p.add_argument(
         "--within",
         choices=["target-area", "map"],
@@ -673,6 +720,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     learn = argparse.ArgumentParser(add_help=False)
     learn.add_argument("--out", required=True, help="output folder")
+    learn.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     add_config_options(learn)
     p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
     p.add_argument("--scenario", required=True)
@@ -682,13 +730,19 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", required=True, help="output folder")
     p.add_argument(
-        "--cities", type=int, default=64, help="generated cities gen-0 ... gen-(N-1) (default 64)"
+        "--cities",
+        type=at_least(1, at_most=64),
+        default=64,
+        help="generated cities gen-0 ... gen-(N-1)",
     )
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--max-episodes", type=int, help="episode budget (default 30000)")
+    p.add_argument("--seed", type=at_least(0), default=0)
+    p.add_argument("--max-episodes", type=at_least(1), help="episode budget (default 30000)")
     p.add_argument(
-        "--max-time-s", type=float, help="training-time budget [s], evaluations excluded"
+        "--max-time-s",
+        type=real(above=0),
+        help="training-time budget [s], evaluations excluded",
     )
+    p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     p.set_defaults(func=cmd_pretrain)
     p = sub.add_parser("transfer", parents=[js, learn], help="transfer learning / Algorithm 1")
     p.add_argument(
@@ -704,15 +758,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("model", help="model file (.safetensors), or generalist (the shipped one)")
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
-    p.add_argument("--episodes", type=int, default=200, help="fixed evaluation episodes")
+    p.add_argument("--episodes", type=at_least(1), default=200, help="fixed evaluation episodes")
     p.add_argument(
         "--seed",
-        type=int,
+        type=at_least(0),
         help="seed of the episodes (default: the model's evaluation seed, the set its training "
         "was scored on; any other seed draws held-out episodes)",
     )
     p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
-    p.add_argument("--routes", type=int, default=2, help="episodes drawn in --plot")
+    p.add_argument("--routes", type=at_least(1), default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser("experiment", parents=[js, no_prior], help="reproduce the paper's Table I")
     p.add_argument(
@@ -726,16 +780,19 @@ def build_parser() -> argparse.ArgumentParser:
         default="scratch,base,generalist,paper-scratch,paper-base",
         help="transfer: arms (scratch is always compared against)",
     )
-    p.add_argument("--seeds", type=int, default=5)
+    p.add_argument("--seeds", type=at_least(1), default=5)
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="CI-sized budgets (not for reporting)")
     p.add_argument(
         "--max-episodes",
-        type=int,
+        type=at_least(1),
         help="episode budget of every run (transfer: the fixed budget, default 3000)",
     )
     p.add_argument(
-        "--jobs", type=int, default=1, help="seeds trained at once (one process, one thread each)"
+        "--jobs",
+        type=at_least(1),
+        default=1,
+        help="seeds trained at once (one process, one thread each)",
     )
     p.set_defaults(func=cmd_experiment)
     return parser

@@ -190,3 +190,42 @@ def test_version_and_defaults_in_help(capsys) -> None:
     text = " ".join(capsys.readouterr().out.split())
     assert "w2 of eq. 1 (default: 10.0)" in text
     assert "(A*, eq. 1 cost)" in " ".join(build_parser().format_help().split())
+
+
+@pytest.mark.parametrize(
+    ("argv", "says"),
+    [
+        (["train", "--scenario", "base", "--out", "o", "--max-episodes", "-5"], "-5 is not >= 1"),
+        (["train", "--scenario", "base", "--out", "o", "--max-episodes", "0"], "0 is not >= 1"),
+        (["train", "--scenario", "base", "--out", "o", "--max-time-s", "-1"], "-1 is not >= 0"),
+        (["train", "--scenario", "base", "--out", "o", "--num-envs", "0"], "0 is not >= 1"),
+        (["train", "--scenario", "base", "--out", "o", "--gamma", "1.5"], "1.5 is not <= 1"),
+        (["train", "--scenario", "base", "--out", "o", "--lr", "nan"], "not a finite number"),
+        (["evaluate", "generalist", "--episodes", "-3"], "-3 is not >= 1"),
+        (["pretrain", "--out", "o", "--cities", "0"], "0 is not between 1 and 64"),
+        (["experiment", "paper", "--out", "o", "--jobs", "0"], "0 is not >= 1"),
+    ],
+)
+def test_numbers_are_checked_while_parsing(argv, says, capsys) -> None:
+    with pytest.raises(SystemExit) as exit_:
+        main(argv)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert says in err[-1], err
+
+
+def test_out_is_checked_before_training(tmp_path, capsys) -> None:
+    earlier = tmp_path / "run"
+    earlier.mkdir()
+    (earlier / "summary.json").write_text("{}")
+    assert main(["train", "--scenario", "base", "--out", str(earlier)]) == 2
+    assert "holds a run already (give --overwrite" in capsys.readouterr().err
+    a_file = tmp_path / "file"
+    a_file.write_text("x")
+    assert main(["train", "--scenario", "base", "--out", str(a_file)]) == 2
+    assert "is a file, not a folder" in capsys.readouterr().err
+    stage = tmp_path / "chain" / "1-env1"
+    stage.mkdir(parents=True)
+    (stage / "model.safetensors").write_bytes(b"")
+    assert main(["transfer", "--chain", "base,env1", "--out", str(tmp_path / "chain")]) == 2
+    assert "1-env1: holds a run already" in capsys.readouterr().err
