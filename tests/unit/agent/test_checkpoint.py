@@ -15,9 +15,9 @@ from uavoran.agent.checkpoint import (
 )
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.spec import model_spec
+from uavoran.agent.wire import model_artifact, model_from_artifact
 from uavoran.errors import UserError
 from uavoran.wire.errors import WireError
-from uavoran.wire.model import model_artifact, model_from_artifact
 
 
 def model(config: TrainConfig | None = None, obs_dim: int = 250, **kw) -> SavedModel:
