@@ -29,7 +29,6 @@ default UAVORAN_TEST_POSTGRES_URL), on a fresh schema there (dropped afterwards)
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
 import os
 import sys
@@ -49,6 +48,7 @@ from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
+from uavoran.jsonio import strict_json
 from uavoran.wire import keys
 from uavoran.wire.codec import parse
 from uavoran.wire.messages import Telemetry
@@ -293,4 +293,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

@@ -18,7 +18,6 @@ without one only SQLite is measured).
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 import tempfile
@@ -40,6 +39,7 @@ from _machine import machine
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
+from uavoran.jsonio import strict_json
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import ModelArtifact, Telemetry
 from uavoran.wire.query import sdl_answers, upload
@@ -192,4 +192,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

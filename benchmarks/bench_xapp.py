@@ -30,7 +30,6 @@ Run from the repository root: ``python benchmarks/bench_xapp.py [--seconds 3]
 from __future__ import annotations
 
 import argparse
-import json
 import multiprocessing as mp
 import sys
 import tempfile
@@ -52,6 +51,8 @@ if TYPE_CHECKING:  # imported where used: the UAV process never loads torch
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
+
+from uavoran.jsonio import strict_json
 
 ZENOH_P99_TARGET_MS = 5.0
 REST_P99_TARGET_MS = 10.0
@@ -360,4 +361,4 @@ def main() -> dict:
 
 
 if __name__ == "__main__":
-    print(json.dumps(main(), indent=2))
+    print(strict_json(main(), indent=2))

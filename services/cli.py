@@ -138,9 +138,13 @@ def cmd_watch(args: argparse.Namespace) -> int:
     return 0
 
 
-def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: str) -> None:
-    """Options shared by ``up`` and ``demo``: UAVs, data, ports (``ports``: what an unset
-    port means, for the help). An option left out takes its ``UAVORAN_*`` variable."""
+STANDARD_PORTS = {"zenoh": 7447, "rapp": 8000, "xapp": 8001, "sdl": 8002}
+"""``up``'s ports when neither an option nor a ``UAVORAN_*`` variable sets them."""
+
+
+def add_system_options(p: argparse.ArgumentParser, uavs: int, free_ports: bool) -> None:
+    """Options shared by ``up`` and ``demo``: UAVs, data, ports (``free_ports``: an unset port
+    is a free one, as ``demo`` runs). An option left out takes its ``UAVORAN_*`` variable."""
     p.add_argument("--uavs", type=at_least(1), default=uavs, help="number of UAV agents")
     p.add_argument(
         "--data-dir",
@@ -150,12 +154,19 @@ def add_system_options(p: argparse.ArgumentParser, uavs: int, ports: str) -> Non
         "--database-url", help="SQLAlchemy URL (default $UAVORAN_DATABASE_URL, else SQLite)"
     )
     port = at_least(0, at_most=65535)
-    p.add_argument("--zenoh-port", type=port, help=f"embedded router (0: free; default {ports})")
-    for name, var in (("rapp", "RAPP"), ("xapp", "XAPP"), ("sdl", "SDL")):
+
+    def fallback(name: str) -> str:
+        return "a free one" if free_ports else str(STANDARD_PORTS[name])
+
+    p.add_argument(
+        "--zenoh-port", type=port, help=f"embedded router (0: free; default {fallback('zenoh')})"
+    )
+    for name in ("rapp", "xapp", "sdl"):
         p.add_argument(
             f"--{name}-port",
             type=port,
-            help=f"{name} REST (0: free; default $UAVORAN_{var}_PORT, else {ports})",
+            help=f"{name} REST (0: free; default $UAVORAN_{name.upper()}_PORT, else "
+            f"{fallback(name)})",
         )
     p.add_argument(
         "--bootstrap-episodes",
@@ -177,13 +188,13 @@ def build_system_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
     p.add_argument("--timeout-s", type=real(above=0), default=1800.0, help="give up after [s]")
     p.add_argument("--verbose", action="store_true", help="show every service's log")
-    add_system_options(p, uavs=1, ports="free ports")
+    add_system_options(p, uavs=1, free_ports=True)
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")
     p.add_argument("part", choices=["router", *SERVICES])
     p.set_defaults(func=cmd_serve)
     p = sub.add_parser("up", help="the whole system on this machine, until Ctrl-C")
-    add_system_options(p, uavs=1, ports="7447, 8000, 8001, 8002")
+    add_system_options(p, uavs=1, free_ports=False)
     p.set_defaults(func=cmd_up)
     p = sub.add_parser("watch", help="print telemetry and mission status live")
     p.add_argument("uav_id", nargs="?", default="*", help="one UAV (default: every UAV)")
