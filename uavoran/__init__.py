@@ -3,6 +3,32 @@
 Importing the package loads nothing else: ``import uavoran.env`` registers the Gymnasium
 environment ``uavoran/UavTrajectory-v0`` (so a service that needs only the wire, such as the
 Shared Data Layer, never loads Gymnasium or the channel models).
+
+    import gymnasium as gym
+    import uavoran
+    import uavoran.env  # registers uavoran/UavTrajectory-v0
+
+    env = gym.make("uavoran/UavTrajectory-v0", scenario="munich")
+    policy = uavoran.load_policy("generalist")  # or "runs/munich/model.safetensors"
+    obs, _ = env.reset(seed=0)
+    obs, reward, terminated, truncated, info = env.step(policy(obs))
 """
 
+from __future__ import annotations
+
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from uavoran.agent.policy import GreedyPolicy
+
 __version__ = "0.1.0"
+
+
+def load_policy(ref: str | Path) -> GreedyPolicy:
+    """The greedy policy of a saved model (a ``.safetensors`` path, or ``generalist``): call
+    it on one observation for one action, or on a batch for a batch
+    (:func:`uavoran.agent.policy.load_policy`)."""
+    from uavoran.agent.policy import load_policy as load
+
+    return load(ref)

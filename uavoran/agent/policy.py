@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import torch
 
@@ -51,6 +53,19 @@ class GreedyPolicy:
         with torch.inference_mode():
             return self.network(torch.from_numpy(obs)).numpy()
 
-    def __call__(self, obs: np.ndarray) -> np.ndarray:
-        """Greedy actions, shape ``(batch,)``."""
+    def __call__(self, obs: np.ndarray) -> np.ndarray | int:
+        """Greedy actions: shape ``(batch,)`` for observations ``(batch, obs_dim)``; one
+        action (an ``int``, as ``env.step`` takes it) for one observation ``(obs_dim,)``."""
+        obs = np.asarray(obs, dtype=np.float32)
+        if obs.ndim == 1:
+            return int(self.q_values(obs[None]).argmax(axis=1)[0])
         return self.q_values(obs).argmax(axis=1)
+
+
+def load_policy(ref: str | Path) -> GreedyPolicy:
+    """The greedy policy of a saved model: a ``.safetensors`` path, or ``generalist`` (the
+    shipped one). Call it on an observation of ``gym.make("uavoran/UavTrajectory-v0", ...)``
+    built with the model's observation (the registered env's default is the generalist's)."""
+    from uavoran.agent.generalist import load_model_ref
+
+    return GreedyPolicy(load_model_ref(ref))
