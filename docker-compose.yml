@@ -1,5 +1,5 @@
 # uav-oran as containers: a Zenoh router, PostgreSQL, and one container per service, each
-# configured through UAVORAN_* variables: each reads its own settings class (docs/wire.md).
+# configured through UAVORAN_* variables: each reads its own settings class (docs/services.md).
 #   docker compose up --build                       # dashboard and API on http://localhost:8000
 #   docker compose up --build --scale uav-oru=3     # three UAV agents (ids uav-<container id>)
 # Zenoh clients must log in (user/password): the router accepts the user:password lines of
