@@ -14,8 +14,9 @@ import hashlib
 import time
 from typing import TYPE_CHECKING
 
-from uavoran.agent.checkpoint import SavedModel, model_from_bytes, model_to_bytes, strict_json
+from uavoran.agent.checkpoint import SavedModel, model_from_bytes, model_to_bytes
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import EpisodeCurve, ModelArtifact, TableIMetrics, TrainingRecord
 
