@@ -45,19 +45,26 @@ class EpisodeRoute:
     optimal_xy_m: np.ndarray
 
 
+SAVE_PAD_INCHES = 0.1
+"""Margin around everything drawn in a saved picture [in]."""
+
+
 def _save(fig: plt.Figure, out: str | Path) -> Path:
-    """Write ``fig`` as a PNG (creating the folder) and close it."""
+    """Write ``fig`` as a PNG (creating the folder) and close it. The picture is cut to what
+    is drawn plus :data:`SAVE_PAD_INCHES` (``bbox_inches="tight"``), so nothing drawn, a
+    title above an equal-aspect map included, falls outside it."""
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     fig.tight_layout()
-    fig.savefig(out)
+    fig.savefig(out, bbox_inches="tight", pad_inches=SAVE_PAD_INCHES)
     plt.close(fig)
     return out
 
 
 def fit_title(ax: plt.Axes, text: str, *, fontsize: float = 11.0) -> None:
     """Set ``ax``'s title to ``text``, wrapped onto as many lines as it needs (up to three,
-    then in a smaller font) so that it lies inside the figure once it is laid out."""
+    then in a smaller font) so that it is no wider than the figure once it is laid out (the
+    saved picture keeps it whole vertically: :func:`_save`)."""
     fig = ax.figure
     title = ax.set_title(text, fontsize=fontsize)
     for size in (fontsize, fontsize * 0.85, fontsize * 0.7):
@@ -70,10 +77,11 @@ def fit_title(ax: plt.Axes, text: str, *, fontsize: float = 11.0) -> None:
 
 
 def title_inside(fig: plt.Figure, title: matplotlib.text.Text) -> bool:
-    """Whether ``title`` lies inside ``fig`` after its tight layout (in display pixels)."""
+    """Whether ``title`` lies between the left and right edges of ``fig`` after its tight
+    layout (in display pixels)."""
     fig.tight_layout()
     box = title.get_window_extent(fig.canvas.get_renderer())
-    return box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+    return box.x0 >= 0 and box.x1 <= fig.bbox.width
 
 
 def outage_image(radio_map: RadioMap) -> np.ndarray:

@@ -35,21 +35,13 @@ def routes(n: int) -> list[EpisodeRoute]:
 
 @pytest.fixture
 def drawn(monkeypatch):
-    """The figure plot_radiomap drew, kept open for inspection (saving closes it)."""
+    """The figures plot_radiomap drew and saved, kept open for inspection."""
     kept: list[plt.Figure] = []
-    save = plots._save
-
-    def keep(fig, out):
-        kept.append(fig)
-        fig.tight_layout()
-        fig.savefig(out)
-        return out
-
-    monkeypatch.setattr(plots, "_save", keep)
+    close = plt.close
+    monkeypatch.setattr(plots.plt, "close", kept.append)
     yield kept
-    monkeypatch.setattr(plots, "_save", save)
-    for fig in kept:
-        plt.close(fig)
+    for fig in list(kept):
+        close(fig)
 
 
 def test_each_episode_has_one_colour_its_policy_solid_and_its_optimum_dashed(
@@ -77,14 +69,20 @@ def test_the_title_lies_inside_the_saved_figure(tmp_path, drawn, title) -> None:
     assert title in (shown.get_text().replace("\n", " "), shown.get_text().replace("\n", ""))
     renderer = fig.canvas.get_renderer()
     box = shown.get_window_extent(renderer)
-    assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
-    # the saved picture's tight bounding box does not grow past the figure for the title
-    tight = fig.get_tightbbox(renderer)
-    assert tight.x0 >= -1e-6 and tight.x1 <= fig.get_figwidth() + 1e-6
+    assert box.x0 >= 0 and box.x1 <= fig.bbox.width  # wrapped to the figure's width
+    # the saved picture is what is drawn (its tight bounding box) plus the pad: the title is in
+    tight = fig.get_tightbbox(renderer)  # inches
+    title_in = box.transformed(fig.dpi_scale_trans.inverted())
+    assert tight.x0 <= title_in.x0 and title_in.x1 <= tight.x1
+    assert tight.y0 <= title_in.y0 and title_in.y1 <= tight.y1
+    height, width = plt.imread(tmp_path / "routes.png").shape[:2]
+    pad = 2 * plots.SAVE_PAD_INCHES
+    assert abs(width - (tight.width + pad) * fig.dpi) <= 2
+    assert abs(height - (tight.height + pad) * fig.dpi) <= 2
 
 
 def test_a_long_title_that_would_be_cut_is_wrapped() -> None:
-    fig, ax = plt.subplots(figsize=(7.5, 6.5), dpi=110)
+    fig, ax = plt.subplots(figsize=(6.0, 6.5), dpi=110)
     try:
         ax.set_title(LONG_TITLE)
         assert not title_inside(fig, ax.title)  # as it was drawn before
