@@ -1,6 +1,8 @@
-"""One mission, phase by phase: base model download -> fine-tune (transfer learning) ->
-acked upload of the model and its training record -> flight -> result published and
-uploaded. Each phase change is published as a MissionStatus."""
+"""One mission, phase by phase: base model download -> fine-tune (transfer learning) and its
+promotion gate (:mod:`services.uav_oru.gate`) -> acked upload of the model (withheld when the
+gate fails) and its training record -> flight with the model the gate picked -> result
+published and uploaded. Each phase change is published as a MissionStatus; a flight that
+does not reach its target ends NOT_REACHED (logged as a warning), not COMPLETED."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import zenoh
 
 from services.uav_oru.acked import Stopped, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
+from services.uav_oru.gate import GateVerdict, promotion_gate
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.policy import GreedyPolicy
@@ -123,17 +126,31 @@ class MissionRunner:
 
         config = self._finetune_config(base, mission)
         model, run_id = base, ""
+        finetuned: SavedModel | None = None
+        verdict: GateVerdict | None = None
         if mission.finetune_episodes > 0:
             result = self._finetune(mission, config, base)
-            model, run_id = result.model, f"{mission.mission_id}-finetune"
-            self.status(mission, Phase.PHASE_UPLOADING, model_id=model.model_id)
-            upload_until_acked(
-                self._session, keys.UploadKind.MODELS, model_artifact(model), self._stop
+            verdict = promotion_gate(result, config)
+            finetuned = replace(
+                result.model, metrics={**result.model.metrics, "gate": verdict.to_dict()}
             )
+            result.model = finetuned
+            run_id = f"{mission.mission_id}-finetune"
+            (log.info if verdict.promoted else log.warning)(
+                "mission %s: fine-tune %s %s",
+                mission.mission_id,
+                finetuned.model_id,
+                verdict.detail,
+            )
+            self.status(mission, Phase.PHASE_UPLOADING, model_id=finetuned.model_id)
+            artifact = model_artifact(finetuned)
+            artifact.withheld = not verdict.promoted
+            upload_until_acked(self._session, keys.UploadKind.MODELS, artifact, self._stop)
             record = training_record(
                 result, run_id, mission_id=mission.mission_id, uav_id=self._uav_id
             )
             upload_until_acked(self._session, keys.UploadKind.TRAININGS, record, self._stop)
+            model = finetuned if verdict.flies_finetune else base
 
         flight = Flight(
             self._session,
@@ -144,7 +161,12 @@ class MissionRunner:
             self._step_interval_ms,
         )
         start, target = self._start_and_target(mission, flight.core)
-        self.status(mission, Phase.PHASE_FLYING, model_id=model.model_id)
+        self.status(
+            mission,
+            Phase.PHASE_FLYING,
+            model_id=model.model_id,
+            detail=_flown(model, base, finetuned, verdict),
+        )
         source = ActionSource(
             self._session, GreedyPolicy(model), self._uav_id, mission.scenario, self._deadline_ms
         )
@@ -155,15 +177,24 @@ class MissionRunner:
         )
         result = self._result(mission, model, run_id, flown, config, plan.cost, started)
         result.energy_wh = energy.energy_wh
+        if finetuned is not None and verdict is not None:
+            result.finetuned_model_id = finetuned.model_id
+            result.finetune_promoted = verdict.promoted
+            result.gate_detail = verdict.detail
         put(self._session, keys.uav_mission_result(self._uav_id), result)
         upload_until_acked(self._session, keys.UploadKind.MISSION_RESULTS, result, self._stop)
-        self.status(
-            mission,
-            Phase.PHASE_COMPLETED,
-            model_id=model.model_id,
-            step=flown.steps,
-            detail=f"reached={flown.reached}",
-        )
+        if flown.reached:
+            phase, detail = Phase.PHASE_COMPLETED, f"reached in {flown.steps} steps"
+        else:
+            left_m = float(np.hypot(*(flight.core.pos[0] - target)))
+            phase = Phase.PHASE_NOT_REACHED
+            detail = (
+                f"not reached: {flown.steps} steps flown (S_max {flight.core.max_steps}), "
+                f"{left_m:.0f} m short of the target, cost {result.cost:.1f} "
+                f"(optimum {plan.cost:.1f}), model {model.model_id}"
+            )
+            log.warning("mission %s %s", mission.mission_id, detail)
+        self.status(mission, phase, model_id=model.model_id, step=flown.steps, detail=detail)
         return result
 
     def _check_stop(self, _step: int) -> None:
@@ -266,3 +297,18 @@ class MissionRunner:
             started_unix_ms=started_unix_ms,
             finished_unix_ms=now_unix_ms(),
         )
+
+
+def _flown(
+    model: SavedModel,
+    base: SavedModel,
+    finetuned: SavedModel | None,
+    verdict: GateVerdict | None,
+) -> str:
+    """Which model flies, and why, in words (the FLYING status's detail)."""
+    if finetuned is None or verdict is None:
+        return f"flying the base model {base.model_id} (no fine-tune)"
+    if model is finetuned:
+        what = "promoted" if verdict.promoted else "withheld, but better than its parent"
+        return f"flying the fine-tune {finetuned.model_id} ({what})"
+    return f"flying the parent {base.model_id}: fine-tune {finetuned.model_id} {verdict.detail}"

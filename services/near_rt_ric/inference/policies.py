@@ -97,9 +97,17 @@ class PolicyStore:
             raise InvalidRequest(str(exc)) from None
 
     def refresh(self, event: ModelRegistered) -> None:
-        """A model was registered: unless a newer one is already the latest of its
+        """A model was registered: unless it is withheld (a fine-tune that failed its
+        promotion gate: never the latest) or a newer one is already the latest of its
         scenario, fetch it in the background and make it the latest. Never blocks; a
         failure is logged and the current latest stays."""
+        if event.withheld:
+            log.info(
+                "registered model %s is withheld: not the latest of %s",
+                event.model_id,
+                event.scenario,
+            )
+            return
         with self._lock:
             latest = self._latest.get(event.scenario)
             if latest is not None and latest.created_unix_ms > event.created_unix_ms:

@@ -87,11 +87,15 @@ def test_a_mission_passes_every_hop(system) -> None:
         mission.target.x_m, mission.target.y_m = 1500.0, 1500.0
         codec.put(client, keys.uav_mission("uav-7"), mission)
         assert wait_until(lambda: bool(results), timeout_s=300)
-        assert wait_until(
-            lambda: statuses and statuses[-1].phase == MissionStatus.PHASE_COMPLETED
-        ), [(MissionStatus.Phase.Name(s.phase), s.detail) for s in statuses]
+        ended = (MissionStatus.PHASE_COMPLETED, MissionStatus.PHASE_NOT_REACHED)
+        assert wait_until(lambda: statuses and statuses[-1].phase in ended), [
+            (MissionStatus.Phase.Name(s.phase), s.detail) for s in statuses
+        ]
 
     result = results[0]
+    # completed only when the flight reached its target
+    final = MissionStatus.PHASE_COMPLETED if result.reached else MissionStatus.PHASE_NOT_REACHED
+    assert statuses[-1].phase == final and statuses[-1].step == result.steps
     phases = [s.phase for s in statuses]
     P = MissionStatus
     for phase in (
@@ -100,18 +104,23 @@ def test_a_mission_passes_every_hop(system) -> None:
         P.PHASE_FINETUNING,
         P.PHASE_UPLOADING,
         P.PHASE_FLYING,
-        P.PHASE_COMPLETED,
     ):
         assert phase in phases
     assert phases.index(P.PHASE_UPLOADING) < phases.index(P.PHASE_FLYING)
 
-    # the fine-tuned model is stored with the base as its parent, with its training run
-    stored = request(client, keys.sdl_model(result.model_id, weights=False), ModelArtifact)
+    # the fine-tuned model is stored with the base as its parent, with its training run; it
+    # flew if it passed its promotion gate, else the base did (withheld: never the latest)
+    finetuned = result.finetuned_model_id
+    stored = request(client, keys.sdl_model(finetuned, weights=False), ModelArtifact)
     assert stored.parent_model_id == base.model_id and stored.scenario == "env2"
+    assert stored.withheld == (not result.finetune_promoted)
+    assert result.gate_detail.startswith("promoted" if result.finetune_promoted else "withheld")
+    flew_finetune = result.finetune_promoted or "the fine-tune flies" in result.gate_detail
+    assert result.model_id == (finetuned if flew_finetune else base.model_id)
     with sdl.sessions() as session:
         run = reads.training_run(session, result.training_run_id)
         assert run is not None and run.mission_id == "m-1" and run.uav_id == "uav-7"
-        assert run.model_id == result.model_id and run.episodes >= 24
+        assert run.model_id == finetuned and run.episodes >= 24
 
     # telemetry for every step, consistent with the result
     assert wait_until(lambda: len(telemetry) == result.steps + 1)
@@ -120,6 +129,7 @@ def test_a_mission_passes_every_hop(system) -> None:
     flown = [(p.x_m, p.y_m) for p in result.trajectory]
     assert [(t.x_m, t.y_m) for t in steps] == flown
     assert steps[-1].reached == result.reached
+    assert {t.model_id for t in steps[1:]} == {result.model_id}  # the model that flew
     assert sum(t.local_fallback for t in steps[1:]) == result.local_fallback_actions
     assert result.local_fallback_actions == result.steps and result.xapp_actions == 0
     assert np.isclose(sum(t.outage for t in steps[1:]), result.outage_events)
@@ -135,6 +145,8 @@ def test_a_mission_passes_every_hop(system) -> None:
     with sdl.sessions() as session:
         row = reads.mission_result(session, "m-1")
         assert row is not None and row.steps == result.steps and row.model_id == result.model_id
+        assert row.finetuned_model_id == finetuned
+        assert row.finetune_promoted == result.finetune_promoted
 
 
 def _stored(sdl: SharedDataLayer, mission_id: str, samples: int) -> bool:
