@@ -86,6 +86,11 @@ class MissionWatch:
             elif status.phase == Phase.PHASE_FAILED:
                 tqdm.write(f"mission failed: {status.detail}")
                 self.done.set()
+            elif status.phase in (Phase.PHASE_FLYING, Phase.PHASE_NOT_REACHED) and status.detail:
+                tqdm.write(
+                    f"  mission {Phase.Name(status.phase).removeprefix('PHASE_').lower()}"
+                    f": {status.detail}"
+                )
             else:
                 tqdm.write(f"  mission {Phase.Name(status.phase).removeprefix('PHASE_').lower()}")
 
@@ -227,7 +232,7 @@ def summarise(
 
     result = watch.result
     assert result is not None
-    chain = lineage(system, result.model_id)
+    chain = lineage(system, result.finetuned_model_id or result.model_id)
     finetune = training_figures(chain[0])
     comparison = compare_with_scratch(finetune)
     gap = result.cost / result.optimal_cost - 1 if result.optimal_cost else None
@@ -259,6 +264,10 @@ def summarise(
         "served_users": accepted.get("served_users"),
         "served_fraction": accepted.get("served_fraction"),
         "reached": result.reached,
+        "outcome": "completed" if result.reached else "not_reached",
+        "flown_model_id": result.model_id,
+        "finetune_promoted": result.finetune_promoted,
+        "gate": result.gate_detail,
         "steps": result.steps,
         "outage_events": result.outage_events,
         "cost": result.cost,
@@ -326,6 +335,7 @@ def print_summary(s: dict[str, Any]) -> None:
     ft = s["finetune"]
     compared = "".join(f"  {line}\n" for line in comparison_lines(ft, s["scratch_reference"]))
     gap = f"{100 * s['optimality_gap']:.1f} %" if s["optimality_gap"] is not None else "n/a"
+    gate = f" (fine-tune {s['gate']})" if s.get("gate") else ""
     served = (
         f", serves {s['served_users']} users ({100 * s['served_fraction']:.0f} %)"
         if s.get("served_users") is not None
@@ -334,8 +344,10 @@ def print_summary(s: dict[str, Any]) -> None:
     print(
         f"\nmission {s['mission_id']} ({s['uav_id']} in {s['scenario']})\n"
         f"  target p* ({s['target']['x_m']:.0f}, {s['target']['y_m']:.0f}) m{served}\n"
-        f"  reached={s['reached']} in {s['steps']} steps, {s['outage_events']:.2f} expected "
-        f"outage events, cost {s['cost']:.1f} vs optimum {s['optimal_cost']:.1f} (gap {gap})\n"
+        f"  {'reached' if s['reached'] else 'NOT REACHED'} in {s['steps']} steps, "
+        f"{s['outage_events']:.2f} expected outage events, cost {s['cost']:.1f} vs optimum "
+        f"{s['optimal_cost']:.1f} (gap {gap})\n"
+        f"  flown by {s['flown_model_id']}{gate}\n"
         f"  actions: {s['xapp_actions']} from the xApp, {s['local_fallback_actions']} local "
         f"fallback; {s['telemetry_samples']} telemetry samples\n"
         f"{compared}"

@@ -122,7 +122,7 @@ def test_up_runs_three_concurrent_missions(system) -> None:
         assert result.xapp_actions > 0, "the xApp never answered"
         assert result.xapp_actions + result.local_fallback_actions == result.steps
         state = httpx.get(f"{rapp}/v1/missions/{mission_id}", timeout=10).json()
-        assert state["status"] == "completed"
+        assert state["status"] == ("completed" if result.reached else "not_reached")
 
 
 def _base_model(rapp: str) -> bool:

@@ -181,13 +181,17 @@ def test_a_mission_to_a_registered_scenario_is_flown_to_completion(city: Stack) 
         accepted = city.http.post("/v1/missions", json=mission)
         assert accepted.status_code == 202, accepted.text
         path = f"/v1/missions/{accepted.json()['mission_id']}"
-        view = poll(city.http, path, lambda v: v["status"] in ("completed", "failed"))
-    assert view["status"] == "completed", view["detail"]
+        view = poll(
+            city.http, path, lambda v: v["status"] in ("completed", "not_reached", "failed")
+        )
+    assert view["status"] in ("completed", "not_reached"), view["detail"]
     result = view["result"]
+    assert view["status"] == ("completed" if result["reached"] else "not_reached")
     assert result["steps"] > 0 and result["optimal_cost"] is not None
     target = Area(**factories.CITY_TARGET)
     assert target.contains(np.array([view["target"]["x_m"], view["target"]["y_m"]]))
     flown = np.array(view["trajectory_xy_m"])
     assert get_scenario("kanata").radio_map().contains(flown).all()
-    model = request(city.zenoh, keys.sdl_model(result["model_id"], weights=False), ModelArtifact)
+    finetuned = result["finetuned_model_id"]  # stored, withheld or not, under its parent
+    model = request(city.zenoh, keys.sdl_model(finetuned, weights=False), ModelArtifact)
     assert model.scenario == "kanata" and model.parent_model_id
