@@ -551,14 +551,21 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from uavoran.agent.experiment import run_paper_experiment
+    from uavoran.agent.runner import RunsFailed
 
     if args.seeds < 1:
         raise UserError("--seeds must be at least 1")
     if args.jobs < 1:
         raise UserError("--jobs must be at least 1")
-    if args.which == "transfer":
-        return _transfer_study(args)
+    try:
+        return _transfer_study(args) if args.which == "transfer" else _paper_experiment(args)
+    except RunsFailed as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+
+
+def _paper_experiment(args: argparse.Namespace) -> int:
+    from uavoran.agent.experiment import run_paper_experiment
     from uavoran.agent.transfer import default_config
 
     config = default_config(straight_prior=not args.no_prior)
@@ -571,6 +578,7 @@ def cmd_experiment(args: argparse.Namespace) -> int:
         config=config,
         progress=not args.json,
         jobs=args.jobs,
+        address=args.address,
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -600,6 +608,7 @@ def _transfer_study(args: argparse.Namespace) -> int:
         quick=args.quick,
         jobs=args.jobs,
         progress=not args.json,
+        address=args.address,
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -792,7 +801,13 @@ def build_parser() -> argparse.ArgumentParser:
         "--jobs",
         type=at_least(1),
         default=1,
-        help="seeds trained at once (one process, one thread each)",
+        help="CPUs of the local Ray the study starts: runs trained at once, one CPU and one "
+        "thread each (ignored with --address)",
+    )
+    p.add_argument(
+        "--address",
+        help="an existing Ray cluster to run the study on (host:port of its head, as `ray start "
+        "--head` prints it; default: RAY_ADDRESS, else a local Ray on this machine)",
     )
     p.set_defaults(func=cmd_experiment)
     return parser

@@ -9,24 +9,24 @@ run that never got there censored where it stopped, never dropped (``>= X`` wher
 half got there); the zero-shot and final scores as medians with 95 % bootstrap CIs; and for
 transfer the reduction against scratch, ``1 - transfer / scratch``, with a 95 % paired
 bootstrap CI (:mod:`uavoran.agent.survival`, as ``experiment transfer`` reports). The paper's
-own figures stand beside. Every run writes its own outputs, the report is built from them, and
-runs already written are kept: an interrupted experiment resumes where it stopped.
+own figures stand beside. Every run is a task (:mod:`uavoran.agent.runner`: on Ray, one CPU
+each) that writes its own outputs, the report is built from them, and runs already written are
+kept: an interrupted experiment resumes where it stopped.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
+from uavoran.agent.runner import RayRunner, Run, Runner, run_all
 from uavoran.agent.survival import (
     bootstrap_reduction,
     format_ci,
@@ -193,18 +193,45 @@ def train_or_keep(path: Path, config: TrainConfig, parent: SavedModel | None) ->
     return result.model
 
 
-def run_seed(seed: int, out_dir: str, config: dict[str, Any], targets: tuple[str, ...]) -> int:
-    """Every run of one seed: ``base`` from scratch, then each target from scratch and by
-    transfer from that base. Outputs go to :func:`run_dir`; runs already there are kept. Takes
-    and returns plain values, so it can run in a worker process."""
+def paper_run(out_dir: str, scenario: str, kind: str, seed: int, config: dict[str, Any]) -> None:
+    """One run of the experiment into :func:`run_dir` (one already there is kept): ``base`` or
+    a target from scratch (``kind`` ``scratch``), or a target by transfer from that seed's
+    ``base`` model (``transfer``, which must be there). Takes plain values: a runner's task."""
     out, base_cfg = Path(out_dir), TrainConfig.from_dict(config)
-    cfg = replace(scenario_config(base_cfg, "base"), seed=seed)
-    base = train_or_keep(run_dir(out, "base", "scratch", seed), cfg, None)
-    for scenario in targets:
-        cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
-        train_or_keep(run_dir(out, scenario, "scratch", seed), cfg, None)
-        train_or_keep(run_dir(out, scenario, "transfer", seed), cfg, base)
-    return seed
+    cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
+    parent = None
+    if kind == "transfer":
+        parent = load_model(run_dir(out, "base", "scratch", seed) / "model.safetensors")
+    train_or_keep(run_dir(out, scenario, kind, seed), cfg, parent)
+
+
+def paper_runs(seeds: int, config: TrainConfig, targets: tuple[str, ...]) -> list[Run]:
+    """The experiment's runs: per seed ``base`` from scratch, then each target from scratch
+    and by transfer from that seed's ``base`` (which it waits for)."""
+    plain = config.to_dict()
+    runs = []
+    for seed in range(seeds):
+        base = run_dir(Path(), "base", "scratch", seed).name
+        runs.append(Run(base, seed, "base", paper_run, ("base", "scratch", seed, plain)))
+        for scenario in targets:
+            for kind in ("scratch", "transfer"):
+                runs.append(
+                    Run(
+                        run_dir(Path(), scenario, kind, seed).name,
+                        seed,
+                        scenario,
+                        paper_run,
+                        (scenario, kind, seed, plain),
+                        needs=(base,) if kind == "transfer" else (),
+                    )
+                )
+    return runs
+
+
+def study_config(config: TrainConfig) -> TrainConfig:
+    """A study run's config: one CPU thread, the evaluations in the training process (a task
+    holds one CPU, and a run scored in the foreground is the same run wherever it ran)."""
+    return replace(config, torch_threads=1, eval_in_background=False)
 
 
 def _learner(summary: dict[str, Any]) -> bool:
@@ -234,33 +261,22 @@ def run_paper_experiment(
     config: TrainConfig | None = None,
     progress: bool = True,
     jobs: int = 1,
+    address: str | None = None,
+    runner: Runner | None = None,
 ) -> dict[str, Any]:
-    """Run every training (``jobs`` seeds at a time, each in its own process with one torch
-    thread when ``jobs > 1``), then write ``table.md``, ``table.csv`` and the plots from the
-    runs' outputs. Runs already in ``out_dir`` are kept, so an interrupted experiment resumes."""
+    """Run every training, each a task of ``runner`` (default: Ray, on the cluster at
+    ``address`` or ``RAY_ADDRESS``, else a local Ray with ``jobs`` CPUs; one CPU and one
+    thread per run), then write ``table.md``, ``table.csv`` and the plots from the runs'
+    outputs. Runs already in ``out_dir`` are kept, so an interrupted experiment resumes."""
     out = Path(out_dir)
     base_cfg = config or default_config()
     if quick:
         base_cfg = quick_config(base_cfg)
     check_same_learner(out, base_cfg)
-    if jobs > 1:
-        base_cfg = replace(base_cfg, torch_threads=1)
-    args = [(seed, str(out), base_cfg.to_dict(), tuple(targets)) for seed in range(seeds)]
-    bar = tqdm(total=seeds, desc="experiment paper", unit="seed", disable=not progress)
-    if jobs > 1:
-        with multiprocessing.get_context("spawn").Pool(min(jobs, seeds)) as pool:
-            for _ in pool.imap_unordered(_run_seed_args, args):
-                bar.update()
-    else:
-        for a in args:
-            run_seed(*a)
-            bar.update()
-    bar.close()
+    base_cfg = study_config(base_cfg)
+    runs = paper_runs(seeds, base_cfg, tuple(targets))
+    run_all(out, runs, runner or RayRunner(address, jobs), "experiment paper", progress)
     return write_report(out, seeds, targets, quick, budget=base_cfg.max_episodes)
-
-
-def _run_seed_args(args: tuple[int, str, dict[str, Any], tuple[str, ...]]) -> int:
-    return run_seed(*args)
 
 
 def write_report(

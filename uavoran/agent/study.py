@@ -19,21 +19,20 @@ time, and gap <= 10 % for convergence), as Kaplan-Meier medians with bootstrap C
 that never got there being censored at its budget, never dropped; the area under the gap
 curve; the final gap on held-out episodes. Reductions against ``scratch`` come with 95 %
 paired bootstrap CIs (seeds resampled together). The statistics are
-:mod:`uavoran.agent.survival`'s, as ``experiment paper``'s are. Runs already written are
-kept, so a study resumes.
+:mod:`uavoran.agent.survival`'s, as ``experiment paper``'s are. Every run is a task
+(:mod:`uavoran.agent.runner`: on Ray, one CPU each); runs already written are kept, so a study
+resumes.
 """
 
 from __future__ import annotations
 
 import json
-import multiprocessing
 from collections.abc import Mapping
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-from tqdm import tqdm
 
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
@@ -42,6 +41,7 @@ from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.experiment import paper_reductions_text, run_dir, train_or_keep, write_csv
 from uavoran.agent.generalist import load_model_ref
 from uavoran.agent.policy import GreedyPolicy
+from uavoran.agent.runner import RayRunner, Run, Runner, run_all
 from uavoran.agent.survival import (
     bootstrap_reduction,
     format_ci,
@@ -78,18 +78,19 @@ def _learner(arm: str, scenario: str, run: dict[str, Any]) -> TrainConfig:
 
 def run_settings(budget: int, quick: bool) -> dict[str, Any]:
     """What every target run shares: the fixed budget, no early stop, the evaluations."""
+    # one CPU thread, the evaluations in the training process: a task holds one CPU, and a run
+    # scored in the foreground is the same run wherever it ran
+    run = {"max_episodes": budget, "stop_on_convergence": False}
+    run |= {"torch_threads": 1, "eval_in_background": False}
     if quick:
-        return {
-            "max_episodes": budget,
-            "stop_on_convergence": False,
+        run |= {
             "eval_every_episodes": 8,
             "eval_episodes": 20,
             "num_envs": 8,
             "learning_starts": 200,
             "buffer_size": 20_000,
-            "eval_in_background": False,
         }
-    return {"max_episodes": budget, "stop_on_convergence": False}
+    return run
 
 
 def train_parent(out: Path, arm: str, seed: int, budget: int, quick: bool) -> SavedModel:
@@ -104,7 +105,7 @@ def train_parent(out: Path, arm: str, seed: int, budget: int, quick: bool) -> Sa
 def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bool) -> str:
     """One run of the study (its parent first, if it transfers from ``base``), scored on the
     held-out episodes. Outputs go to :func:`uavoran.agent.experiment.run_dir`; a run already
-    there is kept. Takes and returns plain values, so it can run in a worker process."""
+    there is kept. Takes and returns plain values: a runner's task."""
     out = Path(out_dir)
     run = {"seed": seed, **run_settings(budget, quick)}
     parent = train_parent(out, arm, seed, budget, quick) if arm in PARENTS else None
@@ -123,8 +124,39 @@ def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bo
     return str(path)
 
 
-def _run_args(args: tuple[str, str, str, int, int, bool]) -> str:
-    return run_one(*args)
+def parent_run(out_dir: str, arm: str, seed: int, budget: int, quick: bool) -> None:
+    """:func:`train_parent` with plain values: a runner's task."""
+    train_parent(Path(out_dir), arm, seed, budget, quick)
+
+
+def study_runs(
+    seeds: int, cities: tuple[str, ...], arms: tuple[str, ...], budget: int, quick: bool
+) -> list[Run]:
+    """The study's runs: per seed, the ``base`` parents its transferring arms start from
+    (one per learner), then every city and arm, a transfer after its parent."""
+    runs: list[Run] = []
+    for seed in range(seeds):
+        parents: dict[str, str] = {}
+        for arm in arms:
+            if arm in PARENTS:
+                name = run_dir(Path(), "base", PARENTS[arm], seed).name
+                if name not in parents.values():
+                    runs.append(Run(name, seed, "base", parent_run, (arm, seed, budget, quick)))
+                parents[arm] = name
+        for city in cities:
+            for arm in arms:
+                runs.append(
+                    Run(
+                        run_dir(Path(), city, arm, seed).name,
+                        seed,
+                        city,
+                        run_one,
+                        (city, arm, seed, budget, quick),
+                        needs=(parents[arm],) if arm in parents else (),
+                        done_files=("summary.json", "model.safetensors", "heldout.json"),
+                    )
+                )
+    return runs
 
 
 # ----------------------------------------------------------------------------- statistics
@@ -375,9 +407,12 @@ def run_transfer_study(
     quick: bool = False,
     jobs: int = 1,
     progress: bool = True,
+    address: str | None = None,
+    runner: Runner | None = None,
 ) -> dict[str, Any]:
-    """Every run (``jobs`` at a time, each in its own process on one thread when ``jobs >
-    1``), then the table and plots from the runs' outputs in ``out_dir``."""
+    """Every run, each a task of ``runner`` (default: Ray, on the cluster at ``address`` or
+    ``RAY_ADDRESS``, else a local Ray with ``jobs`` CPUs; one CPU and one thread per run),
+    then the table and plots from the runs' outputs in ``out_dir``."""
     from uavoran.speed import speed_index
 
     if "scratch" not in arms:
@@ -385,23 +420,12 @@ def run_transfer_study(
     unknown = sorted(set(arms) - set(ARMS))
     if unknown:
         raise UserError(f"unknown arms {unknown}; known: {', '.join(ARMS)}")
+    if "base" in cities:
+        raise UserError("'base' is where the parents train, not a held-out city: leave it out")
     out = Path(out_dir)
     index = speed_index()
-    work = [(str(out), c, a, s, budget, quick) for s in range(seeds) for c in cities for a in arms]
-    bar = tqdm(total=len(work), desc="experiment transfer", unit="run", disable=not progress)
-    if jobs > 1:
-        # the parents a seed's transfers share are trained first, one per seed and learner
-        parents = {(str(out), a, s, budget, quick) for s in range(seeds) for a in PARENTS}
-        parents = {p for p in parents if p[1] in arms}
-        with multiprocessing.get_context("spawn").Pool(min(jobs, len(work))) as pool:
-            list(pool.imap_unordered(_parent_args, sorted(parents)))
-            for _ in pool.imap_unordered(_run_args, work):
-                bar.update()
-    else:
-        for w in work:
-            run_one(*w)
-            bar.update()
-    bar.close()
+    work = study_runs(seeds, tuple(cities), tuple(arms), budget, quick)
+    run_all(out, work, runner or RayRunner(address, jobs), "experiment transfer", progress)
     runs = {(c, a): load_runs(out, c, a, seeds) for c in cities for a in arms}
     rows = study_rows(runs, budget)
     meta: dict[str, Any] = {
@@ -420,8 +444,3 @@ def run_transfer_study(
     }
     (out / "summary.json").write_text(strict_json(summary))
     return summary
-
-
-def _parent_args(args: tuple[str, str, int, int, bool]) -> str:
-    out, arm, seed, budget, quick = args
-    return train_parent(Path(out), arm, seed, budget, quick).model_id

@@ -66,7 +66,7 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
     from uavoran.cli import main
 
     out = tmp_path / "study"
-    argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2"]
+    argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2", "--jobs", "2"]
     argv += ["--arms", "scratch,base,generalist,paper-scratch", "--out", str(out), "--json"]
     assert main(argv) == 0
     summary = json.loads(capsys.readouterr().out)

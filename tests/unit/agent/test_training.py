@@ -163,8 +163,10 @@ def test_chain_runs_algorithm_1(base_run, tmp_path, capsys):
 
 def test_experiment_quick_writes_table_i(tmp_path):
     from uavoran.agent.experiment import run_paper_experiment
+    from uavoran.agent.runner import LocalRunner
 
-    summary = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False)
+    kw = dict(quick=True, targets=("env2",), progress=False, runner=LocalRunner())
+    summary = run_paper_experiment(1, tmp_path, **kw)
     table = (tmp_path / "table.md").read_text()
     assert "env2 scratch" in table and "env2 transfer" in table and "1950" in table
     assert "success at episode 0 (zero-shot)" in table and "episodes to gap <= 25 %" in table
@@ -192,10 +194,11 @@ def test_experiment_quick_writes_table_i(tmp_path):
 
 def test_experiment_without_the_prior_says_so_and_never_mixes_learners(tmp_path):
     from uavoran.agent.experiment import run_dir, run_paper_experiment
+    from uavoran.agent.runner import LocalRunner
     from uavoran.agent.transfer import default_config
     from uavoran.errors import UserError
 
-    kw = dict(quick=True, targets=("env2",), progress=False)
+    kw = dict(quick=True, targets=("env2",), progress=False, runner=LocalRunner())
     summary = run_paper_experiment(1, tmp_path, config=default_config(straight_prior=False), **kw)
     assert summary["straight_prior"] is False
     assert "Learner: no prior (--no-prior)" in (tmp_path / "table.md").read_text()
@@ -236,10 +239,14 @@ def test_evaluate_refuses_a_file_that_is_not_a_model(tmp_path, capsys):
     assert "error:" in capsys.readouterr().err
 
 
-def test_experiment_runs_seeds_in_parallel_and_resumes_from_its_outputs(tmp_path):
+def test_experiment_runs_on_a_local_ray_and_resumes_from_its_outputs(tmp_path):
+    import ray
+
     from uavoran.agent.experiment import run_dir, run_paper_experiment
 
+    # no address: the experiment starts a local Ray with 2 CPUs, and stops it
     first = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False, jobs=2)
+    assert not ray.is_initialized()
     models = sorted(tmp_path.glob("runs/*/model.safetensors"))
     assert len(models) == 2 * 3  # base, env2 scratch, env2 transfer per seed
     transfer = load_model(run_dir(tmp_path, "env2", "transfer", 1) / "model.safetensors")
@@ -247,7 +254,7 @@ def test_experiment_runs_seeds_in_parallel_and_resumes_from_its_outputs(tmp_path
         transfer.parent
         == load_model(run_dir(tmp_path, "base", "scratch", 1) / "model.safetensors").model_id
     )
-    assert transfer.config["torch_threads"] == 1
+    assert transfer.config["torch_threads"] == 1 and not transfer.config["eval_in_background"]
     stamps = {m: m.stat().st_mtime_ns for m in models}
     # a rerun keeps every run it finds and rebuilds the same report
     again = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False)
