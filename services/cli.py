@@ -7,8 +7,10 @@ System commands: ``demo`` (the main job), ``up`` (everything on this machine), `
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
 import logging
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -16,6 +18,7 @@ from services.launcher import System, SystemConfig, SystemSettings
 from uavoran.argtypes import at_least, real
 from uavoran.cli import build_parser, run
 from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
 
 
 def cmd_demo(args: argparse.Namespace) -> int:
@@ -31,10 +34,15 @@ def cmd_demo(args: argparse.Namespace) -> int:
         timeout_s=args.timeout_s,
     )
     out = (lambda line: print(line, flush=True)) if args.verbose else (lambda _line: None)
-    print("starting uav-oran: Zenoh router, SDL, xApp, rApp, UAV agent ...", flush=True)
-    with System(system_config(args, default_port=0), out=out) as system:
-        print(f"system up (rApp {system.rapp_url}/docs, data in {system.config.data_dir})")
-        run_demo(system, options)
+    # with --json the progress goes to stderr and stdout holds the summary alone
+    progress = contextlib.redirect_stdout(sys.stderr) if args.json else contextlib.nullcontext()
+    with progress:
+        print("starting uav-oran: Zenoh router, SDL, xApp, rApp, UAV agent ...", flush=True)
+        with System(system_config(args, default_port=0), out=out) as system:
+            print(f"system up (rApp {system.rapp_url}/docs, data in {system.config.data_dir})")
+            summary = run_demo(system, options)
+    if args.json:
+        print(strict_json(summary, indent=2), flush=True)
     return 0
 
 
@@ -105,17 +113,39 @@ def cmd_up(args: argparse.Namespace) -> int:
 
     setup_logging()
     with stop_signals() as stop, System(system_config(args)) as system:
-        print(
-            f"uav-oran is up: rApp {system.rapp_url} (API docs {system.rapp_url}/docs), "
-            f"xApp {system.xapp_url}, SDL {system.sdl_url}, Zenoh {system.zenoh_endpoint}, "
-            f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.\n"
-            f"API token (Authorization: Bearer ...) for POST /v1/missions and /v1/trainings: "
-            f"{system.api_token}",
-            flush=True,
-        )
+        if args.json:
+            print(strict_json(up_event(system), sort_keys=False), flush=True)
+        else:
+            print_up(system)
         while not stop.wait(1.0):
             system.supervise()  # restarts a part that died; raises if one keeps dying
     return 0
+
+
+def up_event(system: System) -> dict[str, object]:
+    """What ``up --json`` prints once the system is up: one JSON object."""
+    return {
+        "event": "up",
+        "rapp_url": system.rapp_url,
+        "xapp_url": system.xapp_url,
+        "sdl_url": system.sdl_url,
+        "zenoh": system.zenoh_endpoint,
+        "uavs": system.alive_uavs(),
+        "data_dir": str(system.config.data_dir),
+        "api_token": system.api_token,
+    }
+
+
+def print_up(system: System) -> None:
+    """What ``up`` prints once the system is up."""
+    print(
+        f"uav-oran is up: rApp {system.rapp_url} (API docs {system.rapp_url}/docs), "
+        f"xApp {system.xapp_url}, SDL {system.sdl_url}, Zenoh {system.zenoh_endpoint}, "
+        f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.\n"
+        f"API token (Authorization: Bearer ...) for POST /v1/missions and /v1/trainings: "
+        f"{system.api_token}",
+        flush=True,
+    )
 
 
 def cmd_watch(args: argparse.Namespace) -> int:
@@ -131,8 +161,10 @@ def cmd_watch(args: argparse.Namespace) -> int:
         raise UserError(f"{exc} (is `uavoran up` running?)") from None
     try:
         with stop_signals() as stop:
-            print(f"watching {args.uav_id} (Ctrl-C to stop)", flush=True)
-            watch(session, args.uav_id, lambda line: print(line, flush=True), stop, args.count)
+            if not args.json:
+                print(f"watching {args.uav_id} (Ctrl-C to stop)", flush=True)
+            out = lambda line: print(line, flush=True)  # noqa: E731
+            watch(session, args.uav_id, out, stop, args.count, as_json=args.json)
     finally:
         session.close()
     return 0
@@ -180,7 +212,13 @@ def build_system_parser() -> argparse.ArgumentParser:
     """The full parser: library commands plus system commands."""
     parser = build_parser()
     sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
-    p = sub.add_parser("demo", help="the main job: a mission end to end in a ray-traced city")
+    js = argparse.ArgumentParser(add_help=False)
+    js.add_argument("--json", action="store_true", help="print JSON")
+    p = sub.add_parser(
+        "demo",
+        parents=[js],
+        help="the main job: a mission end to end in a ray-traced city (--json: the summary)",
+    )
     p.add_argument("--scenario", default="munich", help="the mission's city")
     p.add_argument(
         "--finetune-episodes", type=at_least(1), default=400, help="UAV fine-tune budget"
@@ -193,10 +231,18 @@ def build_system_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")
     p.add_argument("part", choices=["router", *SERVICES])
     p.set_defaults(func=cmd_serve)
-    p = sub.add_parser("up", help="the whole system on this machine, until Ctrl-C")
+    p = sub.add_parser(
+        "up",
+        parents=[js],
+        help="the whole system on this machine, until Ctrl-C (--json: one object once up)",
+    )
     add_system_options(p, uavs=1, free_ports=False)
     p.set_defaults(func=cmd_up)
-    p = sub.add_parser("watch", help="print telemetry and mission status live")
+    p = sub.add_parser(
+        "watch",
+        parents=[js],
+        help="print telemetry and mission status live (--json: one object per event)",
+    )
     p.add_argument("uav_id", nargs="?", default="*", help="one UAV (default: every UAV)")
     p.add_argument(
         "--count", type=at_least(0), default=0, help="stop after this many samples (0: never)"

@@ -1,4 +1,5 @@
-"""``uavoran watch [UAV_ID]``: telemetry and mission status printed live, one line each."""
+"""``uavoran watch [UAV_ID]``: telemetry and mission status printed live, one line each (or,
+with ``--json``, one JSON object per event, for scripts)."""
 
 from __future__ import annotations
 
@@ -6,9 +7,11 @@ import threading
 from collections.abc import Callable
 
 import zenoh
+from google.protobuf.message import Message
 
+from uavoran.jsonio import strict_json
 from uavoran.wire import keys
-from uavoran.wire.codec import decode
+from uavoran.wire.codec import decode, to_dict
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import MissionStatus, Telemetry
 
@@ -48,33 +51,48 @@ def status_line(s: MissionStatus) -> str:
     return f"{s.uav_id} {s.mission_id} {phase}" + (f" ({', '.join(extra)})" if extra else "")
 
 
+def json_line(kind: str, message: Message) -> str:
+    """One event as a strict JSON object: ``{"event": kind, ...the message's fields}``."""
+    return strict_json({"event": kind, **to_dict(message)}, sort_keys=False)
+
+
 def watch(
     session: zenoh.Session,
     uav_id: str,
     out: Callable[[str], None],
     stop: threading.Event,
     count: int = 0,
+    as_json: bool = False,
 ) -> int:
     """Print the telemetry and mission status of ``uav_id`` (``*``: every UAV) until
     ``stop`` is set, or ``count`` telemetry samples (0: no limit); returns samples seen.
+    ``as_json``: one JSON object per event (:func:`json_line`), else a readable line.
     Samples that do not decode are reported and skipped."""
     seen = [0]
 
+    def dropped(sample: zenoh.Sample, exc: WireError) -> str:
+        if as_json:
+            return strict_json({"event": "dropped", "key": str(sample.key_expr), "error": str(exc)})
+        return f"dropped a sample on {sample.key_expr}: {exc}"
+
     def on_telemetry(sample: zenoh.Sample) -> None:
         try:
-            out(telemetry_line(decode(Telemetry, sample.payload, sample.encoding)))
+            t = decode(Telemetry, sample.payload, sample.encoding)
         except WireError as exc:
-            out(f"dropped a sample on {sample.key_expr}: {exc}")
+            out(dropped(sample, exc))
             return
+        out(json_line("telemetry", t) if as_json else telemetry_line(t))
         seen[0] += 1
         if count and seen[0] >= count:
             stop.set()
 
     def on_status(sample: zenoh.Sample) -> None:
         try:
-            out(status_line(decode(MissionStatus, sample.payload, sample.encoding)))
+            status = decode(MissionStatus, sample.payload, sample.encoding)
         except WireError as exc:
-            out(f"dropped a sample on {sample.key_expr}: {exc}")
+            out(dropped(sample, exc))
+            return
+        out(json_line("status", status) if as_json else status_line(status))
 
     subscribers = [
         session.declare_subscriber(keys.uav_telemetry(uav_id), on_telemetry),

@@ -1,5 +1,6 @@
 """``uavoran demo``, the README's main job, end to end with small budgets: it starts the
-system, flies one mission through every service and writes the summary and the picture."""
+system, flies one mission through every service and writes the summary and the picture
+(with ``--json``: the summary on stdout, the readable lines on stderr)."""
 
 from __future__ import annotations
 
@@ -13,6 +14,7 @@ def test_demo_flies_a_mission_through_the_system(tmp_path, capsys) -> None:
     code = main(
         [
             "demo",
+            "--json",
             "--scenario",
             "env2",
             "--data-dir",
@@ -40,6 +42,9 @@ def test_demo_flies_a_mission_through_the_system(tmp_path, capsys) -> None:
     assert (compared["reference"] is None) == (compared["note"] == none)
     assert summary["finetune"]["episodes"] >= 16
     assert (out / "demo_trajectory.png").read_bytes()[:4] == b"\x89PNG"
-    printed = capsys.readouterr().out
+    captured = capsys.readouterr()
+    # --json: stdout holds the summary alone, the readable lines went to stderr
+    assert json.loads(captured.out) == summary
+    printed = captured.err
     assert "lineage" in printed and "gap" in printed
     assert none in printed or "from scratch in env2, to the same gap (reference, " in printed

@@ -4,6 +4,7 @@ every part."""
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -34,6 +35,7 @@ def system(tmp_path):
         "-c",
         "from services.cli import main; raise SystemExit(main())",
         "up",
+        "--json",
         "--uavs",
         "3",
         "--data-dir",
@@ -74,9 +76,12 @@ def test_up_runs_three_concurrent_missions(system) -> None:
     ports, lines = system
     data_dir = ports["data_dir"]
     rapp = f"http://127.0.0.1:{ports['rapp']}"
-    assert wait_until(lambda: any("uav-oran is up" in line for line in lines), timeout_s=180), (
+    assert wait_until(lambda: any(line.startswith('{"event": "up"') for line in lines), 180), (
         "".join(lines[-50:])
     )
+    up = json.loads(next(line for line in lines if line.startswith('{"event": "up"')))
+    assert up["rapp_url"] == f"http://127.0.0.1:{ports['rapp']}" and len(up["uavs"]) == 3
+    assert up["api_token"] == api_token(RappSettings(data_dir=data_dir))
     session = open_session(
         ZenohSettings(zenoh_mode="client", zenoh_connect=[f"tcp/127.0.0.1:{ports['zenoh']}"])
     )

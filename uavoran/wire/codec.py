@@ -104,3 +104,20 @@ def remote_error(payload: zenoh.ZBytes, encoding: zenoh.Encoding) -> RemoteError
         text = payload.to_bytes().decode("utf-8", errors="replace")
         return RemoteError(Error.CODE_UNSPECIFIED, "CODE_UNSPECIFIED", text, "")
     return RemoteError(err.code, Error.Code.Name(err.code), err.message, err.key_expr)
+
+
+def to_dict(message: Message) -> dict:
+    """``message`` as a JSON-able dict (protobuf's JSON mapping, proto field names, every
+    field present), non-finite float fields as ``None`` where protobuf would write the
+    strings ``"NaN"`` or ``"Infinity"``."""
+    from google.protobuf.descriptor import FieldDescriptor
+    from google.protobuf.json_format import MessageToDict
+
+    data = MessageToDict(
+        message, preserving_proto_field_name=True, always_print_fields_with_no_presence=True
+    )
+    floats = (FieldDescriptor.TYPE_FLOAT, FieldDescriptor.TYPE_DOUBLE)
+    for field in message.DESCRIPTOR.fields:
+        if field.type in floats and data.get(field.name) in ("NaN", "Infinity", "-Infinity"):
+            data[field.name] = None
+    return data

@@ -19,12 +19,12 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 
 import zenoh
-from google.protobuf.json_format import MessageToDict
 from google.protobuf.message import Message
 
 from services.non_rt_ric.bus.missions import decoding
 from uavoran.jsonio import strict_json
 from uavoran.wire import keys
+from uavoran.wire.codec import to_dict
 from uavoran.wire.messages import MissionResult, MissionStatus, Telemetry
 
 log = logging.getLogger(__name__)
@@ -161,12 +161,7 @@ class UavFeed:
             if message.uav_id != uav_id:
                 log.warning("%s of UAV %r on the key of %r dropped", kind, message.uav_id, uav_id)
                 return
-            data = MessageToDict(
-                message,
-                preserving_proto_field_name=True,
-                always_print_fields_with_no_presence=True,
-            )
-            event = Event(kind, strict_json(data, sort_keys=False))
+            event = Event(kind, strict_json(to_dict(message), sort_keys=False))
             with self._lock:
                 listeners = list(self._listeners)
             for listener in listeners:

@@ -84,3 +84,39 @@ def _subscribed(session: zenoh.Session, uav_id: str) -> bool:
     finally:
         for p in publishers:
             p.undeclare()
+
+
+def test_watch_json_prints_one_strict_object_per_event() -> None:
+    import json
+
+    with zenoh_router() as (_router, endpoint):
+        watcher, publisher = (open_session(client_settings(endpoint)) for _ in range(2))
+        lines: list[str] = []
+        stop = threading.Event()
+        thread = threading.Thread(
+            target=watch, args=(watcher, "uav-2", lines.append, stop), kwargs={"as_json": True}
+        )
+        thread.start()
+        try:
+            assert wait_until(lambda: _subscribed(publisher, "uav-2"))
+            status = MissionStatus(
+                mission_id="m-9", uav_id="uav-2", phase=MissionStatus.PHASE_FLYING
+            )
+            codec.put(publisher, keys.uav_mission_status("uav-2"), status)
+            publisher.put(keys.uav_telemetry("uav-2"), b"\xff garbage")
+            sample = Telemetry(uav_id="uav-2", mission_id="m-9", step=4, sinr_db=float("-inf"))
+            codec.put(publisher, keys.uav_telemetry("uav-2"), sample)
+            assert wait_until(lambda: len(lines) == 3), lines
+        finally:
+            stop.set()
+            thread.join()
+            watcher.close()
+            publisher.close()
+
+    def refuse(constant: str) -> None:
+        raise ValueError(constant)
+
+    events = {e["event"]: e for e in (json.loads(line, parse_constant=refuse) for line in lines)}
+    assert events["status"]["phase"] == "PHASE_FLYING" and events["status"]["mission_id"] == "m-9"
+    assert events["telemetry"]["step"] == 4 and events["telemetry"]["sinr_db"] is None
+    assert "oran/v1/uav/uav-2/telemetry" in events["dropped"]["key"]
