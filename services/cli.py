@@ -251,6 +251,59 @@ def build_system_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def scenario_names() -> list[str]:
+    """The names ``--scenario`` completes to: the library's scenarios and pools."""
+    from uavoran.env.generated import PRETRAIN_POOL
+    from uavoran.env.scenarios import SCENARIOS
+
+    return [*SCENARIOS, PRETRAIN_POOL]
+
+
+def completion_preamble() -> dict[str, str]:
+    """The shell functions behind ``--scenario``'s completion: the scenario names, and
+    ``.toml`` scenario files."""
+    names = " ".join(scenario_names())
+    return {
+        "bash": f"""
+_uavoran_scenarios() {{
+  compgen -W "{names}" -- "$1"
+  compgen -f -X '!*.toml' -- "$1"
+  compgen -d -- "$1"
+}}
+""",
+    }
+
+
+def add_completion(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
+    """``uavoran completion bash|zsh|tcsh``: the shell completion script (shtab), with the
+    scenario names completed after every ``--scenario``."""
+    import shtab
+
+    names = " ".join(scenario_names())
+    spec = {"bash": "_uavoran_scenarios", "zsh": f"({names})", "tcsh": f"({names})"}
+
+    def mark(p: argparse.ArgumentParser) -> None:
+        for action in p._actions:
+            if action.dest == "scenario":
+                action.complete = spec  # type: ignore[attr-defined]  # shtab's attribute
+            if isinstance(action, argparse._SubParsersAction):
+                for child in action.choices.values():
+                    mark(child)
+
+    mark(parser)
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    p = sub.add_parser(
+        "completion", help='print the shell completion script: eval "$(uavoran completion bash)"'
+    )
+    p.add_argument("shell", choices=shtab.SUPPORTED_SHELLS)
+    p.set_defaults(
+        func=lambda args: (
+            print(shtab.complete(parser, args.shell, preamble=completion_preamble())) or 0
+        )
+    )
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Console-script entry point."""
-    return run(build_system_parser(), argv)
+    return run(add_completion(build_system_parser()), argv)
