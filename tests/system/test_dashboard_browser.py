@@ -101,17 +101,19 @@ def system(tmp_path: Path) -> Iterator[tuple[System, list[str]]]:
 TRAIL_POINTS = """return Number(document.querySelector('#uavs li[data-uav="uav-1"]')
     ?.dataset.trailPoints || 0)"""
 ENDED_ROWS = """return [...document.querySelectorAll('#missions tbody tr[data-status="completed"],'
-    + '#missions tbody tr[data-status="not_reached"]')].map((row) => [...row.cells].map((cell) =>
-    cell.textContent))"""
+    + '#missions tbody tr[data-status="not_reached"]')].map((row) => [row.dataset.uav,
+    row.dataset.scenario, row.querySelector('.status').textContent,
+    row.querySelector('[data-steps]').textContent, row.dataset.flown])"""
 STEPS_IN_FLIGHT = """const row = document.querySelector('#missions tbody tr[data-status="flying"]');
 const line = document.querySelector('#uavs li[data-uav="uav-1"]')?.textContent || "";
 const step = line.match(/· step (\\d+) ·/);
-return row && step ? [Number(row.cells[5].textContent), Number(step[1]), line] : null"""
+const steps = row?.querySelector('[data-steps]')?.textContent;
+return row && step ? [Number(steps), Number(step[1]), line] : null"""
 TRAINING_TEXT = """return document.querySelector('#curve-return text.empty')?.textContent
     || (document.querySelector('#curve-return path') ? "curves" : "")"""
-MISSIONS_FIT = """const panel = document.querySelector('#mission-panel');
-const table = document.querySelector('#missions');
-const energy = document.querySelector('#missions th.energy').getBoundingClientRect();
+TABLE_FITS = """const panel = document.querySelector(arguments[0]);
+const table = panel.querySelector('table');
+const energy = table.querySelector('th:last-child').getBoundingClientRect();
 const box = panel.getBoundingClientRect();
 return [panel.scrollWidth, panel.clientWidth, table.getBoundingClientRect().right, energy.right,
     box.right]"""
@@ -189,10 +191,10 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     table_steps, line_step, _line = in_flight
     assert table_steps == line_step > 0, in_flight
     [cells] = wait("the ended mission", lambda d: js(ENDED_ROWS), MISSION_S)
-    reached = cells[4] == "yes"
-    assert cells[1:4] == ["uav-1", "env2", "completed" if reached else "not reached"], cells
-    assert cells[4] in ("yes", "no")
-    steps = int(cells[5])
+    assert cells[:2] == ["uav-1", "env2"] and cells[2] in ("completed", "not reached"), cells
+    reached = cells[2] == "completed"
+    assert cells[4] in ("fine-tune", "parent"), cells  # which model flew: the gate's pick
+    steps = int(cells[3])
     assert steps > 0
     assert js(TRAIL_POINTS) == steps + 1
     assert js("return document.querySelector('#map-scenario').value") == "env2"
@@ -202,6 +204,8 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     # the UAV's fine-tuned model, a child of the base model, with its lineage
     models = wait("the fine-tuned model", lambda d: len(js(MODEL_ROWS)) >= 2 and js(MODEL_ROWS), 60)
     assert models[0][1] == "env2" and models[-1][1] == "base", models
+    if cells[4] == "parent":  # the fine-tune failed its promotion gate: stored, marked withheld
+        assert models[0][0].endswith(" withheld"), models
     find("#models tbody tr[data-model-id]")[0].click()
     wait("the lineage", lambda d: len(find("#lineage li")) == 2, 10)
     assert "(estimate)" in find("#lineage")[0].text  # no energy counters on this machine
@@ -230,10 +234,13 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
 
     # a narrow window: the missions table fits its panel, the energy column on screen
     driver.set_window_size(1100, 1400)
-    fit = wait("the narrow layout", lambda d: js(MISSIONS_FIT), 10)
-    scroll_width, client_width, table_right, energy_right, panel_right = fit
-    assert scroll_width <= client_width and energy_right <= panel_right, fit
-    assert table_right <= panel_right, fit
+    for panel in ("#mission-panel", "#models-panel"):  # the last columns: energy, created
+        fit = wait(
+            "the narrow layout", lambda d, p=panel: driver.execute_script(TABLE_FITS, p), 10
+        )
+        scroll_width, client_width, table_right, last_right, panel_right = fit
+        assert scroll_width <= client_width and last_right <= panel_right, (panel, fit)
+        assert table_right <= panel_right, (panel, fit)
 
     # a mission that did not reach its target is red (the UAV says so; none flies it here)
     ghost = running.rapp_url + "/v1/missions"

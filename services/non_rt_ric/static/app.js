@@ -61,6 +61,7 @@ async function api(path, options = {}) {
 
 const fmt = (value, digits = 1) => (value === null || value === undefined ? "—" : Number(value).toFixed(digits));
 const short = (id) => (id && id.length > 22 ? `${id.slice(0, 21)}…` : id || "—");
+const shortId = (id) => (id && id.length > 14 ? `${id.slice(0, 13)}…` : id || "—"); // in narrow cells
 const when = (ms) => new Date(Number(ms)).toLocaleTimeString();
 
 function schedule(fn, delayMs = 0) {
@@ -207,7 +208,7 @@ function uavFacts(u) { // the live sample of the UAV's mission, else what its mi
   const at = points.length ? points[points.length - 1][1] : null;
   return ` · ${short(m.mission_id)} · ${statusText(m.status)} · step ${flownSteps(m)}`
     + (at ? ` · (${fmt(at[0], 0)}, ${fmt(at[1], 0)}) m` : "")
-    + (m.result ? ` · ${fmt(m.result.energy_wh, 3)} Wh · ${m.result.reached ? "reached" : "not reached"}` : "")
+    + (m.result ? ` · ${fmt(m.result.energy_wh, 3)} Wh` : "")
     + (m.model_id ? ` · model ${short(m.model_id)}` : "") + " · from the mission record";
 }
 
@@ -308,10 +309,12 @@ function renderMissions() {
     const flew = !r ? "" : !r.finetuned_model_id ? "base"
       : r.finetune_promoted ? "fine-tune" : "parent";
     return el("tr", {"data-mission-id": m.mission_id, "data-status": m.status, "data-flown": flew,
+      "data-uav": m.uav_id, "data-scenario": m.scenario,
       title: [m.mission_id, m.detail, r && r.gate_detail].filter(Boolean).join("\n")},
-      el("td", {}, short(m.mission_id)), el("td", {}, m.uav_id), el("td", {}, m.scenario),
-      el("td", {}, el("span", {class: "status", "data-status": m.status}, statusText(m.status) + progress)),
-      el("td", {}, r ? (r.reached ? "yes" : "no") : "—"),
+      el("td", {class: "mission"}, el("span", {class: "id"}, shortId(m.mission_id)),
+        el("span", {class: "where"}, `${m.uav_id} in ${m.scenario}`)),
+      el("td", {}, el("span", {class: "status", "data-status": m.status}, statusText(m.status) + progress),
+        flew ? el("span", {class: "flown"}, `flew the ${flew}`) : ""),
       el("td", {"data-steps": String(steps[i])}, String(steps[i])),
       el("td", {}, r ? `${fmt(r.cost)} / ${fmt(r.optimal_cost)}` : "—"),
       el("td", {class: "energy"}, r ? fmt(r.energy_wh, 3) : "—"));
