@@ -129,7 +129,7 @@ class TrainConfig:
         for item in settings:
             path, eq, value = item.partition("=")
             *parents, leaf = path.split(".")
-            node = data
+            node: Any = data
             for key in parents:
                 node = node.get(key) if isinstance(node, dict) else None
             if not eq or not isinstance(node, dict) or leaf not in node:
@@ -162,7 +162,7 @@ def _from_dict(cls: type, data: dict[str, Any]) -> Any:
         if f.name not in data:
             continue
         value, hint = data[f.name], hints[f.name]
-        if dataclasses.is_dataclass(hint) and isinstance(value, dict):
+        if isinstance(hint, type) and dataclasses.is_dataclass(hint) and isinstance(value, dict):
             value = _from_dict(hint, value)
         elif typing.get_origin(hint) is tuple and isinstance(value, list):
             value = tuple(value)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import overload
+
 import numpy as np
 import torch
 from torch import nn
@@ -12,6 +14,13 @@ from uavoran.agent.replay import Transitions
 from uavoran.agent.spec import ModelSpec, model_spec
 from uavoran.env.core import OFFSET_INDEX
 from uavoran.errors import UserError
+
+
+def _rows(
+    terms: tuple[torch.Tensor, torch.Tensor], rows: slice
+) -> tuple[torch.Tensor, torch.Tensor]:
+    """The rows ``rows`` of both prior terms (views)."""
+    return terms[0][rows], terms[1][rows]
 
 
 def double_q_targets(
@@ -98,8 +107,8 @@ class DQNAgent:
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
         self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
-        self._online_params = list(self.online.parameters())
-        self._target_params = list(self.target.parameters())
+        self._online_params: list[torch.Tensor] = list(self.online.parameters())
+        self._target_params: list[torch.Tensor] = list(self.target.parameters())
         self.updates = 0
 
     def load_weights(self, state: dict[str, torch.Tensor], keep_map_memory: bool = True) -> None:
@@ -137,6 +146,10 @@ class DQNAgent:
         """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
         return self._argmax(self.policy_network, obs)
 
+    @overload
+    def update(self, batch: Transitions, act_obs: None = None) -> None: ...
+    @overload
+    def update(self, batch: Transitions, act_obs: np.ndarray) -> np.ndarray: ...
     def update(self, batch: Transitions, act_obs: np.ndarray | None = None) -> np.ndarray | None:
         """One gradient step on a minibatch (Huber loss); soft-updates the target network.
         Given ``act_obs``, returns the greedy actions of those observations under the online
@@ -150,12 +163,12 @@ class DQNAgent:
         obs = every[:n]
         with torch.no_grad():  # the prior has no parameters: once for s, s' and acting
             terms = self.online.prior_terms(every)
-            prior_obs = prior_ahead = None
+            prior_obs = prior_ahead = prior_next = None
             if terms is not None:
-                prior_obs = tuple(t[:n] for t in terms)
-                prior_ahead = tuple(t[n:] for t in terms)
+                prior_obs = _rows(terms, slice(None, n))
+                prior_ahead = _rows(terms, slice(n, None))
+                prior_next = _rows(prior_ahead, slice(None, n_next))
             ahead = self.online(every[n:], prior_ahead)
-        prior_next = None if terms is None else tuple(t[:n_next] for t in prior_ahead)
         targets = double_q_targets(
             self.online, self.target, batch, prior_next, online_next_q=ahead[:n_next]
         )

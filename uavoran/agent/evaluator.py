@@ -50,6 +50,13 @@ class Snapshot:
     state: dict[str, torch.Tensor]
     result: EvaluationResult | None = None
 
+    @property
+    def score(self) -> EvaluationResult:
+        """Its score (RuntimeError before it is scored)."""
+        if self.result is None:
+            raise RuntimeError(f"the snapshot at episode {self.episode} is not scored yet")
+        return self.result
+
 
 def selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, float, float]:
     """How ``keep_best`` ranks evaluated snapshots (the largest key wins): any that flies
@@ -122,7 +129,7 @@ class Evaluator:
         config = self.config
         snap.result, self.last = result, snap
         if self.best is None or selection_key(result, config) > selection_key(
-            self.best.result, config
+            self.best.score, config
         ):
             self.best = snap
         evaluation = Evaluation(
@@ -196,6 +203,7 @@ class BackgroundEvaluator(Evaluator):
         if self.process is not None:
             self._collect(wait_for=MAX_PENDING_EVALUATIONS - 1)
         if self.process is None:  # it failed, now or before
+            assert self._here is not None  # set by _fall_back
             self._record(snap, self._here.evaluate(self.policy)[0])
             return
         self._sent.append(snap)
@@ -227,6 +235,7 @@ class BackgroundEvaluator(Evaluator):
         """Record the scores that are in, waiting until at most ``wait_for`` are pending
         (none after a converged one: the run stops there)."""
         process = self.process
+        assert process is not None  # callers check
         try:
             while self.converged is None and (process.ready() or process.pending > wait_for):
                 self._record(self._sent.pop(0), process.result())
@@ -236,7 +245,8 @@ class BackgroundEvaluator(Evaluator):
     def _fall_back(self, exc: RuntimeError) -> None:
         """Score here from now on, the snapshots the process had not scored first."""
         log.warning("evaluating in the training process: %s", exc)
-        self.process.close()
+        if self.process is not None:
+            self.process.close()
         self.process = None
         config = self.config
         self._here = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)

@@ -46,6 +46,10 @@ class StraightPrior(nn.Module):
     undoes it); every other straight flight needs no reversal.
     """
 
+    directions: torch.Tensor
+    reverse: torch.Tensor
+    other_axis: torch.Tensor
+
     def __init__(self, spec: PriorSpec):
         super().__init__()
         self.spec = spec
@@ -171,6 +175,10 @@ class MirrorFrame(nn.Module):
     +y, backward -y, left -x, right +x).
     """
 
+    perms: torch.Tensor
+    signs: torch.Tensor
+    actions: torch.Tensor
+
     def __init__(self, obs_dim: int, scales: int, cells: int, last_move: bool):
         super().__init__()
         n_patch = scales * cells * cells
@@ -281,6 +289,7 @@ class DuelingQNetwork(nn.Module):
         adv = self.advantage(z)
         q = self.value(z) + adv - adv.mean(dim=1, keepdim=True)
         if self.mirror is not None:
+            assert code is not None  # canonical() gave it above
             q = self.mirror.to_world(q, code)
         if self.base is not None:
             q = q + self.base(obs[:, BASE_START:])

@@ -107,7 +107,7 @@ class NStepCollector:
             )
         )
 
-    def _flush(self, i: int, last_obs: np.ndarray, bootstrap: bool) -> Transitions:
+    def _flush(self, i: int | np.integer, last_obs: np.ndarray, bootstrap: bool) -> Transitions:
         """Every pending window of env ``i``, ending at ``last_obs`` (bootstrapping from it
         with ``gamma^k`` over the real length ``k``, or not at all)."""
         k = self.length[i]

@@ -172,7 +172,7 @@ def _value(hint: Any, value: Any, where: str) -> Any:
             return None
         (hint,) = [a for a in args if a is not type(None)]
         return _value(hint, value, where)
-    if dataclasses.is_dataclass(hint):
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return _strict(hint, value, where)
     if origin is tuple:
         if not isinstance(value, list | tuple):

@@ -14,4 +14,5 @@ def use_cpu_threads(n: int) -> None:
     first episode draw: two one-thread trainings on the 2-core VM then ran 7x slower, their
     OpenMP threads spinning against each other."""
     torch.set_num_threads(n)
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    # numba.config sets its options through globals(), which its typed package does not show
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))  # type: ignore[attr-defined]

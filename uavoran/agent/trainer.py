@@ -40,7 +40,7 @@ from uavoran.agent.evaluator import (
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.agent.threads import use_cpu_threads
-from uavoran.energy import EnergyMeter, EnergyReading, make_meter
+from uavoran.energy import EnergyMeter, EnergyReading, MeterKind, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
@@ -109,7 +109,7 @@ def train(
     *,
     progress: bool = True,
     eval_set: EvaluationSet | None = None,
-    meter_kind: str = "auto",
+    meter_kind: MeterKind = "auto",
     on_progress: ProgressCallback | None = None,
 ) -> TrainResult:
     """Train from scratch, or warm-started from ``init`` (transfer learning). A warm start in
@@ -317,7 +317,7 @@ class _Progress:
     def scored(self, snap: Snapshot) -> None:
         """``snap``'s score was just recorded."""
         self.report(snap.train_time_s)
-        result = snap.result
+        result = snap.score
         self.bar.set_postfix(
             eps=f"{snap.epsilon:.2f}",
             success=f"{result.success_rate:.2f}",
@@ -413,7 +413,7 @@ def _result(
     while it was scored), else with keep_best the best one, else the last."""
     chosen = evaluator.chosen()
     agent.load_weights(chosen.state)
-    final, evaluations = chosen.result, evaluator.evaluations
+    final, evaluations = chosen.score, evaluator.evaluations
     rm = venv.core.radio_map
     metrics = table_metrics(
         evaluations,

@@ -25,6 +25,8 @@ class UavTrajectoryVectorEnv(VectorEnv):
     """
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP}  # noqa: RUF012
+    single_observation_space: gym.spaces.Box
+    single_action_space: gym.spaces.Discrete
 
     def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any):
         self.config = replace(config, **overrides) if config else default_env_config(**overrides)
