@@ -522,7 +522,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     seed = config.eval_seed if args.seed is None else args.seed
     eval_set = EvaluationSet(env, args.episodes, seed)
     check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation, env)
-    result, paths = eval_set.evaluate(GreedyPolicy(model), record_paths=True)
+    result, paths = eval_set.evaluate(GreedyPolicy(model).actions, record_paths=True)
     report = {
         "model_id": model.model_id,
         "scenario": env.scenario,

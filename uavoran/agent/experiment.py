@@ -156,8 +156,8 @@ def event_times(runs: list[dict[str, Any]], name: str) -> tuple[np.ndarray, np.n
     to convergence; ``episodes_to_95_success``: the trailing-100 training success."""
     if name == "episodes_to_95_success":
         at = [r.get(name) for r in runs]
-        times = [r["episodes"] if t is None else t for r, t in zip(runs, at, strict=True)]
-        return np.array(times, dtype=float), np.array([t is not None for t in at])
+        stopped = [r["episodes"] if t is None else t for r, t in zip(runs, at, strict=True)]
+        return np.array(stopped, dtype=float), np.array([t is not None for t in at])
     if name.startswith("episodes_to_gap_"):
         gap = int(name.removeprefix("episodes_to_gap_").removesuffix("pct")) / 100
         ev = milestone_events(runs, gap)

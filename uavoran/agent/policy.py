@@ -53,13 +53,17 @@ class GreedyPolicy:
         with torch.inference_mode():
             return self.network(torch.from_numpy(obs)).numpy()
 
+    def actions(self, obs: np.ndarray) -> np.ndarray:
+        """Greedy actions, shape ``(batch,)``, of observations ``(batch, obs_dim)``."""
+        return self.q_values(obs).argmax(axis=1)
+
     def __call__(self, obs: np.ndarray) -> np.ndarray | int:
         """Greedy actions: shape ``(batch,)`` for observations ``(batch, obs_dim)``; one
         action (an ``int``, as ``env.step`` takes it) for one observation ``(obs_dim,)``."""
         obs = np.asarray(obs, dtype=np.float32)
         if obs.ndim == 1:
             return int(self.q_values(obs[None]).argmax(axis=1)[0])
-        return self.q_values(obs).argmax(axis=1)
+        return self.actions(obs)
 
 
 def load_policy(ref: str | Path) -> GreedyPolicy:

@@ -119,7 +119,8 @@ def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bo
     held_out = path / "heldout.json"
     if not held_out.is_file():
         episodes = 20 if quick else 500
-        result, _ = EvaluationSet(config.env, episodes, HELD_OUT_SEED).evaluate(GreedyPolicy(model))
+        eval_set = EvaluationSet(config.env, episodes, HELD_OUT_SEED)
+        result, _ = eval_set.evaluate(GreedyPolicy(model).actions)
         held_out.write_text(strict_json(result.to_dict() | {"episodes": episodes}))
     return str(path)
 
