@@ -107,6 +107,12 @@ services:
       UAVORAN_API_TOKEN: ${UAVORAN_API_TOKEN:-}
       UAVORAN_RAPP_BOOTSTRAP: "true"
       UAVORAN_RAPP_BOOTSTRAP_EPISODES: "1200"
+      # empty: trainings in the rApp's worker process; ray-head:6379 with --profile ray: on
+      # the Ray cluster (UAVORAN_RAY_ADDRESS=ray-head:6379 docker compose --profile ray up)
+      UAVORAN_RAY_ADDRESS: ${UAVORAN_RAY_ADDRESS:-}
+      RAY_AUTH_TOKEN_PATH: /run/secrets/ray_auth_token
+    secrets:
+      - ray_auth_token
     ports:
       - "8000:8000"
     depends_on:
@@ -138,9 +144,52 @@ services:
       test: ["CMD", "python", "-m", "services.healthcheck", "uav"]
       <<: *healthcheck
 
+  # Optional (docker compose --profile ray up -d): a Ray cluster for the studies and the
+  # rApp's trainings, a head and a worker (--scale ray-worker=N for more). They share the
+  # token of the secret ray_auth_token ($RAY_AUTH_TOKEN_FILE, default deploy/ray/auth_token:
+  # public, so replace it, e.g. with `ray get-auth-token --generate`, before 6379 is reachable).
+  # A study on it: docker compose exec ray-head uavoran experiment transfer --seeds 5 \
+  #   --address ray-head:6379 --out /home/uavoran/data/transfer
+  ray-head:
+    <<: *service
+    profiles: ["ray"]
+    entrypoint: ["ray"]
+    command: ["start", "--head", "--port=6379", "--num-cpus=2", "--include-dashboard=false", "--block"]
+    environment:
+      RAY_AUTH_TOKEN_PATH: /run/secrets/ray_auth_token
+    secrets:
+      - ray_auth_token
+    ports:
+      - "6379:6379"
+    healthcheck:
+      # the head's GCS answers
+      test: ["CMD", "ray", "health-check", "--address", "127.0.0.1:6379"]
+      <<: *healthcheck
+      start_period: 20s
+
+  ray-worker:
+    <<: *service
+    profiles: ["ray"]
+    entrypoint: ["ray"]
+    command: ["start", "--address=ray-head:6379", "--num-cpus=2", "--block"]
+    environment:
+      RAY_AUTH_TOKEN_PATH: /run/secrets/ray_auth_token
+    secrets:
+      - ray_auth_token
+    depends_on:
+      ray-head:
+        condition: service_healthy
+    healthcheck:
+      # the cluster it joined answers
+      test: ["CMD", "ray", "health-check", "--address", "ray-head:6379"]
+      <<: *healthcheck
+      start_period: 20s
+
 volumes:
   pgdata:
 
 secrets:
   zenoh_users:
     file: ${ZENOH_USERS_FILE:-./deploy/zenoh/users.txt}
+  ray_auth_token:
+    file: ${RAY_AUTH_TOKEN_FILE:-./deploy/ray/auth_token}

@@ -78,6 +78,7 @@ class NonRtRic(Service):
             self._training_defaults,
             max_parallel=self._max_parallel,
             journal=JobJournal(self.settings.data_dir / JOURNAL_FILE),
+            ray_address=self.settings.ray_address,
         ).start()
         self.missions = MissionBoard(self._zenoh)
         self.uav_feed = UavFeed(self._zenoh)

@@ -1,12 +1,12 @@
 """The Non-RT RIC rApp's settings (environment variable in brackets): the Zenoh settings, its
-data directory, its REST interface and bearer token, and the bootstrap of an empty
-registry."""
+data directory, its REST interface and bearer token, the bootstrap of an empty registry, and
+the Ray cluster its trainings may run on."""
 
 from __future__ import annotations
 
 from typing import Literal
 
-from pydantic import Field, SecretStr
+from pydantic import Field, SecretStr, field_validator
 
 from services.settings import DataDirSettings
 
@@ -28,3 +28,11 @@ class RappSettings(DataDirSettings):
     api_token: SecretStr | None = None
     """Bearer token the rApp's mutating endpoints require [UAVORAN_API_TOKEN]; unset: the
     rApp generates one on its first start and keeps it in ``{data_dir}/api_token``."""
+    ray_address: str | None = None
+    """A Ray cluster (its head's ``host:port``) the rApp sends its trainings to instead of its
+    local worker process [UAVORAN_RAY_ADDRESS]; unset or empty: the local worker."""
+
+    @field_validator("ray_address", mode="before")
+    @classmethod
+    def _empty_is_unset(cls, value: object) -> object:
+        return value or None

@@ -63,8 +63,24 @@ def services() -> dict[str, dict[str, Any]]:
 
 
 def project_services() -> dict[str, dict[str, Any]]:
-    """The services that run this project's image, by name."""
-    return {name: s for name, s in services().items() if "build" in s}
+    """The services that run a part of this project (``uavoran serve PART``), by name: those of
+    its image outside an optional profile."""
+    return {name: s for name, s in services().items() if "build" in s and "profiles" not in s}
+
+
+def ray_services() -> dict[str, dict[str, Any]]:
+    """The services of the optional ``ray`` profile, by name."""
+    return {name: s for name, s in services().items() if "ray" in s.get("profiles", ())}
+
+
+def ray_command(argv: list[str]) -> tuple[str, dict[str, Any]]:
+    """A ``ray SUBCOMMAND ...`` command line parsed by Ray's own CLI (nothing run): the
+    subcommand and its options."""
+    from ray.scripts.scripts import cli
+
+    name, *args = argv
+    assert name in cli.commands, f"ray has no command {name}"
+    return name, cli.commands[name].make_context(name, list(args)).params
 
 
 def part_of(service: dict[str, Any]) -> str:
@@ -307,6 +323,64 @@ def test_dockerfile_builds_a_cpu_image_run_by_a_user() -> None:
     for copy in instructions("COPY"):
         for source in copy.split()[:-1]:
             assert f"!{source}" in ignored and (ROOT / source).exists(), source
+
+
+def test_the_ray_profile_is_a_head_and_a_worker_of_this_image() -> None:
+    ray = ray_services()
+    assert set(ray) == {"ray-head", "ray-worker"}
+    deps = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["dependencies"]
+    assert any(re.match(r"ray\b", d) for d in deps)  # the image installs the project: Ray too
+    for name, service in ray.items():
+        assert service["profiles"] == ["ray"], name
+        assert service["build"] == "." and service["image"] == services()["non-rt-ric"]["image"]
+        assert service["entrypoint"] == ["ray"], name
+    _, head = ray_command(ray["ray-head"]["command"])
+    assert head["head"] and head["block"] and head["include_dashboard"] is False
+    port = head["port"]
+    assert ray["ray-head"]["ports"] == [f"{port}:{port}"]
+    _, worker = ray_command(ray["ray-worker"]["command"])
+    assert not worker["head"] and worker["block"] and worker["address"] == f"ray-head:{port}"
+    assert ray["ray-worker"]["depends_on"] == {"ray-head": {"condition": "service_healthy"}}
+    for name, host in (("ray-head", "127.0.0.1"), ("ray-worker", "ray-head")):
+        check, params = ray_command(ray[name]["healthcheck"]["test"][2:])
+        assert ray[name]["healthcheck"]["test"][:2] == ["CMD", "ray"]
+        assert check == "health-check" and params["address"] == f"{host}:{port}", name
+    # nothing of the default system waits for the optional profile
+    for name, service in services().items():
+        if "profiles" not in service:
+            assert not set(service.get("depends_on", {})) & set(ray), name
+
+
+def test_the_ray_nodes_share_the_token_of_a_secret() -> None:
+    path = compose()["secrets"]["ray_auth_token"]["file"]
+    token = (ROOT / interpolated(path)).read_text().split()
+    assert len(token) == 1 and DEFAULT.fullmatch(path), "one token, its file from the shell"
+    for name, service in ray_services().items():
+        assert service["secrets"] == ["ray_auth_token"], name
+        env = environment(service)
+        assert env["RAY_AUTH_TOKEN_PATH"] == "/run/secrets/ray_auth_token", name
+
+
+def test_the_rapp_trains_on_the_ray_profile_only_when_told(monkeypatch: pytest.MonkeyPatch) -> None:
+    rapp = services()["non-rt-ric"]
+    assert DEFAULT.fullmatch(rapp["environment"]["UAVORAN_RAY_ADDRESS"]), "from the shell"
+    assert settings_of(rapp, monkeypatch).ray_address is None  # by default: its own worker
+    _, head = ray_command(ray_services()["ray-head"]["command"])
+    monkeypatch.setenv("UAVORAN_RAY_ADDRESS", f"ray-head:{head['port']}")
+    assert RappSettings().ray_address == f"ray-head:{head['port']}"
+    assert "ray_auth_token" in rapp["secrets"]
+    assert environment(rapp)["RAY_AUTH_TOKEN_PATH"] == "/run/secrets/ray_auth_token"
+
+
+def test_readme_says_how_to_scale_out() -> None:
+    readme = (ROOT / "README.md").read_text()
+    section = readme.split("## Past one machine", 1)[1].split("\n## ", 1)[0]
+    for needed in ("ray start --head", "ray start --address", "--address HEAD:6379"):
+        assert needed in section, needed
+    for needed in ("UAVORAN_RAY_ADDRESS", "UAVORAN_ZENOH_CONNECT", "postgresql+psycopg://"):
+        assert needed in section, needed
+    assert "--profile ray" in section
+    assert set(ray_services()) <= set(re.findall(r"ray-\w+", section))
 
 
 def test_readme_says_how_to_run_the_containers() -> None:

@@ -320,6 +320,9 @@ class RayRunner:
                 address = self.target()
                 if address is None:
                     kw |= {"address": "local", "num_cpus": self.cpus, "include_dashboard": False}
+                    # Ray starts its workers at niceness 15: on a machine with other work
+                    # they would wait behind it, where the study's own processes never did
+                    kw["_system_config"] = {"worker_niceness": 0}
                 else:
                     kw["address"] = address
                 ray.init(**kw)

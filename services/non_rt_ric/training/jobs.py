@@ -1,7 +1,7 @@
 """Training jobs: orders queue up, run one at a time (by default) in a spawned worker
-process each, report progress over a multiprocessing queue, and the model and training
-record of every finished stage are uploaded (acknowledged) to the Shared Data Layer, which
-then announces the model on its own.
+process each (or, given a Ray cluster, a Ray task each), report progress over a queue, and
+the model and training record of every finished stage are uploaded (acknowledged) to the
+Shared Data Layer, which then announces the model on its own.
 
 One dispatcher thread owns the workers: it starts queued jobs, reads the queue, uploads,
 and notices a worker that died without a word. With a :class:`JobJournal`, every change of
@@ -21,11 +21,13 @@ from collections import Counter, deque
 from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from multiprocessing.process import BaseProcess
+from queue import SimpleQueue
 
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core.config import TrainingDefaults
 from services.non_rt_ric.training import worker
 from services.non_rt_ric.training.journal import JobJournal, decode_record, encode_record
+from services.non_rt_ric.training.on_ray import RayCluster, RayJob
 from uavoran.env.scenarios import export_registered
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
@@ -140,6 +142,9 @@ class TrainingJobs:
         defaults: budgets of orders that leave them out.
         max_parallel: workers running at once (training is CPU-bound: one by default).
         journal: where jobs are journaled, and recovered from at start (None: in memory only).
+        ray_address: a Ray cluster to run the jobs on, one task each
+            (:mod:`services.non_rt_ric.training.on_ray`), instead of local worker processes;
+            as many run at once as ``max_parallel`` allows.
     """
 
     def __init__(
@@ -149,17 +154,22 @@ class TrainingJobs:
         *,
         max_parallel: int = 1,
         journal: JobJournal | None = None,
+        ray_address: str | None = None,
     ) -> None:
         self._registry = registry
         self._journal = journal
         self._defaults = defaults or TrainingDefaults()
         self._max_parallel = max_parallel
         self._context = multiprocessing.get_context("spawn")
-        self._queue: multiprocessing.Queue[worker.Message] = self._context.Queue()
+        self._ray = RayCluster(ray_address) if ray_address else None
+        # a Ray job's messages come from a thread of this process
+        self._queue: multiprocessing.Queue[worker.Message] | SimpleQueue[worker.Message] = (
+            SimpleQueue() if self._ray else self._context.Queue()
+        )
         self._jobs: dict[str, Job] = {}
         self._specs: dict[str, worker.JobSpec] = {}
         self._pending: deque[str] = deque()
-        self._workers: dict[str, BaseProcess] = {}
+        self._workers: dict[str, BaseProcess | RayJob] = {}
         self._lock = threading.Lock()
         self._stopping = threading.Event()
         self._thread = threading.Thread(target=self._dispatch, name="rapp-trainings", daemon=True)
@@ -219,7 +229,13 @@ class TrainingJobs:
         )
 
     def start(self) -> TrainingJobs:
-        """Start the dispatcher; returns self."""
+        """Start the dispatcher (joining the Ray cluster first, if there is one); returns self.
+
+        Raises:
+            RuntimeError: the Ray cluster did not answer.
+        """
+        if self._ray is not None:
+            self._ray.connect()
         self._thread.start()
         return self
 
@@ -283,8 +299,11 @@ class TrainingJobs:
             self._specs.clear()
         for job_id in pending:
             self._fail(job_id, "stopped: the rApp shut down before the job ran")
-        self._queue.close()
-        self._queue.cancel_join_thread()
+        if self._ray is not None:
+            self._ray.close()
+        else:
+            self._queue.close()
+            self._queue.cancel_join_thread()
 
     # ------------------------------------------------------------------ dispatcher thread
     def _dispatch(self) -> None:
@@ -308,16 +327,21 @@ class TrainingJobs:
                     return
                 job_id = self._pending.popleft()
                 spec = self._specs.pop(job_id)
-            process = self._context.Process(
-                target=worker.run, args=(spec, self._queue), name=f"rapp-{job_id}", daemon=True
-            )
-            process.start()
+            if self._ray is not None:
+                process: BaseProcess | RayJob = self._ray.launch(spec, self._queue)
+                where = f"on the Ray cluster at {self._ray.address}"
+            else:
+                process = self._context.Process(
+                    target=worker.run, args=(spec, self._queue), name=f"rapp-{job_id}", daemon=True
+                )
+                process.start()
+                where = f"in process {process.pid}"
             self._workers[job_id] = process
             with self._lock:
                 job = self._jobs[job_id]
                 job.status, job.started_unix_ms = JobStatus.RUNNING, now_ms()
                 self._journal_job(job)
-            log.info("training job %s running in process %d", job_id, process.pid)
+            log.info("training job %s running %s", job_id, where)
 
     def _handle(self, message: worker.Message) -> None:
         with self._lock:

@@ -6,16 +6,20 @@ worker trains each stage (Algorithm 1: every stage after the first, or every sta
 base model is given, warm-starts from the model before it) and sends
 :class:`Progress` while it trains, one :class:`StageDone` per stage (the ``ModelArtifact``
 and ``TrainingRecord`` as protobuf bytes, ready to upload), then :class:`Finished` or
-:class:`Failed`. Nothing holding a tensor crosses the process boundary.
+:class:`Failed`. Nothing holding a tensor crosses the process boundary. On a Ray cluster the
+same job is a task, :func:`stream`, which yields those messages.
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import threading
 import time
+from collections.abc import Iterator
 from dataclasses import asdict, dataclass, field
 from multiprocessing.queues import Queue
+from queue import SimpleQueue
 from typing import Any
 
 from services.runtime import setup_logging
@@ -45,7 +49,7 @@ class JobSpec:
         base_model: safetensors bytes of the model the first stage starts from; None: the
             first stage trains from scratch.
         parent_pid: the rApp's process id (where the spec is made); the worker exits when
-            its parent is gone.
+            its parent is gone. None on Ray, where the task ends with the rApp's connection.
         scenarios: the registered scenarios among the stages
             (:func:`uavoran.env.scenarios.export_registered`: definitions, maps as ``.npz``
             bytes).
@@ -55,7 +59,7 @@ class JobSpec:
     stages: tuple[str, ...]
     config: dict[str, Any] = field(default_factory=dict)
     base_model: bytes | None = None
-    parent_pid: int = field(default_factory=os.getpid)
+    parent_pid: int | None = field(default_factory=os.getpid)
     scenarios: tuple[dict[str, Any], ...] = ()
 
 
@@ -105,7 +109,7 @@ def run_id(job_id: str, stage: int) -> str:
     return f"{job_id}-{stage}"
 
 
-def run(spec: JobSpec, queue: Queue[Message]) -> None:
+def run(spec: JobSpec, queue: Queue[Message] | SimpleQueue[Message]) -> None:
     """The worker process: train every stage of ``spec``, reporting on ``queue``."""
     setup_logging()
     try:
@@ -126,13 +130,27 @@ def run(spec: JobSpec, queue: Queue[Message]) -> None:
         queue.put(Finished(spec.job_id))
 
 
+def stream(spec: JobSpec) -> Iterator[Message]:
+    """The job as a Ray task (a streaming generator): :func:`run` on a thread of the task, its
+    messages yielded as they come, the last one :class:`Finished` or :class:`Failed`."""
+    messages: SimpleQueue[Message] = SimpleQueue()
+    thread = threading.Thread(target=run, args=(spec, messages), name=spec.job_id, daemon=True)
+    thread.start()
+    while True:
+        message = messages.get()
+        yield message
+        if isinstance(message, Finished | Failed):
+            thread.join()
+            return
+
+
 def _train_stage(
     spec: JobSpec,
     stage: int,
     scenario: str,
     first: TrainConfig,
     parent: SavedModel | None,
-    queue: Queue[Message],
+    queue: Queue[Message] | SimpleQueue[Message],
 ) -> SavedModel:
     config = scenario_config(first, scenario)
     last_sent = 0.0
@@ -140,7 +158,8 @@ def _train_stage(
 
     def on_progress(progress: TrainProgress) -> None:
         nonlocal last_sent, last_evaluation
-        if os.getppid() != spec.parent_pid:  # the rApp died (SIGKILL): do not train for nobody
+        if spec.parent_pid is not None and os.getppid() != spec.parent_pid:
+            # the rApp died (SIGKILL): do not train for nobody
             log.warning("job %s: the rApp is gone; the worker stops", spec.job_id)
             os._exit(1)
         now = time.monotonic()

@@ -1,0 +1,103 @@
+"""The rApp's trainings on a Ray cluster it did not start (``UAVORAN_RAY_ADDRESS``): a head
+started here with ``ray start --head --num-cpus 2``, a training posted to the rApp runs there
+as a Ray task, completes, and its model and training run are stored in the SDL; the journal
+keeps the job; the head outlives the rApp."""
+
+from __future__ import annotations
+
+import os
+import signal
+import socket
+import subprocess
+import sys
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+
+from services.non_rt_ric.training.journal import JOURNAL_FILE
+from services.non_rt_ric.training.on_ray import RayJob
+from services.shared_data_layer.storage import reads
+from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
+from tests.unit.wire.loopback import wait_until
+from uavoran.agent.wire import model_from_artifact
+from uavoran.wire import keys
+from uavoran.wire.messages import ModelArtifact
+from uavoran.wire.query import request
+
+pytestmark = pytest.mark.slow
+
+RAY = str(Path(sys.executable).with_name("ray"))
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture
+def ray_head() -> Iterator[str]:
+    """A Ray head on this machine (2 CPUs, its own temporary folder and process group), as an
+    operator starts one; its address. Stopped by its process group, never ``ray stop`` (which
+    would stop every Ray on the machine)."""
+    subprocess.run([RAY, "get-auth-token", "--generate"], check=True, capture_output=True)
+    port = _free_port()
+    temp = tempfile.mkdtemp(prefix="rayh-", dir="/tmp")  # short: Ray's socket paths
+    head = subprocess.Popen(
+        [RAY, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"]
+        + [f"--temp-dir={temp}", "--disable-usage-stats", "--block"],
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    address = f"127.0.0.1:{port}"
+
+    def up() -> bool:
+        check = [RAY, "health-check", "--address", address]
+        return subprocess.run(check, capture_output=True).returncode == 0
+
+    try:
+        assert wait_until(up, timeout_s=120), "the Ray head never came up"
+        yield address
+        assert head.poll() is None and up(), "the rApp must leave the cluster running"
+    finally:
+        os.killpg(head.pid, signal.SIGTERM)
+        try:
+            head.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            os.killpg(head.pid, signal.SIGKILL)
+            head.wait()
+
+
+def test_a_training_runs_on_a_ray_head_the_rapp_did_not_start(ray_head, tmp_path) -> None:
+    with running_stack(tmp_path, ray_address=ray_head) as stack:
+        jobs = stack.rapp.trainings
+        assert jobs is not None
+        answer = stack.http.post("/v1/trainings", json={"scenario": "env2", "seed": 3})
+        assert answer.status_code == 202, answer.text
+        job_id = answer.json()["id"]
+        # it runs as a Ray task, not in a local worker process
+        assert wait_until(lambda: job_id in jobs._workers or finished(jobs_view(stack, job_id)))
+        worker = jobs._workers.get(job_id)
+        assert worker is None or isinstance(worker, RayJob)
+        job = poll(stack.http, f"/v1/trainings/{job_id}", finished)
+        assert job["status"] == "completed", job["error"]
+        [stage] = job["stages"]
+        assert job["progress"]["episodes"] == stage["episodes"] >= 4
+        # stored in the SDL: the model (over Zenoh) and its training run
+        artifact = request(stack.zenoh, keys.sdl_model(stage["model_id"]), ModelArtifact)
+        model = model_from_artifact(artifact)
+        assert (model.scenario, model.parent) == ("env2", None)
+        with stack.sdl.sessions() as session:
+            run = reads.training_run(session, stage["run_id"])
+        assert run is not None and run.model_id == stage["model_id"]
+        assert stage["model_id"] in [m["id"] for m in stack.http.get("/v1/models").json()["models"]]
+    # the job journal holds it as the local worker's jobs are held
+    journal = (tmp_path / JOURNAL_FILE).read_text()
+    assert job_id in journal and '"completed"' in journal
+
+
+def jobs_view(stack, job_id: str) -> dict:
+    return stack.http.get(f"/v1/trainings/{job_id}").json()
