@@ -69,7 +69,7 @@ class SharedDataLayer(Service):
         )
         self._declared = [
             *queryables.declare(),
-            declare_telemetry(self._zenoh, self.telemetry),
+            *declare_telemetry(self._zenoh, self.telemetry),
             *declare_published_records(self._zenoh, self.sessions, self._executor),
         ]
         if self._rest:
@@ -82,7 +82,7 @@ class SharedDataLayer(Service):
         )
 
     def _serve_rest(self) -> None:
-        app = create_app(self.sessions)
+        app = create_app(self.sessions, self.telemetry.stats)
         self._server = RestServer(app, self.settings.sdl_host, self.settings.sdl_port, "sdl-rest")
         self._server.start()
 

@@ -16,6 +16,7 @@ from typing import Any
 import zenoh
 
 from services.runtime import Service, serve
+from services.uav_oru.flight import declare_telemetry_publisher
 from services.uav_oru.mission import MissionRunner, Phase
 from services.uav_oru.settings import UavSettings
 from uavoran.env.scenarios import add_resolver, remove_resolver
@@ -51,6 +52,7 @@ class UavAgent(Service):
         self._zenoh: zenoh.Session | None = None
         self._scenarios: SdlScenarios | None = None
         self._declared: list[Any] = []
+        self._telemetry: Any = None
         self._worker: threading.Thread | None = None
         self.results: list[MissionResult] = []
         """Results of the missions flown so far, in order."""
@@ -62,6 +64,10 @@ class UavAgent(Service):
         self._zenoh = open_session(self.settings)
         self._scenarios = SdlScenarios(self._zenoh)
         add_resolver(self._scenarios)
+        # one telemetry publisher for the agent's life: its cache outlives each flight
+        self._telemetry = declare_telemetry_publisher(
+            self._zenoh, self.uav_id, self.settings.uav_telemetry_cache_samples
+        )
         self._runner = MissionRunner(
             self._zenoh,
             self.uav_id,
@@ -69,6 +75,7 @@ class UavAgent(Service):
             self._stop,
             self._overrides,
             self.settings.uav_step_interval_ms,
+            self._telemetry,
         )
         self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
         self._worker.start()
@@ -131,6 +138,9 @@ class UavAgent(Service):
             self._missions.put(None)
             self._worker.join()
             self._worker = None
+        if self._telemetry is not None:
+            self._telemetry.undeclare()
+            self._telemetry = None
         if self._scenarios is not None:
             remove_resolver(self._scenarios)
             self._scenarios = None

@@ -1,5 +1,7 @@
 """The flight: every step asks the xApp for an action, falls back to the UAV's own model
-when no valid answer comes within the deadline, moves, and publishes Telemetry."""
+when no valid answer comes within the deadline, moves, and publishes Telemetry through the
+UAV's telemetry publisher (:func:`declare_telemetry_publisher`: Zenoh's advanced publisher,
+which keeps the UAV's last samples for subscribers that missed them)."""
 
 from __future__ import annotations
 
@@ -10,6 +12,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import zenoh
+import zenoh.ext
 
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.env.core import EnvConfig, TrajectoryCore
@@ -23,6 +26,38 @@ log = logging.getLogger(__name__)
 
 LAUNCH_ACTION = -1
 """Telemetry's action at the launch position (no move yet)."""
+
+TELEMETRY_CACHE_SAMPLES = 600
+"""Telemetry samples a UAV keeps for subscribers that missed them (the SDL restarted, the
+router down), the default of UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES: 60 s of flight at 10 Hz
+(100 ms steps), twice the 30 s outage it must cover, the rest for the SDL's own start-up. A
+gap longer than the cache loses its oldest samples; the SDL counts them (``/health``) and
+logs them."""
+TELEMETRY_HEARTBEAT_S = 0.5
+"""How often [s] a UAV announces its last telemetry sequence number when it changed, so a
+subscriber that missed the last samples of a flight asks for them too."""
+
+
+def declare_telemetry_publisher(
+    session: zenoh.Session, uav_id: str, cache_samples: int = TELEMETRY_CACHE_SAMPLES
+) -> zenoh.ext.AdvancedPublisher:
+    """The UAV's publisher on ``oran/v1/uav/{uav_id}/telemetry``: congestion control BLOCK,
+    a cache of its last ``cache_samples`` samples that subscribers with history or recovery
+    query, sequence numbers on every sample, a sporadic heartbeat and a liveliness token
+    (publisher detection), so a subscriber that (re)starts or lost samples fetches them."""
+    block = zenoh.CongestionControl.BLOCK
+    return zenoh.ext.declare_advanced_publisher(
+        session,
+        keys.uav_telemetry(uav_id),
+        congestion_control=block,
+        cache=zenoh.ext.CacheConfig(
+            cache_samples, replies_config=zenoh.ext.RepliesConfig(congestion_control=block)
+        ),
+        sample_miss_detection=zenoh.ext.MissDetectionConfig(
+            sporadic_heartbeat=TELEMETRY_HEARTBEAT_S
+        ),
+        publisher_detection=True,
+    )
 
 
 @dataclass
@@ -96,6 +131,9 @@ class Flight:
         env_config: the environment (scenario, observation, tolerance) the model flies in.
         energy_wh: the mission's energy so far [Wh], read for each sample.
         step_interval_ms: wall time of one step [ms]; 0: as fast as the loop runs.
+        publisher: the UAV's telemetry publisher (:func:`declare_telemetry_publisher`), which
+            outlives the flight so its cache still answers after the last step; None: one of
+            the flight's own, undeclared when it lands.
     """
 
     def __init__(
@@ -106,15 +144,15 @@ class Flight:
         env_config: EnvConfig,
         energy_wh: Callable[[], float],
         step_interval_ms: int = 0,
+        publisher: zenoh.ext.AdvancedPublisher | None = None,
     ) -> None:
         self._session = session
         self._interval_s = step_interval_ms / 1000.0
         self._uav_id, self._mission_id = uav_id, mission_id
         self.core = TrajectoryCore(env_config, 1)
         self._energy_wh = energy_wh
-        self._publisher = session.declare_publisher(
-            keys.uav_telemetry(uav_id), congestion_control=zenoh.CongestionControl.BLOCK
-        )
+        self._owns_publisher = publisher is None
+        self._publisher = publisher or declare_telemetry_publisher(session, uav_id)
 
     def fly(
         self,
@@ -148,7 +186,8 @@ class Flight:
                     return log_
                 time.sleep(max(0.0, next_step - time.monotonic()))
         finally:
-            self._publisher.undeclare()
+            if self._owns_publisher:
+                self._publisher.undeclare()
 
     def _publish(
         self, step: int, action: int, model_id: str, fallback: bool, reached: bool

@@ -16,6 +16,7 @@ from typing import Any
 
 import numpy as np
 import zenoh
+import zenoh.ext
 
 from services.uav_oru.acked import Stopped, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
@@ -77,6 +78,8 @@ class MissionRunner:
         finetune_overrides: TrainConfig fields applied on top of the base model's config
             for fine-tuning (after :data:`FINETUNE_DEFAULTS`).
         step_interval_ms: wall time of one flight step [ms] (0: as fast as possible).
+        telemetry: the UAV's telemetry publisher, shared by its flights (None: each flight
+            declares its own).
     """
 
     def __init__(
@@ -87,8 +90,10 @@ class MissionRunner:
         stop: threading.Event,
         finetune_overrides: Mapping[str, Any] | None = None,
         step_interval_ms: int = 0,
+        telemetry: zenoh.ext.AdvancedPublisher | None = None,
     ) -> None:
         self._session, self._uav_id = session, uav_id
+        self._telemetry = telemetry
         self._step_interval_ms = step_interval_ms
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
@@ -159,6 +164,7 @@ class MissionRunner:
             config.env,
             lambda: meter.read().energy_wh,
             self._step_interval_ms,
+            publisher=self._telemetry,
         )
         start, target = self._start_and_target(mission, flight.core)
         self.status(

@@ -1,5 +1,5 @@
 """The UAV O-RU agent's settings (environment variable in brackets): the Zenoh settings, its
-id and the pace of its flight."""
+id, the pace of its flight and the cache of its telemetry."""
 
 from __future__ import annotations
 
@@ -26,6 +26,11 @@ class UavSettings(ZenohSettings):
     uav_step_interval_ms: int = Field(default=0, ge=0)
     """Wall time of one flight step [ms] [UAVORAN_UAV_STEP_INTERVAL_MS]: 0 flies as fast as
     the loop runs; 500 (dt = 0.5 s per 10 m step at 20 m/s) flies in real time."""
+    uav_telemetry_cache_samples: int = Field(default=600, gt=0)
+    """Telemetry samples the UAV keeps for subscribers that missed them
+    [UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES]: the SDL (re)started or the router down recovers
+    an outage of up to this many steps (600: 60 s at 100 ms steps, 300 s at 500 ms); raise it
+    for a faster flight or a longer outage to cover."""
 
     @field_validator("uav_id")
     @classmethod

@@ -20,6 +20,13 @@ class Health(BaseModel):
     mission_results: dict[str, int] = Field(
         description="stored mission results that reached their target and that did not"
     )
+    telemetry: dict[str, int] | None = Field(
+        default=None,
+        description="telemetry since the SDL started: samples received, rows written, "
+        "duplicates (received again, stored once), rejected, failed (a write that failed), "
+        "missing_steps (steps of a mission never received: past the UAVs' caches) and "
+        "zenoh_missed (samples Zenoh's miss detection reported lost for good)",
+    )
 
 
 class ModelSummary(_FromRow):

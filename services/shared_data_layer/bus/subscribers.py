@@ -1,13 +1,16 @@
-"""The SDL's subscribers: telemetry (batched), and missions and mission results as they are
-published (stored with the same idempotent rule as their uploads)."""
+"""The SDL's subscribers: telemetry (batched, fetched again from the UAVs' caches when
+missed), and missions and mission results as they are published (stored with the same
+idempotent rule as their uploads)."""
 
 from __future__ import annotations
 
 import logging
 from collections.abc import Callable
 from concurrent.futures import Executor
+from typing import Any
 
 import zenoh
+import zenoh.ext
 from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.storage import ingest
@@ -20,13 +23,39 @@ from uavoran.wire.errors import WireError
 log = logging.getLogger(__name__)
 
 
-def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> zenoh.Subscriber:
-    """Subscribe to ``oran/v1/uav/*/telemetry``; each sample is queued on ``writer``."""
+def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> list[Any]:
+    """Subscribe to ``oran/v1/uav/*/telemetry`` with Zenoh's advanced subscriber; each
+    sample is queued on ``writer``.
+
+    History: on its declaration (the SDL's start) and whenever a UAV's publisher appears (a
+    UAV started, the router back), the subscriber asks each publisher's cache for every
+    sample it holds. Recovery: a jump in a publisher's sequence numbers, or a heartbeat
+    announcing samples not received, makes it ask that cache for the missing ones before it
+    delivers the later ones. Samples already stored are skipped by the writer. What no cache
+    holds any more is reported by the sample-miss listener: counted in
+    ``writer.stats.zenoh_missed`` and logged. The subscriber and the listener, to undeclare.
+    """
 
     def on_sample(sample: zenoh.Sample) -> None:
         writer.submit(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
 
-    return zenoh_session.declare_subscriber(keys.uav_telemetry(keys.ANY), on_sample)
+    def on_miss(miss: zenoh.ext.Miss) -> None:
+        writer.stats.zenoh_missed += miss.nb
+        log.warning(
+            "%d telemetry samples of publisher %s lost: no longer in its cache (lost so far: %d)",
+            miss.nb,
+            miss.source,
+            writer.stats.zenoh_missed,
+        )
+
+    subscriber = zenoh.ext.declare_advanced_subscriber(
+        zenoh_session,
+        keys.uav_telemetry(keys.ANY),
+        on_sample,
+        history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
+        recovery=zenoh.ext.RecoveryConfig(heartbeat=True),
+    )
+    return [subscriber.sample_miss_listener(on_miss), subscriber]
 
 
 def declare_published_records(

@@ -22,6 +22,7 @@ from sqlalchemy import (
     MetaData,
     String,
     Text,
+    UniqueConstraint,
     false,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
@@ -191,7 +192,10 @@ class TelemetryRow(Base):
     """One telemetry sample of one UAV step."""
 
     __tablename__ = "telemetry"
-    __table_args__ = (Index("ix_telemetry_mission_step", "mission_id", "step"),)
+    __table_args__ = (
+        Index("ix_telemetry_mission_step", "mission_id", "step"),
+        UniqueConstraint("uav_id", "mission_id", "step", name="uq_telemetry_uav_mission_step"),
+    )
 
     id: Mapped[int] = mapped_column(
         BigInteger().with_variant(Integer, "sqlite"), primary_key=True, autoincrement=True

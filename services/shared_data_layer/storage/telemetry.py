@@ -1,5 +1,12 @@
 """Telemetry ingest in batches: samples queue in memory and a writer thread inserts them,
-one transaction per batch, when ``batch_size`` are waiting or ``flush_interval_s`` passed."""
+one transaction per batch, when ``batch_size`` are waiting or ``flush_interval_s`` passed.
+
+Each ``(uav, mission, step)`` is stored once: a sample received again (the history a
+restarted SDL fetches from the UAVs' caches, a recovery that overlaps) is a duplicate, not a
+second row. A mission's steps run 0, 1, 2, ... and reach the SDL in order (Zenoh's advanced
+subscriber delivers each publisher's samples in sequence): a jump past the next step is a
+hole the UAV's cache could not fill, counted in :attr:`TelemetryStats.missing_steps` and
+logged."""
 
 from __future__ import annotations
 
@@ -9,7 +16,8 @@ from collections import deque
 from dataclasses import dataclass
 from typing import Any
 
-from sqlalchemy import insert
+from sqlalchemy import func, select
+from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.storage.tables import ID_LENGTH, TelemetryRow
@@ -27,12 +35,18 @@ _FIELDS = tuple(
 
 @dataclass
 class TelemetryStats:
-    """Counters since start: samples received, rows written, samples refused or lost."""
+    """Counters since start: samples received, rows written, samples received again (not
+    written twice), refused, lost to a failed write, steps missing from a mission's
+    telemetry (never received: past the UAV's cache), and samples Zenoh's sample-miss
+    detection reported lost for good (the publisher's cache no longer held them)."""
 
     received: int = 0
     written: int = 0
+    duplicates: int = 0
     rejected: int = 0
     failed: int = 0
+    missing_steps: int = 0
+    zenoh_missed: int = 0
 
 
 def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any]:
@@ -70,6 +84,7 @@ class TelemetryWriter:
         self._thread: threading.Thread | None = None
         self._write_lock = threading.Lock()
         self._count_lock = threading.Lock()
+        self._last_step: dict[tuple[str, str], int] = {}
         self.stats = TelemetryStats()
 
     def submit(self, key_expr: str, payload: bytes, encoding: str) -> None:
@@ -127,10 +142,49 @@ class TelemetryWriter:
             return 0
         try:
             with self._sessions() as session, session.begin():
-                session.execute(insert(TelemetryRow), rows)
+                self._check_steps(session, rows)
+                result = session.connection().execute(_insert_once(session), rows)
+                written = result.rowcount if result.rowcount >= 0 else len(rows)
         except Exception:
             self.stats.failed += len(rows)
             log.exception("could not write %d telemetry rows; they are lost", len(rows))
             return 0
-        self.stats.written += len(rows)
-        return len(rows)
+        self.stats.written += written
+        self.stats.duplicates += len(rows) - written
+        return written
+
+    def _check_steps(self, session: Session, rows: list[dict[str, Any]]) -> None:
+        """Count and log the steps missing before each row of its mission (the first row of
+        a mission this SDL has not seen since its start continues the stored ones)."""
+        for row in rows:
+            mission = (row["uav_id"], row["mission_id"])
+            last = self._last_step.get(mission)
+            if last is None:
+                stored = session.scalar(
+                    select(func.max(TelemetryRow.step)).where(
+                        TelemetryRow.uav_id == mission[0], TelemetryRow.mission_id == mission[1]
+                    )
+                )
+                last = -1 if stored is None else stored
+            step = row["step"]
+            if step > last + 1:
+                self.stats.missing_steps += step - last - 1
+                log.warning(
+                    "telemetry of UAV %s, mission %s: steps %d-%d missing (%d samples), not "
+                    "received and no longer in the UAV's cache (missing steps so far: %d)",
+                    *mission,
+                    last + 1,
+                    step - 1,
+                    step - last - 1,
+                    self.stats.missing_steps,
+                )
+            self._last_step[mission] = max(last, step)
+
+
+def _insert_once(session: Session) -> Any:
+    """INSERT of telemetry rows that skips a row whose (uav, mission, step) is stored."""
+    dialect = session.get_bind().dialect.name
+    insert = {"postgresql": postgresql.insert, "sqlite": sqlite.insert}[dialect]
+    return insert(TelemetryRow).on_conflict_do_nothing(
+        index_elements=["uav_id", "mission_id", "step"]
+    )
