@@ -7,7 +7,7 @@ the wrong type is refused with a clear :class:`WireError` instead of parsing int
 
 from __future__ import annotations
 
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import zenoh
 from google.protobuf.message import DecodeError, Message
@@ -68,7 +68,7 @@ def decode(
     return parse(message_type, data)
 
 
-def put(session: zenoh.Session, key_expr: str, message: Message, **options: object) -> None:
+def put(session: zenoh.Session, key_expr: str, message: Message, **options: Any) -> None:
     """Publish ``message`` on ``key_expr`` (``options``: ``zenoh.Session.put`` keywords).
 
     Congestion control defaults to ``BLOCK``: a mission, a status or a result must not be
@@ -85,12 +85,12 @@ def reply(query: zenoh.Query, message: Message) -> None:
     query.reply(query.key_expr, data, encoding=encoding)
 
 
-def error(code: int, message: str, key_expr: str = "") -> Error:
+def error(code: Error.Code, message: str, key_expr: str = "") -> Error:
     """An ``uavoran.v1.Error`` (``code``: an ``Error.CODE_*`` value)."""
     return Error(code=code, message=message, key_expr=key_expr)
 
 
-def reply_error(query: zenoh.Query, code: int, message: str) -> None:
+def reply_error(query: zenoh.Query, code: Error.Code, message: str) -> None:
     """Answer ``query`` with an error reply carrying an ``uavoran.v1.Error``."""
     data, encoding = encode(error(code, message, str(query.key_expr)))
     query.reply_err(data, encoding=encoding)

@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from uavoran.wire.messages import Error
+
 
 class WireError(Exception):
     """A payload, encoding or key expression that breaks the wire contract."""
@@ -17,7 +22,7 @@ class RemoteError(WireError):
         key_expr: the key expression of the failed query.
     """
 
-    def __init__(self, code: int, code_name: str, reason: str, key_expr: str) -> None:
+    def __init__(self, code: Error.Code, code_name: str, reason: str, key_expr: str) -> None:
         super().__init__(f"{key_expr}: {code_name}: {reason}")
         self.code = code
         self.code_name = code_name

@@ -24,8 +24,12 @@ from __future__ import annotations
 
 import re
 from enum import StrEnum
+from typing import TYPE_CHECKING
 
 from uavoran.wire.errors import WireError
+
+if TYPE_CHECKING:
+    import zenoh
 
 ROOT = "oran/v1"
 """Prefix of every key: the system and the version of its wire contract."""
@@ -102,7 +106,7 @@ def uav_alive(uav_id: str) -> str:
     return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/alive"
 
 
-def uav_id_of(key_expr: str) -> str:
+def uav_id_of(key_expr: str | zenoh.KeyExpr) -> str:
     """The ``{uav_id}`` chunk of any ``oran/v1/uav/{uav_id}/...`` key; WireError otherwise."""
     parts = str(key_expr).split("/")
     if len(parts) < 4 or "/".join(parts[:3]) != _UAV:
@@ -139,7 +143,7 @@ def sdl_model_list(scenario: str | None = None) -> str:
     return key if scenario is None else f"{key}?{SCENARIO_PARAM}={chunk(scenario, 'scenario')}"
 
 
-def model_id_of(key_expr: str) -> str:
+def model_id_of(key_expr: str | zenoh.KeyExpr) -> str:
     """The ``{model_id}`` chunk (or ``latest``) of an ``oran/v1/sdl/models/...`` key."""
     prefix = f"{_SDL_MODELS}/"
     key = str(key_expr)
@@ -159,7 +163,7 @@ def sdl_scenario(scenario: str) -> str:
     return f"{_SDL_SCENARIOS}/{chunk(scenario, 'scenario', wildcard=True)}"
 
 
-def scenario_of(key_expr: str) -> str:
+def scenario_of(key_expr: str | zenoh.KeyExpr) -> str:
     """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}`` or
     ``oran/v1/sdl/scenarios/{scenario}`` key."""
     key = str(key_expr)
@@ -182,7 +186,7 @@ def sdl_upload_any() -> str:
     return f"{_SDL_UPLOAD}/**"
 
 
-def upload_kind_of(key_expr: str) -> UploadKind:
+def upload_kind_of(key_expr: str | zenoh.KeyExpr) -> UploadKind:
     """The :class:`UploadKind` of an ``oran/v1/sdl/upload/{kind}`` key; WireError otherwise."""
     prefix = f"{_SDL_UPLOAD}/"
     key = str(key_expr)

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import logging
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import zenoh
 from google.protobuf.message import Message
@@ -32,13 +32,11 @@ def request(
         ReplyTimeout: nothing answered within ``timeout_s`` [s].
         WireError: the reply is not a ``reply_type``.
     """
-    options: dict[str, object] = {"timeout": timeout_s}
+    options: dict[str, Any] = {"timeout": timeout_s}
     if message is not None:
         options["payload"], options["encoding"] = encode(message)
     for answer in session.get(selector, **options):
-        if answer.ok is not None:
-            return decode(reply_type, answer.ok.payload, answer.ok.encoding)
-        raise remote_error(answer.err.payload, answer.err.encoding)
+        return _decoded(answer, reply_type)
     raise ReplyTimeout(f"no reply to {selector} within {timeout_s:g} s")
 
 
@@ -53,10 +51,17 @@ def request_all(
     ``timeout_s`` [s] passes), decoded; RemoteError if one answered with an ``Error``."""
     replies = []
     for answer in session.get(selector, timeout=timeout_s):
-        if answer.ok is None:
-            raise remote_error(answer.err.payload, answer.err.encoding)
-        replies.append(decode(reply_type, answer.ok.payload, answer.ok.encoding))
+        replies.append(_decoded(answer, reply_type))
     return replies
+
+
+def _decoded(answer: zenoh.Reply, reply_type: type[M]) -> M:
+    """A reply's message, decoded; its :class:`RemoteError` raised if it is an error."""
+    if answer.ok is not None:
+        return decode(reply_type, answer.ok.payload, answer.ok.encoding)
+    err = answer.err
+    assert err is not None  # a reply is a sample or an error
+    raise remote_error(err.payload, err.encoding)
 
 
 def answers(

@@ -76,7 +76,7 @@ def _answer(query: zenoh.Query, received_ns: int, decision: Future[Decision]) ->
         )
 
 
-def _refuse(query: zenoh.Query, code: int, reason: str) -> None:
+def _refuse(query: zenoh.Query, code: Error.Code, reason: str) -> None:
     level = logging.INFO if code == Error.CODE_NOT_FOUND else logging.WARNING
     log.log(level, "%s refused: %s", query.key_expr, reason)
     reply_error(query, code, reason)

@@ -11,7 +11,7 @@ from uavoran.wire.messages import Error
 class ActionError(Exception):
     """A request the xApp cannot answer; ``str(error)`` is the reason given to the caller."""
 
-    code: ClassVar[int] = Error.CODE_INTERNAL
+    code: ClassVar[Error.Code] = Error.CODE_INTERNAL
     """The ``Error.Code`` of the Zenoh error reply."""
 
 

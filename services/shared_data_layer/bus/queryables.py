@@ -109,7 +109,8 @@ class SdlQueryables:
             self._list_models(query)
             return
         model_id = keys.model_id_of(query.key_expr)
-        weights = query.parameters.get(keys.WEIGHTS_PARAM, "true").lower() != "false"
+        weights_param = query.parameters.get(keys.WEIGHTS_PARAM)
+        weights = weights_param is None or weights_param.lower() != "false"
         scenario = query.parameters.get(keys.SCENARIO_PARAM)
         with self._sessions() as session:
             if model_id == keys.LATEST:
@@ -143,9 +144,9 @@ class SdlQueryables:
         registered scenario, without its map."""
         with self._sessions() as session:
             if str(query.key_expr) == keys.sdl_scenario(keys.ANY):
-                for row in reads.scenarios(session, limit=SCENARIO_LIST_LIMIT):
-                    data, encoding = encode(scenario_message(row, None))
-                    query.reply(keys.sdl_scenario(row.name), data, encoding=encoding)
+                for listed in reads.scenarios(session, limit=SCENARIO_LIST_LIMIT):
+                    data, encoding = encode(scenario_message(listed, None))
+                    query.reply(keys.sdl_scenario(listed.name), data, encoding=encoding)
                 return
             name = keys.scenario_of(query.key_expr)
             row = reads.scenario(session, name)

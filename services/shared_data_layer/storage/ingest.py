@@ -15,7 +15,7 @@ import struct
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Literal, TypeVar, overload
 
 from google.protobuf.message import Message
 from sqlalchemy import select
@@ -52,7 +52,7 @@ from uavoran.wire.messages import (
 class Rejected(Exception):
     """A request the SDL refuses; ``code`` is the ``Error.CODE_*`` of its error reply."""
 
-    def __init__(self, code: int, message: str) -> None:
+    def __init__(self, code: Error.Code, message: str) -> None:
         super().__init__(message)
         self.code = code
         self.message = message
@@ -96,6 +96,10 @@ def _invalid(message: str) -> Rejected:
     return Rejected(Error.CODE_INVALID_ARGUMENT, message)
 
 
+@overload
+def valid_id(value: str, what: str, *, required: Literal[True] = True) -> str: ...
+@overload
+def valid_id(value: str, what: str, *, required: bool) -> str | None: ...
 def valid_id(value: str, what: str, *, required: bool = True) -> str | None:
     """``value`` checked as an id (a key chunk of at most ``ID_LENGTH`` characters); None
     for an empty optional one."""
@@ -291,7 +295,7 @@ def _mission_result(_session: Session, r: MissionResult, digest: str) -> tuple[s
     return mission_id, row, digest
 
 
-def _radiomap(_session: Session, m: RadioMap, digest: str) -> tuple[str, Base, str]:
+def _radiomap(_session: Session, m: RadioMap, digest: str) -> tuple[str, RadioMapRow, str]:
     name = valid_id(m.name, "radio map name")
     try:
         radio_map = radiomap_from_proto(m)
@@ -350,8 +354,10 @@ def _scenario(session: Session, m: Scenario, digest: str) -> tuple[str, Base, st
     return name, row, digest
 
 
+Uploaded = ModelRow | TrainingRunRow | MissionRow | MissionResultRow | RadioMapRow | ScenarioRow
+"""A row an upload lands in (each keeps its payload's ``upload_sha256``)."""
 Builder = Callable[[Session, Any, str], tuple[str, Base, str]]
-KINDS: dict[keys.UploadKind, tuple[type[Message], type[Base], Builder]] = {
+KINDS: dict[keys.UploadKind, tuple[type[Message], type[Uploaded], Builder]] = {
     keys.UploadKind.MODELS: (ModelArtifact, ModelRow, _model),
     keys.UploadKind.TRAININGS: (TrainingRecord, TrainingRunRow, _training),
     keys.UploadKind.MISSIONS: (Mission, MissionRow, _mission),
@@ -375,6 +381,14 @@ def _row_id(row: Any) -> str:
     return row.name if isinstance(row, RadioMapRow | ScenarioRow) else row.id
 
 
+_Row = TypeVar("_Row", bound=Base)
+
+
+def _get(session: Session, table: type[_Row], row_id: str) -> _Row | None:
+    """``session.get``, the row typed as one of ``table``'s (of a table chosen at run time)."""
+    return session.get(table, row_id)
+
+
 def store(sessions: sessionmaker[Session], kind: keys.UploadKind, payload: bytes) -> Stored:
     """Store one upload (its payload: the serialized message of ``kind``).
 
@@ -394,7 +408,7 @@ def store(sessions: sessionmaker[Session], kind: keys.UploadKind, payload: bytes
             if existing is not None:
                 return Stored(kind, _row_id(existing), _content_sha(existing), True, len(payload))
             row_id, row, content_sha = build(session, message, digest)
-            same_id = session.get(table, row_id)
+            same_id = _get(session, table, row_id)
             if same_id is not None and same_id.upload_sha256 == digest:
                 # an equal upload (or the same message published) committed meanwhile
                 return Stored(kind, row_id, _content_sha(same_id), True, len(payload))
