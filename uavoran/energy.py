@@ -604,7 +604,7 @@ def make_meter(
         except MeterUnavailableError as exc:
             cpu = CpuTimeEstimateMeter(cpu_watts_per_core)
             log.info("energy: %s; falling back to the CPU-time estimate", exc)
-    parts = [cpu]
+    parts: list[EnergyMeter] = [cpu]
     if gpu:
         try:
             parts.append(NvmlGpuMeter())

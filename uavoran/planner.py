@@ -370,10 +370,11 @@ class Planner:
         """The cached lattice through ``start_xy_m`` [m], keyed by its offset modulo ``step_m``."""
         x0, y0 = self.radio_map.origin_m
         n_res = round(self.step_m / OFFSET_RESOLUTION_M)
-        key = tuple(
+        kx, ky = (
             round(((float(p) - o) % self.step_m) / OFFSET_RESOLUTION_M) % n_res
             for p, o in zip(start_xy_m, (x0, y0), strict=True)
         )
+        key = (kx, ky)
         if key not in self._lattices:
             offset = (key[0] * OFFSET_RESOLUTION_M, key[1] * OFFSET_RESOLUTION_M)
             self._lattices[key] = Lattice.build(self.radio_map, offset, self.step_m, self.cost)

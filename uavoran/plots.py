@@ -14,6 +14,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib import patheffects
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from uavoran.radio.radiomap import RadioMap
@@ -66,6 +68,7 @@ def fit_title(ax: plt.Axes, text: str, *, fontsize: float = 11.0) -> None:
     then in a smaller font) so that it is no wider than the figure once it is laid out (the
     saved picture keeps it whole vertically: :func:`_save`)."""
     fig = ax.figure
+    assert isinstance(fig, Figure)  # not a subfigure: those have no tight layout
     title = ax.set_title(text, fontsize=fontsize)
     for size in (fontsize, fontsize * 0.85, fontsize * 0.7):
         for lines in (1, 2, 3):
@@ -80,7 +83,9 @@ def title_inside(fig: plt.Figure, title: matplotlib.text.Text) -> bool:
     """Whether ``title`` lies between the left and right edges of ``fig`` after its tight
     layout (in display pixels)."""
     fig.tight_layout()
-    box = title.get_window_extent(fig.canvas.get_renderer())
+    canvas = fig.canvas
+    assert isinstance(canvas, FigureCanvasAgg)  # matplotlib.use("Agg") above
+    box = title.get_window_extent(canvas.get_renderer())
     return box.x0 >= 0 and box.x1 <= fig.bbox.width
 
 
@@ -177,7 +182,8 @@ def plot_radiomap(
                 patheffects.Normal(),
             ],
         )
-    colors = matplotlib.colormaps[ROUTE_COLORS].colors
+    # a qualitative (listed) map: a sequence of RGB colours, which the stubs do not say
+    colors = matplotlib.colormaps[ROUTE_COLORS].colors  # type: ignore[attr-defined]
     for i, route in enumerate(routes):
         color = colors[i % len(colors)]
         for path, style, what in (

@@ -16,6 +16,7 @@ ever drawn from its own seed (a test checks that no generated map equals a named
 from __future__ import annotations
 
 import re
+from typing import TypedDict
 
 import numpy as np
 
@@ -60,7 +61,19 @@ def _anchors(size_m: float) -> np.ndarray:
     return u * size_m
 
 
-def _square(anchor_m: np.ndarray, side_m: float, size_m: float) -> tuple[float, ...]:
+Box = tuple[float, float, float, float]
+"""An axis-aligned area ``(x_min, x_max, y_min, y_max)`` [m]."""
+
+
+class GeneratedAreas(TypedDict):
+    """A generated city's launch and target areas and its episode length."""
+
+    launch: Box
+    target: Box
+    max_steps: int
+
+
+def _square(anchor_m: np.ndarray, side_m: float, size_m: float) -> Box:
     """An axis-aligned square of ``side_m`` around ``anchor_m``, pushed inside the map."""
     lo = np.clip(anchor_m - side_m / 2, _MARGIN_M, size_m - _MARGIN_M - side_m)
     return (float(lo[0]), float(lo[0] + side_m), float(lo[1]), float(lo[1] + side_m))
@@ -83,7 +96,7 @@ def _sites(rng: np.random.Generator, size_m: float) -> SiteLayout:
     )
 
 
-def generated_city(seed: int) -> tuple[SimulatedCity, dict[str, object]]:
+def generated_city(seed: int) -> tuple[SimulatedCity, GeneratedAreas]:
     """The city spec of ``gen-<seed>`` and its areas: ``launch`` and ``target`` as
     ``(x_min, x_max, y_min, y_max)`` [m] and ``max_steps``."""
     rng = np.random.default_rng(np.random.SeedSequence([0x6E6, seed]))

@@ -120,7 +120,9 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
             self.render()
         return self.core.observe()[0], self._info()
 
-    def step(self, action: int) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    def step(
+        self, action: int | np.integer
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         out = self.core.step(np.array([int(action)]))
         info = self._info()
         info.update(

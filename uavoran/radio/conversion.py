@@ -4,10 +4,11 @@ SINR -> outage conversion (the paper's pipeline for its Wireless InSite maps).""
 from __future__ import annotations
 
 import numpy as np
+import numpy.typing as npt
 from scipy import interpolate, ndimage, stats
 
 
-def fill_gaps_median(values: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+def fill_gaps_median(values: np.ndarray, valid: npt.ArrayLike | None = None) -> np.ndarray:
     """Replace missing entries (NaN, +-inf, or ``~valid``) by the median of the valid ones.
 
     Raises ValueError when no entry is valid.
@@ -24,7 +25,7 @@ INTERPOLATION = "linear between the nearest present cells (Delaunay), nearest ou
 """How :func:`fill_gaps_interpolated` fills a gap, in words (written into import reports)."""
 
 
-def fill_gaps_interpolated(values: np.ndarray, valid: np.ndarray | None = None) -> np.ndarray:
+def fill_gaps_interpolated(values: np.ndarray, valid: npt.ArrayLike | None = None) -> np.ndarray:
     """Replace missing entries of a 2-D grid (NaN, +-inf, or ``~valid``) by spatial
     interpolation over the valid ones: linear inside the convex hull of the valid cells, the
     nearest valid cell outside it (and everywhere when they are too few or collinear for a

@@ -35,7 +35,7 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import Any
 
 import numpy as np
 
@@ -98,7 +98,8 @@ class P2mGrid:
         return np.isfinite(self.values)
 
 
-class GriddedPoints(NamedTuple):
+@dataclass(frozen=True)
+class GriddedPoints:
     """Scattered points placed on a regular grid (see :func:`grid_from_points`).
 
     Attributes:

@@ -157,8 +157,10 @@ class RadioMap:
         }
 
     # ------------------------------------------------------------------ persistence
-    def _arrays(self) -> dict[str, np.ndarray]:
-        arrays: dict[str, np.ndarray] = {
+    def _arrays(self) -> dict[str, Any]:
+        # arrays and numpy scalars; Any, since mypy matches a ** dict given to np.savez against
+        # its allow_pickle keyword too
+        arrays: dict[str, Any] = {
             "sinr_db": self.sinr_db,
             "outage": self.outage,
             "cell_size_m": np.float64(self.cell_size_m),
