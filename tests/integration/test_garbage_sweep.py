@@ -288,9 +288,9 @@ def assert_alive(everything: Everything) -> None:
     session, stats = everything.zenoh, everything.sdl.telemetry.stats
     ack = upload(session, Kind.RADIOMAPS, radiomap_to_proto(factories.radio_map("alive")))
     assert ack.kind == "radiomaps"
-    written = stats.written
+    handled = stats.written + stats.duplicates  # (an earlier check stored step 99 once)
     codec.put(session, keys.uav_telemetry(UAV), factories.telemetry(99, uav_id=UAV))
-    assert wait_until(lambda: stats.written > written)
+    assert wait_until(lambda: stats.written + stats.duplicates > handled)
     request_ = QUERIED[keys.xapp_action()]
     reply = request(session, keys.xapp_action(), ActionReply, request_, timeout_s=10)
     assert reply.model_id == everything.seeded.base_model_id

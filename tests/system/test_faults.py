@@ -2,11 +2,17 @@
 flight, the UAV falls back to its own model and completes the mission, its telemetry says
 which actions were whose; the SDL killed before the UAV uploads its fine-tuned model, the UAV
 retries until the restarted SDL acknowledges, and nothing is lost; the Zenoh router
-restarted, every service reconnects by itself and the next mission passes every hop."""
+restarted, every service reconnects by itself and the next mission passes every hop; the SDL
+killed or the router closed in the middle of a flight, the SDL fetches the telemetry it
+missed from the UAV's cache and stores every step once."""
 
 from __future__ import annotations
 
+import time
+from collections.abc import Callable
+
 import httpx
+import pytest
 
 from services.launcher import System, SystemConfig
 from tests.unit.wire.loopback import collect, wait_until
@@ -141,6 +147,98 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert "lost: the rApp stopped while the job was running" in jobs[lost["id"]]["error"]
     # the registry is still empty, so the restarted rApp bootstraps again
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
+
+
+TELEMETRY_STEP_MS = 100
+"""The fault tests' UAV flies at 10 Hz, the rate the telemetry cache is sized for."""
+
+
+def _telemetry_through(
+    tmp_path, fault: Callable[[System], None], **env: str
+) -> tuple[int, list[int], dict, list[str]]:
+    """Fly one mission at 10 Hz, ``fault`` the system after 20 steps; the samples sent
+    (steps + 1, from the stored result), the steps the SDL stored, its /health and the log."""
+    config = small_system(tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS=str(TELEMETRY_STEP_MS), **env)
+    lines: list[str] = []
+    with System(config, out=lines.append) as system:
+        session = system.session
+        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
+        mission_id = _post_mission(system, "base", finetune_episodes=0)["mission_id"]
+        assert wait_until(lambda: len(telemetry) >= 20, timeout_s=120), "\n".join(lines[-40:])
+        fault(system)
+        mission_url = f"{system.sdl_url}/v1/missions/{mission_id}"
+        result: dict = {}
+
+        def stored_result() -> bool:
+            nonlocal result
+            try:
+                result = httpx.get(mission_url, timeout=10).json().get("result") or {}
+            except (httpx.HTTPError, ValueError):
+                return False
+            return bool(result)
+
+        # (the UAV uploads its result until the SDL acks it)
+        assert wait_until(stored_result, timeout_s=180), "\n".join(lines[-40:])
+        sent = result["steps"] + 1
+        stored: list[int] = []
+
+        def all_stored() -> bool:
+            nonlocal stored
+            try:
+                points = httpx.get(f"{mission_url}/telemetry", timeout=10).json()
+                stored = [p["step"] for p in points]
+            except (httpx.HTTPError, ValueError, TypeError):
+                return False
+            return len(stored) == sent
+
+        wait_until(all_stored, timeout_s=30)
+        health = httpx.get(f"{system.sdl_url}/health", timeout=10).json()
+    return sent, stored, health, lines
+
+
+def _sdl_down(down_s: float) -> Callable[[System], None]:
+    def fault(system: System) -> None:
+        system.part("sdl").kill()  # a crash: its queued telemetry is lost with it
+        time.sleep(down_s)
+        system.part("sdl").restart()
+
+    return fault
+
+
+def _router_down(down_s: float) -> Callable[[System], None]:
+    return lambda system: system.restart_router(down_s=down_s)
+
+
+@pytest.mark.parametrize(
+    "fault, down_s",
+    [
+        ("sdl", 3.0),
+        pytest.param("sdl", 30.0, marks=pytest.mark.slow),
+        ("router", 2.0),
+        pytest.param("router", 20.0, marks=pytest.mark.slow),
+    ],
+)
+def test_no_telemetry_is_lost_when_the_sdl_or_the_router_is_down(
+    tmp_path, fault: str, down_s: float
+) -> None:
+    make = _sdl_down if fault == "sdl" else _router_down
+    sent, stored, health, lines = _telemetry_through(tmp_path, make(down_s))
+    print(f"{fault} down {down_s:.0f} s: {sent} sent, {len(stored)} stored, {health['telemetry']}")
+    assert stored == list(range(sent)), "\n".join(lines[-40:])  # each step once, none lost
+    assert health["telemetry"]["missing_steps"] == 0
+
+
+def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:
+    # a 50-sample cache (5 s at 10 Hz) and the SDL down 10 s: about 50 steps are lost
+    sent, stored, health, lines = _telemetry_through(
+        tmp_path, _sdl_down(10.0), UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES="50"
+    )
+    lost = sent - len(stored)
+    print(f"sdl down 10 s, cache 50: {sent} sent, {len(stored)} stored, {health['telemetry']}")
+    assert lost > 0 and len(set(stored)) == len(stored)
+    assert health["telemetry"]["missing_steps"] == lost, "\n".join(lines[-40:])
+    assert any("missing" in line and "steps" in line for line in lines)
 
 
 def _post_mission(system: System, scenario: str, finetune_episodes: int) -> dict:
