@@ -44,7 +44,12 @@ def test_every_service_builds_on_the_zenoh_base_with_only_its_own_fields() -> No
         "ray_address",
     }
     assert own_fields(XappSettings) == {"xapp_host", "xapp_port", "xapp_max_batch"}
-    assert own_fields(UavSettings) == {"uav_id", "uav_action_deadline_ms", "uav_step_interval_ms"}
+    assert own_fields(UavSettings) == {
+        "uav_id",
+        "uav_action_deadline_ms",
+        "uav_step_interval_ms",
+        "uav_telemetry_cache_samples",
+    }
     assert all(issubclass(kind, ZenohSettings) for kind in SERVICES)
 
 
