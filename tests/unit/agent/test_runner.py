@@ -78,7 +78,7 @@ def _check_failures(tmp_path: Path, runner, caplog) -> None:
     # fails once: reported with its seed, city and error, retried, done
     run_all(out, toy_runs(tmp_path, fail_times=1), runner, progress=False)
     assert (out / "runs" / "env2-scratch-seed1" / "summary.json").is_file()
-    [retry] = [r.getMessage() for r in caplog.records]
+    [retry] = [r.getMessage() for r in caplog.records if r.name == "uavoran.agent.runner"]
     assert "env2-scratch-seed1 (seed 1, city env2) failed" in retry
     assert "ValueError: no radio map for try 1" in retry and "retrying it once" in retry
     # fails twice: given up, the other runs done, the study says which failed and why
@@ -94,7 +94,8 @@ def _check_failures(tmp_path: Path, runner, caplog) -> None:
     assert text + " for try 2" in str(failed.value) and "same command again" in str(failed.value)
     assert (tmp_path / "tries").read_text() == "2"  # retried once, no more
     assert (out / "runs" / "env1-base-seed0" / "summary.json").is_file()
-    assert len(caplog.records) == 2  # the retry, then the failure
+    # the retry, then the failure
+    assert len([r for r in caplog.records if r.name == "uavoran.agent.runner"]) == 2
 
 
 def test_a_failed_task_is_reported_with_seed_city_and_error_and_retried_once(tmp_path, caplog):
