@@ -54,7 +54,7 @@ def declare_telemetry_publisher(
             cache_samples, replies_config=zenoh.ext.RepliesConfig(congestion_control=block)
         ),
         sample_miss_detection=zenoh.ext.MissDetectionConfig(
-            sporadic_heartbeat=TELEMETRY_HEARTBEAT_S
+            heartbeat=None, sporadic_heartbeat=TELEMETRY_HEARTBEAT_S
         ),
         publisher_detection=True,
     )
@@ -118,7 +118,7 @@ class ActionSource:
             log.warning("xApp answered invalid action %d: local fallback", answer.action)
         except WireError as exc:  # no answer in time, an Error reply, or a broken reply
             log.debug("xApp gave no action (%s): local fallback", exc)
-        return int(self._policy(obs[None])[0]), self._policy.model_id, True
+        return int(self._policy.actions(obs[None])[0]), self._policy.model_id, True
 
 
 class Flight:

@@ -31,9 +31,7 @@ from typing import Any
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.trainer import TrainResult
 
-CONVERGENCE_GATE_EPISODES = next(
-    f.default for f in dataclasses.fields(TrainConfig) if f.name == "max_episodes"
-)
+CONVERGENCE_GATE_EPISODES: int = TrainConfig.max_episodes  # the field's default
 """Fine-tune budgets from which promotion also needs the convergence test [episodes]: the
 library's default training budget (``TrainConfig.max_episodes``, 6,000), the budget a
 training from scratch gets."""

@@ -98,7 +98,7 @@ class MissionRunner:
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
 
-    def status(self, mission: Mission, phase: int, **fields: Any) -> None:
+    def status(self, mission: Mission, phase: MissionStatus.Phase, **fields: Any) -> None:
         """Publish the mission's MissionStatus."""
         message = MissionStatus(
             mission_id=mission.mission_id,

@@ -53,7 +53,7 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
         keys.uav_telemetry(keys.ANY),
         on_sample,
         history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
-        recovery=zenoh.ext.RecoveryConfig(heartbeat=True),
+        recovery=zenoh.ext.RecoveryConfig(periodic_queries=None, heartbeat=True),
     )
     return [subscriber.sample_miss_listener(on_miss), subscriber]
 

@@ -13,6 +13,7 @@ from __future__ import annotations
 import logging
 import threading
 from collections import deque
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -184,7 +185,11 @@ class TelemetryWriter:
 def _insert_once(session: Session) -> Any:
     """INSERT of telemetry rows that skips a row whose (uav, mission, step) is stored."""
     dialect = session.get_bind().dialect.name
-    insert = {"postgresql": postgresql.insert, "sqlite": sqlite.insert}[dialect]
+    inserts: dict[str, Callable[[type[TelemetryRow]], postgresql.Insert | sqlite.Insert]] = {
+        "postgresql": postgresql.insert,
+        "sqlite": sqlite.insert,
+    }
+    insert = inserts[dialect]
     return insert(TelemetryRow).on_conflict_do_nothing(
         index_elements=["uav_id", "mission_id", "step"]
     )

@@ -38,7 +38,7 @@ def health(session: SessionDep, stats: TelemetryDep = None) -> Health:
     )
     return Health(
         status="ok",
-        database=session.bind.dialect.name,
+        database=session.get_bind().dialect.name,
         schema_revision=revision,
         mission_results={
             "reached": counts.get(True, 0),
