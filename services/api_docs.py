@@ -1,42 +1,61 @@
-"""Self-hosted API docs: every service's ``/docs`` is Swagger UI served from the
-``swagger-ui-bundle`` package, so it works without internet (FastAPI's default page loads
-its script from a CDN and stays blank offline). FastAPI's recipe for self-hosting the docs'
-JavaScript and CSS; ``/redoc`` is not served."""
+"""Self-hosted API docs: every service's ``/docs`` (Swagger UI) and ``/redoc`` (ReDoc) are
+served with their scripts and styles from the ``fastapi-offline`` package, so they work
+without internet (FastAPI's default pages load them from a CDN and stay blank offline).
+FastAPI's recipe for self-hosting the docs' JavaScript and CSS; Swagger UI 5, which renders
+the OpenAPI 3.1 that FastAPI writes."""
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
+import fastapi_offline
 from fastapi import FastAPI
-from fastapi.openapi.docs import get_swagger_ui_html, get_swagger_ui_oauth2_redirect_html
+from fastapi.openapi.docs import (
+    get_redoc_html,
+    get_swagger_ui_html,
+    get_swagger_ui_oauth2_redirect_html,
+)
 from fastapi.responses import HTMLResponse
 from fastapi.staticfiles import StaticFiles
-from swagger_ui_bundle import swagger_ui_path
 
 ASSETS_PATH = "/docs-assets"
-"""Where the Swagger UI files are served."""
+"""Where the Swagger UI and ReDoc files are served."""
+ASSETS_DIR = Path(fastapi_offline.__file__).parent / "static"
+"""The files, as the ``fastapi-offline`` package ships them."""
 
 
 def api_app(**kwargs: Any) -> FastAPI:
-    """A FastAPI app (``kwargs`` as :class:`FastAPI` takes them) whose ``/docs`` page and
-    its assets come from this service."""
+    """A FastAPI app (``kwargs`` as :class:`FastAPI` takes them) whose ``/docs`` and ``/redoc``
+    pages and their assets come from this service."""
     app = FastAPI(docs_url=None, redoc_url=None, **kwargs)
-    app.mount(ASSETS_PATH, StaticFiles(directory=str(swagger_ui_path)), name="docs-assets")
+    app.mount(ASSETS_PATH, StaticFiles(directory=str(ASSETS_DIR)), name="docs-assets")
     redirect = app.swagger_ui_oauth2_redirect_url or "/docs/oauth2-redirect"
+    openapi_url = app.openapi_url or "/openapi.json"
 
     @app.get("/docs", include_in_schema=False)
     def swagger_ui() -> HTMLResponse:
         return get_swagger_ui_html(
-            openapi_url=app.openapi_url or "/openapi.json",
+            openapi_url=openapi_url,
             title=f"{app.title} - API docs",
             oauth2_redirect_url=redirect,
             swagger_js_url=f"{ASSETS_PATH}/swagger-ui-bundle.js",
             swagger_css_url=f"{ASSETS_PATH}/swagger-ui.css",
-            swagger_favicon_url=f"{ASSETS_PATH}/favicon-32x32.png",
+            swagger_favicon_url=f"{ASSETS_PATH}/favicon.png",
         )
 
     @app.get(redirect, include_in_schema=False)
     def swagger_ui_redirect() -> HTMLResponse:
         return get_swagger_ui_oauth2_redirect_html()
+
+    @app.get("/redoc", include_in_schema=False)
+    def redoc() -> HTMLResponse:
+        return get_redoc_html(
+            openapi_url=openapi_url,
+            title=f"{app.title} - API docs",
+            redoc_js_url=f"{ASSETS_PATH}/redoc.standalone.js",
+            redoc_favicon_url=f"{ASSETS_PATH}/favicon.png",
+            with_google_fonts=False,
+        )
 
     return app

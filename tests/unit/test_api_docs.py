@@ -21,13 +21,16 @@ def client() -> TestClient:
     return TestClient(app)
 
 
-def test_docs_page_loads_only_local_assets(client: TestClient) -> None:
-    page = client.get("/docs")
-    assert page.status_code == 200
-    urls = re.findall(r"""(?:src|href|url)\s*[:=]\s*['"]([^'"]+)['"]""", page.text)
-    assert urls, page.text
+@pytest.mark.parametrize(
+    ("page", "script"), [("/docs", "swagger-ui-bundle.js"), ("/redoc", "redoc.standalone.js")]
+)
+def test_docs_pages_load_only_local_assets(client: TestClient, page: str, script: str) -> None:
+    answer = client.get(page)
+    assert answer.status_code == 200
+    urls = re.findall(r"""(?:src|href|url)\s*[:=]\s*['"]([^'"]+)['"]""", answer.text)
+    assert urls, answer.text
     assert all(not u.startswith(("http:", "https:", "//")) for u in urls), urls
-    assert f"{ASSETS_PATH}/swagger-ui-bundle.js" in urls
+    assert f"{ASSETS_PATH}/{script}" in urls
 
 
 def test_docs_assets_are_served(client: TestClient) -> None:
@@ -35,4 +38,4 @@ def test_docs_assets_are_served(client: TestClient) -> None:
     assert js.status_code == 200 and len(js.content) > 100_000
     assert client.get(f"{ASSETS_PATH}/swagger-ui.css").status_code == 200
     assert client.get("/openapi.json").json()["paths"].keys() == {"/v1/thing"}
-    assert client.get("/redoc").status_code == 404
+    assert client.get(f"{ASSETS_PATH}/redoc.standalone.js").status_code == 200
