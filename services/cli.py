@@ -296,11 +296,13 @@ def add_completion(parser: argparse.ArgumentParser) -> argparse.ArgumentParser:
         "completion", help='print the shell completion script: eval "$(uavoran completion bash)"'
     )
     p.add_argument("shell", choices=shtab.SUPPORTED_SHELLS)
-    p.set_defaults(
-        func=lambda args: (
-            print(shtab.complete(parser, args.shell, preamble=completion_preamble())) or 0
-        )
-    )
+
+    def print_completion(args: argparse.Namespace) -> int:
+        preamble = completion_preamble().get(args.shell, "")  # the shell's own, if any
+        print(shtab.complete(parser, args.shell, preamble=preamble))
+        return 0
+
+    p.set_defaults(func=print_completion)
     return parser
 
 

@@ -13,7 +13,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Iterator
 from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
-from typing import Protocol, Self
+from typing import Literal, Protocol, Self, overload
 from urllib.parse import quote
 
 import uvicorn
@@ -47,6 +47,10 @@ class TokenSettings(Protocol):
     """UAVORAN_DATA_DIR, where a generated token is kept."""
 
 
+@overload
+def api_token(settings: TokenSettings, *, create: Literal[True]) -> str: ...
+@overload
+def api_token(settings: TokenSettings, *, create: bool = False) -> str | None: ...
 def api_token(settings: TokenSettings, *, create: bool = False) -> str | None:
     """The REST bearer token: ``UAVORAN_API_TOKEN`` if set, else the one kept in
     ``{data_dir}/api_token``; with ``create``, a new random one is written there (readable by

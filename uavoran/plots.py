@@ -104,7 +104,7 @@ def plot_radiomap(
     *,
     areas: Mapping[str, tuple[float, float, float, float]] | None = None,
     trajectories: Mapping[str, np.ndarray] | None = None,
-    points: Mapping[str, Sequence[float]] | None = None,
+    points: Mapping[str, Sequence[float] | np.ndarray] | None = None,
     users_xy_m: np.ndarray | None = None,
     routes: Sequence[EpisodeRoute] = (),
     title: str | None = None,

@@ -22,8 +22,9 @@ class FiniteJSONResponse(JSONResponse):
         return strict_json(content).encode("utf-8")
 
 
-async def invalid_request(_request: Request, exc: RequestValidationError) -> JSONResponse:
+async def invalid_request(_request: Request, exc: Exception) -> JSONResponse:
     """422 with FastAPI's ``{"detail": [{"loc", "msg", "type", ...}]}``."""
+    assert isinstance(exc, RequestValidationError)  # the handler of those only
     return FiniteJSONResponse(status_code=422, content={"detail": jsonable_encoder(exc.errors())})
 
 

@@ -22,6 +22,7 @@ from dataclasses import asdict, dataclass, field, replace
 from enum import StrEnum
 from multiprocessing.process import BaseProcess
 from queue import SimpleQueue
+from typing import Literal
 
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core.config import TrainingDefaults
@@ -127,7 +128,7 @@ class Job:
     error: str | None = None
 
     @property
-    def kind(self) -> str:
+    def kind(self) -> Literal["train", "transfer", "chain"]:
         """``train`` (from scratch), ``transfer`` (from a base model) or ``chain``."""
         if len(self.order.stages) > 1:
             return "chain"
@@ -302,6 +303,7 @@ class TrainingJobs:
         if self._ray is not None:
             self._ray.close()
         else:
+            assert not isinstance(self._queue, SimpleQueue)  # without Ray: the processes' queue
             self._queue.close()
             self._queue.cancel_join_thread()
 
@@ -328,6 +330,7 @@ class TrainingJobs:
                 job_id = self._pending.popleft()
                 spec = self._specs.pop(job_id)
             if self._ray is not None:
+                assert isinstance(self._queue, SimpleQueue)  # with Ray: this process's queue
                 process: BaseProcess | RayJob = self._ray.launch(spec, self._queue)
                 where = f"on the Ray cluster at {self._ray.address}"
             else:

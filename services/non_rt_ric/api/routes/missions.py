@@ -17,7 +17,7 @@ from services.non_rt_ric.api.schemas.missions import (
     MissionRequest,
     MissionView,
 )
-from services.non_rt_ric.bus.missions import TrackedMission
+from services.non_rt_ric.bus.missions import MissionPhase, TrackedMission
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
 from uavoran.agent.generalist import NAME as GENERALIST
@@ -97,7 +97,7 @@ def create_mission(
     return MissionAccepted(
         mission_id=mission.mission_id,
         uav_id=mission.uav_id,
-        status="published",
+        status=MissionPhase.PUBLISHED,
         target=Target(x_m=mission.target.x_m, y_m=mission.target.y_m, altitude_m=demand.altitude_m),
         served_users=demand.served_users,
         served_fraction=demand.served_fraction,

@@ -210,8 +210,15 @@ class Training(BaseModel):
                 episodes=p.episodes,
                 max_episodes=p.max_episodes,
                 train_time_s=p.train_time_s,
-                latest_evaluation=p.latest_evaluation,
+                latest_evaluation=(
+                    None
+                    if p.latest_evaluation is None
+                    else Evaluation.model_validate(p.latest_evaluation)
+                ),
             )
+        # a job's order is resolved when it is submitted: every budget is set
+        assert order.max_episodes is not None
+        assert order.num_envs is not None and order.eval_episodes is not None
         return cls(
             id=job.id,
             kind=job.kind,
