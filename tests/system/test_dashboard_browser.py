@@ -235,9 +235,7 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     # a narrow window: the missions table fits its panel, the energy column on screen
     driver.set_window_size(1100, 1400)
     for panel in ("#mission-panel", "#models-panel"):  # the last columns: energy, created
-        fit = wait(
-            "the narrow layout", lambda d, p=panel: driver.execute_script(TABLE_FITS, p), 10
-        )
+        fit = wait("the narrow layout", lambda d, p=panel: driver.execute_script(TABLE_FITS, p), 10)
         scroll_width, client_width, table_right, last_right, panel_right = fit
         assert scroll_width <= client_width and last_right <= panel_right, (panel, fit)
         assert table_right <= panel_right, (panel, fit)
