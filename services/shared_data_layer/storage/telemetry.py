@@ -144,8 +144,8 @@ class TelemetryWriter:
         try:
             with self._sessions() as session, session.begin():
                 self._check_steps(session, rows)
-                result = session.connection().execute(_insert_once(session), rows)
-                written = result.rowcount if result.rowcount >= 0 else len(rows)
+                # (RETURNING names the rows inserted: psycopg's rowcount counts skipped ones)
+                written = len(session.connection().execute(_insert_once(session), rows).all())
         except Exception:
             self.stats.failed += len(rows)
             log.exception("could not write %d telemetry rows; they are lost", len(rows))
@@ -190,6 +190,8 @@ def _insert_once(session: Session) -> Any:
         "sqlite": sqlite.insert,
     }
     insert = inserts[dialect]
-    return insert(TelemetryRow).on_conflict_do_nothing(
-        index_elements=["uav_id", "mission_id", "step"]
+    return (
+        insert(TelemetryRow)
+        .on_conflict_do_nothing(index_elements=["uav_id", "mission_id", "step"])
+        .returning(TelemetryRow.id)
     )
