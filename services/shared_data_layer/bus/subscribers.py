@@ -33,11 +33,25 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
     announcing samples not received, makes it ask that cache for the missing ones before it
     delivers the later ones. Samples already stored are skipped by the writer. What no cache
     holds any more is reported by the sample-miss listener: counted in
-    ``writer.stats.zenoh_missed`` and logged. The subscriber and the listener, to undeclare.
+    ``writer.stats.zenoh_missed`` and logged.
+
+    A sample without a sequence number (a plain publisher: a benchmark, a tool) comes
+    through a plain subscriber instead, as it is, without recovery: the advanced subscriber
+    orders such samples by their timestamps, one order for every publisher behind the same
+    router, and would drop those that arrive out of it. The subscribers and the listener,
+    to undeclare.
     """
 
-    def on_sample(sample: zenoh.Sample) -> None:
+    def submit(sample: zenoh.Sample) -> None:
         writer.submit(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+
+    def on_sequenced(sample: zenoh.Sample) -> None:
+        if sample.source_info is not None:
+            submit(sample)
+
+    def on_plain(sample: zenoh.Sample) -> None:
+        if sample.source_info is None:
+            submit(sample)
 
     def on_miss(miss: zenoh.ext.Miss) -> None:
         writer.stats.zenoh_missed += miss.nb
@@ -51,11 +65,12 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
     subscriber = zenoh.ext.declare_advanced_subscriber(
         zenoh_session,
         keys.uav_telemetry(keys.ANY),
-        on_sample,
+        on_sequenced,
         history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
         recovery=zenoh.ext.RecoveryConfig(periodic_queries=None, heartbeat=True),
     )
-    return [subscriber.sample_miss_listener(on_miss), subscriber]
+    plain = zenoh_session.declare_subscriber(keys.uav_telemetry(keys.ANY), on_plain)
+    return [subscriber.sample_miss_listener(on_miss), subscriber, plain]
 
 
 def declare_published_records(
