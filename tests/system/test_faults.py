@@ -82,7 +82,10 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         system.part("sdl").restart()
         assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
         result = results[0]
-        model = request(session, keys.sdl_model(result.model_id, weights=False), ModelArtifact)
+        # the uploaded model is the fine-tune (it flies only if it passes its gate: the
+        # result's model_id is the model that flew, its parent otherwise)
+        uploaded = result.finetuned_model_id
+        model = request(session, keys.sdl_model(uploaded, weights=False), ModelArtifact)
         stored = httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10)
         assert wait_until(
             lambda: (
@@ -95,7 +98,7 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         run = httpx.get(f"{system.sdl_url}/v1/trainings/{result.training_run_id}", timeout=10)
     assert model.parent_model_id and model.scenario == "env2"
     assert stored.status_code == 200 and stored.json()["id"] == mission_id
-    assert run.status_code == 200 and run.json()["model_id"] == result.model_id
+    assert run.status_code == 200 and run.json()["model_id"] == uploaded
 
 
 def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
