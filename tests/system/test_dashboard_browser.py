@@ -198,8 +198,12 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     assert steps > 0
     assert js(TRAIL_POINTS) == steps + 1
     assert js("return document.querySelector('#map-scenario').value") == "env2"
-    uav_row = find('#uavs li[data-uav="uav-1"]')[0].text
-    assert "uav-1" in uav_row and f"step {steps} " in uav_row, uav_row
+    # read in one script call: the list item may be redrawn between a find and its .text
+    uav_text = """return document.querySelector('#uavs li[data-uav="uav-1"]')?.innerText || ''"""
+    uav_row = wait(
+        "the UAV's last step", lambda d: f"step {steps} " in js(uav_text) and js(uav_text), 30
+    )
+    assert "uav-1" in uav_row, uav_row
 
     # the UAV's fine-tuned model, a child of the base model, with its lineage
     models = wait("the fine-tuned model", lambda d: len(js(MODEL_ROWS)) >= 2 and js(MODEL_ROWS), 60)
