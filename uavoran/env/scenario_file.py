@@ -115,9 +115,7 @@ def scenario_from_table(
         data, fail, stem=None, description="registered scenario"
     )
     radio_map = _table_map(data.get("radio_map"), fail)
-    _check_map(radio_map, fail)
-    _check_area(radio_map, launch, "launch_area", fail)
-    _check_area(radio_map, target, "target_area", fail)
+    _check_map_and_areas(radio_map, launch, target, fail)
     scenario = Scenario(
         name=name,
         description=description,
@@ -174,9 +172,7 @@ def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap
 
     # then the map, and the areas against it
     radio_map = _read_map(files, options, fail)
-    _check_map(radio_map, fail)
-    _check_area(radio_map, launch, "launch_area", fail)
-    _check_area(radio_map, target, "target_area", fail)
+    _check_map_and_areas(radio_map, launch, target, fail)
     scenario = Scenario(
         name=name,
         description=description,
@@ -358,6 +354,13 @@ def _import_p2m(files: list[Path], options: dict[str, Any]) -> RadioMap:
     except OSError:  # a read-only cache: import into a scratch folder instead
         with tempfile.TemporaryDirectory() as scratch:
             return import_p2m_command(names, str(Path(scratch) / "map.npz"), **options)
+
+
+def _check_map_and_areas(radio_map: RadioMap, launch: Area, target: Area, fail: _Fail) -> None:
+    """The checks a scenario's map and its two areas pass, from a file or a registration."""
+    _check_map(radio_map, fail)
+    _check_area(radio_map, launch, "launch_area", fail)
+    _check_area(radio_map, target, "target_area", fail)
 
 
 def _check_area(radio_map: RadioMap, area: Area, key: str, fail: _Fail) -> None:
