@@ -84,7 +84,7 @@ class NearRtRic(Service):
         self._actions = Actions(policies, self._batcher)
         self._declared = [
             ActionQueryable(self._actions).declare(self._zenoh),
-            declare_registry_events(self._zenoh, policies),
+            *declare_registry_events(self._zenoh, policies),
         ]
         if self._rest:
             app = create_app(self._actions, self._zenoh)

@@ -17,11 +17,11 @@ from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.core.config import TrainingDefaults
+from services.non_rt_ric.core.journal import MISSIONS_JOURNAL, TRAININGS_JOURNAL, Journal
 from services.non_rt_ric.main import create_app
 from services.non_rt_ric.settings import RappSettings
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
-from services.non_rt_ric.training.journal import JOURNAL_FILE, JobJournal
 from services.runtime import RestServer, Service, api_token, serve
 from uavoran.env.scenarios import add_resolver, remove_resolver
 from uavoran.env.wire import SdlScenarios
@@ -77,10 +77,12 @@ class NonRtRic(Service):
             self.registry,
             self._training_defaults,
             max_parallel=self._max_parallel,
-            journal=JobJournal(self.settings.data_dir / JOURNAL_FILE),
+            journal=Journal(self.settings.data_dir / TRAININGS_JOURNAL),
             ray_address=self.settings.ray_address,
         ).start()
-        self.missions = MissionBoard(self._zenoh)
+        self.missions = MissionBoard(
+            self._zenoh, Journal(self.settings.data_dir / MISSIONS_JOURNAL)
+        )
         self.uav_feed = UavFeed(self._zenoh)
         self._declared = [*self.missions.declare(), *self.uav_feed.declare()]
         if self._rest:
@@ -115,6 +117,8 @@ class NonRtRic(Service):
         for entity in self._declared:
             entity.undeclare()
         self._declared = []
+        if self.missions is not None:
+            self.missions.close()
         if self.trainings is not None:
             self.trainings.stop()
             self.trainings = None

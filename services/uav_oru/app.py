@@ -14,14 +14,15 @@ from collections.abc import Mapping
 from typing import Any
 
 import zenoh
+import zenoh.ext
 
 from services.runtime import Service, serve
-from services.uav_oru.flight import declare_telemetry_publisher
-from services.uav_oru.mission import MissionRunner, Phase
+from services.uav_oru.mission import MissionRunner, Phase, now_unix_ms
+from services.uav_oru.publishers import UavPublishers
 from services.uav_oru.settings import UavSettings
 from uavoran.env.scenarios import add_resolver, remove_resolver
 from uavoran.env.wire import SdlScenarios
-from uavoran.wire import keys
+from uavoran.wire import durable, keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Mission, MissionResult
@@ -52,7 +53,8 @@ class UavAgent(Service):
         self._zenoh: zenoh.Session | None = None
         self._scenarios: SdlScenarios | None = None
         self._declared: list[Any] = []
-        self._telemetry: Any = None
+        self._publishers: UavPublishers | None = None
+        self._started_unix_ms = 0
         self._worker: threading.Thread | None = None
         self.results: list[MissionResult] = []
         """Results of the missions flown so far, in order."""
@@ -64,8 +66,8 @@ class UavAgent(Service):
         self._zenoh = open_session(self.settings)
         self._scenarios = SdlScenarios(self._zenoh)
         add_resolver(self._scenarios)
-        # one telemetry publisher for the agent's life: its cache outlives each flight
-        self._telemetry = declare_telemetry_publisher(
+        # publishers for the agent's life: their caches outlive each mission
+        self._publishers = UavPublishers.declare(
             self._zenoh, self.uav_id, self.settings.uav_telemetry_cache_samples
         )
         self._runner = MissionRunner(
@@ -73,15 +75,18 @@ class UavAgent(Service):
             self.uav_id,
             self.settings.uav_action_deadline_ms,
             self._stop,
+            self._publishers,
             self._overrides,
             self.settings.uav_step_interval_ms,
-            self._telemetry,
         )
+        self._started_unix_ms = now_unix_ms()
         self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
         self._worker.start()
         self._declared = [
             self._zenoh.liveliness().declare_token(keys.uav_alive(self.uav_id)),
-            self._zenoh.declare_subscriber(keys.uav_mission(self.uav_id), self._on_mission),
+            *durable.declare_subscriber(
+                self._zenoh, keys.uav_mission(self.uav_id), self._on_mission, on_miss=self._on_miss
+            ),
         ]
         log.info(
             "UAV %s up, waiting for missions on %s", self.uav_id, keys.uav_mission(self.uav_id)
@@ -100,6 +105,12 @@ class UavAgent(Service):
         if mission.mission_id in self._seen:
             log.info("mission %s already received: ignored", mission.mission_id)
             return
+        if 0 < mission.created_unix_ms < self._started_unix_ms:
+            # the rApp's cache of this UAV's missions, fetched when the agent starts
+            log.info(
+                "mission %s was published before this agent started: ignored", mission.mission_id
+            )
+            return
         self._seen.add(mission.mission_id)
         log.info(
             "mission %s: %s, fine-tune %d episodes (queue %d)",
@@ -110,6 +121,11 @@ class UavAgent(Service):
         )
         self._runner.status(mission, Phase.PHASE_ACCEPTED)
         self._missions.put(mission)
+
+    def _on_miss(self, miss: zenoh.ext.Miss) -> None:
+        log.warning(
+            "%d missions of publisher %s lost: no longer in the rApp's cache", miss.nb, miss.source
+        )
 
     def _work(self) -> None:
         while (mission := self._missions.get()) is not None:
@@ -138,9 +154,9 @@ class UavAgent(Service):
             self._missions.put(None)
             self._worker.join()
             self._worker = None
-        if self._telemetry is not None:
-            self._telemetry.undeclare()
-            self._telemetry = None
+        if self._publishers is not None:
+            self._publishers.undeclare()
+            self._publishers = None
         if self._scenarios is not None:
             remove_resolver(self._scenarios)
             self._scenarios = None

@@ -1,7 +1,7 @@
 """The flight: every step asks the xApp for an action, falls back to the UAV's own model
 when no valid answer comes within the deadline, moves, and publishes Telemetry through the
-UAV's telemetry publisher (:func:`declare_telemetry_publisher`: Zenoh's advanced publisher,
-which keeps the UAV's last samples for subscribers that missed them)."""
+UAV's telemetry publisher (:class:`~services.uav_oru.publishers.UavPublishers`: Zenoh's
+advanced publisher, which keeps the UAV's last samples for subscribers that missed them)."""
 
 from __future__ import annotations
 
@@ -16,8 +16,7 @@ import zenoh.ext
 
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.env.core import EnvConfig, TrajectoryCore
-from uavoran.wire import keys
-from uavoran.wire.codec import encode
+from uavoran.wire import durable, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry
 from uavoran.wire.query import request
@@ -26,38 +25,6 @@ log = logging.getLogger(__name__)
 
 LAUNCH_ACTION = -1
 """Telemetry's action at the launch position (no move yet)."""
-
-TELEMETRY_CACHE_SAMPLES = 600
-"""Telemetry samples a UAV keeps for subscribers that missed them (the SDL restarted, the
-router down), the default of UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES: 60 s of flight at 10 Hz
-(100 ms steps), twice the 30 s outage it must cover, the rest for the SDL's own start-up. A
-gap longer than the cache loses its oldest samples; the SDL counts them (``/health``) and
-logs them."""
-TELEMETRY_HEARTBEAT_S = 0.5
-"""How often [s] a UAV announces its last telemetry sequence number when it changed, so a
-subscriber that missed the last samples of a flight asks for them too."""
-
-
-def declare_telemetry_publisher(
-    session: zenoh.Session, uav_id: str, cache_samples: int = TELEMETRY_CACHE_SAMPLES
-) -> zenoh.ext.AdvancedPublisher:
-    """The UAV's publisher on ``oran/v1/uav/{uav_id}/telemetry``: congestion control BLOCK,
-    a cache of its last ``cache_samples`` samples that subscribers with history or recovery
-    query, sequence numbers on every sample, a sporadic heartbeat and a liveliness token
-    (publisher detection), so a subscriber that (re)starts or lost samples fetches them."""
-    block = zenoh.CongestionControl.BLOCK
-    return zenoh.ext.declare_advanced_publisher(
-        session,
-        keys.uav_telemetry(uav_id),
-        congestion_control=block,
-        cache=zenoh.ext.CacheConfig(
-            cache_samples, replies_config=zenoh.ext.RepliesConfig(congestion_control=block)
-        ),
-        sample_miss_detection=zenoh.ext.MissDetectionConfig(
-            heartbeat=None, sporadic_heartbeat=TELEMETRY_HEARTBEAT_S
-        ),
-        publisher_detection=True,
-    )
 
 
 @dataclass
@@ -131,9 +98,8 @@ class Flight:
         env_config: the environment (scenario, observation, tolerance) the model flies in.
         energy_wh: the mission's energy so far [Wh], read for each sample.
         step_interval_ms: wall time of one step [ms]; 0: as fast as the loop runs.
-        publisher: the UAV's telemetry publisher (:func:`declare_telemetry_publisher`), which
-            outlives the flight so its cache still answers after the last step; None: one of
-            the flight's own, undeclared when it lands.
+        publisher: the UAV's telemetry publisher, which outlives the flight so its cache
+            still answers after the last step.
     """
 
     def __init__(
@@ -143,16 +109,15 @@ class Flight:
         mission_id: str,
         env_config: EnvConfig,
         energy_wh: Callable[[], float],
+        publisher: zenoh.ext.AdvancedPublisher,
         step_interval_ms: int = 0,
-        publisher: zenoh.ext.AdvancedPublisher | None = None,
     ) -> None:
         self._session = session
         self._interval_s = step_interval_ms / 1000.0
         self._uav_id, self._mission_id = uav_id, mission_id
         self.core = TrajectoryCore(env_config, 1)
         self._energy_wh = energy_wh
-        self._owns_publisher = publisher is None
-        self._publisher = publisher or declare_telemetry_publisher(session, uav_id)
+        self._publisher = publisher
 
     def fly(
         self,
@@ -168,26 +133,22 @@ class Flight:
         log_.positions_xy_m.append(tuple(core.pos[0]))
         self._publish(0, LAUNCH_ACTION, model_id="", fallback=False, reached=False)
         next_step = time.monotonic()
-        try:
-            while True:
-                next_step += self._interval_s
-                action, model_id, fallback = source.choose(core.observe()[0])
-                out = core.step(np.array([action]))
-                log_.actions.append(action)
-                log_.outages.append(float(out["outage"][0]))
-                log_.positions_xy_m.append(tuple(core.pos[0]))
-                log_.local_fallback_actions += fallback
-                log_.xapp_actions += not fallback
-                log_.reached = bool(out["reached"][0])
-                self._publish(log_.steps, action, model_id, fallback, log_.reached)
-                if on_step is not None:
-                    on_step(log_.steps)
-                if out["terminated"][0] or out["truncated"][0]:
-                    return log_
-                time.sleep(max(0.0, next_step - time.monotonic()))
-        finally:
-            if self._owns_publisher:
-                self._publisher.undeclare()
+        while True:
+            next_step += self._interval_s
+            action, model_id, fallback = source.choose(core.observe()[0])
+            out = core.step(np.array([action]))
+            log_.actions.append(action)
+            log_.outages.append(float(out["outage"][0]))
+            log_.positions_xy_m.append(tuple(core.pos[0]))
+            log_.local_fallback_actions += fallback
+            log_.xapp_actions += not fallback
+            log_.reached = bool(out["reached"][0])
+            self._publish(log_.steps, action, model_id, fallback, log_.reached)
+            if on_step is not None:
+                on_step(log_.steps)
+            if out["terminated"][0] or out["truncated"][0]:
+                return log_
+            time.sleep(max(0.0, next_step - time.monotonic()))
 
     def _publish(
         self, step: int, action: int, model_id: str, fallback: bool, reached: bool
@@ -212,5 +173,4 @@ class Flight:
             model_id=model_id,
             local_fallback=fallback,
         )
-        data, encoding = encode(sample)
-        self._publisher.put(data, encoding=encoding)
+        durable.publish(self._publisher, sample)

@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 import zenoh
-import zenoh.ext
 
 from services.uav_oru.acked import Stopped, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, promotion_gate
+from services.uav_oru.publishers import UavPublishers
 from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.policy import GreedyPolicy
@@ -32,8 +32,7 @@ from uavoran.energy import make_meter
 from uavoran.env.core import TrajectoryCore
 from uavoran.errors import UserError
 from uavoran.planner import Planner
-from uavoran.wire import keys
-from uavoran.wire.codec import put
+from uavoran.wire import durable, keys
 from uavoran.wire.messages import (
     Mission,
     MissionResult,
@@ -75,11 +74,10 @@ class MissionRunner:
         uav_id: this UAV.
         deadline_ms: how long each step waits for the xApp [ms].
         stop: set when the agent stops; the mission in hand is abandoned.
+        publishers: the UAV's telemetry, status and result publishers.
         finetune_overrides: TrainConfig fields applied on top of the base model's config
             for fine-tuning (after :data:`FINETUNE_DEFAULTS`).
         step_interval_ms: wall time of one flight step [ms] (0: as fast as possible).
-        telemetry: the UAV's telemetry publisher, shared by its flights (None: each flight
-            declares its own).
     """
 
     def __init__(
@@ -88,12 +86,12 @@ class MissionRunner:
         uav_id: str,
         deadline_ms: int,
         stop: threading.Event,
+        publishers: UavPublishers,
         finetune_overrides: Mapping[str, Any] | None = None,
         step_interval_ms: int = 0,
-        telemetry: zenoh.ext.AdvancedPublisher | None = None,
     ) -> None:
         self._session, self._uav_id = session, uav_id
-        self._telemetry = telemetry
+        self._publishers = publishers
         self._step_interval_ms = step_interval_ms
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
@@ -107,7 +105,7 @@ class MissionRunner:
             time_unix_ms=now_unix_ms(),
             **fields,
         )
-        put(self._session, keys.uav_mission_status(self._uav_id), message)
+        durable.publish(self._publishers.status, message)
 
     def run(self, mission: Mission) -> MissionResult | None:
         """Fly ``mission``; its result, or None when it failed (a FAILED status says why)
@@ -163,8 +161,8 @@ class MissionRunner:
             mission.mission_id,
             config.env,
             lambda: meter.read().energy_wh,
+            self._publishers.telemetry,
             self._step_interval_ms,
-            publisher=self._telemetry,
         )
         start, target = self._start_and_target(mission, flight.core)
         self.status(
@@ -187,7 +185,7 @@ class MissionRunner:
             result.finetuned_model_id = finetuned.model_id
             result.finetune_promoted = verdict.promoted
             result.gate_detail = verdict.detail
-        put(self._session, keys.uav_mission_result(self._uav_id), result)
+        durable.publish(self._publishers.result, result)
         upload_until_acked(self._session, keys.UploadKind.MISSION_RESULTS, result, self._stop)
         if flown.reached:
             phase, detail = Phase.PHASE_COMPLETED, f"reached in {flown.steps} steps"

@@ -98,9 +98,10 @@ class PolicyStore:
 
     def refresh(self, event: ModelRegistered) -> None:
         """A model was registered: unless it is withheld (a fine-tune that failed its
-        promotion gate: never the latest) or a newer one is already the latest of its
-        scenario, fetch it in the background and make it the latest. Never blocks; a
-        failure is logged and the current latest stays."""
+        promotion gate: never the latest), its scenario is not served yet (its latest is
+        fetched on first use) or a newer one is already the latest of its scenario, fetch it
+        in the background and make it the latest. Never blocks; a failure is logged and the
+        current latest stays."""
         if event.withheld:
             log.info(
                 "registered model %s is withheld: not the latest of %s",
@@ -110,7 +111,12 @@ class PolicyStore:
             return
         with self._lock:
             latest = self._latest.get(event.scenario)
-            if latest is not None and latest.created_unix_ms > event.created_unix_ms:
+            if latest is None:
+                log.debug(
+                    "model %s registered for %s, not served yet", event.model_id, event.scenario
+                )
+                return
+            if latest.created_unix_ms > event.created_unix_ms:
                 log.info("registered model %s is older than the latest; kept", event.model_id)
                 return
             cached = self._find(event.model_id)
@@ -123,6 +129,19 @@ class PolicyStore:
             log.warning("registered model %r not loaded: %s", event.model_id, exc)
             return
         download.add_done_callback(_log_failure(event.model_id))
+
+    def resync(self) -> None:
+        """Fetch the latest model of every scenario served again, in the background (after
+        registry events were lost); a newer one becomes the latest."""
+        with self._lock:
+            scenarios = list(self._latest)
+        for scenario in scenarios:
+            try:
+                download = self._download(keys.sdl_model_latest(scenario), latest_of=scenario)
+            except (WireError, Stopping) as exc:
+                log.warning("latest model of %s not checked: %s", scenario, exc)
+                continue
+            download.add_done_callback(_log_failure(f"latest of {scenario}"))
 
     def cached_models(self) -> int:
         """How many distinct models are loaded (cached by id or latest of a scenario)."""

@@ -1,9 +1,16 @@
 """Missions: published to their UAV on ``oran/v1/uav/{uav_id}/mission`` and followed from
-what the UAVs publish (kept in memory): ``MissionStatus`` phases, ``Telemetry`` (flying, the
-positions so far) and the ``MissionResult`` (completed when it reached its target, not
-reached when it did not: logged as a warning). Samples that do not decode, or whose
-UAV disagrees with their key, are logged and dropped; samples of missions this rApp did not
-publish are ignored."""
+what the UAVs publish: ``MissionStatus`` phases, ``Telemetry`` (flying, the positions so far)
+and the ``MissionResult`` (completed when it reached its target, not reached when it did
+not: logged as a warning). Samples that do not decode, or whose UAV disagrees with their
+key, are logged and dropped; samples of missions this rApp did not publish are ignored.
+
+Nothing is lost when the rApp or the router restarts: missions are published through one
+advanced publisher per UAV (:mod:`uavoran.wire.durable`, a cache of its last
+:data:`MISSION_CACHE_SAMPLES`), statuses and results are subscribed to with history and
+recovery from the UAVs' caches, and each mission is journaled when published and when final
+(``{data_dir}/rapp_missions.jsonl``), so a restarted rApp lists every mission it published
+and catches up on the statuses and results its UAVs still hold. Telemetry positions are
+followed live only (a plain subscriber: the SDL keeps the whole track)."""
 
 from __future__ import annotations
 
@@ -15,13 +22,15 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from dataclasses import dataclass, field
 from enum import StrEnum
-from typing import TypeVar
+from typing import Any, TypeVar
 
 import zenoh
+import zenoh.ext
 from google.protobuf.message import Message
 
-from uavoran.wire import keys
-from uavoran.wire.codec import decode, put
+from services.non_rt_ric.core.journal import Journal, decode_message, encode_message
+from uavoran.wire import durable, keys
+from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, Telemetry
 
@@ -30,6 +39,8 @@ M = TypeVar("M", bound=Message)
 
 MAX_TRACKED_STEPS = 100_000
 """Most telemetry positions kept per mission."""
+MISSION_CACHE_SAMPLES = 16
+"""Missions the rApp keeps per UAV for a UAV that missed them (the router down)."""
 
 
 class MissionPhase(StrEnum):
@@ -116,36 +127,64 @@ class TrackedMission:
 
 
 class MissionBoard:
-    """The missions this rApp published, kept up to date from the UAVs' samples."""
+    """The missions this rApp published, kept up to date from the UAVs' samples.
 
-    def __init__(self, session: zenoh.Session) -> None:
+    Args:
+        session: the rApp's Zenoh session.
+        journal: where missions are journaled; the missions it holds are listed again.
+    """
+
+    def __init__(self, session: zenoh.Session, journal: Journal) -> None:
         self._session = session
+        self._journal = journal
         self._missions: dict[str, TrackedMission] = {}
+        self._publishers: dict[str, zenoh.ext.AdvancedPublisher] = {}
         self._lock = threading.Lock()
+        for entry in journal.replay():
+            tracked = _from_entry(entry)
+            if tracked is None:
+                log.warning("mission %r: unreadable journal entry skipped", entry.get("id"))
+            else:
+                self._missions[tracked.mission.mission_id] = tracked
 
-    def declare(self) -> list[zenoh.Subscriber]:
-        """Subscribe to every UAV's mission status, telemetry and mission result."""
-        routes: list[tuple[str, type[Message], Callable]] = [
+    def declare(self) -> list[Any]:
+        """Subscribe to every UAV's mission status and result (with their caches' history)
+        and telemetry (live)."""
+        durable_routes: list[tuple[str, type[Message], Callable]] = [
             (keys.uav_mission_status(keys.ANY), MissionStatus, self._on_status),
-            (keys.uav_telemetry(keys.ANY), Telemetry, self._on_telemetry),
             (keys.uav_mission_result(keys.ANY), MissionResult, self._on_result),
         ]
-        return [
-            self._session.declare_subscriber(key, decoding(message_type, handler))
-            for key, message_type, handler in routes
+        declared: list[Any] = [
+            self._session.declare_subscriber(
+                keys.uav_telemetry(keys.ANY), decoding(Telemetry, self._on_telemetry)
+            )
         ]
+        for key, message_type, handler in durable_routes:
+            declared += durable.declare_subscriber(
+                self._session, key, decoding(message_type, handler), on_miss=_log_miss
+            )
+        return declared
+
+    def close(self) -> None:
+        """Undeclare the mission publishers."""
+        with self._lock:
+            publishers, self._publishers = list(self._publishers.values()), {}
+        for publisher in publishers:
+            publisher.undeclare()
 
     def publish(self, tracked: TrackedMission) -> None:
-        """Track ``tracked`` and publish its Mission to its UAV."""
+        """Track and journal ``tracked``, and publish its Mission to its UAV."""
         mission = tracked.mission
         with self._lock:
             self._missions[mission.mission_id] = tracked
-        put(
-            self._session,
-            keys.uav_mission(mission.uav_id),
-            mission,
-            congestion_control=zenoh.CongestionControl.BLOCK,
-        )
+            self._journal.append(_entry(tracked))
+            publisher = self._publishers.get(mission.uav_id)
+            if publisher is None:
+                publisher = durable.declare_publisher(
+                    self._session, keys.uav_mission(mission.uav_id), MISSION_CACHE_SAMPLES
+                )
+                self._publishers[mission.uav_id] = publisher
+        durable.publish(publisher, mission)
         log.info(
             "mission %s published to %s: %s, target (%.0f, %.0f) m",
             mission.mission_id,
@@ -178,6 +217,8 @@ class MissionBoard:
         with self._tracked(uav_id, status.uav_id, status.mission_id) as tracked:
             if tracked is None:
                 return
+            if tracked.phase.final:
+                return  # a status fetched again from the UAV's cache
             phase = MissionPhase.of_status(status.phase)
             if phase is not None:
                 tracked.advance(phase)
@@ -186,6 +227,8 @@ class MissionBoard:
             if status.episodes_budget:
                 tracked.episodes_done = status.episodes_done
                 tracked.episodes_budget = status.episodes_budget
+            if tracked.phase.final:
+                self._journal.append(_entry(tracked))
 
     def _on_telemetry(self, uav_id: str, sample: Telemetry) -> None:
         with self._tracked(uav_id, sample.uav_id, sample.mission_id) as tracked:
@@ -198,15 +241,15 @@ class MissionBoard:
 
     def _on_result(self, uav_id: str, result: MissionResult) -> None:
         with self._tracked(uav_id, result.uav_id, result.mission_id) as tracked:
-            if tracked is None:
-                return
+            if tracked is None or tracked.result is not None:
+                return  # (a result fetched again from the UAV's cache)
             tracked.result = result
             tracked.model_id = result.model_id or tracked.model_id
+            tracked.advance(MissionPhase.COMPLETED if result.reached else MissionPhase.NOT_REACHED)
+            self._journal.append(_entry(tracked))
             if result.reached:
-                tracked.advance(MissionPhase.COMPLETED)
                 log.info("mission %s completed: target reached", result.mission_id)
                 return
-            tracked.advance(MissionPhase.NOT_REACHED)
             log.warning(
                 "mission %s NOT REACHED: %d steps flown without reaching the target "
                 "(cost %.1f, optimum %.1f) with model %s",
@@ -238,6 +281,52 @@ class MissionBoard:
             if tracked is not None:
                 tracked.updated_unix_ms = _now_ms()
             yield tracked
+
+
+def _entry(tracked: TrackedMission) -> dict[str, Any]:
+    """A mission's journal entry: what was published, and how it ended (once final)."""
+    return {
+        "id": tracked.mission.mission_id,
+        "mission": encode_message(tracked.mission),
+        "altitude_m": tracked.altitude_m,
+        "served_users": tracked.served_users,
+        "served_fraction": tracked.served_fraction,
+        "phase": str(tracked.phase),
+        "detail": tracked.detail,
+        "model_id": tracked.model_id,
+        "result": encode_message(tracked.result) if tracked.result is not None else None,
+        "updated_unix_ms": tracked.updated_unix_ms,
+    }
+
+
+def _from_entry(entry: dict[str, Any]) -> TrackedMission | None:
+    """The mission of a journal entry; None when it does not read."""
+    try:
+        mission = decode_message(Mission, entry["mission"])
+        result = decode_message(MissionResult, entry["result"]) if entry["result"] else None
+        if mission is None or (entry["result"] and result is None):
+            return None
+        return TrackedMission(
+            mission,
+            float(entry["altitude_m"]),
+            int(entry["served_users"]),
+            float(entry["served_fraction"]),
+            phase=MissionPhase(entry["phase"]),
+            detail=str(entry["detail"]),
+            model_id=str(entry["model_id"]),
+            result=result,
+            updated_unix_ms=int(entry["updated_unix_ms"]),
+        )
+    except (KeyError, TypeError, ValueError):
+        return None
+
+
+def _log_miss(miss: zenoh.ext.Miss) -> None:
+    log.warning(
+        "%d mission statuses or results of publisher %s lost: no longer in its cache",
+        miss.nb,
+        miss.source,
+    )
 
 
 def decoding(

@@ -4,7 +4,7 @@ the model and training record of every finished stage are uploaded (acknowledged
 Shared Data Layer, which then announces the model on its own.
 
 One dispatcher thread owns the workers: it starts queued jobs, reads the queue, uploads,
-and notices a worker that died without a word. With a :class:`JobJournal`, every change of
+and notices a worker that died without a word. With a :class:`Journal`, every change of
 a job is journaled, and jobs a previous rApp left queued or running come back failed.
 """
 
@@ -26,8 +26,8 @@ from typing import Literal
 
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.core.config import TrainingDefaults
+from services.non_rt_ric.core.journal import Journal, decode_message, encode_message
 from services.non_rt_ric.training import worker
-from services.non_rt_ric.training.journal import JobJournal, decode_record, encode_record
 from services.non_rt_ric.training.on_ray import RayCluster, RayJob
 from uavoran.env.scenarios import export_registered
 from uavoran.wire.codec import parse
@@ -154,7 +154,7 @@ class TrainingJobs:
         defaults: TrainingDefaults | None = None,
         *,
         max_parallel: int = 1,
-        journal: JobJournal | None = None,
+        journal: Journal | None = None,
         ray_address: str | None = None,
     ) -> None:
         self._registry = registry
@@ -177,7 +177,7 @@ class TrainingJobs:
         if journal is not None:
             self._recover(journal)
 
-    def _recover(self, journal: JobJournal) -> None:
+    def _recover(self, journal: Journal) -> None:
         """Jobs of earlier runs: finished ones as they were, unfinished ones failed."""
         for entry in journal.replay():
             job = Job(
@@ -192,7 +192,7 @@ class TrainingJobs:
                 error=entry["error"],
             )
             for stage in entry["stages"]:
-                record = decode_record(stage.pop("record"))
+                record = decode_message(TrainingRecord, stage.pop("record"))
                 if record is not None:
                     job.stages.append(StageResult(**stage, record=record))
             self._jobs[job.id] = job
@@ -212,7 +212,7 @@ class TrainingJobs:
         stages = [
             {
                 **{k: v for k, v in asdict(s).items() if k != "record"},
-                "record": encode_record(s.record),
+                "record": encode_message(s.record),
             }
             for s in job.stages
         ]

@@ -9,8 +9,9 @@ SDL keeps serving.
   first request);
 - ``oran/v1/sdl/scenarios/{name}`` -> the registered Scenario with its map;
   ``oran/v1/sdl/scenarios/*`` -> one Scenario without its map per registered scenario;
-- ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a new model is announced on
-  ``oran/v1/registry/events``.
+- ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a model is announced on
+  ``oran/v1/registry/events`` (an advanced publisher: the xApp fetches what it missed from
+  its cache) before it is acknowledged.
 """
 
 from __future__ import annotations
@@ -19,8 +20,10 @@ import logging
 import threading
 from collections.abc import Callable
 from concurrent.futures import Executor
+from typing import Any
 
 import zenoh
+import zenoh.ext
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
@@ -33,8 +36,8 @@ from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
 from uavoran.errors import UserError
 from uavoran.radio.wire import radiomap_to_proto
-from uavoran.wire import keys
-from uavoran.wire.codec import check_encoding, encode, encoding_of, put, reply, reply_error
+from uavoran.wire import durable, keys
+from uavoran.wire.codec import check_encoding, encode, encoding_of, reply, reply_error
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Error, RadioMap
 
@@ -46,6 +49,8 @@ MODEL_LIST_LIMIT = 1000
 """Most models a listing query on ``oran/v1/sdl/models/*`` answers (the newest)."""
 SCENARIO_LIST_LIMIT = 1000
 """Most scenarios a listing query on ``oran/v1/sdl/scenarios/*`` answers (by name)."""
+REGISTRY_EVENTS_CACHE_SAMPLES = 64
+"""ModelRegistered events the SDL keeps for an xApp that missed them (the router down)."""
 
 
 class SdlQueryables:
@@ -65,18 +70,25 @@ class SdlQueryables:
         self._executor = executor
         self._upload_max_bytes = upload_max_bytes
         self._radiomap_lock = threading.Lock()
+        self._events: zenoh.ext.AdvancedPublisher | None = None
 
-    def declare(self) -> list[zenoh.Queryable]:
-        """Declare the queryables on the Zenoh session."""
+    def declare(self) -> list[Any]:
+        """Declare the queryables and the registry events' publisher on the Zenoh session."""
         routes: dict[str, Handler] = {
             keys.sdl_model(keys.ANY): self.on_model,
             keys.sdl_radiomap(keys.ANY): self.on_radiomap,
             keys.sdl_scenario(keys.ANY): self.on_scenario,
             keys.sdl_upload_any(): self.on_upload,
         }
+        self._events = durable.declare_publisher(
+            self._zenoh, keys.registry_events(), REGISTRY_EVENTS_CACHE_SAMPLES
+        )
         return [
-            self._zenoh.declare_queryable(key, self._dispatcher(handler))
-            for key, handler in routes.items()
+            self._events,
+            *(
+                self._zenoh.declare_queryable(key, self._dispatcher(handler))
+                for key, handler in routes.items()
+            ),
         ]
 
     def _dispatcher(self, handler: Handler) -> Callable[[zenoh.Query], None]:
@@ -202,9 +214,11 @@ class SdlQueryables:
             "acked again" if stored.duplicate else "stored",
             stored.size_bytes,
         )
-        reply(query, stored.ack())
-        if kind is keys.UploadKind.MODELS and not stored.duplicate:
+        if kind is keys.UploadKind.MODELS:
+            # announced before the ack, and again for a duplicate: an SDL that died between
+            # the commit and the announcement is sent the upload again, unacknowledged
             with self._sessions() as session:
                 row = reads.model(session, stored.id)
-            if row is not None:
-                put(self._zenoh, keys.registry_events(), model_registered(row))
+            if row is not None and self._events is not None:
+                durable.publish(self._events, model_registered(row))
+        reply(query, stored.ack())

@@ -16,7 +16,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from services.shared_data_layer.storage import ingest
 from services.shared_data_layer.storage.ingest import Rejected
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
-from uavoran.wire import keys
+from uavoran.wire import durable, keys
 from uavoran.wire.codec import check_encoding
 from uavoran.wire.errors import WireError
 
@@ -39,19 +39,11 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
     through a plain subscriber instead, as it is, without recovery: the advanced subscriber
     orders such samples by their timestamps, one order for every publisher behind the same
     router, and would drop those that arrive out of it. The subscribers and the listener,
-    to undeclare.
+    to undeclare (:func:`uavoran.wire.durable.declare_subscriber`).
     """
 
     def submit(sample: zenoh.Sample) -> None:
         writer.submit(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
-
-    def on_sequenced(sample: zenoh.Sample) -> None:
-        if sample.source_info is not None:
-            submit(sample)
-
-    def on_plain(sample: zenoh.Sample) -> None:
-        if sample.source_info is None:
-            submit(sample)
 
     def on_miss(miss: zenoh.ext.Miss) -> None:
         writer.stats.zenoh_missed += miss.nb
@@ -62,29 +54,40 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
             writer.stats.zenoh_missed,
         )
 
-    subscriber = zenoh.ext.declare_advanced_subscriber(
-        zenoh_session,
-        keys.uav_telemetry(keys.ANY),
-        on_sequenced,
-        history=zenoh.ext.HistoryConfig(detect_late_publishers=True),
-        recovery=zenoh.ext.RecoveryConfig(periodic_queries=None, heartbeat=True),
+    return durable.declare_subscriber(
+        zenoh_session, keys.uav_telemetry(keys.ANY), submit, on_miss=on_miss
     )
-    plain = zenoh_session.declare_subscriber(keys.uav_telemetry(keys.ANY), on_plain)
-    return [subscriber.sample_miss_listener(on_miss), subscriber, plain]
 
 
 def declare_published_records(
     zenoh_session: zenoh.Session, sessions: sessionmaker[Session], executor: Executor
-) -> list[zenoh.Subscriber]:
-    """Subscribe to ``oran/v1/uav/*/mission`` and ``oran/v1/uav/*/mission/result``."""
+) -> list[Any]:
+    """Subscribe to ``oran/v1/uav/*/mission`` (the rApp's) and ``oran/v1/uav/*/mission/result``
+    (the UAVs'), with history and recovery from their publishers' caches: what was published
+    while the SDL was down or the router closed is stored when it comes back (once: storing
+    is idempotent)."""
     routes = {
         keys.uav_mission(keys.ANY): keys.UploadKind.MISSIONS,
         keys.uav_mission_result(keys.ANY): keys.UploadKind.MISSION_RESULTS,
     }
-    return [
-        zenoh_session.declare_subscriber(key, _storer(sessions, executor, kind))
-        for key, kind in routes.items()
-    ]
+    declared: list[Any] = []
+    for key, kind in routes.items():
+        declared += durable.declare_subscriber(
+            zenoh_session, key, _storer(sessions, executor, kind), on_miss=_missed(kind)
+        )
+    return declared
+
+
+def _missed(kind: keys.UploadKind) -> Callable[[zenoh.ext.Miss], None]:
+    def on_miss(miss: zenoh.ext.Miss) -> None:
+        log.warning(
+            "%d %s of publisher %s not stored: no longer in its cache",
+            miss.nb,
+            kind.value,
+            miss.source,
+        )
+
+    return on_miss
 
 
 def _storer(

@@ -98,15 +98,28 @@ def test_registered_model_swaps_in_with_no_failed_request(
 def test_an_older_registered_model_does_not_replace_the_latest(
     xapp: NearRtRic, client: zenoh.Session
 ) -> None:
-    newer, older, elsewhere = saved_model(1), saved_model(2), saved_model(3, scenario="env1")
+    newer, older = saved_model(1), saved_model(2)
+    elsewhere, marker = saved_model(3, scenario="env1"), saved_model(4, scenario="env1")
     observation = observations(1)[0]
+    publish(client, elsewhere, created_unix_ms=1_000)
+    assert ask(client, observation, scenario="env1").model_id == elsewhere.model_id
     publish(client, newer, created_unix_ms=2_000)
     assert ask(client, observation).model_id == newer.model_id
     publish(client, older, created_unix_ms=1_000)
-    publish(client, elsewhere)  # its event comes after the older model's
-    assert wait_until(lambda: "env1" in xapp.actions.policies.latest())
+    publish(client, marker, created_unix_ms=2_000)  # its event comes after the older model's
+    assert wait_until(lambda: xapp.actions.policies.latest().get("env1") == marker.model_id)
     assert xapp.actions.policies.latest()["base"] == newer.model_id
     assert ask(client, observation).model_id == newer.model_id
+
+
+def test_a_registered_model_of_a_scenario_not_served_yet_is_not_fetched(
+    xapp: NearRtRic, client: zenoh.Session
+) -> None:
+    publish(client, saved_model(1, scenario="env1"))
+    publish(client, saved_model(2))
+    observation = observations(1)[0]
+    assert ask(client, observation).model_id  # base is served: its events came in order
+    assert "env1" not in xapp.actions.policies.latest()
 
 
 def test_malformed_registry_events_are_dropped(

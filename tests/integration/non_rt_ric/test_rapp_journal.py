@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import json
 
-from services.non_rt_ric.training.journal import JOURNAL_FILE
+from services.non_rt_ric.core.journal import TRAININGS_JOURNAL
 from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
 
 
@@ -17,7 +17,7 @@ def test_jobs_survive_a_restart_and_lost_ones_are_marked_failed(tmp_path) -> Non
         before = poll(stack.http, f"/v1/trainings/{job_id}", finished)
         assert before["status"] == "completed", before["error"]
     # a crash in the middle of a training leaves the journal saying "running"
-    journal = tmp_path / JOURNAL_FILE
+    journal = tmp_path / TRAININGS_JOURNAL
     entries = [json.loads(line) for line in journal.read_text().splitlines()]
     lost = {**entries[-1], "id": "train-lost", "status": "running", "stages": []}
     lost["finished_unix_ms"] = None

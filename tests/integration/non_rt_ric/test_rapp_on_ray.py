@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from services.non_rt_ric.training.journal import JOURNAL_FILE
+from services.non_rt_ric.core.journal import TRAININGS_JOURNAL
 from services.non_rt_ric.training.on_ray import RayJob
 from services.shared_data_layer.storage import reads
 from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
@@ -95,7 +95,7 @@ def test_a_training_runs_on_a_ray_head_the_rapp_did_not_start(ray_head, tmp_path
         assert run is not None and run.model_id == stage["model_id"]
         assert stage["model_id"] in [m["id"] for m in stack.http.get("/v1/models").json()["models"]]
     # the job journal holds it as the local worker's jobs are held
-    journal = (tmp_path / JOURNAL_FILE).read_text()
+    journal = (tmp_path / TRAININGS_JOURNAL).read_text()
     assert job_id in journal and '"completed"' in journal
 
 

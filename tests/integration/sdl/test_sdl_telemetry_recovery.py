@@ -12,12 +12,10 @@ from sqlalchemy import select
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
-from services.uav_oru.flight import declare_telemetry_publisher
 from tests.integration.sdl import factories
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until
-from uavoran.wire import codec
+from tests.unit.wire.loopback import RestartableRouter, client_settings, wait_until
+from uavoran.wire import codec, durable, keys
 from uavoran.wire.session import open_session
-from uavoran.wire.settings import ZenohSettings
 
 
 def _publish(publisher: zenoh.ext.AdvancedPublisher, steps: range) -> None:
@@ -39,7 +37,7 @@ def test_a_restarted_sdl_fetches_what_it_missed_from_the_cache(
     sdl_settings: SdlSettings, router_endpoint: str
 ) -> None:
     with open_session(client_settings(router_endpoint)) as uav:
-        publisher = declare_telemetry_publisher(uav, "uav-1", cache_samples=100)
+        publisher = durable.declare_publisher(uav, keys.uav_telemetry("uav-1"), 100)
         with SharedDataLayer(sdl_settings, rest=False) as first:
             _publish(publisher, range(20))
             assert wait_until(lambda: first.telemetry.stats.written == 20)
@@ -62,7 +60,7 @@ def test_a_gap_past_the_cache_is_counted_on_health(
     sdl_settings: SdlSettings, router_endpoint: str
 ) -> None:
     with open_session(client_settings(router_endpoint)) as uav:
-        publisher = declare_telemetry_publisher(uav, "uav-1", cache_samples=10)
+        publisher = durable.declare_publisher(uav, keys.uav_telemetry("uav-1"), 10)
         with SharedDataLayer(sdl_settings, rest=False) as first:
             _publish(publisher, range(5))
             assert wait_until(lambda: first.telemetry.stats.written == 5)
@@ -80,13 +78,13 @@ def test_a_gap_past_the_cache_is_counted_on_health(
 def test_samples_published_while_the_router_is_down_are_recovered(
     sdl_settings: SdlSettings,
 ) -> None:
-    with _RestartableRouter() as router:
+    with RestartableRouter() as router:
         settings = _settings(router.endpoint, sdl_settings)
         with (
             open_session(client_settings(router.endpoint)) as uav,
             SharedDataLayer(settings, rest=False) as sdl,
         ):
-            publisher = declare_telemetry_publisher(uav, "uav-1", cache_samples=100)
+            publisher = durable.declare_publisher(uav, keys.uav_telemetry("uav-1"), 100)
             _publish(publisher, range(10))
             assert wait_until(lambda: sdl.telemetry.stats.written == 10)
             router.close()
@@ -105,13 +103,13 @@ def test_samples_published_while_the_router_is_down_are_recovered(
 def test_a_router_outage_past_the_cache_is_counted_by_zenoh_and_by_step(
     sdl_settings: SdlSettings,
 ) -> None:
-    with _RestartableRouter() as router:
+    with RestartableRouter() as router:
         settings = _settings(router.endpoint, sdl_settings)
         with (
             open_session(client_settings(router.endpoint)) as uav,
             SharedDataLayer(settings, rest=False) as sdl,
         ):
-            publisher = declare_telemetry_publisher(uav, "uav-1", cache_samples=10)
+            publisher = durable.declare_publisher(uav, keys.uav_telemetry("uav-1"), 10)
             _publish(publisher, range(5))
             assert wait_until(lambda: sdl.telemetry.stats.written == 5)
             router.close()
@@ -123,28 +121,3 @@ def test_a_router_outage_past_the_cache_is_counted_by_zenoh_and_by_step(
             publisher.undeclare()
     assert steps == [*range(5), *range(25, 35)]
     assert stats.missing_steps == 20
-
-
-class _RestartableRouter:
-    """A Zenoh router on a fixed loopback endpoint that can be closed and opened again."""
-
-    def __init__(self) -> None:
-        self.endpoint = free_endpoint()
-        self._session: zenoh.Session | None = None
-
-    def open(self) -> None:
-        self._session = open_session(
-            ZenohSettings(zenoh_mode="router", zenoh_listen=[self.endpoint])
-        )
-
-    def close(self) -> None:
-        if self._session is not None:
-            self._session.close()
-            self._session = None
-
-    def __enter__(self) -> _RestartableRouter:
-        self.open()
-        return self
-
-    def __exit__(self, *_exc: object) -> None:
-        self.close()

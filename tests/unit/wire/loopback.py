@@ -40,6 +40,37 @@ def client_settings(
     return kind(zenoh_mode="client", zenoh_connect=[endpoint], **overrides)
 
 
+class RestartableRouter:
+    """A Zenoh router on a fixed loopback endpoint that can be closed and opened again
+    (``connect``: other routers it links to, as a remote site's router does)."""
+
+    def __init__(self, connect: list[str] | None = None) -> None:
+        self.endpoint = free_endpoint()
+        self._connect = connect or []
+        self._session: zenoh.Session | None = None
+
+    def open(self) -> None:
+        """Listen (again) on the endpoint."""
+        self._session = open_session(
+            ZenohSettings(
+                zenoh_mode="router", zenoh_listen=[self.endpoint], zenoh_connect=self._connect
+            )
+        )
+
+    def close(self) -> None:
+        """Close the router: its clients lose their link until it opens again."""
+        if self._session is not None:
+            self._session.close()
+            self._session = None
+
+    def __enter__(self) -> RestartableRouter:
+        self.open()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.close()
+
+
 @contextmanager
 def zenoh_router(**overrides: Any) -> Iterator[tuple[zenoh.Session, str]]:
     """A router-mode session listening on a free loopback port, and its endpoint."""
