@@ -5,6 +5,7 @@ idempotent rule as their uploads)."""
 from __future__ import annotations
 
 import logging
+import time
 from collections.abc import Callable
 from concurrent.futures import Executor
 from typing import Any
@@ -13,6 +14,7 @@ import zenoh
 import zenoh.ext
 from sqlalchemy.orm import Session, sessionmaker
 
+from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest
 from services.shared_data_layer.storage.ingest import Rejected
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
@@ -21,6 +23,10 @@ from uavoran.wire.codec import check_encoding
 from uavoran.wire.errors import WireError
 
 log = logging.getLogger(__name__)
+
+STORE_RETRY_S = 120.0
+"""How long [s] a published mission or result is tried again while the database is
+unavailable (PostgreSQL restarting) before it is logged as not stored."""
 
 
 def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> list[Any]:
@@ -94,16 +100,30 @@ def _storer(
     sessions: sessionmaker[Session], executor: Executor, kind: keys.UploadKind
 ) -> Callable[[zenoh.Sample], None]:
     def store(key_expr: str, payload: bytes, encoding: str) -> None:
-        try:
-            check_encoding(ingest.message_type(kind), encoding)
-            stored = ingest.store(sessions, kind, payload)
-        except (Rejected, WireError) as exc:
-            log.warning("%s on %s not stored: %s", kind.value, key_expr, exc)
-        except Exception:
-            log.exception("%s on %s not stored", kind.value, key_expr)
-        else:
-            if not stored.duplicate:
-                log.info("%s %s stored from %s", kind.value, stored.id, key_expr)
+        deadline = time.monotonic() + STORE_RETRY_S
+        wait_s = 0.2
+        while True:
+            try:
+                check_encoding(ingest.message_type(kind), encoding)
+                stored = ingest.store(sessions, kind, payload)
+            except (Rejected, WireError) as exc:
+                log.warning("%s on %s not stored: %s", kind.value, key_expr, exc)
+            except Exception as exc:
+                if database_unavailable(exc) and time.monotonic() < deadline:
+                    log.warning(
+                        "%s on %s not stored yet: database unavailable; retrying in %.1f s",
+                        kind.value,
+                        key_expr,
+                        wait_s,
+                    )
+                    time.sleep(wait_s)
+                    wait_s = min(2 * wait_s, 5.0)
+                    continue
+                log.exception("%s on %s not stored", kind.value, key_expr)
+            else:
+                if not stored.duplicate:
+                    log.info("%s %s stored from %s", kind.value, stored.id, key_expr)
+            return
 
     def on_sample(sample: zenoh.Sample) -> None:
         key_expr, encoding = str(sample.key_expr), str(sample.encoding)

@@ -6,7 +6,8 @@ restarted SDL fetches from the UAVs' caches, a recovery that overlaps) is a dupl
 second row. A mission's steps run 0, 1, 2, ... and reach the SDL in order (Zenoh's advanced
 subscriber delivers each publisher's samples in sequence): a jump past the next step is a
 hole the UAV's cache could not fill, counted in :attr:`TelemetryStats.missing_steps` and
-logged."""
+logged. While the database is unavailable (PostgreSQL restarting) the samples stay queued and
+the writer tries again with back-off."""
 
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ from sqlalchemy import func, select
 from sqlalchemy.dialects import postgresql, sqlite
 from sqlalchemy.orm import Session, sessionmaker
 
+from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage.tables import ID_LENGTH, TelemetryRow
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
@@ -67,6 +69,16 @@ def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any
     return row
 
 
+RETRY_FIRST_S = 0.2
+"""First wait [s] before a write is tried again on an unavailable database."""
+RETRY_MAX_S = 5.0
+"""Longest wait [s] between tries on an unavailable database."""
+
+
+class _DatabaseUnavailable(Exception):
+    """The batch was not written: the database could not be reached."""
+
+
 class TelemetryWriter:
     """Queues telemetry samples (:meth:`submit`, cheap, from Zenoh's callback threads) and
     writes them in batches from its own thread; :meth:`stop` writes what is left."""
@@ -103,20 +115,37 @@ class TelemetryWriter:
         self._thread.start()
 
     def stop(self) -> None:
-        """Stop the writer thread after writing every queued sample."""
+        """Stop the writer thread after writing every queued sample (lost, counted and
+        logged, when the database is unavailable)."""
         self._stopping = True
         self._wake.set()
         if self._thread is not None:
             self._thread.join()
             self._thread = None
-        self.flush()
+        try:
+            self.flush()
+        except _DatabaseUnavailable as exc:
+            self.stats.failed += len(self._queue)
+            log.error(
+                "%d telemetry samples lost at stop: database unavailable (%s)",
+                len(self._queue),
+                exc,
+            )
+            self._queue.clear()
 
     def flush(self) -> int:
-        """Write every queued sample now; returns the number of rows written."""
+        """Write every queued sample now; returns the number of rows written. When the
+        database is unavailable the batch goes back to the head of the queue and the flush
+        stops (the writer thread tries again after a back-off)."""
         written = 0
         with self._write_lock:
             while self._queue:
-                written += self._write(self._take())
+                batch = self._take()
+                try:
+                    written += self._write(batch)
+                except _DatabaseUnavailable:
+                    self._queue.extendleft(reversed(batch))
+                    raise
         return written
 
     def _take(self) -> list[tuple[str, bytes, str]]:
@@ -126,10 +155,22 @@ class TelemetryWriter:
         return batch
 
     def _run(self) -> None:
+        wait_s = self._interval_s
         while not self._stopping:
-            self._wake.wait(self._interval_s)
+            self._wake.wait(wait_s)
             self._wake.clear()
-            self.flush()
+            try:
+                self.flush()
+            except _DatabaseUnavailable as exc:
+                wait_s = min(2 * max(wait_s, RETRY_FIRST_S), RETRY_MAX_S)
+                log.warning(
+                    "database unavailable (%s): %d telemetry samples kept, retrying in %.1f s",
+                    exc,
+                    len(self._queue),
+                    wait_s,
+                )
+            else:
+                wait_s = self._interval_s
 
     def _write(self, batch: list[tuple[str, bytes, str]]) -> int:
         rows = []
@@ -146,7 +187,9 @@ class TelemetryWriter:
                 self._check_steps(session, rows)
                 # (RETURNING names the rows inserted: psycopg's rowcount counts skipped ones)
                 written = len(session.connection().execute(_insert_once(session), rows).all())
-        except Exception:
+        except Exception as exc:
+            if database_unavailable(exc):
+                raise _DatabaseUnavailable(str(exc).splitlines()[0]) from exc
             self.stats.failed += len(rows)
             log.exception("could not write %d telemetry rows; they are lost", len(rows))
             return 0

@@ -4,6 +4,8 @@ reads (latest, lineage), telemetry batches."""
 from __future__ import annotations
 
 import hashlib
+import sqlite3
+from pathlib import Path
 
 import pytest
 from alembic.autogenerate import compare_metadata
@@ -11,13 +13,14 @@ from alembic.runtime.migration import MigrationContext
 from sqlalchemy import func, select, text
 from sqlalchemy.orm import Session, sessionmaker
 
-from services.shared_data_layer.core.db import make_engine
+from services.shared_data_layer.core.db import make_engine, session_factory
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
 from services.shared_data_layer.storage.migrate import current_revision, head_revision, upgrade
 from services.shared_data_layer.storage.tables import Base, TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from tests.integration.sdl import factories
+from tests.unit.wire.loopback import wait_until
 from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Error, ModelArtifact
@@ -211,3 +214,31 @@ def test_equal_uploads_racing_each_other_are_all_acked_as_one_row(
             )
         assert {a.id for a in acks} == {f"mission-{i}"}
         assert sum(not a.duplicate for a in acks) == 1
+
+
+def test_telemetry_is_kept_and_written_when_the_database_is_back(
+    tmp_path: Path, caplog: pytest.LogCaptureFixture
+) -> None:
+    # another connection holds SQLite's write lock past the SDL's busy timeout (10 s), as a
+    # PostgreSQL restart holds off every write: the samples wait in the queue, none is lost
+    path = tmp_path / "sdl.sqlite3"
+    engine = make_engine(f"sqlite:///{path}")
+    upgrade(engine)
+    writer = TelemetryWriter(session_factory(engine), batch_size=100, flush_interval_s=0.05)
+    writer.start()
+    locker = sqlite3.connect(path, isolation_level=None)
+    locker.execute("BEGIN EXCLUSIVE")
+    try:
+        for step in range(20):
+            data, encoding = codec.encode(factories.telemetry(step))
+            writer.submit(keys.uav_telemetry("uav-1"), data, str(encoding))
+        assert wait_until(
+            lambda: any("database unavailable" in r.getMessage() for r in caplog.records), 60
+        )
+    finally:
+        locker.execute("ROLLBACK")
+        locker.close()
+    assert wait_until(lambda: writer.stats.written == 20, timeout_s=60), writer.stats
+    writer.stop()
+    engine.dispose()
+    assert writer.stats.failed == 0 and writer.stats.received == 20
