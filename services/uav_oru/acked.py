@@ -9,8 +9,8 @@ import zenoh
 from google.protobuf.message import Message
 
 from uavoran.wire import keys
-from uavoran.wire.errors import ReplyTimeout
-from uavoran.wire.messages import UploadAck
+from uavoran.wire.errors import RemoteError, ReplyTimeout
+from uavoran.wire.messages import Error, UploadAck
 from uavoran.wire.query import upload
 
 log = logging.getLogger(__name__)
@@ -30,7 +30,8 @@ def upload_until_acked(
     backoff_s: tuple[float, float] = (0.2, 5.0),
 ) -> UploadAck:
     """Upload ``message`` and retry, with exponential back-off from ``backoff_s[0]`` up to
-    ``backoff_s[1]`` [s], until the SDL acknowledges it. Uploads are idempotent, so a retry
+    ``backoff_s[1]`` [s], until the SDL acknowledges it (no answer, or an SDL whose database
+    is unavailable, is tried again). Uploads are idempotent, so a retry
     of one that was stored but not acknowledged is acked as a duplicate.
 
     Raises:
@@ -41,11 +42,14 @@ def upload_until_acked(
     while not stop.is_set():
         try:
             return upload(session, kind, message, timeout_s=timeout_s, attempts=1)
-        except ReplyTimeout:
+        except (ReplyTimeout, RemoteError) as exc:
+            if isinstance(exc, RemoteError) and exc.code != Error.CODE_UNAVAILABLE:
+                raise
             log.warning(
-                "%s upload not acknowledged (attempt %d); retrying in %.1f s",
+                "%s upload not acknowledged (attempt %d: %s); retrying in %.1f s",
                 kind.value,
                 attempt,
+                exc,
                 wait_s,
             )
         stop.wait(wait_s)

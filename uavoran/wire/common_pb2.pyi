@@ -51,12 +51,14 @@ class Error(_message.Message):
         CODE_ALREADY_EXISTS: _ClassVar[Error.Code]
         CODE_TOO_LARGE: _ClassVar[Error.Code]
         CODE_INTERNAL: _ClassVar[Error.Code]
+        CODE_UNAVAILABLE: _ClassVar[Error.Code]
     CODE_UNSPECIFIED: Error.Code
     CODE_INVALID_ARGUMENT: Error.Code
     CODE_NOT_FOUND: Error.Code
     CODE_ALREADY_EXISTS: Error.Code
     CODE_TOO_LARGE: Error.Code
     CODE_INTERNAL: Error.Code
+    CODE_UNAVAILABLE: Error.Code
     CODE_FIELD_NUMBER: _ClassVar[int]
     MESSAGE_FIELD_NUMBER: _ClassVar[int]
     KEY_EXPR_FIELD_NUMBER: _ClassVar[int]

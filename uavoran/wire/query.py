@@ -11,9 +11,13 @@ from google.protobuf.message import Message
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encode, remote_error
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
-from uavoran.wire.messages import ModelArtifact, UploadAck
+from uavoran.wire.messages import Error, ModelArtifact, UploadAck
 
 log = logging.getLogger(__name__)
+
+ZENOH_TIMEOUT = "Timeout"
+"""The payload of the error reply Zenoh itself sends when a query times out at a queryable
+that had not answered."""
 M = TypeVar("M", bound=Message)
 
 
@@ -61,7 +65,11 @@ def _decoded(answer: zenoh.Reply, reply_type: type[M]) -> M:
         return decode(reply_type, answer.ok.payload, answer.ok.encoding)
     err = answer.err
     assert err is not None  # a reply is a sample or an error
-    raise remote_error(err.payload, err.encoding)
+    error = remote_error(err.payload, err.encoding)
+    if error.code == Error.CODE_UNSPECIFIED and error.reason == ZENOH_TIMEOUT:
+        # Zenoh's own error reply: a queryable took the query but did not answer in time
+        raise ReplyTimeout("a queryable took the query but did not answer in time (busy)")
+    raise error
 
 
 def answers(

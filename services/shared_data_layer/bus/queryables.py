@@ -32,6 +32,7 @@ from services.shared_data_layer.bus.replies import (
     model_registered,
     scenario_message,
 )
+from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
 from uavoran.errors import UserError
@@ -110,7 +111,11 @@ class SdlQueryables:
             except WireError as exc:
                 log.warning("%s refused: %s", query.key_expr, exc)
                 reply_error(query, Error.CODE_INVALID_ARGUMENT, str(exc))
-            except Exception:
+            except Exception as exc:
+                if database_unavailable(exc):
+                    log.warning("%s not served: database unavailable", query.key_expr)
+                    reply_error(query, Error.CODE_UNAVAILABLE, "database unavailable; try again")
+                    return
                 log.exception("%s failed", query.key_expr)
                 reply_error(query, Error.CODE_INTERNAL, "internal error (see the SDL's log)")
 

@@ -5,6 +5,8 @@ serving, telemetry without loss, published missions, and a restart that keeps ev
 from __future__ import annotations
 
 import hashlib
+import sqlite3
+import threading
 
 import pytest
 import zenoh
@@ -13,6 +15,7 @@ from sqlalchemy import func, select
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import Base
+from services.uav_oru.acked import upload_until_acked
 from tests.integration.sdl import factories
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until
@@ -227,3 +230,33 @@ def test_a_nul_character_is_refused_and_loses_no_other_telemetry(
     stats = sdl.telemetry.stats
     assert wait_until(lambda: stats.written == 4 and stats.rejected == 1), stats
     assert upload(client, Kind.TRAININGS, factories.training("run-ok")).id == "run-ok"
+
+
+def test_an_upload_while_the_database_is_unavailable_is_retried_until_acked(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    if sdl.engine.dialect.name != "sqlite":
+        pytest.skip("the database is held off by SQLite's write lock")
+    # another connection holds the write lock past the SDL's busy timeout (10 s): the SDL
+    # answers CODE_UNAVAILABLE and the uploader tries again until the lock is gone
+    locker = sqlite3.connect(sdl.engine.url.database, isolation_level=None)
+    locker.execute("BEGIN EXCLUSIVE")
+    record = factories.mission("mission-held-off")
+    acks: list[UploadAck] = []
+    stop = threading.Event()
+    uploader = threading.Thread(
+        target=lambda: acks.append(
+            upload_until_acked(client, Kind.MISSIONS, record, stop, backoff_s=(0.2, 1.0))
+        )
+    )
+    uploader.start()
+    try:
+        with pytest.raises(RemoteError) as refused:
+            upload(client, Kind.MISSIONS, record, timeout_s=30, attempts=1)
+        assert refused.value.code == Error.CODE_UNAVAILABLE
+    finally:
+        locker.execute("ROLLBACK")
+        locker.close()
+    uploader.join(timeout=60)
+    stop.set()
+    assert len(acks) == 1 and acks[0].id == record.mission_id
