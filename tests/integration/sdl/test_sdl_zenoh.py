@@ -60,8 +60,11 @@ def test_model_upload_is_acked_idempotent_announced_and_served(
     assert (retry.id, retry.sha256, retry.duplicate) == (ack.id, ack.sha256, True)
     child = factories.artifact("m-env1", "env1", "m-base", seed=1, created_unix_ms=2_000)
     upload(client, Kind.MODELS, child)
-    assert wait_until(lambda: len(events) == 2)
+    # announced before each ack, the duplicate's too (an SDL that died between its commit
+    # and its announcement announces it when the upload is retried)
+    assert wait_until(lambda: len(events) == 3)
     assert [(e.model_id, e.parent_model_id) for e in events] == [
+        ("m-base", ""),
         ("m-base", ""),
         ("m-env1", "m-base"),
     ]
