@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from services.uav_oru.acked import Stopped, upload_until_acked
+from services.uav_oru.acked import Stopped, retried, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, promotion_gate
 from services.uav_oru.publishers import UavPublishers
@@ -45,6 +45,9 @@ from uavoran.wire.query import request
 log = logging.getLogger(__name__)
 
 Phase = MissionStatus.Phase
+DOWNLOAD_GIVE_UP_S = 120.0
+"""How long [s] a mission asks an SDL that does not answer for its base model before it
+fails."""
 STATUS_INTERVAL_S = 0.5
 """Fine-tuning progress is published at most this often [s]."""
 FINETUNE_DEFAULTS: Mapping[str, Any] = {"torch_threads": 1, "num_envs": 32}
@@ -207,9 +210,16 @@ class MissionRunner:
 
     def _fetch_model(self, model_id: str) -> SavedModel:
         """The model ``model_id`` (or the newest one if empty) from the SDL, its sha256
-        verified."""
+        verified; an SDL that does not answer (restarting) is asked again for
+        :data:`DOWNLOAD_GIVE_UP_S`."""
         selector = keys.sdl_model(model_id) if model_id else keys.sdl_model_latest()
-        return model_from_artifact(request(self._session, selector, ModelArtifact))
+        artifact = retried(
+            lambda: request(self._session, selector, ModelArtifact),
+            "base model download",
+            self._stop,
+            give_up_s=DOWNLOAD_GIVE_UP_S,
+        )
+        return model_from_artifact(artifact)
 
     def _finetune_config(self, base: SavedModel, mission: Mission) -> TrainConfig:
         config = transfer_config(

@@ -77,7 +77,7 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
         assert wait_until(lambda: any(t.phase == finetuning for t in statuses), 300), statuses
         system.part("sdl").kill()  # a crash: no goodbye, no flush
         assert wait_until(lambda: any(t.phase == uploading for t in statuses), 300)
-        assert wait_until(lambda: any("not acknowledged (attempt 3" in line for line in lines))
+        assert wait_until(lambda: any("models upload failed (attempt 3" in line for line in lines))
         assert not results  # the UAV waits for the acknowledgement before it flies
         system.part("sdl").restart()
         assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
