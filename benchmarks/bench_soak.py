@@ -47,6 +47,7 @@ import sys
 import tempfile
 import threading
 import time
+import uuid
 from collections import Counter, deque
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager, nullcontext, suppress
@@ -58,7 +59,6 @@ import httpx
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
-from bench_sdl import postgres_schema
 
 from services.launcher import MAX_DEATHS_PER_MINUTE, System, SystemConfig
 from uavoran.jsonio import strict_json
@@ -702,9 +702,15 @@ def check_missions(ledger: Ledger) -> dict[str, Any]:
     reasons = Counter(
         _reason(r.detail) for r in records if r.rapp_phase == "failed" and r.detail.strip()
     )
+    differ = [
+        {"mission_id": r.mission_id, "rapp": r.rapp_phase, "zenoh": r.zenoh_phase}
+        for r in records
+        if r.final_in_rapp and r.zenoh_phase in FINAL_PHASES and r.zenoh_phase != r.rapp_phase
+    ]
     return {
         "posted": len(records),
         "finetunes": sum(r.finetune_episodes > 0 for r in records),
+        "final_phase_differs_on_zenoh": differ,
         "by_phase": dict(Counter(r.rapp_phase for r in records)),
         "stuck": stuck,
         "failed_without_reason": unexplained,
@@ -954,6 +960,36 @@ def _soak(system: System, config: SoakConfig, log: LogSink, database_url: str) -
     return report
 
 
+@contextmanager
+def postgres_schema(url: str) -> Iterator[str]:
+    """``url`` narrowed to a fresh schema, dropped afterwards (on a new connection: the
+    server may have been restarted since; a drop that fails is a warning on stderr)."""
+    from sqlalchemy import create_engine, text
+    from sqlalchemy.engine import make_url
+    from sqlalchemy.pool import NullPool
+
+    base = make_url(url)
+    schema = f"sdl_soak_{uuid.uuid4().hex[:8]}"
+
+    def execute(statement: str) -> None:
+        engine = create_engine(base, poolclass=NullPool)
+        try:
+            with engine.begin() as connection:
+                connection.execute(text(statement))
+        finally:
+            engine.dispose()
+
+    execute(f'CREATE SCHEMA "{schema}"')
+    try:
+        narrowed = base.update_query_dict({"options": f"-csearch_path={schema}"})
+        yield narrowed.render_as_string(hide_password=False)
+    finally:
+        try:
+            execute(f'DROP SCHEMA "{schema}" CASCADE')
+        except Exception as exc:
+            print(f"warning: schema {schema} not dropped: {exc}", file=sys.stderr)
+
+
 def main() -> int:
     """Parse the options, run the soak, print its JSON; 1 when a check failed."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
@@ -984,9 +1020,10 @@ def main() -> int:
         with postgres_schema(args.postgres) as url:
             config.database_url = url
             report = run_soak(config)
+            print(strict_json(report, indent=2), flush=True)
     else:
         report = run_soak(config)
-    print(strict_json(report, indent=2))
+        print(strict_json(report, indent=2))
     return 0 if report["ok"] else 1
 
 
