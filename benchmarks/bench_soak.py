@@ -681,7 +681,8 @@ def sdl_json(system: System, path: str) -> tuple[int, Any]:
 
 
 def check_missions(ledger: Ledger) -> dict[str, Any]:
-    """Final phases, stuck missions and failures without a reason."""
+    """Final phases, stuck missions, failures without a reason, and final phases seen on
+    Zenoh that differ from the rApp's (for information: the driver's own subscriber)."""
     records = ledger.records()
     stuck = [
         {
