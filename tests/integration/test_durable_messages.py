@@ -126,6 +126,8 @@ def test_a_restarted_rapp_lists_its_missions_and_catches_up_on_what_ended_meanwh
             declared = board.declare()
             assert wait_until(lambda: _phase(board, "m-1") == MissionPhase.NOT_REACHED, 30)
             assert wait_until(lambda: _phase(board, "m-2") == MissionPhase.FAILED, 30)
+            # (the status and the result come from two caches, in either order)
+            assert wait_until(lambda: getattr(board.get("m-1"), "result", None) is not None)
             done, ended = board.get("m-done"), board.get("m-1")
             for entity in declared:
                 entity.undeclare()

@@ -98,10 +98,12 @@ class PolicyStore:
 
     def refresh(self, event: ModelRegistered) -> None:
         """A model was registered: unless it is withheld (a fine-tune that failed its
-        promotion gate: never the latest), its scenario is not served yet (its latest is
-        fetched on first use) or a newer one is already the latest of its scenario, fetch it
-        in the background and make it the latest. Never blocks; a failure is logged and the
-        current latest stays."""
+        promotion gate: never the latest) or a newer one is already the latest of its
+        scenario, fetch it in the background and make it the latest. For a scenario not
+        served yet, the SDL's latest of that scenario is fetched instead: one download
+        however many events come at once (the SDL's cached events, fetched when the xApp
+        starts), checked against the event when it lands. Never blocks; a failure is logged
+        and the current latest stays."""
         if event.withheld:
             log.info(
                 "registered model %s is withheld: not the latest of %s",
@@ -111,24 +113,39 @@ class PolicyStore:
             return
         with self._lock:
             latest = self._latest.get(event.scenario)
-            if latest is None:
-                log.debug(
-                    "model %s registered for %s, not served yet", event.model_id, event.scenario
-                )
-                return
-            if latest.created_unix_ms > event.created_unix_ms:
+            if latest is not None and latest.created_unix_ms > event.created_unix_ms:
                 log.info("registered model %s is older than the latest; kept", event.model_id)
                 return
             cached = self._find(event.model_id)
         if cached is not None:
             self._offer(event.scenario, cached, event.created_unix_ms)
             return
+        if latest is None:
+            selector, done = keys.sdl_model_latest(event.scenario), self._recheck(event)
+        else:
+            selector, done = keys.sdl_model(event.model_id), _log_failure(event.model_id)
         try:
-            download = self._download(keys.sdl_model(event.model_id), latest_of=event.scenario)
+            download = self._download(selector, latest_of=event.scenario)
         except (WireError, Stopping) as exc:
             log.warning("registered model %r not loaded: %s", event.model_id, exc)
             return
-        download.add_done_callback(_log_failure(event.model_id))
+        download.add_done_callback(done)
+
+    def _recheck(self, event: ModelRegistered) -> Callable[[Future[GreedyPolicy]], None]:
+        """A done-callback of a scenario's latest download: when what landed is older than
+        ``event``'s model (the download began before it was stored), fetch that model."""
+
+        def done(future: Future[GreedyPolicy]) -> None:
+            _log_failure(event.model_id)(future)
+            if future.cancelled() or future.exception() is not None:
+                return
+            with self._lock:
+                latest = self._latest.get(event.scenario)
+                behind = latest is not None and latest.created_unix_ms < event.created_unix_ms
+            if behind:
+                self.refresh(event)
+
+        return done
 
     def resync(self) -> None:
         """Fetch the latest model of every scenario served again, in the background (after

@@ -112,16 +112,6 @@ def test_an_older_registered_model_does_not_replace_the_latest(
     assert ask(client, observation).model_id == newer.model_id
 
 
-def test_a_registered_model_of_a_scenario_not_served_yet_is_not_fetched(
-    xapp: NearRtRic, client: zenoh.Session
-) -> None:
-    publish(client, saved_model(1, scenario="env1"))
-    publish(client, saved_model(2))
-    observation = observations(1)[0]
-    assert ask(client, observation).model_id  # base is served: its events came in order
-    assert "env1" not in xapp.actions.policies.latest()
-
-
 def test_malformed_registry_events_are_dropped(
     xapp: NearRtRic, client: zenoh.Session, caplog: pytest.LogCaptureFixture
 ) -> None:

@@ -38,7 +38,8 @@ def test_action_answers_like_the_greedy_policy(
     old, new = saved_model(seed=1), saved_model(seed=2)
     publish(client, old, created_unix_ms=1_000)
     publish(client, new, created_unix_ms=2_000)
-    # base is not served yet: its first request fetches the SDL's latest, the newer one
+    # the registry events reach the xApp asynchronously: wait for the newer one to win
+    assert wait_until(lambda: xapp.actions.policies.latest().get("base") == new.model_id)
     obs = observations(4)
     for policy, extra in [(GreedyPolicy(new), {}), (GreedyPolicy(old), {"model_id": old.model_id})]:
         expected = policy.q_values(obs)

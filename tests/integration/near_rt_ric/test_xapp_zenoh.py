@@ -15,6 +15,7 @@ import uavoran.env  # noqa: F401 - registers uavoran/UavTrajectory-v0
 from services.near_rt_ric.app import NearRtRic
 from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
+from tests.unit.wire.loopback import wait_until
 from uavoran.agent.policy import GreedyPolicy
 from uavoran.env.core import EnvConfig
 from uavoran.wire import keys
@@ -57,7 +58,8 @@ def test_named_model_and_latest(client: zenoh.Session, xapp: NearRtRic) -> None:
     old, new = saved_model(seed=1), saved_model(seed=2)
     publish(client, old, created_unix_ms=1_000)
     publish(client, new, created_unix_ms=2_000)
-    # base is not served yet: its first request fetches the SDL's latest, the newer one
+    # the registry events reach the xApp asynchronously: wait for the newer one to win
+    assert wait_until(lambda: xapp.actions.policies.latest().get("base") == new.model_id)
     observation = observations(1)[0]
     assert_answers_like(
         ask(client, observation, model_id=old.model_id), GreedyPolicy(old), observation
