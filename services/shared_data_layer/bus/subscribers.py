@@ -5,6 +5,7 @@ idempotent rule as their uploads)."""
 from __future__ import annotations
 
 import logging
+import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor
@@ -60,9 +61,86 @@ def declare_telemetry(zenoh_session: zenoh.Session, writer: TelemetryWriter) -> 
             writer.stats.zenoh_missed,
         )
 
-    return durable.declare_subscriber(
-        zenoh_session, keys.uav_telemetry(keys.ANY), submit, on_miss=on_miss
-    )
+    refetch = CacheRefetch(zenoh_session, writer, submit)
+    writer.on_gap = refetch.request
+    return [
+        *durable.declare_subscriber(
+            zenoh_session, keys.uav_telemetry(keys.ANY), submit, on_miss=on_miss
+        ),
+        refetch,
+    ]
+
+
+class CacheRefetch:
+    """Fetches one UAV's telemetry cache again when the writer notes a gap in its steps,
+    then has the writer count what is still missing.
+
+    The subscriber's own history is one query, sent when it is declared: a publisher whose
+    route the SDL's session has not learnt yet at that moment (just after a restart) is not
+    asked, and once its live samples have come, the late-publisher query's older samples are
+    dropped. A query of that one UAV's cache, a moment later, gets them.
+    """
+
+    WAIT_S = 12.0
+    """How long [s] the refetch listens: Zenoh's history query times out after 10 s."""
+
+    def __init__(
+        self,
+        session: zenoh.Session,
+        writer: TelemetryWriter,
+        submit: Callable[[zenoh.Sample], None],
+    ) -> None:
+        self._session, self._writer, self._submit = session, writer, submit
+        self._lock = threading.Lock()
+        self._running: set[str] = set()
+        self._again: set[str] = set()
+        self._stopped = threading.Event()
+
+    def request(self, uav_id: str) -> None:
+        """Refetch ``uav_id``'s cache (once more after the refetch in flight, if any)."""
+        with self._lock:
+            if uav_id in self._running:
+                self._again.add(uav_id)
+                return
+            self._running.add(uav_id)
+        threading.Thread(target=self._run, args=(uav_id,), daemon=True).start()
+
+    def _run(self, uav_id: str) -> None:
+        while not self._stopped.is_set():
+            started = time.monotonic()
+            try:
+                self._refetch(uav_id)
+                self._writer.resolve_gaps(uav_id, noted_before=started)
+            except Exception as exc:  # (a closed session, the database down at that moment)
+                log.warning("telemetry cache of %s not fetched again: %s", uav_id, exc)
+                self._stopped.wait(1.0)
+                with self._lock:
+                    self._again.add(uav_id)
+            with self._lock:
+                if uav_id not in self._again:
+                    self._running.discard(uav_id)
+                    return
+                self._again.discard(uav_id)
+
+    def _refetch(self, uav_id: str) -> None:
+        def on_sample(sample: zenoh.Sample) -> None:
+            if sample.source_info is not None:
+                self._submit(sample)
+
+        subscriber = zenoh.ext.declare_advanced_subscriber(
+            self._session,
+            keys.uav_telemetry(uav_id),
+            on_sample,
+            history=zenoh.ext.HistoryConfig(),
+        )
+        try:
+            self._stopped.wait(self.WAIT_S)
+        finally:
+            subscriber.undeclare()
+
+    def undeclare(self) -> None:
+        """Stop refetching (the writer counts the gaps left when it stops)."""
+        self._stopped.set()
 
 
 def declare_published_records(

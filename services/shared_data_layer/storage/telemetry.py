@@ -5,14 +5,18 @@ Each ``(uav, mission, step)`` is stored once: a sample received again (the histo
 restarted SDL fetches from the UAVs' caches, a recovery that overlaps) is a duplicate, not a
 second row. A mission's steps run 0, 1, 2, ... and reach the SDL in order (Zenoh's advanced
 subscriber delivers each publisher's samples in sequence): a jump past the next step is a
-hole the UAV's cache could not fill, counted in :attr:`TelemetryStats.missing_steps` and
-logged. While the database is unavailable (PostgreSQL restarting) the samples stay queued and
-the writer tries again with back-off."""
+gap. The SDL then fetches that UAV's cache again (``on_gap``); what is still not stored
+after that (:meth:`TelemetryWriter.resolve_gaps`) is a hole the cache could not fill,
+counted in :attr:`TelemetryStats.missing_steps` and logged. While the database is
+unavailable (PostgreSQL restarting) the samples stay queued and the writer tries again with
+back-off."""
 
 from __future__ import annotations
 
 import logging
+import math
 import threading
+import time
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -75,6 +79,23 @@ RETRY_MAX_S = 5.0
 """Longest wait [s] between tries on an unavailable database."""
 
 
+@dataclass(frozen=True)
+class Gap:
+    """Steps ``first_step``..``last_step`` of a mission that did not arrive before a later
+    one (noted at ``noted_at``, ``time.monotonic()``)."""
+
+    uav_id: str
+    mission_id: str
+    first_step: int
+    last_step: int
+    noted_at: float
+
+    @property
+    def steps(self) -> int:
+        """How many steps the gap spans."""
+        return self.last_step - self.first_step + 1
+
+
 class _DatabaseUnavailable(Exception):
     """The batch was not written: the database could not be reached."""
 
@@ -98,6 +119,9 @@ class TelemetryWriter:
         self._write_lock = threading.Lock()
         self._count_lock = threading.Lock()
         self._last_step: dict[tuple[str, str], int] = {}
+        self._gaps: list[Gap] = []
+        self.on_gap: Callable[[str], None] | None = None
+        """Told the UAV id of each gap noted (the SDL fetches that UAV's cache again)."""
         self.stats = TelemetryStats()
 
     def submit(self, key_expr: str, payload: bytes, encoding: str) -> None:
@@ -124,6 +148,7 @@ class TelemetryWriter:
             self._thread = None
         try:
             self.flush()
+            self.resolve_gaps()
         except _DatabaseUnavailable as exc:
             self.stats.failed += len(self._queue)
             log.error(
@@ -198,8 +223,9 @@ class TelemetryWriter:
         return written
 
     def _check_steps(self, session: Session, rows: list[dict[str, Any]]) -> None:
-        """Count and log the steps missing before each row of its mission (the first row of
-        a mission this SDL has not seen since its start continues the stored ones)."""
+        """Note the steps missing before each row of its mission (the first row of a mission
+        this SDL has not seen since its start continues the stored ones) as a gap, and tell
+        ``on_gap``; :meth:`resolve_gaps` counts what stays missing."""
         for row in rows:
             mission = (row["uav_id"], row["mission_id"])
             last = self._last_step.get(mission)
@@ -212,17 +238,64 @@ class TelemetryWriter:
                 last = -1 if stored is None else stored
             step = row["step"]
             if step > last + 1:
-                self.stats.missing_steps += step - last - 1
-                log.warning(
-                    "telemetry of UAV %s, mission %s: steps %d-%d missing (%d samples), not "
-                    "received and no longer in the UAV's cache (missing steps so far: %d)",
-                    *mission,
-                    last + 1,
-                    step - 1,
-                    step - last - 1,
-                    self.stats.missing_steps,
-                )
+                with self._count_lock:
+                    self._gaps.append(Gap(*mission, last + 1, step - 1, time.monotonic()))
+                if self.on_gap is not None:
+                    self.on_gap(mission[0])
             self._last_step[mission] = max(last, step)
+
+    def resolve_gaps(self, uav_id: str | None = None, noted_before: float = math.inf) -> int:
+        """Write what is queued, then count the steps of the gaps noted before
+        ``noted_before`` (``time.monotonic()``) of ``uav_id`` (None: every UAV) that are
+        still not stored in :attr:`TelemetryStats.missing_steps`, each logged; returns
+        that count."""
+        self.flush()
+        with self._count_lock:
+            due = [
+                g
+                for g in self._gaps
+                if (uav_id is None or g.uav_id == uav_id) and g.noted_at < noted_before
+            ]
+            self._gaps = [g for g in self._gaps if g not in due]
+        missing = 0
+        with self._sessions() as session:
+            for gap in due:
+                stored = session.scalar(
+                    select(func.count())
+                    .select_from(TelemetryRow)
+                    .where(
+                        TelemetryRow.uav_id == gap.uav_id,
+                        TelemetryRow.mission_id == gap.mission_id,
+                        TelemetryRow.step.between(gap.first_step, gap.last_step),
+                    )
+                )
+                lost = gap.steps - int(stored or 0)
+                missing += lost
+                self._log_gap(gap, lost)
+        with self._count_lock:
+            self.stats.missing_steps += missing
+        return missing
+
+    def _log_gap(self, gap: Gap, lost: int) -> None:
+        if lost == 0:
+            log.info(
+                "telemetry of UAV %s, mission %s: steps %d-%d fetched again from its cache",
+                gap.uav_id,
+                gap.mission_id,
+                gap.first_step,
+                gap.last_step,
+            )
+            return
+        log.warning(
+            "telemetry of UAV %s, mission %s: %d of steps %d-%d missing, not received and no "
+            "longer in the UAV's cache (missing steps so far: %d)",
+            gap.uav_id,
+            gap.mission_id,
+            lost,
+            gap.first_step,
+            gap.last_step,
+            self.stats.missing_steps + lost,
+        )
 
 
 def _insert_once(session: Session) -> Any:

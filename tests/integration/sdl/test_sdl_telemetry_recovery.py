@@ -8,10 +8,13 @@ from __future__ import annotations
 import httpx
 import zenoh
 from sqlalchemy import select
+from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.app import SharedDataLayer
+from services.shared_data_layer.bus.subscribers import CacheRefetch
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
+from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from tests.integration.sdl import factories
 from tests.unit.wire.loopback import RestartableRouter, client_settings, wait_until
 from uavoran.wire import codec, durable, keys
@@ -67,6 +70,8 @@ def test_a_gap_past_the_cache_is_counted_on_health(
         _publish(publisher, range(5, 35))  # 30 samples while down: the cache keeps 25-34
         with SharedDataLayer(sdl_settings, rest=True) as second:
             assert wait_until(lambda: second.telemetry.stats.written == 10), second.telemetry.stats
+            # (counted once the UAV's cache was fetched again and still lacks them)
+            assert wait_until(lambda: second.telemetry.stats.missing_steps == 20, 60)
             health = httpx.get(f"http://127.0.0.1:{second.rest_port}/health", timeout=10).json()
             steps = _stored_steps(second)
         publisher.undeclare()
@@ -121,3 +126,38 @@ def test_a_router_outage_past_the_cache_is_counted_by_zenoh_and_by_step(
             publisher.undeclare()
     assert steps == [*range(5), *range(25, 35)]
     assert stats.missing_steps == 20
+
+
+def test_a_gap_the_cache_still_holds_is_fetched_again(
+    store: sessionmaker[Session], router_endpoint: str
+) -> None:
+    # the race after a restart: the subscriber's history missed a UAV whose route was not
+    # known yet, and its live samples came first, so steps 5-19 were never delivered
+    writer = TelemetryWriter(store, batch_size=100, flush_interval_s=0.05)
+    with (
+        open_session(client_settings(router_endpoint)) as uav,
+        open_session(client_settings(router_endpoint)) as sdl_session,
+    ):
+        publisher = durable.declare_publisher(uav, keys.uav_telemetry("uav-1"), 100)
+        _publish(publisher, range(21))  # in the UAV's cache
+        refetch = CacheRefetch(sdl_session, writer, _submit_to(writer))
+        writer.on_gap = refetch.request
+        writer.start()
+        for step in [*range(5), 20]:
+            data, encoding = codec.encode(factories.telemetry(step))
+            writer.submit(keys.uav_telemetry("uav-1"), data, str(encoding))
+        assert wait_until(lambda: writer.stats.written == 21, timeout_s=60), writer.stats
+        refetch.undeclare()
+        writer.stop()
+        publisher.undeclare()
+    with store() as session:
+        steps = list(session.scalars(select(TelemetryRow.step).order_by(TelemetryRow.step)))
+    assert steps == list(range(21))
+    assert writer.stats.missing_steps == 0 and writer.stats.duplicates == 6
+
+
+def _submit_to(writer: TelemetryWriter):
+    def submit(sample: zenoh.Sample) -> None:
+        writer.submit(str(sample.key_expr), sample.payload.to_bytes(), str(sample.encoding))
+
+    return submit
