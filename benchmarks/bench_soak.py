@@ -35,7 +35,7 @@ settle, and each is checked:
   in both).
 
 Run from the repository root: ``python benchmarks/bench_soak.py [--uavs 10] [--minutes 5]
-[--seed 0] [--postgres URL [--pg-cluster 15/main | --no-pg-faults]] [--log FILE]``.
+[--seed 0] [--postgres URL [--pg-cluster 15/main]] [--log FILE]``.
 """
 
 from __future__ import annotations
@@ -1003,7 +1003,6 @@ def main() -> int:
         default="15/main",
         help="VERSION/NAME of that server's cluster, for the postgres fault (pg_ctlcluster)",
     )
-    parser.add_argument("--no-pg-faults", action="store_true", help="never stop PostgreSQL")
     parser.add_argument("--finetune-every", type=int, default=5)
     parser.add_argument("--settle-s", type=float, default=180.0)
     parser.add_argument("--log", type=Path, help="write every log line of the parts there")
@@ -1017,7 +1016,7 @@ def main() -> int:
         log_path=args.log,
     )
     if args.postgres:
-        config.pg_cluster = None if args.no_pg_faults else args.pg_cluster
+        config.pg_cluster = args.pg_cluster
         with postgres_schema(args.postgres) as url:
             config.database_url = url
             report = run_soak(config)
