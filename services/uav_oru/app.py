@@ -30,6 +30,12 @@ from uavoran.wire.session import open_session
 
 log = logging.getLogger(__name__)
 
+PUBLISHED_BEFORE_START = (
+    "not flown: published before this UAV agent started (an agent that restarted does not "
+    "fly its predecessor's missions); send it again"
+)
+"""The FAILED detail of a mission from before the agent's start."""
+
 
 class UavAgent(Service):
     """One simulated UAV carrying an O-RU.
@@ -105,13 +111,16 @@ class UavAgent(Service):
         if mission.mission_id in self._seen:
             log.info("mission %s already received: ignored", mission.mission_id)
             return
-        if 0 < mission.created_unix_ms < self._started_unix_ms:
-            # the rApp's cache of this UAV's missions, fetched when the agent starts
-            log.info(
-                "mission %s was published before this agent started: ignored", mission.mission_id
-            )
-            return
         self._seen.add(mission.mission_id)
+        if 0 < mission.created_unix_ms < self._started_unix_ms:
+            # the rApp's cache of this UAV's missions, fetched when the agent starts: one its
+            # predecessor finished stays as it ended (a final phase is kept), one it had not
+            # finished is lost with it, and says so instead of waiting forever
+            log.warning(
+                "mission %s was published before this agent started: not flown", mission.mission_id
+            )
+            self._runner.status(mission, Phase.PHASE_FAILED, detail=PUBLISHED_BEFORE_START)
+            return
         log.info(
             "mission %s: %s, fine-tune %d episodes (queue %d)",
             mission.mission_id,

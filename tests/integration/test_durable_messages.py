@@ -2,7 +2,8 @@
 publishes while the router is closed reaches its UAV when the router is back; a restarted rApp
 lists the missions it published (its journal) and catches up on the statuses and results its
 UAVs published while it was down (their caches); a model registered while the xApp's router
-was closed becomes its latest when the router is back."""
+was closed becomes its latest when the router is back; a UAV agent does not fly a mission
+published before it started, and fails it with the reason."""
 
 from __future__ import annotations
 
@@ -19,7 +20,9 @@ from services.non_rt_ric.bus.missions import MissionBoard, MissionPhase, Tracked
 from services.non_rt_ric.core.journal import Journal
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
+from services.uav_oru.app import PUBLISHED_BEFORE_START, UavAgent
 from services.uav_oru.publishers import UavPublishers
+from services.uav_oru.settings import UavSettings
 from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
 from tests.unit.wire.loopback import RestartableRouter, client_settings, wait_until
@@ -166,6 +169,26 @@ def test_a_model_registered_while_the_xapps_router_is_closed_becomes_its_latest(
             assert wait_until(
                 lambda: xapp.actions.policies.latest()["base"] == new.model_id, timeout_s=30
             )
+
+
+def test_a_mission_published_before_its_uav_agent_started_fails_with_the_reason(
+    router: RestartableRouter, tmp_path: Path
+) -> None:
+    # the rApp's cache holds it for the agent's predecessor (or no agent was up): the agent
+    # that starts now does not fly it, and says so, so that it does not wait forever
+    with open_session(client_settings(router.endpoint)) as rapp:
+        board = MissionBoard(rapp, Journal(tmp_path / "missions.jsonl"))
+        declared = board.declare()
+        board.publish(tracked("m-before"))
+        time.sleep(0.05)
+        settings = client_settings(router.endpoint, UavSettings, uav_id="uav-1")
+        with UavAgent(settings):
+            assert wait_until(lambda: _phase(board, "m-before") == MissionPhase.FAILED, 30)
+        failed = board.get("m-before")
+        for entity in declared:
+            entity.undeclare()
+        board.close()
+    assert failed is not None and failed.detail == PUBLISHED_BEFORE_START
 
 
 def _phase(board: MissionBoard, mission_id: str) -> MissionPhase | None:
