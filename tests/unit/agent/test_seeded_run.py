@@ -1,25 +1,35 @@
 """A short seeded run in the foreground gives the same episodes and evaluations as it did
-when these figures were recorded: a refactoring of the training loop must not change them."""
+when these figures were recorded: a refactoring of the training loop must not change them.
 
+The run is a child process with torch's portable kernels (``ATEN_CPU_CAPABILITY=default``)
+and MKL's results made the same on every x86 CPU (``MKL_CBWR=COMPATIBLE``): with the kernels
+each machine picks for itself, the same seed gives other floats on another CPU, and the
+figures below would pin the machine rather than the code."""
+
+import json
 import math
+import os
+import subprocess
+import sys
 
 import pytest
 
-from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.trainer import train
-from uavoran.agent.transfer import default_config
-
-EVALUATIONS = [(0, 1.0, 0.707417), (18, 0.0, math.inf), (32, 0.0, math.inf), (40, 0.0, math.inf)]
+EVALUATIONS = [(0, 1.0, 0.707417), (16, 0.0, math.inf), (32, 0.0, math.inf), (40, 0.0, math.inf)]
 FIRST_RETURNS = [
-    -674.83, -1011.99, -871.1, -1006.3, -1194.59, -1326.38,
-    -1284.36, -1074.03, -1205.96, -1410.97, -38.63, -54.43,
+    -968.55, -674.83, -886.63, -990.95, -1193.44, -1311.63,
+    -1199.45, -1072.33, -765.03, -2199.67, -1083.78, -30.49,
 ]  # fmt: skip
-GRADIENT_UPDATES = 1446
-STEPS = 10369
+GRADIENT_UPDATES = 1381
+STEPS = 10062
+PORTABLE_NUMERICS = {"ATEN_CPU_CAPABILITY": "default", "MKL_CBWR": "COMPATIBLE"}
 
 
-@pytest.mark.slow
-def test_a_seeded_foreground_run_is_reproduced_exactly():
+def seeded_run() -> dict:
+    """The pinned run's evaluations, first returns, updates and steps."""
+    from uavoran.agent.evaluation import EvaluationSet
+    from uavoran.agent.trainer import train
+    from uavoran.agent.transfer import default_config
+
     config = default_config(
         "env2",
         seed=3,
@@ -33,8 +43,31 @@ def test_a_seeded_foreground_run_is_reproduced_exactly():
     )
     eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
     result = train(config, progress=False, eval_set=eval_set, meter_kind="estimate")
-    got = [(e.episode, e.success_rate, round(e.optimality_gap, 6)) for e in result.evaluations]
-    assert got == EVALUATIONS
-    assert [round(e.ret, 2) for e in result.episodes[:12]] == FIRST_RETURNS
-    assert result.summary["gradient_updates"] == GRADIENT_UPDATES
-    assert sum(e.steps for e in result.episodes) == STEPS
+    return {
+        "evaluations": [
+            (e.episode, e.success_rate, round(e.optimality_gap, 6)) for e in result.evaluations
+        ],
+        "returns": [round(e.ret, 2) for e in result.episodes[:12]],
+        "updates": result.summary["gradient_updates"],
+        "steps": sum(e.steps for e in result.episodes),
+    }
+
+
+@pytest.mark.slow
+def test_a_seeded_foreground_run_is_reproduced_exactly() -> None:
+    script = (
+        "import json; from tests.unit.agent.test_seeded_run import seeded_run; "
+        "print(json.dumps(seeded_run()))"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        env={**os.environ, **PORTABLE_NUMERICS},
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    got = json.loads(done.stdout.splitlines()[-1])
+    assert [tuple(e) for e in got["evaluations"]] == EVALUATIONS
+    assert got["returns"] == FIRST_RETURNS
+    assert got["updates"] == GRADIENT_UPDATES
+    assert got["steps"] == STEPS

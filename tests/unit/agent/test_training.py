@@ -186,7 +186,7 @@ def test_experiment_quick_writes_table_i(tmp_path):
     assert transfer["convergence_episode_reduction"][3] in ("=", ">=", "<=", "n/a")
     # a median not reached lies past the longest run: the quick budget
     median, bound = transfer["convergence_episode"], transfer["convergence_episode_bound"]
-    assert median is not None or bound == 16
+    assert median is not None or bound >= 16  # (16 UAVs in parallel may finish more)
     assert summary["straight_prior"] and "corrects the exact straight-flight prior" in table
     base = json.loads((tmp_path / "runs" / "base-scratch-seed0" / "summary.json").read_text())
     assert base["straight_prior"] is True
