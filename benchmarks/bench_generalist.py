@@ -20,13 +20,13 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.dqn import build_network
+from uavoran.agent.config import TrainConfig, apply_spec
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.generalist import load_model_ref
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.agent.spec import ModelSpec, apply_spec
 from uavoran.jsonio import strict_json
+from uavoran.model.generalist import load_model_ref
+from uavoran.model.network import build_network
+from uavoran.model.policy import GreedyPolicy
+from uavoran.model.spec import ModelSpec
 from uavoran.speed import speed_index
 
 HELD_OUT_SEED = 777

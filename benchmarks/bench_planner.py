@@ -22,8 +22,9 @@ import numpy as np
 from scipy.ndimage import gaussian_filter
 from scipy.sparse.csgraph import dijkstra
 
+from uavoran.cost import TrajectoryCost
 from uavoran.jsonio import strict_json
-from uavoran.planner import Planner, TrajectoryCost
+from uavoran.planner import Planner
 from uavoran.radio.radiomap import RadioMap
 
 

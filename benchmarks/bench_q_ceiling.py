@@ -30,14 +30,14 @@ from tqdm import tqdm
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.dqn import build_network
+from uavoran.agent.config import TrainConfig, model_spec
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.spec import model_spec
 from uavoran.agent.transfer import default_config
-from uavoran.env.core import MOVES, TrajectoryCore
+from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenarios import get_scenario
 from uavoran.jsonio import strict_json
+from uavoran.lattice import MOVES
+from uavoran.model.network import build_network
 
 NETWORKS = {
     "no position grid, 20/80 m patches": {"grid_levels": (), "patch_spacings_m": (20.0, 80.0)},

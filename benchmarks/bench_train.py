@@ -29,13 +29,13 @@ import torch
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
-from uavoran.agent.dqn import build_network
+from uavoran.agent.config import model_spec
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
 from uavoran.jsonio import strict_json
+from uavoran.model.network import build_network
+from uavoran.model.policy import GreedyPolicy
 
 HELDOUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is ``TrainConfig.eval_seed``)."""

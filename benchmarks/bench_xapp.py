@@ -47,7 +47,7 @@ if TYPE_CHECKING:  # imported where used: the UAV process never loads torch
     import zenoh
     from google.protobuf.message import Message
 
-    from uavoran.agent.checkpoint import SavedModel
+    from uavoran.model.checkpoint import SavedModel
 
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
@@ -204,10 +204,10 @@ def bench_model() -> SavedModel:
     """A model of the default config with perturbed weights (no training needed)."""
     import torch
 
-    from uavoran.agent.checkpoint import SavedModel, new_model_id
-    from uavoran.agent.dqn import build_network
-    from uavoran.agent.spec import model_spec
+    from uavoran.agent.config import model_spec
     from uavoran.agent.transfer import default_config
+    from uavoran.model.checkpoint import SavedModel, new_model_id
+    from uavoran.model.network import build_network
 
     config = default_config("base")
     torch.manual_seed(0)
@@ -224,7 +224,7 @@ def bench_model() -> SavedModel:
 
 def forward_pass_ms(model: SavedModel, batches: tuple[int, ...] = (1, 10, 100, 256)) -> dict:
     """Median time of one ``GreedyPolicy.q_values`` call per batch size [ms], in this thread."""
-    from uavoran.agent.policy import GreedyPolicy
+    from uavoran.model.policy import GreedyPolicy
 
     policy = GreedyPolicy(model)
     rng = np.random.default_rng(1)
@@ -325,7 +325,7 @@ def main() -> dict:
 
     from services.shared_data_layer.app import SharedDataLayer
     from services.shared_data_layer.settings import SdlSettings
-    from uavoran.agent.wire import model_artifact
+    from uavoran.model.wire import model_artifact
     from uavoran.wire import keys
     from uavoran.wire.messages import ModelArtifact
     from uavoran.wire.query import upload

@@ -9,7 +9,7 @@ old one did when it was saved. The weights, model id, parent, config
 and metrics are kept as they are.
 
 The offset clip is not in a v1 config: it is taken as ``--offset-clip`` (default: this
-version's, :data:`uavoran.env.core.OFFSET_CLIP`, that of every model trained since the
+version's, :data:`uavoran.lattice.OFFSET_CLIP`, that of every model trained since the
 egocentric observation; earlier ones clipped at 10).
 
 Run: ``python scripts/convert_model_v1.py OLD.safetensors NEW.safetensors [--offset-clip X]``.
@@ -25,11 +25,10 @@ from typing import Any
 
 from safetensors.torch import load
 
-from uavoran.agent.checkpoint import OLD_FORMATS, SavedModel, header_metadata, save_model
-from uavoran.agent.network import PriorSpec
-from uavoran.agent.spec import ModelSpec, ObservationSpec
-from uavoran.env.core import OFFSET_CLIP, OFFSET_INDEX
 from uavoran.errors import UserError
+from uavoran.lattice import OFFSET_CLIP, OFFSET_INDEX
+from uavoran.model.checkpoint import OLD_FORMATS, SavedModel, header_metadata, save_model
+from uavoran.model.spec import ModelSpec, ObservationSpec, PriorSpec
 
 ADDED_LATER: dict[str, Any] = {
     "fourier_octaves": 0,
@@ -127,7 +126,7 @@ def convert(old: Path, new: Path, offset_clip: float = OFFSET_CLIP) -> SavedMode
         config=json.loads(meta["config"]),
         metrics=json.loads(meta["metrics"]),
     )
-    from uavoran.agent.policy import GreedyPolicy
+    from uavoran.model.policy import GreedyPolicy
 
     GreedyPolicy(model)  # the weights fit the network the spec describes
     save_model(new, model)

@@ -1,5 +1,5 @@
-"""(Re)build ``uavoran/agent/data/scratch_reference.json``, the from-scratch reference a
-fine-tune is compared with (:mod:`uavoran.agent.reference`), from a study's runs:
+"""(Re)build ``uavoran/studies/data/scratch_reference.json``, the from-scratch reference a
+fine-tune is compared with (:mod:`uavoran.studies.reference`), from a study's runs:
 
     .venv/bin/python scripts/scratch_reference.py out/study \\
         --command "uavoran experiment transfer --seeds 5 --arms scratch --out out/study"
@@ -83,7 +83,7 @@ def build(folder: Path, command: str) -> dict[str, Any]:
             "From-scratch runs (the default learner) per city, each scored on the city's fixed "
             "evaluation set during training; built by scripts/scratch_reference.py. A "
             "fine-tune is compared only with these runs of its own city, at the gap it "
-            "reached (uavoran.agent.reference). Training time and energy were measured on "
+            "reached (uavoran.studies.reference). Training time and energy were measured on "
             "the machine that ran the command; episodes do not depend on it."
         ),
         "cities": {c: sorted(runs, key=lambda r: r["seed"]) for c, runs in sorted(cities.items())},

@@ -21,9 +21,9 @@ import zenoh
 from tqdm import tqdm
 
 from services.launcher import System
-from uavoran.agent.reference import compare_with_scratch
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
+from uavoran.studies.reference import compare_with_scratch
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
@@ -225,9 +225,10 @@ def summarise(
 ) -> dict[str, Any]:
     """Print and write the summary and the trajectory picture of a finished mission."""
     from uavoran.cli import scenario_areas
-    from uavoran.env.core import EnvConfig
+    from uavoran.cost import TrajectoryCost
+    from uavoran.env.config import EnvConfig
     from uavoran.env.scenarios import get_scenario
-    from uavoran.planner import Planner, TrajectoryCost
+    from uavoran.planner import Planner
     from uavoran.plots import plot_radiomap
 
     result = watch.result

@@ -20,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from uavoran.agent.policy import GreedyPolicy
+    from uavoran.model.policy import GreedyPolicy
 
 __version__ = "0.1.0"
 
@@ -28,7 +28,7 @@ __version__ = "0.1.0"
 def load_policy(ref: str | Path) -> GreedyPolicy:
     """The greedy policy of a saved model (a ``.safetensors`` path, or ``generalist``): call
     it on one observation for one action, or on a batch for a batch
-    (:func:`uavoran.agent.policy.load_policy`)."""
-    from uavoran.agent.policy import load_policy as load
+    (:func:`uavoran.model.policy.load_policy`)."""
+    from uavoran.model.policy import load_policy as load
 
     return load(ref)

@@ -180,8 +180,9 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- plan
 def cmd_plan(args: argparse.Namespace) -> int:
+    from uavoran.cost import TrajectoryCost
     from uavoran.env.scenarios import get_scenario
-    from uavoran.planner import TrajectoryCost, plan_command
+    from uavoran.planner import plan_command
 
     scenario = get_scenario(args.scenario)
     radio_map = scenario.radio_map()
@@ -217,8 +218,9 @@ def cmd_plan(args: argparse.Namespace) -> int:
 
 # ---------------------------------------------------------------------------- demand
 def cmd_demand(args: argparse.Namespace) -> int:
-    from uavoran.demand import DemandConfig, identify_target
+    from uavoran.demand import identify_target
     from uavoran.env.scenarios import get_scenario
+    from uavoran.link import DemandConfig
 
     scenario = get_scenario(args.scenario)
     radio_map = scenario.radio_map()
@@ -460,9 +462,9 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
 
 
 def cmd_transfer(args: argparse.Namespace) -> int:
-    from uavoran.agent.generalist import load_model_ref
     from uavoran.agent.trainer import train, write_outputs
     from uavoran.agent.transfer import run_chain
+    from uavoran.model.generalist import load_model_ref
 
     parent = load_model_ref(args.from_model) if args.from_model else None
     if args.chain:
@@ -504,12 +506,11 @@ def cmd_transfer(args: argparse.Namespace) -> int:
 def cmd_evaluate(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from uavoran.agent.checkpoint import check_compatible
-    from uavoran.agent.config import TrainConfig
+    from uavoran.agent.config import TrainConfig, apply_spec
     from uavoran.agent.evaluation import EvaluationSet
-    from uavoran.agent.generalist import load_model_ref
-    from uavoran.agent.policy import GreedyPolicy
-    from uavoran.agent.spec import apply_spec
+    from uavoran.agent.parent import check_compatible
+    from uavoran.model.generalist import load_model_ref
+    from uavoran.model.policy import GreedyPolicy
 
     model = load_model_ref(args.model)
     # the observation is the model's own (its spec), the rest of the env its run's
@@ -551,7 +552,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
 
 
 def cmd_experiment(args: argparse.Namespace) -> int:
-    from uavoran.agent.runner import RunsFailed
+    from uavoran.studies.runner import RunsFailed
 
     if args.seeds < 1:
         raise UserError("--seeds must be at least 1")
@@ -565,8 +566,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
 
 
 def _paper_experiment(args: argparse.Namespace) -> int:
-    from uavoran.agent.experiment import run_paper_experiment
     from uavoran.agent.transfer import default_config
+    from uavoran.studies.experiment import run_paper_experiment
 
     config = default_config(straight_prior=not args.no_prior)
     if args.max_episodes:
@@ -586,9 +587,9 @@ def _paper_experiment(args: argparse.Namespace) -> int:
 
 
 def _transfer_study(args: argparse.Namespace) -> int:
-    from uavoran.agent.generalist import SHIPPED
-    from uavoran.agent.study import run_transfer_study
     from uavoran.env.scenarios import get_scenario
+    from uavoran.model.generalist import SHIPPED
+    from uavoran.studies.study import run_transfer_study
 
     cities = tuple(c.strip() for c in args.cities.split(",") if c.strip())
     arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())

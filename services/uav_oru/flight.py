@@ -14,8 +14,9 @@ import numpy as np
 import zenoh
 import zenoh.ext
 
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
+from uavoran.model.policy import GreedyPolicy
 from uavoran.wire import durable, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry

@@ -21,16 +21,17 @@ from services.uav_oru.acked import Stopped, retried, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, promotion_gate
 from services.uav_oru.publishers import UavPublishers
-from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, TrainResult, train
 from uavoran.agent.transfer import transfer_config
-from uavoran.agent.wire import model_artifact, model_from_artifact, training_record
+from uavoran.agent.wire import training_record
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
 from uavoran.env.core import TrajectoryCore
 from uavoran.errors import UserError
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.policy import GreedyPolicy
+from uavoran.model.wire import model_artifact, model_from_artifact
 from uavoran.planner import Planner
 from uavoran.wire import durable, keys
 from uavoran.wire.messages import (

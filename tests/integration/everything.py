@@ -25,7 +25,7 @@ from tests.integration.sdl import factories
 from tests.integration.sdl.conftest import fresh_database, reachable
 from tests.unit.near_rt_ric.models import saved_model
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
-from uavoran.agent.wire import model_artifact
+from uavoran.model.wire import model_artifact
 from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.query import upload

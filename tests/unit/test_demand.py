@@ -1,8 +1,9 @@
 import numpy as np
 import pytest
 
-from uavoran.demand import AirToGroundLink, DemandConfig, best_candidates, identify_target
+from uavoran.demand import best_candidates, identify_target
 from uavoran.errors import UserError
+from uavoran.link import AirToGroundLink, DemandConfig
 
 
 def test_sinr_falls_with_distance_and_radius_is_the_threshold_crossing():

@@ -10,8 +10,9 @@ import numpy as np
 import pytest
 from scipy.sparse.csgraph import dijkstra
 
+from uavoran.cost import TrajectoryCost
 from uavoran.errors import UserError
-from uavoran.planner import Plan, Planner, TrajectoryCost, plan_command
+from uavoran.planner import Plan, Planner, plan_command
 from uavoran.radio.radiomap import RadioMap
 
 ALTITUDE_M = 100.0

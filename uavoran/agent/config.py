@@ -1,4 +1,5 @@
-"""Hyper-parameters of one training run (from scratch or transfer), saved with its results."""
+"""Hyper-parameters of one training run (from scratch or transfer), saved with its results, and
+the spec of the network it trains (:func:`model_spec`, :func:`apply_spec`)."""
 
 from __future__ import annotations
 
@@ -8,9 +9,11 @@ import typing
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
-from uavoran.env.core import EnvConfig
+from uavoran.env.config import EnvConfig
 from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
+from uavoran.lattice import OFFSET_CLIP, OFFSET_INDEX
+from uavoran.model.spec import ModelSpec, ObservationSpec, PriorSpec
 
 
 @dataclass(frozen=True)
@@ -180,3 +183,88 @@ def generalist_config(scenario: str = "generated", **overrides: Any) -> TrainCon
         mirror_frame=True,
     )
     return dataclasses.replace(config, **overrides)
+
+
+def observation_spec(env: EnvConfig, obs_dim: int) -> ObservationSpec:
+    """The observation ``env`` gives, ``obs_dim`` long."""
+    return ObservationSpec(
+        kind=env.observation,
+        obs_dim=obs_dim,
+        step_m=env.step_m,
+        offset_scale_m=env.offset_scale_m,
+        offset_clip=OFFSET_CLIP,
+        patch_cells=env.patch_cells,
+        patch_spacings_m=tuple(env.patch_spacings_m),
+        observe_last_move=env.observe_last_move,
+    )
+
+
+def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
+    """The spec of the network ``config`` trains over an observation ``obs_dim`` long; its
+    prior charges the config's reward distance weight."""
+    env, rw = config.env, config.env.reward
+    prior = None
+    if config.uses_prior:
+        prior = PriorSpec(
+            reward_scale=config.reward_scale,
+            gamma=config.gamma,
+            step_m=env.step_m,
+            offset_scale_m=env.offset_scale_m,
+            step_penalty=rw.step_penalty,
+            distance_weight_per_km=rw.distance_weight,
+            reach_bonus=rw.reach_bonus,
+            reach_tolerance_m=env.reach_tolerance_m,
+            reversal_penalty=rw.reversal_penalty,
+            offset_index=OFFSET_INDEX[env.observation],
+        )
+    return ModelSpec(
+        observation=observation_spec(env, obs_dim),
+        n_actions=n_actions,
+        hidden=tuple(config.hidden),
+        grid_levels=tuple(config.grid_levels),
+        grid_features=config.grid_features,
+        mirror_frame=config.mirror_frame,
+        generalist_base=config.generalist_base,
+        per_step_correction=config.per_step_correction and prior is not None,
+        prior=prior,
+    )
+
+
+def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
+    """``config`` training the network ``spec`` describes: its observation, layers and prior
+    (with the reward constants the prior is built from) taken from the spec, whatever
+    ``config`` said; every other setting kept."""
+    obs = spec.observation
+    env = dataclasses.replace(
+        config.env,
+        observation=obs.kind,
+        step_m=obs.step_m,
+        offset_scale_m=obs.offset_scale_m,
+        patch_cells=obs.patch_cells,
+        patch_spacings_m=obs.patch_spacings_m,
+        observe_last_move=obs.observe_last_move,
+    )
+    network: dict[str, Any] = {
+        "hidden": spec.hidden,
+        "grid_levels": spec.grid_levels,
+        "grid_features": spec.grid_features,
+        "mirror_frame": spec.mirror_frame,
+        "generalist_base": spec.generalist_base,
+        "straight_prior": spec.prior is not None,
+    }
+    if (p := spec.prior) is not None:
+        reward = dataclasses.replace(
+            env.reward,
+            distance_metric="manhattan",
+            step_penalty=p.step_penalty,
+            distance_weight=p.distance_weight_per_km,
+            reach_bonus=p.reach_bonus,
+            reversal_penalty=p.reversal_penalty,
+        )
+        env = dataclasses.replace(env, reward=reward, reach_tolerance_m=p.reach_tolerance_m)
+        network |= {
+            "gamma": p.gamma,
+            "reward_scale": p.reward_scale,
+            "per_step_correction": spec.per_step_correction,
+        }
+    return dataclasses.replace(config, env=env, **network)

@@ -8,12 +8,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.network import BASE_START, DuelingQNetwork, MirrorFrame, StraightPrior
+from uavoran.agent.config import TrainConfig, model_spec
 from uavoran.agent.replay import Transitions
-from uavoran.agent.spec import ModelSpec, model_spec
-from uavoran.env.core import OFFSET_INDEX
-from uavoran.errors import UserError
+from uavoran.model.network import DuelingQNetwork, build_network
 
 
 def _rows(
@@ -45,53 +42,6 @@ def double_q_targets(
             torch.as_tensor(batch.ret, dtype=torch.float32)
             + torch.as_tensor(batch.discount, dtype=torch.float32) * q_next
         )
-
-
-def build_network(spec: ModelSpec) -> DuelingQNetwork:
-    """The Q-network ``spec`` describes (the same call rebuilds a saved model: nothing but
-    the spec decides its form)."""
-    obs, obs_dim = spec.observation, spec.obs_dim
-    prior = StraightPrior(spec.prior) if spec.prior is not None else None
-    if obs.kind == "egocentric" and spec.grid_levels:
-        raise UserError(
-            "the egocentric observation has no position for a position grid to read: set "
-            "grid_levels=()"
-        )
-    mirror, ego_start = None, 0
-    if spec.mirror_frame:
-        if obs.kind == "position":
-            raise UserError("mirror_frame needs a patch observation")
-        ego_start = OFFSET_INDEX[obs.kind]
-        mirror = MirrorFrame(
-            obs_dim - ego_start, len(obs.patch_spacings_m), obs.patch_cells, obs.observe_last_move
-        )
-    base = None
-    if spec.generalist_base:
-        if obs.kind != "patch" or spec.mirror_frame:
-            raise UserError("a generalist base goes with the patch observation, unmirrored")
-        base = DuelingQNetwork(
-            obs_dim - BASE_START,
-            spec.n_actions,
-            spec.hidden,
-            mirror=MirrorFrame(
-                obs_dim - BASE_START,
-                len(obs.patch_spacings_m),
-                obs.patch_cells,
-                obs.observe_last_move,
-            ),
-        )
-    return DuelingQNetwork(
-        obs_dim,
-        spec.n_actions,
-        spec.hidden,
-        prior,
-        spec.grid_levels,
-        spec.grid_features,
-        spec.per_step_correction,
-        mirror,
-        ego_start,
-        base,
-    )
 
 
 class DQNAgent:

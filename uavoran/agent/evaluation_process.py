@@ -27,10 +27,10 @@ import torch
 
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
-from uavoran.agent.policy import inference_network
-from uavoran.agent.spec import ModelSpec, spec_from_dict
 from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.scenarios import export_registered, import_registered
+from uavoran.model.policy import inference_network
+from uavoran.model.spec import ModelSpec, spec_from_dict
 
 
 def can_spawn_evaluator() -> bool:

@@ -21,7 +21,7 @@ from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
 from uavoran.agent.evaluation_process import EvaluationProcess, snapshot_policy
-from uavoran.agent.spec import ModelSpec
+from uavoran.model.spec import ModelSpec
 
 log = logging.getLogger(__name__)
 

@@ -18,14 +18,6 @@ import numpy as np
 import torch
 from tqdm import tqdm
 
-from uavoran.agent.checkpoint import (
-    SavedModel,
-    check_compatible,
-    check_same_q_form,
-    is_base_of,
-    new_model_id,
-    save_model,
-)
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, table_metrics
 from uavoran.agent.dqn import DQNAgent
@@ -38,12 +30,14 @@ from uavoran.agent.evaluator import (
     Snapshot,
 )
 from uavoran.agent.exploration import Exploration
+from uavoran.agent.parent import check_compatible, check_same_q_form, is_base_of
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.agent.threads import use_cpu_threads
 from uavoran.energy import EnergyMeter, EnergyReading, MeterKind, make_meter
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
+from uavoran.model.checkpoint import SavedModel, new_model_id, save_model
 
 log = logging.getLogger(__name__)
 
@@ -116,7 +110,7 @@ def train(
     another scenario keeps every layer but the position grid, which starts afresh (the parent's
     grid is a memory of its own city, see :meth:`DQNAgent.load_weights`); a generalist parent
     becomes the frozen base of a network that learns the city's residual
-    (:func:`uavoran.agent.checkpoint.is_base_of`). A parent whose network
+    (:func:`uavoran.agent.parent.is_base_of`). A parent whose network
     has the other form (with or without the prior, see :func:`check_same_q_form`) or does not
     fit the environment is refused before anything starts.
 

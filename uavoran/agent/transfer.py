@@ -5,10 +5,9 @@ from __future__ import annotations
 from dataclasses import replace
 from pathlib import Path
 
-from uavoran.agent.checkpoint import SavedModel
-from uavoran.agent.config import TrainConfig, training_env_config
-from uavoran.agent.spec import apply_spec
+from uavoran.agent.config import TrainConfig, apply_spec, training_env_config
 from uavoran.agent.trainer import TrainResult, train, write_outputs
+from uavoran.model.checkpoint import SavedModel
 
 
 def scenario_config(config: TrainConfig, scenario: str) -> TrainConfig:
@@ -63,7 +62,7 @@ defaults (and its overrides), never from its parent's run."""
 
 def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConfig:
     """The config of a transfer from ``parent`` into ``scenario``: the parent's network and
-    observation (from its spec, :func:`uavoran.agent.spec.apply_spec`), reward and
+    observation (from its spec, :func:`uavoran.agent.config.apply_spec`), reward and
     hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
     then ``overrides``. A generalist parent becomes the frozen base of the default learner
     (with a position grid, the memory of its own city), which learns the residual. How much

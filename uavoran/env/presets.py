@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import replace
 from typing import Any
 
-from uavoran.env.core import EnvConfig, RewardConfig
+from uavoran.env.config import EnvConfig, RewardConfig
 
 
 def default_env_config(**overrides: Any) -> EnvConfig:

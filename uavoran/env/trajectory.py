@@ -9,7 +9,8 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
 from uavoran.env.presets import default_env_config
 
 
@@ -69,7 +70,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
 
     ## Arguments
     ``gym.make("uavoran/UavTrajectory-v0", config=None, render_mode=None, **overrides)``: an
-    :class:`~uavoran.env.core.EnvConfig`, or its fields as keyword arguments (``scenario``,
+    :class:`~uavoran.env.config.EnvConfig`, or its fields as keyword arguments (``scenario``,
     ``observation``, ...).
 
     ## Version History

@@ -9,7 +9,8 @@ import gymnasium as gym
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
-from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
 from uavoran.env.presets import default_env_config
 
 

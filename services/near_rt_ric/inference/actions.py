@@ -12,7 +12,7 @@ import numpy as np
 from services.near_rt_ric.inference.batcher import Batcher, Decision
 from services.near_rt_ric.inference.errors import ActionError, Stopping
 from services.near_rt_ric.inference.policies import PolicyStore
-from uavoran.agent.policy import GreedyPolicy
+from uavoran.model.policy import GreedyPolicy
 
 
 class Actions:

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from services.near_rt_ric.inference.errors import ActionError, InvalidRequest, Stopping
-from uavoran.agent.policy import GreedyPolicy
+from uavoran.model.policy import GreedyPolicy
 
 log = logging.getLogger(__name__)
 

@@ -24,9 +24,9 @@ from services.near_rt_ric.inference.errors import (
     SdlUnavailable,
     Stopping,
 )
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.agent.wire import model_from_artifact
 from uavoran.errors import UserError
+from uavoran.model.policy import GreedyPolicy
+from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, ModelRegistered

@@ -7,7 +7,7 @@ import logging
 
 import zenoh
 
-from uavoran.agent.wire import model_from_artifact
+from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, Scenario, TrainingRecord, UploadAck

@@ -15,9 +15,11 @@ from typing import Any, Literal
 import numpy as np
 
 from uavoran.cli import scenario_areas
-from uavoran.demand import DemandConfig, DemandResult, identify_target
-from uavoran.env.core import EnvConfig, EpisodeSampler
+from uavoran.demand import DemandResult, identify_target
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import EpisodeSampler
 from uavoran.env.scenarios import SCENARIOS, Area, get_named_scenario
+from uavoran.link import DemandConfig
 
 Within = Literal["target-area", "map"]
 """Where p* may be: a free cell of the scenario's target area (as in the environment's

@@ -12,9 +12,10 @@ import time
 
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.training.jobs import TrainingJobs, TrainingOrder
-from uavoran.agent.generalist import NAME as GENERALIST
-from uavoran.agent.generalist import load_model_ref
-from uavoran.agent.wire import model_artifact, model_record
+from uavoran.agent.wire import model_record
+from uavoran.model.generalist import NAME as GENERALIST
+from uavoran.model.generalist import load_model_ref
+from uavoran.model.wire import model_artifact
 from uavoran.wire.errors import WireError
 
 log = logging.getLogger(__name__)

@@ -23,13 +23,14 @@ from queue import SimpleQueue
 from typing import Any
 
 from services.runtime import setup_logging
-from uavoran.agent.checkpoint import SavedModel, model_from_bytes
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
-from uavoran.agent.wire import model_artifact, training_record
+from uavoran.agent.wire import training_record
 from uavoran.env.scenarios import import_registered
+from uavoran.model.checkpoint import SavedModel, model_from_bytes
+from uavoran.model.wire import model_artifact
 
 log = logging.getLogger(__name__)
 

@@ -18,8 +18,8 @@ from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
-from uavoran.agent.checkpoint import SavedModel
-from uavoran.agent.wire import model_artifact
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.wire import model_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout
 from uavoran.wire.messages import ActionReply, ActionRequest

@@ -11,7 +11,7 @@ import zenoh
 from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
 from tests.unit.wire.loopback import client_settings
-from uavoran.agent.policy import GreedyPolicy
+from uavoran.model.policy import GreedyPolicy
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session
 

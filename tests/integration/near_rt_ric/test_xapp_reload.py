@@ -17,7 +17,7 @@ from services.near_rt_ric.app import NearRtRic
 from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
 from tests.unit.wire.loopback import wait_until
-from uavoran.agent.policy import GreedyPolicy
+from uavoran.model.policy import GreedyPolicy
 from uavoran.wire import keys
 from uavoran.wire.codec import encoding_of, put
 from uavoran.wire.messages import ModelRegistered, Telemetry

@@ -16,8 +16,8 @@ from services.near_rt_ric.app import NearRtRic
 from tests.integration.near_rt_ric.conftest import ask, publish
 from tests.unit.near_rt_ric.models import observations, saved_model
 from tests.unit.wire.loopback import wait_until
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.env.core import EnvConfig
+from uavoran.env.config import EnvConfig
+from uavoran.model.policy import GreedyPolicy
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encoding_of
 from uavoran.wire.errors import RemoteError

@@ -23,10 +23,9 @@ from services.runtime import api_token
 from services.shared_data_layer.app import SharedDataLayer
 from tests.integration.sdl.conftest import reachable
 from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
-from uavoran.agent.checkpoint import SavedModel
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.spec import model_spec
-from uavoran.agent.wire import model_artifact
+from uavoran.agent.config import TrainConfig, model_spec
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.wire import model_artifact
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.session import open_session
 

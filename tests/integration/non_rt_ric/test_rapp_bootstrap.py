@@ -53,7 +53,7 @@ def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None
 
 
 def test_an_empty_registry_can_get_the_generalist_as_its_root(tmp_path: Path) -> None:
-    from uavoran.agent.generalist import load_model_ref
+    from uavoran.model.generalist import load_model_ref
 
     shipped = load_model_ref("generalist")
     with running_stack(tmp_path, rapp_bootstrap=True, rapp_bootstrap_root="generalist") as stack:

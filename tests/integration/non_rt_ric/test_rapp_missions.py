@@ -17,9 +17,11 @@ from services.non_rt_ric.core.scenarios import USERS_PER_AREA
 from services.shared_data_layer.storage import reads
 from tests.integration.non_rt_ric.conftest import Stack, poll, running_stack, stub_model
 from tests.unit.wire.loopback import wait_until
-from uavoran.demand import DemandConfig, identify_target
-from uavoran.env.core import EnvConfig, EpisodeSampler
+from uavoran.demand import identify_target
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import EpisodeSampler
 from uavoran.env.scenarios import Area, get_scenario
+from uavoran.link import DemandConfig
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encoding_of, put
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, Point2, Telemetry

@@ -15,9 +15,11 @@ import pytest
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
 from services.runtime import API_TOKEN_FILE, api_token
 from tests.integration.non_rt_ric.conftest import Stack, running_stack
-from uavoran.demand import DemandConfig, identify_target
-from uavoran.env.core import EnvConfig, EpisodeSampler
+from uavoran.demand import identify_target
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import EpisodeSampler
 from uavoran.env.scenarios import SCENARIOS, get_scenario
+from uavoran.link import DemandConfig
 
 
 def test_health_is_ok_when_zenoh_and_the_sdl_answer(stack: Stack) -> None:

@@ -20,8 +20,8 @@ from tests.integration.non_rt_ric.conftest import Stack, finished, poll, running
 from tests.integration.sdl import factories
 from tests.integration.uav_oru.test_uav_mission import FINETUNE, untrained_base
 from tests.unit.wire.loopback import client_settings, wait_until
-from uavoran.agent.wire import model_artifact
 from uavoran.env.scenarios import Area, get_scenario, unregister
+from uavoran.model.wire import model_artifact
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.query import request, upload

@@ -23,7 +23,7 @@ from tests.integration.non_rt_ric.conftest import (
 )
 from tests.integration.sdl import factories
 from tests.unit.wire.loopback import wait_until
-from uavoran.agent.wire import model_from_artifact
+from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.messages import ModelArtifact, ModelRegistered
@@ -168,12 +168,12 @@ def test_a_chain_stores_each_stage_with_its_parent(stack: Stack) -> None:
 
 
 def test_a_transfer_trains_the_form_of_network_its_base_model_has(stack: Stack) -> None:
-    from uavoran.agent.checkpoint import SavedModel
-    from uavoran.agent.dqn import build_network
-    from uavoran.agent.spec import model_spec
+    from uavoran.agent.config import model_spec
     from uavoran.agent.transfer import default_config
-    from uavoran.agent.wire import model_artifact
     from uavoran.env.core import TrajectoryCore
+    from uavoran.model.checkpoint import SavedModel
+    from uavoran.model.network import build_network
+    from uavoran.model.wire import model_artifact
 
     bare = default_config("env2", straight_prior=False)  # the paper's kind of learner
     obs_dim = TrajectoryCore(bare.env, 1).obs_dim

@@ -19,13 +19,13 @@ from services.uav_oru.app import UavAgent
 from services.uav_oru.settings import UavSettings
 from tests.integration.sdl import factories
 from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
-from uavoran.agent.checkpoint import SavedModel, new_model_id
-from uavoran.agent.dqn import build_network
-from uavoran.agent.spec import model_spec
+from uavoran.agent.config import model_spec
 from uavoran.agent.transfer import default_config
-from uavoran.agent.wire import model_artifact
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenarios import registered_names, unregister
+from uavoran.model.checkpoint import SavedModel, new_model_id
+from uavoran.model.network import build_network
+from uavoran.model.wire import model_artifact
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.query import request, upload

@@ -22,9 +22,9 @@ from services.uav_oru.settings import UavSettings
 from tests.integration.sdl import factories
 from tests.integration.uav_oru.test_uav_mission import FINETUNE, untrained_base
 from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
-from uavoran.agent.checkpoint import new_model_id
-from uavoran.agent.wire import model_artifact
 from uavoran.env.scenarios import unregister
+from uavoran.model.checkpoint import new_model_id
+from uavoran.model.wire import model_artifact
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import (
     ActionReply,

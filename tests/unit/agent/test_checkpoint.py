@@ -4,19 +4,17 @@ import pytest
 import torch
 from safetensors.torch import save_file
 
-from uavoran.agent.checkpoint import (
+from uavoran.agent.config import TrainConfig, model_spec
+from uavoran.agent.parent import check_compatible, check_same_q_form
+from uavoran.errors import UserError
+from uavoran.model.checkpoint import (
     SavedModel,
-    check_compatible,
-    check_same_q_form,
     load_model,
     model_from_bytes,
     model_to_bytes,
     save_model,
 )
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.spec import model_spec
-from uavoran.agent.wire import model_artifact, model_from_artifact
-from uavoran.errors import UserError
+from uavoran.model.wire import model_artifact, model_from_artifact
 from uavoran.wire.errors import WireError
 
 
@@ -52,7 +50,7 @@ def _with_metadata(path, **changes: str | None) -> None:
     """Rewrite a model file's metadata: each key set to its value, or dropped for None."""
     from safetensors.torch import load_file
 
-    from uavoran.agent.checkpoint import header_metadata
+    from uavoran.model.checkpoint import header_metadata
 
     meta = header_metadata(path.read_bytes())
     for key, value in changes.items():
@@ -91,8 +89,8 @@ def test_the_network_is_rebuilt_from_the_spec_whatever_the_config_says(tmp_path)
     than its network, is still rebuilt as it was trained."""
     import numpy as np
 
-    from uavoran.agent.dqn import build_network
-    from uavoran.agent.policy import GreedyPolicy
+    from uavoran.model.network import build_network
+    from uavoran.model.policy import GreedyPolicy
 
     config = TrainConfig(per_step_correction=False, hidden=(16,), grid_levels=(4,))
     spec = model_spec(config, 250, 4)
@@ -147,9 +145,9 @@ def test_no_pickle_anywhere_in_the_library():
 
 
 def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
-    from uavoran.agent.dqn import build_network
     from uavoran.agent.trainer import train
     from uavoran.env.core import TrajectoryCore
+    from uavoran.model.network import build_network
 
     cfg = TrainConfig(hidden=(16,), max_episodes=1)
     obs_dim = TrajectoryCore(cfg.env, 1).obs_dim

@@ -4,14 +4,14 @@ import numpy as np
 import pytest
 import torch
 
-from uavoran.agent.config import TrainConfig, training_env_config
+from uavoran.agent.config import TrainConfig, model_spec, training_env_config
 from uavoran.agent.convergence import Evaluation, episodes_to_success, table_metrics
-from uavoran.agent.dqn import DQNAgent, build_network, double_q_targets
-from uavoran.agent.network import DuelingQNetwork
+from uavoran.agent.dqn import DQNAgent, double_q_targets
 from uavoran.agent.replay import Transitions
-from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import epsilon_at
-from uavoran.env.core import REVERSE, TrajectoryCore
+from uavoran.env.core import TrajectoryCore
+from uavoran.lattice import REVERSE
+from uavoran.model.network import DuelingQNetwork, build_network
 
 
 class Fixed(torch.nn.Module):
@@ -152,7 +152,7 @@ def test_episodes_to_95_success_uses_a_trailing_window_of_100():
 
 
 def test_position_grid_interpolates_its_vertices_bilinearly():
-    from uavoran.agent.network import PositionGrid
+    from uavoran.model.network import PositionGrid
 
     grid = PositionGrid((2,), features=1)
     with torch.no_grad():  # vertex (row j = y, column i = x) holds 10 j + i

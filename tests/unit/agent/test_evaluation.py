@@ -3,7 +3,7 @@ import pytest
 
 from uavoran.agent.config import training_env_config
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.env.core import actions_along
+from uavoran.lattice import actions_along
 
 
 @pytest.fixture(scope="module")

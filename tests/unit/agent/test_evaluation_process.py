@@ -9,12 +9,12 @@ import sys
 import pytest
 import torch
 
-from uavoran.agent.dqn import build_network
+from uavoran.agent.config import model_spec
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.evaluation_process import EvaluationProcess
-from uavoran.agent.spec import model_spec
 from uavoran.agent.trainer import train
 from uavoran.agent.transfer import default_config
+from uavoran.model.network import build_network
 
 pytestmark = pytest.mark.slow  # each test spawns an evaluation process or trains
 

@@ -5,10 +5,9 @@ from dataclasses import replace
 
 import torch
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import TrainConfig, model_spec
 from uavoran.agent.evaluation import EvaluationResult
 from uavoran.agent.evaluator import InProcessEvaluator, Snapshot
-from uavoran.agent.spec import model_spec
 
 
 def result(success: float, gap: float) -> EvaluationResult:

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from uavoran.agent.convergence import Evaluation, table_metrics
-from uavoran.agent.experiment import run_dir, write_report
+from uavoran.studies.experiment import run_dir, write_report
 
 BUDGET = 3000
 

@@ -3,10 +3,9 @@
 import numpy as np
 import torch
 
-from uavoran.agent.config import generalist_config
-from uavoran.agent.dqn import build_network
-from uavoran.agent.spec import model_spec
+from uavoran.agent.config import generalist_config, model_spec
 from uavoran.env.core import TrajectoryCore
+from uavoran.model.network import build_network
 
 CELLS, SCALES = 11, 4
 
@@ -54,8 +53,9 @@ def test_mirrored_worlds_get_mirrored_q_values():
 
 
 def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
-    from uavoran.agent.checkpoint import SavedModel, is_base_of
+    from uavoran.agent.parent import is_base_of
     from uavoran.agent.transfer import transfer_config
+    from uavoran.model.checkpoint import SavedModel
 
     config = generalist_config("base")
     core = TrajectoryCore(config.env, 16)

@@ -3,11 +3,11 @@ evaluation, the last one included), its time budget, and the model it keeps."""
 
 import pytest
 
-from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.policy import GreedyPolicy
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.policy import GreedyPolicy
 
 pytestmark = pytest.mark.slow  # real trainings
 

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from uavoran.agent.reference import (
+from uavoran.studies.reference import (
     REFERENCE_FILE,
     compare_with_scratch,
     load_reference,

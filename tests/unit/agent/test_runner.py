@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 
-from uavoran.agent.runner import LocalRunner, RayRunner, Run, RunsFailed, run_all
+from uavoran.studies.runner import LocalRunner, RayRunner, Run, RunsFailed, run_all
 
 
 def write_run(study: str, name: str, parent: str | None = None) -> None:
@@ -74,11 +74,11 @@ def test_runs_come_home_after_their_parents_and_a_rerun_keeps_them(tmp_path):
 
 def _check_failures(tmp_path: Path, runner, caplog) -> None:
     out = tmp_path / "study"
-    caplog.set_level(logging.WARNING, logger="uavoran.agent.runner")
+    caplog.set_level(logging.WARNING, logger="uavoran.studies.runner")
     # fails once: reported with its seed, city and error, retried, done
     run_all(out, toy_runs(tmp_path, fail_times=1), runner, progress=False)
     assert (out / "runs" / "env2-scratch-seed1" / "summary.json").is_file()
-    [retry] = [r.getMessage() for r in caplog.records if r.name == "uavoran.agent.runner"]
+    [retry] = [r.getMessage() for r in caplog.records if r.name == "uavoran.studies.runner"]
     assert "env2-scratch-seed1 (seed 1, city env2) failed" in retry
     assert "ValueError: no radio map for try 1" in retry and "retrying it once" in retry
     # fails twice: given up, the other runs done, the study says which failed and why
@@ -95,7 +95,7 @@ def _check_failures(tmp_path: Path, runner, caplog) -> None:
     assert (tmp_path / "tries").read_text() == "2"  # retried once, no more
     assert (out / "runs" / "env1-base-seed0" / "summary.json").is_file()
     # the retry, then the failure
-    assert len([r for r in caplog.records if r.name == "uavoran.agent.runner"]) == 2
+    assert len([r for r in caplog.records if r.name == "uavoran.studies.runner"]) == 2
 
 
 def test_a_failed_task_is_reported_with_seed_city_and_error_and_retried_once(tmp_path, caplog):
@@ -161,7 +161,7 @@ def _same_run(a: Path, b: Path) -> None:
 
 @pytest.mark.slow
 def test_a_study_on_ray_gives_the_same_runs_as_in_process(local_ray, tmp_path):
-    from uavoran.agent.study import run_transfer_study
+    from uavoran.studies.study import run_transfer_study
 
     kw = dict(cities=("env2",), arms=("scratch", "base"), budget=8, quick=True, progress=False)
     on_ray = run_transfer_study(1, tmp_path / "ray", runner=RayRunner(), **kw)

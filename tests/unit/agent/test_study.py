@@ -5,7 +5,7 @@ import json
 
 import pytest
 
-from uavoran.agent.study import MILESTONES, study_rows, write_study_table
+from uavoran.studies.study import MILESTONES, study_rows, write_study_table
 
 
 def _run(gaps: list[float], every: int = 100) -> dict:

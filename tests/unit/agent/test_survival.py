@@ -2,7 +2,7 @@
 
 import numpy as np
 
-from uavoran.agent.survival import (
+from uavoran.studies.survival import (
     bootstrap_reduction,
     format_ci,
     format_km,

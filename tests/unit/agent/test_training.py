@@ -7,7 +7,7 @@ import json
 import pytest
 
 from services.cli import main
-from uavoran.agent.checkpoint import load_model
+from uavoran.model.checkpoint import load_model
 
 pytestmark = pytest.mark.slow  # every test here trains, but two quick refusals
 
@@ -162,8 +162,8 @@ def test_chain_runs_algorithm_1(base_run, tmp_path, capsys):
 
 
 def test_experiment_quick_writes_table_i(tmp_path):
-    from uavoran.agent.experiment import run_paper_experiment
-    from uavoran.agent.runner import LocalRunner
+    from uavoran.studies.experiment import run_paper_experiment
+    from uavoran.studies.runner import LocalRunner
 
     kw = dict(quick=True, targets=("env2",), progress=False, runner=LocalRunner())
     summary = run_paper_experiment(1, tmp_path, **kw)
@@ -193,10 +193,10 @@ def test_experiment_quick_writes_table_i(tmp_path):
 
 
 def test_experiment_without_the_prior_says_so_and_never_mixes_learners(tmp_path):
-    from uavoran.agent.experiment import run_dir, run_paper_experiment
-    from uavoran.agent.runner import LocalRunner
     from uavoran.agent.transfer import default_config
     from uavoran.errors import UserError
+    from uavoran.studies.experiment import run_dir, run_paper_experiment
+    from uavoran.studies.runner import LocalRunner
 
     kw = dict(quick=True, targets=("env2",), progress=False, runner=LocalRunner())
     summary = run_paper_experiment(1, tmp_path, config=default_config(straight_prior=False), **kw)
@@ -242,7 +242,7 @@ def test_evaluate_refuses_a_file_that_is_not_a_model(tmp_path, capsys):
 def test_experiment_runs_on_a_local_ray_and_resumes_from_its_outputs(tmp_path):
     import ray
 
-    from uavoran.agent.experiment import run_dir, run_paper_experiment
+    from uavoran.studies.experiment import run_dir, run_paper_experiment
 
     # no address: the experiment starts a local Ray with 2 CPUs, and stops it
     first = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False, jobs=2)

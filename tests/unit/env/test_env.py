@@ -5,13 +5,15 @@ import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from uavoran.env import ENV_ID, EnvConfig, RewardConfig  # (importing it registers the env)
-from uavoran.env.core import actions_along
+from uavoran.cost import TrajectoryCost
+from uavoran.env import ENV_ID  # (importing it registers the env)
+from uavoran.env.config import EnvConfig, RewardConfig
 from uavoran.env.presets import default_env_config
 from uavoran.env.trajectory import UavTrajectoryEnv
 from uavoran.env.vector import UavTrajectoryVectorEnv
 from uavoran.errors import UserError
-from uavoran.planner import Planner, TrajectoryCost
+from uavoran.lattice import actions_along
+from uavoran.planner import Planner
 
 
 @pytest.mark.parametrize("observation", ["egocentric", "patch", "position"])

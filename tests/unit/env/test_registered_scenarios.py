@@ -10,7 +10,8 @@ import numpy as np
 import pytest
 
 from uavoran.env import scenarios
-from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenario_file import scenario_from_table
 from uavoran.env.wire import scenario_from_proto, scenario_to_proto
 from uavoran.errors import UserError

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from uavoran.cli import main
-from uavoran.env.core import EnvConfig, TrajectoryCore
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenario_file import load_scenario_file
 from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
@@ -183,7 +184,7 @@ def test_evaluate_and_transfer_in_a_scenario_file(trained, capsys, tmp_path):
 def test_new_model_id_uses_the_scenario_name_not_the_path(city):
     import torch
 
-    from uavoran.agent.checkpoint import new_model_id
+    from uavoran.model.checkpoint import new_model_id
 
     model_id = new_model_id(str(city), {"w": torch.zeros(2)})
     assert model_id.startswith("testcity-") and "/" not in model_id and ".toml" not in model_id

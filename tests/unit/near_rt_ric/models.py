@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import torch
 
-from uavoran.agent.checkpoint import SavedModel, new_model_id
-from uavoran.agent.dqn import build_network
-from uavoran.agent.spec import model_spec
+from uavoran.agent.config import model_spec
 from uavoran.agent.transfer import default_config
+from uavoran.model.checkpoint import SavedModel, new_model_id
+from uavoran.model.network import build_network
 
 OBS_DIM = 250
 N_ACTIONS = 4

@@ -20,9 +20,9 @@ from services.non_rt_ric.api.schemas.missions import (
 from services.non_rt_ric.bus.missions import MissionPhase, TrackedMission
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
-from uavoran.agent.generalist import NAME as GENERALIST
 from uavoran.env.generated import PRETRAIN_POOL
 from uavoran.env.scenarios import get_named_scenario
+from uavoran.model.generalist import NAME as GENERALIST
 from uavoran.wire.messages import Area, Mission, Point2
 
 router = APIRouter(prefix="/v1/missions", tags=["missions"])

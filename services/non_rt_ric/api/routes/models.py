@@ -17,7 +17,7 @@ from services.non_rt_ric.api.schemas.models import (
 )
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from services.runtime import attachment
-from uavoran.agent.reference import compare_with_scratch
+from uavoran.studies.reference import compare_with_scratch
 from uavoran.wire.messages import ModelArtifact
 
 router = APIRouter(prefix="/v1/models", tags=["models"])

@@ -17,7 +17,8 @@ from services.non_rt_ric.api.schemas.common import (
     points_xy_m,
 )
 from services.non_rt_ric.core.scenarios import Within
-from uavoran.demand import DemandConfig, DemandResult
+from uavoran.demand import DemandResult
+from uavoran.link import DemandConfig
 
 
 class ScenarioInfo(BaseModel):

@@ -2,29 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import torch
 from torch import nn
 
-from uavoran.env.core import REVERSE
-
-
-@dataclass(frozen=True)
-class PriorSpec:
-    """Constants of the straight-flight prior (all from the training config)."""
-
-    reward_scale: float
-    gamma: float
-    step_m: float
-    offset_scale_m: float
-    step_penalty: float
-    distance_weight_per_km: float
-    reach_bonus: float
-    reach_tolerance_m: float
-    reversal_penalty: float = 0.0
-    offset_index: int = 4
-    """Where the observation keeps the target offset (:data:`uavoran.env.core.OFFSET_INDEX`)."""
+from uavoran.errors import UserError
+from uavoran.lattice import OFFSET_INDEX, REVERSE
+from uavoran.model.spec import ModelSpec, PriorSpec
 
 
 class StraightPrior(nn.Module):
@@ -309,3 +292,50 @@ class DuelingQNetwork(nn.Module):
         """The prior's Q-values and horizon of ``obs`` (see :meth:`StraightPrior.terms`; None
         without a prior)."""
         return None if self.prior is None else self.prior.terms(obs)
+
+
+def build_network(spec: ModelSpec) -> DuelingQNetwork:
+    """The Q-network ``spec`` describes (the same call rebuilds a saved model: nothing but
+    the spec decides its form)."""
+    obs, obs_dim = spec.observation, spec.obs_dim
+    prior = StraightPrior(spec.prior) if spec.prior is not None else None
+    if obs.kind == "egocentric" and spec.grid_levels:
+        raise UserError(
+            "the egocentric observation has no position for a position grid to read: set "
+            "grid_levels=()"
+        )
+    mirror, ego_start = None, 0
+    if spec.mirror_frame:
+        if obs.kind == "position":
+            raise UserError("mirror_frame needs a patch observation")
+        ego_start = OFFSET_INDEX[obs.kind]
+        mirror = MirrorFrame(
+            obs_dim - ego_start, len(obs.patch_spacings_m), obs.patch_cells, obs.observe_last_move
+        )
+    base = None
+    if spec.generalist_base:
+        if obs.kind != "patch" or spec.mirror_frame:
+            raise UserError("a generalist base goes with the patch observation, unmirrored")
+        base = DuelingQNetwork(
+            obs_dim - BASE_START,
+            spec.n_actions,
+            spec.hidden,
+            mirror=MirrorFrame(
+                obs_dim - BASE_START,
+                len(obs.patch_spacings_m),
+                obs.patch_cells,
+                obs.observe_last_move,
+            ),
+        )
+    return DuelingQNetwork(
+        obs_dim,
+        spec.n_actions,
+        spec.hidden,
+        prior,
+        spec.grid_levels,
+        spec.grid_features,
+        spec.per_step_correction,
+        mirror,
+        ego_start,
+        base,
+    )

@@ -2,7 +2,7 @@
 
 Metadata keys (all strings, as safetensors stores them): ``format`` (:data:`FORMAT`),
 ``model_id``, ``scenario``, ``parent`` (model id or empty), ``spec`` (the
-:class:`~uavoran.agent.spec.ModelSpec` as JSON: what the network is and reads, which it is
+:class:`~uavoran.model.spec.ModelSpec` as JSON: what the network is and reads, which it is
 rebuilt from), ``config`` (the TrainConfig of the run that trained it, as JSON: a record, never
 read to rebuild the network) and ``metrics`` (JSON).
 
@@ -16,7 +16,7 @@ import hashlib
 import json
 import re
 import time
-from dataclasses import asdict, dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -24,11 +24,9 @@ import torch
 from safetensors import SafetensorError
 from safetensors.torch import load, save
 
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.spec import ModelSpec, observation_spec, q_form, spec_from_dict
-from uavoran.env.core import EnvConfig
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
+from uavoran.model.spec import ModelSpec, spec_from_dict
 
 FORMAT = "uavoran-dqn-v2"
 """The model file format this version writes and reads."""
@@ -174,63 +172,3 @@ def load_model(path: str | Path) -> SavedModel:
     if not path.is_file():
         raise UserError(f"model file not found: {path}")
     return model_from_bytes(path.read_bytes(), str(path))
-
-
-def check_compatible(
-    model: SavedModel,
-    obs_dim: int,
-    n_actions: int,
-    observation: str,
-    env: EnvConfig | None = None,
-) -> None:
-    """Refuse a model whose spaces do not match the environment's, before any training;
-    given ``env``, also one whose observation has other settings (patches, offset scale,
-    last move, ...) than the env gives, naming them."""
-    problems = []
-    if model.obs_dim != obs_dim:
-        problems.append(f"observation size {model.obs_dim} != env's {obs_dim}")
-    if model.n_actions != n_actions:
-        problems.append(f"{model.n_actions} actions != env's {n_actions}")
-    if model.observation != observation:
-        problems.append(f"observation mode {model.observation!r} != env's {observation!r}")
-    elif env is not None:
-        ours, theirs = asdict(model.spec.observation), asdict(observation_spec(env, obs_dim))
-        problems += [
-            f"observation {k} {v!r} != env's {theirs[k]!r}"
-            for k, v in ours.items()
-            if k != "obs_dim" and v != theirs[k]
-        ]
-    if problems:
-        raise UserError(
-            f"model {model.model_id} does not fit this environment: " + "; ".join(problems)
-        )
-
-
-def is_base_of(model: SavedModel, config: TrainConfig) -> bool:
-    """Whether ``model`` is a generalist that ``config``'s network takes as its frozen base:
-    the parent sees the egocentric observation, mirrored, with the same trunk and no base of
-    its own; the child the patch observation with the same patches, and a generalist base."""
-    parent, po, env = model.spec, model.spec.observation, config.env
-    child = observation_spec(env, po.obs_dim)
-    return (
-        config.generalist_base
-        and po.kind == "egocentric"
-        and env.observation == "patch"
-        and parent.mirror_frame
-        and not parent.generalist_base
-        and replace(po, kind="patch") == child
-        and parent.hidden == tuple(config.hidden)
-    )
-
-
-def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
-    """Refuse a parent whose network means something else than the one ``config`` trains
-    (with or without the straight-flight prior, its correction per step left or in total),
-    before any training: its weights would load, and be wrong."""
-    parent = model.spec.q_form()
-    child = q_form(config.uses_prior, config.per_step_correction and config.uses_prior)
-    if parent != child:
-        raise UserError(
-            f"model {model.model_id} was trained {parent}, this run trains {child}: train the "
-            "transfer as its parent was (--no-prior goes with a parent trained with --no-prior)"
-        )

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from uavoran.agent.checkpoint import SavedModel, load_model
+from uavoran.model.checkpoint import SavedModel, load_model
 
 NAME = "generalist"
 """The word that names the shipped generalist wherever a model path is accepted."""

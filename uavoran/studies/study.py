@@ -9,7 +9,7 @@ only in where the network starts and, for the paper's learner, in what it is:
   straight-flight prior);
 * ``base``: the same learner transferred from a model it trained in ``base`` (the paper's
   protocol, one base city; the parent has the same seed);
-* ``generalist``: transfer from the shipped generalist (:mod:`uavoran.agent.generalist`);
+* ``generalist``: transfer from the shipped generalist (:mod:`uavoran.model.generalist`);
 * ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
   reward, no prior, no grid) from scratch and by transfer from its own ``base`` model.
 
@@ -19,8 +19,8 @@ time, and gap <= 10 % for convergence), as Kaplan-Meier medians with bootstrap C
 that never got there being censored at its budget, never dropped; the area under the gap
 curve; the final gap on held-out episodes. Reductions against ``scratch`` come with 95 %
 paired bootstrap CIs (seeds resampled together). The statistics are
-:mod:`uavoran.agent.survival`'s, as ``experiment paper``'s are. Every run is a task
-(:mod:`uavoran.agent.runner`: on Ray, one CPU each); runs already written are kept, so a study
+:mod:`uavoran.studies.survival`'s, as ``experiment paper``'s are. Every run is a task
+(:mod:`uavoran.studies.runner`: on Ray, one CPU each); runs already written are kept, so a study
 resumes.
 """
 
@@ -34,15 +34,19 @@ from typing import Any
 
 import numpy as np
 
-from uavoran.agent.checkpoint import SavedModel
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.experiment import paper_reductions_text, run_dir, train_or_keep, write_csv
-from uavoran.agent.generalist import load_model_ref
-from uavoran.agent.policy import GreedyPolicy
-from uavoran.agent.runner import RayRunner, Run, Runner, run_all
-from uavoran.agent.survival import (
+from uavoran.agent.transfer import default_config, transfer_config
+from uavoran.env.config import EnvConfig
+from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.generalist import load_model_ref
+from uavoran.model.policy import GreedyPolicy
+from uavoran.studies.experiment import paper_reductions_text, run_dir, train_or_keep, write_csv
+from uavoran.studies.runner import RayRunner, Run, Runner, run_all
+from uavoran.studies.survival import (
     bootstrap_reduction,
     format_ci,
     format_km,
@@ -51,10 +55,6 @@ from uavoran.agent.survival import (
     median_ci,
     milestone_events,
 )
-from uavoran.agent.transfer import default_config, transfer_config
-from uavoran.env.core import EnvConfig
-from uavoran.errors import UserError
-from uavoran.jsonio import strict_json
 
 CITIES = ("env1", "env2", "munich", "etoile")
 ARMS = ("scratch", "base", "generalist", "paper-scratch", "paper-base")
@@ -104,7 +104,7 @@ def train_parent(out: Path, arm: str, seed: int, budget: int, quick: bool) -> Sa
 
 def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bool) -> str:
     """One run of the study (its parent first, if it transfers from ``base``), scored on the
-    held-out episodes. Outputs go to :func:`uavoran.agent.experiment.run_dir`; a run already
+    held-out episodes. Outputs go to :func:`uavoran.studies.experiment.run_dir`; a run already
     there is kept. Takes and returns plain values: a runner's task."""
     out = Path(out_dir)
     run = {"seed": seed, **run_settings(budget, quick)}

@@ -4,7 +4,7 @@ A model's Q-values depend on more than its weights: the observation it reads, th
 around the learned ones (the position grid, the mirror frame, a generalist base), and the
 straight-flight prior with the reward constants it is computed from, none of which the
 state dict holds. :class:`ModelSpec` records all of it when the model is built; the network
-is rebuilt from the spec alone (:func:`uavoran.agent.dqn.build_network`), so a model means
+is rebuilt from the spec alone (:func:`uavoran.model.network.build_network`), so a model means
 the same whatever today's defaults are. :func:`spec_from_dict` is strict: a missing or an
 unknown key is an error, never a default.
 """
@@ -17,15 +17,29 @@ import typing
 from dataclasses import asdict, dataclass
 from typing import Any, Literal
 
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.network import PriorSpec
-from uavoran.env.core import OFFSET_CLIP, OFFSET_INDEX, EnvConfig
 from uavoran.errors import UserError
 
 
 @dataclass(frozen=True)
+class PriorSpec:
+    """Constants of the straight-flight prior (all from the training config)."""
+
+    reward_scale: float
+    gamma: float
+    step_m: float
+    offset_scale_m: float
+    step_penalty: float
+    distance_weight_per_km: float
+    reach_bonus: float
+    reach_tolerance_m: float
+    reversal_penalty: float = 0.0
+    offset_index: int = 4
+    """Where the observation keeps the target offset (:data:`uavoran.lattice.OFFSET_INDEX`)."""
+
+
+@dataclass(frozen=True)
 class ObservationSpec:
-    """The observation a network reads (see :class:`uavoran.env.core.EnvConfig`).
+    """The observation a network reads (see :class:`uavoran.env.config.EnvConfig`).
 
     Attributes:
         kind: "patch", "egocentric" or "position".
@@ -59,7 +73,7 @@ class ModelSpec:
         grid_levels: cells per side of each learned position grid (empty = none).
         grid_features: features per grid vertex.
         mirror_frame: Q is computed in the mirrored frame (see
-            :class:`~uavoran.agent.network.MirrorFrame`).
+            :class:`~uavoran.model.network.MirrorFrame`).
         generalist_base: the network adds its correction to a frozen generalist's.
         per_step_correction: the correction is learned per discounted step left (with a prior).
         prior: the straight-flight prior's constants, or None without a prior.
@@ -96,51 +110,6 @@ def q_form(prior: bool, per_step_correction: bool) -> str:
         return "without the straight-flight prior"
     per = "per step left" if per_step_correction else "in total"
     return f"with the straight-flight prior and its correction {per}"
-
-
-def observation_spec(env: EnvConfig, obs_dim: int) -> ObservationSpec:
-    """The observation ``env`` gives, ``obs_dim`` long."""
-    return ObservationSpec(
-        kind=env.observation,
-        obs_dim=obs_dim,
-        step_m=env.step_m,
-        offset_scale_m=env.offset_scale_m,
-        offset_clip=OFFSET_CLIP,
-        patch_cells=env.patch_cells,
-        patch_spacings_m=tuple(env.patch_spacings_m),
-        observe_last_move=env.observe_last_move,
-    )
-
-
-def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
-    """The spec of the network ``config`` trains over an observation ``obs_dim`` long; its
-    prior charges the config's reward distance weight."""
-    env, rw = config.env, config.env.reward
-    prior = None
-    if config.uses_prior:
-        prior = PriorSpec(
-            reward_scale=config.reward_scale,
-            gamma=config.gamma,
-            step_m=env.step_m,
-            offset_scale_m=env.offset_scale_m,
-            step_penalty=rw.step_penalty,
-            distance_weight_per_km=rw.distance_weight,
-            reach_bonus=rw.reach_bonus,
-            reach_tolerance_m=env.reach_tolerance_m,
-            reversal_penalty=rw.reversal_penalty,
-            offset_index=OFFSET_INDEX[env.observation],
-        )
-    return ModelSpec(
-        observation=observation_spec(env, obs_dim),
-        n_actions=n_actions,
-        hidden=tuple(config.hidden),
-        grid_levels=tuple(config.grid_levels),
-        grid_features=config.grid_features,
-        mirror_frame=config.mirror_frame,
-        generalist_base=config.generalist_base,
-        per_step_correction=config.per_step_correction and prior is not None,
-        prior=prior,
-    )
 
 
 def spec_from_dict(data: Any, source: str = "model") -> ModelSpec:
@@ -194,43 +163,3 @@ def _value(hint: Any, value: Any, where: str) -> Any:
     if not ok:
         raise UserError(f"{where} is {value!r}, not a {hint.__name__}")
     return value
-
-
-def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
-    """``config`` training the network ``spec`` describes: its observation, layers and prior
-    (with the reward constants the prior is built from) taken from the spec, whatever
-    ``config`` said; every other setting kept."""
-    obs = spec.observation
-    env = dataclasses.replace(
-        config.env,
-        observation=obs.kind,
-        step_m=obs.step_m,
-        offset_scale_m=obs.offset_scale_m,
-        patch_cells=obs.patch_cells,
-        patch_spacings_m=obs.patch_spacings_m,
-        observe_last_move=obs.observe_last_move,
-    )
-    network: dict[str, Any] = {
-        "hidden": spec.hidden,
-        "grid_levels": spec.grid_levels,
-        "grid_features": spec.grid_features,
-        "mirror_frame": spec.mirror_frame,
-        "generalist_base": spec.generalist_base,
-        "straight_prior": spec.prior is not None,
-    }
-    if (p := spec.prior) is not None:
-        reward = dataclasses.replace(
-            env.reward,
-            distance_metric="manhattan",
-            step_penalty=p.step_penalty,
-            distance_weight=p.distance_weight_per_km,
-            reach_bonus=p.reach_bonus,
-            reversal_penalty=p.reversal_penalty,
-        )
-        env = dataclasses.replace(env, reward=reward, reach_tolerance_m=p.reach_tolerance_m)
-        network |= {
-            "gamma": p.gamma,
-            "reward_scale": p.reward_scale,
-            "per_step_correction": spec.per_step_correction,
-        }
-    return dataclasses.replace(config, env=env, **network)

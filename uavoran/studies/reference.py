@@ -12,7 +12,7 @@ success rate and optimality gap on the city's fixed evaluation set).
 For the gap ``g`` a fine-tune reached, a run's event is its first evaluation with success
 >= 95 % and a gap <= ``g``: the episodes, time and energy it had trained by then. A run that
 never got there is censored at its totals, never dropped. The figures are Kaplan-Meier
-medians over the seeds (:func:`uavoran.agent.survival.km_median`, as in the study's table):
+medians over the seeds (:func:`uavoran.studies.survival.km_median`, as in the study's table):
 None where fewer than half of the ``n`` seeds got there; ``reached`` counts those that did.
 """
 
@@ -28,7 +28,7 @@ import numpy as np
 
 from uavoran.agent.config import TrainConfig
 from uavoran.agent.convergence import Evaluation, first_within
-from uavoran.agent.survival import km_median
+from uavoran.studies.survival import km_median
 
 REFERENCE_FILE = Path(__file__).resolve().parent / "data" / "scratch_reference.json"
 """The shipped reference."""

@@ -7,11 +7,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from uavoran.agent.checkpoint import SavedModel
-from uavoran.agent.dqn import build_network
-from uavoran.agent.network import DuelingQNetwork
-from uavoran.agent.spec import ModelSpec
 from uavoran.errors import UserError
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.network import DuelingQNetwork, build_network
+from uavoran.model.spec import ModelSpec
 
 
 def inference_network(spec: ModelSpec, state: dict[str, torch.Tensor]) -> DuelingQNetwork:
@@ -70,6 +69,6 @@ def load_policy(ref: str | Path) -> GreedyPolicy:
     """The greedy policy of a saved model: a ``.safetensors`` path, or ``generalist`` (the
     shipped one). Call it on an observation of ``gym.make("uavoran/UavTrajectory-v0", ...)``
     built with the model's observation (the registered env's default is the generalist's)."""
-    from uavoran.agent.generalist import load_model_ref
+    from uavoran.model.generalist import load_model_ref
 
     return GreedyPolicy(load_model_ref(ref))

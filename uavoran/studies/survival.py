@@ -1,8 +1,8 @@
 """Time to a milestone over paired training runs: Kaplan-Meier medians with censoring, paired
 bootstrap CIs of reductions, and how both are written in a table.
 
-Both studies report this way: ``uavoran experiment transfer`` (:mod:`uavoran.agent.study`)
-and ``uavoran experiment paper`` (:mod:`uavoran.agent.experiment`).
+Both studies report this way: ``uavoran experiment transfer`` (:mod:`uavoran.studies.study`)
+and ``uavoran experiment paper`` (:mod:`uavoran.studies.experiment`).
 
 A run's *event* is the first evaluation at which it reached a milestone (greedy success >=
 95 % and a gap <= some threshold): the episodes, training time and energy it had spent by

@@ -8,8 +8,8 @@ looser gaps, and to 95 % training success) as Kaplan-Meier medians with 95 % boo
 run that never got there censored where it stopped, never dropped (``>= X`` where fewer than
 half got there); the zero-shot and final scores as medians with 95 % bootstrap CIs; and for
 transfer the reduction against scratch, ``1 - transfer / scratch``, with a 95 % paired
-bootstrap CI (:mod:`uavoran.agent.survival`, as ``experiment transfer`` reports). The paper's
-own figures stand beside. Every run is a task (:mod:`uavoran.agent.runner`: on Ray, one CPU
+bootstrap CI (:mod:`uavoran.studies.survival`, as ``experiment transfer`` reports). The paper's
+own figures stand beside. Every run is a task (:mod:`uavoran.studies.runner`: on Ray, one CPU
 each) that writes its own outputs, the report is built from them, and runs already written are
 kept: an interrupted experiment resumes where it stopped.
 """
@@ -24,10 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from uavoran.agent.checkpoint import SavedModel, load_model
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.runner import RayRunner, Run, Runner, run_all
-from uavoran.agent.survival import (
+from uavoran.agent.trainer import train, write_outputs
+from uavoran.agent.transfer import default_config, scenario_config
+from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
+from uavoran.model.checkpoint import SavedModel, load_model
+from uavoran.studies.runner import RayRunner, Run, Runner, run_all
+from uavoran.studies.survival import (
     bootstrap_reduction,
     format_ci,
     format_km,
@@ -35,10 +39,6 @@ from uavoran.agent.survival import (
     median_ci,
     milestone_events,
 )
-from uavoran.agent.trainer import train, write_outputs
-from uavoran.agent.transfer import default_config, scenario_config
-from uavoran.errors import UserError
-from uavoran.jsonio import strict_json
 
 TARGETS = ("env1", "env2", "munich", "etoile")
 
@@ -344,7 +344,7 @@ def report_rows(summaries: dict[tuple[str, str], list[dict[str, Any]]]) -> list[
       reached lies past;
     * for ``transfer``, ``m_reduction`` for each of :data:`REDUCED`: ``1 - transfer /
       scratch`` of the medians, its 95 % paired bootstrap CI and its kind (``=``, or ``>=``/
-      ``<=`` where it is a bound; :func:`uavoran.agent.survival.bootstrap_reduction`).
+      ``<=`` where it is a bound; :func:`uavoran.studies.survival.bootstrap_reduction`).
     """
     rng = np.random.default_rng(0)
     rows = []
