@@ -66,14 +66,14 @@ def exact_q(config: TrainConfig, target_xy_m: np.ndarray) -> np.ndarray:
             target_xy_m,
         )
         out = core.step(np.full(len(free), action))
-        rewards.append(config.reward_scale * out["reward"])
+        rewards.append(config.dqn.reward_scale * out["reward"])
         nexts.append(index[core.cells(core.pos)])
         ends.append(out["terminated"])
     value = np.zeros(len(free))
     while True:
         q = np.stack(
             [
-                r + config.gamma * np.where(end, 0.0, value[nxt])
+                r + config.dqn.gamma * np.where(end, 0.0, value[nxt])
                 for r, nxt, end in zip(rewards, nexts, ends, strict=True)
             ]
         )
@@ -106,8 +106,8 @@ def main() -> dict:
         base.env.reward.distance_weight if args.distance_weight is None else args.distance_weight
     )
     reward = replace(base.env.reward, distance_weight=weight)
-    base = replace(base, gamma=args.gamma, env=replace(base.env, reward=reward))
-    eval_set = EvaluationSet(base.env, base.eval_episodes, base.eval_seed)
+    base = base.override(gamma=args.gamma, env=replace(base.env, reward=reward))
+    eval_set = EvaluationSet(base.env, base.run.eval_episodes, base.run.eval_seed)
     rm = eval_set.core.radio_map
     targets = np.unique(eval_set.targets, axis=0)
     t0 = time.perf_counter()
@@ -130,12 +130,12 @@ def main() -> dict:
         spacings = over.get("patch_spacings_m", base.env.patch_spacings_m)
         net_over = {k: v for k, v in over.items() if k != "patch_spacings_m"}
         cfg = replace(base, env=replace(base.env, patch_spacings_m=spacings), **net_over)
-        evals = EvaluationSet(cfg.env, cfg.eval_episodes, cfg.eval_seed)
+        evals = EvaluationSet(cfg.env, cfg.run.eval_episodes, cfg.run.eval_seed)
         core = TrajectoryCore(cfg.env, args.batch_size)
         torch.manual_seed(args.seed)
         rng = np.random.default_rng(args.seed)
         net = build_network(model_spec(cfg, core.obs_dim, 4))
-        optimizer = torch.optim.Adam(net.parameters(), lr=cfg.lr)
+        optimizer = torch.optim.Adam(net.parameters(), lr=cfg.dqn.lr)
         t0 = time.perf_counter()
         for _ in tqdm(range(args.updates), desc=name[:30]):
             cells = free[rng.integers(len(free), size=args.batch_size)]

@@ -38,7 +38,7 @@ from uavoran.model.network import build_network
 from uavoran.model.policy import GreedyPolicy
 
 HELDOUT_SEED = 777
-"""Seed of the held-out episodes (the evaluation set's is ``TrainConfig.eval_seed``)."""
+"""Seed of the held-out episodes (the evaluation set's is ``RunConfig.eval_seed``)."""
 
 
 def main() -> dict:
@@ -65,7 +65,7 @@ def main() -> dict:
         torch_threads=args.torch_threads,
     )
     config = config.with_settings(args.set)
-    eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    eval_set = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
     net = build_network(model_spec(config, eval_set.core.obs_dim, 4))
     prior, _ = eval_set.evaluate(lambda o: net(torch.as_tensor(o)).argmax(1).numpy())
     start_s = time.perf_counter()

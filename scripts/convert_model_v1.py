@@ -28,7 +28,7 @@ from safetensors.torch import load
 from uavoran.errors import UserError
 from uavoran.lattice import OFFSET_CLIP, OFFSET_INDEX
 from uavoran.model.checkpoint import OLD_FORMATS, SavedModel, header_metadata, save_model
-from uavoran.model.spec import ModelSpec, ObservationSpec, PriorSpec
+from uavoran.model.spec import ModelSpec, NetworkConfig, ObservationSpec, PriorSpec
 
 ADDED_LATER: dict[str, Any] = {
     "fourier_octaves": 0,
@@ -100,12 +100,15 @@ def spec_of_v1(meta: dict[str, str], offset_clip: float = OFFSET_CLIP) -> ModelS
             observe_last_move=bool(get("env.observe_last_move")),
         ),
         n_actions=int(meta["n_actions"]),
-        hidden=tuple(int(h) for h in json.loads(meta["hidden"])),
-        grid_levels=tuple(int(g) for g in get("grid_levels")),
-        grid_features=int(get("grid_features")),
-        mirror_frame=bool(get("mirror_frame")),
-        generalist_base=bool(get("generalist_base")),
-        per_step_correction=bool(get("per_step_correction")) and prior is not None,
+        network=NetworkConfig(
+            hidden=tuple(int(h) for h in json.loads(meta["hidden"])),
+            grid_levels=tuple(int(g) for g in get("grid_levels")),
+            grid_features=int(get("grid_features")),
+            mirror_frame=bool(get("mirror_frame")),
+            generalist_base=bool(get("generalist_base")),
+            straight_prior=prior is not None,
+            per_step_correction=bool(get("per_step_correction")) and prior is not None,
+        ),
         prior=prior,
     )
 

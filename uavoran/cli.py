@@ -291,12 +291,16 @@ from a parent trained without the prior is refused unless ``--no-prior`` says so
 
 
 def config_fields() -> list[tuple[str, Any]]:
-    """The :class:`~uavoran.agent.config.TrainConfig` fields the training commands expose
-    one option each (every field but the nested ``env``), with their types."""
-    from uavoran.agent.config import TrainConfig
+    """The fields of :class:`~uavoran.agent.config.TrainConfig`'s parts (run, dqn, network)
+    that the training commands expose one option each, with their types."""
+    from uavoran.agent.config import PARTS, TrainConfig
 
     hints = typing.get_type_hints(TrainConfig)
-    return [(f.name, hints[f.name]) for f in dataclasses.fields(TrainConfig) if f.name != "env"]
+    return [
+        (f.name, typing.get_type_hints(hints[part])[f.name])
+        for part in PARTS
+        for f in dataclasses.fields(hints[part])
+    ]
 
 
 POSITIVE_FIELDS = {
@@ -346,13 +350,15 @@ def add_config_options(parser: argparse.ArgumentParser) -> None:
     :class:`~uavoran.agent.config.TrainConfig`'s docstring, and its default; unset options
     leave the field to the defaults, or to a transfer's parent), and ``--set PATH=JSON`` for
     the env's nested settings."""
-    from uavoran.agent.config import TrainConfig, field_docs
+    from uavoran.agent.config import DqnConfig, RunConfig, TrainConfig, field_docs
+    from uavoran.model.spec import NetworkConfig
 
-    docs, defaults = field_docs(TrainConfig), TrainConfig()
-    group = parser.add_argument_group("training config (TrainConfig fields)")
+    docs = field_docs(RunConfig) | field_docs(DqnConfig) | field_docs(NetworkConfig)
+    defaults = TrainConfig().flat()
+    group = parser.add_argument_group("training config (TrainConfig fields: run, dqn, network)")
     for name, hint in config_fields():
         flag = "--" + name.replace("_", "-")
-        default = getattr(defaults, name)
+        default = defaults[name]
         shown = " ".join(map(str, default)) if isinstance(default, tuple) else default
         text = f"{docs[name]} (default: {shown})".replace("%", "%%")
         given = {"default": default} if name in ALWAYS_SET else {}
@@ -520,7 +526,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     )
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
-    seed = config.eval_seed if args.seed is None else args.seed
+    seed = config.run.eval_seed if args.seed is None else args.seed
     eval_set = EvaluationSet(env, args.episodes, seed)
     check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation, env)
     result, paths = eval_set.evaluate(GreedyPolicy(model).actions, record_paths=True)
@@ -529,7 +535,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         "scenario": env.scenario,
         "episodes": args.episodes,
         "seed": seed,
-        "held_out": seed != config.eval_seed,
+        "held_out": seed != config.run.eval_seed,
         **result.to_dict(),
     }
     if args.plot:
@@ -571,7 +577,7 @@ def _paper_experiment(args: argparse.Namespace) -> int:
 
     config = default_config(straight_prior=not args.no_prior)
     if args.max_episodes:
-        config = replace(config, max_episodes=args.max_episodes)
+        config = config.override(max_episodes=args.max_episodes)
     summary = run_paper_experiment(
         args.seeds,
         args.out,

@@ -28,12 +28,12 @@ import math
 from dataclasses import dataclass
 from typing import Any
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.trainer import TrainResult
 
-CONVERGENCE_GATE_EPISODES: int = TrainConfig.max_episodes  # the field's default
+CONVERGENCE_GATE_EPISODES: int = RunConfig.max_episodes  # the field's default
 """Fine-tune budgets from which promotion also needs the convergence test [episodes]: the
-library's default training budget (``TrainConfig.max_episodes``, 6,000), the budget a
+library's default training budget (``RunConfig.max_episodes``, 6,000), the budget a
 training from scratch gets."""
 
 
@@ -69,8 +69,8 @@ def promotion_gate(result: TrainResult, config: TrainConfig) -> GateVerdict:
     s0, g0 = float(zero_shot.success_rate), float(zero_shot.optimality_gap)
     s, g = float(result.summary["success_rate"]), float(result.summary["optimality_gap"])
     flies = s > 0 and s >= s0 and g <= g0
-    required = config.max_episodes >= CONVERGENCE_GATE_EPISODES
-    converged = s >= config.success_threshold and g <= config.gap_threshold
+    required = config.run.max_episodes >= CONVERGENCE_GATE_EPISODES
+    converged = s >= config.run.success_threshold and g <= config.run.gap_threshold
     promoted = flies and (converged or not required)
     scores = f"success {_pct(s)} vs the parent's zero-shot {_pct(s0)}, gap {_pct(g)} vs {_pct(g0)}"
     if not flies:
@@ -83,10 +83,11 @@ def promotion_gate(result: TrainResult, config: TrainConfig) -> GateVerdict:
             reasons.append("its gap is above the parent's")
         detail = f"withheld, the parent flies: {'; '.join(reasons)} ({scores})"
     elif not promoted:
+        run = config.run
         detail = (
             f"withheld, the fine-tune flies: it beats the parent ({scores}) but a budget of "
-            f"{config.max_episodes} episodes (>= {CONVERGENCE_GATE_EPISODES}) must converge "
-            f"(success >= {_pct(config.success_threshold)}, gap <= {_pct(config.gap_threshold)})"
+            f"{run.max_episodes} episodes (>= {CONVERGENCE_GATE_EPISODES}) must converge "
+            f"(success >= {_pct(run.success_threshold)}, gap <= {_pct(run.gap_threshold)})"
         )
     else:
         tested = (

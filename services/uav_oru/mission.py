@@ -235,7 +235,7 @@ class MissionRunner:
         return config
 
     def _finetune(self, mission: Mission, config: TrainConfig, base: SavedModel) -> TrainResult:
-        budget = config.max_episodes
+        budget = config.run.max_episodes
         last = [0.0]
 
         def on_progress(progress: TrainProgress) -> None:

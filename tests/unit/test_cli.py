@@ -153,13 +153,12 @@ def test_import_p2m_malformed_is_a_clear_error(capsys, tmp_path):
 
 
 def test_every_train_config_field_is_an_option_of_train_and_transfer():
-    import dataclasses
-
     from uavoran.agent.config import TrainConfig
     from uavoran.cli import _train_config, build_parser
 
     parser = build_parser()
-    fields = [f.name for f in dataclasses.fields(TrainConfig) if f.name != "env"]
+    fields = list(TrainConfig().flat())
+    assert {"seed", "gamma", "hidden"} <= set(fields)  # one of each part
     for command in ("train", "transfer"):
         sub = parser._subparsers._group_actions[0].choices[command]
         flags = {s for a in sub._actions for s in a.option_strings}
@@ -168,9 +167,9 @@ def test_every_train_config_field_is_an_option_of_train_and_transfer():
     argv = ["train", "--scenario", "base", "--out", "x", "--lr", "3e-4", "--hidden", "64"]
     args = parser.parse_args([*argv, "--grid-levels", "--no-stop", "--set", "env.n_users=7"])
     config = _train_config(args, "base")
-    assert (config.lr, config.hidden, config.grid_levels) == (3e-4, (64,), ())
-    assert not config.stop_on_convergence and config.env.n_users == 7
-    assert config.n_step == TrainConfig().n_step  # an option not given keeps the default
+    assert (config.dqn.lr, config.network.hidden, config.network.grid_levels) == (3e-4, (64,), ())
+    assert not config.run.stop_on_convergence and config.env.n_users == 7
+    assert config.dqn.n_step == TrainConfig().dqn.n_step  # an option not given keeps the default
     from uavoran.errors import UserError
 
     with pytest.raises(UserError, match=r"no config field 'env\.nope'"):

@@ -13,23 +13,52 @@ from uavoran.env.config import EnvConfig
 from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
 from uavoran.lattice import OFFSET_CLIP, OFFSET_INDEX
-from uavoran.model.spec import ModelSpec, ObservationSpec, PriorSpec
+from uavoran.model.spec import ModelSpec, NetworkConfig, ObservationSpec, PriorSpec
 
 
 @dataclass(frozen=True)
-class TrainConfig:
-    """One training run.
+class RunConfig:
+    """One run: its seed, budget, stopping rule, evaluation and threads. A transfer takes these
+    from the defaults (and its overrides), never from its parent's run.
 
     Attributes:
-        env: environment settings (scenario, observation, reward).
         seed: seeds python, numpy, torch and the env.
-        num_envs: UAVs collected in parallel.
         max_episodes: stop after this many finished training episodes.
         max_time_s: stop after this much training time [s], evaluations excluded (0 = no limit).
         stop_on_convergence: stop at the first converged evaluation.
         keep_best: without stopping on convergence, save the best evaluated snapshot, not the last.
         keep_best_success: the success rate a snapshot needs for keep_best to rank it by its gap.
-        hidden: widths of the shared MLP layers.
+        eval_every_episodes: evaluate the greedy policy every this many training episodes.
+        eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
+        eval_seed: seed of the evaluation set (fixed across runs, so runs compare).
+        eval_in_background: evaluate in a child process while training goes on, where exact.
+        success_threshold: converged needs greedy success >= this...
+        gap_threshold: ...and optimality gap <= this.
+        torch_threads: CPU threads for torch and numba's episode draws.
+    """
+
+    seed: int = 0
+    max_episodes: int = 6000
+    max_time_s: float = 0.0
+    stop_on_convergence: bool = True
+    keep_best: bool = False
+    keep_best_success: float = 0.99
+    eval_every_episodes: int = 100
+    eval_episodes: int = 200
+    eval_seed: int = 12345
+    eval_in_background: bool = True
+    success_threshold: float = 0.95
+    gap_threshold: float = 0.10
+    torch_threads: int = 1
+
+
+@dataclass(frozen=True)
+class DqnConfig:
+    """The learner's hyper-parameters (Dueling Double DQN with n-step returns), which a
+    transfer inherits from its parent.
+
+    Attributes:
+        num_envs: UAVs collected in parallel.
         gamma: discount factor.
         n_step: length of the multi-step return.
         n_step_cut_exploration: end a multi-step return before an exploratory action (Watkins).
@@ -46,31 +75,10 @@ class TrainConfig:
         warm_eps_start: first epsilon of a transfer whose parent already flies the scenario.
         warm_eps_decay_episodes: episodes of that transfer's decay.
         reward_scale: rewards are multiplied by this before learning.
-        eval_every_episodes: evaluate the greedy policy every this many training episodes.
-        eval_episodes: size of the fixed evaluation set (>= 200 for reported metrics).
-        eval_seed: seed of the evaluation set (fixed across runs, so runs compare).
-        eval_in_background: evaluate in a child process while training goes on, where exact.
-        success_threshold: converged needs greedy success >= this...
-        gap_threshold: ...and optimality gap <= this.
-        torch_threads: CPU threads for torch and numba's episode draws.
-        straight_prior: add the exact straight-flight prior to Q (patch observations, Manhattan).
-        per_step_correction: learn the prior's correction per discounted step left.
-        grid_levels: cells per side of each learned position grid (empty = none).
-        grid_features: features per grid vertex.
         explore_hold_steps: steps an exploratory action is held (1 = plain epsilon-greedy).
-        mirror_frame: compute Q in the frame mirrored so the target lies ahead and to the right.
-        generalist_base: add the correction to a frozen generalist's (a generalist's transfer).
     """
 
-    env: EnvConfig = field(default_factory=training_env_config)
-    seed: int = 0
     num_envs: int = 64
-    max_episodes: int = 6000
-    max_time_s: float = 0.0
-    stop_on_convergence: bool = True
-    keep_best: bool = False
-    keep_best_success: float = 0.99
-    hidden: tuple[int, ...] = (128, 128)
     gamma: float = 0.99
     n_step: int = 3
     n_step_cut_exploration: bool = True
@@ -87,31 +95,64 @@ class TrainConfig:
     warm_eps_start: float = 0.05
     warm_eps_decay_episodes: int = 50
     reward_scale: float = 0.1
-    eval_every_episodes: int = 100
-    eval_episodes: int = 200
-    eval_seed: int = 12345
-    eval_in_background: bool = True
-    success_threshold: float = 0.95
-    gap_threshold: float = 0.10
-    torch_threads: int = 1
-    straight_prior: bool = True
-    per_step_correction: bool = True
-    grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
-    grid_features: int = 4
     explore_hold_steps: int = 20
-    mirror_frame: bool = False
-    generalist_base: bool = False
+
+
+PARTS = ("run", "dqn", "network")
+"""The parts of a :class:`TrainConfig` besides its env; every field name is unique across them,
+so a flat ``name=value`` override finds its part (:meth:`TrainConfig.override`)."""
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """One training run, composed of its parts.
+
+    Attributes:
+        env: environment settings (scenario, observation, reward).
+        run: the run's seed, budget, stopping rule and evaluation.
+        dqn: the learner's hyper-parameters.
+        network: the Q-network's layers (stored whole in the model's spec).
+    """
+
+    env: EnvConfig = field(default_factory=training_env_config)
+    run: RunConfig = field(default_factory=RunConfig)
+    dqn: DqnConfig = field(default_factory=DqnConfig)
+    network: NetworkConfig = field(default_factory=NetworkConfig)
 
     @property
     def uses_prior(self) -> bool:
-        """Whether the Q-network has the straight-flight prior: ``straight_prior``, where the
-        prior exists (patch observations and the Manhattan distance reward)."""
+        """Whether the Q-network has the straight-flight prior: ``network.straight_prior``,
+        where the prior exists (patch observations and the Manhattan distance reward)."""
         env = self.env
         return (
-            self.straight_prior
+            self.network.straight_prior
             and env.observation in ("patch", "egocentric")
             and env.reward.distance_metric == "manhattan"
         )
+
+    def override(self, **values: Any) -> TrainConfig:
+        """This config with fields replaced by their flat names (``max_episodes=16``,
+        ``gamma=0.95``, ``hidden=(64,)``, ``env=...``), each in the part that has it;
+        :class:`UserError` naming one that no part has."""
+        parts: dict[str, dict[str, Any]] = {name: {} for name in PARTS}
+        top = {}
+        for name, value in values.items():
+            if name == "env":
+                top[name] = value
+            elif (part := part_of(name)) is not None:
+                parts[part][name] = value
+            else:
+                raise UserError(f"no training config field {name!r}")
+        for part, changes in parts.items():
+            if changes:
+                top[part] = dataclasses.replace(getattr(self, part), **changes)
+        return dataclasses.replace(self, **top)
+
+    def flat(self) -> dict[str, Any]:
+        """Every field of the parts by its flat name (what :meth:`override` takes)."""
+        return {
+            name: value for part in PARTS for name, value in asdict(getattr(self, part)).items()
+        }
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able form (saved in the model's metadata and the run summary)."""
@@ -119,19 +160,29 @@ class TrainConfig:
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainConfig:
-        """The config :meth:`to_dict` wrote (nested env, reward, cost and demand settings);
-        keys it does not know are ignored, missing ones take their defaults (a config is a
-        run's record: a saved network is rebuilt from its spec, never from this)."""
-        return _from_dict(cls, data)
+        """The config :meth:`to_dict` wrote (nested parts, env, reward, cost and demand
+        settings), or a record with the parts' fields at the top level (models trained before
+        the config had parts); keys it does not know are ignored, missing ones take their
+        defaults (a config is a run's record: a saved network is rebuilt from its spec, never
+        from this)."""
+        nested: dict[str, Any] = {k: dict(v) for k, v in data.items() if k in PARTS}
+        for name, value in data.items():
+            if (part := part_of(name)) is not None:
+                nested.setdefault(part, {}).setdefault(name, value)
+        if "env" in data:
+            nested["env"] = data["env"]
+        return _from_dict(cls, nested)
 
     def with_settings(self, settings: list[str]) -> TrainConfig:
         """This config with ``PATH=JSON`` settings applied, nested fields by dots (e.g.
-        ``env.reward.distance_weight=10``); :class:`UserError` naming a path that is no
-        field or a value that is not JSON."""
+        ``env.reward.distance_weight=10``; a part's field may drop its part: ``gamma=0.95``);
+        :class:`UserError` naming a path that is no field or a value that is not JSON."""
         data = self.to_dict()
         for item in settings:
             path, eq, value = item.partition("=")
             *parents, leaf = path.split(".")
+            if not parents and (part := part_of(leaf)) is not None:
+                parents = [part]
             node: Any = data
             for key in parents:
                 node = node.get(key) if isinstance(node, dict) else None
@@ -142,6 +193,18 @@ class TrainConfig:
             except json.JSONDecodeError:
                 raise UserError(f"{item!r}: {value!r} is not JSON") from None
         return TrainConfig.from_dict(data)
+
+
+def part_of(name: str) -> str | None:
+    """The part of :class:`TrainConfig` (``run``, ``dqn`` or ``network``) with field ``name``."""
+    return _PART_OF.get(name)
+
+
+_PART_OF = {
+    f.name: part
+    for part, cls in zip(PARTS, (RunConfig, DqnConfig, NetworkConfig), strict=True)
+    for f in dataclasses.fields(cls)
+}
 
 
 def field_docs(cls: type) -> dict[str, str]:
@@ -179,24 +242,27 @@ def generalist_config(scenario: str = "generated", **overrides: Any) -> TrainCon
     fine-tuned in ``scenario``."""
     config = TrainConfig(
         env=training_env_config(scenario, "egocentric"),
-        grid_levels=(),
-        mirror_frame=True,
+        network=NetworkConfig(grid_levels=(), mirror_frame=True),
     )
-    return dataclasses.replace(config, **overrides)
+    return config.override(**overrides)
 
 
 def observation_spec(env: EnvConfig, obs_dim: int) -> ObservationSpec:
-    """The observation ``env`` gives, ``obs_dim`` long."""
-    return ObservationSpec(
-        kind=env.observation,
-        obs_dim=obs_dim,
-        step_m=env.step_m,
-        offset_scale_m=env.offset_scale_m,
-        offset_clip=OFFSET_CLIP,
-        patch_cells=env.patch_cells,
-        patch_spacings_m=tuple(env.patch_spacings_m),
-        observe_last_move=env.observe_last_move,
-    )
+    """The observation ``env`` gives, ``obs_dim`` long: its kind and every setting of the env
+    the spec shares by name, the offset clip of this version."""
+    shared = {n: _frozen(getattr(env, n)) for n in _SHARED_OBSERVATION}
+    return ObservationSpec(kind=env.observation, obs_dim=obs_dim, offset_clip=OFFSET_CLIP, **shared)
+
+
+def _frozen(value: Any) -> Any:
+    """A list (a config read from JSON) as the tuple a spec keeps."""
+    return tuple(value) if isinstance(value, list) else value
+
+
+_SHARED_OBSERVATION = tuple(
+    f.name for f in dataclasses.fields(ObservationSpec) if f.name in EnvConfig.__dataclass_fields__
+)
+"""The observation settings that an :class:`EnvConfig` and an :class:`ObservationSpec` share."""
 
 
 def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
@@ -206,8 +272,8 @@ def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
     prior = None
     if config.uses_prior:
         prior = PriorSpec(
-            reward_scale=config.reward_scale,
-            gamma=config.gamma,
+            reward_scale=config.dqn.reward_scale,
+            gamma=config.dqn.gamma,
             step_m=env.step_m,
             offset_scale_m=env.offset_scale_m,
             step_penalty=rw.step_penalty,
@@ -217,17 +283,15 @@ def model_spec(config: TrainConfig, obs_dim: int, n_actions: int) -> ModelSpec:
             reversal_penalty=rw.reversal_penalty,
             offset_index=OFFSET_INDEX[env.observation],
         )
-    return ModelSpec(
-        observation=observation_spec(env, obs_dim),
-        n_actions=n_actions,
-        hidden=tuple(config.hidden),
-        grid_levels=tuple(config.grid_levels),
-        grid_features=config.grid_features,
-        mirror_frame=config.mirror_frame,
-        generalist_base=config.generalist_base,
-        per_step_correction=config.per_step_correction and prior is not None,
-        prior=prior,
+    net = config.network
+    network = dataclasses.replace(
+        net,
+        hidden=tuple(net.hidden),
+        grid_levels=tuple(net.grid_levels),
+        straight_prior=prior is not None,
+        per_step_correction=net.per_step_correction and prior is not None,
     )
+    return ModelSpec(observation_spec(env, obs_dim), n_actions, network, prior)
 
 
 def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
@@ -236,22 +300,9 @@ def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
     ``config`` said; every other setting kept."""
     obs = spec.observation
     env = dataclasses.replace(
-        config.env,
-        observation=obs.kind,
-        step_m=obs.step_m,
-        offset_scale_m=obs.offset_scale_m,
-        patch_cells=obs.patch_cells,
-        patch_spacings_m=obs.patch_spacings_m,
-        observe_last_move=obs.observe_last_move,
+        config.env, observation=obs.kind, **{n: getattr(obs, n) for n in _SHARED_OBSERVATION}
     )
-    network: dict[str, Any] = {
-        "hidden": spec.hidden,
-        "grid_levels": spec.grid_levels,
-        "grid_features": spec.grid_features,
-        "mirror_frame": spec.mirror_frame,
-        "generalist_base": spec.generalist_base,
-        "straight_prior": spec.prior is not None,
-    }
+    dqn = config.dqn
     if (p := spec.prior) is not None:
         reward = dataclasses.replace(
             env.reward,
@@ -262,9 +313,5 @@ def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
             reversal_penalty=p.reversal_penalty,
         )
         env = dataclasses.replace(env, reward=reward, reach_tolerance_m=p.reach_tolerance_m)
-        network |= {
-            "gamma": p.gamma,
-            "reward_scale": p.reward_scale,
-            "per_step_correction": spec.per_step_correction,
-        }
-    return dataclasses.replace(config, env=env, **network)
+        dqn = dataclasses.replace(dqn, gamma=p.gamma, reward_scale=p.reward_scale)
+    return dataclasses.replace(config, env=env, dqn=dqn, network=spec.network)

@@ -56,7 +56,7 @@ class DQNAgent:
         self.target = build_network(self.spec)
         self.target.load_state_dict(self.online.state_dict())
         self.target.requires_grad_(False)
-        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.lr, fused=True)
+        self.optimizer = torch.optim.Adam(self.online.parameters(), lr=config.dqn.lr, fused=True)
         self._online_params: list[torch.Tensor] = list(self.online.parameters())
         self._target_params: list[torch.Tensor] = list(self.target.parameters())
         self.updates = 0
@@ -90,7 +90,7 @@ class DQNAgent:
         """The network that is evaluated and saved: the target network (the soft-updated
         average of the online one, which moves less between updates) when the config says
         ``deploy_target_network``, otherwise the online network."""
-        return self.target if self.config.deploy_target_network else self.online
+        return self.target if self.config.dqn.deploy_target_network else self.online
 
     def policy(self, obs: np.ndarray) -> np.ndarray:
         """``argmax_a Q(s, a)`` of :attr:`policy_network` for a batch of observations."""
@@ -130,9 +130,11 @@ class DQNAgent:
         loss = nn.functional.smooth_l1_loss(q, targets, reduction="none").mean()
         self.optimizer.zero_grad(set_to_none=True)
         loss.backward()
-        nn.utils.clip_grad_norm_(self.online.parameters(), self.config.grad_clip)
+        nn.utils.clip_grad_norm_(self.online.parameters(), self.config.dqn.grad_clip)
         self.optimizer.step()
         with torch.no_grad():
-            torch._foreach_lerp_(self._target_params, self._online_params, self.config.target_tau)
+            torch._foreach_lerp_(
+                self._target_params, self._online_params, self.config.dqn.target_tau
+            )
         self.updates += 1
         return None if act_obs is None else ahead[n_next:].argmax(dim=1).numpy()

@@ -130,9 +130,9 @@ def _serve(conn: Connection, config_dict: dict[str, Any], scenarios: list[dict[s
     try:
         import_registered(scenarios)
         config = TrainConfig.from_dict(config_dict)
-        use_cpu_threads(config.torch_threads)
+        use_cpu_threads(config.run.torch_threads)
         torch.set_flush_denormal(True)
-        eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        eval_set = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
         while (message := conn.recv()) is not None:
             arrays, spec = message
             state = {k: torch.from_numpy(v) for k, v in arrays.items()}

@@ -62,7 +62,7 @@ def selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, f
     """How ``keep_best`` ranks evaluated snapshots (the largest key wins): any that flies
     at least ``keep_best_success`` of the episodes beats any that does not; among those, the
     lower gap wins; among the others, the higher success, then the lower gap."""
-    if result.success_rate >= config.keep_best_success:
+    if result.success_rate >= config.run.keep_best_success:
         return (1, -result.optimality_gap, 0.0)
     return (0, result.success_rate, -result.optimality_gap)
 
@@ -118,7 +118,7 @@ class Evaluator:
     def chosen(self) -> Snapshot:
         """The snapshot the run saves: the converged one, else with ``keep_best`` the best,
         else the last."""
-        best = self.best if self.config.keep_best else None
+        best = self.best if self.config.run.keep_best else None
         chosen = self.converged or best or self.last
         if chosen is None:
             raise RuntimeError("no snapshot was scored")
@@ -142,8 +142,8 @@ class Evaluator:
         self.evaluations.append(evaluation)
         if self.on_score is not None:
             self.on_score(snap)
-        if config.stop_on_convergence and evaluation.converged(
-            config.success_threshold, config.gap_threshold
+        if config.run.stop_on_convergence and evaluation.converged(
+            config.run.success_threshold, config.run.gap_threshold
         ):
             self.converged = snap
 
@@ -249,7 +249,7 @@ class BackgroundEvaluator(Evaluator):
             self.process.close()
         self.process = None
         config = self.config
-        self._here = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+        self._here = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
         while self._sent and self.converged is None:
             snap = self._sent.pop(0)
             self._record(snap, self._here.evaluate(snapshot_policy(self.spec, snap.state))[0])

@@ -47,16 +47,16 @@ def is_base_of(model: SavedModel, config: TrainConfig) -> bool:
     """Whether ``model`` is a generalist that ``config``'s network takes as its frozen base:
     the parent sees the egocentric observation, mirrored, with the same trunk and no base of
     its own; the child the patch observation with the same patches, and a generalist base."""
-    parent, po, env = model.spec, model.spec.observation, config.env
+    parent, po, env = model.spec.network, model.spec.observation, config.env
     child = observation_spec(env, po.obs_dim)
     return (
-        config.generalist_base
+        config.network.generalist_base
         and po.kind == "egocentric"
         and env.observation == "patch"
         and parent.mirror_frame
         and not parent.generalist_base
         and replace(po, kind="patch") == child
-        and parent.hidden == tuple(config.hidden)
+        and parent.hidden == tuple(config.network.hidden)
     )
 
 
@@ -65,7 +65,7 @@ def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
     (with or without the straight-flight prior, its correction per step left or in total),
     before any training: its weights would load, and be wrong."""
     parent = model.spec.q_form()
-    child = q_form(config.uses_prior, config.per_step_correction and config.uses_prior)
+    child = q_form(config.uses_prior, config.network.per_step_correction and config.uses_prior)
     if parent != child:
         raise UserError(
             f"model {model.model_id} was trained {parent}, this run trains {child}: train the "

@@ -91,10 +91,10 @@ def seed_everything(seed: int) -> None:
 def epsilon_at(config: TrainConfig, episode: int, warm: bool = False) -> float:
     """Linear decay from ``eps_start`` to ``eps_end`` over ``eps_decay_episodes`` (``warm``:
     from ``warm_eps_start`` over ``warm_eps_decay_episodes``)."""
-    start = config.warm_eps_start if warm else config.eps_start
-    decay = config.warm_eps_decay_episodes if warm else config.eps_decay_episodes
+    start = config.dqn.warm_eps_start if warm else config.dqn.eps_start
+    decay = config.dqn.warm_eps_decay_episodes if warm else config.dqn.eps_decay_episodes
     frac = min(1.0, episode / max(1, decay))
-    return start + frac * (config.eps_end - start)
+    return start + frac * (config.dqn.eps_end - start)
 
 
 def train(
@@ -115,7 +115,7 @@ def train(
     fit the environment is refused before anything starts.
 
     The greedy evaluations run in a child process on another core while training goes on
-    (``config.eval_in_background``, see :class:`uavoran.agent.evaluator.BackgroundEvaluator`),
+    (``config.run.eval_in_background``, see :class:`uavoran.agent.evaluator.BackgroundEvaluator`),
     except with a hardware energy counter, in a daemonic process, or when ``eval_set`` is
     given: then they run here, between training steps. Either way their time and energy are
     excluded from the run's training figures. A background run learns of its convergence a
@@ -128,7 +128,7 @@ def train(
         check_same_q_form(init, config)
     meter = make_meter(meter_kind)
     background = (
-        config.eval_in_background
+        config.run.eval_in_background
         and eval_set is None
         and not meter.measured
         and can_spawn_evaluator()
@@ -136,12 +136,12 @@ def train(
     # started first: the child builds its evaluation set while this process sets up
     process = EvaluationProcess(config) if background else None
     try:
-        seed_everything(config.seed)
-        use_cpu_threads(config.torch_threads)
+        seed_everything(config.run.seed)
+        use_cpu_threads(config.run.torch_threads)
         # Adam's second moments of rarely-hit weights decay into subnormal floats, which the
         # CPU handles up to ~100x slower: an update took 6 ms instead of 4 with them
         torch.set_flush_denormal(True)
-        venv = UavTrajectoryVectorEnv(config.num_envs, config.env)
+        venv = UavTrajectoryVectorEnv(config.dqn.num_envs, config.env)
         obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
         agent = DQNAgent(obs_dim, n_actions, config)
         if init is not None:
@@ -150,7 +150,9 @@ def train(
         if process is not None:
             evaluator = BackgroundEvaluator(config, agent.spec, agent.policy, process)
         else:
-            eval_set = eval_set or EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+            eval_set = eval_set or EvaluationSet(
+                config.env, config.run.eval_episodes, config.run.eval_seed
+            )
             evaluator = InProcessEvaluator(config, agent.spec, agent.policy, eval_set)
         return _train_loop(config, init, venv, agent, evaluator, meter, progress, on_progress)
     finally:
@@ -220,13 +222,15 @@ class _Collection:
     def __init__(self, config: TrainConfig, venv: UavTrajectoryVectorEnv):
         obs_dim, n_actions = venv.single_observation_space.shape[0], int(venv.single_action_space.n)
         self.config, self.venv = config, venv
-        self.explore = Exploration(config.num_envs, n_actions, config.explore_hold_steps)
-        self.collector = NStepCollector(config.num_envs, obs_dim, config.n_step, config.gamma)
-        self.buffer = ReplayBuffer(config.buffer_size, obs_dim)
+        self.explore = Exploration(config.dqn.num_envs, n_actions, config.dqn.explore_hold_steps)
+        self.collector = NStepCollector(
+            config.dqn.num_envs, obs_dim, config.dqn.n_step, config.dqn.gamma
+        )
+        self.buffer = ReplayBuffer(config.dqn.buffer_size, obs_dim)
         self.episodes: list[EpisodeRecord] = []
-        self._return = np.zeros(config.num_envs)
-        self._outage = np.zeros(config.num_envs)
-        self.obs, _ = venv.reset(seed=config.seed)
+        self._return = np.zeros(config.dqn.num_envs)
+        self._outage = np.zeros(config.dqn.num_envs)
+        self.obs, _ = venv.reset(seed=config.run.seed)
 
     def step(
         self, greedy: np.ndarray, epsilon: float, rng: np.random.Generator, clock: _Clock
@@ -238,8 +242,8 @@ class _Collection:
         next_obs, reward, terminated, truncated, info = self.venv.step(actions)
         done = terminated | truncated
         real_next = np.where(done[:, None], info["final_obs"], next_obs) if done.any() else next_obs
-        explored = actions != greedy if config.n_step_cut_exploration else None
-        scaled = reward * config.reward_scale
+        explored = actions != greedy if config.dqn.n_step_cut_exploration else None
+        scaled = reward * config.dqn.reward_scale
         self.buffer.add(
             self.collector.push(
                 self.obs, actions, scaled, real_next, terminated, truncated, explored
@@ -286,7 +290,7 @@ class _Progress:
         self.config, self.run, self.evaluator = config, run, evaluator
         self.on_progress = on_progress
         self.bar = tqdm(
-            total=config.max_episodes,
+            total=config.run.max_episodes,
             desc=f"train {config.env.scenario}",
             unit="ep",
             disable=not progress,
@@ -300,7 +304,7 @@ class _Progress:
             latest = evaluations[-1] if evaluations else None
             episodes = len(self.run.episodes)
             self.on_progress(
-                TrainProgress(episodes, self.config.max_episodes, train_time_s, latest)
+                TrainProgress(episodes, self.config.run.max_episodes, train_time_s, latest)
             )
 
     def ended(self, n: int) -> None:
@@ -335,7 +339,7 @@ def _train_loop(
 ) -> TrainResult:
     """The body of :func:`train`: collect, learn, maybe evaluate, until the episode or time
     budget is spent or an evaluation converges."""
-    rng = np.random.default_rng(config.seed)
+    rng = np.random.default_rng(config.run.seed)
     clock = _Clock(meter)
     run = _Collection(config, venv)
     shown = _Progress(config, run, evaluator, progress, on_progress)
@@ -352,14 +356,16 @@ def _train_loop(
     if init is not None:
         evaluator.drain()  # the warm start depends on the zero-shot score
     # a parent that already flies this scenario explores little; one that fails explores anew
-    warm = init is not None and evaluator.evaluations[0].success_rate >= config.success_threshold
-    next_eval = config.eval_every_episodes
+    warm = (
+        init is not None and evaluator.evaluations[0].success_rate >= config.run.success_threshold
+    )
+    next_eval = config.run.eval_every_episodes
     while evaluator.converged is None:
         epsilon = epsilon_at(config, len(run.episodes), warm)
-        if run.buffer.size >= config.learning_starts:
+        if run.buffer.size >= config.dqn.learning_starts:
             # learn first: the update also gives the greedy actions of obs, from the online
             # network as it was before it (one forward pass shared)
-            greedy = agent.update(run.buffer.sample(config.batch_size, rng), run.obs)
+            greedy = agent.update(run.buffer.sample(config.dqn.batch_size, rng), run.obs)
         else:
             greedy = agent.greedy(run.obs)
         if ended := run.step(greedy, epsilon, rng, clock):
@@ -367,11 +373,11 @@ def _train_loop(
         if evaluator.ready():
             with clock.excluded(energy=False):
                 evaluator.poll()
-        if len(run.episodes) >= min(next_eval, config.max_episodes):
-            next_eval += config.eval_every_episodes
+        if len(run.episodes) >= min(next_eval, config.run.max_episodes):
+            next_eval += config.run.eval_every_episodes
             evaluate(epsilon)
-            out_of_time = config.max_time_s and clock.train_time_s() >= config.max_time_s
-            if len(run.episodes) >= config.max_episodes or out_of_time:
+            out_of_time = config.run.max_time_s and clock.train_time_s() >= config.run.max_time_s
+            if len(run.episodes) >= config.run.max_episodes or out_of_time:
                 break
     train_time_s = clock.train_time_s()
     reading = meter.stop()
@@ -412,8 +418,8 @@ def _result(
     metrics = table_metrics(
         evaluations,
         np.array([e.reached for e in episodes]),
-        config.success_threshold,
-        config.gap_threshold,
+        config.run.success_threshold,
+        config.run.gap_threshold,
     )
     metrics |= {
         "energy_wh_per_km2": metrics["energy_wh"] / rm.area_km2,
@@ -446,7 +452,7 @@ def _result(
         "model_id": model.model_id,
         "scenario": config.env.scenario,
         "parent": model.parent,
-        "seed": config.seed,
+        "seed": config.run.seed,
         **metrics,
         "evaluations": [asdict(e) for e in evaluations],
     }

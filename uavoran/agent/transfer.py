@@ -42,28 +42,13 @@ def run_chain(
 
 def default_config(scenario: str = "base", **overrides) -> TrainConfig:
     """The default training config in ``scenario``, with field overrides."""
-    return replace(TrainConfig(env=training_env_config(scenario)), **overrides)
-
-
-RUN_FIELDS = (
-    "seed",
-    "max_episodes",
-    "max_time_s",
-    "stop_on_convergence",
-    "keep_best",
-    "eval_every_episodes",
-    "eval_episodes",
-    "eval_seed",
-    "eval_in_background",
-)
-"""Fields that describe one run rather than the learner: a transfer takes them from the
-defaults (and its overrides), never from its parent's run."""
+    return TrainConfig(env=training_env_config(scenario)).override(**overrides)
 
 
 def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConfig:
     """The config of a transfer from ``parent`` into ``scenario``: the parent's network and
     observation (from its spec, :func:`uavoran.agent.config.apply_spec`), reward and
-    hyper-parameters, the defaults' run settings (:data:`RUN_FIELDS`),
+    hyper-parameters, the defaults' run settings (:class:`~uavoran.agent.config.RunConfig`),
     then ``overrides``. A generalist parent becomes the frozen base of the default learner
     (with a position grid, the memory of its own city), which learns the residual. How much
     it explores follows the parent's zero-shot score there (measured at episode 0, see
@@ -72,13 +57,16 @@ def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConf
     # record of its run
     inherited = apply_spec(TrainConfig.from_dict(parent.config), parent.spec)
     defaults = TrainConfig()
-    run = {name: getattr(defaults, name) for name in RUN_FIELDS}
-    env = replace(inherited.env, scenario=scenario)
+    env, network = replace(inherited.env, scenario=scenario), inherited.network
     if env.observation == "egocentric":
         # a generalist is the frozen base of the default learner, which sees the position the
         # patch observation adds in front of the egocentric one and learns the city's residual
         env = replace(env, observation="patch")
-        run |= {"grid_levels": defaults.grid_levels, "mirror_frame": False}
-        run["generalist_base"] = True
-    config = replace(inherited, env=env, **run)
-    return replace(config, **overrides)
+        network = replace(
+            network,
+            grid_levels=defaults.network.grid_levels,
+            mirror_frame=False,
+            generalist_base=True,
+        )
+    config = replace(inherited, env=env, run=defaults.run, network=network)
+    return config.override(**overrides)

@@ -1,18 +1,14 @@
-"""Models and training runs as wire messages: :class:`~uavoran.model.checkpoint.SavedModel`
-<-> ``uavoran.v1.ModelArtifact``, and :class:`~uavoran.agent.trainer.TrainResult` (or a model
+"""Training runs as wire messages: a :class:`~uavoran.agent.trainer.TrainResult` (or a model
 trained elsewhere) -> ``uavoran.v1.TrainingRecord``, what the rApp and the UAV agent upload to
-the Shared Data Layer after every training run.
-
-The artifact carries the safetensors bytes and their SHA-256; :func:`model_from_artifact`
-verifies the digest before it parses a byte, so a model that was altered on the way (or in
-the store) is refused, never used.
-"""
+the Shared Data Layer after every training run (models travel as
+:mod:`uavoran.model.wire` artifacts)."""
 
 from __future__ import annotations
 
 import time
 from typing import TYPE_CHECKING
 
+from uavoran.agent.config import TrainConfig
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel
 from uavoran.wire.messages import EpisodeCurve, TableIMetrics, TrainingRecord
@@ -83,7 +79,7 @@ def model_record(model: SavedModel, run_id: str) -> TrainingRecord:
         model_id=model.model_id,
         parent_model_id=model.parent or "",
         episodes=int(m.get("episodes", 0)),
-        seed=int(model.config.get("seed", 0)),
+        seed=TrainConfig.from_dict(model.config).run.seed,
         config_json=strict_json(model.config),
         curve=EpisodeCurve(),
         energy_wh=float(m.get("total_energy_wh", m.get("energy_wh", 0.0))),

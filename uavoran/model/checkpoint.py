@@ -6,8 +6,10 @@ Metadata keys (all strings, as safetensors stores them): ``format`` (:data:`FORM
 rebuilt from), ``config`` (the TrainConfig of the run that trained it, as JSON: a record, never
 read to rebuild the network) and ``metrics`` (JSON).
 
-A file of the old format (:data:`OLD_FORMATS`) has no spec and is refused; ``python
-scripts/convert_model_v1.py`` converts one whose config records every setting the spec needs.
+A ``uavoran-dqn-v2`` file is read as it is (its spec kept the layers beside the observation,
+:func:`~uavoran.model.spec.spec_from_v2`). A file of the old format (:data:`OLD_FORMATS`) has no
+spec and is refused; ``python scripts/convert_model_v1.py`` converts one whose config records
+every setting the spec needs.
 """
 
 from __future__ import annotations
@@ -26,10 +28,12 @@ from safetensors.torch import load, save
 
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
-from uavoran.model.spec import ModelSpec, spec_from_dict
+from uavoran.model.spec import ModelSpec, spec_from_dict, spec_from_v2
 
-FORMAT = "uavoran-dqn-v2"
-"""The model file format this version writes and reads."""
+FORMAT = "uavoran-dqn-v3"
+"""The model file format this version writes (and reads)."""
+READABLE_FORMATS = {FORMAT: spec_from_dict, "uavoran-dqn-v2": spec_from_v2}
+"""Formats read, each with its spec parser (v2 kept the layers beside the observation)."""
 OLD_FORMATS = ("uavoran-dqn-v1",)
 """Earlier formats, refused with a way to a new file."""
 
@@ -69,7 +73,7 @@ class SavedModel:
     @property
     def hidden(self) -> tuple[int, ...]:
         """Widths of the network's shared trunk."""
-        return self.spec.hidden
+        return self.spec.network.hidden
 
     @property
     def observation(self) -> str:
@@ -149,10 +153,10 @@ def model_from_bytes(data: bytes, source: str = "model") -> SavedModel:
             f"its network's spec ({FORMAT} does): retrain it (uavoran train / transfer), or "
             "convert it with python scripts/convert_model_v1.py"
         )
-    if found != FORMAT:
+    if found not in READABLE_FORMATS:
         raise UserError(f"{source} is a safetensors file but not a uav-oran model ({FORMAT})")
     try:
-        spec = spec_from_dict(json.loads(meta["spec"]), source)
+        spec = READABLE_FORMATS[found](json.loads(meta["spec"]), source)
         return SavedModel(
             state_dict=state,
             model_id=meta["model_id"],

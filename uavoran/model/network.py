@@ -297,15 +297,15 @@ class DuelingQNetwork(nn.Module):
 def build_network(spec: ModelSpec) -> DuelingQNetwork:
     """The Q-network ``spec`` describes (the same call rebuilds a saved model: nothing but
     the spec decides its form)."""
-    obs, obs_dim = spec.observation, spec.obs_dim
+    obs, obs_dim, net = spec.observation, spec.obs_dim, spec.network
     prior = StraightPrior(spec.prior) if spec.prior is not None else None
-    if obs.kind == "egocentric" and spec.grid_levels:
+    if obs.kind == "egocentric" and net.grid_levels:
         raise UserError(
             "the egocentric observation has no position for a position grid to read: set "
             "grid_levels=()"
         )
     mirror, ego_start = None, 0
-    if spec.mirror_frame:
+    if net.mirror_frame:
         if obs.kind == "position":
             raise UserError("mirror_frame needs a patch observation")
         ego_start = OFFSET_INDEX[obs.kind]
@@ -313,13 +313,13 @@ def build_network(spec: ModelSpec) -> DuelingQNetwork:
             obs_dim - ego_start, len(obs.patch_spacings_m), obs.patch_cells, obs.observe_last_move
         )
     base = None
-    if spec.generalist_base:
-        if obs.kind != "patch" or spec.mirror_frame:
+    if net.generalist_base:
+        if obs.kind != "patch" or net.mirror_frame:
             raise UserError("a generalist base goes with the patch observation, unmirrored")
         base = DuelingQNetwork(
             obs_dim - BASE_START,
             spec.n_actions,
-            spec.hidden,
+            net.hidden,
             mirror=MirrorFrame(
                 obs_dim - BASE_START,
                 len(obs.patch_spacings_m),
@@ -330,11 +330,11 @@ def build_network(spec: ModelSpec) -> DuelingQNetwork:
     return DuelingQNetwork(
         obs_dim,
         spec.n_actions,
-        spec.hidden,
+        net.hidden,
         prior,
-        spec.grid_levels,
-        spec.grid_features,
-        spec.per_step_correction,
+        net.grid_levels,
+        net.grid_features,
+        net.per_step_correction,
         mirror,
         ego_start,
         base,

@@ -63,30 +63,43 @@ class ObservationSpec:
 
 
 @dataclass(frozen=True)
+class NetworkConfig:
+    """The layers of a Q-network: set in a run's config, stored whole in its model's spec.
+
+    Attributes:
+        hidden: widths of the shared MLP layers.
+        grid_levels: cells per side of each learned position grid (empty = none).
+        grid_features: features per grid vertex.
+        mirror_frame: compute Q in the frame mirrored so the target lies ahead and to the right.
+        generalist_base: add the correction to a frozen generalist's (a generalist's transfer).
+        straight_prior: add the exact straight-flight prior to Q (patch observations, Manhattan).
+        per_step_correction: learn the prior's correction per discounted step left.
+    """
+
+    hidden: tuple[int, ...] = (128, 128)
+    grid_levels: tuple[int, ...] = (8, 16, 32, 64, 128)
+    grid_features: int = 4
+    mirror_frame: bool = False
+    generalist_base: bool = False
+    straight_prior: bool = True
+    per_step_correction: bool = True
+
+
+@dataclass(frozen=True)
 class ModelSpec:
     """Everything that fixes what ``Q(obs)`` of a saved model means, besides its weights.
 
     Attributes:
         observation: the observation it reads.
         n_actions: number of discrete actions.
-        hidden: widths of the shared MLP trunk.
-        grid_levels: cells per side of each learned position grid (empty = none).
-        grid_features: features per grid vertex.
-        mirror_frame: Q is computed in the mirrored frame (see
-            :class:`~uavoran.model.network.MirrorFrame`).
-        generalist_base: the network adds its correction to a frozen generalist's.
-        per_step_correction: the correction is learned per discounted step left (with a prior).
+        network: its layers, as built (``straight_prior`` and ``per_step_correction`` are
+            false where the network has no prior).
         prior: the straight-flight prior's constants, or None without a prior.
     """
 
     observation: ObservationSpec
     n_actions: int
-    hidden: tuple[int, ...]
-    grid_levels: tuple[int, ...]
-    grid_features: int
-    mirror_frame: bool
-    generalist_base: bool
-    per_step_correction: bool
+    network: NetworkConfig
     prior: PriorSpec | None
 
     @property
@@ -100,7 +113,7 @@ class ModelSpec:
 
     def q_form(self) -> str:
         """In words, what the network adds its learned correction to (:func:`q_form`)."""
-        return q_form(self.prior is not None, self.per_step_correction)
+        return q_form(self.prior is not None, self.network.per_step_correction)
 
 
 def q_form(prior: bool, per_step_correction: bool) -> str:
@@ -116,6 +129,22 @@ def spec_from_dict(data: Any, source: str = "model") -> ModelSpec:
     """The spec :meth:`ModelSpec.to_dict` wrote; :class:`UserError` naming ``source`` and the
     key if one is missing, unknown or of the wrong type (nothing is filled in)."""
     return _strict(ModelSpec, data, f"{source}: spec")
+
+
+NETWORK_KEYS_V2 = ("hidden", "grid_levels", "grid_features", "mirror_frame", "generalist_base")
+"""The layer keys a ``uavoran-dqn-v2`` spec kept beside the observation, not in ``network``."""
+
+
+def spec_from_v2(data: Any, source: str = "model") -> ModelSpec:
+    """The spec of a ``uavoran-dqn-v2`` file: the same facts with the layers at the top level
+    (and no ``straight_prior``: a v2 network has the prior exactly when it records one)."""
+    if not isinstance(data, dict):
+        raise UserError(f"{source}: spec is not a JSON object")
+    layers = (*NETWORK_KEYS_V2, "per_step_correction")
+    network = {k: data[k] for k in layers if k in data}
+    network["straight_prior"] = data.get("prior") is not None
+    rest = {k: v for k, v in data.items() if k not in layers}
+    return spec_from_dict({**rest, "network": network}, source)
 
 
 def _strict(cls: type, data: Any, where: str) -> Any:

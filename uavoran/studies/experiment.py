@@ -18,13 +18,12 @@ from __future__ import annotations
 
 import csv
 import json
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.trainer import train, write_outputs
 from uavoran.agent.transfer import default_config, scenario_config
 from uavoran.errors import UserError
@@ -137,8 +136,7 @@ REDUCED = (
 
 def quick_config(config: TrainConfig) -> TrainConfig:
     """The CI-sized variant: tiny budgets, small evaluation set (not for reported figures)."""
-    return replace(
-        config,
+    return config.override(
         max_episodes=16,
         eval_every_episodes=16,
         eval_episodes=20,
@@ -162,7 +160,7 @@ def event_times(runs: list[dict[str, Any]], name: str) -> tuple[np.ndarray, np.n
         gap = int(name.removeprefix("episodes_to_gap_").removesuffix("pct")) / 100
         ev = milestone_events(runs, gap)
         return ev["episodes"], ev["observed"]
-    ev = milestone_events(runs, runs[0].get("gap_threshold", TrainConfig.gap_threshold))
+    ev = milestone_events(runs, runs[0].get("gap_threshold", RunConfig.gap_threshold))
     unit = {"convergence_episode": "episodes", "convergence_time_s": "time_s"}.get(
         name, "energy_wh"
     )
@@ -198,7 +196,7 @@ def paper_run(out_dir: str, scenario: str, kind: str, seed: int, config: dict[st
     a target from scratch (``kind`` ``scratch``), or a target by transfer from that seed's
     ``base`` model (``transfer``, which must be there). Takes plain values: a runner's task."""
     out, base_cfg = Path(out_dir), TrainConfig.from_dict(config)
-    cfg = replace(scenario_config(base_cfg, scenario), seed=seed)
+    cfg = scenario_config(base_cfg, scenario).override(seed=seed)
     parent = None
     if kind == "transfer":
         parent = load_model(run_dir(out, "base", "scratch", seed) / "model.safetensors")
@@ -231,7 +229,7 @@ def paper_runs(seeds: int, config: TrainConfig, targets: tuple[str, ...]) -> lis
 def study_config(config: TrainConfig) -> TrainConfig:
     """A study run's config: one CPU thread, the evaluations in the training process (a task
     holds one CPU, and a run scored in the foreground is the same run wherever it ran)."""
-    return replace(config, torch_threads=1, eval_in_background=False)
+    return config.override(torch_threads=1, eval_in_background=False)
 
 
 def _learner(summary: dict[str, Any]) -> bool:
@@ -276,7 +274,7 @@ def run_paper_experiment(
     base_cfg = study_config(base_cfg)
     runs = paper_runs(seeds, base_cfg, tuple(targets))
     run_all(out, runs, runner or RayRunner(address, jobs), "experiment paper", progress)
-    return write_report(out, seeds, targets, quick, budget=base_cfg.max_episodes)
+    return write_report(out, seeds, targets, quick, budget=base_cfg.run.max_episodes)
 
 
 def write_report(

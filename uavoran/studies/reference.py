@@ -26,13 +26,13 @@ from typing import Any
 
 import numpy as np
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import RunConfig
 from uavoran.agent.convergence import Evaluation, first_within
 from uavoran.studies.survival import km_median
 
 REFERENCE_FILE = Path(__file__).resolve().parent / "data" / "scratch_reference.json"
 """The shipped reference."""
-SUCCESS_THRESHOLD = TrainConfig.success_threshold
+SUCCESS_THRESHOLD = RunConfig.success_threshold
 """Matched quality needs greedy success >= this (95 %), as convergence does."""
 FIGURES = ("episodes", "train_time_s", "energy_wh")
 """What a run spends, in the order it is shown."""

@@ -28,13 +28,12 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.transfer import default_config, transfer_config
@@ -60,7 +59,7 @@ CITIES = ("env1", "env2", "munich", "etoile")
 ARMS = ("scratch", "base", "generalist", "paper-scratch", "paper-base")
 PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 """The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
-MILESTONES = {"gap50": 0.5, "gap25": 0.25, "converged": TrainConfig.gap_threshold}
+MILESTONES = {"gap50": 0.5, "gap25": 0.25, "converged": RunConfig.gap_threshold}
 HELD_OUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is 12345)."""
 
@@ -68,8 +67,8 @@ HELD_OUT_SEED = 777
 def paper_config(scenario: str, **overrides: Any) -> TrainConfig:
     """The paper's learner: position observation, eq. 7 reward, a plain dueling MLP."""
     env = EnvConfig(scenario=scenario, observation="position")
-    config = TrainConfig(env=env, straight_prior=False, grid_levels=())
-    return replace(config, **overrides)
+    config = TrainConfig(env=env).override(straight_prior=False, grid_levels=())
+    return config.override(**overrides)
 
 
 def _learner(arm: str, scenario: str, run: dict[str, Any]) -> TrainConfig:
@@ -376,7 +375,7 @@ def plot_study(rows_runs: dict[tuple[str, str], list[dict[str, Any]]], out: Path
 
 
 def _draw_km(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
-    ev = milestone_events(runs, TrainConfig.gap_threshold)
+    ev = milestone_events(runs, RunConfig.gap_threshold)
     steps, survival = kaplan_meier(ev["episodes"], ev["observed"])
     budget = max(r["episodes"] for r in runs)
     x = np.concatenate([[0.0], np.repeat(steps, 2), [budget]])

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from uavoran.agent.config import TrainConfig
+from uavoran.agent.config import DqnConfig, RunConfig
 
 
 @dataclass(frozen=True)
@@ -19,6 +19,6 @@ class TrainingDefaults:
         eval_episodes: size of the fixed evaluation set.
     """
 
-    max_episodes: int = TrainConfig.max_episodes
-    num_envs: int = TrainConfig.num_envs
-    eval_episodes: int = TrainConfig.eval_episodes
+    max_episodes: int = RunConfig.max_episodes
+    num_envs: int = DqnConfig.num_envs
+    eval_episodes: int = RunConfig.eval_episodes

@@ -120,7 +120,7 @@ def stub_model(
         model_id=model_id,
         scenario=scenario,
         parent=parent,
-        spec=model_spec(TrainConfig(hidden=(8,)), obs_dim, 4),
+        spec=model_spec(TrainConfig().override(hidden=(8,)), obs_dim, 4),
         config={"note": "stub"},
         metrics={"success_rate": 0.5},
     )

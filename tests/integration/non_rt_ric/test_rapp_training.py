@@ -195,7 +195,7 @@ def test_a_transfer_trains_the_form_of_network_its_base_model_has(stack: Stack) 
     child = model_from_artifact(
         request(stack.zenoh, keys.sdl_model(stage["model_id"]), ModelArtifact)
     )
-    assert child.parent == ack.id and child.config["straight_prior"] is False
+    assert child.parent == ack.id and child.config["network"]["straight_prior"] is False
 
 
 def test_a_base_model_that_is_not_a_uav_oran_model_is_422(stack: Stack) -> None:

@@ -92,7 +92,7 @@ def test_the_network_is_rebuilt_from_the_spec_whatever_the_config_says(tmp_path)
     from uavoran.model.network import build_network
     from uavoran.model.policy import GreedyPolicy
 
-    config = TrainConfig(per_step_correction=False, hidden=(16,), grid_levels=(4,))
+    config = TrainConfig().override(per_step_correction=False, hidden=(16,), grid_levels=(4,))
     spec = model_spec(config, 250, 4)
     net = build_network(spec)
     saved = model(config, state_dict=net.state_dict())
@@ -149,11 +149,11 @@ def test_a_model_of_another_architecture_is_refused_before_training(tmp_path):
     from uavoran.env.core import TrajectoryCore
     from uavoran.model.network import build_network
 
-    cfg = TrainConfig(hidden=(16,), max_episodes=1)
+    cfg = TrainConfig().override(hidden=(16,), max_episodes=1)
     obs_dim = TrajectoryCore(cfg.env, 1).obs_dim
     other = model(cfg, obs_dim, state_dict=build_network(model_spec(cfg, obs_dim, 4)).state_dict())
     # in the foreground: no evaluation process to start and stop around the refusal
-    child = TrainConfig(hidden=(32,), max_episodes=1, eval_in_background=False)
+    child = TrainConfig().override(hidden=(32,), max_episodes=1, eval_in_background=False)
     with pytest.raises(UserError, match="does not fit this network"):
         train(child, other, progress=False)
 
@@ -165,15 +165,15 @@ def test_a_parent_of_another_q_form_is_refused_and_the_same_form_is_not():
     with_prior = model(default)
     check_same_q_form(with_prior, default)
     other_forms = (
-        replace(default, straight_prior=False),
-        replace(default, per_step_correction=False),
+        default.override(straight_prior=False),
+        default.override(per_step_correction=False),
     )
     for child in other_forms:
         with pytest.raises(UserError, match="train the transfer as its parent was"):
             check_same_q_form(with_prior, child)
     # without the prior, the correction's form does not exist: those networks are the same
-    bare = replace(default, straight_prior=False)
-    check_same_q_form(model(bare), replace(bare, per_step_correction=False))
+    bare = default.override(straight_prior=False)
+    check_same_q_form(model(bare), bare.override(per_step_correction=False))
     # nor does the prior exist with the paper's Euclidean distance reward
     euclid = replace(default.env.reward, distance_metric="euclidean")
     no_prior_env = replace(default, env=replace(default.env, reward=euclid))

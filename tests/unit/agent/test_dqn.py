@@ -58,7 +58,7 @@ def test_double_q_target_uses_online_argmax_and_target_value():
 
 
 def test_epsilon_decays_linearly_then_stays():
-    cfg = TrainConfig(eps_start=1.0, eps_end=0.1, eps_decay_episodes=100)
+    cfg = TrainConfig().override(eps_start=1.0, eps_end=0.1, eps_decay_episodes=100)
     assert epsilon_at(cfg, 0) == pytest.approx(1.0)
     assert epsilon_at(cfg, 50) == pytest.approx(0.55)
     assert epsilon_at(cfg, 100) == pytest.approx(0.1)
@@ -66,7 +66,7 @@ def test_epsilon_decays_linearly_then_stays():
 
 
 def test_target_network_tracks_the_online_one_softly():
-    agent = DQNAgent(250, 4, TrainConfig(target_tau=0.5))
+    agent = DQNAgent(250, 4, TrainConfig().override(target_tau=0.5))
     rng = np.random.default_rng(0)
     batch = Transitions(
         rng.random((64, 250), dtype=np.float32),
@@ -103,14 +103,14 @@ def test_straight_prior_is_the_exact_value_of_a_clear_flight(target_x_m):
             length = [abs(d[1]), abs(d[1]), abs(d[0]), abs(d[0])]
             ok = [m for m in useful if m != REVERSE[last]] or useful
             a = last = max(ok, key=lambda m: length[m])
-            disc *= cfg.gamma
+            disc *= cfg.dqn.gamma
             out = clear.step(np.array([a]))
             ret += disc * out["reward"][0]
-        assert prior[action] == pytest.approx(cfg.reward_scale * ret, rel=1e-3)
+        assert prior[action] == pytest.approx(cfg.dqn.reward_scale * ret, rel=1e-3)
 
 
 def test_per_step_correction_scales_the_heads_by_the_discounted_steps_left():
-    cfg = TrainConfig(per_step_correction=True)
+    cfg = TrainConfig().override(per_step_correction=True)
     core = TrajectoryCore(cfg.env, 3)
     net = build_network(model_spec(cfg, core.obs_dim, 4))
     torch.nn.init.normal_(net.value.weight)
@@ -172,7 +172,7 @@ def test_position_grid_features_reach_the_trunk_and_learn():
 
 
 def test_a_warm_start_in_another_city_forgets_only_the_position_grid():
-    cfg = TrainConfig(hidden=(8,), grid_levels=(2, 4))
+    cfg = TrainConfig().override(hidden=(8,), grid_levels=(2, 4))
     parent = DQNAgent(12, 4, cfg)
     with torch.no_grad():
         for p in parent.online.parameters():
@@ -194,7 +194,9 @@ def test_a_warm_start_in_another_city_forgets_only_the_position_grid():
 
 @pytest.mark.parametrize("deploy_target", [False, True])
 def test_policy_flies_and_saves_the_network_the_config_deploys(deploy_target):
-    agent = DQNAgent(250, 4, TrainConfig(target_tau=0.5, deploy_target_network=deploy_target))
+    agent = DQNAgent(
+        250, 4, TrainConfig().override(target_tau=0.5, deploy_target_network=deploy_target)
+    )
     rng = np.random.default_rng(1)
     obs = rng.random((64, 250), dtype=np.float32)
     for _ in range(20):  # online and target drift apart
@@ -211,7 +213,7 @@ def test_policy_flies_and_saves_the_network_the_config_deploys(deploy_target):
 
 
 def test_update_acts_with_the_online_network_from_before_its_step():
-    agent = DQNAgent(250, 4, TrainConfig(lr=0.1))
+    agent = DQNAgent(250, 4, TrainConfig().override(lr=0.1))
     torch.nn.init.normal_(agent.online.advantage.weight)
     rng = np.random.default_rng(2)
     obs = rng.random((64, 250), dtype=np.float32)
@@ -225,8 +227,8 @@ def test_update_acts_with_the_online_network_from_before_its_step():
 
 
 def test_a_warm_schedule_starts_lower_and_decays_faster_to_the_same_end():
-    cfg = TrainConfig(eps_start=0.2, eps_end=0.02, eps_decay_episodes=400)
-    cfg = replace(cfg, warm_eps_start=0.05, warm_eps_decay_episodes=50)
+    cfg = TrainConfig().override(eps_start=0.2, eps_end=0.02, eps_decay_episodes=400)
+    cfg = cfg.override(warm_eps_start=0.05, warm_eps_decay_episodes=50)
     assert epsilon_at(cfg, 0, warm=True) == pytest.approx(0.05)
     assert epsilon_at(cfg, 25, warm=True) == pytest.approx(0.035)
     assert epsilon_at(cfg, 50, warm=True) == pytest.approx(0.02)
@@ -244,6 +246,6 @@ def test_the_prior_charges_the_reversal_penalty_to_the_move_undoing_the_last_one
     obs = torch.as_tensor(core.observe())
     plain = build_network(model_spec(TrainConfig(env=with_last), core.obs_dim, 4)).prior(obs)
     charged = build_network(model_spec(TrainConfig(env=penalised), core.obs_dim, 4)).prior(obs)
-    scale = TrainConfig().reward_scale
+    scale = TrainConfig().dqn.reward_scale
     expected = -5.0 * scale * torch.eye(4)[[1, 0, 3, 2]]  # UAV i pays for undoing move i
     torch.testing.assert_close(charged - plain, expected)

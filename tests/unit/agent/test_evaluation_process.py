@@ -27,7 +27,7 @@ def small_config(**overrides):
 
 def test_the_child_scores_a_snapshot_as_the_training_process_does() -> None:
     config = small_config()
-    eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    eval_set = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
     spec = model_spec(config, eval_set.core.obs_dim, 4)
     network = build_network(spec)
     torch.manual_seed(1)
@@ -78,7 +78,7 @@ def test_a_background_run_keeps_the_converged_snapshot_it_trained_past() -> None
     assert result.summary["convergence_episode"] == 0
     state = result.model.state_dict
     assert not state["value.weight"].any() and not state["advantage.weight"].any()
-    torch.manual_seed(config.seed)  # as the trainer seeds before it builds the network
+    torch.manual_seed(config.run.seed)  # as the trainer seeds before it builds the network
     untrained = build_network(model_spec(config, result.model.obs_dim, 4))
     assert torch.equal(state["trunk.0.weight"], untrained.state_dict()["trunk.0.weight"])
 

@@ -1,8 +1,6 @@
 """The evaluator keeps a run's scores and the snapshots it may save: the last, the best and
 the first converged one, whichever way the snapshots are scored."""
 
-from dataclasses import replace
-
 import torch
 
 from uavoran.agent.config import TrainConfig, model_spec
@@ -47,12 +45,12 @@ def test_the_first_converged_snapshot_ends_the_run_and_is_saved():
 
 
 def test_keep_best_saves_the_lowest_gap_among_the_successful_else_the_last():
-    config = replace(TrainConfig(), stop_on_convergence=False, keep_best=True)
+    config = TrainConfig().override(stop_on_convergence=False, keep_best=True)
     scores = [result(1.0, 0.3), result(0.5, 0.01), result(0.995, 0.2), result(1.0, 0.25)]
     ev = evaluator(config, scores)
     for episode in (0, 100, 200, 300):
         ev.submit(snap(episode))
     assert ev.converged is None and ev.best.episode == 200 and ev.last.episode == 300
     assert ev.chosen().episode == 200
-    ev.config = replace(config, keep_best=False)
+    ev.config = config.override(keep_best=False)
     assert ev.chosen().episode == 300

@@ -76,7 +76,11 @@ def test_a_transfer_from_the_generalist_starts_as_the_generalist_flies():
     )
     child = transfer_config(parent, "env2")
     assert is_base_of(parent, child)
-    assert child.env.observation == "patch" and child.grid_levels and not child.mirror_frame
+    assert (
+        child.env.observation == "patch"
+        and child.network.grid_levels
+        and not child.network.mirror_frame
+    )
     city = TrajectoryCore(child.env, 16)
     city.reset(np.random.default_rng(0), np.arange(16))
     obs = city.observe()

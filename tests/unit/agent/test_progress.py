@@ -64,5 +64,5 @@ def test_keep_best_saves_the_best_evaluated_snapshot() -> None:
     assert result.summary["optimality_gap"] == best.optimality_gap
     # the saved weights are that snapshot's: flown again, they score what it scored
     model: SavedModel = result.model
-    again, _ = EvaluationSet(config.env, 10, config.eval_seed).evaluate(GreedyPolicy(model))
+    again, _ = EvaluationSet(config.env, 10, config.run.eval_seed).evaluate(GreedyPolicy(model))
     assert (again.success_rate, again.optimality_gap) == (best.success_rate, best.optimality_gap)

@@ -41,7 +41,7 @@ def seeded_run() -> dict:
         stop_on_convergence=False,
         eval_in_background=False,
     )
-    eval_set = EvaluationSet(config.env, config.eval_episodes, config.eval_seed)
+    eval_set = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
     result = train(config, progress=False, eval_set=eval_set, meter_kind="estimate")
     return {
         "evaluations": [

@@ -64,7 +64,7 @@ def test_train_keep_best_saves_a_snapshot_and_says_which(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     episodes = [e["episode"] for e in summary["evaluations"]]
     assert report["model_episode"] == summary["model_episode"] in episodes
-    assert load_model(out / "model.safetensors").config["keep_best"] is True
+    assert load_model(out / "model.safetensors").config["run"]["keep_best"] is True
 
 
 def test_transfer_records_the_parent(base_run, tmp_path, capsys):
@@ -126,7 +126,7 @@ def test_no_prior_trains_the_papers_learner_and_transfers_only_to_its_kind(
     assert main([*argv, "--json"]) == 0
     summary = json.loads(capsys.readouterr().out)
     assert summary["straight_prior"] is False
-    assert load_model(out / "model.safetensors").config["straight_prior"] is False
+    assert load_model(out / "model.safetensors").config["network"]["straight_prior"] is False
     # untrained, a network without the prior does not fly straight: it is not the prior's
     # 100 % zero-shot policy (the greedy argmax of zero heads is one fixed action)
     assert summary["evaluations"][0]["success_rate"] < 1.0
@@ -254,7 +254,8 @@ def test_experiment_runs_on_a_local_ray_and_resumes_from_its_outputs(tmp_path):
         transfer.parent
         == load_model(run_dir(tmp_path, "base", "scratch", 1) / "model.safetensors").model_id
     )
-    assert transfer.config["torch_threads"] == 1 and not transfer.config["eval_in_background"]
+    assert transfer.config["run"]["torch_threads"] == 1
+    assert not transfer.config["run"]["eval_in_background"]
     stamps = {m: m.stat().st_mtime_ns for m in models}
     # a rerun keeps every run it finds and rebuilds the same report
     again = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False)

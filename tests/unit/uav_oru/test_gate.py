@@ -20,8 +20,8 @@ def run(zero_shot: tuple[float, float], final: tuple[float, float]) -> TrainResu
     return TrainResult(None, [], evaluations, summary)  # type: ignore[arg-type]
 
 
-SHORT = TrainConfig(max_episodes=400)
-LONG = TrainConfig(max_episodes=CONVERGENCE_GATE_EPISODES)
+SHORT = TrainConfig().override(max_episodes=400)
+LONG = TrainConfig().override(max_episodes=CONVERGENCE_GATE_EPISODES)
 
 
 @pytest.mark.parametrize(
