@@ -4,7 +4,7 @@ and whether the fine-tune becomes the latest model of its scenario.
 Both are scored on the same evaluation set of the mission's scenario (the run's greedy
 evaluations, :mod:`uavoran.agent.evaluation`): the parent by the run's episode-0 evaluation
 (its zero-shot score, ``evaluations[0]``), the fine-tune by the evaluation of the snapshot
-the run kept (``summary["success_rate"]``, ``summary["optimality_gap"]``; the gap is the mean
+the run kept (``metrics.success_rate``, ``metrics.optimality_gap``; the gap is the mean
 over the reached episodes, infinite when none reached).
 
 * **The fine-tune flies** iff it reached the target in at least one evaluation episode, its
@@ -67,7 +67,7 @@ def promotion_gate(result: TrainResult, config: TrainConfig) -> GateVerdict:
     """The verdict on the fine-tune ``result`` of a run with ``config`` (see the module)."""
     zero_shot = result.evaluations[0]
     s0, g0 = float(zero_shot.success_rate), float(zero_shot.optimality_gap)
-    s, g = float(result.summary["success_rate"]), float(result.summary["optimality_gap"])
+    s, g = float(result.metrics.success_rate), float(result.metrics.optimality_gap)
     flies = s > 0 and s >= s0 and g <= g0
     required = config.run.max_episodes >= CONVERGENCE_GATE_EPISODES
     converged = s >= config.run.success_threshold and g <= config.run.gap_threshold

@@ -257,10 +257,10 @@ class MissionRunner:
             "mission %s: fine-tuned %s in %d episodes, %.1f s (success %.2f, gap %.3f)",
             mission.mission_id,
             result.model.model_id,
-            result.summary["episodes"],
-            result.summary["train_time_s"],
-            result.summary["success_rate"],
-            result.summary["optimality_gap"],
+            result.metrics.episodes,
+            result.metrics.train_time_s,
+            result.metrics.success_rate,
+            result.metrics.optimality_gap,
         )
         return result
 

@@ -30,6 +30,7 @@ from uavoran.agent.evaluator import (
     Snapshot,
 )
 from uavoran.agent.exploration import Exploration
+from uavoran.agent.metrics import RunMetrics
 from uavoran.agent.parent import check_compatible, check_same_q_form, is_base_of
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.agent.threads import use_cpu_threads
@@ -59,13 +60,36 @@ class EpisodeRecord:
 
 @dataclass
 class TrainResult:
-    """What a run produced."""
+    """What a run produced.
+
+    Attributes:
+        model: the kept model (its ``metrics`` are :attr:`metrics` as a dict).
+        episodes: every training episode.
+        evaluations: every evaluation, the one at episode 0 first.
+        metrics: the run's figures.
+        seed: the run's seed.
+        files: the files :func:`write_outputs` wrote, by name.
+    """
 
     model: SavedModel
     episodes: list[EpisodeRecord]
     evaluations: list[Evaluation]
-    summary: dict[str, Any]
+    metrics: RunMetrics
+    seed: int
     files: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def summary(self) -> dict[str, Any]:
+        """The run as ``summary.json`` records it: the model, scenario, parent and seed, the
+        metrics, and every evaluation."""
+        return {
+            "model_id": self.model.model_id,
+            "scenario": self.model.scenario,
+            "parent": self.model.parent,
+            "seed": self.seed,
+            **self.metrics.to_dict(),
+            "evaluations": [asdict(e) for e in self.evaluations],
+        }
 
 
 @dataclass(frozen=True)
@@ -415,29 +439,30 @@ def _result(
     agent.load_weights(chosen.state)
     final, evaluations = chosen.score, evaluator.evaluations
     rm = venv.core.radio_map
-    metrics = table_metrics(
+    table = table_metrics(
         evaluations,
         np.array([e.reached for e in episodes]),
         config.run.success_threshold,
         config.run.gap_threshold,
     )
-    metrics |= {
-        "energy_wh_per_km2": metrics["energy_wh"] / rm.area_km2,
-        "energy_method": reading.method,
-        "energy_measured": reading.measured,
-        "success_rate": final.success_rate,
-        "optimality_gap": final.optimality_gap,
-        "final_evaluation": final.to_dict(),
-        "episodes": len(episodes),
-        "train_time_s": train_time_s,
-        "total_energy_wh": reading.energy_wh - excluded_wh,
-        "gradient_updates": agent.updates,
-        "model_episode": chosen.episode,
-        "exploration": "warm" if warm else "full",
-        "distance_weight_per_km": config.env.reward.distance_weight,
-        "straight_prior": config.uses_prior,
-        "area_km2": rm.area_km2,
-    }
+    metrics = RunMetrics(
+        **table,
+        energy_wh_per_km2=table["energy_wh"] / rm.area_km2,
+        energy_method=reading.method,
+        energy_measured=reading.measured,
+        success_rate=final.success_rate,
+        optimality_gap=final.optimality_gap,
+        final_evaluation=final.to_dict(),
+        episodes=len(episodes),
+        train_time_s=train_time_s,
+        total_energy_wh=reading.energy_wh - excluded_wh,
+        gradient_updates=agent.updates,
+        model_episode=chosen.episode,
+        exploration="warm" if warm else "full",
+        distance_weight_per_km=config.env.reward.distance_weight,
+        straight_prior=config.uses_prior,
+        area_km2=rm.area_km2,
+    )
     state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
     model = SavedModel(
         state_dict=state,
@@ -446,18 +471,12 @@ def _result(
         parent=init.model_id if init else None,
         spec=agent.spec,
         config=config.to_dict(),
-        metrics=metrics,
+        metrics=metrics.to_dict(),
     )
-    summary = {
-        "model_id": model.model_id,
-        "scenario": config.env.scenario,
-        "parent": model.parent,
-        "seed": config.run.seed,
-        **metrics,
-        "evaluations": [asdict(e) for e in evaluations],
-    }
-    log.info("trained %s: %s", model.model_id, {k: summary[k] for k in ("converged", "episodes")})
-    return TrainResult(model, episodes, evaluations, summary)
+    log.info(
+        "trained %s: converged %s, %d episodes", model.model_id, metrics.converged, len(episodes)
+    )
+    return TrainResult(model, episodes, evaluations, metrics, config.run.seed)
 
 
 def write_outputs(result: TrainResult, out_dir: str | Path) -> dict[str, str]:
@@ -502,7 +521,7 @@ def write_outputs(result: TrainResult, out_dir: str | Path) -> dict[str, str]:
                 ]
             )
     plot_reward_curve(
-        {result.summary["scenario"]: np.array([e.ret for e in result.episodes])},
+        {result.model.scenario: np.array([e.ret for e in result.episodes])},
         files["reward_curve"],
         title=f"{result.model.model_id}",
     )

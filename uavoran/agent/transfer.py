@@ -31,9 +31,12 @@ def run_chain(
     for i, scenario in enumerate(scenarios):
         cfg = scenario_config(config, scenario)
         result = train(cfg, parent, progress=progress)
-        first = results[0].summary if results else result.summary
-        result.summary["eta_time"] = result.summary["train_time_s"] / first["train_time_s"]
-        result.summary["eta_energy"] = result.summary["energy_wh"] / max(first["energy_wh"], 1e-12)
+        first = results[0].metrics if results else result.metrics
+        result.metrics = replace(
+            result.metrics,
+            eta_time=result.metrics.train_time_s / first.train_time_s,
+            eta_energy=result.metrics.energy_wh / max(first.energy_wh, 1e-12),
+        )
         write_outputs(result, Path(out_dir) / f"{i}-{scenario}")
         results.append(result)
         parent = result.model

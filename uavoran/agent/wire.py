@@ -34,19 +34,19 @@ def training_record(
         finished_unix_ms: when it finished [ms since the epoch]; default now. The start is
             that minus the run's wall time.
     """
-    s = result.summary
+    m = result.metrics
     finished = finished_unix_ms if finished_unix_ms is not None else int(time.time() * 1e3)
-    wall_time_s = float(s["train_time_s"])
+    wall_time_s = m.train_time_s
     episodes = result.episodes
     return TrainingRecord(
         run_id=run_id,
-        scenario=s["scenario"],
+        scenario=result.model.scenario,
         model_id=result.model.model_id,
         parent_model_id=result.model.parent or "",
         mission_id=mission_id,
         uav_id=uav_id,
         episodes=len(episodes),
-        seed=int(s["seed"]),
+        seed=result.seed,
         config_json=strict_json(result.model.config),
         curve=EpisodeCurve(
             returns=[e.ret for e in episodes],
@@ -57,11 +57,11 @@ def training_record(
             energy_wh=[e.energy_wh for e in episodes],
             wall_time_s=[e.train_time_s for e in episodes],
         ),
-        energy_wh=float(s["total_energy_wh"]),
-        energy_method=str(s["energy_method"]),
-        energy_measured=bool(s["energy_measured"]),
+        energy_wh=m.total_energy_wh,
+        energy_method=m.energy_method,
+        energy_measured=m.energy_measured,
         wall_time_s=wall_time_s,
-        metrics=table_i_metrics(s),
+        metrics=table_i_metrics(m.to_dict()),
         started_unix_ms=finished - int(wall_time_s * 1e3),
         finished_unix_ms=finished,
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import pytest
 
@@ -16,8 +17,8 @@ INF = math.inf
 
 def run(zero_shot: tuple[float, float], final: tuple[float, float]) -> TrainResult:
     evaluations = [Evaluation(0, 0.0, 0.0, *zero_shot), Evaluation(100, 1.0, 0.1, *final)]
-    summary = {"success_rate": final[0], "optimality_gap": final[1]}
-    return TrainResult(None, [], evaluations, summary)  # type: ignore[arg-type]
+    metrics = SimpleNamespace(success_rate=final[0], optimality_gap=final[1])
+    return TrainResult(None, [], evaluations, metrics, 0)  # type: ignore[arg-type]
 
 
 SHORT = TrainConfig().override(max_episodes=400)
