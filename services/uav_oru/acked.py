@@ -5,9 +5,6 @@ from __future__ import annotations
 
 import logging
 import threading
-import time
-from collections.abc import Callable
-from typing import TypeVar
 
 import zenoh
 from google.protobuf.message import Message
@@ -16,48 +13,17 @@ from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout
 from uavoran.wire.messages import Error, UploadAck
 from uavoran.wire.query import upload
+from uavoran.wire.retry import retried
 
 log = logging.getLogger(__name__)
-T = TypeVar("T")
 
 
-class Stopped(Exception):
-    """The agent is stopping: the work in hand is abandoned."""
-
-
-def retried(
-    call: Callable[[], T],
-    what: str,
-    stop: threading.Event,
-    *,
-    backoff_s: tuple[float, float] = (0.2, 5.0),
-    give_up_s: float | None = None,
-) -> T:
-    """``call()`` until it returns, tried again with exponential back-off from
-    ``backoff_s[0]`` up to ``backoff_s[1]`` [s] when the SDL does not answer or answers that
-    its database is unavailable; ``what`` names it in the log.
-
-    Raises:
-        RemoteError: the SDL refused (trying again would not change its answer).
-        ReplyTimeout: no answer for ``give_up_s`` [s] (None: never give up).
-        Stopped: ``stop`` was set first.
-    """
-    deadline = None if give_up_s is None else time.monotonic() + give_up_s
-    wait_s, attempt = backoff_s[0], 1
-    while not stop.is_set():
-        try:
-            return call()
-        except (ReplyTimeout, RemoteError) as exc:
-            if isinstance(exc, RemoteError) and exc.code != Error.CODE_UNAVAILABLE:
-                raise
-            if deadline is not None and time.monotonic() + wait_s > deadline:
-                raise
-            log.warning(
-                "%s failed (attempt %d: %s); retrying in %.1f s", what, attempt, exc, wait_s
-            )
-        stop.wait(wait_s)
-        wait_s, attempt = min(2 * wait_s, backoff_s[1]), attempt + 1
-    raise Stopped(f"stopped before the {what} succeeded")
+def sdl_busy(exc: Exception) -> bool:
+    """Whether an SDL call's error is worth trying again: no answer (the SDL is restarting),
+    or an answer that its database is unavailable; any other refusal is final."""
+    if isinstance(exc, RemoteError):
+        return exc.code == Error.CODE_UNAVAILABLE
+    return isinstance(exc, ReplyTimeout)
 
 
 def upload_until_acked(
@@ -69,7 +35,8 @@ def upload_until_acked(
     timeout_s: float = 5.0,
     backoff_s: tuple[float, float] = (0.2, 5.0),
 ) -> UploadAck:
-    """Upload ``message`` until the SDL acknowledges it (:func:`retried`). Uploads are
+    """Upload ``message`` until the SDL acknowledges it (:func:`~uavoran.wire.retry.retried`
+    while :func:`sdl_busy`). Uploads are
     idempotent, so a retry of one that was stored but not acknowledged is acked as a
     duplicate.
 
@@ -80,6 +47,7 @@ def upload_until_acked(
     return retried(
         lambda: upload(session, kind, message, timeout_s=timeout_s, attempts=1),
         f"{kind.value} upload",
-        stop,
+        retry_on=sdl_busy,
         backoff_s=backoff_s,
+        stop=stop,
     )

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from services.uav_oru.acked import Stopped, retried, upload_until_acked
+from services.uav_oru.acked import sdl_busy, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, promotion_gate
 from services.uav_oru.publishers import UavPublishers
@@ -42,6 +42,7 @@ from uavoran.wire.messages import (
     Point2,
 )
 from uavoran.wire.query import request
+from uavoran.wire.retry import Stopped, retried
 
 log = logging.getLogger(__name__)
 
@@ -217,8 +218,9 @@ class MissionRunner:
         artifact = retried(
             lambda: request(self._session, selector, ModelArtifact),
             "base model download",
-            self._stop,
+            retry_on=sdl_busy,
             give_up_s=DOWNLOAD_GIVE_UP_S,
+            stop=self._stop,
         )
         return model_from_artifact(artifact)
 

@@ -12,6 +12,7 @@ from uavoran.wire import keys
 from uavoran.wire.codec import decode, encode, remote_error
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, UploadAck
+from uavoran.wire.retry import retried
 
 log = logging.getLogger(__name__)
 
@@ -117,9 +118,10 @@ def upload(
         ReplyTimeout: no acknowledgement after ``attempts`` tries of ``timeout_s`` [s] each.
     """
     key = keys.sdl_upload(kind)
-    for attempt in range(1, attempts):
-        try:
-            return request(session, key, UploadAck, message, timeout_s=timeout_s)
-        except ReplyTimeout:
-            log.warning("upload to %s not acknowledged (attempt %d), retrying", key, attempt)
-    return request(session, key, UploadAck, message, timeout_s=timeout_s)
+    return retried(
+        lambda: request(session, key, UploadAck, message, timeout_s=timeout_s),
+        f"upload to {key}",
+        retry_on=lambda exc: isinstance(exc, ReplyTimeout),
+        backoff_s=(0.0, 0.0),
+        attempts=attempts,
+    )

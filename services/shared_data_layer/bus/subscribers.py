@@ -22,6 +22,7 @@ from services.shared_data_layer.storage.telemetry import TelemetryWriter
 from uavoran.wire import durable, keys
 from uavoran.wire.codec import check_encoding
 from uavoran.wire.errors import WireError
+from uavoran.wire.retry import retried
 
 log = logging.getLogger(__name__)
 
@@ -178,30 +179,21 @@ def _storer(
     sessions: sessionmaker[Session], executor: Executor, kind: keys.UploadKind
 ) -> Callable[[zenoh.Sample], None]:
     def store(key_expr: str, payload: bytes, encoding: str) -> None:
-        deadline = time.monotonic() + STORE_RETRY_S
-        wait_s = 0.2
-        while True:
-            try:
-                check_encoding(ingest.message_type(kind), encoding)
-                stored = ingest.store(sessions, kind, payload)
-            except (Rejected, WireError) as exc:
-                log.warning("%s on %s not stored: %s", kind.value, key_expr, exc)
-            except Exception as exc:
-                if database_unavailable(exc) and time.monotonic() < deadline:
-                    log.warning(
-                        "%s on %s not stored yet: database unavailable; retrying in %.1f s",
-                        kind.value,
-                        key_expr,
-                        wait_s,
-                    )
-                    time.sleep(wait_s)
-                    wait_s = min(2 * wait_s, 5.0)
-                    continue
-                log.exception("%s on %s not stored", kind.value, key_expr)
-            else:
-                if not stored.duplicate:
-                    log.info("%s %s stored from %s", kind.value, stored.id, key_expr)
-            return
+        try:
+            check_encoding(ingest.message_type(kind), encoding)
+            stored = retried(
+                lambda: ingest.store(sessions, kind, payload),
+                f"storing the {kind.value} on {key_expr}",
+                retry_on=database_unavailable,
+                give_up_s=STORE_RETRY_S,
+            )
+        except (Rejected, WireError) as exc:
+            log.warning("%s on %s not stored: %s", kind.value, key_expr, exc)
+        except Exception:
+            log.exception("%s on %s not stored", kind.value, key_expr)
+        else:
+            if not stored.duplicate:
+                log.info("%s %s stored from %s", kind.value, stored.id, key_expr)
 
     def on_sample(sample: zenoh.Sample) -> None:
         key_expr, encoding = str(sample.key_expr), str(sample.encoding)

@@ -32,6 +32,7 @@ from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Telemetry
+from uavoran.wire.retry import Backoff
 
 log = logging.getLogger(__name__)
 
@@ -180,14 +181,14 @@ class TelemetryWriter:
         return batch
 
     def _run(self) -> None:
-        wait_s = self._interval_s
+        wait_s, backoff = self._interval_s, Backoff(RETRY_FIRST_S, RETRY_MAX_S)
         while not self._stopping:
             self._wake.wait(wait_s)
             self._wake.clear()
             try:
                 self.flush()
             except _DatabaseUnavailable as exc:
-                wait_s = min(2 * max(wait_s, RETRY_FIRST_S), RETRY_MAX_S)
+                wait_s = backoff.next_s()
                 log.warning(
                     "database unavailable (%s): %d telemetry samples kept, retrying in %.1f s",
                     exc,
@@ -196,6 +197,7 @@ class TelemetryWriter:
                 )
             else:
                 wait_s = self._interval_s
+                backoff.reset()
 
     def _write(self, batch: list[tuple[str, bytes, str]]) -> int:
         rows = []
