@@ -10,10 +10,10 @@ import secrets
 import signal
 import threading
 from abc import ABC, abstractmethod
-from collections.abc import Iterator
-from contextlib import AbstractContextManager, contextmanager
+from collections.abc import Callable, Iterator
+from contextlib import AbstractContextManager, ExitStack, contextmanager
 from pathlib import Path
-from typing import Literal, Protocol, Self, overload
+from typing import Any, ClassVar, Literal, Protocol, Self, TypeVar, overload
 from urllib.parse import quote
 
 import uvicorn
@@ -21,6 +21,7 @@ from fastapi import FastAPI
 from pydantic import SecretStr
 
 LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
+log = logging.getLogger(__name__)
 
 
 def setup_logging(level: str | None = None) -> None:
@@ -149,13 +150,25 @@ def run_until_signal(service: AbstractContextManager[object]) -> None:
         stop.wait()
 
 
+T = TypeVar("T")
+
+
 class Service(ABC):
     """A part of the system: :meth:`start` opens what it needs, and releases it again if
     that fails half-way; :meth:`stop` releases everything (safe to call twice); ``with``
-    starts and stops it. A service with a REST API keeps its :class:`RestServer` in
-    ``_server``."""
+    starts and stops it.
 
+    What :meth:`_start` opens it registers with :meth:`on_stop` (or :meth:`serve_rest` for
+    the REST API), and :meth:`stop` releases it in the reverse order: no service writes
+    its own ``stop``.
+    """
+
+    name: ClassVar[str] = "service"
+    """Its short name (the REST thread's prefix)."""
+    title: ClassVar[str] = "service"
+    """What the log calls it."""
     _server: RestServer | None = None
+    _stack: ExitStack | None = None
 
     @property
     def rest_port(self) -> int:
@@ -167,6 +180,7 @@ class Service(ABC):
     def start(self) -> Self:
         """Start serving; returns self. A failure on the way releases what was opened
         and propagates."""
+        self._stack = ExitStack()
         try:
             self._start()
         except BaseException:
@@ -176,11 +190,42 @@ class Service(ABC):
 
     @abstractmethod
     def _start(self) -> None:
-        """Open and declare everything (may leave partial state for :meth:`stop`)."""
+        """Open and declare everything, each with :meth:`on_stop` as it is opened."""
 
-    @abstractmethod
+    def on_stop(self, release: Callable[..., Any], *args: Any) -> None:
+        """Call ``release(*args)`` when the service stops (after what was registered later)."""
+        if self._stack is None:
+            raise RuntimeError(f"the {self.name} is not starting")
+        self._stack.callback(release, *args)
+
+    def opened(self, thing: T, release: Callable[[T], Any]) -> T:
+        """``thing``, released by ``release(thing)`` when the service stops."""
+        self.on_stop(release, thing)
+        return thing
+
+    def undeclare_on_stop(self, entities: list[Any]) -> None:
+        """Undeclare these Zenoh entities (publishers, subscribers, queryables, tokens) when
+        the service stops."""
+        for entity in entities:
+            self.on_stop(entity.undeclare)
+
+    def serve_rest(self, app: FastAPI, host: str, port: int) -> RestServer:
+        """Serve ``app`` on ``host:port`` (a thread) until the service stops."""
+        self._server = RestServer(app, host, port, f"{self.name}-rest").start()
+        self.on_stop(self._stop_rest)
+        return self._server
+
+    def _stop_rest(self) -> None:
+        if self._server is not None:
+            self._server.stop()
+            self._server = None
+
     def stop(self) -> None:
-        """Release whatever is open."""
+        """Release what was opened, the last first (safe to call twice)."""
+        stack, self._stack = self._stack, None
+        if stack is not None:
+            stack.close()
+            log.info("%s stopped", self.title)
 
     def __enter__(self) -> Self:
         return self.start()

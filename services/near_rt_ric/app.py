@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import logging
 from concurrent.futures import ThreadPoolExecutor
-from typing import Any
 
 import zenoh
 
@@ -20,7 +19,7 @@ from services.near_rt_ric.inference.batcher import Batcher
 from services.near_rt_ric.inference.policies import PolicyStore
 from services.near_rt_ric.main import create_app
 from services.near_rt_ric.settings import XappSettings
-from services.runtime import RestServer, Service, serve
+from services.runtime import Service, serve
 from uavoran.wire.session import open_session
 
 log = logging.getLogger(__name__)
@@ -39,6 +38,8 @@ class NearRtRic(Service):
         fetch_workers: threads downloading models.
     """
 
+    name, title = "xapp", "near-RT RIC xApp"
+
     def __init__(
         self,
         settings: XappSettings,
@@ -53,11 +54,6 @@ class NearRtRic(Service):
         self._fetch_timeout_s = fetch_timeout_s
         self._cache_size = cache_size
         self._fetch_workers = fetch_workers
-        self._declared: list[Any] = []
-        self._executor: ThreadPoolExecutor | None = None
-        self._zenoh: zenoh.Session | None = None
-        self._batcher: Batcher | None = None
-        self._server: RestServer | None = None
         self._actions: Actions | None = None
 
     @property
@@ -71,50 +67,32 @@ class NearRtRic(Service):
     def _start(self) -> None:
         """Open Zenoh, start the batcher, declare the queryable and the registry subscriber,
         serve REST."""
-        self._executor = ThreadPoolExecutor(self._fetch_workers, thread_name_prefix="xapp-fetch")
-        self._zenoh = open_session(self.settings)
-        policies = PolicyStore(
-            self._zenoh,
-            self._executor,
-            fetch_timeout_s=self._fetch_timeout_s,
-            cache_size=self._cache_size,
+        session = self.opened(open_session(self.settings), zenoh.Session.close)
+        executor = self.opened(
+            ThreadPoolExecutor(self._fetch_workers, thread_name_prefix="xapp-fetch"),
+            lambda pool: pool.shutdown(wait=True, cancel_futures=True),
         )
-        self._batcher = Batcher(self.settings.xapp_max_batch)
-        self._batcher.start()
-        self._actions = Actions(policies, self._batcher)
-        self._declared = [
-            ActionQueryable(self._actions).declare(self._zenoh),
-            *declare_registry_events(self._zenoh, policies),
-        ]
+        policies = PolicyStore(
+            session, executor, fetch_timeout_s=self._fetch_timeout_s, cache_size=self._cache_size
+        )
+        batcher = self.opened(Batcher(self.settings.xapp_max_batch), Batcher.stop)
+        batcher.start()
+        self._actions = Actions(policies, batcher)
+        self.on_stop(setattr, self, "_actions", None)
+        self.undeclare_on_stop(
+            [
+                ActionQueryable(self._actions).declare(session),
+                *declare_registry_events(session, policies),
+            ]
+        )
         if self._rest:
-            app = create_app(self._actions, self._zenoh)
-            host, port = self.settings.xapp_host, self.settings.xapp_port
-            self._server = RestServer(app, host, port, "xapp-rest").start()
+            app = create_app(self._actions, session)
+            self.serve_rest(app, self.settings.xapp_host, self.settings.xapp_port)
         log.info(
             "near-RT RIC xApp up: batches of up to %d%s",
             self.settings.xapp_max_batch,
             f", REST on http://{self.settings.xapp_host}:{self.rest_port}" if self._rest else "",
         )
-
-    def stop(self) -> None:
-        """Stop taking requests, answer the ones in flight, close Zenoh."""
-        for entity in self._declared:
-            entity.undeclare()
-        self._declared = []
-        if self._server is not None:
-            self._server.stop()
-            self._server = None
-        if self._executor is not None:
-            self._executor.shutdown(wait=True, cancel_futures=True)
-            self._executor = None
-        if self._batcher is not None:
-            self._batcher.stop()
-            self._batcher = None
-        if self._zenoh is not None:
-            self._zenoh.close()
-            self._zenoh = None
-        self._actions = None
-        log.info("near-RT RIC xApp stopped")
 
 
 def main() -> int:

@@ -9,7 +9,6 @@ The launcher drives a :class:`NonRtRic` (``start()`` / ``stop()``, or ``with``);
 from __future__ import annotations
 
 import logging
-from typing import Any
 
 import zenoh
 
@@ -22,7 +21,7 @@ from services.non_rt_ric.main import create_app
 from services.non_rt_ric.settings import RappSettings
 from services.non_rt_ric.training.bootstrap import Bootstrap
 from services.non_rt_ric.training.jobs import TrainingJobs
-from services.runtime import RestServer, Service, api_token, serve
+from services.runtime import Service, api_token, serve
 from uavoran.env.scenarios import add_resolver, remove_resolver
 from uavoran.env.wire import SdlScenarios
 from uavoran.wire.session import open_session
@@ -43,6 +42,8 @@ class NonRtRic(Service):
         max_parallel_trainings: worker processes training at once.
     """
 
+    name, title = "rapp", "non-RT RIC rApp"
+
     def __init__(
         self,
         settings: RappSettings,
@@ -55,10 +56,6 @@ class NonRtRic(Service):
         self._rest = rest
         self._training_defaults = training_defaults
         self._max_parallel = max_parallel_trainings
-        self._zenoh: zenoh.Session | None = None
-        self._declared: list[Any] = []
-        self._server: RestServer | None = None
-        self._scenarios: SdlScenarios | None = None
         self.registry: Registry | None = None
         self.trainings: TrainingJobs | None = None
         self.missions: MissionBoard | None = None
@@ -69,66 +66,41 @@ class NonRtRic(Service):
     def _start(self) -> None:
         """Open Zenoh, start the training dispatcher, subscribe, serve REST, decide on the
         bootstrap."""
-        self._zenoh = open_session(self.settings)
-        self._scenarios = SdlScenarios(self._zenoh)
-        add_resolver(self._scenarios)
-        self.registry = Registry(self._zenoh)
-        self.trainings = TrainingJobs(
+        session = self.opened(open_session(self.settings), zenoh.Session.close)
+        add_resolver(self.opened(SdlScenarios(session), remove_resolver))
+        self.registry = Registry(session)
+        jobs = TrainingJobs(
             self.registry,
             self._training_defaults,
             max_parallel=self._max_parallel,
             journal=Journal(self.settings.data_dir / TRAININGS_JOURNAL),
             ray_address=self.settings.ray_address,
-        ).start()
-        self.missions = MissionBoard(
-            self._zenoh, Journal(self.settings.data_dir / MISSIONS_JOURNAL)
         )
-        self.uav_feed = UavFeed(self._zenoh)
-        self._declared = [*self.missions.declare(), *self.uav_feed.declare()]
+        self.trainings = self.opened(jobs, TrainingJobs.stop).start()
+        self.missions = self.opened(
+            MissionBoard(session, Journal(self.settings.data_dir / MISSIONS_JOURNAL)),
+            MissionBoard.close,
+        )
+        self.uav_feed = UavFeed(session)
+        self.undeclare_on_stop([*self.missions.declare(), *self.uav_feed.declare()])
         if self._rest:
             token = api_token(self.settings, create=True)
             app = create_app(self.registry, self.trainings, self.missions, self.uav_feed, token)
-            self._server = RestServer(
-                app, self.settings.rapp_host, self.settings.rapp_port, "rapp-rest"
-            )
-            self._server.start()
+            self.serve_rest(app, self.settings.rapp_host, self.settings.rapp_port)
+        # open telemetry streams would keep the REST server from stopping: they end first
+        self.on_stop(self.uav_feed.close)
         if self.settings.rapp_bootstrap:
-            self.bootstrap = Bootstrap(
+            bootstrap = Bootstrap(
                 self.registry,
                 self.trainings,
                 self.settings.rapp_bootstrap_episodes,
                 root=self.settings.rapp_bootstrap_root,
-            ).start()
+            )
+            self.bootstrap = self.opened(bootstrap, Bootstrap.stop).start()
         log.info(
             "non-RT RIC rApp up%s",
             f", REST on {self._server.url} (docs at /docs)" if self._server else "",
         )
-
-    def stop(self) -> None:
-        """Stop the bootstrap, end the telemetry streams, stop REST and subscriptions,
-        terminate the training workers, close Zenoh."""
-        if self.bootstrap is not None:
-            self.bootstrap.stop()
-        if self.uav_feed is not None:
-            self.uav_feed.close()  # open streams would keep the REST server from stopping
-        if self._server is not None:
-            self._server.stop()
-            self._server = None
-        for entity in self._declared:
-            entity.undeclare()
-        self._declared = []
-        if self.missions is not None:
-            self.missions.close()
-        if self.trainings is not None:
-            self.trainings.stop()
-            self.trainings = None
-        if self._scenarios is not None:
-            remove_resolver(self._scenarios)
-            self._scenarios = None
-        if self._zenoh is not None:
-            self._zenoh.close()
-            self._zenoh = None
-        log.info("non-RT RIC rApp stopped")
 
 
 def main() -> int:

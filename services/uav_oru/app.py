@@ -47,6 +47,8 @@ class UavAgent(Service):
             evaluation sets).
     """
 
+    name, title = "uav", "UAV agent"
+
     def __init__(
         self, settings: UavSettings, *, finetune_overrides: Mapping[str, Any] | None = None
     ) -> None:
@@ -56,12 +58,7 @@ class UavAgent(Service):
         self._missions: queue.Queue[Mission | None] = queue.Queue()
         self._seen: set[str] = set()
         self._stop = threading.Event()
-        self._zenoh: zenoh.Session | None = None
-        self._scenarios: SdlScenarios | None = None
-        self._declared: list[Any] = []
-        self._publishers: UavPublishers | None = None
         self._started_unix_ms = 0
-        self._worker: threading.Thread | None = None
         self.results: list[MissionResult] = []
         """Results of the missions flown so far, in order."""
 
@@ -69,31 +66,37 @@ class UavAgent(Service):
         """Open Zenoh, start the mission worker, declare the liveliness token and the
         mission subscriber. A mission's scenario this UAV does not know is looked for among
         the SDL's registered scenarios."""
-        self._zenoh = open_session(self.settings)
-        self._scenarios = SdlScenarios(self._zenoh)
-        add_resolver(self._scenarios)
+        session = self.opened(open_session(self.settings), zenoh.Session.close)
+        add_resolver(self.opened(SdlScenarios(session), remove_resolver))
         # publishers for the agent's life: their caches outlive each mission
-        self._publishers = UavPublishers.declare(
-            self._zenoh, self.uav_id, self.settings.uav_telemetry_cache_samples
+        publishers = self.opened(
+            UavPublishers.declare(session, self.uav_id, self.settings.uav_telemetry_cache_samples),
+            UavPublishers.undeclare,
         )
         self._runner = MissionRunner(
-            self._zenoh,
+            session,
             self.uav_id,
             self.settings.uav_action_deadline_ms,
             self._stop,
-            self._publishers,
+            publishers,
             self._overrides,
             self.settings.uav_step_interval_ms,
         )
         self._started_unix_ms = now_unix_ms()
-        self._worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
-        self._worker.start()
-        self._declared = [
-            self._zenoh.liveliness().declare_token(keys.uav_alive(self.uav_id)),
-            *durable.declare_subscriber(
-                self._zenoh, keys.uav_mission(self.uav_id), self._on_mission, on_miss=self._on_miss
-            ),
-        ]
+        worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
+        worker.start()
+        self.on_stop(worker.join)
+        self.on_stop(self._missions.put, None)
+        self.undeclare_on_stop(
+            [
+                session.liveliness().declare_token(keys.uav_alive(self.uav_id)),
+                *durable.declare_subscriber(
+                    session, keys.uav_mission(self.uav_id), self._on_mission, on_miss=self._on_miss
+                ),
+            ]
+        )
+        # first of all: stop taking missions and abandon the one in hand
+        self.on_stop(self._stop.set)
         log.info(
             "UAV %s up, waiting for missions on %s", self.uav_id, keys.uav_mission(self.uav_id)
         )
@@ -152,26 +155,6 @@ class UavAgent(Service):
                     result.xapp_actions,
                     result.local_fallback_actions,
                 )
-
-    def stop(self) -> None:
-        """Stop taking missions, abandon the one in hand, close Zenoh."""
-        self._stop.set()
-        for entity in self._declared:
-            entity.undeclare()
-        self._declared = []
-        if self._worker is not None:
-            self._missions.put(None)
-            self._worker.join()
-            self._worker = None
-        if self._publishers is not None:
-            self._publishers.undeclare()
-            self._publishers = None
-        if self._scenarios is not None:
-            remove_resolver(self._scenarios)
-            self._scenarios = None
-        if self._zenoh is not None:
-            self._zenoh.close()
-            self._zenoh = None
 
 
 def main() -> int:
