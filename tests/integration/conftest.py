@@ -7,7 +7,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from tests.integration.everything import Everything, running_everything
+from tests.support.everything import Everything, running_everything
 
 
 @pytest.fixture(scope="module")

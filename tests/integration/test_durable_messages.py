@@ -23,9 +23,9 @@ from services.shared_data_layer.settings import SdlSettings
 from services.uav_oru.app import PUBLISHED_BEFORE_START, UavAgent
 from services.uav_oru.publishers import UavPublishers
 from services.uav_oru.settings import UavSettings
-from tests.integration.near_rt_ric.conftest import ask, publish
-from tests.unit.near_rt_ric.models import observations, saved_model
-from tests.unit.wire.loopback import RestartableRouter, client_settings, wait_until
+from tests.support.loopback import RestartableRouter, client_settings, wait_until
+from tests.support.models import observations, saved_model
+from tests.support.xapp import ask, publish
 from uavoran.wire import durable, keys
 from uavoran.wire.codec import decode
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus

@@ -24,10 +24,10 @@ import pytest
 import zenoh
 from google.protobuf.message import Message
 
-from tests.integration.everything import Everything
-from tests.integration.sdl import factories
-from tests.unit.near_rt_ric.models import OBS_DIM
-from tests.unit.wire.loopback import collect, wait_until
+from tests.support import factories
+from tests.support.everything import Everything
+from tests.support.loopback import collect, wait_until
+from tests.support.models import OBS_DIM
 from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError

@@ -11,7 +11,7 @@ from services.healthcheck import main, served_part
 from services.runtime import RestServer
 from services.uav_oru.app import UavAgent
 from services.uav_oru.settings import UavSettings
-from tests.unit.wire.loopback import client_settings, zenoh_router
+from tests.support.loopback import client_settings, zenoh_router
 
 
 def _env(monkeypatch: pytest.MonkeyPatch, **variables: object) -> None:

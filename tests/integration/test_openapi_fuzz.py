@@ -33,8 +33,8 @@ from schemathesis.checks import not_a_server_error
 from services.near_rt_ric.main import create_app as xapp_app
 from services.non_rt_ric.main import create_app as rapp_app
 from services.shared_data_layer.main import create_app as sdl_app
-from tests.integration.everything import Everything, running_sdl
-from tests.integration.sdl.conftest import BACKENDS
+from tests.support.databases import BACKENDS
+from tests.support.everything import Everything, running_sdl
 
 EXAMPLES = int(os.environ.get("UAVORAN_FUZZ_EXAMPLES", "30"))
 """Most generated examples per operation and phase (schemathesis adds its boundary cases)."""

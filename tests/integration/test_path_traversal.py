@@ -12,9 +12,9 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.integration.everything import Everything
-from tests.integration.sdl import factories
-from tests.unit.wire.loopback import collect, wait_until
+from tests.support import factories
+from tests.support.everything import Everything
+from tests.support.loopback import collect, wait_until
 from uavoran.env.scenarios import cache_dir
 from uavoran.errors import UserError
 from uavoran.paths import child

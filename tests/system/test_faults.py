@@ -15,7 +15,7 @@ import httpx
 import pytest
 
 from services.launcher import System, SystemConfig
-from tests.unit.wire.loopback import collect, wait_until
+from tests.support.loopback import collect, wait_until
 from uavoran.wire import keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry

@@ -5,15 +5,14 @@ one row. The short version of ``benchmarks/bench_load.py`` (the same code, 3 s i
 from __future__ import annotations
 
 from benchmarks.bench_load import run_load
-from tests.integration.sdl.conftest import database_url  # noqa: F401 - the fixture
-from tests.unit.wire.loopback import zenoh_router
+from tests.support.loopback import zenoh_router
 
 UAVS = 50
 RATE_HZ = 10.0
 DURATION_S = 3.0
 
 
-def test_fifty_uavs_at_ten_hz_lose_no_telemetry(database_url: str) -> None:  # noqa: F811
+def test_fifty_uavs_at_ten_hz_lose_no_telemetry(database_url: str) -> None:
     with zenoh_router() as (_router, endpoint):
         result = run_load(database_url, UAVS, RATE_HZ, DURATION_S, endpoint)
     assert result["sent"] == UAVS * RATE_HZ * DURATION_S

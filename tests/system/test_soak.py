@@ -13,14 +13,13 @@ import json
 import pytest
 
 from benchmarks.bench_soak import SoakConfig, run_soak
-from tests.integration.sdl.conftest import database_url  # noqa: F401 - the fixture
 
 UAVS = 3
 MINUTES = 1.25
 
 
 @pytest.mark.slow
-def test_missions_survive_parts_dying_at_random(database_url: str, tmp_path) -> None:  # noqa: F811
+def test_missions_survive_parts_dying_at_random(database_url: str, tmp_path) -> None:
     config = SoakConfig(
         uavs=UAVS,
         minutes=MINUTES,

@@ -17,7 +17,7 @@ import pytest
 from services.launcher import free_port
 from services.non_rt_ric.settings import RappSettings
 from services.runtime import api_token
-from tests.unit.wire.loopback import wait_until
+from tests.support.loopback import wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionResult, MissionStatus
 from uavoran.wire.session import open_session

@@ -28,7 +28,7 @@ from services.near_rt_ric.settings import XappSettings
 from services.non_rt_ric.settings import RappSettings
 from services.shared_data_layer.settings import SdlSettings
 from services.uav_oru.settings import HOSTNAME, UavSettings
-from tests.unit.wire.loopback import free_endpoint
+from tests.support.loopback import free_endpoint
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session
 from uavoran.wire.settings import ENV_PREFIX as PREFIX

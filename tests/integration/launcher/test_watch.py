@@ -9,7 +9,7 @@ import threading
 import zenoh
 
 from services.watch import watch
-from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from tests.support.loopback import client_settings, wait_until, zenoh_router
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionStatus, Telemetry
 from uavoran.wire.session import open_session

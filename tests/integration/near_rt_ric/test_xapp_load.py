@@ -8,9 +8,9 @@ import threading
 import numpy as np
 import zenoh
 
-from tests.integration.near_rt_ric.conftest import ask, publish
-from tests.unit.near_rt_ric.models import observations, saved_model
-from tests.unit.wire.loopback import client_settings
+from tests.support.loopback import client_settings
+from tests.support.models import observations, saved_model
+from tests.support.xapp import ask, publish
 from uavoran.model.policy import GreedyPolicy
 from uavoran.wire.errors import WireError
 from uavoran.wire.session import open_session

@@ -14,9 +14,9 @@ import pytest
 import zenoh
 
 from services.near_rt_ric.app import NearRtRic
-from tests.integration.near_rt_ric.conftest import ask, publish
-from tests.unit.near_rt_ric.models import observations, saved_model
-from tests.unit.wire.loopback import wait_until
+from tests.support.loopback import wait_until
+from tests.support.models import observations, saved_model
+from tests.support.xapp import ask, publish
 from uavoran.model.policy import GreedyPolicy
 from uavoran.wire import keys
 from uavoran.wire.codec import encoding_of, put

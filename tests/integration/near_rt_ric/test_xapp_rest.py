@@ -13,9 +13,9 @@ import zenoh
 
 from services.near_rt_ric.app import NearRtRic
 from services.near_rt_ric.inference.batcher import NON_FINITE_Q
-from tests.integration.near_rt_ric.conftest import publish, start_xapp, xapp_answers
-from tests.unit.near_rt_ric.models import OBS_DIM, observations, saved_model
-from tests.unit.wire.loopback import client_settings, wait_until
+from tests.support.loopback import client_settings, wait_until
+from tests.support.models import OBS_DIM, observations, saved_model
+from tests.support.xapp import publish, start_xapp, xapp_answers
 from uavoran.model.policy import GreedyPolicy
 from uavoran.wire.session import open_session
 

@@ -16,9 +16,9 @@ import pytest
 from services.near_rt_ric.app import NearRtRic
 from services.near_rt_ric.settings import XappSettings
 from services.shared_data_layer.app import SharedDataLayer
-from tests.integration.near_rt_ric.conftest import ask, publish, xapp_answers
-from tests.unit.near_rt_ric.models import observations, saved_model
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until
+from tests.support.loopback import client_settings, free_endpoint, wait_until
+from tests.support.models import observations, saved_model
+from tests.support.xapp import ask, publish, xapp_answers
 from uavoran.wire.session import open_session
 
 

@@ -9,8 +9,8 @@ from pathlib import Path
 from services.launcher import SystemSettings
 from services.non_rt_ric.app import NonRtRic
 from services.shared_data_layer.app import SharedDataLayer
-from tests.integration.non_rt_ric.conftest import TINY, finished, poll, running_stack
-from tests.unit.wire.loopback import client_settings, zenoh_router
+from tests.support.loopback import client_settings, zenoh_router
+from tests.support.rapp import TINY, finished, poll, running_stack
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.query import request

@@ -20,8 +20,8 @@ import zenoh
 from services.non_rt_ric.api.schemas.trainings import StageCurve
 from services.non_rt_ric.bus.uavs import FeedClosed, UavFeed
 from services.non_rt_ric.training.jobs import StageResult
-from tests.integration.non_rt_ric.conftest import Stack, running_stack
-from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from tests.support.loopback import client_settings, wait_until, zenoh_router
+from tests.support.rapp import Stack, running_stack
 from uavoran.env.scenarios import get_scenario
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import EpisodeCurve, MissionStatus, Telemetry, TrainingRecord

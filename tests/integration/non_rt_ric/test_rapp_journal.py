@@ -6,7 +6,7 @@ from __future__ import annotations
 import json
 
 from services.non_rt_ric.core.journal import TRAININGS_JOURNAL
-from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
+from tests.support.rapp import finished, poll, running_stack
 
 
 def test_jobs_survive_a_restart_and_lost_ones_are_marked_failed(tmp_path) -> None:

@@ -15,8 +15,8 @@ import zenoh
 
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
 from services.shared_data_layer.storage import reads
-from tests.integration.non_rt_ric.conftest import Stack, poll, running_stack, stub_model
-from tests.unit.wire.loopback import wait_until
+from tests.support.loopback import wait_until
+from tests.support.rapp import Stack, poll, running_stack, stub_model
 from uavoran.demand import identify_target
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler

@@ -19,8 +19,8 @@ import pytest
 from services.non_rt_ric.core.journal import TRAININGS_JOURNAL
 from services.non_rt_ric.training.on_ray import RayJob
 from services.shared_data_layer.storage import reads
-from tests.integration.non_rt_ric.conftest import finished, poll, running_stack
-from tests.unit.wire.loopback import wait_until
+from tests.support.loopback import wait_until
+from tests.support.rapp import finished, poll, running_stack
 from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact

@@ -14,7 +14,7 @@ import pytest
 
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
 from services.runtime import API_TOKEN_FILE, api_token
-from tests.integration.non_rt_ric.conftest import Stack, running_stack
+from tests.support.rapp import Stack, running_stack
 from uavoran.demand import identify_target
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler

@@ -16,10 +16,10 @@ import pytest
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
 from services.uav_oru.settings import UavSettings
-from tests.integration.non_rt_ric.conftest import Stack, finished, poll, running_stack
-from tests.integration.sdl import factories
-from tests.integration.uav_oru.test_uav_mission import FINETUNE, untrained_base
-from tests.unit.wire.loopback import client_settings, wait_until
+from tests.support import factories
+from tests.support.loopback import client_settings, wait_until
+from tests.support.models import FINETUNE, untrained_base
+from tests.support.rapp import Stack, finished, poll, running_stack
 from uavoran.env.scenarios import Area, get_scenario, unregister
 from uavoran.model.wire import model_artifact
 from uavoran.wire import keys

@@ -13,8 +13,8 @@ import httpx
 
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
-from tests.integration.sdl.conftest import reachable
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until, zenoh_router
+from tests.support.databases import reachable
+from tests.support.loopback import client_settings, free_endpoint, wait_until, zenoh_router
 from uavoran.wire.session import open_session
 
 

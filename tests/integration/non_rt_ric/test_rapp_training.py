@@ -14,15 +14,9 @@ from typing import Any
 import pytest
 
 from services.shared_data_layer.storage import reads
-from tests.integration.non_rt_ric.conftest import (
-    Stack,
-    finished,
-    poll,
-    running_stack,
-    stub_model,
-)
-from tests.integration.sdl import factories
-from tests.unit.wire.loopback import wait_until
+from tests.support import factories
+from tests.support.loopback import wait_until
+from tests.support.rapp import Stack, finished, poll, running_stack, stub_model
 from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.codec import decode

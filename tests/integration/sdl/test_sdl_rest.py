@@ -16,7 +16,7 @@ from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage import ingest
 from services.shared_data_layer.storage.migrate import head_revision
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
-from tests.integration.sdl import factories
+from tests.support import factories
 from uavoran.wire import codec, keys
 
 Kind = keys.UploadKind

@@ -11,7 +11,7 @@ from sqlalchemy import func, select
 
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.storage.tables import RadioMapRow, ScenarioRow
-from tests.integration.sdl import factories
+from tests.support import factories
 from uavoran.env.wire import SdlScenarios
 from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import keys

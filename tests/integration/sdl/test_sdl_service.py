@@ -11,9 +11,9 @@ from pathlib import Path
 
 import httpx
 
-from tests.integration.sdl import factories
-from tests.integration.sdl.conftest import reachable
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until
+from tests.support import factories
+from tests.support.databases import reachable
+from tests.support.loopback import client_settings, free_endpoint, wait_until
 from uavoran.wire import keys
 from uavoran.wire.query import upload
 from uavoran.wire.session import open_session

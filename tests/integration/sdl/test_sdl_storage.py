@@ -19,8 +19,8 @@ from services.shared_data_layer.storage.ingest import Rejected
 from services.shared_data_layer.storage.migrate import current_revision, head_revision, upgrade
 from services.shared_data_layer.storage.tables import Base, TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
-from tests.integration.sdl import factories
-from tests.unit.wire.loopback import wait_until
+from tests.support import factories
+from tests.support.loopback import wait_until
 from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Error, ModelArtifact

@@ -15,8 +15,8 @@ from services.shared_data_layer.bus.subscribers import CacheRefetch
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
 from services.shared_data_layer.storage.telemetry import TelemetryWriter
-from tests.integration.sdl import factories
-from tests.unit.wire.loopback import RestartableRouter, client_settings, wait_until
+from tests.support import factories
+from tests.support.loopback import RestartableRouter, client_settings, wait_until
 from uavoran.wire import codec, durable, keys
 from uavoran.wire.session import open_session
 

@@ -16,9 +16,9 @@ from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import Base
 from services.uav_oru.acked import upload_until_acked
-from tests.integration.sdl import factories
-from tests.integration.sdl.conftest import reachable
-from tests.unit.wire.loopback import client_settings, wait_until
+from tests.support import factories
+from tests.support.databases import reachable
+from tests.support.loopback import client_settings, wait_until
 from uavoran.radio.wire import radiomap_from_proto, radiomap_to_proto
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import RemoteError

@@ -5,62 +5,22 @@ every action is the UAV's own (local fallback); the xApp hop is covered by the s
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
-import pytest
-import torch
-import zenoh
 
 from services.shared_data_layer.app import SharedDataLayer
-from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
 from services.uav_oru.settings import UavSettings
-from tests.integration.sdl import factories
-from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
-from uavoran.agent.config import model_spec
+from tests.support import factories
+from tests.support.loopback import client_settings, collect, wait_until
+from tests.support.models import FINETUNE, untrained_base
 from uavoran.agent.transfer import default_config
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenarios import registered_names, unregister
-from uavoran.model.checkpoint import SavedModel, new_model_id
-from uavoran.model.network import build_network
 from uavoran.model.wire import model_artifact
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.query import request, upload
-from uavoran.wire.session import open_session
-
-FINETUNE = {"eval_episodes": 20, "eval_every_episodes": 20, "learning_starts": 200}
-
-
-def untrained_base() -> SavedModel:
-    """A base model that flies straight (the prior, zero-initialised heads): no training."""
-    config = default_config("base")
-    obs_dim = TrajectoryCore(config.env, 1).obs_dim
-    torch.manual_seed(0)
-    spec = model_spec(config, obs_dim, 4)
-    state = build_network(spec).state_dict()
-    return SavedModel(state, new_model_id("base", state), "base", None, spec, config.to_dict(), {})
-
-
-@pytest.fixture
-def system(tmp_path) -> Iterator[tuple[zenoh.Session, SharedDataLayer, str]]:
-    """A router, the SDL on SQLite and a client session; yields (client, sdl, endpoint)."""
-    with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
-        with SharedDataLayer(settings, rest=False) as sdl:
-            client = open_session(client_settings(endpoint))
-            try:
-                yield client, sdl, endpoint
-            finally:
-                client.close()
 
 
 def test_a_mission_passes_every_hop(system) -> None:

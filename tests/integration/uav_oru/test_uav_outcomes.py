@@ -7,21 +7,18 @@ from __future__ import annotations
 
 import json
 import logging
-from collections.abc import Iterator
 
 import pytest
-import zenoh
 
 from services.near_rt_ric.app import NearRtRic
 from services.near_rt_ric.settings import XappSettings
 from services.shared_data_layer.app import SharedDataLayer
-from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage import reads
 from services.uav_oru.app import UavAgent
 from services.uav_oru.settings import UavSettings
-from tests.integration.sdl import factories
-from tests.integration.uav_oru.test_uav_mission import FINETUNE, untrained_base
-from tests.unit.wire.loopback import client_settings, collect, wait_until, zenoh_router
+from tests.support import factories
+from tests.support.loopback import client_settings, collect, wait_until
+from tests.support.models import FINETUNE, untrained_base
 from uavoran.env.scenarios import unregister
 from uavoran.model.checkpoint import new_model_id
 from uavoran.model.wire import model_artifact
@@ -37,28 +34,8 @@ from uavoran.wire.messages import (
     Telemetry,
 )
 from uavoran.wire.query import request, upload
-from uavoran.wire.session import open_session
 
 P = MissionStatus
-
-
-@pytest.fixture
-def system(tmp_path) -> Iterator[tuple[zenoh.Session, SharedDataLayer, str]]:
-    """A router, the SDL on SQLite and a client session; yields (client, sdl, endpoint)."""
-    with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
-        with SharedDataLayer(settings, rest=False) as sdl:
-            client = open_session(client_settings(endpoint))
-            try:
-                yield client, sdl, endpoint
-            finally:
-                client.close()
 
 
 def phases(statuses: list[MissionStatus]) -> list[tuple[str, str]]:

@@ -12,7 +12,7 @@ import pytest
 
 from services.near_rt_ric.inference.batcher import Batcher
 from services.near_rt_ric.inference.errors import InvalidRequest, Stopping
-from tests.unit.near_rt_ric.models import observations, saved_model
+from tests.support.models import observations, saved_model
 from uavoran.model.policy import GreedyPolicy
 
 

@@ -4,7 +4,7 @@ from collections.abc import Iterator
 
 import pytest
 
-from tests.unit.wire.loopback import zenoh_router
+from tests.support.loopback import zenoh_router
 
 
 @pytest.fixture(scope="module")

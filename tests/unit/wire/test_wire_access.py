@@ -18,13 +18,7 @@ from typing import Any
 import pytest
 import zenoh
 
-from tests.unit.wire.loopback import (
-    client_settings,
-    collect,
-    free_endpoint,
-    wait_until,
-    zenoh_router,
-)
+from tests.support.loopback import client_settings, collect, free_endpoint, wait_until, zenoh_router
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Telemetry

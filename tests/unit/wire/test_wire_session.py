@@ -4,7 +4,7 @@
 import pytest
 import zenoh
 
-from tests.unit.wire.loopback import client_settings, free_endpoint, wait_until
+from tests.support.loopback import client_settings, free_endpoint, wait_until
 from uavoran.wire import codec, keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Error, Telemetry

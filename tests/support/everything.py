@@ -19,12 +19,12 @@ from services.non_rt_ric.app import NonRtRic
 from services.runtime import api_token
 from services.shared_data_layer.app import SharedDataLayer
 from services.uav_oru.app import UavAgent
-from tests.integration.near_rt_ric.conftest import xapp_answers
-from tests.integration.non_rt_ric.conftest import TINY
-from tests.integration.sdl import factories
-from tests.integration.sdl.conftest import fresh_database, reachable
-from tests.unit.near_rt_ric.models import saved_model
-from tests.unit.wire.loopback import client_settings, wait_until, zenoh_router
+from tests.support import factories
+from tests.support.databases import fresh_database, reachable
+from tests.support.loopback import client_settings, wait_until, zenoh_router
+from tests.support.models import saved_model
+from tests.support.rapp import TINY
+from tests.support.xapp import xapp_answers
 from uavoran.model.wire import model_artifact
 from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import codec, keys

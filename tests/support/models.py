@@ -8,6 +8,7 @@ import torch
 
 from uavoran.agent.config import model_spec
 from uavoran.agent.transfer import default_config
+from uavoran.env.core import TrajectoryCore
 from uavoran.model.checkpoint import SavedModel, new_model_id
 from uavoran.model.network import build_network
 
@@ -39,3 +40,16 @@ def saved_model(seed: int, scenario: str = "base") -> SavedModel:
 def observations(n: int, seed: int = 0) -> np.ndarray:
     """``n`` random float32 observations, shape ``(n, OBS_DIM)``."""
     return np.random.default_rng(seed).random((n, OBS_DIM), dtype=np.float32)
+
+
+FINETUNE = {"eval_episodes": 20, "eval_every_episodes": 20, "learning_starts": 200}
+
+
+def untrained_base() -> SavedModel:
+    """A base model that flies straight (the prior, zero-initialised heads): no training."""
+    config = default_config("base")
+    obs_dim = TrajectoryCore(config.env, 1).obs_dim
+    torch.manual_seed(0)
+    spec = model_spec(config, obs_dim, 4)
+    state = build_network(spec).state_dict()
+    return SavedModel(state, new_model_id("base", state), "base", None, spec, config.to_dict(), {})
