@@ -224,7 +224,6 @@ def summarise(
     system: System, options: DemoOptions, accepted: dict[str, Any], watch: MissionWatch
 ) -> dict[str, Any]:
     """Print and write the summary and the trajectory picture of a finished mission."""
-    from uavoran.cli import scenario_areas
     from uavoran.cost import TrajectoryCost
     from uavoran.env.config import EnvConfig
     from uavoran.env.scenarios import get_scenario
@@ -249,7 +248,7 @@ def summarise(
     png = plot_radiomap(
         radio_map,
         out / "demo_trajectory.png",
-        areas=scenario_areas(scenario),
+        areas=scenario.areas(),
         trajectories={
             "flown (xApp actions)": trajectory,
             "optimal (exact planner)": optimal.path_xy_m,

@@ -13,8 +13,8 @@ compose's ``restart: unless-stopped`` does), and logged; one that dies
 :data:`MAX_DEATHS_PER_MINUTE` times within a minute stops the system with the reason
 (:meth:`System.supervise`).
 
-This is the one module that knows every service (ARCHITECTURE section 1): it reads the
-union of their settings (:class:`SystemSettings`).
+This is the one module that knows every service (docs/services.md): it reads the union of
+their settings (:class:`SystemSettings`).
 """
 
 from __future__ import annotations

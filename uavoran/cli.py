@@ -88,21 +88,13 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from uavoran.plots import plot_radiomap
 
     radio_map, scenario = _load_map_or_scenario(args.map)
-    areas = scenario_areas(scenario) if scenario is not None else {}
+    areas = scenario.areas() if scenario is not None else {}
     trajectories = {}
     if args.trajectory:
         trajectories["trajectory"] = _read_path(Path(args.trajectory))
     out = plot_radiomap(radio_map, args.out, areas=areas, trajectories=trajectories)
     _emit(args, {"path": str(out)}, f"wrote {out}")
     return 0
-
-
-def scenario_areas(scenario) -> dict[str, tuple[float, float, float, float]]:
-    """The launch and target rectangles of a scenario, as :func:`plot_radiomap` takes them."""
-    return {
-        name: (a.x_min_m, a.x_max_m, a.y_min_m, a.y_max_m)
-        for name, a in (("launch", scenario.launch_area), ("target", scenario.target_area))
-    }
 
 
 def _read_path(path: Path) -> np.ndarray:
@@ -202,7 +194,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         plot_radiomap(
             radio_map,
             args.plot,
-            areas=scenario_areas(scenario),
+            areas=scenario.areas(),
             trajectories={"optimal plan": np.array(result["path"])},
             points={"start": args.start, "target": args.target},
         )

@@ -109,6 +109,14 @@ class Scenario:
             return "file"
         return "simulated" if self.simulated is not None else "raytraced"
 
+    def areas(self) -> dict[str, tuple[float, float, float, float]]:
+        """The launch and target rectangles, ``name -> (x_min, x_max, y_min, y_max)`` [m], as
+        :func:`uavoran.plots.plot_radiomap` takes them."""
+        return {
+            name: (a.x_min_m, a.x_max_m, a.y_min_m, a.y_max_m)
+            for name, a in (("launch", self.launch_area), ("target", self.target_area))
+        }
+
     def radio_map(self) -> RadioMap:
         """The scenario's radio map (generated once per process, cached on disk; a scenario
         file's map is read once per process)."""

@@ -1,4 +1,5 @@
-"""The Zenoh key expressions of the system (ARCHITECTURE section 4), spelled here only.
+"""The Zenoh key expressions of the system (the table in docs/wire.md, "Key expressions"),
+spelled here only.
 
 Every service builds its keys with these functions; no other module writes a key string.
 An id used as a key chunk must be non-empty, not ``.`` or ``..``, and free of ``/ * $ ? #``,

@@ -14,7 +14,6 @@ from typing import Any, Literal
 
 import numpy as np
 
-from uavoran.cli import scenario_areas
 from uavoran.demand import DemandResult, identify_target
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler
@@ -84,7 +83,7 @@ def radiomap_png(name: str) -> bytes:
     scenario = get_named_scenario(name)
     with _PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
         path = plot_radiomap(
-            scenario.radio_map(), Path(folder) / "radiomap.png", areas=scenario_areas(scenario)
+            scenario.radio_map(), Path(folder) / "radiomap.png", areas=scenario.areas()
         )
         return path.read_bytes()
 

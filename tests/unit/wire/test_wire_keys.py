@@ -1,4 +1,5 @@
-"""Key expressions: the table of ARCHITECTURE section 4, ids checked, keys parsed back."""
+"""Key expressions: the table of docs/wire.md ("Key expressions"), ids checked, keys parsed
+back."""
 
 import pytest
 import zenoh
@@ -6,7 +7,7 @@ import zenoh
 from uavoran.wire import keys
 from uavoran.wire.errors import WireError
 
-# ARCHITECTURE.md section 4, the one place the tests spell the keys.
+# docs/wire.md's table of keys, the one place the tests spell them.
 CONTRACT = [
     (keys.uav_telemetry("u1"), "oran/v1/uav/u1/telemetry"),
     (keys.uav_mission("u1"), "oran/v1/uav/u1/mission"),
