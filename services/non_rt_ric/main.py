@@ -23,6 +23,7 @@ from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
+from uavoran.errors import UserError
 from uavoran.wire.errors import RemoteError, ReplyTimeout
 
 
@@ -48,6 +49,7 @@ def create_app(
     app.state.uav_feed = uav_feed
     app.state.api_token = api_token
     app.add_exception_handler(RequestValidationError, responses.invalid_request)
+    app.add_exception_handler(UserError, responses.refused)
     app.add_exception_handler(ReplyTimeout, responses.sdl_silent)
     app.add_exception_handler(RemoteError, responses.sdl_refused)
     for module in (health, scenarios, demand, trainings, models, missions, uavs, telemetry):

@@ -28,6 +28,12 @@ async def invalid_request(_request: Request, exc: Exception) -> JSONResponse:
     return FiniteJSONResponse(status_code=422, content={"detail": jsonable_encoder(exc.errors())})
 
 
+async def refused(_request: Request, exc: Exception) -> JSONResponse:
+    """422 with the reason: input the library refused (an unknown scenario, a user outside
+    the map), checked by the route once."""
+    return FiniteJSONResponse(status_code=422, content={"detail": str(exc)})
+
+
 async def sdl_silent(_request: Request, exc: Exception) -> JSONResponse:
     """503: the Shared Data Layer did not answer a query."""
     detail = f"the Shared Data Layer did not answer: {exc}"

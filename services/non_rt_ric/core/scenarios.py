@@ -17,7 +17,8 @@ import numpy as np
 from uavoran.demand import DemandResult, identify_target
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler
-from uavoran.env.scenarios import SCENARIOS, Area, get_named_scenario
+from uavoran.env.scenarios import SCENARIOS, Area, Scenario, get_named_scenario
+from uavoran.errors import UserError
 from uavoran.link import DemandConfig
 
 Within = Literal["target-area", "map"]
@@ -27,6 +28,26 @@ default)."""
 
 USERS_PER_AREA = EnvConfig().n_users
 """Users drawn in an area when a mission names no user positions (M of the environment)."""
+
+
+def resolve(name: str) -> Scenario:
+    """The scenario a request names (the library's, a generated city, or a registered one,
+    which may be asked of the SDL): the one lookup of a request; :class:`UserError` naming the
+    known ones if it is none of them."""
+    return get_named_scenario(name)
+
+
+def check_inside(scenario: Scenario, points_xy_m: np.ndarray, what: str) -> None:
+    """:class:`UserError` unless every point ``(N, 2)`` [m] lies in the scenario's map."""
+    radio_map = scenario.radio_map()
+    inside = radio_map.contains(points_xy_m)
+    if not inside.all():
+        x0, x1, y0, y1 = radio_map.extent_m
+        bad = points_xy_m[~inside][0]
+        raise UserError(
+            f"{int((~inside).sum())} {what} outside the {scenario.name!r} map "
+            f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m, e.g. ({bad[0]:g}, {bad[1]:g}) m"
+        )
 
 
 def names() -> list[str]:
@@ -43,13 +64,13 @@ def describe(name: str) -> dict[str, Any]:
 
 
 @cache
-def candidates(name: str, within: Within) -> np.ndarray:
+def candidates(scenario: Scenario, within: Within) -> np.ndarray:
     """Admissible UAV positions ``(C, 2)`` [m]: the free cell centres of the map or of the
     target area (then exactly the environment's)."""
-    scenario = get_named_scenario(name)
     radio_map = scenario.radio_map()
     if within == "target-area":
-        return EpisodeSampler(scenario, radio_map, EnvConfig(scenario=name)).candidates_m
+        config = EnvConfig(scenario=scenario.name)
+        return EpisodeSampler(scenario, radio_map, config).candidates_m
     xs, ys = radio_map.cell_centers_m()
     gx, gy = np.meshgrid(xs, ys)
     free = ~radio_map.nofly
@@ -57,12 +78,14 @@ def candidates(name: str, within: Within) -> np.ndarray:
 
 
 def identify(
-    name: str, users_xy_m: np.ndarray, within: Within, sinr_threshold_db: float
+    scenario: Scenario, users_xy_m: np.ndarray, within: Within, sinr_threshold_db: float
 ) -> DemandResult:
-    """p* for users ``(M, 2)`` [m] in scenario ``name`` (:func:`identify_target`)."""
-    altitude_m = get_named_scenario(name).radio_map().altitude_m
+    """p* for users ``(M, 2)`` [m] in ``scenario`` (:func:`identify_target`); :class:`UserError`
+    if one lies outside its map."""
+    check_inside(scenario, users_xy_m, "user(s)")
+    altitude_m = scenario.radio_map().altitude_m
     config = DemandConfig(sinr_threshold_db=sinr_threshold_db)
-    return identify_target(users_xy_m, candidates(name, within), altitude_m, config)
+    return identify_target(users_xy_m, candidates(scenario, within), altitude_m, config)
 
 
 def draw_users(area: Area, seed: int) -> np.ndarray:

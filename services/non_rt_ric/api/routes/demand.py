@@ -13,8 +13,8 @@ router = APIRouter(prefix="/v1/demand", tags=["demand"])
 
 @router.post("")
 def identify(body: DemandRequest) -> DemandAnswer:
-    """The candidate position serving the most users (ties: closest to them all)."""
+    """The candidate position serving the most users (ties: closest to them all); 422 if the
+    scenario is unknown or a user lies outside its map."""
+    scenario = scenarios.resolve(body.scenario)
     users = points_xy_m(body.users)
-    return DemandAnswer.of(
-        scenarios.identify(body.scenario, users, body.within, body.sinr_threshold_db)
-    )
+    return DemandAnswer.of(scenarios.identify(scenario, users, body.within, body.sinr_threshold_db))

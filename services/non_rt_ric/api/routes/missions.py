@@ -3,10 +3,6 @@ from its status, telemetry and result."""
 
 from __future__ import annotations
 
-import time
-import uuid
-
-import numpy as np
 from fastapi import APIRouter, HTTPException, Response, status
 
 from services.non_rt_ric.api.deps import MissionsDep, RegistryDep, RequireToken
@@ -17,13 +13,12 @@ from services.non_rt_ric.api.schemas.missions import (
     MissionRequest,
     MissionView,
 )
-from services.non_rt_ric.bus.missions import MissionPhase, TrackedMission
+from services.non_rt_ric.bus.missions import MissionPhase
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
+from services.non_rt_ric.core.missions import plan_mission
 from uavoran.env.generated import PRETRAIN_POOL
-from uavoran.env.scenarios import get_named_scenario
 from uavoran.model.generalist import NAME as GENERALIST
-from uavoran.wire.messages import Area, Mission, Point2
 
 router = APIRouter(prefix="/v1/missions", tags=["missions"])
 
@@ -56,51 +51,35 @@ def _base_model_id(registry: Registry, requested: str | None) -> str:
     )
 
 
-def _demand(body: MissionRequest) -> tuple[np.ndarray, Area | None]:
-    """The users p* is identified from, and the area they were drawn in (None when given)."""
-    if body.users is not None:
-        return points_xy_m(body.users), None
-    area = (
-        body.target_area.area()
-        if body.target_area
-        else get_named_scenario(body.scenario).target_area
-    )
-    message = Area(
-        x_min_m=area.x_min_m, x_max_m=area.x_max_m, y_min_m=area.y_min_m, y_max_m=area.y_max_m
-    )
-    return scenarios.draw_users(area, body.seed), message
-
-
 @router.post("", status_code=status.HTTP_202_ACCEPTED, dependencies=RequireToken)
 def create_mission(
     body: MissionRequest, registry: RegistryDep, missions: MissionsDep, response: Response
 ) -> MissionAccepted:
-    """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``."""
-    base_model_id = _base_model_id(registry, body.base_model_id)
-    users, area = _demand(body)
-    demand = scenarios.identify(body.scenario, users, body.within, body.sinr_threshold_db)
-    mission = Mission(
-        mission_id=f"mission-{uuid.uuid4().hex[:12]}",
+    """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``; 422 if the
+    scenario or the base model is unknown, or a user or the area lies outside the map."""
+    tracked = plan_mission(
+        scenarios.resolve(body.scenario),
         uav_id=body.uav_id,
-        scenario=body.scenario,
-        users=[] if area else [Point2(x_m=x, y_m=y) for x, y in users],
-        target_area=area,
-        target=Point2(x_m=float(demand.target_xy_m[0]), y_m=float(demand.target_xy_m[1])),
-        base_model_id=base_model_id,
         finetune_episodes=body.finetune_episodes,
-        created_unix_ms=int(time.time() * 1e3),
+        users_xy_m=points_xy_m(body.users) if body.users is not None else None,
+        area=body.target_area.area() if body.target_area else None,
+        seed=body.seed,
+        within=body.within,
+        sinr_threshold_db=body.sinr_threshold_db,
     )
-    missions.publish(
-        TrackedMission(mission, demand.altitude_m, demand.served_users, demand.served_fraction)
-    )
+    mission = tracked.mission
+    mission.base_model_id = base_model_id = _base_model_id(registry, body.base_model_id)
+    missions.publish(tracked)
     response.headers["Location"] = f"{router.prefix}/{mission.mission_id}"
     return MissionAccepted(
         mission_id=mission.mission_id,
         uav_id=mission.uav_id,
         status=MissionPhase.PUBLISHED,
-        target=Target(x_m=mission.target.x_m, y_m=mission.target.y_m, altitude_m=demand.altitude_m),
-        served_users=demand.served_users,
-        served_fraction=demand.served_fraction,
+        target=Target(
+            x_m=mission.target.x_m, y_m=mission.target.y_m, altitude_m=tracked.altitude_m
+        ),
+        served_users=tracked.served_users,
+        served_fraction=tracked.served_fraction,
         base_model_id=base_model_id,
     )
 

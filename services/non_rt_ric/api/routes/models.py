@@ -16,6 +16,7 @@ from services.non_rt_ric.api.schemas.models import (
     ScratchComparison,
 )
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
+from services.non_rt_ric.core import scenarios
 from services.runtime import attachment
 from uavoran.studies.reference import compare_with_scratch
 from uavoran.wire.messages import ModelArtifact
@@ -32,7 +33,9 @@ def _model(registry: Registry, model_id: str) -> ModelArtifact:
 
 @router.get("")
 def list_models(registry: RegistryDep, scenario: ScenarioName | None = None) -> ModelList:
-    """Registered models newest first (of ``scenario`` if given)."""
+    """Registered models newest first (of ``scenario`` if given; 422 if it is unknown)."""
+    if scenario is not None:
+        scenarios.resolve(scenario)
     return ModelList(models=[ModelSummary.of(a) for a in registry.models(scenario)])
 
 

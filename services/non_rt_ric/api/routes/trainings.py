@@ -14,6 +14,7 @@ from services.non_rt_ric.api.schemas.trainings import (
     TrainingRequest,
 )
 from services.non_rt_ric.bus.registry import NotStored, Unusable
+from services.non_rt_ric.core import scenarios
 from services.non_rt_ric.training.jobs import Job, TrainingJobs
 
 router = APIRouter(prefix="/v1/trainings", tags=["trainings"])
@@ -24,7 +25,10 @@ def start_training(
     body: TrainingRequest, trainings: TrainingsDep, response: Response
 ) -> TrainingAccepted:
     """Queue a job; it runs in a worker process, and each stage's model and training run
-    are stored in the SDL. 422 if the base model is not stored or not usable."""
+    are stored in the SDL. 422 if a scenario is unknown or the base model is not stored or
+    not usable."""
+    for name in (body.scenario, *body.chain):
+        scenarios.resolve(name)
     try:
         job = trainings.submit(body.order())
     except (NotStored, Unusable) as exc:

@@ -1,16 +1,17 @@
-"""Schemas every resource uses: points and areas in a scenario's map, scenario names and ids
-checked as they arrive, p*, and the health answer. Request bodies validate everything they
-can: an invalid one is answered 422 with the reason."""
+"""Schemas every resource uses: points and areas, scenario names and ids checked as they
+arrive, p*, and the health answer. Request bodies validate everything they can without
+touching the network (a scenario's existence and map are the route's to check, once): an
+invalid one is answered 422 with the reason."""
 
 from __future__ import annotations
 
 from typing import Annotated, Literal, Self
 
 import numpy as np
-from pydantic import AfterValidator, BaseModel, Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from services.validation import key_chunk
-from uavoran.env.scenarios import Area, get_named_scenario
+from uavoran.env.scenarios import Area
 from uavoran.wire.messages import Area as AreaMessage
 
 MAX_USERS = 10_000
@@ -19,13 +20,10 @@ MAX_USERS = 10_000
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 
 
-def _known_scenario(name: str) -> str:
-    get_named_scenario(name)  # a UserError (a ValueError) naming the known scenarios
-    return name
-
-
 ScenarioName = Annotated[
-    str, AfterValidator(_known_scenario), Field(description="a scenario (GET /v1/scenarios)")
+    str,
+    Field(min_length=1, max_length=128, description="a scenario (GET /v1/scenarios)"),
+    key_chunk("scenario"),
 ]
 Id = Annotated[
     str,
@@ -68,19 +66,6 @@ class AreaBody(BaseModel):
         """The body of a library area or an ``Area`` message."""
         return cls(
             x_min_m=area.x_min_m, x_max_m=area.x_max_m, y_min_m=area.y_min_m, y_max_m=area.y_max_m
-        )
-
-
-def check_inside(scenario: str, points_xy_m: np.ndarray, what: str) -> None:
-    """ValueError unless every point ``(N, 2)`` [m] lies in the scenario's map."""
-    radio_map = get_named_scenario(scenario).radio_map()
-    inside = radio_map.contains(points_xy_m)
-    if not inside.all():
-        x0, x1, y0, y1 = radio_map.extent_m
-        bad = points_xy_m[~inside][0]
-        raise ValueError(
-            f"{int((~inside).sum())} {what} outside the {scenario!r} map "
-            f"[{x0:g}, {x1:g}] x [{y0:g}, {y1:g}] m, e.g. ({bad[0]:g}, {bad[1]:g}) m"
         )
 
 

@@ -4,7 +4,6 @@ from __future__ import annotations
 
 from typing import Self
 
-import numpy as np
 from pydantic import BaseModel, Field, model_validator
 
 from services.non_rt_ric.api.schemas.common import (
@@ -14,8 +13,6 @@ from services.non_rt_ric.api.schemas.common import (
     Point,
     ScenarioName,
     Target,
-    check_inside,
-    points_xy_m,
 )
 from services.non_rt_ric.api.schemas.scenarios import DemandOptions
 from services.non_rt_ric.bus.missions import MissionPhase, TrackedMission
@@ -44,12 +41,6 @@ class MissionRequest(DemandOptions):
     def _one_demand(self) -> Self:
         if self.users is not None and self.target_area is not None:
             raise ValueError("give users or target_area, not both")
-        if self.users is not None:
-            check_inside(self.scenario, points_xy_m(self.users), "user(s)")
-        if self.target_area is not None:
-            a = self.target_area
-            corners = np.array([[a.x_min_m, a.y_min_m], [a.x_max_m, a.y_max_m]])
-            check_inside(self.scenario, corners, "target_area corner(s)")
         return self
 
 

@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from typing import Annotated, Any, Literal, Self
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema, model_validator
+from pydantic import BaseModel, ConfigDict, Field, WithJsonSchema
 
 from services.non_rt_ric.api.schemas.common import (
     MAX_USERS,
@@ -13,8 +13,6 @@ from services.non_rt_ric.api.schemas.common import (
     Point,
     ScenarioName,
     Target,
-    check_inside,
-    points_xy_m,
 )
 from services.non_rt_ric.core.scenarios import Within
 from uavoran.demand import DemandResult
@@ -105,11 +103,6 @@ class DemandRequest(DemandOptions):
 
     scenario: ScenarioName
     users: list[Point] = Field(min_length=1, max_length=MAX_USERS)
-
-    @model_validator(mode="after")
-    def _users_inside(self) -> Self:
-        check_inside(self.scenario, points_xy_m(self.users), "user(s)")
-        return self
 
 
 class DemandAnswer(BaseModel):
