@@ -152,16 +152,20 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
 
 
-TELEMETRY_STEP_MS = 100
-"""The fault tests' UAV flies at 10 Hz, the rate the telemetry cache is sized for."""
+FAST_STEP_MS = 50
+"""A step of the fault tests' flights: 20 Hz, so the 600-sample cache holds 30 s (an outage
+of 30 s and its restart need the 60 s it holds at 10 Hz, :data:`CACHE_RATE_STEP_MS`)."""
+CACHE_RATE_STEP_MS = 100
+"""10 Hz, the rate the telemetry cache is sized for."""
 
 
 def _telemetry_through(
-    tmp_path, fault: Callable[[System], None], **env: str
+    tmp_path, fault: Callable[[System], None], step_ms: int = FAST_STEP_MS, **env: str
 ) -> tuple[int, list[int], dict, list[str]]:
-    """Fly one mission at 10 Hz, ``fault`` the system after 20 steps; the samples sent
-    (steps + 1, from the stored result), the steps the SDL stored, its /health and the log."""
-    config = small_system(tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS=str(TELEMETRY_STEP_MS), **env)
+    """Fly one mission, a step every ``step_ms``, ``fault`` the system after 20 steps; the
+    samples sent (steps + 1, from the stored result), the steps the SDL stored, its /health
+    and the log."""
+    config = small_system(tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS=str(step_ms), **env)
     lines: list[str] = []
     with System(config, out=lines.append) as system:
         session = system.session
@@ -214,26 +218,26 @@ def _router_down(down_s: float) -> Callable[[System], None]:
 
 
 @pytest.mark.parametrize(
-    "fault, down_s",
+    "fault, down_s, step_ms",
     [
-        ("sdl", 3.0),
-        pytest.param("sdl", 30.0, marks=pytest.mark.slow),
-        ("router", 2.0),
-        pytest.param("router", 20.0, marks=pytest.mark.slow),
+        ("sdl", 3.0, FAST_STEP_MS),
+        pytest.param("sdl", 30.0, CACHE_RATE_STEP_MS, marks=pytest.mark.slow),
+        ("router", 2.0, FAST_STEP_MS),
+        pytest.param("router", 20.0, FAST_STEP_MS, marks=pytest.mark.slow),
     ],
 )
 def test_no_telemetry_is_lost_when_the_sdl_or_the_router_is_down(
-    tmp_path, fault: str, down_s: float
+    tmp_path, fault: str, down_s: float, step_ms: int
 ) -> None:
     make = _sdl_down if fault == "sdl" else _router_down
-    sent, stored, health, lines = _telemetry_through(tmp_path, make(down_s))
+    sent, stored, health, lines = _telemetry_through(tmp_path, make(down_s), step_ms)
     print(f"{fault} down {down_s:.0f} s: {sent} sent, {len(stored)} stored, {health['telemetry']}")
     assert stored == list(range(sent)), "\n".join(lines[-40:])  # each step once, none lost
     assert health["telemetry"]["missing_steps"] == 0
 
 
 def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:
-    # a 50-sample cache (5 s at 10 Hz) and the SDL down 10 s: about 50 steps are lost
+    # a 50-sample cache (2.5 s at 20 Hz) and the SDL down 10 s: the steps past it are lost
     sent, stored, health, lines = _telemetry_through(
         tmp_path, _sdl_down(10.0), UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES="50"
     )

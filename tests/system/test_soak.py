@@ -1,5 +1,5 @@
 """A short fault soak (``benchmarks/bench_soak.py``'s ``run_soak``): 3 UAVs flying missions
-back to back at 10 Hz for about 75 s while the SDL, the xApp and the rApp are SIGKILLed and
+back to back at 20 Hz for about 45 s while the SDL, the xApp and the rApp are SIGKILLed and
 restarted and the Zenoh router is closed, at seeded random times; on SQLite and, with
 UAVORAN_TEST_POSTGRES_URL set, on a fresh PostgreSQL schema (the server itself is not
 restarted here: other tests may share it). Every mission settles, is stored with its result,
@@ -15,7 +15,7 @@ import pytest
 from benchmarks.bench_soak import SoakConfig, run_soak
 
 UAVS = 3
-MINUTES = 1.25
+MINUTES = 0.75
 
 
 @pytest.mark.slow
@@ -29,6 +29,7 @@ def test_missions_survive_parts_dying_at_random(database_url: str, tmp_path) -> 
         fault_gap_s=(4.0, 12.0),
         down_s=(1.0, 6.0),
         settle_timeout_s=120.0,
+        step_interval_ms=50,
         log_path=tmp_path / "soak.log",
     )
     report = run_soak(config, data_dir=tmp_path / "data")

@@ -29,30 +29,6 @@ class Health(BaseModel):
     )
 
 
-class ModelSummary(_FromRow):
-    """A model without its weights."""
-
-    id: str
-    scenario: str
-    parent_id: str | None
-    sha256: str
-    size_bytes: int
-    created_unix_ms: int
-    stored_unix_ms: int
-    withheld: bool = Field(
-        description="stored, never the latest of its scenario: a fine-tune that failed its "
-        "promotion gate (metrics.gate says why)"
-    )
-
-
-class ModelDetail(ModelSummary):
-    """A model with its configuration, metrics and lineage (itself first, the root last)."""
-
-    config: dict[str, Any]
-    metrics: dict[str, Any]
-    lineage: list[ModelSummary]
-
-
 class TrainingRun(_FromRow):
     """A training run: per-episode curve, energy (and its method), Table I metrics."""
 

@@ -7,14 +7,10 @@ import json
 
 from fastapi import APIRouter, HTTPException, Response
 
+from services.model_schemas import ModelDetail, ModelSummary
 from services.non_rt_ric.api.deps import RegistryDep
 from services.non_rt_ric.api.schemas.common import Id, ScenarioName
-from services.non_rt_ric.api.schemas.models import (
-    ModelDetail,
-    ModelList,
-    ModelSummary,
-    ScratchComparison,
-)
+from services.non_rt_ric.api.schemas.models import ModelList, ScratchComparison
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from services.non_rt_ric.core import scenarios
 from services.runtime import attachment

@@ -6,9 +6,9 @@ from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Response
 
+from services.model_schemas import ModelDetail, ModelSummary
 from services.runtime import attachment
 from services.shared_data_layer.api.deps import MAX_SQL_INT, Id, SessionDep
-from services.shared_data_layer.api.schemas import ModelDetail, ModelSummary
 from services.shared_data_layer.storage import reads
 from services.shared_data_layer.storage.tables import ModelRow
 
