@@ -24,6 +24,8 @@ from typing import Any, Protocol
 
 from tqdm import tqdm
 
+from uavoran.cluster import cluster_cpus, one_cpu_task, ray_session
+
 log = logging.getLogger(__name__)
 
 ATTEMPTS = 2
@@ -277,7 +279,7 @@ class _OnRay:
     def __init__(self, ray: Any, slots: int):
         self.ray = ray
         self.slots = slots
-        self.task = ray.remote(num_cpus=1, max_retries=0)(execute)
+        self.task = one_cpu_task(ray, execute)
 
     def submit(self, run: Run, inputs: Files, home: str) -> Any:
         task = self.task.options(name=run.name)
@@ -312,25 +314,7 @@ class RayRunner:
 
         @contextmanager
         def session() -> Iterator[_OnRay]:
-            import ray
-
-            joined = ray.is_initialized()
-            if not joined:
-                kw: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": True}
-                address = self.target()
-                if address is None:
-                    kw |= {"address": "local", "num_cpus": self.cpus, "include_dashboard": False}
-                    # Ray starts its workers at niceness 15: on a machine with other work
-                    # they would wait behind it, where the study's own processes never did
-                    kw["_system_config"] = {"worker_niceness": 0}
-                else:
-                    kw["address"] = address
-                ray.init(**kw)
-            try:
-                cpus = int(ray.cluster_resources().get("CPU", 1))
-                yield _OnRay(ray, max(1, cpus))
-            finally:
-                if not joined:
-                    ray.shutdown()
+            with ray_session(self.target(), local_cpus=self.cpus) as ray:
+                yield _OnRay(ray, cluster_cpus(ray))
 
         return session()

@@ -12,11 +12,13 @@ from __future__ import annotations
 
 import logging
 import threading
+from contextlib import ExitStack
 from dataclasses import replace
 from queue import SimpleQueue
 from typing import Any
 
 from services.non_rt_ric.training import worker
+from uavoran.cluster import cluster_cpus, one_cpu_task, ray_session
 
 log = logging.getLogger(__name__)
 
@@ -28,7 +30,7 @@ class RayCluster:
         self.address = address
         self._ray: Any = None
         self._task: Any = None
-        self._joined = False
+        self._session = ExitStack()
 
     def connect(self) -> None:
         """Join the cluster (a Ray this process already joined is used as it is).
@@ -36,20 +38,16 @@ class RayCluster:
         Raises:
             RuntimeError: the cluster did not answer.
         """
-        import ray
-
-        if not ray.is_initialized():
-            try:
-                ray.init(address=self.address, logging_level=logging.WARNING, log_to_driver=False)
-            except Exception as exc:
-                raise RuntimeError(
-                    f"UAVORAN_RAY_ADDRESS={self.address}: cannot join that Ray cluster: {exc}"
-                ) from exc
-            self._joined = True
+        try:
+            ray = self._session.enter_context(ray_session(self.address, log_to_driver=False))
+        except Exception as exc:
+            raise RuntimeError(
+                f"UAVORAN_RAY_ADDRESS={self.address}: cannot join that Ray cluster: {exc}"
+            ) from exc
         self._ray = ray
-        self._task = ray.remote(num_cpus=1, max_retries=0)(worker.stream)
-        cpus = ray.cluster_resources().get("CPU", 0)
-        log.info("training jobs go to the Ray cluster at %s (%g CPUs)", self.address, cpus)
+        self._task = one_cpu_task(ray, worker.stream)
+        cpus = cluster_cpus(ray)
+        log.info("training jobs go to the Ray cluster at %s (%d CPUs)", self.address, cpus)
 
     def launch(self, spec: worker.JobSpec, messages: SimpleQueue[worker.Message]) -> RayJob:
         """Submit a job; its messages will arrive on ``messages``."""
@@ -60,9 +58,7 @@ class RayCluster:
 
     def close(self) -> None:
         """Leave the cluster (it goes on running)."""
-        if self._joined and self._ray is not None:
-            self._ray.shutdown()
-        self._joined = False
+        self._session.close()
 
 
 class RayJob:
