@@ -60,6 +60,7 @@ import httpx
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
+from services.healthcheck import url_healthy
 from services.launcher import MAX_DEATHS_PER_MINUTE, System, SystemConfig
 from uavoran.jsonio import strict_json
 from uavoran.speed import speed_index
@@ -512,20 +513,12 @@ class Chaos:
     def _works(self, kind: str) -> bool:
         system = self._system
         if kind == "xapp":
-            return healthy(system.xapp_url)
+            return url_healthy(system.xapp_url)
         if kind == "rapp":
-            return healthy(system.rapp_url)
+            return url_healthy(system.rapp_url)
         if kind == "router":
             return len(system.alive_uavs()) == self._config.uavs and has_base_model(system)
-        return healthy(system.sdl_url) and has_base_model(system)  # sdl, postgres
-
-
-def healthy(url: str) -> bool:
-    """Whether ``{url}/health`` answers 200."""
-    try:
-        return httpx.get(f"{url}/health", timeout=2.0).status_code == 200
-    except httpx.HTTPError:
-        return False
+        return url_healthy(system.sdl_url) and has_base_model(system)  # sdl, postgres
 
 
 def has_base_model(system: System) -> bool:

@@ -33,12 +33,17 @@ TIMEOUT_S = 3.0
 """How long a check waits for an answer [s]."""
 
 
-def rest_healthy(port: int) -> bool:
-    """Whether ``GET /health`` on 127.0.0.1:``port`` answers 200."""
+def url_healthy(url: str, timeout_s: float = TIMEOUT_S) -> bool:
+    """Whether ``GET {url}/health`` answers 200 within ``timeout_s`` [s]."""
     try:
-        return httpx.get(f"http://127.0.0.1:{port}/health", timeout=TIMEOUT_S).status_code == 200
+        return httpx.get(f"{url}/health", timeout=timeout_s).status_code == 200
     except httpx.HTTPError:
         return False
+
+
+def rest_healthy(port: int) -> bool:
+    """Whether ``GET /health`` on 127.0.0.1:``port`` answers 200."""
+    return url_healthy(f"http://127.0.0.1:{port}")
 
 
 def uav_alive(settings: UavSettings | None = None) -> bool:

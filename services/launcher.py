@@ -31,10 +31,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import httpx
 import zenoh
 from pydantic import SecretStr
 
+from services.healthcheck import url_healthy
 from services.near_rt_ric.settings import XappSettings
 from services.non_rt_ric.settings import RappSettings
 from services.runtime import api_token
@@ -356,9 +356,9 @@ class System:
         self._launch("sdl", "services.shared_data_layer")
         self._wait("sdl", self._sdl_answers, timeout_s)
         self._launch("xapp", "services.near_rt_ric")
-        self._wait("xapp", lambda: self._healthy(self.xapp_url), timeout_s)
+        self._wait("xapp", lambda: url_healthy(self.xapp_url), timeout_s)
         self._launch("rapp", "services.non_rt_ric")
-        self._wait("rapp", lambda: self._healthy(self.rapp_url), timeout_s)
+        self._wait("rapp", lambda: url_healthy(self.rapp_url), timeout_s)
         self.api_token = (
             self.config.extra_env.get("UAVORAN_API_TOKEN")
             or api_token(RappSettings(data_dir=self.config.data_dir))
@@ -417,13 +417,6 @@ class System:
     def _sdl_answers(self) -> bool:
         assert self.session is not None
         return sdl_answers(self.session)
-
-    @staticmethod
-    def _healthy(url: str) -> bool:
-        try:
-            return httpx.get(f"{url}/health", timeout=1.0).status_code == 200
-        except httpx.HTTPError:
-            return False
 
     def alive_uavs(self) -> list[str]:
         """Ids of the UAV agents whose liveliness token is up."""

@@ -14,6 +14,7 @@ from collections.abc import Callable
 import httpx
 import pytest
 
+from services.healthcheck import url_healthy
 from services.launcher import System, SystemConfig
 from tests.support.loopback import collect, wait_until
 from uavoran.wire import keys
@@ -144,7 +145,8 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
         [lost] = _jobs(trainings)
         system.part("rapp").kill()
         system.part("rapp").restart()
-        assert wait_until(lambda: _healthy(system.rapp_url), timeout_s=120), "\n".join(lines[-30:])
+        back = wait_until(lambda: url_healthy(system.rapp_url), timeout_s=120)
+        assert back, "\n".join(lines[-30:])
         jobs = {j["id"]: j for j in _jobs(trainings)}
     assert jobs[lost["id"]]["status"] == "failed"
     assert "lost: the rApp stopped while the job was running" in jobs[lost["id"]]["error"]
@@ -265,13 +267,6 @@ def _jobs(url: str) -> list[dict]:
         return httpx.get(url, timeout=5).json()["trainings"]
     except (httpx.HTTPError, ValueError, KeyError):
         return []
-
-
-def _healthy(url: str) -> bool:
-    try:
-        return httpx.get(f"{url}/health", timeout=5).status_code == 200
-    except httpx.HTTPError:
-        return False
 
 
 def _has_base_model(session) -> bool:

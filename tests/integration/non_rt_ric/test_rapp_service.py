@@ -11,18 +11,12 @@ from pathlib import Path
 
 import httpx
 
+from services.healthcheck import url_healthy
 from services.shared_data_layer.app import SharedDataLayer
 from services.shared_data_layer.settings import SdlSettings
 from tests.support.databases import reachable
 from tests.support.loopback import client_settings, free_endpoint, wait_until, zenoh_router
 from uavoran.wire.session import open_session
-
-
-def _healthy(url: str) -> bool:
-    try:
-        return httpx.get(f"{url}/health", timeout=2).status_code == 200
-    except httpx.HTTPError:
-        return False
 
 
 def test_service_process_serves_and_stops_on_sigterm(tmp_path: Path) -> None:
@@ -42,7 +36,7 @@ def test_service_process_serves_and_stops_on_sigterm(tmp_path: Path) -> None:
                 [sys.executable, "-m", "services.non_rt_ric"], env=env, stderr=subprocess.PIPE
             )
             try:
-                assert wait_until(lambda: _healthy(url), timeout_s=60)
+                assert wait_until(lambda: url_healthy(url), timeout_s=60)
                 assert httpx.get(f"{url}/v1/trainings").json() == {"trainings": []}
             finally:
                 process.send_signal(signal.SIGTERM)
