@@ -57,18 +57,19 @@ from typing import Any
 
 import httpx
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
 from services.healthcheck import url_healthy
 from services.launcher import MAX_DEATHS_PER_MINUTE, System, SystemConfig
+from tests.support.system import has_base_model
 from uavoran.jsonio import strict_json
 from uavoran.speed import speed_index
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import MissionStatus, ModelArtifact
-from uavoran.wire.query import request
+from uavoran.wire.messages import MissionStatus
 
 FINAL_PHASES = ("completed", "not_reached", "failed")
 """The rApp's final mission phases."""
@@ -519,21 +520,6 @@ class Chaos:
         if kind == "router":
             return len(system.alive_uavs()) == self._config.uavs and has_base_model(system)
         return url_healthy(system.sdl_url) and has_base_model(system)  # sdl, postgres
-
-
-def has_base_model(system: System) -> bool:
-    """Whether the SDL answers the latest ``base`` model over Zenoh."""
-    assert system.session is not None
-    try:
-        request(
-            system.session,
-            keys.sdl_model_latest("base", weights=False),
-            ModelArtifact,
-            timeout_s=2,
-        )
-    except WireError:
-        return False
-    return True
 
 
 def wait_for(predicate: Callable[[], bool], timeout_s: float, interval_s: float = 0.5) -> bool:

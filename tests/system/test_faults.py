@@ -4,37 +4,31 @@ which actions were whose; the SDL killed before the UAV uploads its fine-tuned m
 retries until the restarted SDL acknowledges, and nothing is lost; the Zenoh router
 restarted, every service reconnects by itself and the next mission passes every hop; the SDL
 killed or the router closed in the middle of a flight, the SDL fetches the telemetry it
-missed from the UAV's cache and stores every step once."""
+missed from the UAV's cache and stores every step once (longer outages:
+``benchmarks/bench_outage.py``), and counts what was past the cache."""
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable
+from collections.abc import Iterator
 
 import httpx
 import pytest
 
 from services.healthcheck import url_healthy
-from services.launcher import System, SystemConfig
+from services.launcher import System
 from tests.support.loopback import collect, wait_until
+from tests.support.system import (
+    FAST_STEP_MS,
+    fly_through,
+    has_base_model,
+    post_mission,
+    router_down,
+    sdl_down,
+    small_system,
+)
 from uavoran.wire import keys
-from uavoran.wire.errors import WireError
 from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
 from uavoran.wire.query import request
-
-
-def small_system(data_dir, **env: str) -> SystemConfig:
-    """One UAV, free ports, a tiny bootstrap training; ``env``: more UAVORAN_* settings."""
-    return SystemConfig(
-        uavs=1,
-        data_dir=data_dir,
-        zenoh_port=0,
-        rapp_port=0,
-        xapp_port=0,
-        sdl_port=0,
-        bootstrap_episodes=24,
-        extra_env=env,
-    )
 
 
 def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -> None:
@@ -44,10 +38,10 @@ def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -
     lines: list[str] = []
     with System(config, out=lines.append) as system:
         session = system.session
-        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
         telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
         results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        _post_mission(system, "base", finetune_episodes=0)
+        post_mission(system, "base", finetune_episodes=0)
         # let the xApp answer a few steps, then kill it without warning
         assert wait_until(lambda: sum(not t.local_fallback for t in telemetry[1:]) >= 5, 60)
         system.part("xapp").kill()
@@ -68,10 +62,10 @@ def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None
     lines: list[str] = []
     with System(small_system(tmp_path), out=lines.append) as system:
         session = system.session
-        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
         statuses = collect(session, keys.uav_mission_status("uav-1"), MissionStatus)
         results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        accepted = _post_mission(system, "env2", finetune_episodes=40)
+        accepted = post_mission(system, "env2", finetune_episodes=40)
         mission_id = accepted["mission_id"]
         # (a shared machine may be slow to get there: the timeouts are generous on purpose)
         finetuning, uploading = MissionStatus.PHASE_FINETUNING, MissionStatus.PHASE_UPLOADING
@@ -106,13 +100,13 @@ def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
     lines: list[str] = []
     with System(small_system(tmp_path), out=lines.append) as system:
         session = system.session
-        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
+        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
         results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
         system.restart_router(down_s=2.0)
         # the SDL, the xApp, the rApp, the UAV and the launcher's own session reconnect
-        assert wait_until(lambda: _has_base_model(session), timeout_s=60)
+        assert wait_until(lambda: has_base_model(system), timeout_s=60)
         assert wait_until(lambda: system.alive_uavs() == ["uav-1"], timeout_s=60)
-        accepted = _post_mission(system, "env2", finetune_episodes=0)
+        accepted = post_mission(system, "env2", finetune_episodes=0)
         mission_id = accepted["mission_id"]
         assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
         assert wait_until(
@@ -154,112 +148,44 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
 
 
-FAST_STEP_MS = 50
-"""A step of the fault tests' flights: 20 Hz, so the 600-sample cache holds 30 s (an outage
-of 30 s and its restart need the 60 s it holds at 10 Hz, :data:`CACHE_RATE_STEP_MS`)."""
-CACHE_RATE_STEP_MS = 100
-"""10 Hz, the rate the telemetry cache is sized for."""
-
-
-def _telemetry_through(
-    tmp_path, fault: Callable[[System], None], step_ms: int = FAST_STEP_MS, **env: str
-) -> tuple[int, list[int], dict, list[str]]:
-    """Fly one mission, a step every ``step_ms``, ``fault`` the system after 20 steps; the
-    samples sent (steps + 1, from the stored result), the steps the SDL stored, its /health
-    and the log."""
-    config = small_system(tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS=str(step_ms), **env)
+@pytest.fixture(scope="module")
+def telemetry_system(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[System, list]]:
+    """One system for the outage tests (they fly one mission each, one after the other), its
+    UAV at 20 Hz; with its log lines."""
+    config = small_system(
+        tmp_path_factory.mktemp("outages"), UAVORAN_UAV_STEP_INTERVAL_MS=str(FAST_STEP_MS)
+    )
     lines: list[str] = []
     with System(config, out=lines.append) as system:
-        session = system.session
-        assert wait_until(lambda: _has_base_model(session), timeout_s=300), "\n".join(lines[-40:])
-        telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
-        mission_id = _post_mission(system, "base", finetune_episodes=0)["mission_id"]
-        assert wait_until(lambda: len(telemetry) >= 20, timeout_s=120), "\n".join(lines[-40:])
-        fault(system)
-        mission_url = f"{system.sdl_url}/v1/missions/{mission_id}"
-        result: dict = {}
-
-        def stored_result() -> bool:
-            nonlocal result
-            try:
-                result = httpx.get(mission_url, timeout=10).json().get("result") or {}
-            except (httpx.HTTPError, ValueError):
-                return False
-            return bool(result)
-
-        # (the UAV uploads its result until the SDL acks it)
-        assert wait_until(stored_result, timeout_s=180), "\n".join(lines[-40:])
-        sent = result["steps"] + 1
-        stored: list[int] = []
-
-        def all_stored() -> bool:
-            nonlocal stored
-            try:
-                points = httpx.get(f"{mission_url}/telemetry", timeout=10).json()
-                stored = [p["step"] for p in points]
-            except (httpx.HTTPError, ValueError, TypeError):
-                return False
-            return len(stored) == sent
-
-        wait_until(all_stored, timeout_s=30)
-        health = httpx.get(f"{system.sdl_url}/health", timeout=10).json()
-    return sent, stored, health, lines
+        yield system, lines
 
 
-def _sdl_down(down_s: float) -> Callable[[System], None]:
-    def fault(system: System) -> None:
-        system.part("sdl").kill()  # a crash: its queued telemetry is lost with it
-        time.sleep(down_s)
-        system.part("sdl").restart()
-
-    return fault
-
-
-def _router_down(down_s: float) -> Callable[[System], None]:
-    return lambda system: system.restart_router(down_s=down_s)
-
-
-@pytest.mark.parametrize(
-    "fault, down_s, step_ms",
-    [
-        ("sdl", 3.0, FAST_STEP_MS),
-        pytest.param("sdl", 30.0, CACHE_RATE_STEP_MS, marks=pytest.mark.slow),
-        ("router", 2.0, FAST_STEP_MS),
-        pytest.param("router", 20.0, FAST_STEP_MS, marks=pytest.mark.slow),
-    ],
-)
+@pytest.mark.parametrize("fault, down_s", [("sdl", 3.0), ("router", 2.0)])
 def test_no_telemetry_is_lost_when_the_sdl_or_the_router_is_down(
-    tmp_path, fault: str, down_s: float, step_ms: int
+    telemetry_system: tuple[System, list[str]], fault: str, down_s: float
 ) -> None:
-    make = _sdl_down if fault == "sdl" else _router_down
-    sent, stored, health, lines = _telemetry_through(tmp_path, make(down_s), step_ms)
-    print(f"{fault} down {down_s:.0f} s: {sent} sent, {len(stored)} stored, {health['telemetry']}")
-    assert stored == list(range(sent)), "\n".join(lines[-40:])  # each step once, none lost
-    assert health["telemetry"]["missing_steps"] == 0
+    system, lines = telemetry_system
+    make = sdl_down if fault == "sdl" else router_down
+    flight = fly_through(system, make(down_s), lines)
+    print(f"{fault} down {down_s:.0f} s: {flight.sent} sent, {len(flight.stored)} stored")
+    assert flight.stored == list(range(flight.sent)), "\n".join(lines[-40:])  # each once
+    assert flight.health["telemetry"]["missing_steps"] == 0
 
 
 def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:
     # a 50-sample cache (2.5 s at 20 Hz) and the SDL down 10 s: the steps past it are lost
-    sent, stored, health, lines = _telemetry_through(
-        tmp_path, _sdl_down(10.0), UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES="50"
+    config = small_system(
+        tmp_path,
+        UAVORAN_UAV_STEP_INTERVAL_MS=str(FAST_STEP_MS),
+        UAVORAN_UAV_TELEMETRY_CACHE_SAMPLES="50",
     )
-    lost = sent - len(stored)
-    print(f"sdl down 10 s, cache 50: {sent} sent, {len(stored)} stored, {health['telemetry']}")
-    assert lost > 0 and len(set(stored)) == len(stored)
-    assert health["telemetry"]["missing_steps"] == lost, "\n".join(lines[-40:])
+    lines: list[str] = []
+    with System(config, out=lines.append) as system:
+        flight = fly_through(system, sdl_down(10.0), lines)
+    print(f"sdl down 10 s, cache 50: {flight.sent} sent, {len(flight.stored)} stored")
+    assert flight.lost > 0 and len(set(flight.stored)) == len(flight.stored)
+    assert flight.health["telemetry"]["missing_steps"] == flight.lost, "\n".join(lines[-40:])
     assert any("missing" in line and "steps" in line for line in lines)
-
-
-def _post_mission(system: System, scenario: str, finetune_episodes: int) -> dict:
-    """Ask the rApp (with the system's token) for a mission of uav-1; its 202 answer."""
-    response = httpx.post(
-        f"{system.rapp_url}/v1/missions",
-        headers=system.auth_headers,
-        json={"uav_id": "uav-1", "scenario": scenario, "finetune_episodes": finetune_episodes},
-        timeout=30,
-    )
-    assert response.status_code == 202, response.text
-    return response.json()
 
 
 def _jobs(url: str) -> list[dict]:
@@ -267,11 +193,3 @@ def _jobs(url: str) -> list[dict]:
         return httpx.get(url, timeout=5).json()["trainings"]
     except (httpx.HTTPError, ValueError, KeyError):
         return []
-
-
-def _has_base_model(session) -> bool:
-    try:
-        request(session, keys.sdl_model_latest("base", weights=False), ModelArtifact, timeout_s=2)
-    except WireError:
-        return False
-    return True
