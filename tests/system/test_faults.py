@@ -1,128 +1,21 @@
-"""Faults with real processes (``uavoran up``'s launcher): the xApp killed in the middle of a
-flight, the UAV falls back to its own model and completes the mission, its telemetry says
-which actions were whose; the SDL killed before the UAV uploads its fine-tuned model, the UAV
-retries until the restarted SDL acknowledges, and nothing is lost; the Zenoh router
-restarted, every service reconnects by itself and the next mission passes every hop; the SDL
-killed or the router closed in the middle of a flight, the SDL fetches the telemetry it
-missed from the UAV's cache and stores every step once (longer outages:
-``benchmarks/bench_outage.py``), and counts what was past the cache."""
+"""Faults that need a system of their own (``uavoran up``'s launcher): the rApp killed in the
+middle of a training lists the job failed after its restart and bootstraps again; an outage
+longer than the UAV's telemetry cache loses the samples past it and the SDL counts them. The
+faults one system survives one after another are ``test_recovery.py``."""
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import httpx
-import pytest
 
 from services.healthcheck import url_healthy
 from services.launcher import System
-from tests.support.loopback import collect, wait_until
+from tests.support.loopback import wait_until
 from tests.support.system import (
     FAST_STEP_MS,
     fly_through,
-    has_base_model,
-    post_mission,
-    router_down,
     sdl_down,
     small_system,
 )
-from uavoran.wire import keys
-from uavoran.wire.messages import MissionResult, MissionStatus, ModelArtifact, Telemetry
-from uavoran.wire.query import request
-
-
-def test_the_uav_completes_its_mission_when_the_xapp_dies_mid_flight(tmp_path) -> None:
-    config = small_system(
-        tmp_path, UAVORAN_UAV_STEP_INTERVAL_MS="20", UAVORAN_UAV_ACTION_DEADLINE_MS="50"
-    )
-    lines: list[str] = []
-    with System(config, out=lines.append) as system:
-        session = system.session
-        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
-        telemetry = collect(session, keys.uav_telemetry("uav-1"), Telemetry)
-        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        post_mission(system, "base", finetune_episodes=0)
-        # let the xApp answer a few steps, then kill it without warning
-        assert wait_until(lambda: sum(not t.local_fallback for t in telemetry[1:]) >= 5, 60)
-        system.part("xapp").kill()
-        assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
-
-    result = results[0]
-    flown = sorted(telemetry, key=lambda t: t.step)
-    assert [t.step for t in flown] == list(range(result.steps + 1))
-    assert result.xapp_actions >= 5 and result.local_fallback_actions > 0
-    assert result.xapp_actions + result.local_fallback_actions == result.steps
-    # once the xApp is gone, every later action is the UAV's own
-    first_local = next(t.step for t in flown[1:] if t.local_fallback)
-    assert all(t.local_fallback for t in flown if t.step > first_local)
-    assert sum(t.local_fallback for t in flown[1:]) == result.local_fallback_actions
-
-
-def test_uploads_are_retried_until_the_restarted_sdl_acks_them(tmp_path) -> None:
-    lines: list[str] = []
-    with System(small_system(tmp_path), out=lines.append) as system:
-        session = system.session
-        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
-        statuses = collect(session, keys.uav_mission_status("uav-1"), MissionStatus)
-        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        accepted = post_mission(system, "env2", finetune_episodes=40)
-        mission_id = accepted["mission_id"]
-        # (a shared machine may be slow to get there: the timeouts are generous on purpose)
-        finetuning, uploading = MissionStatus.PHASE_FINETUNING, MissionStatus.PHASE_UPLOADING
-        assert wait_until(lambda: any(t.phase == finetuning for t in statuses), 300), statuses
-        system.part("sdl").kill()  # a crash: no goodbye, no flush
-        assert wait_until(lambda: any(t.phase == uploading for t in statuses), 300)
-        assert wait_until(lambda: any("models upload failed (attempt 3" in line for line in lines))
-        assert not results  # the UAV waits for the acknowledgement before it flies
-        system.part("sdl").restart()
-        assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
-        result = results[0]
-        # the uploaded model is the fine-tune (it flies only if it passes its gate: the
-        # result's model_id is the model that flew, its parent otherwise)
-        uploaded = result.finetuned_model_id
-        model = request(session, keys.sdl_model(uploaded, weights=False), ModelArtifact)
-        stored = httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10)
-        assert wait_until(
-            lambda: (
-                httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10)
-                .json()
-                .get("result")
-                is not None
-            )
-        )
-        run = httpx.get(f"{system.sdl_url}/v1/trainings/{result.training_run_id}", timeout=10)
-    assert model.parent_model_id and model.scenario == "env2"
-    assert stored.status_code == 200 and stored.json()["id"] == mission_id
-    assert run.status_code == 200 and run.json()["model_id"] == uploaded
-
-
-def test_every_service_reconnects_after_the_router_restarts(tmp_path) -> None:
-    lines: list[str] = []
-    with System(small_system(tmp_path), out=lines.append) as system:
-        session = system.session
-        assert wait_until(lambda: has_base_model(system), timeout_s=300), "\n".join(lines[-40:])
-        results = collect(session, keys.uav_mission_result("uav-1"), MissionResult)
-        system.restart_router(down_s=2.0)
-        # the SDL, the xApp, the rApp, the UAV and the launcher's own session reconnect
-        assert wait_until(lambda: has_base_model(system), timeout_s=60)
-        assert wait_until(lambda: system.alive_uavs() == ["uav-1"], timeout_s=60)
-        accepted = post_mission(system, "env2", finetune_episodes=0)
-        mission_id = accepted["mission_id"]
-        assert wait_until(lambda: bool(results), timeout_s=120), "\n".join(lines[-40:])
-        assert wait_until(
-            lambda: (
-                httpx.get(f"{system.rapp_url}/v1/missions/{mission_id}", timeout=10).json()[
-                    "status"
-                ]
-                in ("completed", "not_reached")  # a base model flies: not always there
-            ),
-            timeout_s=60,
-        )
-        stored = httpx.get(f"{system.sdl_url}/v1/missions/{mission_id}", timeout=10).json()
-        assert not system.dead_parts()
-    result = results[0]
-    assert result.xapp_actions > 0  # the xApp's queryable is routed again
-    assert stored["id"] == mission_id  # the SDL's subscription is back
 
 
 def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_restart(
@@ -146,30 +39,6 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert "lost: the rApp stopped while the job was running" in jobs[lost["id"]]["error"]
     # the registry is still empty, so the restarted rApp bootstraps again
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
-
-
-@pytest.fixture(scope="module")
-def telemetry_system(tmp_path_factory: pytest.TempPathFactory) -> Iterator[tuple[System, list]]:
-    """One system for the outage tests (they fly one mission each, one after the other), its
-    UAV at 20 Hz; with its log lines."""
-    config = small_system(
-        tmp_path_factory.mktemp("outages"), UAVORAN_UAV_STEP_INTERVAL_MS=str(FAST_STEP_MS)
-    )
-    lines: list[str] = []
-    with System(config, out=lines.append) as system:
-        yield system, lines
-
-
-@pytest.mark.parametrize("fault, down_s", [("sdl", 3.0), ("router", 2.0)])
-def test_no_telemetry_is_lost_when_the_sdl_or_the_router_is_down(
-    telemetry_system: tuple[System, list[str]], fault: str, down_s: float
-) -> None:
-    system, lines = telemetry_system
-    make = sdl_down if fault == "sdl" else router_down
-    flight = fly_through(system, make(down_s), lines)
-    print(f"{fault} down {down_s:.0f} s: {flight.sent} sent, {len(flight.stored)} stored")
-    assert flight.stored == list(range(flight.sent)), "\n".join(lines[-40:])  # each once
-    assert flight.health["telemetry"]["missing_steps"] == 0
 
 
 def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:

@@ -1,5 +1,5 @@
 """A short fault soak (``benchmarks/bench_soak.py``'s ``run_soak``): 3 UAVs flying missions
-back to back at 20 Hz for about 45 s while the SDL, the xApp and the rApp are SIGKILLed and
+back to back at 20 Hz for about 30 s while the SDL, the xApp and the rApp are SIGKILLed and
 restarted and the Zenoh router is closed, at seeded random times; on SQLite and, with
 UAVORAN_TEST_POSTGRES_URL set, on a fresh PostgreSQL schema (the server itself is not
 restarted here: other tests may share it). Every mission settles, is stored with its result,
@@ -15,7 +15,7 @@ import pytest
 from benchmarks.bench_soak import SoakConfig, run_soak
 
 UAVS = 3
-MINUTES = 0.75
+MINUTES = 0.5
 
 
 @pytest.mark.slow

@@ -244,20 +244,21 @@ def test_experiment_runs_on_a_local_ray_and_resumes_from_its_outputs(tmp_path):
 
     from uavoran.studies.experiment import run_dir, run_paper_experiment
 
-    # no address: the experiment starts a local Ray with 2 CPUs, and stops it
-    first = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False, jobs=2)
+    # no address: the experiment starts a local Ray with 2 CPUs, and stops it (one seed: its
+    # transfer waits on Ray for its base run)
+    first = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False, jobs=2)
     assert not ray.is_initialized()
     models = sorted(tmp_path.glob("runs/*/model.safetensors"))
-    assert len(models) == 2 * 3  # base, env2 scratch, env2 transfer per seed
-    transfer = load_model(run_dir(tmp_path, "env2", "transfer", 1) / "model.safetensors")
+    assert len(models) == 3  # base, env2 scratch, env2 transfer
+    transfer = load_model(run_dir(tmp_path, "env2", "transfer", 0) / "model.safetensors")
     assert (
         transfer.parent
-        == load_model(run_dir(tmp_path, "base", "scratch", 1) / "model.safetensors").model_id
+        == load_model(run_dir(tmp_path, "base", "scratch", 0) / "model.safetensors").model_id
     )
     assert transfer.config["run"]["torch_threads"] == 1
     assert not transfer.config["run"]["eval_in_background"]
     stamps = {m: m.stat().st_mtime_ns for m in models}
     # a rerun keeps every run it finds and rebuilds the same report
-    again = run_paper_experiment(2, tmp_path, quick=True, targets=("env2",), progress=False)
+    again = run_paper_experiment(1, tmp_path, quick=True, targets=("env2",), progress=False)
     assert {m: m.stat().st_mtime_ns for m in models} == stamps
     assert again["rows"] == first["rows"]
