@@ -21,7 +21,6 @@ keep_best=true --heldout-episodes 1000``.
 import argparse
 import sys
 import time
-from dataclasses import asdict
 from pathlib import Path
 
 import torch
@@ -101,7 +100,7 @@ def main() -> dict:
         },
         "model_episode": s["model_episode"],
         "heldout": heldout,
-        "evaluations": [asdict(e) for e in result.evaluations],
+        "evaluations": [e.to_dict() for e in result.evaluations],
         "baseline_prior_only": prior.to_dict(),
         "machine": machine(),
     }

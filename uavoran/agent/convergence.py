@@ -22,28 +22,14 @@ The first evaluation is at episode 0, before any training: ``initial_success_rat
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
+from uavoran.agent.record import Evaluation
+
 SUCCESS_WINDOW_EPISODES = 100
 LOOSER_GAPS = (0.5, 0.25, 0.15)
-
-
-@dataclass
-class Evaluation:
-    """One greedy evaluation during training."""
-
-    episode: int
-    train_time_s: float
-    energy_wh: float
-    success_rate: float
-    optimality_gap: float
-
-    def converged(self, success_threshold: float, gap_threshold: float) -> bool:
-        """The convergence test."""
-        return self.success_rate >= success_threshold and self.optimality_gap <= gap_threshold
 
 
 def episodes_to_success(reached: np.ndarray, rate: float = 0.95) -> int | None:

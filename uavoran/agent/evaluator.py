@@ -12,50 +12,20 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import dataclass
 
 import numpy as np
-import torch
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationResult, EvaluationSet
 from uavoran.agent.evaluation_process import EvaluationProcess, snapshot_policy
+from uavoran.agent.record import Evaluation
 from uavoran.model.spec import ModelSpec
 
 log = logging.getLogger(__name__)
 
 MAX_PENDING_EVALUATIONS = 3
-"""Snapshots the evaluation process may have queued before training waits for it (it falls
+"""Evaluations the evaluation process may have queued before training waits for it (it falls
 behind only while it starts up, or on a loaded machine)."""
-
-
-@dataclass
-class Snapshot:
-    """The policy network at one evaluation point, and its score once it is in.
-
-    Attributes:
-        episode: training episodes finished when it was taken.
-        train_time_s: training time then [s], evaluations excluded.
-        energy_wh: training energy then [Wh], evaluations excluded.
-        epsilon: the exploration rate then.
-        state: the policy network's weights.
-        result: its score (None until scored).
-    """
-
-    episode: int
-    train_time_s: float
-    energy_wh: float
-    epsilon: float
-    state: dict[str, torch.Tensor]
-    result: EvaluationResult | None = None
-
-    @property
-    def score(self) -> EvaluationResult:
-        """Its score (RuntimeError before it is scored)."""
-        if self.result is None:
-            raise RuntimeError(f"the snapshot at episode {self.episode} is not scored yet")
-        return self.result
 
 
 def selection_key(result: EvaluationResult, config: TrainConfig) -> tuple[int, float, float]:
@@ -84,21 +54,21 @@ class Evaluator:
         config: TrainConfig,
         spec: ModelSpec,
         policy: Callable[[np.ndarray], np.ndarray],
-        on_score: Callable[[Snapshot], None] | None = None,
+        on_score: Callable[[Evaluation], None] | None = None,
     ):
         self.config, self.spec, self.policy = config, spec, policy
         self.on_score = on_score
         self.evaluations: list[Evaluation] = []
         """The scores recorded so far, in order."""
-        self.last: Snapshot | None = None
+        self.last: Evaluation | None = None
         """The latest scored snapshot."""
-        self.best: Snapshot | None = None
+        self.best: Evaluation | None = None
         """The best scored snapshot by :func:`selection_key`."""
-        self.converged: Snapshot | None = None
+        self.converged: Evaluation | None = None
         """The first converged snapshot of a run that stops on convergence (no score after
         it is recorded)."""
 
-    def submit(self, snap: Snapshot) -> None:
+    def submit(self, snap: Evaluation) -> None:
         """Score ``snap`` (at once, or when the evaluator gets to it)."""
         raise NotImplementedError
 
@@ -115,7 +85,7 @@ class Evaluator:
     def close(self) -> None:
         """Release what the evaluator holds (pending scores are dropped)."""
 
-    def chosen(self) -> Snapshot:
+    def chosen(self) -> Evaluation:
         """The snapshot the run saves: the converged one, else with ``keep_best`` the best,
         else the last."""
         best = self.best if self.config.run.keep_best else None
@@ -124,25 +94,25 @@ class Evaluator:
             raise RuntimeError("no snapshot was scored")
         return chosen
 
-    def _record(self, snap: Snapshot, result: EvaluationResult) -> None:
-        """Record a score; the first converged one ends a run that stops on convergence."""
+    def _record(self, snap: Evaluation, result: EvaluationResult) -> None:
+        """Record a score; the first converged one ends a run that stops on convergence.
+        Only the weights the run may still save are kept (the last, the best and the
+        converged evaluation's)."""
         config = self.config
-        snap.result, self.last = result, snap
+        snap.scored(result)
+        before = (self.last, self.best)
+        self.last = snap
         if self.best is None or selection_key(result, config) > selection_key(
             self.best.score, config
         ):
             self.best = snap
-        evaluation = Evaluation(
-            episode=snap.episode,
-            train_time_s=snap.train_time_s,
-            energy_wh=snap.energy_wh,
-            success_rate=result.success_rate,
-            optimality_gap=result.optimality_gap,
-        )
-        self.evaluations.append(evaluation)
+        for old in before:
+            if old is not None and old is not self.last and old is not self.best:
+                old.state = None
+        self.evaluations.append(snap)
         if self.on_score is not None:
             self.on_score(snap)
-        if config.run.stop_on_convergence and evaluation.converged(
+        if config.run.stop_on_convergence and snap.converged(
             config.run.success_threshold, config.run.gap_threshold
         ):
             self.converged = snap
@@ -162,12 +132,12 @@ class InProcessEvaluator(Evaluator):
         spec: ModelSpec,
         policy: Callable[[np.ndarray], np.ndarray],
         eval_set: EvaluationSet,
-        on_score: Callable[[Snapshot], None] | None = None,
+        on_score: Callable[[Evaluation], None] | None = None,
     ):
         super().__init__(config, spec, policy, on_score)
         self.eval_set = eval_set
 
-    def submit(self, snap: Snapshot) -> None:
+    def submit(self, snap: Evaluation) -> None:
         """Score ``snap`` now (through the live policy: the snapshot was just taken)."""
         self._record(snap, self.eval_set.evaluate(self.policy)[0])
 
@@ -190,14 +160,14 @@ class BackgroundEvaluator(Evaluator):
         spec: ModelSpec,
         policy: Callable[[np.ndarray], np.ndarray],
         process: EvaluationProcess,
-        on_score: Callable[[Snapshot], None] | None = None,
+        on_score: Callable[[Evaluation], None] | None = None,
     ):
         super().__init__(config, spec, policy, on_score)
         self.process: EvaluationProcess | None = process
-        self._sent: list[Snapshot] = []  # sent to the process, not yet scored
+        self._sent: list[Evaluation] = []  # sent to the process, not yet scored
         self._here: EvaluationSet | None = None  # after a failure: scored here
 
-    def submit(self, snap: Snapshot) -> None:
+    def submit(self, snap: Evaluation) -> None:
         """Send ``snap`` to the process, once at most ``MAX_PENDING_EVALUATIONS - 1`` others
         wait there."""
         if self.process is not None:
@@ -208,6 +178,7 @@ class BackgroundEvaluator(Evaluator):
             return
         self._sent.append(snap)
         try:
+            assert snap.state is not None  # taken with its weights
             self.process.submit(snap.state, self.spec)
         except RuntimeError as exc:
             self._fall_back(exc)
@@ -252,4 +223,5 @@ class BackgroundEvaluator(Evaluator):
         self._here = EvaluationSet(config.env, config.run.eval_episodes, config.run.eval_seed)
         while self._sent and self.converged is None:
             snap = self._sent.pop(0)
+            assert snap.state is not None  # not recorded yet: it has its weights
             self._record(snap, self._here.evaluate(snapshot_policy(self.spec, snap.state))[0])

@@ -10,7 +10,7 @@ import random
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -19,7 +19,7 @@ import torch
 from tqdm import tqdm
 
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation, table_metrics
+from uavoran.agent.convergence import table_metrics
 from uavoran.agent.dqn import DQNAgent
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.evaluation_process import EvaluationProcess, can_spawn_evaluator
@@ -27,11 +27,11 @@ from uavoran.agent.evaluator import (
     BackgroundEvaluator,
     Evaluator,
     InProcessEvaluator,
-    Snapshot,
 )
 from uavoran.agent.exploration import Exploration
 from uavoran.agent.metrics import RunMetrics
 from uavoran.agent.parent import check_compatible, check_same_q_form, is_base_of
+from uavoran.agent.record import Evaluation
 from uavoran.agent.replay import NStepCollector, ReplayBuffer
 from uavoran.agent.threads import use_cpu_threads
 from uavoran.energy import EnergyMeter, EnergyReading, MeterKind, make_meter
@@ -88,7 +88,7 @@ class TrainResult:
             "parent": self.model.parent,
             "seed": self.seed,
             **self.metrics.to_dict(),
-            "evaluations": [asdict(e) for e in self.evaluations],
+            "evaluations": [e.to_dict() for e in self.evaluations],
         }
 
 
@@ -336,7 +336,7 @@ class _Progress:
         self.bar.update(n)
         self.report(self.run.episodes[-1].train_time_s)
 
-    def scored(self, snap: Snapshot) -> None:
+    def scored(self, snap: Evaluation) -> None:
         """``snap``'s score was just recorded."""
         self.report(snap.train_time_s)
         result = snap.score
@@ -374,7 +374,7 @@ def _train_loop(
         with clock.excluded():
             state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
             episode, now_s, energy_wh = len(run.episodes), clock.train_time_s(), clock.energy_wh()
-            evaluator.submit(Snapshot(episode, now_s, energy_wh, epsilon, state))
+            evaluator.submit(Evaluation(episode, now_s, energy_wh, epsilon=epsilon, state=state))
 
     evaluate(epsilon_at(config, 0))  # the policy before training (a parent's zero-shot score)
     if init is not None:
@@ -436,6 +436,7 @@ def _result(
     """What a run produced: the model is the converged snapshot (a background run trained on
     while it was scored), else with keep_best the best one, else the last."""
     chosen = evaluator.chosen()
+    assert chosen.state is not None  # the evaluator keeps the weights it may choose
     agent.load_weights(chosen.state)
     final, evaluations = chosen.score, evaluator.evaluations
     rm = venv.core.radio_map

@@ -27,7 +27,8 @@ from typing import Any
 import numpy as np
 
 from uavoran.agent.config import RunConfig
-from uavoran.agent.convergence import Evaluation, first_within
+from uavoran.agent.convergence import first_within
+from uavoran.agent.record import Evaluation
 from uavoran.studies.survival import km_median
 
 REFERENCE_FILE = Path(__file__).resolve().parent / "data" / "scratch_reference.json"

@@ -34,8 +34,8 @@ from typing import Any
 import numpy as np
 
 from uavoran.agent.config import RunConfig, TrainConfig
-from uavoran.agent.convergence import Evaluation
 from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.record import Evaluation
 from uavoran.agent.transfer import default_config, transfer_config
 from uavoran.env.config import EnvConfig
 from uavoran.errors import UserError

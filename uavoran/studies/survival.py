@@ -22,7 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from uavoran.agent.convergence import Evaluation, first_within
+from uavoran.agent.convergence import first_within
+from uavoran.agent.record import Evaluation
 
 BOOTSTRAP_RESAMPLES = 2000
 """Resamples of every bootstrap CI."""

@@ -17,14 +17,14 @@ import os
 import threading
 import time
 from collections.abc import Iterator
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from multiprocessing.queues import Queue
 from queue import SimpleQueue
 from typing import Any
 
 from services.runtime import setup_logging
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation
+from uavoran.agent.record import Evaluation
 from uavoran.agent.trainer import TrainProgress, train
 from uavoran.agent.transfer import default_config, scenario_config, transfer_config
 from uavoran.agent.wire import training_record
@@ -167,7 +167,7 @@ def _train_stage(
         if progress.latest is last_evaluation and now - last_sent < PROGRESS_INTERVAL_S:
             return
         last_sent, last_evaluation = now, progress.latest
-        latest = asdict(progress.latest) if progress.latest is not None else None
+        latest = progress.latest.to_dict() if progress.latest is not None else None
         queue.put(
             Progress(
                 spec.job_id,

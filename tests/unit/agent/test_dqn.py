@@ -5,8 +5,9 @@ import pytest
 import torch
 
 from uavoran.agent.config import TrainConfig, model_spec, training_env_config
-from uavoran.agent.convergence import Evaluation, episodes_to_success, table_metrics
+from uavoran.agent.convergence import episodes_to_success, table_metrics
 from uavoran.agent.dqn import DQNAgent, double_q_targets
+from uavoran.agent.record import Evaluation
 from uavoran.agent.replay import Transitions
 from uavoran.agent.trainer import epsilon_at
 from uavoran.env.core import TrajectoryCore

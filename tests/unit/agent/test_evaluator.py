@@ -5,7 +5,8 @@ import torch
 
 from uavoran.agent.config import TrainConfig, model_spec
 from uavoran.agent.evaluation import EvaluationResult
-from uavoran.agent.evaluator import InProcessEvaluator, Snapshot
+from uavoran.agent.evaluator import InProcessEvaluator
+from uavoran.agent.record import Evaluation
 
 
 def result(success: float, gap: float) -> EvaluationResult:
@@ -27,8 +28,8 @@ def evaluator(config: TrainConfig, scores: list[EvaluationResult]) -> InProcessE
     return InProcessEvaluator(config, spec, lambda obs: obs, ScriptedSet(scores))
 
 
-def snap(episode: int) -> Snapshot:
-    return Snapshot(episode, float(episode), 0.0, 0.1, {"w": torch.zeros(1)})
+def snap(episode: int) -> Evaluation:
+    return Evaluation(episode, float(episode), 0.0, epsilon=0.1, state={"w": torch.zeros(1)})
 
 
 def test_the_first_converged_snapshot_ends_the_run_and_is_saved():

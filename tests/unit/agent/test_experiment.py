@@ -4,13 +4,13 @@ runs end to end: test_training.py.)"""
 
 import csv
 import json
-from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from uavoran.agent.convergence import Evaluation, table_metrics
+from uavoran.agent.convergence import table_metrics
+from uavoran.agent.record import Evaluation
 from uavoran.studies.experiment import run_dir, write_report
 
 BUDGET = 3000
@@ -42,7 +42,7 @@ def fake_run(path: Path, converges_at: int | None, every: int = 100) -> None:
         "train_time_s": 0.01 * stop,
         "total_energy_wh": 1e-4 * stop,
         "straight_prior": True,
-        "evaluations": [asdict(e) for e in evaluations],
+        "evaluations": [e.to_dict() for e in evaluations],
     }
     path.mkdir(parents=True, exist_ok=True)
     (path / "summary.json").write_text(json.dumps(summary))

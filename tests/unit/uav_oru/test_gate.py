@@ -9,7 +9,7 @@ import pytest
 
 from services.uav_oru.gate import CONVERGENCE_GATE_EPISODES, promotion_gate
 from uavoran.agent.config import TrainConfig
-from uavoran.agent.convergence import Evaluation
+from uavoran.agent.record import Evaluation
 from uavoran.agent.trainer import TrainResult
 
 INF = math.inf
