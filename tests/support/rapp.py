@@ -45,6 +45,18 @@ class Stack:
     zenoh: zenoh.Session
 
 
+def stack_settings(endpoint: str, tmp_path: Path, **overrides: Any) -> SystemSettings:
+    """The settings of the SDL and the rApp of a stack on the router at ``endpoint``: the SDL's
+    SQLite file and the data directory in ``tmp_path``; ``overrides``: more settings."""
+    return client_settings(
+        endpoint,
+        SystemSettings,
+        database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+        data_dir=tmp_path,
+        **overrides,
+    )
+
+
 @contextmanager
 def running_stack(
     tmp_path: Path,
@@ -55,13 +67,8 @@ def running_stack(
     """Start the stack on its own router (bootstrap off unless ``overrides`` say otherwise);
     ``before_rapp`` runs on the client session once the SDL answers, before the rApp starts."""
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SystemSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            rapp_port=0,
-            **{"rapp_bootstrap": False, **overrides},
+        settings = stack_settings(
+            endpoint, tmp_path, **{"rapp_port": 0, "rapp_bootstrap": False, **overrides}
         )
         with (
             SharedDataLayer(settings, rest=False) as sdl,

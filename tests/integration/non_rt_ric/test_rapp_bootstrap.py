@@ -6,11 +6,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from services.launcher import SystemSettings
 from services.non_rt_ric.app import NonRtRic
 from services.shared_data_layer.app import SharedDataLayer
-from tests.support.loopback import client_settings, zenoh_router
-from tests.support.rapp import TINY, finished, poll, running_stack
+from tests.support.loopback import zenoh_router
+from tests.support.rapp import TINY, finished, poll, running_stack, stack_settings
 from uavoran.wire import keys
 from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.query import request
@@ -34,13 +33,8 @@ def test_an_empty_registry_gets_a_base_model(tmp_path: Path) -> None:
 
 def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None:
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SystemSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            rapp_bootstrap=True,
-            rapp_bootstrap_episodes=2,
+        settings = stack_settings(
+            endpoint, tmp_path, rapp_bootstrap=True, rapp_bootstrap_episodes=2
         )
         with NonRtRic(settings, rest=False, training_defaults=TINY) as rapp:
             assert rapp.bootstrap is not None and rapp.trainings is not None
