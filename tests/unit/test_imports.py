@@ -31,6 +31,7 @@ LIGHT = [
 ]
 """Modules that load no learning stack."""
 MODEL = ["uavoran.model.policy", "uavoran.model.wire"]
+"""The model package's top modules, which the xApp imports (its probe covers them)."""
 CONFIGS = ["uavoran.env.config", "uavoran.agent.config"]
 XAPP = "services.near_rt_ric.app"
 EVERY_WIRE_MODULE = (
@@ -45,7 +46,7 @@ REGISTERS = (
     "assert 'uavoran/UavTrajectory-v0' in gymnasium.registry\n"
 )
 PROBES = {
-    **{m: f"import {m}\n" for m in [*LIGHT, *MODEL, *CONFIGS, XAPP]},
+    **{m: f"import {m}\n" for m in [*LIGHT, *CONFIGS, XAPP]},
     "every wire module": EVERY_WIRE_MODULE,
     "the env registers": REGISTERS,
 }
@@ -88,9 +89,10 @@ def test_the_xapp_loads_torch_and_the_model_package_only(loaded: dict[str, set[s
     assert uavoran_modules(modules, ("wire", "model", "errors", "jsonio", "lattice")) == set()
 
 
-@pytest.mark.parametrize("module", MODEL)
-def test_the_model_package_loads_no_simulator(loaded: dict[str, set[str]], module: str) -> None:
-    assert loaded[module] & HEAVY == {"torch"}
+def test_the_model_package_loads_no_simulator(loaded: dict[str, set[str]]) -> None:
+    modules = loaded[XAPP]
+    assert set(MODEL) <= modules
+    assert modules & (HEAVY | SIMULATOR) == {"torch"}
 
 
 @pytest.mark.parametrize("module", CONFIGS)
