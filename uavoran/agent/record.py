@@ -7,11 +7,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import torch
+if TYPE_CHECKING:  # annotations only: the record itself loads neither torch nor the simulator
+    import torch
 
-from uavoran.agent.evaluation import EvaluationResult
+    from uavoran.agent.evaluation import EvaluationResult
 
 POINT = ("episode", "train_time_s", "energy_wh", "success_rate", "optimality_gap")
 """What a run's summary records of each evaluation."""
