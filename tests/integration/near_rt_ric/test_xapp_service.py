@@ -13,6 +13,7 @@ import sys
 import httpx
 import pytest
 
+from services.healthcheck import url_healthy
 from services.near_rt_ric.app import NearRtRic
 from services.near_rt_ric.settings import XappSettings
 from services.shared_data_layer.app import SharedDataLayer
@@ -36,6 +37,8 @@ def test_service_process_serves_and_stops_on_sigterm(
             model = saved_model(seed=1)
             publish(client, model)
             assert ask(client, observations(1)[0]).model_id == model.model_id
+        # (Zenoh answers before the REST server has bound its port)
+        assert wait_until(lambda: url_healthy(f"http://127.0.0.1:{port}"), timeout_s=30)
         health = httpx.get(f"http://127.0.0.1:{port}/health", timeout=30).json()
         assert health["ready"] and health["latest"] == {"base": model.model_id}
     finally:

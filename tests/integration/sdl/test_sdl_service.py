@@ -11,6 +11,7 @@ from pathlib import Path
 
 import httpx
 
+from services.healthcheck import url_healthy
 from tests.support import factories
 from tests.support.databases import reachable
 from tests.support.loopback import client_settings, free_endpoint, wait_until
@@ -38,6 +39,8 @@ def test_service_process_serves_and_stops_on_sigterm(router_endpoint: str, tmp_p
         with open_session(client_settings(router_endpoint)) as client:
             assert wait_until(lambda: reachable(client), timeout_s=30)
             ack = upload(client, keys.UploadKind.MODELS, factories.artifact("m-proc"))
+        # (Zenoh answers before the REST server has bound its port)
+        assert wait_until(lambda: url_healthy(f"http://127.0.0.1:{port}"), timeout_s=30)
         health = httpx.get(f"http://127.0.0.1:{port}/health").json()
         assert health["database"] == "sqlite"
         models = httpx.get(f"http://127.0.0.1:{port}/v1/models").json()
