@@ -9,6 +9,7 @@ from typing import Literal
 
 from uavoran.cost import TrajectoryCost
 from uavoran.link import DemandConfig
+from uavoran.radio.map_error import check_map_error
 
 
 @dataclass(frozen=True)
@@ -79,6 +80,15 @@ class EnvConfig:
         reward: reward constants.
         cost: the trajectory cost of eq. 1 that evaluations score (never the reward).
         demand: demand-identification settings (who is served from where).
+        map_error_db: standard deviation of the error between the radio map the UAV is given
+            (the scenario's: observations and planners read it) and the true map, which
+            produces the outage of the dynamics, the rewards and the evaluations' scores [dB]
+            (:mod:`uavoran.radio.map_error`); 0: the true map is the given one. None: the
+            scenario's (a scenario file's ``[map_error]`` table), else 0.
+        map_error_corr_m: decorrelation distance D of that error, autocorrelation
+            ``exp(-d / D)`` [m]; None: the scenario's, else 50.
+        map_error_seed: which error field (the "world", the same for every run given the
+            same seed); None: the scenario's, else 0.
     """
 
     scenario: str = "base"
@@ -95,3 +105,9 @@ class EnvConfig:
     reward: RewardConfig = field(default_factory=RewardConfig)
     cost: TrajectoryCost = field(default_factory=TrajectoryCost)
     demand: DemandConfig = field(default_factory=DemandConfig)
+    map_error_db: float | None = None
+    map_error_corr_m: float | None = None
+    map_error_seed: int | None = None
+
+    def __post_init__(self) -> None:
+        check_map_error(self.map_error_db, self.map_error_corr_m, self.map_error_seed)

@@ -2,6 +2,13 @@
 
 All state lives in arrays with one row per UAV, and every step is a handful of numpy calls
 over all UAVs at once (no Python loop per UAV).
+
+Two radio maps per city (:mod:`uavoran.radio.map_error`): the map the UAV is **given**, the
+scenario's (:attr:`TrajectoryCore.given_maps`, also :attr:`~TrajectoryCore.radio_maps`),
+which the observations' outage patches read; and the **true** map
+(:attr:`TrajectoryCore.true_maps`), the given one with the env's map error applied, whose
+outage the steps charge (rewards, ``outage``) and evaluations score. Without a map error
+they are the same map objects.
 """
 
 from __future__ import annotations
@@ -15,7 +22,20 @@ from uavoran.env.generated import pool_names
 from uavoran.env.scenarios import Scenario, get_scenario
 from uavoran.errors import UserError
 from uavoran.lattice import MOVES, OFFSET_CLIP, OFFSET_INDEX, REVERSE
+from uavoran.radio.map_error import MapError, true_map
 from uavoran.radio.radiomap import RadioMap
+
+
+def map_error_of(config: EnvConfig, scenario: Scenario) -> MapError:
+    """The map error ``config`` flies ``scenario`` with: each of its ``map_error_*`` settings,
+    where None the scenario's (:attr:`Scenario.map_error`), else no error (0 dB, 50 m,
+    seed 0)."""
+    own = scenario.map_error or MapError()
+    return MapError(
+        db=own.db if config.map_error_db is None else float(config.map_error_db),
+        corr_m=own.corr_m if config.map_error_corr_m is None else float(config.map_error_corr_m),
+        seed=own.seed if config.map_error_seed is None else int(config.map_error_seed),
+    )
 
 
 class EpisodeSampler:
@@ -72,13 +92,27 @@ class TrajectoryCore:
     in a pool every episode flies a city drawn uniformly at random, and the per-city arrays
     (outage, no-fly, the patch layers) are stacked on a common canvas, cells outside a city
     being blocked, so a step is still a handful of numpy calls over every UAV.
+
+    Attributes:
+        given_maps: per city, the radio map the UAV is given (the scenario's); the outage
+            patches of :meth:`observe` read it. :attr:`radio_maps` is the same list, and
+            :attr:`radio_map` its first map.
+        true_maps: per city, the true map (the given one with :attr:`map_errors` applied; the
+            given map itself without an error), whose outage :meth:`step` and
+            :meth:`outage_at` return.
+        map_errors: per city, the map error flown (:func:`map_error_of`).
     """
 
     def __init__(self, config: EnvConfig, n: int):
         self.config = config
         names = pool_names(config.scenario)
         self.scenarios = [get_scenario(name) for name in names]
-        self.radio_maps = [s.radio_map() for s in self.scenarios]
+        self.given_maps = [s.radio_map() for s in self.scenarios]
+        self.radio_maps = self.given_maps
+        self.map_errors = [map_error_of(config, s) for s in self.scenarios]
+        self.true_maps = [
+            true_map(rm, error) for rm, error in zip(self.given_maps, self.map_errors, strict=True)
+        ]
         self.scenario, self.radio_map = self.scenarios[0], self.radio_maps[0]
         self.n = n
         self.samplers = [
@@ -97,12 +131,12 @@ class TrajectoryCore:
         ny, nx = self._shape.max(axis=0)
         self._nofly = np.ones((len(names), ny, nx), dtype=bool)
         self._outage = np.zeros((len(names), ny, nx))
-        for c, rm in enumerate(self.radio_maps):
+        for c, rm in enumerate(self.true_maps):
             self._nofly[c, : rm.shape[0], : rm.shape[1]] = rm.nofly
             self._outage[c, : rm.shape[0], : rm.shape[1]] = rm.outage
         self.area_km2 = float(np.mean([rm.area_km2 for rm in self.radio_maps]))
-        # patch sampling: one box-filtered copy of the outage map per patch scale, padded with
-        # "blocked" = 1, read through integer cell offsets in a single gather
+        # patch sampling: one box-filtered copy of the given outage map per patch scale, padded
+        # with "blocked" = 1, read through integer cell offsets in a single gather
         half = config.patch_cells // 2
         dy, dx = [], []
         for spacing_m in config.patch_spacings_m:
@@ -142,6 +176,11 @@ class TrajectoryCore:
         head = {"position": 4, "patch": 8, "egocentric": 4}[config.observation]
         self.obs_dim = head if config.observation == "position" else head + n_patch + n_last
 
+    @property
+    def has_map_error(self) -> bool:
+        """Whether any city's true map differs from its given map."""
+        return any(error.active for error in self.map_errors)
+
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Low and high bounds of one observation."""
@@ -177,9 +216,23 @@ class TrajectoryCore:
         return ok
 
     def outage_at(self, xy_m: np.ndarray, city: np.ndarray | int = 0) -> np.ndarray:
-        """Outage probability of the cells of in-map points of ``city``."""
+        """True outage probability (what the dynamics charge) of the cells of in-map points
+        of ``city``."""
         iy, ix = self.cells(xy_m, city)
         return self._outage[city, iy, ix]
+
+    def given_outage_at(self, xy_m: np.ndarray, city: np.ndarray | int = 0) -> np.ndarray:
+        """Outage probability on the map the UAV is given, of the cells of in-map points of
+        ``city`` (the true one, :meth:`outage_at`, without a map error)."""
+        if not self.has_map_error:
+            return self.outage_at(xy_m, city)
+        iy, ix = self.cells(xy_m, city)
+        city = np.broadcast_to(city, iy.shape)
+        out = np.empty(iy.shape)
+        for c in np.unique(city):
+            where = city == c
+            out[where] = self.given_maps[c].outage[iy[where], ix[where]]
+        return out
 
     # ------------------------------------------------------------------ episodes
     def draw_episodes(
@@ -259,9 +312,10 @@ class TrajectoryCore:
         return np.concatenate(parts, axis=1).astype(np.float32)
 
     def step(self, actions: np.ndarray) -> dict[str, np.ndarray]:
-        """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage,
-        refused, reached, distance_m, and distance_term_km (the distance the reward charges
-        ``distance_weight`` per km for, so a learner can re-weight it)."""
+        """Move every UAV; returns per-UAV arrays: reward, terminated, truncated, outage (of
+        the cell entered, on the true map, which the reward charges), refused, reached,
+        distance_m, and distance_term_km (the distance the reward charges ``distance_weight``
+        per km for, so a learner can re-weight it)."""
         cfg, rw = self.config, self.config.reward
         proposal = self.pos + MOVES[actions] * cfg.step_m
         ok = self.free(proposal, self.city)

@@ -36,6 +36,7 @@ from uavoran.errors import UserError
 from uavoran.paths import child
 from uavoran.radio.channel import SiteLayout
 from uavoran.radio.city import CityConfig
+from uavoran.radio.map_error import MapError
 from uavoran.radio.radiomap import RadioMap
 from uavoran.radio.simulated import SimulatedCity, simulate_radiomap
 
@@ -87,6 +88,10 @@ class Scenario:
             built-in scenarios.
         registered_map: the radio map of a registered scenario (:func:`register`); None
             for the others.
+        map_error: the error between the scenario's radio map (the map a UAV is given) and
+            the true one (:mod:`uavoran.radio.map_error`), where the scenario sets it (a
+            scenario file's ``[map_error]`` table); an env's own ``map_error_*`` settings
+            take precedence (:class:`~uavoran.env.config.EnvConfig`). None: no error.
     """
 
     name: str
@@ -98,6 +103,7 @@ class Scenario:
     seed: int = 0
     scenario_file: str | None = None
     registered_map: RadioMap | None = field(default=None, repr=False, compare=False)
+    map_error: MapError | None = None
 
     @property
     def source(self) -> str:

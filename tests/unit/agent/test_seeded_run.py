@@ -7,14 +7,14 @@ each machine picks for itself, the same seed gives other floats on another CPU, 
 figures below would pin the machine rather than the code."""
 
 import json
-import math
 import os
 import subprocess
 import sys
 
 import pytest
 
-EVALUATIONS = [(0, 1.0, 0.707417), (16, 0.0, math.inf), (32, 0.0, math.inf), (40, 0.0, math.inf)]
+EVALUATIONS = [(0, 1.0, 0.707417), (16, 0.0, 1.249195), (32, 0.0, 1.150973), (40, 0.0, 1.11979)]
+"""Episode, success and gap (failures charged their cost-to-go) of each evaluation."""
 FIRST_RETURNS = [
     -968.55, -674.83, -886.63, -990.95, -1193.44, -1311.63,
     -1199.45, -1072.33, -765.03, -2199.67, -1083.78, -30.49,
