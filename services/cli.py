@@ -16,7 +16,7 @@ from pathlib import Path
 
 from services.launcher import System, SystemConfig, SystemSettings
 from uavoran.argtypes import at_least, real
-from uavoran.cli import build_parser, run
+from uavoran.cli import add_map_error_options, build_parser, map_error_settings, run
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 
@@ -32,6 +32,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         finetune_episodes=args.finetune_episodes,
         out=Path(args.out),
         timeout_s=args.timeout_s,
+        map_error=map_error_settings(args),
     )
     out = (lambda line: print(line, flush=True)) if args.verbose else (lambda _line: None)
     # with --json the progress goes to stderr and stdout holds the summary alone
@@ -226,6 +227,7 @@ def build_system_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="out/demo", help="folder for the picture and summary")
     p.add_argument("--timeout-s", type=real(above=0), default=1800.0, help="give up after [s]")
     p.add_argument("--verbose", action="store_true", help="show every service's log")
+    add_map_error_options(p)
     add_system_options(p, uavs=1, free_ports=True)
     p.set_defaults(func=cmd_demo)
     p = sub.add_parser("serve", help="run one part on its own (settings: UAVORAN_* variables)")

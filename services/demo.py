@@ -11,7 +11,7 @@ from __future__ import annotations
 import json
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -43,6 +43,8 @@ class DemoOptions:
         finetune_episodes: fine-tuning budget of the mission [episodes].
         out: folder of the picture and the summary.
         timeout_s: give up waiting after this long [s].
+        map_error: the mission's map error, the ``map_error_*`` fields of ``POST
+            /v1/missions`` it sets (none: no error).
     """
 
     scenario: str = "munich"
@@ -50,6 +52,7 @@ class DemoOptions:
     finetune_episodes: int = 400
     out: Path = Path("out/demo")
     timeout_s: float = 1800.0
+    map_error: dict[str, Any] = field(default_factory=dict)
 
 
 class MissionWatch:
@@ -201,6 +204,7 @@ def run_demo(system: System, options: DemoOptions) -> dict[str, Any]:
                 "scenario": options.scenario,
                 "base_model_id": base.model_id,
                 "finetune_episodes": options.finetune_episodes,
+                **options.map_error,
             },
             headers=system.auth_headers,
             timeout=30.0,
@@ -226,9 +230,11 @@ def summarise(
     """Print and write the summary and the trajectory picture of a finished mission."""
     from uavoran.cost import TrajectoryCost
     from uavoran.env.config import EnvConfig
+    from uavoran.env.core import map_error_of
     from uavoran.env.scenarios import get_scenario
     from uavoran.planner import Planner
     from uavoran.plots import plot_radiomap
+    from uavoran.radio.map_error import true_map
 
     result = watch.result
     assert result is not None
@@ -239,8 +245,10 @@ def summarise(
     trajectory = np.array([[p.x_m, p.y_m] for p in result.trajectory])
     target = np.array([accepted["target"]["x_m"], accepted["target"]["y_m"]])
     scenario = get_scenario(result.scenario)
-    radio_map = scenario.radio_map()
-    env = EnvConfig()
+    env = EnvConfig(**options.map_error)
+    error = map_error_of(env, scenario)
+    # the true map the mission flew (the scenario's map, the one given, without an error)
+    radio_map = true_map(scenario.radio_map(), error)
     optimal = Planner(radio_map, step_m=env.step_m, cost=TrajectoryCost()).plan(
         trajectory[0], target, env.reach_tolerance_m
     )
@@ -273,6 +281,7 @@ def summarise(
         "cost": result.cost,
         "optimal_cost": result.optimal_cost,
         "optimality_gap": gap,
+        "map_error": error.to_dict(),
         "xapp_actions": result.xapp_actions,
         "local_fallback_actions": result.local_fallback_actions,
         "telemetry_samples": len(watch.telemetry),

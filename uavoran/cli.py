@@ -68,13 +68,79 @@ def _check_free(radio_map, xy: tuple[float, float], what: str) -> None:
         raise UserError(f"{what} ({xy[0]:g}, {xy[1]:g}) m is inside a no-fly cell (building)")
 
 
+MAP_ERROR_FIELDS = ("map_error_db", "map_error_corr_m", "map_error_seed")
+"""The env settings of the map error (:class:`~uavoran.env.config.EnvConfig`), one option
+each on every command that takes a scenario."""
+
+
+def add_map_error_options(parser: argparse.ArgumentParser) -> None:
+    """``--map-error-db S``, ``--map-error-corr-m D`` and ``--map-error-seed N``: the error
+    between the radio map the UAV is given (the scenario's) and the true map that produces
+    outage (:mod:`uavoran.radio.map_error`); unset, the scenario's own (a scenario file's
+    ``[map_error]`` table), else none."""
+    group = parser.add_argument_group(
+        "map error (the scenario's radio map is the map the UAV is given; the true map, which "
+        "produces outage, is it plus a correlated log-normal SINR error)"
+    )
+    group.add_argument(
+        "--map-error-db",
+        type=real(0.0),
+        metavar="S",
+        help="standard deviation of the SINR error [dB] (default: the scenario file's "
+        "[map_error] db, else 0: the true map is the given one)",
+    )
+    group.add_argument(
+        "--map-error-corr-m",
+        type=real(above=0.0),
+        metavar="D",
+        help="decorrelation distance of the error, autocorrelation exp(-d/D) [m] (default: "
+        "the scenario file's, else 50)",
+    )
+    group.add_argument(
+        "--map-error-seed",
+        type=at_least(0),
+        metavar="N",
+        help="which error field, the same true map for every run of a seed (default: the "
+        "scenario file's, else 0)",
+    )
+
+
+def map_error_settings(args: argparse.Namespace) -> dict[str, Any]:
+    """The map-error env settings the command line gives (:data:`MAP_ERROR_FIELDS`)."""
+    return {n: getattr(args, n) for n in MAP_ERROR_FIELDS if getattr(args, n, None) is not None}
+
+
+def _with_map_error(env, args: argparse.Namespace):
+    """The env config ``env`` with the command line's map-error settings."""
+    settings = map_error_settings(args)
+    return replace(env, **settings) if settings else env
+
+
+def _true_map_of(radio_map, scenario, args: argparse.Namespace):
+    """The true map of the command line's map error on ``radio_map`` (of ``scenario``, None
+    for a plain ``.npz`` map), and the error; ``radio_map`` itself without an error."""
+    from uavoran.radio.map_error import MapError, true_map
+
+    settings = map_error_settings(args)
+    own = scenario.map_error if scenario is not None and scenario.map_error else MapError()
+    error = MapError(
+        db=settings.get("map_error_db", own.db),
+        corr_m=settings.get("map_error_corr_m", own.corr_m),
+        seed=settings.get("map_error_seed", own.seed),
+    )
+    return true_map(radio_map, error), error
+
+
 # ---------------------------------------------------------------------------- radiomap
 def cmd_generate(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import get_scenario
 
-    radio_map = get_scenario(args.scenario).radio_map()
+    scenario = get_scenario(args.scenario)
+    radio_map, error = _true_map_of(scenario.radio_map(), scenario, args)
     path = radio_map.save(args.out)
     stats = radio_map.stats() | {"path": str(path)}
+    if error.active:
+        stats["map_error"] = error.to_dict()
     _emit(
         args,
         stats,
@@ -88,6 +154,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from uavoran.plots import plot_radiomap
 
     radio_map, scenario = _load_map_or_scenario(args.map)
+    radio_map, _ = _true_map_of(radio_map, scenario, args)
     areas = scenario.areas() if scenario is not None else {}
     trajectories = {}
     if args.trajectory:
@@ -174,28 +241,53 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
 def cmd_plan(args: argparse.Namespace) -> int:
     from uavoran.cost import TrajectoryCost
     from uavoran.env.scenarios import get_scenario
-    from uavoran.planner import plan_command
+    from uavoran.planner import Planner, plan_command
 
     scenario = get_scenario(args.scenario)
     radio_map = scenario.radio_map()
+    truth, error = _true_map_of(radio_map, scenario, args)
     _check_free(radio_map, args.start, "start")
     _check_free(radio_map, args.target, "target")
+    cost = TrajectoryCost(args.step_weight, args.outage_weight)
     result = plan_command(
         radio_map,
         args.start,
         args.target,
         tolerance_m=args.tolerance_m,
         step_m=args.step_m,
-        cost=TrajectoryCost(args.step_weight, args.outage_weight),
+        cost=cost,
     )
+    trajectories = {"optimal plan": np.array(result["path"])}
+    note = ""
+    if error.active:
+        # the plan on the given map, flown on the true one, against the oracle there
+        path = np.array(result["path"])
+        outage = truth.outage_at(path[1:]).astype(np.float64)
+        oracle = Planner(truth, step_m=args.step_m, cost=cost).plan(
+            args.start, args.target, args.tolerance_m
+        )
+        flown = cost.of(outage) if result["reached"] else float("inf")
+        result["map_error"] = error.to_dict()
+        result["true_map"] = {
+            "cost": flown,
+            "outage_events": float(outage.sum()),
+            "optimal_cost": oracle.cost,
+            "optimality_gap": flown / oracle.cost - 1.0 if oracle.reached else None,
+            "optimal_path": [[float(x), float(y)] for x, y in oracle.path_xy_m],
+        }
+        trajectories = {"plan on the given map": path, "oracle (true map)": oracle.path_xy_m}
+        note = (
+            f"; on the true map ({error.db:g} dB error): cost {flown:.2f}, the oracle's "
+            f"{oracle.cost:.2f}"
+        )
     if args.plot:
         from uavoran.plots import plot_radiomap
 
         plot_radiomap(
-            radio_map,
+            truth,
             args.plot,
             areas=scenario.areas(),
-            trajectories={"optimal plan": np.array(result["path"])},
+            trajectories=trajectories,
             points={"start": args.start, "target": args.target},
         )
     _emit(
@@ -203,7 +295,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
         result,
         f"{'reached' if result['reached'] else 'UNREACHABLE'}: "
         f"{result['steps']} steps, {result['outage_events']:.2f} expected outage events, "
-        f"cost {result['cost']:.2f}",
+        f"cost {result['cost']:.2f}{note}",
     )
     return 0
 
@@ -388,7 +480,7 @@ def _config_overrides(args: argparse.Namespace) -> dict[str, Any]:
 def _train_config(args: argparse.Namespace, scenario: str, parent=None):
     """The run's config: the default learner's, or (with a ``parent``) the parent's own
     network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`), then
-    the fields and settings the command line gives."""
+    the fields, settings and map error the command line gives."""
     from uavoran.agent.transfer import default_config, transfer_config
     from uavoran.env.scenarios import get_scenario
 
@@ -399,7 +491,8 @@ def _train_config(args: argparse.Namespace, scenario: str, parent=None):
         config = transfer_config(parent, scenario, **overrides)
     else:
         config = default_config(scenario, **overrides)
-    return config.with_settings(args.set) if args.set else config
+    config = config.with_settings(args.set) if args.set else config
+    return replace(config, env=_with_map_error(config.env, args))
 
 
 def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
@@ -516,6 +609,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     env = replace(
         config.env, scenario=_scenario_ref(args.scenario) if args.scenario else model.scenario
     )
+    env = _with_map_error(env, args)  # unset: the run's
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
     seed = config.run.eval_seed if args.seed is None else args.seed
@@ -528,6 +622,7 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         "episodes": args.episodes,
         "seed": seed,
         "held_out": seed != config.run.eval_seed,
+        "map_error": eval_set.core.map_errors[0].to_dict(),
         **result.to_dict(),
     }
     if args.plot:
@@ -537,11 +632,11 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         routes = [EpisodeRoute(f"episode {i}", paths[i], eval_set.optimal_paths[i]) for i in shown]
         report["plot"] = str(
             plot_radiomap(
-                eval_set.core.radio_map,
+                eval_set.core.true_maps[0],
                 args.plot,
                 routes=routes,
                 title=f"{model.model_id} in {eval_set.core.scenario.name}: "
-                "greedy policy vs the planner",
+                "greedy policy vs the planner" + (" (true map)" if eval_set.has_map_error else ""),
             )
         )
     text = "\n".join(f"  {k}: {v}" for k, v in report.items())
@@ -570,6 +665,7 @@ def _paper_experiment(args: argparse.Namespace) -> int:
     config = default_config(straight_prior=not args.no_prior)
     if args.max_episodes:
         config = config.override(max_episodes=args.max_episodes)
+    config = replace(config, env=_with_map_error(config.env, args))
     summary = run_paper_experiment(
         args.seeds,
         args.out,
@@ -608,6 +704,7 @@ def _transfer_study(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         progress=not args.json,
         address=args.address,
+        env_settings=map_error_settings(args),
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -658,14 +755,24 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     js = argparse.ArgumentParser(add_help=False)
     js.add_argument("--json", action="store_true", help="print JSON")
+    maperr = argparse.ArgumentParser(add_help=False)
+    add_map_error_options(maperr)
 
     rm = sub.add_parser("radiomap", help="generate, plot, ray-trace or import radio maps")
     rsub = rm.add_subparsers(dest="radiomap_command", required=True)
-    p = rsub.add_parser("generate", parents=[js], help="write a scenario's radio map (.npz)")
+    p = rsub.add_parser(
+        "generate",
+        parents=[js, maperr],
+        help="write a scenario's radio map (.npz; with a map error, the true map)",
+    )
     p.add_argument("--scenario", required=True)
     p.add_argument("--out", required=True)
     p.set_defaults(func=cmd_generate)
-    p = rsub.add_parser("plot", parents=[js], help="outage heat map PNG of a map or scenario")
+    p = rsub.add_parser(
+        "plot",
+        parents=[js, maperr],
+        help="outage heat map PNG of a map or scenario (with a map error, the true map)",
+    )
     p.add_argument("map", help="scenario name or .npz radio map")
     p.add_argument("--out", required=True, help="PNG path")
     p.add_argument("--trajectory", help="JSON trajectory ([[x, y], ...] or plan --json output)")
@@ -699,7 +806,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("scenarios", parents=[js], help="list the named scenarios")
     p.set_defaults(func=cmd_scenarios)
 
-    p = sub.add_parser("plan", parents=[js], help="exact optimal trajectory (A*, eq. 1 cost)")
+    p = sub.add_parser(
+        "plan",
+        parents=[js, maperr],
+        help="exact optimal trajectory (A*, eq. 1 cost) on the map given; with a map error "
+        "also its cost on the true map and the oracle's there",
+    )
     p.add_argument("--scenario", required=True)
     p.add_argument("--start", type=parse_xy, required=True, help="X,Y [m]")
     p.add_argument("--target", type=parse_xy, required=True, help="X,Y [m]")
@@ -730,7 +842,9 @@ def build_parser() -> argparse.ArgumentParser:
     learn.add_argument("--out", required=True, help="output folder")
     learn.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     add_config_options(learn)
-    p = sub.add_parser("train", parents=[js, learn], help="train from scratch (Dueling DDQN)")
+    p = sub.add_parser(
+        "train", parents=[js, learn, maperr], help="train from scratch (Dueling DDQN)"
+    )
     p.add_argument("--scenario", required=True)
     p.set_defaults(func=cmd_train)
     p = sub.add_parser(
@@ -752,7 +866,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     p.set_defaults(func=cmd_pretrain)
-    p = sub.add_parser("transfer", parents=[js, learn], help="transfer learning / Algorithm 1")
+    p = sub.add_parser(
+        "transfer",
+        parents=[js, learn, maperr],
+        help="transfer learning / Algorithm 1 (the parent's map error is not inherited)",
+    )
     p.add_argument(
         "--from",
         dest="from_model",
@@ -762,7 +880,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--chain", help="continual transfer chain, e.g. base,env1,env2,munich")
     p.set_defaults(func=cmd_transfer)
     p = sub.add_parser(
-        "evaluate", parents=[js], help="score a model's greedy policy against the planner"
+        "evaluate",
+        parents=[js, maperr],
+        help="score a model's greedy policy against the planner (map error unset: its run's)",
     )
     p.add_argument("model", help="model file (.safetensors), or generalist (the shipped one)")
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
@@ -776,7 +896,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
     p.add_argument("--routes", type=at_least(1), default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
-    p = sub.add_parser("experiment", parents=[js, no_prior], help="reproduce the paper's Table I")
+    p = sub.add_parser(
+        "experiment", parents=[js, no_prior, maperr], help="reproduce the paper's Table I"
+    )
     p.add_argument(
         "which",
         choices=["paper", "transfer"],

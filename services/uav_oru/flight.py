@@ -167,7 +167,7 @@ class Flight:
             target_x_m=float(core.target[0, 0]),
             target_y_m=float(core.target[0, 1]),
             action=action,
-            sinr_db=float(core.radio_map.sinr_db[iy[0], ix[0]]),
+            sinr_db=float(core.true_maps[0].sinr_db[iy[0], ix[0]]),  # what the UAV meets
             outage=float(core.outage_at(core.pos)[0]),
             reached=reached,
             energy_wh=self._energy_wh(),

@@ -5,7 +5,8 @@ Both are scored on the same evaluation set of the mission's scenario (the run's 
 evaluations, :mod:`uavoran.agent.evaluation`): the parent by the run's episode-0 evaluation
 (its zero-shot score, ``evaluations[0]``), the fine-tune by the evaluation of the snapshot
 the run kept (``metrics.success_rate``, ``metrics.optimality_gap``; the gap is the mean
-over the reached episodes, infinite when none reached).
+over the evaluation episodes, a failed one charged its optimal cost-to-go from where it
+stopped, see :mod:`uavoran.agent.evaluation`).
 
 * **The fine-tune flies** iff it reached the target in at least one evaluation episode, its
   success rate is at least the parent's zero-shot one and its optimality gap at most the

@@ -2,7 +2,11 @@
 promotion gate (:mod:`services.uav_oru.gate`) -> acked upload of the model (withheld when the
 gate fails) and its training record -> flight with the model the gate picked -> result
 published and uploaded. Each phase change is published as a MissionStatus; a flight that
-does not reach its target ends NOT_REACHED (logged as a warning), not COMPLETED."""
+does not reach its target ends NOT_REACHED (logged as a warning), not COMPLETED.
+
+A mission's map error (``map_error_*``, :func:`mission_env`) makes the true map the
+fine-tune and the flight fly out of the scenario's, the map the UAV is given; the result's
+optimal cost is the planner's on the true map."""
 
 from __future__ import annotations
 
@@ -27,6 +31,7 @@ from uavoran.agent.transfer import transfer_config
 from uavoran.agent.wire import training_record
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
+from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
 from uavoran.errors import UserError
 from uavoran.model.checkpoint import SavedModel
@@ -181,9 +186,9 @@ class MissionRunner:
         )
         flown = flight.fly(source, start, target, on_step=self._check_stop)
         energy = meter.stop()
-        plan = Planner(flight.core.radio_map, step_m=config.env.step_m, cost=config.env.cost).plan(
-            start, target, config.env.reach_tolerance_m
-        )
+        # the optimum is the oracle's: the planner on the true map the UAV flew
+        oracle = Planner(flight.core.true_maps[0], step_m=config.env.step_m, cost=config.env.cost)
+        plan = oracle.plan(start, target, config.env.reach_tolerance_m)
         result = self._result(mission, model, run_id, flown, config, plan.cost, started)
         result.energy_wh = energy.energy_wh
         if finetuned is not None and verdict is not None:
@@ -234,7 +239,7 @@ class MissionRunner:
         )
         if mission.tolerance_m > 0:
             config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
-        return config
+        return replace(config, env=mission_env(config.env, mission))
 
     def _finetune(self, mission: Mission, config: TrainConfig, base: SavedModel) -> TrainResult:
         budget = config.run.max_episodes
@@ -314,6 +319,18 @@ class MissionRunner:
             started_unix_ms=started_unix_ms,
             finished_unix_ms=now_unix_ms(),
         )
+
+
+def mission_env(env: EnvConfig, mission: Mission) -> EnvConfig:
+    """``env`` with the mission's map error (``map_error_*``; a decorrelation distance of 0,
+    as in a message from before the field, is the environment's default): the fine-tune and
+    the flight fly the true map it makes of the scenario's, the map the UAV is given."""
+    return replace(
+        env,
+        map_error_db=float(mission.map_error_db),
+        map_error_corr_m=float(mission.map_error_corr_m) if mission.map_error_corr_m > 0 else None,
+        map_error_seed=int(mission.map_error_seed),
+    )
 
 
 def _flown(

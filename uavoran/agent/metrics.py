@@ -26,7 +26,8 @@ class RunMetrics:
         energy_method: how the energy was measured or estimated.
         energy_measured: whether a hardware counter measured it.
         success_rate: the kept model's greedy success on the evaluation set.
-        optimality_gap: its mean gap over the episodes that reached the target.
+        optimality_gap: its optimality gap (failed episodes charged their cost-to-go, see
+            :mod:`uavoran.agent.evaluation`).
         final_evaluation: the kept model's whole score (:class:`EvaluationResult` as a dict).
         episodes: training episodes run.
         train_time_s: training time [s], evaluations excluded.

@@ -27,7 +27,8 @@ class Evaluation:
         train_time_s: training time then [s], evaluations excluded.
         energy_wh: training energy then [Wh], evaluations excluded.
         success_rate: its greedy success (NaN until scored).
-        optimality_gap: its mean gap over the reached episodes (NaN until scored).
+        optimality_gap: its optimality gap, failures charged their cost-to-go (NaN until
+            scored; :mod:`uavoran.agent.evaluation`).
         epsilon: the exploration rate then.
         result: its whole score, once in (None in a point read back from a summary).
         state: the policy network's weights it scores (None in a point read back).

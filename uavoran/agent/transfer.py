@@ -52,7 +52,10 @@ def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConf
     """The config of a transfer from ``parent`` into ``scenario``: the parent's network and
     observation (from its spec, :func:`uavoran.agent.config.apply_spec`), reward and
     hyper-parameters, the defaults' run settings (:class:`~uavoran.agent.config.RunConfig`),
-    then ``overrides``. A generalist parent becomes the frozen base of the default learner
+    then ``overrides``. The parent's map error is not inherited: the error between the map
+    given and the true one belongs to the world flown, so the transfer takes the scenario's
+    own (:class:`~uavoran.env.config.EnvConfig`'s ``map_error_*`` left None) unless the caller
+    sets it. A generalist parent becomes the frozen base of the default learner
     (with a position grid, the memory of its own city), which learns the residual. How much
     it explores follows the parent's zero-shot score there (measured at episode 0, see
     :func:`uavoran.agent.trainer.train`)."""
@@ -60,7 +63,14 @@ def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConf
     # record of its run
     inherited = apply_spec(TrainConfig.from_dict(parent.config), parent.spec)
     defaults = TrainConfig()
-    env, network = replace(inherited.env, scenario=scenario), inherited.network
+    env = replace(
+        inherited.env,
+        scenario=scenario,
+        map_error_db=None,
+        map_error_corr_m=None,
+        map_error_seed=None,
+    )
+    network = inherited.network
     if env.observation == "egocentric":
         # a generalist is the frozen base of the default learner, which sees the position the
         # patch observation adds in front of the egocentric one and learns the city's residual

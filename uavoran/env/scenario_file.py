@@ -23,6 +23,15 @@ Wherever a scenario name is accepted, a path ending in ``.toml`` names a scenari
     noise_dbm = -95.0               # (uavoran.radio.p2m.import_p2m: kind, noise_dbm,
     area_m = [960.0, 630.0]         # threshold_db, k_factor_db, area_m, cell_size_m, ...)
 
+    [map_error]                     # optional: the map above is the one the UAV is given;
+    db = 6.0                        # the true map is it plus a correlated SINR error of this
+    corr_m = 50.0                   # std [dB] (default 0), decorrelation distance [m]
+    seed = 0                        # (default 50) and field (default 0)
+
+``[map_error]`` is the scenario's own error between the map given and the true map
+(:mod:`uavoran.radio.map_error`); an env's ``map_error_*`` settings (the commands'
+``--map-error-*`` options) take precedence over each of its keys.
+
 Relative map paths are relative to the TOML file's folder. ``.p2m`` files go through
 :func:`uavoran.radio.p2m.import_p2m_command`, as ``uavoran radiomap import-p2m`` does; the
 imported map is cached in ``<cache dir>/radiomaps`` under a hash of the files and options.
@@ -53,12 +62,22 @@ import numpy as np
 
 from uavoran.env.scenarios import NAME, Area, Scenario, cache_dir, is_library
 from uavoran.errors import UserError
+from uavoran.radio.map_error import MapError
 from uavoran.radio.radiomap import RadioMap
 
 SUFFIX = ".toml"
 """A scenario reference ending in this (any case) is a scenario file."""
 
-KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "target_area", "p2m")
+KEYS = (
+    "name",
+    "description",
+    "radio_map",
+    "max_steps",
+    "launch_area",
+    "target_area",
+    "p2m",
+    "map_error",
+)
 """The top-level keys a scenario file may hold."""
 
 TABLE_KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "target_area")
@@ -66,6 +85,8 @@ TABLE_KEYS = ("name", "description", "radio_map", "max_steps", "launch_area", "t
 ``p2m``, ``name`` required."""
 
 AREA_KEYS = ("x_min_m", "x_max_m", "y_min_m", "y_max_m")
+MAP_ERROR_KEYS = ("db", "corr_m", "seed")
+"""The keys of a scenario file's ``[map_error]`` table."""
 
 
 def is_scenario_file(ref: str) -> bool:
@@ -83,7 +104,9 @@ def load_scenario_file(path: str | os.PathLike[str]) -> Scenario:
         UserError: one line naming the field at fault: a missing or unreadable file, invalid
             TOML, unknown keys, a missing or unreadable map (``radio_map``), an area that is
             not a proper rectangle inside the map's extent or has no free cell
-            (``launch_area``, ``target_area``), ``max_steps`` missing or not an int > 0.
+            (``launch_area``, ``target_area``), ``max_steps`` missing or not an int > 0,
+            a ``map_error`` that is not a table of ``db`` >= 0, ``corr_m`` > 0 and ``seed``
+            >= 0.
     """
     return _load(*_stamp(path))[0]
 
@@ -169,6 +192,7 @@ def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap
         data, fail, stem=path.stem, description=f"scenario file {path.name}"
     )
     files, options = _map_ref(data, path.parent, fail)
+    map_error = _map_error(data, fail)
 
     # then the map, and the areas against it
     radio_map = _read_map(files, options, fail)
@@ -180,6 +204,7 @@ def _load(resolved: str, _mtime_ns: int, _size: int) -> tuple[Scenario, RadioMap
         target_area=target,
         max_steps=max_steps,
         scenario_file=resolved,
+        map_error=map_error,
     )
     return scenario, radio_map
 
@@ -259,6 +284,27 @@ def _area(data: Mapping[str, Any], key: str, fail: _Fail) -> Area:
             "(x_min_m < x_max_m and y_min_m < y_max_m needed)",
         )
     return Area(x0, x1, y0, y1)
+
+
+def _map_error(data: Mapping[str, Any], fail: _Fail) -> MapError | None:
+    """The ``[map_error]`` table: ``db`` (>= 0 [dB]), ``corr_m`` (> 0 [m]), ``seed`` (an
+    int >= 0), each optional; None without the table."""
+    table = data.get("map_error")
+    if table is None:
+        return None
+    want = f"a table [map_error] with {', '.join(MAP_ERROR_KEYS)}"
+    if not isinstance(table, dict):
+        raise fail("map_error", f"must be {want}, got {table!r}")
+    unknown = sorted(set(table) - set(MAP_ERROR_KEYS))
+    if unknown:
+        raise fail(
+            "map_error",
+            f"unknown key(s) {', '.join(unknown)}; known: {', '.join(MAP_ERROR_KEYS)}",
+        )
+    try:
+        return MapError(**table)
+    except UserError as exc:  # "map_error_db must be ...": the field, as the file spells it
+        raise fail("map_error", str(exc).replace("map_error_", "", 1)) from None
 
 
 def _map_ref(

@@ -150,10 +150,12 @@ def erred_outage(outage: np.ndarray, error_db: np.ndarray) -> np.ndarray:
     """The outage probability under a SINR raised by ``error_db`` [dB] (see the module
     docstring's rule), float64 in [0, 1]."""
     p = np.clip(np.asarray(outage, dtype=np.float64), 0.0, 1.0)
-    with np.errstate(divide="ignore"):
-        rate = -np.log1p(-p)  # inf where p == 1, which stays 1
-        true = -np.expm1(-rate * np.power(10.0, -np.asarray(error_db, dtype=np.float64) / 10.0))
-    return np.clip(true, 0.0, 1.0)
+    with np.errstate(divide="ignore", over="ignore", invalid="ignore"):
+        rate = -np.log1p(-p)  # inf where p == 1
+        scaled = rate * np.power(10.0, -np.asarray(error_db, dtype=np.float64) / 10.0)
+    # 0 and 1 stay 0 and 1 whatever the error (no 0 * inf)
+    scaled = np.where(rate == 0, 0.0, np.where(np.isinf(rate), np.inf, scaled))
+    return np.clip(-np.expm1(-scaled), 0.0, 1.0)
 
 
 def true_map(radio_map: RadioMap, error: MapError) -> RadioMap:

@@ -183,12 +183,31 @@ def run_dir(out: Path, scenario: str, kind: str, seed: int) -> Path:
 
 
 def train_or_keep(path: Path, config: TrainConfig, parent: SavedModel | None) -> SavedModel:
-    """Train into ``path``, or keep the run already there (a resumed experiment)."""
+    """Train into ``path``, or keep the run already there (a resumed experiment), which must
+    have flown the same map error (:class:`UserError` otherwise: one table, one world)."""
     if (path / "summary.json").is_file() and (path / "model.safetensors").is_file():
-        return load_model(path / "model.safetensors")
+        kept = load_model(path / "model.safetensors")
+        check_same_map_error(path, TrainConfig.from_dict(kept.config), config)
+        return kept
     result = train(config, parent, progress=False)
     write_outputs(result, path)
     return result.model
+
+
+MAP_ERROR_FIELDS = ("map_error_db", "map_error_corr_m", "map_error_seed")
+"""The env settings of the map error (:class:`~uavoran.env.config.EnvConfig`)."""
+
+
+def check_same_map_error(path: Path, kept: TrainConfig, wanted: TrainConfig) -> None:
+    """Refuse to keep the run at ``path`` (its config ``kept``) in a study that flies another
+    map error than it did (``wanted``)."""
+    was = {n: getattr(kept.env, n) for n in MAP_ERROR_FIELDS}
+    now = {n: getattr(wanted.env, n) for n in MAP_ERROR_FIELDS}
+    if was != now:
+        raise UserError(
+            f"{path} flew the map error {was}, this study flies {now}: use another --out (or "
+            "the same --map-error-* options) so that one table holds one world"
+        )
 
 
 def paper_run(out_dir: str, scenario: str, kind: str, seed: int, config: dict[str, Any]) -> None:
@@ -406,7 +425,7 @@ TABLE_ROWS = (
     ("runs converged (success >= 95 % and gap <= 10 %), n/N", "converged_runs", 0),
     ("greedy success at episode 0 (zero-shot), median [95 % CI]", "initial_success_rate", 3),
     (
-        "optimality gap at episode 0, reached episodes, median [95 % CI]",
+        "optimality gap at episode 0, failures charged, median [95 % CI]",
         "initial_optimality_gap",
         3,
     ),

@@ -28,6 +28,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -71,8 +72,17 @@ def paper_config(scenario: str, **overrides: Any) -> TrainConfig:
     return config.override(**overrides)
 
 
-def _learner(arm: str, scenario: str, run: dict[str, Any]) -> TrainConfig:
-    return (paper_config if arm.startswith("paper") else default_config)(scenario, **run)
+def _learner(
+    arm: str, scenario: str, run: dict[str, Any], env: Mapping[str, Any] | None = None
+) -> TrainConfig:
+    config = (paper_config if arm.startswith("paper") else default_config)(scenario, **run)
+    return with_env(config, env)
+
+
+def with_env(config: TrainConfig, env: Mapping[str, Any] | None) -> TrainConfig:
+    """``config`` with the env settings ``env`` (:class:`EnvConfig` fields: the study's map
+    error, the same in every run and city), if any."""
+    return replace(config, env=replace(config.env, **env)) if env else config
 
 
 def run_settings(budget: int, quick: bool) -> dict[str, Any]:
@@ -92,27 +102,43 @@ def run_settings(budget: int, quick: bool) -> dict[str, Any]:
     return run
 
 
-def train_parent(out: Path, arm: str, seed: int, budget: int, quick: bool) -> SavedModel:
+def train_parent(
+    out: Path,
+    arm: str,
+    seed: int,
+    budget: int,
+    quick: bool,
+    env: Mapping[str, Any] | None = None,
+) -> SavedModel:
     """The ``base`` model a transferring arm starts from (or the one already trained): its
     learner, trained to convergence in ``base`` as in the paper, within twice the budget."""
     run = {"seed": seed, **run_settings(budget, quick)}
     run |= {"max_episodes": 2 * budget, "stop_on_convergence": True}
-    config = _learner(PARENTS[arm], "base", run)
+    config = _learner(PARENTS[arm], "base", run, env)
     return train_or_keep(run_dir(out, "base", PARENTS[arm], seed), config, None)
 
 
-def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bool) -> str:
+def run_one(
+    out_dir: str,
+    city: str,
+    arm: str,
+    seed: int,
+    budget: int,
+    quick: bool,
+    env: Mapping[str, Any] | None = None,
+) -> str:
     """One run of the study (its parent first, if it transfers from ``base``), scored on the
-    held-out episodes. Outputs go to :func:`uavoran.studies.experiment.run_dir`; a run already
-    there is kept. Takes and returns plain values: a runner's task."""
+    held-out episodes; ``env``: env settings of every run (the map error). Outputs go to
+    :func:`uavoran.studies.experiment.run_dir`; a run already there is kept. Takes and
+    returns plain values: a runner's task."""
     out = Path(out_dir)
     run = {"seed": seed, **run_settings(budget, quick)}
-    parent = train_parent(out, arm, seed, budget, quick) if arm in PARENTS else None
+    parent = train_parent(out, arm, seed, budget, quick, env) if arm in PARENTS else None
     if arm == "generalist":
         parent = load_model_ref("generalist")
-        config = transfer_config(parent, city, **run)
+        config = with_env(transfer_config(parent, city, **run), env)
     else:
-        config = _learner(arm, city, run)
+        config = _learner(arm, city, run, env)
     path = run_dir(out, city, arm, seed)
     model = train_or_keep(path, config, parent)
     held_out = path / "heldout.json"
@@ -124,13 +150,25 @@ def run_one(out_dir: str, city: str, arm: str, seed: int, budget: int, quick: bo
     return str(path)
 
 
-def parent_run(out_dir: str, arm: str, seed: int, budget: int, quick: bool) -> None:
+def parent_run(
+    out_dir: str,
+    arm: str,
+    seed: int,
+    budget: int,
+    quick: bool,
+    env: Mapping[str, Any] | None = None,
+) -> None:
     """:func:`train_parent` with plain values: a runner's task."""
-    train_parent(Path(out_dir), arm, seed, budget, quick)
+    train_parent(Path(out_dir), arm, seed, budget, quick, env)
 
 
 def study_runs(
-    seeds: int, cities: tuple[str, ...], arms: tuple[str, ...], budget: int, quick: bool
+    seeds: int,
+    cities: tuple[str, ...],
+    arms: tuple[str, ...],
+    budget: int,
+    quick: bool,
+    env: Mapping[str, Any] | None = None,
 ) -> list[Run]:
     """The study's runs: per seed, the ``base`` parents its transferring arms start from
     (one per learner), then every city and arm, a transfer after its parent."""
@@ -141,7 +179,8 @@ def study_runs(
             if arm in PARENTS:
                 name = run_dir(Path(), "base", PARENTS[arm], seed).name
                 if name not in parents.values():
-                    runs.append(Run(name, seed, "base", parent_run, (arm, seed, budget, quick)))
+                    args = (arm, seed, budget, quick, dict(env or {}))
+                    runs.append(Run(name, seed, "base", parent_run, args))
                 parents[arm] = name
         for city in cities:
             for arm in arms:
@@ -151,7 +190,7 @@ def study_runs(
                         seed,
                         city,
                         run_one,
-                        (city, arm, seed, budget, quick),
+                        (city, arm, seed, budget, quick, dict(env or {})),
                         needs=(parents[arm],) if arm in parents else (),
                         done_files=("summary.json", "model.safetensors", "heldout.json"),
                     )
@@ -409,10 +448,12 @@ def run_transfer_study(
     progress: bool = True,
     address: str | None = None,
     runner: Runner | None = None,
+    env_settings: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Every run, each a task of ``runner`` (default: Ray, on the cluster at ``address`` or
     ``RAY_ADDRESS``, else a local Ray with ``jobs`` CPUs; one CPU and one thread per run),
-    then the table and plots from the runs' outputs in ``out_dir``."""
+    then the table and plots from the runs' outputs in ``out_dir``. ``env_settings``:
+    :class:`EnvConfig` fields every run flies with (the command line's map error)."""
     from uavoran.speed import speed_index
 
     if "scratch" not in arms:
@@ -424,7 +465,7 @@ def run_transfer_study(
         raise UserError("'base' is where the parents train, not a held-out city: leave it out")
     out = Path(out_dir)
     index = speed_index()
-    work = study_runs(seeds, tuple(cities), tuple(arms), budget, quick)
+    work = study_runs(seeds, tuple(cities), tuple(arms), budget, quick, env_settings)
     run_all(out, work, runner or RayRunner(address, jobs), "experiment transfer", progress)
     runs = {(c, a): load_runs(out, c, a, seeds) for c in cities for a in arms}
     rows = study_rows(runs, budget)

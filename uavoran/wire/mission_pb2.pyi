@@ -11,7 +11,7 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class Mission(_message.Message):
-    __slots__ = ("mission_id", "uav_id", "scenario", "users", "target_area", "target", "start", "base_model_id", "finetune_episodes", "created_unix_ms", "tolerance_m")
+    __slots__ = ("mission_id", "uav_id", "scenario", "users", "target_area", "target", "start", "base_model_id", "finetune_episodes", "created_unix_ms", "tolerance_m", "map_error_db", "map_error_corr_m", "map_error_seed")
     MISSION_ID_FIELD_NUMBER: _ClassVar[int]
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
@@ -23,6 +23,9 @@ class Mission(_message.Message):
     FINETUNE_EPISODES_FIELD_NUMBER: _ClassVar[int]
     CREATED_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
     TOLERANCE_M_FIELD_NUMBER: _ClassVar[int]
+    MAP_ERROR_DB_FIELD_NUMBER: _ClassVar[int]
+    MAP_ERROR_CORR_M_FIELD_NUMBER: _ClassVar[int]
+    MAP_ERROR_SEED_FIELD_NUMBER: _ClassVar[int]
     mission_id: str
     uav_id: str
     scenario: str
@@ -34,7 +37,10 @@ class Mission(_message.Message):
     finetune_episodes: int
     created_unix_ms: int
     tolerance_m: float
-    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., users: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., target_area: _Optional[_Union[_common_pb2.Area, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., start: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., base_model_id: _Optional[str] = ..., finetune_episodes: _Optional[int] = ..., created_unix_ms: _Optional[int] = ..., tolerance_m: _Optional[float] = ...) -> None: ...
+    map_error_db: float
+    map_error_corr_m: float
+    map_error_seed: int
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., users: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., target_area: _Optional[_Union[_common_pb2.Area, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., start: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., base_model_id: _Optional[str] = ..., finetune_episodes: _Optional[int] = ..., created_unix_ms: _Optional[int] = ..., tolerance_m: _Optional[float] = ..., map_error_db: _Optional[float] = ..., map_error_corr_m: _Optional[float] = ..., map_error_seed: _Optional[int] = ...) -> None: ...
 
 class MissionResult(_message.Message):
     __slots__ = ("mission_id", "uav_id", "scenario", "model_id", "training_run_id", "reached", "steps", "outage_events", "cost", "optimal_cost", "trajectory", "energy_wh", "xapp_actions", "local_fallback_actions", "started_unix_ms", "finished_unix_ms", "finetuned_model_id", "finetune_promoted", "gate_detail")

@@ -27,10 +27,14 @@ def plan_mission(
     seed: int,
     within: scenarios.Within,
     sinr_threshold_db: float,
+    map_error_db: float = 0.0,
+    map_error_corr_m: float = 0.0,
+    map_error_seed: int = 0,
 ) -> TrackedMission:
     """The mission to ``uav_id`` in ``scenario``, p* identified from ``users_xy_m`` ``(M, 2)``
     [m], or from users drawn (seeded by ``seed``) in ``area``, or in the scenario's target
-    area when both are None; its ``base_model_id`` is left for the caller.
+    area when both are None, flown with the map error ``map_error_*`` (its decorrelation
+    distance 0: the environment's default); its ``base_model_id`` is left for the caller.
     :class:`~uavoran.errors.UserError` if a user or a corner of ``area`` lies outside the
     map."""
     message_area = None
@@ -53,5 +57,8 @@ def plan_mission(
         target=Point2(x_m=float(demand.target_xy_m[0]), y_m=float(demand.target_xy_m[1])),
         finetune_episodes=finetune_episodes,
         created_unix_ms=int(time.time() * 1e3),
+        map_error_db=map_error_db,
+        map_error_corr_m=map_error_corr_m,
+        map_error_seed=map_error_seed,
     )
     return TrackedMission(mission, demand.altitude_m, demand.served_users, demand.served_fraction)

@@ -151,6 +151,41 @@ def test_an_unknown_base_model_is_422(stack: Stack) -> None:
     assert answer.status_code == 422 and "not stored" in answer.json()["detail"]
 
 
+def test_a_missions_map_error_reaches_the_mission_message_and_its_view(
+    stack: Stack, received: list[Mission]
+) -> None:
+    body = {"uav_id": "uav-5", "scenario": "env2", "finetune_episodes": 0}
+    plain = arrived(received, post_mission(stack, body)["mission_id"])
+    assert (plain.map_error_db, plain.map_error_seed) == (0.0, 0)  # no error by default
+    erred = {**body, "map_error_db": 6.0, "map_error_corr_m": 80.0, "map_error_seed": 3}
+    mission = arrived(received, post_mission(stack, erred)["mission_id"])
+    assert (mission.map_error_db, mission.map_error_corr_m, mission.map_error_seed) == (6, 80, 3)
+    view = stack.http.get(f"/v1/missions/{mission.mission_id}").json()
+    assert (view["map_error_db"], view["map_error_corr_m"], view["map_error_seed"]) == (6, 80, 3)
+    view = stack.http.get(f"/v1/missions/{plain.mission_id}").json()
+    assert (view["map_error_db"], view["map_error_corr_m"]) == (0.0, 50.0)
+
+
+@pytest.mark.parametrize(
+    ("field", "value"),
+    [
+        ("map_error_db", -1.0),
+        ("map_error_db", "NaN"),
+        ("map_error_db", "x"),
+        ("map_error_corr_m", 0.0),
+        ("map_error_corr_m", -10.0),
+        ("map_error_corr_m", "Infinity"),
+        ("map_error_seed", -1),
+    ],
+)
+def test_a_bad_map_error_is_422_with_a_reason(stack: Stack, field: str, value: Any) -> None:
+    body = {"uav_id": "uav-1", "scenario": "env2", field: value}
+    answer = stack.http.post("/v1/missions", json=body)
+    assert answer.status_code == 422, answer.text
+    (error,) = answer.json()["detail"]
+    assert error["loc"] == ["body", field] and error["msg"]
+
+
 def status(mission_id: str, uav_id: str, phase: int, **fields: Any) -> MissionStatus:
     return MissionStatus(mission_id=mission_id, uav_id=uav_id, phase=phase, **fields)
 

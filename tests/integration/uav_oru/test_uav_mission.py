@@ -152,3 +152,47 @@ def test_a_mission_to_a_registered_scenario_gets_it_from_the_sdl(system) -> None
     flown = np.array([(p.x_m, p.y_m) for p in result.trajectory])
     city = factories.city_map()
     assert city.contains(flown).all() and not city.nofly[tuple(city.to_cell(flown).T)].any()
+
+
+def test_a_mission_with_a_map_error_flies_the_true_map(system) -> None:
+    from uavoran.env.scenarios import get_scenario
+    from uavoran.planner import Planner
+    from uavoran.radio.map_error import MapError, true_map
+
+    client, _sdl, endpoint = system
+    base = untrained_base()
+    upload(client, keys.UploadKind.MODELS, model_artifact(base))
+    telemetry = collect(client, keys.uav_telemetry("uav-4"), Telemetry)
+    results = collect(client, keys.uav_mission_result("uav-4"), MissionResult)
+    with UavAgent(client_settings(endpoint, UavSettings, uav_id="uav-4", uav_action_deadline_ms=5)):
+        mission = Mission(
+            mission_id="m-erred",
+            uav_id="uav-4",
+            scenario="env2",
+            base_model_id=base.model_id,
+            finetune_episodes=0,  # the base flies: the flight is what this checks
+            map_error_db=10.0,
+            map_error_corr_m=100.0,
+            map_error_seed=1,
+        )
+        mission.target.x_m, mission.target.y_m = 1100.0, 1100.0
+        codec.put(client, keys.uav_mission("uav-4"), mission)
+        assert wait_until(lambda: bool(results), timeout_s=120)
+    result = results[0]
+    given = get_scenario("env2").radio_map()
+    truth = true_map(given, MapError(10.0, 100.0, 1))
+    env = default_config("env2").env
+    start = np.array([result.trajectory[0].x_m, result.trajectory[0].y_m])
+    oracle = Planner(truth, step_m=env.step_m, cost=env.cost).plan(
+        start, np.array([1100.0, 1100.0]), env.reach_tolerance_m
+    )
+    assert result.optimal_cost == oracle.cost  # the optimum on the true map
+    assert wait_until(lambda: len(telemetry) == result.steps + 1)
+    flown = np.array([[p.x_m, p.y_m] for p in result.trajectory[1:]])
+    outage = truth.outage_at(flown).astype(np.float64)
+    np.testing.assert_allclose(result.outage_events, outage.sum(), rtol=1e-9)
+    steps = sorted(telemetry, key=lambda t: t.step)[1:]
+    np.testing.assert_allclose([t.outage for t in steps], truth.outage_at(flown))
+    np.testing.assert_allclose(
+        [t.sinr_db for t in steps], truth.sinr_db[tuple(truth.to_cell(flown).T)]
+    )

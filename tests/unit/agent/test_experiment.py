@@ -128,3 +128,22 @@ def test_the_reductions_are_paired_and_bounded_where_a_median_is_censored(report
 def _row(table: str, scenario: str) -> list[str]:
     row = next(line for line in table.splitlines() if line.startswith(f"| {scenario} |"))
     return [c.strip() for c in row.strip("|").split("|")]
+
+
+def test_a_kept_run_of_another_map_error_is_refused(tmp_path):
+    from dataclasses import replace
+
+    from tests.support.models import untrained_base
+    from uavoran.agent.config import TrainConfig
+    from uavoran.errors import UserError
+    from uavoran.model.checkpoint import save_model
+    from uavoran.studies.experiment import train_or_keep
+
+    kept = untrained_base()
+    save_model(tmp_path / "model.safetensors", kept)
+    (tmp_path / "summary.json").write_text("{}")
+    config = TrainConfig.from_dict(kept.config)
+    assert train_or_keep(tmp_path, config, None).model_id == kept.model_id  # the same world
+    erred = replace(config, env=replace(config.env, map_error_db=6.0))
+    with pytest.raises(UserError, match=r"flew the map error .* this study flies"):
+        train_or_keep(tmp_path, erred, None)

@@ -16,6 +16,7 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenario_file import load_scenario_file
 from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
+from uavoran.radio.map_error import MapError
 from uavoran.radio.radiomap import RadioMap
 
 CELL_M, N, ALTITUDE_M = 10.0, 60, 50.0
@@ -243,6 +244,11 @@ BAD = {
     "a built-in name": (good_body(head='name = "munich"\n'), "name"),
     "p2m options for a .npz map": (good_body() + "[p2m]\nnoise_dbm = -90.0\n", "p2m"),
     "not TOML": ("radio_map = \n", "not valid TOML"),
+    "map error not a table": (good_body(max_steps="max_steps = 150\nmap_error = 3\n"), "map_error"),
+    "map error negative": (good_body() + "[map_error]\ndb = -1.0\n", "map_error: db must be"),
+    "map error corr zero": (good_body() + "[map_error]\ncorr_m = 0\n", "map_error: corr_m"),
+    "map error seed not an int": (good_body() + "[map_error]\nseed = 1.5\n", "map_error: seed"),
+    "map error unknown key": (good_body() + "[map_error]\nsigma = 3.0\n", "sigma"),
 }
 
 
@@ -260,6 +266,26 @@ def test_a_bad_file_is_one_error_line_naming_the_field(case, tmp_path, capsys):
     assert field in err and "Traceback" not in err, err
     with pytest.raises(UserError, match=field):
         load_scenario_file(path)
+
+
+def test_a_files_map_error_is_the_scenarios_and_an_env_setting_wins(tmp_path, capsys):
+    city_map().save(tmp_path / "city.npz")
+    body = good_body() + "[map_error]\ndb = 8\ncorr_m = 40.0\nseed = 2\n"
+    path = write_toml(tmp_path, body, stem="erred")
+    assert load_scenario_file(path).map_error == MapError(8.0, 40.0, 2)
+    core = TrajectoryCore(EnvConfig(scenario=str(path)), 1)
+    assert core.map_errors == [MapError(8.0, 40.0, 2)] and core.has_map_error
+    assert core.true_maps[0].meta["map_error"] == {"db": 8.0, "corr_m": 40.0, "seed": 2}
+    assert not TrajectoryCore(EnvConfig(scenario=str(path), map_error_db=0.0), 1).has_map_error
+    argv = ["plan", "--scenario", str(path), "--start", "95,35", "--target", "505,525", "--json"]
+    assert main(argv) == 0
+    assert json.loads(capsys.readouterr().out)["map_error"] == {
+        "db": 8.0,
+        "corr_m": 40.0,
+        "seed": 2,
+    }
+    assert main([*argv, "--map-error-db", "0"]) == 0
+    assert "true_map" not in json.loads(capsys.readouterr().out)
 
 
 def test_a_missing_scenario_file_is_refused(tmp_path, capsys):

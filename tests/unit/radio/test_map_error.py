@@ -85,6 +85,9 @@ def test_the_outage_rule_is_exact_for_rayleigh_fading():
     )
     np.testing.assert_array_equal(erred_outage(np.array([0.0, 1.0]), np.array([5.0, 5.0])), [0, 1])
     np.testing.assert_allclose(erred_outage(p, np.zeros(3)), p, rtol=1e-14)  # 0 dB: no change
+    # errors far beyond any radio's keep 0 and 1 and stay finite
+    huge = erred_outage(np.array([0.0, 1.0, 0.5, 0.5]), np.array([-5e3, 5e3, -5e3, 5e3]))
+    np.testing.assert_array_equal(huge, [0.0, 1.0, 1.0, 0.0])
 
 
 def test_a_true_map_is_a_radio_map():

@@ -56,7 +56,9 @@ def create_mission(
     body: MissionRequest, registry: RegistryDep, missions: MissionsDep, response: Response
 ) -> MissionAccepted:
     """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``; 422 if the
-    scenario or the base model is unknown, or a user or the area lies outside the map."""
+    scenario or the base model is unknown, a user or the area lies outside the map, or a
+    map error setting is out of range (``map_error_db`` >= 0, ``map_error_corr_m`` > 0,
+    both finite)."""
     tracked = plan_mission(
         scenarios.resolve(body.scenario),
         uav_id=body.uav_id,
@@ -66,6 +68,9 @@ def create_mission(
         seed=body.seed,
         within=body.within,
         sinr_threshold_db=body.sinr_threshold_db,
+        map_error_db=body.map_error_db,
+        map_error_corr_m=body.map_error_corr_m,
+        map_error_seed=body.map_error_seed,
     )
     mission = tracked.mission
     mission.base_model_id = base_model_id = _base_model_id(registry, body.base_model_id)

@@ -9,6 +9,7 @@ from pydantic import BaseModel, Field, model_validator
 from services.non_rt_ric.api.schemas.common import (
     MAX_USERS,
     AreaBody,
+    Finite,
     Id,
     Point,
     ScenarioName,
@@ -22,12 +23,34 @@ FINETUNE_EPISODES = 400
 """Default fine-tuning budget of a mission [episodes]."""
 MAX_FINETUNE_EPISODES = 5_000
 """Largest fine-tuning budget of a mission [episodes]."""
+DEFAULT_MAP_ERROR_CORR_M = 50.0
+"""Decorrelation distance of a mission's map error when the request gives none [m]."""
 
 
-class MissionRequest(DemandOptions):
+class MapErrorOptions(BaseModel):
+    """The map error a mission flies: the scenario's radio map is the map the UAV is given
+    (observations, planners); the true map, which produces the outage the UAV fine-tunes and
+    flies in, is it plus a spatially correlated log-normal SINR error
+    (:mod:`uavoran.radio.map_error`)."""
+
+    map_error_db: Finite = Field(
+        0.0, ge=0.0, description="standard deviation of the SINR error [dB]; 0: none"
+    )
+    map_error_corr_m: Finite = Field(
+        DEFAULT_MAP_ERROR_CORR_M,
+        gt=0.0,
+        description="decorrelation distance D of the error, autocorrelation exp(-d/D) [m]",
+    )
+    map_error_seed: int = Field(
+        0, ge=0, le=2**32 - 1, description="which error field (the same true map per seed)"
+    )
+
+
+class MissionRequest(MapErrorOptions, DemandOptions):
     """``POST /v1/missions``: the users (``users``), or the area they are in
     (``target_area``: users drawn in it, seeded by ``seed``), or neither (the scenario's
-    target area); p* is identified from them and the mission published to the UAV."""
+    target area); p* is identified from them and the mission published to the UAV, with the
+    map error its fine-tune and flight fly (``map_error_*``, none by default)."""
 
     uav_id: Id
     scenario: ScenarioName
@@ -109,7 +132,7 @@ class Finetune(BaseModel):
     episodes_budget: int
 
 
-class MissionView(MissionAccepted):
+class MissionView(MapErrorOptions, MissionAccepted):
     """A mission: as published, where it is, the trajectory so far and the outcome."""
 
     scenario: str
@@ -140,6 +163,9 @@ class MissionView(MissionAccepted):
             served_fraction=tracked.served_fraction,
             base_model_id=m.base_model_id,
             scenario=m.scenario,
+            map_error_db=m.map_error_db,
+            map_error_corr_m=m.map_error_corr_m or DEFAULT_MAP_ERROR_CORR_M,
+            map_error_seed=m.map_error_seed,
             detail=tracked.detail,
             users_xy_m=[[u.x_m, u.y_m] for u in m.users],
             target_area=AreaBody.of(area) if area is not None else None,
