@@ -1,0 +1,313 @@
+"""The planning Q-network: a learned reward over the city's map, propagated into values.
+
+1. **Encoder.** A small convolutional network reads the map (outage, no-fly, validity; see
+   :data:`uavoran.env.rasters.CHANNELS`) and gives each node the cost of entering it; the
+   distance to the target is charged at a learned rate per km, and the goal nodes (the map's
+   target channel) end a flight. So the reward ``R(y) = -(softplus(cost(y)) + rate * d(y))``.
+2. **Propagation.** The exact values of that reward over the 4-move lattice
+   (:func:`uavoran.model.propagation.propagate`: every Bellman iteration the map needs, however
+   large, in milliseconds). Computed once per (map, target, weights): acting reads a table of
+   every node's Q (:func:`q_tables`, :class:`PlanningPolicy`). Learning treats the values as
+   targets, as temporal-difference learning does: the gradient reaches the reward of the
+   node and its neighbours, which the encoder recomputes around each state.
+3. **Head.** The planning ``Q(x, a) = R(y) + cont(y) V(y)`` at the UAV's node (a refused move
+   stays: ``R(x) - refuse + gamma V(x)``), plus a small dueling correction that reads the
+   planning advantages, the map's fine patch around the UAV and the last move (its output
+   layer starts at zero: an untrained head adds nothing).
+
+Everything is a function of the map, the UAV's node, the target and the last move
+(:class:`MapBatch`): no position on any map is learned, so one network flies any city.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from torch import nn
+from torch.nn import functional as F
+
+from uavoran.model.propagation import MOVE_SHIFTS, propagate, q_maps
+
+
+@dataclass(frozen=True)
+class PlanningConfig:
+    """The planning network's layers and the MDP its propagation solves.
+
+    Attributes:
+        gamma: discount of the propagation (the learner's).
+        step_m: lattice spacing, one node per step [m].
+        distance_metric: the distance the reward charges, "manhattan" or "euclidean".
+        encoder_channels: widths of the 3 x 3 convolutions of the encoder.
+        patch_radius: the head reads the map's outage and no-fly within this many nodes.
+        head_hidden: width of the head's hidden layer.
+    """
+
+    gamma: float = 0.99
+    step_m: float = 10.0
+    distance_metric: str = "manhattan"
+    encoder_channels: tuple[int, ...] = (16, 16)
+    patch_radius: int = 1
+    head_hidden: int = 32
+
+
+@dataclass
+class MapBatch:
+    """States over a few maps: what the planning network reads.
+
+    Attributes:
+        maps: ``(M, 4, H, W)`` float32, the map channels (one per distinct map and target).
+        index: ``(B,)`` int64, the map of each state.
+        nodes: ``(B, 2)`` int64, the UAV's node ``(b, a)`` on its map.
+        targets: ``(M, 2)`` float32, each map's target in node units ``(b, a)`` (fractional).
+        last_move: ``(B,)`` int64, the last move made (-1: none yet).
+    """
+
+    maps: torch.Tensor
+    index: torch.Tensor
+    nodes: torch.Tensor
+    targets: torch.Tensor
+    last_move: torch.Tensor
+
+
+@dataclass
+class Plan:
+    """The planning network's view of each map ``(M, H, W)`` (no gradients): reward of entering
+    each node, continuation, free nodes and the propagated values."""
+
+    reward: torch.Tensor
+    cont: torch.Tensor
+    free: torch.Tensor
+    value: torch.Tensor
+
+
+@dataclass
+class Prepared:
+    """A plan's canvases padded for :meth:`PlanningQNetwork.q_from_plan`: the encoder's
+    inputs, the values, continuations and free nodes, and the head's outage/no-fly patches."""
+
+    inputs: torch.Tensor
+    value: torch.Tensor
+    cont: torch.Tensor
+    free: torch.Tensor
+    patches: torch.Tensor
+
+
+_PAD_VALUES = (0.0, 1.0, 0.0)
+"""Outside the canvas: no outage, no-fly, not valid (the encoder's inputs)."""
+
+
+def _padded(maps: torch.Tensor, pad: int) -> torch.Tensor:
+    """The encoder's inputs (outage, no-fly, valid) ``(M, 3, H + 2 pad, W + 2 pad)``."""
+    channels = [
+        F.pad(maps[:, c : c + 1], (pad,) * 4, value=v)
+        for c, v in zip((0, 1, 3), _PAD_VALUES, strict=True)
+    ]
+    return torch.cat(channels, dim=1)
+
+
+class PlanningQNetwork(nn.Module):
+    """``Q(state, a)`` from the map by value propagation (module docstring)."""
+
+    def __init__(self, config: PlanningConfig, n_actions: int = 4) -> None:
+        super().__init__()
+        if n_actions != len(MOVE_SHIFTS):
+            raise ValueError("the planning network flies the 4-move lattice")
+        self.config = config
+        layers: list[nn.Module] = []
+        width = 3
+        for c in config.encoder_channels:
+            layers += [nn.Conv2d(width, c, 3), nn.ReLU()]
+            width = c
+        layers.append(nn.Conv2d(width, 1, 1))
+        self.encoder = nn.Sequential(*layers)
+        self.reach = len(config.encoder_channels)  # the encoder reads this many nodes around
+        # softplus(raw) per km of distance and per refused move, in reward units
+        self.distance_rate = nn.Parameter(torch.tensor(-1.5))
+        self.refuse_raw = nn.Parameter(torch.tensor(-2.2))
+        side = 2 * config.patch_radius + 1
+        # the head's first layer: weights over the outage and no-fly patch around the node
+        # (a convolution over the whole map for a Q table), the planning advantages and the
+        # last move
+        self.head_patch = nn.Conv2d(2, config.head_hidden, side)
+        self.head_state = nn.Linear(4 + 4, config.head_hidden, bias=False)
+        self.head_out = nn.Linear(config.head_hidden, 1 + n_actions)
+        nn.init.zeros_(self.head_out.weight)
+        nn.init.zeros_(self.head_out.bias)
+
+    # ------------------------------------------------------------------ the reward
+    @property
+    def refuse(self) -> torch.Tensor:
+        """The learned extra cost of a refused move."""
+        return F.softplus(self.refuse_raw)
+
+    def _distance_km(self, b: torch.Tensor, a: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+        """Distance [km] of nodes ``(b, a)`` to targets (broadcast, node units)."""
+        db, da = b - target[..., 0], a - target[..., 1]
+        if self.config.distance_metric == "manhattan":
+            return (db.abs() + da.abs()) * self.config.step_m / 1000.0
+        return torch.hypot(db, da) * self.config.step_m / 1000.0
+
+    def _reward(self, cost: torch.Tensor, distance_km: torch.Tensor) -> torch.Tensor:
+        return -(F.softplus(cost) + F.softplus(self.distance_rate) * distance_km)
+
+    def plan(self, maps: torch.Tensor, targets: torch.Tensor) -> Plan:
+        """The exact values of the learned reward on maps ``(M, 4, H, W)`` (no gradients)."""
+        with torch.no_grad():
+            cost = self.encoder(_padded(maps, self.reach))[:, 0]
+            h, w = maps.shape[-2:]
+            b = torch.arange(h, dtype=maps.dtype).view(1, h, 1)
+            a = torch.arange(w, dtype=maps.dtype).view(1, 1, w)
+            reward = self._reward(cost, self._distance_km(b, a, targets.view(-1, 1, 1, 2)))
+            goal = maps[:, 2] > 0.5
+            free = (maps[:, 1] < 0.5) & (maps[:, 3] > 0.5)
+            cont = torch.where(goal, 0.0, self.config.gamma).to(reward.dtype)
+            refuse, gamma = float(self.refuse), self.config.gamma
+            value = np.stack(
+                [
+                    propagate(r, c, f, refuse, gamma)
+                    for r, c, f in zip(
+                        reward.double().numpy(), cont.double().numpy(), free.numpy(), strict=True
+                    )
+                ]
+            )
+        return Plan(reward, cont, free, torch.from_numpy(value).to(reward.dtype))
+
+    # ------------------------------------------------------------------ acting
+    def prepare(self, plan: Plan, maps: torch.Tensor) -> Prepared:
+        """The padded canvases :meth:`q_from_plan` reads, built once per plan."""
+        r = self.config.patch_radius
+        outage = F.pad(maps[:, :1], (r,) * 4, value=0.0)
+        nofly = F.pad(maps[:, 1:2], (r,) * 4, value=1.0)  # off the map: blocked
+        return Prepared(
+            inputs=_padded(maps, self.reach + 1),
+            value=F.pad(plan.value, (1,) * 4),
+            cont=F.pad(plan.cont, (1,) * 4),
+            free=F.pad(plan.free, (1,) * 4),
+            patches=torch.cat([outage, nofly], dim=1),
+        )
+
+    def q_from_plan(
+        self, plan: Plan, batch: MapBatch, prepared: Prepared | None = None
+    ) -> torch.Tensor:
+        """``Q`` ``(B, 4)`` of the batch's states on their maps' plans, differentiable in
+        every weight: the reward of the node and its neighbours is recomputed around each state
+        (the values are the plan's, as targets are in temporal-difference learning).
+        ``prepared``: :meth:`prepare` of this plan and the batch's maps, where reused."""
+        cfg = self.config
+        pre = self.prepare(plan, batch.maps) if prepared is None else prepared
+        m, b, a = batch.index, batch.nodes[:, 0], batch.nodes[:, 1]
+        # the encoder on the (2 reach + 3)-wide crop around each node gives the cost of the
+        # node and its 8 neighbours
+        side = 2 * (self.reach + 1) + 1
+        rows = (b[:, None] + torch.arange(side)[None, :])[:, :, None]
+        cols = (a[:, None] + torch.arange(side)[None, :])[:, None, :]
+        crops = pre.inputs[m[:, None, None], :, rows, cols].permute(0, 3, 1, 2)  # (B, 3, s, s)
+        cost = self.encoder(crops)[:, 0]  # (B, 3, 3): nodes b-1..b+1, a-1..a+1
+        targets = batch.targets[m]
+        value, cont, free = pre.value, pre.cont, pre.free
+
+        def reward_at(db: int, da: int) -> torch.Tensor:
+            d = self._distance_km((b + db).to(targets.dtype), (a + da).to(targets.dtype), targets)
+            return self._reward(cost[:, 1 + db, 1 + da], d)
+
+        here_r = reward_at(0, 0)
+        stay = here_r - self.refuse + cfg.gamma * value[m, b + 1, a + 1]
+        q = []
+        for db, da in MOVE_SHIFTS:
+            yb, ya = b + 1 + db, a + 1 + da
+            entry = reward_at(db, da) + cont[m, yb, ya] * value[m, yb, ya]
+            q.append(torch.where(free[m, yb, ya], entry, stay))
+        q_plan = torch.stack(q, dim=1)
+        # the head: the patch around the node, the planning advantages, the last move
+        patch_side = 2 * cfg.patch_radius + 1
+        both = pre.patches
+        prow = (b[:, None] + torch.arange(patch_side)[None, :])[:, :, None]
+        pcol = (a[:, None] + torch.arange(patch_side)[None, :])[:, None, :]
+        patch = both[m[:, None, None], :, prow, pcol].permute(0, 3, 1, 2)  # (B, 2, s, s)
+        from_patch = F.linear(
+            patch.flatten(1), self.head_patch.weight.flatten(1), self.head_patch.bias
+        )
+        last = F.one_hot(batch.last_move.clamp(min=0), 4).to(q_plan.dtype)
+        last = last * (batch.last_move >= 0).to(q_plan.dtype)[:, None]
+        advantage = q_plan - q_plan.amax(dim=1, keepdim=True)
+        hidden = F.relu(from_patch + self.head_state(torch.cat([advantage, last], dim=1)))
+        out = self.head_out(hidden)
+        correction = out[:, :1] + out[:, 1:] - out[:, 1:].mean(dim=1, keepdim=True)
+        return q_plan + correction
+
+    def forward(self, batch: MapBatch) -> torch.Tensor:
+        """``Q`` ``(B, 4)``: plan every map of the batch, then read each state's Q."""
+        return self.q_from_plan(self.plan(batch.maps, batch.targets), batch)
+
+
+LAST_MOVES = 5
+"""The last-move cases a Q table holds: none yet (-1), then each of the four moves."""
+
+
+def q_tables(
+    network: PlanningQNetwork, maps: torch.Tensor, targets: torch.Tensor, plan: Plan | None = None
+) -> np.ndarray:
+    """Greedy-time Q of every node of maps ``(M, 4, H, W)``: ``(M, LAST_MOVES, 4, H, W)``
+    float32, indexed by ``last_move + 1`` (no gradients). The same numbers as
+    :meth:`PlanningQNetwork.q_from_plan`, computed densely over the rasters (from ``plan``
+    where the maps' plan is at hand)."""
+    cfg = network.config
+    with torch.no_grad():
+        plan = network.plan(maps, targets) if plan is None else plan
+        q_plan = q_maps(plan.reward, plan.cont, plan.free, plan.value, network.refuse, cfg.gamma)
+        advantage = q_plan - q_plan.amax(dim=1, keepdim=True)  # (M, 4, H, W)
+        w_state = network.head_state.weight  # (hidden, 8)
+        r = cfg.patch_radius
+        outage = F.pad(maps[:, :1], (r,) * 4, value=0.0)
+        nofly = F.pad(maps[:, 1:2], (r,) * 4, value=1.0)
+        base = network.head_patch(torch.cat([outage, nofly], dim=1))
+        base = base + torch.einsum("ks,mshw->mkhw", w_state[:, :4], advantage)
+        tables = []
+        for last in range(-1, 4):
+            hidden = base if last < 0 else base + w_state[:, 4 + last].view(1, -1, 1, 1)
+            out = torch.einsum("ok,mkhw->mohw", network.head_out.weight, F.relu(hidden))
+            out = out + network.head_out.bias.view(1, -1, 1, 1)
+            tables.append(q_plan + out[:, :1] + out[:, 1:] - out[:, 1:].mean(dim=1, keepdim=True))
+    return torch.stack(tables, dim=1).numpy()
+
+
+class PlanningPolicy:
+    """Greedy actions of a planning network over map observations.
+
+    The Q of every node is computed once per (map, target) (:func:`q_tables`) and kept in a
+    cache of ``capacity`` maps, so acting is a lookup. Observations are duck-typed: ``keys``,
+    ``maps(which)``, ``targets``, ``index``, ``nodes`` and ``last_move`` as
+    :class:`uavoran.env.map_observation.MapObservation` has them.
+    """
+
+    def __init__(self, network: PlanningQNetwork, capacity: int = 256) -> None:
+        self.network = network.eval()
+        self.capacity = capacity
+        self._tables: dict[str, np.ndarray] = {}
+
+    def clear(self) -> None:
+        """Forget every cached table (after the weights changed)."""
+        self._tables.clear()
+
+    def q_values(self, obs) -> np.ndarray:
+        """``Q`` ``(n, 4)`` of every UAV of a map observation."""
+        missing = [m for m, key in enumerate(obs.keys) if key not in self._tables]
+        for m in missing:
+            maps = torch.from_numpy(obs.maps([m]))
+            target = torch.from_numpy(obs.targets[m])
+            if len(self._tables) >= self.capacity:
+                self._tables.pop(next(iter(self._tables)))
+            self._tables[obs.keys[m]] = q_tables(self.network, maps, target.view(1, 2))[0]
+        out = np.empty((len(obs.index), 4), dtype=np.float32)
+        for m, key in enumerate(obs.keys):
+            rows = np.flatnonzero(obs.index == m)
+            if rows.size:
+                b, a = obs.nodes[rows, 0], obs.nodes[rows, 1]
+                out[rows] = self._tables[key][obs.last_move[rows] + 1, :, b, a]
+        return out
+
+    def __call__(self, obs) -> np.ndarray:
+        """Greedy actions ``(n,)``."""
+        return self.q_values(obs).argmax(axis=1)
