@@ -530,10 +530,54 @@ def cmd_train(args: argparse.Namespace) -> int:
 
 
 def cmd_pretrain(args: argparse.Namespace) -> int:
+    if args.learner == "mlp-rl":
+        return _pretrain_mlp_rl(args)
+    from dataclasses import fields
+
+    from uavoran.agent.pretrain import STATE_FILE, PretrainConfig, run
+
+    out = Path(args.out)
+    if (out / STATE_FILE).exists() and not args.overwrite:
+        if not args.json:
+            print(f"resuming the run in {out}", file=sys.stderr)
+    else:
+        check_out_dir(args.out, args.overwrite)
+        if args.overwrite and (out / STATE_FILE).exists():
+            (out / STATE_FILE).unlink()
+    if args.max_episodes is not None or args.max_time_s is not None:
+        raise UserError("--max-episodes and --max-time-s are budgets of --learner mlp-rl")
+    names = {f.name for f in fields(PretrainConfig)}
+    overrides = {k: getattr(args, k) for k in ("cities", "seed", "updates") if k in names}
+    config = PretrainConfig(**{k: v for k, v in overrides.items() if v is not None})
+    if args.address:
+        from uavoran.cluster import one_cpu_task, ray_session
+
+        with ray_session(args.address) as ray:
+            task = one_cpu_task(ray, run)
+            summary = ray.get(task.remote(config, out.resolve(), False))
+    else:
+        summary = run(config, out, progress=not args.json)
+    _emit(
+        args,
+        summary,
+        f"pre-trained {summary['model_id']} in {out}: {summary['updates']} updates, "
+        f"{summary['cpu_s']:.0f} CPU-s (speed index {summary['speed_index']:.0f}); validation "
+        f"(best at {summary['best_updates']}): success "
+        f"{summary['validation']['success_rate']:.3f}, gap "
+        f"{summary['validation']['optimality_gap']:.3f}",
+    )
+    return 0
+
+
+def _pretrain_mlp_rl(args: argparse.Namespace) -> int:
+    """The MLP generalist by reinforcement learning over the pool (the earlier generalist)."""
     from uavoran.agent.config import generalist_config
     from uavoran.agent.trainer import train, write_outputs
     from uavoran.env.generated import PRETRAIN_POOL
 
+    cities = 64 if args.cities is None else args.cities
+    if cities > 64:
+        raise UserError("--learner mlp-rl trains on at most 64 cities")
     check_out_dir(args.out, args.overwrite)
     overrides: dict[str, Any] = {
         "seed": args.seed,
@@ -545,7 +589,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     for name in ("max_episodes", "max_time_s"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
-    config = generalist_config(f"{PRETRAIN_POOL}-{args.cities}", **overrides)
+    config = generalist_config(f"{PRETRAIN_POOL}-{cities}", **overrides)
     result = train(config, progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
@@ -604,24 +648,35 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     from uavoran.model.policy import GreedyPolicy
 
     model = load_model_ref(args.model)
-    # the observation is the model's own (its spec), the rest of the env its run's
-    config = apply_spec(TrainConfig.from_dict(model.config), model.spec)
-    env = replace(
-        config.env, scenario=_scenario_ref(args.scenario) if args.scenario else model.scenario
-    )
-    env = _with_map_error(env, args)  # unset: the run's
+    scenario = _scenario_ref(args.scenario) if args.scenario else model.scenario
     if args.episodes < 1:
         raise UserError("--episodes must be at least 1")
-    seed = config.run.eval_seed if args.seed is None else args.seed
+    if model.plans:
+        from uavoran.agent.pretrain import VALIDATION_SEED
+        from uavoran.env.presets import training_env_config
+        from uavoran.model.planning import PlanningPolicy
+
+        # a planning network reads the map: the training env of the scenario flown
+        env = _with_map_error(training_env_config(scenario), args)
+        own_seed = VALIDATION_SEED
+        policy = PlanningPolicy.of(model)
+    else:
+        # the observation is the model's own (its spec), the rest of the env its run's
+        config = apply_spec(TrainConfig.from_dict(model.config), model.spec)
+        env = _with_map_error(replace(config.env, scenario=scenario), args)  # unset: the run's
+        own_seed = config.run.eval_seed
+        policy = GreedyPolicy(model).actions
+    seed = own_seed if args.seed is None else args.seed
     eval_set = EvaluationSet(env, args.episodes, seed)
-    check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation, env)
-    result, paths = eval_set.evaluate(GreedyPolicy(model).actions, record_paths=True)
+    if not model.plans:
+        check_compatible(model, eval_set.core.obs_dim, model.n_actions, env.observation, env)
+    result, paths = eval_set.evaluate(policy, record_paths=True)
     report = {
         "model_id": model.model_id,
         "scenario": env.scenario,
         "episodes": args.episodes,
         "seed": seed,
-        "held_out": seed != config.run.eval_seed,
+        "held_out": seed != own_seed,
         "map_error": eval_set.core.map_errors[0].to_dict(),
         **result.to_dict(),
     }
@@ -848,21 +903,34 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", required=True)
     p.set_defaults(func=cmd_train)
     p = sub.add_parser(
-        "pretrain", parents=[js], help="pre-train the generalist over generated cities"
+        "pretrain",
+        parents=[js],
+        help="pre-train the planning generalist over generated cities (distilled from the "
+        "exact optimum; resumes the run in --out)",
     )
-    p.add_argument("--out", required=True, help="output folder")
+    p.add_argument("--out", required=True, help="output folder (a run's state there resumes)")
+    p.add_argument(
+        "--learner",
+        choices=("distill", "mlp-rl"),
+        default="distill",
+        help="distill: the planning network from the exact teacher (default); mlp-rl: the "
+        "MLP generalist by reinforcement learning alone",
+    )
     p.add_argument(
         "--cities",
-        type=at_least(1, at_most=64),
-        default=64,
-        help="generated cities gen-0 ... gen-(N-1)",
+        type=at_least(1, at_most=4096),
+        help="generated cities gen-0 ... gen-(N-1) (default 256; mlp-rl: 64, at most 64)",
     )
+    p.add_argument("--updates", type=at_least(1), help="distillation updates (default 1500)")
     p.add_argument("--seed", type=at_least(0), default=0)
-    p.add_argument("--max-episodes", type=at_least(1), help="episode budget (default 30000)")
+    p.add_argument(
+        "--address", help="run on the Ray cluster at this address (the folder must be shared)"
+    )
+    p.add_argument("--max-episodes", type=at_least(1), help="mlp-rl: episode budget (30000)")
     p.add_argument(
         "--max-time-s",
         type=real(above=0),
-        help="training-time budget [s], evaluations excluded",
+        help="mlp-rl: training-time budget [s], evaluations excluded",
     )
     p.add_argument("--overwrite", action="store_true", help="replace a run already in --out")
     p.set_defaults(func=cmd_pretrain)
@@ -884,7 +952,10 @@ def build_parser() -> argparse.ArgumentParser:
         parents=[js, maperr],
         help="score a model's greedy policy against the planner (map error unset: its run's)",
     )
-    p.add_argument("model", help="model file (.safetensors), or generalist (the shipped one)")
+    p.add_argument(
+        "model",
+        help="model file (.safetensors), or a shipped one: generalist, planning-generalist",
+    )
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
     p.add_argument("--episodes", type=at_least(1), default=200, help="fixed evaluation episodes")
     p.add_argument(

@@ -44,7 +44,9 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.lattice import actions_along
 from uavoran.planner import Plan, Planner
 
-Policy = Callable[[np.ndarray], np.ndarray]
+Policy = Callable[[Any], np.ndarray]
+"""Actions ``(n,)`` of observations: flat ones ``(n, obs_dim)``, or a map observation
+(:class:`uavoran.env.map_observation.MapObservation`) where the policy has ``reads_map``."""
 
 
 @dataclass
@@ -107,6 +109,7 @@ class EvaluationSet:
         self.optimal_steps = np.array([p.steps for p in plans])
         self.optimal_outage = np.array([p.outage_events for p in plans], dtype=np.float64)
         self._given_baseline: EvaluationResult | None = None
+        self._map_observer = None  # built for the first policy that reads the map
 
     def _plan(self, planners: list[Planner]) -> list[Plan]:
         tolerance_m = self.env_config.reach_tolerance_m
@@ -149,8 +152,15 @@ class EvaluationSet:
         steps = np.zeros(n)
         outage = np.zeros(n)
         paths = [[p.copy()] for p in self.starts] if record_paths else []
+        observe = core.observe
+        if getattr(policy, "reads_map", False):
+            if self._map_observer is None:
+                from uavoran.env.map_observation import MapObserver
+
+                self._map_observer = MapObserver(core)
+            observe = self._map_observer.observe
         while active.any():
-            actions = policy(core.observe())
+            actions = policy(observe())
             before = core.pos.copy()
             out = core.step(actions)
             core.pos[~active] = before[~active]  # finished UAVs stay put

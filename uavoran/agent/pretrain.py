@@ -25,18 +25,26 @@ from typing import Any
 
 import numpy as np
 import torch
+from safetensors.torch import load, save
 from torch.nn import functional as F
 
+from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.teacher import exact_q, label
+from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler
-from uavoran.env.generated import PREFIX
+from uavoran.env.generated import PREFIX, PRETRAIN_POOL
 from uavoran.env.presets import training_env_config
 from uavoran.env.rasters import LatticeRaster
 from uavoran.env.scenarios import get_scenario
-from uavoran.model.planning import MapBatch, Plan, PlanningConfig, PlanningQNetwork
+from uavoran.errors import UserError
+from uavoran.jsonio import strict_json
+from uavoran.model.checkpoint import SavedModel, header_metadata, new_model_id, save_model
+from uavoran.model.planning import MapBatch, Plan, PlanningPolicy, PlanningQNetwork
 from uavoran.model.propagation import MOVE_SHIFTS, hover_floor
+from uavoran.model.spec import PlanningConfig, PlanningSpec
 from uavoran.planner import Planner
+from uavoran.speed import speed_index
 
 VALIDATION_CITIES = tuple(f"{PREFIX}{i}" for i in range(1000, 1008)) + ("florence", "san_francisco")
 """Where pre-training chooses: generated cities outside any pool, and two real ones."""
@@ -71,7 +79,7 @@ class PretrainConfig:
     """
 
     cities: int = 256
-    updates: int = 2000
+    updates: int = 1500
     maps_per_update: int = 8
     states_per_map: int = 64
     dagger_fraction: float = 0.5
@@ -82,8 +90,8 @@ class PretrainConfig:
     forcing_weight: float = 1.0
     rank_margin: float = 0.02
     seed: int = 0
-    validate_every: int = 250
-    validation_episodes: int = 100
+    validate_every: int = 500
+    validation_episodes: int = 50
     validation: tuple[str, ...] = VALIDATION_CITIES
     gamma: float = 0.99
     reward_scale: float = 0.1
@@ -262,6 +270,7 @@ class Distiller:
         self.optimizer = torch.optim.Adam(self.network.parameters(), lr=config.lr)
         self._cities: dict[int, City] = {}
         self.updates_done = 0
+        self.best: dict[str, torch.Tensor] | None = None  # weights of the best validation
         self._queue: list[tuple[Episode, tuple[np.ndarray, np.ndarray]]] = []
 
     def city(self, i: int) -> City:
@@ -332,6 +341,182 @@ class Distiller:
         }
 
 
+def validation_sets(config: PretrainConfig) -> dict[str, EvaluationSet]:
+    """The fixed evaluation set of each validation city (the training env, launch-area
+    starts, seed :data:`VALIDATION_SEED`)."""
+    return {
+        name: EvaluationSet(training_env_config(name), config.validation_episodes, VALIDATION_SEED)
+        for name in config.validation
+    }
+
+
+def validate(network: PlanningQNetwork, sets: dict[str, EvaluationSet]) -> dict[str, Any]:
+    """Greedy success and optimality gap (failures charged) in each validation city, and
+    their means (the selection score: the mean gap)."""
+    policy = PlanningPolicy(network)
+    cities = {}
+    for name, eval_set in sets.items():
+        result, _ = eval_set.evaluate(policy)
+        cities[name] = {
+            "success_rate": result.success_rate,
+            "optimality_gap": result.optimality_gap,
+        }
+    return {
+        "success_rate": float(np.mean([c["success_rate"] for c in cities.values()])),
+        "optimality_gap": float(np.mean([c["optimality_gap"] for c in cities.values()])),
+        "cities": cities,
+    }
+
+
+VALIDATION_SEED = 2024
+"""Seed of the validation episodes."""
+STATE_FILE, MODEL_FILE, SUMMARY_FILE = "state.safetensors", "model.safetensors", "summary.json"
+
+
+def planning_model(network: PlanningQNetwork, config: PretrainConfig, metrics: dict) -> SavedModel:
+    """The network as a saved planning model of the pool."""
+    state = {k: v.detach().clone() for k, v in network.state_dict().items()}
+    scenario = f"{PRETRAIN_POOL}-{config.cities}"
+    spec = PlanningSpec(
+        network=config.network,
+        n_actions=4,
+        reach_tolerance_m=training_env_config(f"{PREFIX}0").reach_tolerance_m,
+        reward_scale=config.reward_scale,
+    )
+    return SavedModel(
+        state_dict=state,
+        model_id=new_model_id(scenario, state),
+        scenario=scenario,
+        parent=None,
+        spec=spec,
+        config=config_to_dict(config),
+        metrics=metrics,
+    )
+
+
+def save_state(path: Path, distiller: Distiller, record: dict[str, Any]) -> None:
+    """Everything a resumed run needs: weights, the optimizer's moments, the draws' state and
+    the record so far (one safetensors file, written atomically)."""
+    tensors = {
+        f"network.{k}": v.detach().clone() for k, v in distiller.network.state_dict().items()
+    }
+    optim = distiller.optimizer.state_dict()
+    for i, moments in optim["state"].items():
+        for name, value in moments.items():
+            tensors[f"optim.{i}.{name}"] = torch.as_tensor(value).clone()
+    if distiller.best is not None:
+        tensors |= {f"best.{k}": v for k, v in distiller.best.items()}
+    meta = {
+        "updates_done": str(distiller.updates_done),
+        "rng": json.dumps(distiller.rng.bit_generator.state),
+        "record": strict_json(record),
+        "config": strict_json(config_to_dict(distiller.config)),
+    }
+    tmp = path.with_suffix(".tmp")
+    tmp.write_bytes(save(tensors, metadata=meta))
+    tmp.replace(path)
+
+
+def load_state(path: Path, distiller: Distiller) -> dict[str, Any]:
+    """Restore :func:`save_state`'s file into ``distiller``; the record so far. A state of
+    other settings is refused (but for ``updates``: a run may be extended)."""
+    data = path.read_bytes()
+    meta = header_metadata(data)
+    saved = json.loads(meta["config"])
+    wanted = json.loads(strict_json(config_to_dict(distiller.config)))
+    differ = sorted(k for k in wanted if k != "updates" and saved.get(k) != wanted[k])
+    if differ:
+        raise UserError(
+            f"{path} is the state of a run with other settings ({', '.join(differ)}): resume "
+            "it with its own, or start over with --overwrite"
+        )
+    tensors = load(data)
+    distiller.network.load_state_dict(
+        {k[len("network.") :]: v for k, v in tensors.items() if k.startswith("network.")}
+    )
+    optim = distiller.optimizer.state_dict()
+    state: dict[int, dict[str, torch.Tensor]] = {}
+    for key, value in tensors.items():
+        if key.startswith("optim."):
+            _, i, name = key.split(".", 2)
+            state.setdefault(int(i), {})[name] = value
+    distiller.optimizer.load_state_dict({"state": state, "param_groups": optim["param_groups"]})
+    best = {k[len("best.") :]: v for k, v in tensors.items() if k.startswith("best.")}
+    distiller.best = best or None
+    distiller.updates_done = int(meta["updates_done"])
+    distiller.rng.bit_generator.state = json.loads(meta["rng"])
+    return json.loads(meta["record"])
+
+
+def run(config: PretrainConfig, out: Path, progress: bool = True) -> dict[str, Any]:
+    """Distil for ``config.updates`` updates into ``out`` (resuming from its state file where
+    one is there), validating every ``validate_every`` updates; writes the model of the best
+    validation (:data:`MODEL_FILE`) and the run's summary (:data:`SUMMARY_FILE`)."""
+    from tqdm import tqdm
+
+    # its kernels are small: on one thread they ran 2x faster than on two on 2 cores
+    use_cpu_threads(1)
+    out.mkdir(parents=True, exist_ok=True)
+    distiller = Distiller(config)
+    state_path = out / STATE_FILE
+    record: dict[str, Any] = {"validations": [], "train_cpu_s": 0.0, "validation_cpu_s": 0.0}
+    if state_path.exists():
+        record = load_state(state_path, distiller)
+    sets = validation_sets(config)
+    speed = speed_index()
+    bar = tqdm(
+        total=config.updates,
+        initial=distiller.updates_done,
+        disable=not progress,
+        desc="pretrain",
+        unit="update",
+    )
+    terms: dict[str, float] = {}
+    while distiller.updates_done < config.updates:
+        t0 = time.process_time()
+        terms = distiller.update()
+        record["train_cpu_s"] += time.process_time() - t0
+        bar.update(1)
+        bar.set_postfix(huber=f"{terms['huber']:.3f}", agree=f"{terms['agreement']:.2f}")
+        done = distiller.updates_done
+        if done % config.validate_every == 0 or done == config.updates:
+            t0 = time.process_time()
+            scores = validate(distiller.network, sets)
+            record["validation_cpu_s"] += time.process_time() - t0
+            best = min((v["optimality_gap"] for v in record["validations"]), default=np.inf)
+            record["validations"].append({"updates": done, **scores, **terms})
+            if scores["optimality_gap"] < best:
+                distiller.best = {
+                    k: v.detach().clone() for k, v in distiller.network.state_dict().items()
+                }
+                record["best_updates"] = done
+            save_state(state_path, distiller, record)
+    bar.close()
+    network = PlanningQNetwork(config.network)
+    network.load_state_dict(distiller.best or distiller.network.state_dict())
+    best_row = next(v for v in record["validations"] if v["updates"] == record.get("best_updates"))
+    metrics = {
+        "best_updates": record["best_updates"],
+        "validation": best_row,
+        "train_cpu_s": record["train_cpu_s"],
+        "validation_cpu_s": record["validation_cpu_s"],
+        "speed_index": speed,
+    }
+    model = planning_model(network, config, metrics)
+    save_model(out / MODEL_FILE, model)
+    summary = {
+        "model_id": model.model_id,
+        "updates": distiller.updates_done,
+        "labelled_states": distiller.updates_done * config.maps_per_update * config.states_per_map,
+        "cpu_s": record["train_cpu_s"] + record["validation_cpu_s"],
+        **metrics,
+        "validations": record["validations"],
+        "config": config_to_dict(config),
+    }
+    write_json(out / SUMMARY_FILE, summary)
+    return summary
+
+
 def config_to_dict(config: PretrainConfig) -> dict[str, Any]:
     """JSON-able form."""
     return asdict(config)
@@ -339,4 +524,4 @@ def config_to_dict(config: PretrainConfig) -> dict[str, Any]:
 
 def write_json(path: Path, data: dict[str, Any]) -> None:
     """Strict JSON to ``path``."""
-    path.write_text(json.dumps(data, indent=2, allow_nan=False))
+    path.write_text(strict_json(data, indent=2))

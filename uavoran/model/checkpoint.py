@@ -1,6 +1,7 @@
 """Models on disk: safetensors weights plus JSON metadata (never pickle).
 
-Metadata keys (all strings, as safetensors stores them): ``format`` (:data:`FORMAT`),
+Metadata keys (all strings, as safetensors stores them): ``format`` (:data:`FORMAT`, or
+:data:`PLANNING_FORMAT` for a planning network),
 ``model_id``, ``scenario``, ``parent`` (model id or empty), ``spec`` (the
 :class:`~uavoran.model.spec.ModelSpec` as JSON: what the network is and reads, which it is
 rebuilt from), ``config`` (the TrainConfig of the run that trained it, as JSON: a record, never
@@ -28,11 +29,23 @@ from safetensors.torch import load, save
 
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
-from uavoran.model.spec import ModelSpec, spec_from_dict, spec_from_v2
+from uavoran.model.spec import (
+    ModelSpec,
+    PlanningSpec,
+    planning_spec_from_dict,
+    spec_from_dict,
+    spec_from_v2,
+)
 
 FORMAT = "uavoran-dqn-v3"
-"""The model file format this version writes (and reads)."""
-READABLE_FORMATS = {FORMAT: spec_from_dict, "uavoran-dqn-v2": spec_from_v2}
+"""The model file format this version writes for Q-networks over a flat observation."""
+PLANNING_FORMAT = "uavoran-planning-v1"
+"""The model file format of planning networks (:class:`~uavoran.model.spec.PlanningSpec`)."""
+READABLE_FORMATS = {
+    FORMAT: spec_from_dict,
+    PLANNING_FORMAT: planning_spec_from_dict,
+    "uavoran-dqn-v2": spec_from_v2,
+}
 """Formats read, each with its spec parser (v2 kept the layers beside the observation)."""
 OLD_FORMATS = ("uavoran-dqn-v1",)
 """Earlier formats, refused with a way to a new file."""
@@ -47,7 +60,8 @@ class SavedModel:
         model_id: unique id (:func:`new_model_id`).
         scenario: the scenario it was trained in.
         parent: the model it was warm-started from, or None.
-        spec: what the network is and reads; it is rebuilt from this alone.
+        spec: what the network is and reads; it is rebuilt from this alone (a
+            :class:`~uavoran.model.spec.PlanningSpec` for a planning network).
         config: the training run's config (:meth:`TrainConfig.to_dict`), a record.
         metrics: the run's metrics.
     """
@@ -56,14 +70,19 @@ class SavedModel:
     model_id: str
     scenario: str
     parent: str | None
-    spec: ModelSpec
+    spec: ModelSpec | PlanningSpec
     config: dict[str, Any]
     metrics: dict[str, Any]
 
     @property
+    def plans(self) -> bool:
+        """Whether this is a planning network (it reads maps, not a flat observation)."""
+        return isinstance(self.spec, PlanningSpec)
+
+    @property
     def obs_dim(self) -> int:
-        """Length of the observation the network reads."""
-        return self.spec.obs_dim
+        """Length of the flat observation the network reads (0 for a planning network)."""
+        return 0 if isinstance(self.spec, PlanningSpec) else self.spec.obs_dim
 
     @property
     def n_actions(self) -> int:
@@ -72,13 +91,16 @@ class SavedModel:
 
     @property
     def hidden(self) -> tuple[int, ...]:
-        """Widths of the network's shared trunk."""
+        """Widths of the network's shared trunk (a planning network's head)."""
+        if isinstance(self.spec, PlanningSpec):
+            return (self.spec.network.head_hidden,)
         return self.spec.network.hidden
 
     @property
     def observation(self) -> str:
-        """The observation's kind ("patch", "egocentric" or "position")."""
-        return self.spec.observation.kind
+        """The observation's kind ("patch", "egocentric", "position", or "map" for a
+        planning network)."""
+        return "map" if isinstance(self.spec, PlanningSpec) else self.spec.observation.kind
 
 
 def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
@@ -101,7 +123,7 @@ def new_model_id(scenario: str, state_dict: dict[str, torch.Tensor]) -> str:
 
 def _metadata(model: SavedModel) -> dict[str, str]:
     return {
-        "format": FORMAT,
+        "format": PLANNING_FORMAT if isinstance(model.spec, PlanningSpec) else FORMAT,
         "model_id": model.model_id,
         "scenario": model.scenario,
         "parent": model.parent or "",

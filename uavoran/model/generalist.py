@@ -15,12 +15,19 @@ NAME = "generalist"
 """The word that names the shipped generalist wherever a model path is accepted."""
 SHIPPED = Path(__file__).with_name("data") / "generalist.safetensors"
 """Where the package keeps the shipped generalist."""
+PLANNING_NAME = "planning-generalist"
+"""The word that names the shipped planning generalist (distilled from the exact teacher)."""
+SHIPPED_MODELS = {
+    NAME: SHIPPED,
+    PLANNING_NAME: Path(__file__).with_name("data") / "planning-generalist.safetensors",
+}
+"""Every shipped model, by the word that names it."""
 
 
 def model_path(ref: str | Path) -> Path:
-    """The file a model reference names: :data:`NAME` is the shipped generalist, anything
-    else a path."""
-    return SHIPPED if str(ref) == NAME else Path(ref)
+    """The file a model reference names: a name of :data:`SHIPPED_MODELS` is that shipped
+    model, anything else a path."""
+    return SHIPPED_MODELS.get(str(ref), Path(ref))
 
 
 def load_model_ref(ref: str | Path) -> SavedModel:

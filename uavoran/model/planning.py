@@ -1,9 +1,13 @@
 """The planning Q-network: a learned reward over the city's map, propagated into values.
 
-1. **Encoder.** A small convolutional network reads the map (outage, no-fly, validity; see
-   :data:`uavoran.env.rasters.CHANNELS`) and gives each node the cost of entering it; the
-   distance to the target is charged at a learned rate per km, and the goal nodes (the map's
-   target channel) end a flight. So the reward ``R(y) = -(softplus(cost(y)) + rate * d(y))``.
+1. **Reward.** The cost of entering node ``y`` is a learned step cost, modulated by a small
+   convolutional encoder of the map around it (outage, no-fly, validity; see
+   :data:`uavoran.env.rasters.CHANNELS`; its output layer starts at zero), plus a learned rate
+   times the node's outage; the distance to the target is charged at a learned rate per km,
+   and the goal nodes (the map's target channel) end a flight:
+   ``R(y) = -(softplus(step + enc(y)) + w_o outage(y) + w_d d(y))``, every rate positive
+   (softplus), so ``R <= 0`` as propagation needs. The training reward is of this form
+   (eq. 7 with the eq. 1 cost inside), which the encoder corrects where the map says more.
 2. **Propagation.** The exact values of that reward over the 4-move lattice
    (:func:`uavoran.model.propagation.propagate`: every Bellman iteration the map needs, however
    large, in milliseconds). Computed once per (map, target, weights): acting reads a table of
@@ -28,28 +32,10 @@ import torch
 from torch import nn
 from torch.nn import functional as F
 
+from uavoran.errors import UserError
+from uavoran.model.checkpoint import SavedModel
 from uavoran.model.propagation import MOVE_SHIFTS, propagate, q_maps
-
-
-@dataclass(frozen=True)
-class PlanningConfig:
-    """The planning network's layers and the MDP its propagation solves.
-
-    Attributes:
-        gamma: discount of the propagation (the learner's).
-        step_m: lattice spacing, one node per step [m].
-        distance_metric: the distance the reward charges, "manhattan" or "euclidean".
-        encoder_channels: widths of the 3 x 3 convolutions of the encoder.
-        patch_radius: the head reads the map's outage and no-fly within this many nodes.
-        head_hidden: width of the head's hidden layer.
-    """
-
-    gamma: float = 0.99
-    step_m: float = 10.0
-    distance_metric: str = "manhattan"
-    encoder_channels: tuple[int, ...] = (16, 16)
-    patch_radius: int = 1
-    head_hidden: int = 32
+from uavoran.model.spec import PlanningConfig, PlanningSpec
 
 
 @dataclass
@@ -121,7 +107,13 @@ class PlanningQNetwork(nn.Module):
             layers += [nn.Conv2d(width, c, 3), nn.ReLU()]
             width = c
         layers.append(nn.Conv2d(width, 1, 1))
+        nn.init.zeros_(layers[-1].weight)
+        nn.init.zeros_(layers[-1].bias)
         self.encoder = nn.Sequential(*layers)
+        # the cost of entering a node: softplus(step + encoder) + outage rate * outage, in
+        # reward units (the encoder's output layer starts at zero)
+        self.step_raw = nn.Parameter(torch.tensor(-2.2))
+        self.outage_raw = nn.Parameter(torch.tensor(0.0))
         self.reach = len(config.encoder_channels)  # the encoder reads this many nodes around
         # softplus(raw) per km of distance and per refused move, in reward units
         self.distance_rate = nn.Parameter(torch.tensor(-1.5))
@@ -149,13 +141,23 @@ class PlanningQNetwork(nn.Module):
             return (db.abs() + da.abs()) * self.config.step_m / 1000.0
         return torch.hypot(db, da) * self.config.step_m / 1000.0
 
+    def _cost(self, inputs: torch.Tensor, pad: int) -> torch.Tensor:
+        """The cost of entering each node of padded encoder inputs ``(M, 3, h, w)``:
+        ``(M, h - 2 pad, w - 2 pad)`` (``pad`` >= the encoder's reach)."""
+        residual = self.encoder(inputs)[:, 0]
+        trim = pad - self.reach
+        if trim:
+            residual = residual[:, trim:-trim, trim:-trim]
+        outage = inputs[:, 0, pad:-pad, pad:-pad]
+        return F.softplus(self.step_raw + residual) + F.softplus(self.outage_raw) * outage
+
     def _reward(self, cost: torch.Tensor, distance_km: torch.Tensor) -> torch.Tensor:
-        return -(F.softplus(cost) + F.softplus(self.distance_rate) * distance_km)
+        return -(cost + F.softplus(self.distance_rate) * distance_km)
 
     def plan(self, maps: torch.Tensor, targets: torch.Tensor) -> Plan:
         """The exact values of the learned reward on maps ``(M, 4, H, W)`` (no gradients)."""
         with torch.no_grad():
-            cost = self.encoder(_padded(maps, self.reach))[:, 0]
+            cost = self._cost(_padded(maps, self.reach), self.reach)
             h, w = maps.shape[-2:]
             b = torch.arange(h, dtype=maps.dtype).view(1, h, 1)
             a = torch.arange(w, dtype=maps.dtype).view(1, 1, w)
@@ -204,7 +206,7 @@ class PlanningQNetwork(nn.Module):
         rows = (b[:, None] + torch.arange(side)[None, :])[:, :, None]
         cols = (a[:, None] + torch.arange(side)[None, :])[:, None, :]
         crops = pre.inputs[m[:, None, None], :, rows, cols].permute(0, 3, 1, 2)  # (B, 3, s, s)
-        cost = self.encoder(crops)[:, 0]  # (B, 3, 3): nodes b-1..b+1, a-1..a+1
+        cost = self._cost(crops, self.reach)  # (B, 3, 3): nodes b-1..b+1, a-1..a+1
         targets = batch.targets[m]
         value, cont, free = pre.value, pre.cont, pre.free
 
@@ -282,10 +284,28 @@ class PlanningPolicy:
     :class:`uavoran.env.map_observation.MapObservation` has them.
     """
 
-    def __init__(self, network: PlanningQNetwork, capacity: int = 256) -> None:
-        self.network = network.eval()
+    reads_map = True
+    """Evaluations give it map observations (:class:`~uavoran.env.map_observation.MapObserver`)."""
+
+    def __init__(
+        self, network: PlanningQNetwork, capacity: int = 256, model_id: str = ""
+    ) -> None:
+        self.network = network  # read under no_grad (no layer acts differently in training)
         self.capacity = capacity
+        self.model_id = model_id
         self._tables: dict[str, np.ndarray] = {}
+
+    @classmethod
+    def of(cls, model: SavedModel) -> PlanningPolicy:
+        """The greedy policy of a saved planning model (rebuilt from its own spec)."""
+        if not isinstance(model.spec, PlanningSpec):
+            raise UserError(f"model {model.model_id} is not a planning network")
+        network = PlanningQNetwork(model.spec.network, model.spec.n_actions)
+        try:
+            network.load_state_dict(model.state_dict)
+        except RuntimeError as exc:
+            raise UserError(f"model {model.model_id} does not fit its own spec: {exc}") from None
+        return cls(network, model_id=model.model_id)
 
     def clear(self) -> None:
         """Forget every cached table (after the weights changed)."""

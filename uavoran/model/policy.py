@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
@@ -11,6 +12,9 @@ from uavoran.errors import UserError
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.network import DuelingQNetwork, build_network
 from uavoran.model.spec import ModelSpec
+
+if TYPE_CHECKING:
+    from uavoran.model.planning import PlanningPolicy
 
 
 def inference_network(spec: ModelSpec, state: dict[str, torch.Tensor]) -> DuelingQNetwork:
@@ -30,6 +34,11 @@ class GreedyPolicy:
     """
 
     def __init__(self, model: SavedModel) -> None:
+        if model.plans:
+            raise UserError(
+                f"model {model.model_id} is a planning network: it reads the city's map, not a "
+                "flat observation (uavoran.model.planning.PlanningPolicy flies it)"
+            )
         self.model = model
         try:
             self.network = inference_network(model.spec, model.state_dict)
@@ -65,10 +74,21 @@ class GreedyPolicy:
         return self.actions(obs)
 
 
-def load_policy(ref: str | Path) -> GreedyPolicy:
-    """The greedy policy of a saved model: a ``.safetensors`` path, or ``generalist`` (the
-    shipped one). Call it on an observation of ``gym.make("uavoran/UavTrajectory-v0", ...)``
-    built with the model's observation (the registered env's default is the generalist's)."""
+def policy_of(model: SavedModel) -> GreedyPolicy | PlanningPolicy:
+    """The greedy policy of a loaded model, of either kind."""
+    if model.plans:
+        from uavoran.model.planning import PlanningPolicy
+
+        return PlanningPolicy.of(model)
+    return GreedyPolicy(model)
+
+
+def load_policy(ref: str | Path) -> GreedyPolicy | PlanningPolicy:
+    """The greedy policy of a saved model: a ``.safetensors`` path, or a shipped model's name
+    (:data:`uavoran.model.generalist.SHIPPED_MODELS`). A flat model is called on an
+    observation of ``gym.make("uavoran/UavTrajectory-v0", ...)`` built with the model's
+    observation; a planning model on map observations
+    (:class:`uavoran.env.map_observation.MapObserver`)."""
     from uavoran.model.generalist import load_model_ref
 
-    return GreedyPolicy(load_model_ref(ref))
+    return policy_of(load_model_ref(ref))

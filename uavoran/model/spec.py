@@ -116,6 +116,55 @@ class ModelSpec:
         return q_form(self.prior is not None, self.network.per_step_correction)
 
 
+@dataclass(frozen=True)
+class PlanningConfig:
+    """The planning network's layers and the MDP its propagation solves.
+
+    Attributes:
+        gamma: discount of the propagation (the learner's).
+        step_m: lattice spacing, one node per step [m].
+        distance_metric: the distance the reward charges, "manhattan" or "euclidean".
+        encoder_channels: widths of the 3 x 3 convolutions of the encoder.
+        patch_radius: the head reads the map's outage and no-fly within this many nodes.
+        head_hidden: width of the head's hidden layer.
+    """
+
+    gamma: float = 0.99
+    step_m: float = 10.0
+    distance_metric: str = "manhattan"
+    encoder_channels: tuple[int, ...] = (16, 16)
+    patch_radius: int = 1
+    head_hidden: int = 32
+
+
+@dataclass(frozen=True)
+class PlanningSpec:
+    """What a planning model is and reads (:class:`uavoran.model.planning.PlanningQNetwork`):
+    the city's map on the flown lattice (:data:`uavoran.env.rasters.CHANNELS`), its node, the
+    target and the last move, never a flat observation.
+
+    Attributes:
+        network: its layers and the MDP its propagation solves.
+        n_actions: number of discrete actions (the 4 moves).
+        reach_tolerance_m: the radius the map's target channel marks [m].
+        reward_scale: its Q-values are the training reward times this.
+    """
+
+    network: PlanningConfig
+    n_actions: int
+    reach_tolerance_m: float
+    reward_scale: float
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-able form (what a model file stores)."""
+        return asdict(self)
+
+
+def planning_spec_from_dict(data: Any, source: str = "model") -> PlanningSpec:
+    """The spec :meth:`PlanningSpec.to_dict` wrote (strict, as :func:`spec_from_dict`)."""
+    return _strict(PlanningSpec, data, f"{source}: spec")
+
+
 def q_form(prior: bool, per_step_correction: bool) -> str:
     """In words, what a network adds its learned correction to: the straight-flight prior
     (``prior``), its correction per step left or in total, or nothing."""

@@ -9,7 +9,8 @@ import torch
 from uavoran.env.presets import training_env_config
 from uavoran.env.rasters import LatticeRaster
 from uavoran.env.scenarios import get_scenario
-from uavoran.model.planning import MapBatch, PlanningConfig, PlanningQNetwork, q_tables
+from uavoran.model.planning import MapBatch, PlanningQNetwork, q_tables
+from uavoran.model.spec import PlanningConfig
 from uavoran.planner import Planner
 
 
@@ -28,12 +29,14 @@ def base_maps(shape: tuple[int, int] | None = None) -> tuple[torch.Tensor, torch
 
 
 def trained_looking_network(seed: int = 0) -> PlanningQNetwork:
-    """A network whose head is not zero (as after training), so the head's terms count."""
+    """A network whose zero-initialised layers are not zero (as after training), so every
+    term counts."""
     torch.manual_seed(seed)
     network = PlanningQNetwork(PlanningConfig())
     with torch.no_grad():
-        network.head_out.weight.normal_(0.0, 0.3)
-        network.head_out.bias.normal_(0.0, 0.3)
+        for layer in (network.head_out, network.encoder[-1]):
+            layer.weight.normal_(0.0, 0.3)
+            layer.bias.normal_(0.0, 0.3)
     return network
 
 
@@ -68,7 +71,14 @@ def test_gradients_reach_the_encoder_and_the_reward_rates() -> None:
         torch.tensor([-1, 2]),
     )
     network(batch).sum().backward()
-    for name in ("encoder.0.weight", "distance_rate", "refuse_raw", "head_out.weight"):
+    for name in (
+        "encoder.0.weight",
+        "step_raw",
+        "outage_raw",
+        "distance_rate",
+        "refuse_raw",
+        "head_out.weight",
+    ):
         grad = dict(network.named_parameters())[name].grad
         assert grad is not None and float(grad.abs().sum()) > 0.0, name
 
