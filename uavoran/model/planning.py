@@ -287,9 +287,7 @@ class PlanningPolicy:
     reads_map = True
     """Evaluations give it map observations (:class:`~uavoran.env.map_observation.MapObserver`)."""
 
-    def __init__(
-        self, network: PlanningQNetwork, capacity: int = 256, model_id: str = ""
-    ) -> None:
+    def __init__(self, network: PlanningQNetwork, capacity: int = 256, model_id: str = "") -> None:
         self.network = network  # read under no_grad (no layer acts differently in training)
         self.capacity = capacity
         self.model_id = model_id
