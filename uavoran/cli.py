@@ -631,10 +631,53 @@ def cmd_transfer(args: argparse.Namespace) -> int:
     if parent is None or not args.scenario:
         raise UserError("transfer needs --from MODEL and --scenario NAME, or --chain A,B,...")
     check_out_dir(args.out, args.overwrite)
+    if parent.plans:
+        return _finetune_planning(args, parent)
     config = _train_config(args, args.scenario, parent)
     result = train(config, parent, progress=not args.json)
     write_outputs(result, args.out)
     _report(args, result.summary | {"files": result.files})
+    return 0
+
+
+FINETUNE_FIELDS = {"max_episodes": "episodes", "seed": "seed", "eval_every_episodes": "eval_every"}
+"""The training options a planning parent's fine-tune takes, and its own names for them."""
+
+
+def _finetune_planning(args: argparse.Namespace, parent) -> int:
+    """``transfer`` from a planning model: the reward-only fine-tune of its residual map."""
+    from uavoran.agent.finetune import FineTuneConfig, finetune
+    from uavoran.agent.pretrain import write_json
+    from uavoran.env.presets import training_env_config
+    from uavoran.env.scenarios import get_scenario
+
+    if args.chain:
+        raise UserError("--chain takes a Q-network parent; a planning parent fine-tunes one city")
+    get_scenario(args.scenario)  # checks a scenario file before any work
+    overrides = _config_overrides(args)
+    other = sorted(set(overrides) - set(FINETUNE_FIELDS))
+    if other or args.set:
+        given = ", ".join("--" + n.replace("_", "-") for n in other) or "--set"
+        raise UserError(
+            f"a planning parent's fine-tune takes --max-episodes, --seed, --eval-every-episodes "
+            f"and the map-error options, not {given}"
+        )
+    config = FineTuneConfig(**{FINETUNE_FIELDS[k]: v for k, v in overrides.items()})
+    env = _with_map_error(training_env_config(_scenario_ref(args.scenario)), args)
+    summary = finetune(parent, env, config, progress=not args.json)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    write_json(out / "summary.json", summary)
+    _emit(
+        args,
+        summary,
+        f"fine-tuned {parent.model_id} in {env.scenario}: {summary['episodes']} episodes, "
+        f"{summary['train_cpu_s']:.1f} CPU-s; converged={summary['converged']} at episode "
+        f"{summary['convergence_episode']}; gap {summary['initial_optimality_gap']:.3f} -> "
+        f"{summary['final_optimality_gap']:.3f} (planner on the given map "
+        f"{summary['planner_on_given_map']['optimality_gap']:.3f}); lowest success "
+        f"{summary['lowest_success_rate']:.3f}",
+    )
     return 0
 
 

@@ -60,12 +60,15 @@ class MapBatch:
 @dataclass
 class Plan:
     """The planning network's view of each map ``(M, H, W)`` (no gradients): reward of entering
-    each node, continuation, free nodes and the propagated values."""
+    each node, continuation, free nodes and the propagated values. ``residual``: a correction
+    of the reward learned in the city flown (:meth:`PlanningQNetwork.replan`), included in
+    ``reward`` and ``value``; None without one."""
 
     reward: torch.Tensor
     cont: torch.Tensor
     free: torch.Tensor
     value: torch.Tensor
+    residual: torch.Tensor | None = None
 
 
 @dataclass
@@ -78,6 +81,7 @@ class Prepared:
     cont: torch.Tensor
     free: torch.Tensor
     patches: torch.Tensor
+    residual: torch.Tensor | None = None
 
 
 _PAD_VALUES = (0.0, 1.0, 0.0)
@@ -165,16 +169,20 @@ class PlanningQNetwork(nn.Module):
             goal = maps[:, 2] > 0.5
             free = (maps[:, 1] < 0.5) & (maps[:, 3] > 0.5)
             cont = torch.where(goal, 0.0, self.config.gamma).to(reward.dtype)
-            refuse, gamma = float(self.refuse), self.config.gamma
-            value = np.stack(
-                [
-                    propagate(r, c, f, refuse, gamma)
-                    for r, c, f in zip(
-                        reward.double().numpy(), cont.double().numpy(), free.numpy(), strict=True
-                    )
-                ]
-            )
-        return Plan(reward, cont, free, torch.from_numpy(value).to(reward.dtype))
+        return Plan(reward, cont, free, self._values(reward, cont, free))
+
+    def _values(self, reward: torch.Tensor, cont: torch.Tensor, free: torch.Tensor) -> torch.Tensor:
+        """The propagated values ``(M, H, W)`` of a reward on maps (numba, per map)."""
+        refuse, gamma = float(self.refuse.detach()), self.config.gamma
+        value = np.stack(
+            [
+                propagate(r, c, f, refuse, gamma)
+                for r, c, f in zip(
+                    reward.double().numpy(), cont.double().numpy(), free.numpy(), strict=True
+                )
+            ]
+        )
+        return torch.from_numpy(value).to(reward.dtype)
 
     # ------------------------------------------------------------------ acting
     def prepare(self, plan: Plan, maps: torch.Tensor) -> Prepared:
@@ -188,7 +196,17 @@ class PlanningQNetwork(nn.Module):
             cont=F.pad(plan.cont, (1,) * 4),
             free=F.pad(plan.free, (1,) * 4),
             patches=torch.cat([outage, nofly], dim=1),
+            residual=None if plan.residual is None else F.pad(plan.residual, (1,) * 4),
         )
+
+    def replan(self, plan: Plan, residual: torch.Tensor) -> Plan:
+        """``plan`` with ``residual`` ``(M, H, W)`` added to the reward of entering each node
+        (must keep it <= 0) and the values propagated again."""
+        with torch.no_grad():
+            base = plan.reward if plan.residual is None else plan.reward - plan.residual
+            reward = base + residual.to(base.dtype)
+            value = self._values(reward, plan.cont, plan.free)
+        return Plan(reward, plan.cont, plan.free, value, residual)
 
     def q_from_plan(
         self, plan: Plan, batch: MapBatch, prepared: Prepared | None = None
@@ -212,7 +230,10 @@ class PlanningQNetwork(nn.Module):
 
         def reward_at(db: int, da: int) -> torch.Tensor:
             d = self._distance_km((b + db).to(targets.dtype), (a + da).to(targets.dtype), targets)
-            return self._reward(cost[:, 1 + db, 1 + da], d)
+            r = self._reward(cost[:, 1 + db, 1 + da], d)
+            if pre.residual is not None:
+                r = r + pre.residual[m, b + 1 + db, a + 1 + da]
+            return r
 
         here_r = reward_at(0, 0)
         stay = here_r - self.refuse + cfg.gamma * value[m, b + 1, a + 1]
@@ -309,15 +330,19 @@ class PlanningPolicy:
         """Forget every cached table (after the weights changed)."""
         self._tables.clear()
 
+    def table(self, obs, m: int) -> np.ndarray:
+        """The Q table ``(LAST_MOVES, 4, H, W)`` of map ``m`` of a map observation."""
+        maps = torch.from_numpy(obs.maps([m]))
+        target = torch.from_numpy(obs.targets[m]).view(1, 2)
+        return q_tables(self.network, maps, target)[0]
+
     def q_values(self, obs) -> np.ndarray:
         """``Q`` ``(n, 4)`` of every UAV of a map observation."""
         missing = [m for m, key in enumerate(obs.keys) if key not in self._tables]
         for m in missing:
-            maps = torch.from_numpy(obs.maps([m]))
-            target = torch.from_numpy(obs.targets[m])
             if len(self._tables) >= self.capacity:
                 self._tables.pop(next(iter(self._tables)))
-            self._tables[obs.keys[m]] = q_tables(self.network, maps, target.view(1, 2))[0]
+            self._tables[obs.keys[m]] = self.table(obs, m)
         out = np.empty((len(obs.index), 4), dtype=np.float32)
         for m, key in enumerate(obs.keys):
             rows = np.flatnonzero(obs.index == m)

@@ -1,0 +1,269 @@
+"""Fine-tuning a planning network in one city, by reward alone.
+
+The network plans over the map it is given; where that map is wrong
+(:mod:`uavoran.radio.map_error`), the rewards the UAV is paid say so. The fine-tune keeps a
+**residual reward map** per lattice the city is flown on, zero at first (so it starts exactly as the pre-trained network flies),
+and after every batch of training episodes sets the residual of each node entered to what
+entering it was paid, less what the network predicted (the reward of a move that was refused
+says nothing of the node, and the reversal penalty is the move's, not the node's). Then it
+plans again with the corrected reward. The network's weights stay as they are: what a city
+teaches is where its map is wrong, which is the city's, not the network's.
+
+Nothing but the rewards of its own flights enters: no planner, no true map. Every
+``eval_every`` episodes (and at episode 0) the greedy policy flies the fixed evaluation set
+every arm shares, scored against the planner on the true map (failures charged their
+cost-to-go); those evaluations are not training and their CPU time is not counted.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import torch
+
+from uavoran.agent.evaluation import EvaluationSet
+from uavoran.agent.threads import use_cpu_threads
+from uavoran.env.config import EnvConfig
+from uavoran.env.core import TrajectoryCore
+from uavoran.env.map_observation import MapObservation, MapObserver
+from uavoran.lattice import REVERSE
+from uavoran.model.checkpoint import SavedModel
+from uavoran.model.planning import MapBatch, PlanningPolicy, PlanningQNetwork, q_tables
+from uavoran.speed import speed_index
+
+
+@dataclass(frozen=True)
+class FineTuneConfig:
+    """Settings of a fine-tune.
+
+    Attributes:
+        episodes: training episodes (the budget).
+        batch: episodes flown at once between two corrections of the residual map.
+        epsilon: random moves in the training flights.
+        eval_every: training episodes between two evaluations.
+        eval_episodes: size of the evaluation set.
+        eval_seed: its seed.
+        seed: seeds the training episodes and moves.
+        success_threshold: converged needs greedy success >= this...
+        gap_threshold: ...and an optimality gap (failures charged) <= this.
+    """
+
+    episodes: int = 200
+    batch: int = 8
+    epsilon: float = 0.05
+    eval_every: int = 20
+    eval_episodes: int = 200
+    eval_seed: int = 12345
+    seed: int = 0
+    success_threshold: float = 0.95
+    gap_threshold: float = 0.10
+
+
+class ResidualMaps:
+    """The residual reward of entering each node, per lattice raster (by its content key)."""
+
+    def __init__(self) -> None:
+        self.maps: dict[str, np.ndarray] = {}
+        self.known: dict[str, np.ndarray] = {}
+
+    def of(self, keys: list[str], canvas: tuple[int, int]) -> torch.Tensor:
+        """The residual ``(M, *canvas)`` of the maps of a map observation's ``keys`` (zero
+        where nothing was learned)."""
+        out = np.zeros((len(keys), *canvas), dtype=np.float32)
+        for m, key in enumerate(keys):
+            residual = self.maps.get(raster_key(key))
+            if residual is not None:
+                h, w = residual.shape
+                out[m, :h, :w] = residual
+        return torch.from_numpy(out)
+
+    def learn(
+        self, key: str, shape: tuple[int, int], nodes: np.ndarray, values: np.ndarray
+    ) -> None:
+        """Set the residual of ``nodes`` ``(k, 2)`` of raster ``key`` to ``values``."""
+        residual = self.maps.setdefault(raster_key(key), np.zeros(shape, dtype=np.float32))
+        known = self.known.setdefault(raster_key(key), np.zeros(shape, dtype=bool))
+        residual[nodes[:, 0], nodes[:, 1]] = values
+        known[nodes[:, 0], nodes[:, 1]] = True
+
+    @property
+    def nodes_known(self) -> int:
+        """Nodes whose residual was learned (entered at least once)."""
+        return int(sum(k.sum() for k in self.known.values()))
+
+
+def raster_key(map_key: str) -> str:
+    """The raster part of a map observation's key (which also names the target)."""
+    return map_key.split(":", 1)[0]
+
+
+class ResidualPolicy(PlanningPolicy):
+    """The greedy planning policy with the fine-tune's residual reward in every plan."""
+
+    def __init__(self, network: PlanningQNetwork, residuals: ResidualMaps) -> None:
+        super().__init__(network)
+        self.residuals = residuals
+
+    def table(self, obs: MapObservation, m: int) -> np.ndarray:
+        """The Q table of map ``m`` planned with its residual."""
+        maps = torch.from_numpy(obs.maps([m]))
+        target = torch.from_numpy(obs.targets[m]).view(1, 2)
+        plan = self.network.plan(maps, target)
+        plan = self.network.replan(plan, self.residuals.of([obs.keys[m]], maps.shape[-2:]))
+        return q_tables(self.network, maps, target, plan)[0]
+
+
+class FineTuner:
+    """A fine-tune of a planning model in one env (module docstring)."""
+
+    def __init__(self, model: SavedModel, env: EnvConfig, config: FineTuneConfig) -> None:
+        self.config = config
+        self.env = env
+        self.policy = PlanningPolicy.of(model)
+        self.network = self.policy.network
+        self.scale = model.spec.reward_scale
+        self.residuals = ResidualMaps()
+        self.core = TrajectoryCore(env, config.batch)
+        self.observer = MapObserver(self.core)
+        self.rng = np.random.default_rng(config.seed)
+        self.episodes = 0
+        self.env_steps = 0
+
+    def fly_batch(self) -> dict[str, float]:
+        """Fly ``batch`` training episodes with the current residual, then learn from what
+        entering each node was paid; the batch's success and steps."""
+        cfg, core, network = self.config, self.core, self.network
+        n = cfg.batch
+        core.reset(self.rng, np.arange(n))
+        obs = self.observer.observe()
+        maps = torch.from_numpy(obs.maps())
+        targets = torch.from_numpy(obs.targets)
+        plan = network.replan(
+            network.plan(maps, targets), self.residuals.of(obs.keys, maps.shape[-2:])
+        )
+        base = (plan.reward - plan.residual).numpy()
+        prepared = network.prepare(plan, maps)
+        index = obs.index
+        active = np.ones(n, dtype=bool)
+        reached = np.zeros(n, dtype=bool)
+        entered: list[tuple[int, np.ndarray, float]] = []  # (map, node, residual)
+        with torch.no_grad():
+            while active.any():
+                who = np.flatnonzero(active)
+                state = self.observer.observe()
+                batch = MapBatch(
+                    maps,
+                    torch.from_numpy(index[who]),
+                    torch.from_numpy(state.nodes[who]),
+                    targets,
+                    torch.from_numpy(state.last_move[who]),
+                )
+                q = network.q_from_plan(plan, batch, prepared).numpy()
+                actions = np.zeros(n, dtype=np.int64)
+                actions[who] = q.argmax(axis=1)
+                explore = who[self.rng.random(len(who)) < cfg.epsilon]
+                actions[explore] = self.rng.integers(4, size=len(explore))
+                last = state.last_move.copy()
+                before = core.pos.copy()
+                out = core.step(actions)
+                core.pos[~active] = before[~active]
+                self.env_steps += len(who)
+                nodes = self.observer.observe().nodes
+                for i in who[~out["refused"][who]]:
+                    reward = self.scale * float(out["reward"][i])
+                    if last[i] >= 0 and REVERSE[last[i]] == actions[i]:
+                        reward += self.scale * self.env.reward.reversal_penalty
+                    m, (b, a) = int(index[i]), nodes[i]
+                    entered.append((m, nodes[i].copy(), reward - float(base[m, b, a])))
+                reached |= active & out["reached"]
+                active &= ~(out["terminated"] | out["truncated"])
+        for m in range(len(obs.keys)):
+            rows = [(node, value) for mm, node, value in entered if mm == m]
+            if rows:
+                raster = obs.sources[m][0]
+                self.residuals.learn(
+                    obs.keys[m],
+                    raster.shape,
+                    np.array([r[0] for r in rows]),
+                    np.array([r[1] for r in rows], dtype=np.float32),
+                )
+        self.episodes += n
+        return {"success_rate": float(reached.mean())}
+
+
+def finetune(
+    model: SavedModel, env: EnvConfig, config: FineTuneConfig, progress: bool = False
+) -> dict[str, Any]:
+    """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes; the summary: every
+    evaluation, convergence (episode and training CPU seconds), the lowest success seen, the
+    planner on the given map as the baseline, and the counts beside the times."""
+    from tqdm import tqdm
+
+    use_cpu_threads(1)
+    tuner = FineTuner(model, env, config)
+    eval_set = EvaluationSet(env, config.eval_episodes, config.eval_seed)
+    speed = speed_index()
+    evaluations: list[dict[str, Any]] = []
+    cpu_s = 0.0
+
+    def evaluate() -> None:
+        result, _ = eval_set.evaluate(ResidualPolicy(tuner.network, tuner.residuals))
+        evaluations.append(
+            {
+                "episode": tuner.episodes,
+                "env_steps": tuner.env_steps,
+                "train_cpu_s": cpu_s,
+                "success_rate": result.success_rate,
+                "optimality_gap": result.optimality_gap,
+                "nodes_corrected": tuner.residuals.nodes_known,
+            }
+        )
+
+    evaluate()
+    bar = tqdm(total=config.episodes, disable=not progress, desc="fine-tune", unit="episode")
+    next_eval = config.eval_every
+    while tuner.episodes < config.episodes:
+        t0 = time.process_time()
+        tuner.fly_batch()
+        cpu_s += time.process_time() - t0
+        bar.update(config.batch)
+        if tuner.episodes >= next_eval or tuner.episodes >= config.episodes:
+            evaluate()
+            next_eval += config.eval_every
+    bar.close()
+    converged = next(
+        (
+            e
+            for e in evaluations
+            if e["success_rate"] >= config.success_threshold
+            and e["optimality_gap"] <= config.gap_threshold
+        ),
+        None,
+    )
+    baseline = eval_set.given_map_baseline()
+    return {
+        "model_id": model.model_id,
+        "scenario": env.scenario,
+        "map_error": tuner.core.map_errors[0].to_dict(),
+        "episodes": tuner.episodes,
+        "env_steps": tuner.env_steps,
+        "train_cpu_s": cpu_s,
+        "speed_index": speed,
+        "converged": converged is not None,
+        "convergence_episode": None if converged is None else converged["episode"],
+        "convergence_cpu_s": None if converged is None else converged["train_cpu_s"],
+        "initial_success_rate": evaluations[0]["success_rate"],
+        "initial_optimality_gap": evaluations[0]["optimality_gap"],
+        "lowest_success_rate": min(e["success_rate"] for e in evaluations),
+        "final_success_rate": evaluations[-1]["success_rate"],
+        "final_optimality_gap": evaluations[-1]["optimality_gap"],
+        "planner_on_given_map": {
+            "success_rate": baseline.success_rate,
+            "optimality_gap": baseline.optimality_gap,
+        },
+        "evaluations": evaluations,
+        "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
+    }
