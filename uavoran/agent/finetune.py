@@ -2,12 +2,12 @@
 
 The network plans over the map it is given; where that map is wrong
 (:mod:`uavoran.radio.map_error`), the rewards the UAV is paid say so. The fine-tune keeps a
-**residual reward map** per lattice the city is flown on, zero at first (so it starts exactly
-as the pre-trained network flies), and after every batch of training episodes sets the
-residual of each node entered to what entering it was paid, less what the network predicted (the reward of a move that was refused
-says nothing of the node, and the reversal penalty is the move's, not the node's). Then it
-plans again with the corrected reward. The network's weights stay as they are: what a city
-teaches is where its map is wrong, which is the city's, not the network's.
+**residual reward map** per lattice the city is flown on, zero at first (so it starts exactly as
+the pre-trained network flies), and after every batch of training episodes sets the residual of
+each node entered to what entering it was paid, less what the network predicted (the reward of a
+move that was refused says nothing of the node, and the reversal penalty is the move's, not the
+node's). Then it plans again with the corrected reward. The network's weights stay as they are:
+what a city teaches is where its map is wrong, which is the city's, not the network's.
 
 Nothing but the rewards of its own flights enters: no planner, no true map. Every
 ``eval_every`` episodes (and at episode 0) the greedy policy flies the fixed evaluation set
