@@ -40,7 +40,7 @@ from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel, header_metadata, new_model_id, save_model
-from uavoran.model.planning import MapBatch, Plan, PlanningPolicy, PlanningQNetwork
+from uavoran.model.planning import MapBatch, Plan, PlanningPolicy, PlanningQNetwork, stack_plans
 from uavoran.model.propagation import MOVE_SHIFTS, hover_floor
 from uavoran.model.spec import PlanningConfig, PlanningSpec
 from uavoran.planner import Planner
@@ -271,7 +271,7 @@ class Distiller:
         self._cities: dict[int, City] = {}
         self.updates_done = 0
         self.best: dict[str, torch.Tensor] | None = None  # weights of the best validation
-        self._queue: list[tuple[Episode, tuple[np.ndarray, np.ndarray]]] = []
+        self._queue: list[tuple[Episode, tuple[np.ndarray, np.ndarray], Plan]] = []
 
     def city(self, i: int) -> City:
         """City ``gen-<i>`` of the pool (built on first use)."""
@@ -280,16 +280,19 @@ class Distiller:
         return self._cities[i]
 
     def _fill_queue(self) -> None:
-        """Draw ``maps_per_update * fly_every`` episodes with their labels and fly them all
-        with the current weights (one batch: a flight's steps cost the same for 8 maps as
-        for 32), for the next ``fly_every`` updates."""
+        """Draw ``maps_per_update * fly_every`` episodes with their labels, plan each on its
+        own raster and fly them all with the current weights (one batch: a flight's steps
+        cost the same for 8 maps as for 32), for the next ``fly_every`` updates (their plans
+        are those updates' value targets, at most ``fly_every - 1`` updates old, as a target
+        network's are)."""
         cfg = self.config
         picks = self.rng.integers(cfg.cities, size=cfg.maps_per_update * cfg.fly_every)
         episodes = [draw_episode(self.city(int(i)), self.rng, cfg) for i in picks]
+        plans = [self.network.plan(*map_batch([e])) for e in episodes]
         maps, targets = map_batch(episodes)
-        plan = self.network.plan(maps, targets)
+        plan = stack_plans(plans, maps.shape[-2:])
         flown = fly(self.network, maps, targets, plan, episodes, self.rng, cfg.rollout_epsilon)
-        self._queue = list(zip(episodes, flown, strict=True))
+        self._queue = list(zip(episodes, flown, plans, strict=True))
 
     def update(self) -> dict[str, float]:
         """One gradient update; its loss terms and timings."""
@@ -299,10 +302,10 @@ class Distiller:
             self._fill_queue()
         t_fly = time.process_time() - t0
         taken = [self._queue.pop() for _ in range(cfg.maps_per_update)]
-        episodes = [e for e, _ in taken]
-        flown = [f for _, f in taken]
+        episodes = [e for e, _, _ in taken]
+        flown = [f for _, f, _ in taken]
         maps, targets = map_batch(episodes)
-        plan = self.network.plan(maps, targets)
+        plan = stack_plans([p for _, _, p in taken], maps.shape[-2:])
         index, nodes, last, labels = [], [], [], []
         for m, (episode, own) in enumerate(zip(episodes, flown, strict=True)):
             n, lm = sample_states(episode, own, self.rng, cfg)

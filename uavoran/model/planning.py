@@ -71,6 +71,27 @@ class Plan:
     residual: torch.Tensor | None = None
 
 
+def stack_plans(plans: list[Plan], canvas: tuple[int, int]) -> Plan:
+    """Single-map plans (each on its own raster) as one plan on ``canvas`` ``(H, W)``: each
+    in the lower-left corner, the rest neither free nor worth anything."""
+
+    def stacked(field: str, dtype: torch.dtype) -> torch.Tensor:
+        out = torch.zeros((len(plans), *canvas), dtype=dtype)
+        for m, p in enumerate(plans):
+            t = getattr(p, field)[0]
+            out[m, : t.shape[0], : t.shape[1]] = t
+        return out
+
+    if any(p.residual is not None for p in plans):
+        raise ValueError("stack plans before a residual is added")
+    return Plan(
+        stacked("reward", plans[0].reward.dtype),
+        stacked("cont", plans[0].cont.dtype),
+        stacked("free", torch.bool),
+        stacked("value", plans[0].value.dtype),
+    )
+
+
 @dataclass
 class Prepared:
     """A plan's canvases padded for :meth:`PlanningQNetwork.q_from_plan`: the encoder's

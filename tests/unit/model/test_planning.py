@@ -92,3 +92,18 @@ def test_a_larger_canvas_changes_nothing_on_the_map() -> None:
     big_q = q_tables(network, big, targets)[0][..., :h, :w]
     free = maps[0, 1].numpy() < 0.5
     np.testing.assert_allclose(small_q[..., free], big_q[..., free], atol=1e-4)
+
+
+def test_plans_stacked_onto_a_canvas_equal_the_plan_on_it() -> None:
+    from uavoran.model.planning import stack_plans
+
+    network = trained_looking_network()
+    small, targets = base_maps()
+    h, w = small.shape[-2:]
+    big, _ = base_maps((h + 9, w + 4))
+    stacked = stack_plans([network.plan(small, targets)], (h + 9, w + 4))
+    direct = network.plan(big, targets)
+    free = direct.free[0]
+    assert torch.equal(stacked.free[0], free)
+    torch.testing.assert_close(stacked.value[0][free], direct.value[0][free])
+    torch.testing.assert_close(stacked.reward[0][free], direct.reward[0][free])
