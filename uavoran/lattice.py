@@ -24,6 +24,6 @@ def actions_along(path_xy_m: np.ndarray, step_m: float) -> np.ndarray:
 
 OFFSET_CLIP = 20.0
 """The target offset (in units of ``offset_scale_m``) is clipped to +-this."""
-OFFSET_INDEX = {"patch": 4, "egocentric": 0}
+OFFSET_INDEX = {"patch": 4, "egocentric": 0, "map": 0}
 """Where each patch observation keeps the target offset: metres / offset_scale_m (x, y), then
 the same offset in steps clipped to +-1 (x, y)."""

@@ -61,8 +61,10 @@ class EnvConfig:
         max_steps: S_max; None takes the scenario's.
         observation: "patch" (position, target, scaled offset, local outage patches),
             "egocentric" (the same without position and target: nothing in it names a place
-            on the map, so one policy can fly any city), or "position" (the paper's state
-            s = p(t), plus the target).
+            on the map, so one policy can fly any city), "map" (the city's whole map on the
+            flown lattice, the UAV's node, the target and the last move, with the egocentric
+            patches: :class:`~uavoran.env.trajectory.UavTrajectoryEnv` gives a ``Dict``), or
+            "position" (the paper's state s = p(t), plus the target).
         patch_cells: side of each egocentric outage patch [samples].
         patch_spacings_m: one patch per spacing [m]: samples every ``spacing`` metres of the
             outage map box-averaged over about ``spacing`` (the fine patch sees the next cells,
@@ -96,7 +98,7 @@ class EnvConfig:
     reach_tolerance_m: float = 30.0
     n_users: int = 40
     max_steps: int | None = None
-    observation: Literal["patch", "egocentric", "position"] = "patch"
+    observation: Literal["patch", "egocentric", "map", "position"] = "patch"
     patch_cells: int = 11
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0

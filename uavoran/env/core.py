@@ -173,7 +173,7 @@ class TrajectoryCore:
             )
         n_patch = len(config.patch_spacings_m) * config.patch_cells**2
         n_last = 4 if config.observe_last_move else 0
-        head = {"position": 4, "patch": 8, "egocentric": 4}[config.observation]
+        head = {"position": 4, "patch": 8, "egocentric": 4, "map": 4}[config.observation]
         self.obs_dim = head if config.observation == "position" else head + n_patch + n_last
 
     @property
@@ -288,7 +288,7 @@ class TrajectoryCore:
         """Observations ``(len(idx), obs_dim)`` float32."""
         pos, target, city = self.pos[idx], self.target[idx], self.city[idx]
         kind = self.config.observation
-        if kind != "egocentric":
+        if kind not in ("egocentric", "map"):
             origin, size = self._origin[city], self._shape[city][:, ::-1] * self._cell
             rel_pos, rel_target = (pos - origin) / size, (target - origin) / size
             if kind == "position":

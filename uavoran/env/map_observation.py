@@ -42,11 +42,13 @@ class MapObservation:
     last_move: np.ndarray
     tolerance_m: float
 
-    def maps(self, which: list[int] | None = None) -> np.ndarray:
+    def maps(
+        self, which: list[int] | None = None, canvas: tuple[int, int] | None = None
+    ) -> np.ndarray:
         """The map channels ``(len(which), 4, H, W)`` float32 of maps ``which`` (all by
-        default), on one canvas that holds them all."""
+        default), on ``canvas`` (default: the smallest that holds them all)."""
         which = list(range(len(self.keys))) if which is None else which
-        shape = tuple(np.max([self.sources[m][0].shape for m in which], axis=0))
+        shape = canvas or tuple(np.max([self.sources[m][0].shape for m in which], axis=0))
         return np.stack(
             [
                 self.sources[m][0].channels(self.sources[m][1], self.tolerance_m, shape)
@@ -75,6 +77,17 @@ class MapObserver:
                 digest.update(np.ascontiguousarray(part).tobytes())
             self._rasters[key] = (raster, digest.hexdigest())
         return self._rasters[key]
+
+    def canvas(self) -> tuple[int, int]:
+        """A canvas ``(H, W)`` that holds the raster of every city on any lattice it flies
+        (a lattice through another start has at most one node more per side)."""
+        step = self.core.config.step_m
+        shapes = []
+        for radio_map in self.core.radio_maps:
+            x_min, x_max, y_min, y_max = radio_map.extent_m
+            shapes.append((int((y_max - y_min) // step) + 1, int((x_max - x_min) // step) + 1))
+        h, w = np.max(shapes, axis=0)
+        return int(h), int(w)
 
     def observe(self, idx: np.ndarray | slice = slice(None)) -> MapObservation:
         """The map observation of the UAVs ``idx``."""

@@ -9,11 +9,11 @@ from uavoran.env.config import EnvConfig, RewardConfig
 
 
 def default_env_config(**overrides: Any) -> EnvConfig:
-    """The registered env's config without one given: the generalist's (the egocentric
+    """The registered env's config without one given: the planning generalist's (the map
     observation and the training reward, :func:`training_env_config`), or with
     ``observation="position"`` the paper's state and eq. 7 reward (:class:`EnvConfig`'s
     defaults); ``overrides`` are :class:`EnvConfig` fields."""
-    observation = overrides.get("observation", "egocentric")
+    observation = overrides.get("observation", "map")
     if observation == "position":
         return replace(EnvConfig(), **overrides)
     return replace(training_env_config(observation=observation), **overrides)
@@ -41,9 +41,10 @@ def training_env_config(scenario: str = "base", observation: str = "patch") -> E
     Evaluation never sees this reward: it measures the eq. 1 cost of the flown path.
 
     ``observation="patch"`` (the learner from scratch) sees the UAV's and the target's
-    position and outage patches every 10, 20 and 80 m; ``"egocentric"`` (the generalist, and
-    the registered env's default) sees no position, and a fourth patch every 320 m (11 x 320
-    m: 3.5 km, a whole city's route choices).
+    position and outage patches every 10, 20 and 80 m; ``"egocentric"`` (the MLP generalist)
+    sees no position, and a fourth patch every 320 m (11 x 320 m: 3.5 km, a whole city's route
+    choices); ``"map"`` (the planning generalist, and the registered env's default) sees the
+    whole map, and the patches every 10, 20 and 80 m.
     """
     spacings = (10.0, 20.0, 80.0) + ((320.0,) if observation == "egocentric" else ())
     return EnvConfig(

@@ -11,12 +11,54 @@ import numpy as np
 
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
+from uavoran.env.map_observation import MapObserver
 from uavoran.env.presets import default_env_config
+from uavoran.env.rasters import CHANNELS
 
 
 def has_display() -> bool:
     """Whether a window can be opened here (an X11 or Wayland display is set)."""
     return bool(os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+
+
+class MapView:
+    """The ``Dict`` observation of ``observation="map"`` for the one UAV of a core: its city's
+    map on the flown lattice (on a canvas that fits every city and lattice), its node, the
+    target in node units, its last move + 1 (0: none yet) and the egocentric patches."""
+
+    def __init__(self, core: TrajectoryCore) -> None:
+        self.observer = MapObserver(core)
+        self.canvas = self.observer.canvas()
+        self._key = ""
+        self._maps = np.zeros((len(CHANNELS), *self.canvas), dtype=np.float32)
+
+    def space(self, patches: gym.spaces.Box) -> gym.spaces.Dict:
+        """The observation space, with the flat observation's ``patches``."""
+        h, w = self.canvas
+        return gym.spaces.Dict(
+            {
+                "map": gym.spaces.Box(0.0, 1.0, (len(CHANNELS), h, w), dtype=np.float32),
+                "node": gym.spaces.Box(0, max(h, w) - 1, (2,), dtype=np.int64),
+                "target": gym.spaces.Box(-1.0, float(max(h, w)), (2,), dtype=np.float32),
+                "last_move": gym.spaces.Discrete(5),
+                "patches": patches,
+            }
+        )
+
+    def observe(self, flat: np.ndarray) -> dict[str, Any]:
+        """The observation now (the map's channels rebuilt only when the map or target
+        changed)."""
+        obs = self.observer.observe()
+        if obs.keys[0] != self._key:
+            self._key = obs.keys[0]
+            self._maps = obs.maps([0], self.canvas)[0]
+        return {
+            "map": self._maps.copy(),  # a new array each call, as Gymnasium asks
+            "node": obs.nodes[0].copy(),
+            "target": obs.targets[0].copy(),
+            "last_move": int(obs.last_move[0]) + 1,
+            "patches": flat,
+        }
 
 
 class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
@@ -29,8 +71,15 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
     no-fly cell (a roof at or above the UAV) is refused: the UAV stays and pays P_outbound.
 
     ## Observation Space
-    ``observation="egocentric"`` (the default), ``Box(492)`` float32, nothing in it names a
-    place: the target offset ``(target - position) / offset_scale_m`` clipped to
+    ``observation="map"`` (the default), a ``Dict``: ``map`` ``Box(0, 1, (4, H, W))`` float32,
+    the city's map on the lattice the UAV flies (one cell per node, 10 m by default; channels
+    outage, no-fly, the goal nodes within reach of the target, valid; the map in the lower-left
+    corner of a canvas ``(H, W)`` fixed per env that fits every city and lattice, the rest
+    no-fly and not valid), ``node`` the UAV's node ``(row, column)``, ``target`` the target in
+    node units, ``last_move`` ``Discrete(5)`` (0: none yet, else the move + 1) and ``patches``,
+    the egocentric observation below with patches every 10, 20 and 80 m (371 floats).
+    ``observation="egocentric"``, ``Box(492)`` float32, nothing in it names a place: the
+    target offset ``(target - position) / offset_scale_m`` clipped to
     +-``OFFSET_CLIP``, the same offset in steps clipped to +-1 (so the sign of the next useful
     move is explicit), then one egocentric ``patch_cells x patch_cells`` patch per entry of
     ``patch_spacings_m`` (11 x 11 every 10, 20, 80 and 320 m): outage probability box-averaged
@@ -98,7 +147,13 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
         self.config = replace(config, **overrides) if config else default_env_config(**overrides)
         self.core = TrajectoryCore(self.config, 1)
         low, high = self.core.observation_bounds()
-        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        patches = gym.spaces.Box(low, high, dtype=np.float32)
+        self._map: MapView | None = None
+        if self.config.observation == "map":
+            self._map = MapView(self.core)
+            self.observation_space = self._map.space(patches)
+        else:
+            self.observation_space = patches
         self.action_space = gym.spaces.Discrete(4)
 
     @property
@@ -119,7 +174,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
         self._trail = [self.core.pos[0].copy()]
         if self.render_mode == "human":
             self.render()
-        return self.core.observe()[0], self._info()
+        return self._observe(), self._info()
 
     def step(
         self, action: int | np.integer
@@ -137,12 +192,16 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
         if self.render_mode == "human":
             self.render()
         return (
-            self.core.observe()[0],
+            self._observe(),
             float(out["reward"][0]),
             bool(out["terminated"][0]),
             bool(out["truncated"][0]),
             info,
         )
+
+    def _observe(self) -> np.ndarray | dict[str, Any]:
+        flat = self.core.observe()[0]
+        return flat if self._map is None else self._map.observe(flat)
 
     def _info(self) -> dict[str, Any]:
         return {

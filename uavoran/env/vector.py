@@ -30,7 +30,15 @@ class UavTrajectoryVectorEnv(VectorEnv):
     single_action_space: gym.spaces.Discrete
 
     def __init__(self, num_envs: int = 16, config: EnvConfig | None = None, **overrides: Any):
-        self.config = replace(config, **overrides) if config else default_env_config(**overrides)
+        if config:
+            self.config = replace(config, **overrides)
+        else:  # flat observations: the egocentric one by default
+            self.config = default_env_config(**({"observation": "egocentric"} | overrides))
+        if self.config.observation == "map":
+            raise ValueError(
+                "the vector env gives flat observations; observation='map' is the single env's "
+                "(gym.make), or uavoran.env.map_observation.MapObserver over many UAVs"
+            )
         self.num_envs = num_envs
         self.core = TrajectoryCore(self.config, num_envs)
         low, high = self.core.observation_bounds()

@@ -25,6 +25,7 @@ Everything is a function of the map, the UAV's node, the target and the last mov
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 
 import numpy as np
@@ -321,8 +322,9 @@ class PlanningPolicy:
     """Greedy actions of a planning network over map observations.
 
     The Q of every node is computed once per (map, target) (:func:`q_tables`) and kept in a
-    cache of ``capacity`` maps, so acting is a lookup. Observations are duck-typed: ``keys``,
-    ``maps(which)``, ``targets``, ``index``, ``nodes`` and ``last_move`` as
+    cache of ``capacity`` maps, so acting is a lookup. Observations are the registered env's
+    ``Dict`` (one UAV), or duck-typed map observations of many: ``keys``, ``maps(which)``,
+    ``targets``, ``index``, ``nodes`` and ``last_move`` as
     :class:`uavoran.env.map_observation.MapObservation` has them.
     """
 
@@ -372,6 +374,27 @@ class PlanningPolicy:
                 out[rows] = self._tables[key][obs.last_move[rows] + 1, :, b, a]
         return out
 
-    def __call__(self, obs) -> np.ndarray:
-        """Greedy actions ``(n,)``."""
+    def dict_q_values(self, obs: dict) -> np.ndarray:
+        """``Q`` ``(4,)`` of one ``Dict`` observation of the registered env
+        (:class:`uavoran.env.trajectory.MapView`)."""
+        maps = np.ascontiguousarray(obs["map"], dtype=np.float32)
+        target = np.asarray(obs["target"], dtype=np.float32)
+        digest = hashlib.blake2b(maps.tobytes(), digest_size=12)
+        digest.update(target.tobytes())
+        key = digest.hexdigest()
+        if key not in self._tables:
+            if len(self._tables) >= self.capacity:
+                self._tables.pop(next(iter(self._tables)))
+            tables = q_tables(
+                self.network, torch.from_numpy(maps[None]), torch.from_numpy(target).view(1, 2)
+            )
+            self._tables[key] = tables[0]
+        b, a = np.asarray(obs["node"], dtype=np.int64)
+        return self._tables[key][int(obs["last_move"]), :, b, a]
+
+    def __call__(self, obs) -> np.ndarray | int:
+        """Greedy actions: ``(n,)`` for a map observation of many UAVs; one ``int`` for one
+        ``Dict`` observation of the registered env (``env.step`` takes it)."""
+        if isinstance(obs, dict):
+            return int(self.dict_q_values(obs).argmax())
         return self.q_values(obs).argmax(axis=1)

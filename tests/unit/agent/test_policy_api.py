@@ -9,8 +9,8 @@ import uavoran
 import uavoran.env
 
 
-def test_the_shipped_generalist_flies_the_registered_env_to_its_target() -> None:
-    env = gym.make("uavoran/UavTrajectory-v0", scenario="env2")
+def test_the_mlp_generalist_flies_the_registered_env_to_its_target() -> None:
+    env = gym.make("uavoran/UavTrajectory-v0", scenario="env2", observation="egocentric")
     policy = uavoran.load_policy("generalist")
     obs, _ = env.reset(seed=0)
     for _ in range(10_000):  # truncation at S_max ends it first

@@ -59,16 +59,16 @@ def test_make_vec_uses_the_native_vector_env():
     assert obs.shape == (8, 4 + 4 * 11 * 11 + 4)
 
 
-def test_the_registered_env_is_the_one_the_generalist_trains_on():
+def test_the_registered_env_is_the_training_env_with_the_map_observation():
     from uavoran.agent.config import generalist_config
+    from uavoran.env.presets import training_env_config
 
-    env = gym.make(ENV_ID).unwrapped
-    trained = generalist_config("base").env
-    assert env.config == trained
+    assert gym.make(ENV_ID).unwrapped.config == training_env_config("base", observation="map")
+    # with observation="egocentric": the one the MLP generalist trains on
+    env = gym.make(ENV_ID, observation="egocentric").unwrapped
+    assert env.config == generalist_config("base").env
     obs, _ = env.reset(seed=0)
     assert obs.shape == (4 + 4 * 11 * 11 + 4,)
-    # nothing names a place: two UAVs at the same offset from their targets over the same
-    # outage see the same observation wherever they are
     assert env.observation_space.shape == obs.shape
 
 
