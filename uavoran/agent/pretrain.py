@@ -73,9 +73,8 @@ class PretrainConfig:
         validate_every: updates between validations (and checkpoints).
         validation_episodes: episodes per validation city.
         validation: the validation cities.
-        gamma: the learner's discount, which the teacher's Q and the propagation share.
         reward_scale: rewards are multiplied by this (the learner's).
-        network: the planning network's layers.
+        network: the planning network's layers and discount (which the teacher's Q shares).
     """
 
     cities: int = 256
@@ -93,7 +92,6 @@ class PretrainConfig:
     validate_every: int = 500
     validation_episodes: int = 50
     validation: tuple[str, ...] = VALIDATION_CITIES
-    gamma: float = 0.99
     reward_scale: float = 0.1
     network: PlanningConfig = field(default_factory=PlanningConfig)
 
@@ -127,13 +125,13 @@ def draw_episode(city: City, rng: np.random.Generator, config: PretrainConfig) -
     """An episode of ``city`` as the environment draws one, with the teacher's Q."""
     starts, targets = city.sampler.draw(rng, 1)
     raster = LatticeRaster.through(city.planner, starts[0])
-    q = exact_q(raster, targets[0], city.env, config.gamma, config.reward_scale)
+    q = exact_q(raster, targets[0], city.env, config.network.gamma, config.reward_scale)
     goal = raster.goal(targets[0], city.env.reach_tolerance_m)
     scale = config.reward_scale
     floor = hover_floor(
         -scale * (city.env.reward.step_penalty + city.env.reward.outage_weight * raster.outage),
         scale * city.env.reward.outbound_penalty,
-        config.gamma,
+        config.network.gamma,
     )
     reachable = ~raster.nofly & ~goal & (q.max(axis=0) > floor + 1e-6)
     return Episode(city, raster, starts[0], targets[0], q, reachable)

@@ -121,7 +121,11 @@ class PlanningConfig:
     """The planning network's layers and the MDP its propagation solves.
 
     Attributes:
-        gamma: discount of the propagation (the learner's).
+        gamma: discount of the propagation and of the teacher's labels. 0.999, not the DQN
+            learner's 0.99: at 0.99 the exact optimal Q of the training reward itself circles
+            forever far from the target in the larger cities (success 0 of 50 in gen-1000,
+            0.6 in gen-1002), where a discounted loop costs less than the way there; at 0.999
+            it reaches every target (gaps 4-7 %).
         step_m: lattice spacing, one node per step [m].
         distance_metric: the distance the reward charges, "manhattan" or "euclidean".
         encoder_channels: widths of the 3 x 3 convolutions of the encoder.
@@ -129,7 +133,7 @@ class PlanningConfig:
         head_hidden: width of the head's hidden layer.
     """
 
-    gamma: float = 0.99
+    gamma: float = 0.999
     step_m: float = 10.0
     distance_metric: str = "manhattan"
     encoder_channels: tuple[int, ...] = (16, 16)

@@ -50,7 +50,9 @@ def test_stable_baselines3_trains_on_it() -> None:
     before = [p.detach().clone() for p in model.policy.parameters()]
     model.learn(total_timesteps=32)
     after = list(model.policy.parameters())
-    assert any(not np.allclose(b.numpy(), a.detach().numpy()) for b, a in zip(before, after, strict=True))
+    assert any(
+        not np.allclose(b.numpy(), a.detach().numpy()) for b, a in zip(before, after, strict=True)
+    )
     obs, _ = env.reset(seed=2)
     action, _ = model.predict(obs, deterministic=True)
     assert env.action_space.contains(int(action))
