@@ -655,6 +655,8 @@ def _finetune_planning(args: argparse.Namespace, parent) -> int:
         raise UserError("--chain takes a Q-network parent; a planning parent fine-tunes one city")
     get_scenario(args.scenario)  # checks a scenario file before any work
     overrides = _config_overrides(args)
+    if overrides.get("straight_prior"):  # always set, to its default unless --no-prior
+        del overrides["straight_prior"]
     other = sorted(set(overrides) - set(FINETUNE_FIELDS))
     if other or args.set:
         given = ", ".join("--" + n.replace("_", "-") for n in other) or "--set"

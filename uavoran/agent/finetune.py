@@ -29,6 +29,7 @@ from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.map_observation import MapObservation, MapObserver
+from uavoran.errors import UserError
 from uavoran.lattice import REVERSE
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.planning import MapBatch, PlanningPolicy, PlanningQNetwork, q_tables
@@ -43,7 +44,7 @@ class FineTuneConfig:
         episodes: training episodes (the budget).
         batch: episodes flown at once between two corrections of the residual map.
         epsilon: random moves in the training flights.
-        eval_every: training episodes between two evaluations.
+        eval_every: training episodes between two evaluations (a multiple of ``batch``).
         eval_episodes: size of the evaluation set.
         eval_seed: its seed.
         seed: seeds the training episodes and moves.
@@ -51,10 +52,10 @@ class FineTuneConfig:
         gap_threshold: ...and an optimality gap (failures charged) <= this.
     """
 
-    episodes: int = 200
+    episodes: int = 120
     batch: int = 8
     epsilon: float = 0.05
-    eval_every: int = 20
+    eval_every: int = 24
     eval_episodes: int = 200
     eval_seed: int = 12345
     seed: int = 0
@@ -202,6 +203,11 @@ def finetune(
     planner on the given map as the baseline, and the counts beside the times."""
     from tqdm import tqdm
 
+    if config.eval_every % config.batch or config.episodes % config.batch:
+        raise UserError(
+            f"the fine-tune flies {config.batch} episodes at a time: its budget and evaluation "
+            f"interval must be multiples of {config.batch}"
+        )
     use_cpu_threads(1)
     tuner = FineTuner(model, env, config)
     eval_set = EvaluationSet(env, config.eval_episodes, config.eval_seed)
@@ -224,15 +230,13 @@ def finetune(
 
     evaluate()
     bar = tqdm(total=config.episodes, disable=not progress, desc="fine-tune", unit="episode")
-    next_eval = config.eval_every
     while tuner.episodes < config.episodes:
         t0 = time.process_time()
         tuner.fly_batch()
         cpu_s += time.process_time() - t0
         bar.update(config.batch)
-        if tuner.episodes >= next_eval or tuner.episodes >= config.episodes:
+        if tuner.episodes % config.eval_every == 0 or tuner.episodes == config.episodes:
             evaluate()
-            next_eval += config.eval_every
     bar.close()
     converged = next(
         (

@@ -72,3 +72,23 @@ def test_the_cli_evaluates_a_planning_model_and_checks_its_options(tmp_path, cap
     out = ["pretrain", "--out", str(tmp_path / "other"), "--max-episodes", "5"]
     assert main(out) == 2
     assert "budgets of --learner mlp-rl" in capsys.readouterr().err
+
+
+def test_transfer_from_a_planning_model_fine_tunes_it(tmp_path, capsys) -> None:
+    from services.cli import main
+
+    run(TINY, tmp_path / "pre", progress=False)
+    model = str(tmp_path / "pre" / MODEL_FILE)
+    argv = ["transfer", "--from", model, "--scenario", "base", "--map-error-db", "6"]
+    out = ["--out", str(tmp_path / "ft")]
+    assert main([*argv, *out, "--max-episodes", "8", "--eval-every-episodes", "8", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["episodes"] == 8 and [e["episode"] for e in summary["evaluations"]] == [0, 8]
+    assert summary["map_error"]["db"] == 6.0
+    assert {"convergence_episode", "convergence_cpu_s", "lowest_success_rate"} <= set(summary)
+    assert summary["planner_on_given_map"]["optimality_gap"] >= 0.0
+    assert json.loads((tmp_path / "ft" / "summary.json").read_text())["episodes"] == 8
+    assert main([*argv, "--out", str(tmp_path / "a"), "--lr", "0.1"]) == 2
+    assert "not --lr" in capsys.readouterr().err
+    assert main([*argv, "--out", str(tmp_path / "b"), "--max-episodes", "10"]) == 2
+    assert "multiples of 8" in capsys.readouterr().err
