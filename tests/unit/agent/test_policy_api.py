@@ -22,3 +22,16 @@ def test_the_mlp_generalist_flies_the_registered_env_to_its_target() -> None:
     assert terminated  # zero-shot, the generalist reaches env2's targets
     batch = np.stack([obs, obs])
     assert policy(batch).shape == (2,)
+
+
+def test_the_planning_generalist_flies_the_registered_env_to_its_target() -> None:
+    env = gym.make("uavoran/UavTrajectory-v0", scenario="env2")  # the map observation
+    policy = uavoran.load_policy("planning-generalist")
+    obs, _ = env.reset(seed=0)
+    for _ in range(10_000):
+        action = policy(obs)
+        assert isinstance(action, int)
+        obs, _, terminated, truncated, _ = env.step(action)
+        if terminated or truncated:
+            break
+    assert terminated
