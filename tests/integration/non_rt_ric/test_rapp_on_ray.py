@@ -5,15 +5,6 @@ keeps the job; the head outlives the rApp."""
 
 from __future__ import annotations
 
-import os
-import signal
-import socket
-import subprocess
-import sys
-import tempfile
-from collections.abc import Iterator
-from pathlib import Path
-
 import pytest
 
 from services.non_rt_ric.core.journal import TRAININGS_JOURNAL
@@ -27,48 +18,6 @@ from uavoran.wire.messages import ModelArtifact
 from uavoran.wire.query import request
 
 pytestmark = pytest.mark.slow
-
-RAY = str(Path(sys.executable).with_name("ray"))
-
-
-def _free_port() -> int:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
-@pytest.fixture
-def ray_head() -> Iterator[str]:
-    """A Ray head on this machine (2 CPUs, its own temporary folder and process group), as an
-    operator starts one; its address. Stopped by its process group, never ``ray stop`` (which
-    would stop every Ray on the machine)."""
-    subprocess.run([RAY, "get-auth-token", "--generate"], check=True, capture_output=True)
-    port = _free_port()
-    temp = tempfile.mkdtemp(prefix="rayh-", dir="/tmp")  # short: Ray's socket paths
-    head = subprocess.Popen(
-        [RAY, "start", "--head", f"--port={port}", "--num-cpus=2", "--include-dashboard=false"]
-        + [f"--temp-dir={temp}", "--disable-usage-stats", "--block"],
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-        start_new_session=True,
-    )
-    address = f"127.0.0.1:{port}"
-
-    def up() -> bool:
-        check = [RAY, "health-check", "--address", address]
-        return subprocess.run(check, capture_output=True).returncode == 0
-
-    try:
-        assert wait_until(up, timeout_s=120), "the Ray head never came up"
-        yield address
-        assert head.poll() is None and up(), "the rApp must leave the cluster running"
-    finally:
-        os.killpg(head.pid, signal.SIGTERM)
-        try:
-            head.wait(timeout=10)
-        except subprocess.TimeoutExpired:
-            os.killpg(head.pid, signal.SIGKILL)
-            head.wait()
 
 
 def test_a_training_runs_on_a_ray_head_the_rapp_did_not_start(ray_head, tmp_path) -> None:
