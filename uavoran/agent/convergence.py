@@ -8,6 +8,9 @@ against the exact planner is <= 10 %. Then:
 * ``convergence_episode``: training episodes finished at that evaluation;
 * ``convergence_time_s``: training wall time to that point (evaluations excluded: they
   measure, they do not train);
+* ``convergence_cpu_s``: training CPU seconds to that point (user + system of the training
+  process, evaluations excluded): the time the studies compare, which a busy machine does not
+  inflate;
 * ``energy_wh``: training energy to that point (evaluations excluded too);
 * ``episodes_to_95_success``: the first training episode at which the success rate of the
   last 100 training (exploring) episodes reaches 95 % (the paper's "episodes to 95 % success
@@ -72,6 +75,7 @@ def table_metrics(
         "gap_threshold": gap_threshold,
         "convergence_episode": first.episode if first else None,
         "convergence_time_s": first.train_time_s if first else None,
+        "convergence_cpu_s": first.train_cpu_s if first else None,
         "episodes_to_95_success": episodes_to_success(reached),
         "energy_wh": at.energy_wh if at else 0.0,
         "episodes_to_gap": {f"{gap:g}": within(gap) for gap in (*LOOSER_GAPS, gap_threshold)},

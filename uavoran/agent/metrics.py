@@ -17,6 +17,7 @@ class RunMetrics:
         gap_threshold: ...and optimality gap <= this.
         convergence_episode: training episodes at the first converged evaluation (None if none).
         convergence_time_s: training time then [s], evaluations excluded (None if none).
+        convergence_cpu_s: training CPU seconds then, evaluations excluded (None if none).
         episodes_to_95_success: first episode the trailing-100 success reaches 95 % (or None).
         energy_wh: training energy to convergence, else to the last evaluation [Wh].
         episodes_to_gap: per gap (as text), the first evaluation's episode within it, or None.
@@ -31,6 +32,7 @@ class RunMetrics:
         final_evaluation: the kept model's whole score (:class:`EvaluationResult` as a dict).
         episodes: training episodes run.
         train_time_s: training time [s], evaluations excluded.
+        train_cpu_s: training CPU seconds of the whole run, evaluations excluded.
         total_energy_wh: training energy of the whole run [Wh], evaluations excluded.
         gradient_updates: updates made.
         model_episode: the training episode of the kept snapshot.
@@ -47,6 +49,7 @@ class RunMetrics:
     gap_threshold: float
     convergence_episode: int | None
     convergence_time_s: float | None
+    convergence_cpu_s: float | None
     episodes_to_95_success: int | None
     energy_wh: float
     episodes_to_gap: dict[str, int | None]
@@ -60,6 +63,7 @@ class RunMetrics:
     final_evaluation: dict[str, Any]
     episodes: int
     train_time_s: float
+    train_cpu_s: float
     total_energy_wh: float
     gradient_updates: int
     model_episode: int

@@ -14,7 +14,14 @@ if TYPE_CHECKING:  # annotations only: the record itself loads neither torch nor
 
     from uavoran.agent.evaluation import EvaluationResult
 
-POINT = ("episode", "train_time_s", "energy_wh", "success_rate", "optimality_gap")
+POINT = (
+    "episode",
+    "train_time_s",
+    "energy_wh",
+    "train_cpu_s",
+    "success_rate",
+    "optimality_gap",
+)
 """What a run's summary records of each evaluation."""
 
 
@@ -29,6 +36,9 @@ class Evaluation:
         success_rate: its greedy success (NaN until scored).
         optimality_gap: its optimality gap, failures charged their cost-to-go (NaN until
             scored; :mod:`uavoran.agent.evaluation`).
+        train_cpu_s: training CPU seconds of the training process then (user + system, every
+            thread; evaluations excluded; NaN in a point read back from a summary written
+            before it was recorded).
         epsilon: the exploration rate then.
         result: its whole score, once in (None in a point read back from a summary).
         state: the policy network's weights it scores (None in a point read back).
@@ -39,6 +49,7 @@ class Evaluation:
     energy_wh: float
     success_rate: float = math.nan
     optimality_gap: float = math.nan
+    train_cpu_s: float = math.nan
     epsilon: float = 0.0
     result: EvaluationResult | None = field(default=None, repr=False)
     state: dict[str, torch.Tensor] | None = field(default=None, repr=False, compare=False)

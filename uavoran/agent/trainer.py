@@ -203,18 +203,24 @@ def _warm_start(
 
 
 class _Clock:
-    """A run's training time [s] and energy [Wh], with what :meth:`excluded` covers taken out
-    (the evaluations)."""
+    """A run's training time [s], CPU seconds and energy [Wh], with what :meth:`excluded`
+    covers taken out (the evaluations)."""
 
     def __init__(self, meter: EnergyMeter):
         self.meter = meter
         meter.start()
         self.t0 = time.perf_counter()
-        self.excluded_s = self.excluded_wh = 0.0
+        self.cpu0_s = time.process_time()
+        self.excluded_s = self.excluded_cpu_s = self.excluded_wh = 0.0
 
     def train_time_s(self) -> float:
         """Training time so far [s]."""
         return time.perf_counter() - self.t0 - self.excluded_s
+
+    def train_cpu_s(self) -> float:
+        """Training CPU seconds so far: user + system of every thread of this process (an
+        evaluation in a background process is not in them)."""
+        return time.process_time() - self.cpu0_s - self.excluded_cpu_s
 
     def energy_wh(self) -> float:
         """Training energy so far [Wh]."""
@@ -223,12 +229,13 @@ class _Clock:
     @contextmanager
     def excluded(self, energy: bool = True) -> Iterator[None]:
         """What runs inside is not training time, nor (``energy``) training energy."""
-        start_s = time.perf_counter()
+        start_s, start_cpu_s = time.perf_counter(), time.process_time()
         start_wh = self.meter.read().energy_wh if energy else 0.0
         try:
             yield
         finally:
             self.excluded_s += time.perf_counter() - start_s
+            self.excluded_cpu_s += time.process_time() - start_cpu_s
             if energy:
                 self.excluded_wh += self.meter.read().energy_wh - start_wh
 
@@ -373,8 +380,16 @@ def _train_loop(
         """Submit a snapshot of the policy network; what that takes here is not training."""
         with clock.excluded():
             state = {k: v.clone() for k, v in agent.policy_network.state_dict().items()}
-            episode, now_s, energy_wh = len(run.episodes), clock.train_time_s(), clock.energy_wh()
-            evaluator.submit(Evaluation(episode, now_s, energy_wh, epsilon=epsilon, state=state))
+            evaluator.submit(
+                Evaluation(
+                    len(run.episodes),
+                    clock.train_time_s(),
+                    clock.energy_wh(),
+                    train_cpu_s=clock.train_cpu_s(),
+                    epsilon=epsilon,
+                    state=state,
+                )
+            )
 
     evaluate(epsilon_at(config, 0))  # the policy before training (a parent's zero-shot score)
     if init is not None:
@@ -403,7 +418,7 @@ def _train_loop(
             out_of_time = config.run.max_time_s and clock.train_time_s() >= config.run.max_time_s
             if len(run.episodes) >= config.run.max_episodes or out_of_time:
                 break
-    train_time_s = clock.train_time_s()
+    train_time_s, train_cpu_s = clock.train_time_s(), clock.train_cpu_s()
     reading = meter.stop()
     evaluator.drain()  # the scores still pending, up to the final policy's
     shown.close()
@@ -414,7 +429,7 @@ def _train_loop(
         agent,
         evaluator,
         run.episodes,
-        train_time_s,
+        (train_time_s, train_cpu_s),
         reading,
         clock.excluded_wh,
         warm,
@@ -428,12 +443,13 @@ def _result(
     agent: DQNAgent,
     evaluator: Evaluator,
     episodes: list[EpisodeRecord],
-    train_time_s: float,
+    train_s: tuple[float, float],
     reading: EnergyReading,
     excluded_wh: float,
     warm: bool,
 ) -> TrainResult:
-    """What a run produced: the model is the converged snapshot (a background run trained on
+    """What a run produced (``train_s``: its training wall and CPU seconds): the model is the
+    converged snapshot (a background run trained on
     while it was scored), else with keep_best the best one, else the last."""
     chosen = evaluator.chosen()
     assert chosen.state is not None  # the evaluator keeps the weights it may choose
@@ -455,7 +471,8 @@ def _result(
         optimality_gap=final.optimality_gap,
         final_evaluation=final.to_dict(),
         episodes=len(episodes),
-        train_time_s=train_time_s,
+        train_time_s=train_s[0],
+        train_cpu_s=train_s[1],
         total_energy_wh=reading.energy_wh - excluded_wh,
         gradient_updates=agent.updates,
         model_episode=chosen.episode,
