@@ -804,7 +804,7 @@ def _transfer_study(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         progress=not args.json,
         address=args.address,
-        env_settings=map_error_settings(args),
+        env_settings=map_error_settings(args) or None,  # none given: the study's default
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -1023,7 +1023,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
     p.add_argument(
         "--arms",
-        default="scratch,base,generalist,paper-scratch,paper-base",
+        default="scratch,base,generalist,planning,paper-scratch,paper-base",
         help="transfer: arms (scratch is always compared against)",
     )
     p.add_argument("--seeds", type=at_least(1), default=5)

@@ -196,11 +196,16 @@ class FineTuner:
 
 
 def finetune(
-    model: SavedModel, env: EnvConfig, config: FineTuneConfig, progress: bool = False
+    model: SavedModel,
+    env: EnvConfig,
+    config: FineTuneConfig,
+    progress: bool = False,
+    held_out: EvaluationSet | None = None,
 ) -> dict[str, Any]:
     """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes; the summary: every
     evaluation, convergence (episode and training CPU seconds), the lowest success seen, the
-    planner on the given map as the baseline, and the counts beside the times."""
+    planner on the given map as the baseline, the counts beside the times, and (``held_out``)
+    the final policy's score on those episodes."""
     from tqdm import tqdm
 
     if config.eval_every % config.batch or config.episodes % config.batch:
@@ -248,6 +253,8 @@ def finetune(
         None,
     )
     baseline = eval_set.given_map_baseline()
+    policy = ResidualPolicy(tuner.network, tuner.residuals)
+    scored = None if held_out is None else held_out.evaluate(policy)[0].to_dict()
     return {
         "model_id": model.model_id,
         "scenario": env.scenario,
@@ -270,4 +277,4 @@ def finetune(
         },
         "evaluations": evaluations,
         "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
-    }
+    } | ({} if scored is None else {"held_out": scored | {"episodes": len(held_out.optimal_cost)}})

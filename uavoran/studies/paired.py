@@ -48,7 +48,8 @@ class PairedComparison:
         neither: pairs where neither did (ties).
         median_difference: the median over the seeds of ``arm - reference``, a run that did
             not get there at the time it stopped.
-        median_ratio: the median over the seeds of ``arm / reference`` (the same rule).
+        median_ratio: the median over the seeds of ``arm / reference`` (the same rule; 1 for a
+            pair where neither got there).
         ratio_kind: ``"="`` (no run censored), ``"<="`` (only references censored: the true
             median ratio is at most this) or ``"~"`` (an arm or both censored somewhere:
             neither bound).
@@ -112,6 +113,7 @@ def compare(
         top = float(np.max(np.abs(d), initial=0.0)) + 1.0
         ranked[arm_only] = top  # above every other pair's loss
     ratio = np.divide(t_arm, t_ref, out=np.full_like(t_arm, np.nan), where=t_ref > 0)
+    ratio[neither] = 1.0  # a tie
     kind = "=" if (o_arm & o_ref).all() else "<=" if not (~o_arm).any() else "~"
     finite = ratio[np.isfinite(ratio)]
     return PairedComparison(
@@ -120,7 +122,7 @@ def compare(
         reference_censored=int((o_arm & ~o_ref).sum()),
         arm_censored=int(arm_only.sum()),
         neither=int(neither.sum()),
-        median_difference=float(np.median(d)) if len(d) else 0.0,
+        median_difference=float(np.median(d)) + 0.0 if len(d) else 0.0,
         median_ratio=float(np.median(finite)) if len(finite) else None,
         ratio_kind=kind,
         p_value=signed_rank_p(ranked),

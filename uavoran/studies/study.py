@@ -1,27 +1,35 @@
-"""``uavoran experiment transfer``: does transfer pay? Paired arms, censored milestones, CIs.
+"""``uavoran experiment transfer``: does transfer pay? Paired arms, censored milestones, paired
+tests.
 
 In every held-out city and for every seed, each arm trains for the same fixed budget of
 episodes (it does not stop at convergence), is scored on the same evaluation set every
-``eval_every_episodes``, and its final model flies the same held-out episodes. The arms differ
-only in where the network starts and, for the paper's learner, in what it is:
+:data:`EVAL_EVERY_EPISODES`, and its final policy flies the same held-out episodes. By default
+the map the UAV is given is wrong (:data:`DEFAULT_MAP_ERROR`: 6 dB at 50 m), as every real
+radio map is; ``--map-error-db 0`` gives the exact map. The arms differ only in where the
+learner starts and, for the paper's learner and the planning network, in what it is:
 
 * ``scratch``: the best learner from scratch (the default: patch observation, position grid,
   straight-flight prior);
 * ``base``: the same learner transferred from a model it trained in ``base`` (the paper's
   protocol, one base city; the parent has the same seed);
-* ``generalist``: transfer from the shipped generalist (:mod:`uavoran.model.generalist`);
+* ``generalist``: transfer from the MLP generalist (:mod:`uavoran.model.generalist`);
+* ``planning``: the reward-only fine-tune of the planning generalist
+  (:mod:`uavoran.agent.finetune`);
 * ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
   reward, no prior, no grid) from scratch and by transfer from its own ``base`` model.
 
-Metrics (Taylor & Stone's): the jumpstart (greedy success and gap at episode 0); episodes,
-training time and energy to a gap <= 50 %, <= 25 % and to convergence (success >= 95 % each
-time, and gap <= 10 % for convergence), as Kaplan-Meier medians with bootstrap CIs, a run
-that never got there being censored at its budget, never dropped; the area under the gap
-curve; the final gap on held-out episodes. Reductions against ``scratch`` come with 95 %
-paired bootstrap CIs (seeds resampled together). The statistics are
-:mod:`uavoran.studies.survival`'s, as ``experiment paper``'s are. Every run is a task
-(:mod:`uavoran.studies.runner`: on Ray, one CPU each); runs already written are kept, so a study
-resumes.
+Metrics (Taylor & Stone's): the jumpstart (greedy success and gap at episode 0, every failed
+episode charged its cost-to-go); episodes and training CPU seconds to a gap <= 50 %, 25 %,
+15 % and to convergence (success >= 95 % each time, and gap <= 10 % for convergence), as
+Kaplan-Meier medians with bootstrap CIs, a run that never got there censored at its budget,
+never dropped; the area under the gap curve and its ratio to scratch's; the asymptote (the gap
+on held-out episodes at the budget, and the share of evaluations after the first converged one
+still converged); the lowest success of a run. Each arm against ``scratch``: per-seed paired
+differences, an exact signed-rank test and Holm's adjustment over the table
+(:mod:`uavoran.studies.paired`). Beside them, per city, the planner on the map given; and the
+pre-training's CPU seconds against the median saving (the break-even number of cities). Every
+run is a task (:mod:`uavoran.studies.runner`: on Ray, one CPU each); runs already written are
+kept, so a study resumes.
 """
 
 from __future__ import annotations
@@ -36,33 +44,33 @@ import numpy as np
 
 from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.record import Evaluation
+from uavoran.agent.finetune import FineTuneConfig, finetune
 from uavoran.agent.transfer import default_config, transfer_config
 from uavoran.env.config import EnvConfig
+from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.generalist import load_model_ref
 from uavoran.model.policy import GreedyPolicy
-from uavoran.studies.experiment import paper_reductions_text, run_dir, train_or_keep, write_csv
+from uavoran.studies.experiment import run_dir, train_or_keep, write_csv
+from uavoran.studies.paired import compare, holm
 from uavoran.studies.runner import RayRunner, Run, Runner, run_all
-from uavoran.studies.survival import (
-    bootstrap_reduction,
-    format_ci,
-    format_km,
-    kaplan_meier,
-    km_median_ci,
-    median_ci,
-    milestone_events,
-)
+from uavoran.studies.survival import format_ci, format_km, kaplan_meier, km_median_ci, median_ci
 
 CITIES = ("env1", "env2", "munich", "etoile")
-ARMS = ("scratch", "base", "generalist", "paper-scratch", "paper-base")
+ARMS = ("scratch", "base", "generalist", "planning", "paper-scratch", "paper-base")
 PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 """The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
-MILESTONES = {"gap50": 0.5, "gap25": 0.25, "converged": RunConfig.gap_threshold}
+SUCCESS = RunConfig.success_threshold
+MILESTONES = {"gap50": 0.5, "gap25": 0.25, "gap15": 0.15, "converged": RunConfig.gap_threshold}
 HELD_OUT_SEED = 777
 """Seed of the held-out episodes (the evaluation set's is 12345)."""
+EVAL_EVERY_EPISODES = 48
+"""Training episodes between two evaluations, in every arm (a multiple of the fine-tune's
+batch)."""
+DEFAULT_MAP_ERROR = {"map_error_db": 6.0, "map_error_corr_m": 50.0}
+"""The study's world unless the command line sets one: the map the UAV is given is wrong."""
 
 
 def paper_config(scenario: str, **overrides: Any) -> TrainConfig:
@@ -91,6 +99,7 @@ def run_settings(budget: int, quick: bool) -> dict[str, Any]:
     # scored in the foreground is the same run wherever it ran
     run = {"max_episodes": budget, "stop_on_convergence": False}
     run |= {"torch_threads": 1, "eval_in_background": False}
+    run |= {"eval_every_episodes": EVAL_EVERY_EPISODES}
     if quick:
         run |= {
             "eval_every_episodes": 8,
@@ -132,6 +141,8 @@ def run_one(
     :func:`uavoran.studies.experiment.run_dir`; a run already there is kept. Takes and
     returns plain values: a runner's task."""
     out = Path(out_dir)
+    if arm == "planning":
+        return fine_tune_run(run_dir(out, city, arm, seed), city, seed, budget, quick, env)
     run = {"seed": seed, **run_settings(budget, quick)}
     parent = train_parent(out, arm, seed, budget, quick, env) if arm in PARENTS else None
     if arm == "generalist":
@@ -147,6 +158,34 @@ def run_one(
         eval_set = EvaluationSet(config.env, episodes, HELD_OUT_SEED)
         result, _ = eval_set.evaluate(GreedyPolicy(model).actions)
         held_out.write_text(strict_json(result.to_dict() | {"episodes": episodes}))
+    return str(path)
+
+
+def fine_tune_run(
+    path: Path,
+    city: str,
+    seed: int,
+    budget: int,
+    quick: bool,
+    env: Mapping[str, Any] | None = None,
+) -> str:
+    """The ``planning`` arm's run: the reward-only fine-tune of the shipped planning
+    generalist (:mod:`uavoran.agent.finetune`), on the evaluation schedule every arm shares,
+    scored on the held-out episodes; a run already in ``path`` is kept."""
+    if not (path / "summary.json").is_file():
+        run = run_settings(budget, quick)
+        config = FineTuneConfig(
+            episodes=budget,
+            eval_every=run["eval_every_episodes"],
+            eval_episodes=run.get("eval_episodes", TrainConfig().run.eval_episodes),
+            seed=seed,
+        )
+        world = replace(training_env_config(city, observation="map"), **(env or {}))
+        held_out = EvaluationSet(world, 20 if quick else 500, HELD_OUT_SEED)
+        summary = finetune(load_model_ref("planning-generalist"), world, config, held_out=held_out)
+        path.mkdir(parents=True, exist_ok=True)
+        (path / "heldout.json").write_text(strict_json(summary.pop("held_out")))
+        (path / "summary.json").write_text(strict_json(summary))
     return str(path)
 
 
@@ -192,21 +231,52 @@ def study_runs(
                         run_one,
                         (city, arm, seed, budget, quick, dict(env or {})),
                         needs=(parents[arm],) if arm in parents else (),
-                        done_files=("summary.json", "model.safetensors", "heldout.json"),
+                        done_files=("summary.json", "heldout.json")
+                        + (() if arm == "planning" else ("model.safetensors",)),
                     )
                 )
     return runs
 
 
 # ----------------------------------------------------------------------------- statistics
-def gap_curve(evaluations: list[Evaluation], success_threshold: float) -> np.ndarray:
-    """The gap at each evaluation, 1 (capped) where success was under the threshold."""
+def events(runs: list[dict[str, Any]], gap: float) -> dict[str, np.ndarray]:
+    """Per run summary (a training run's or a fine-tune's: ``evaluations`` with ``episode``,
+    ``train_cpu_s``, ``success_rate``, ``optimality_gap``; totals ``episodes`` and
+    ``train_cpu_s``): the episodes and training CPU seconds to its first evaluation with
+    success >= :data:`SUCCESS` and a gap <= ``gap``, or its totals where it never got there
+    (censored); ``observed`` says which."""
+    out: dict[str, list[Any]] = {"episodes": [], "cpu_s": [], "observed": []}
+    for run in runs:
+        first = next((e for e in run["evaluations"] if _within(e, gap)), None)
+        at = first or run
+        out["episodes"].append(at["episode" if first else "episodes"])
+        out["cpu_s"].append(at["train_cpu_s"])
+        out["observed"].append(first is not None)
+    return {k: np.array(v, dtype=bool if k == "observed" else float) for k, v in out.items()}
+
+
+def _within(evaluation: Mapping[str, Any], gap: float) -> bool:
+    return evaluation["success_rate"] >= SUCCESS and evaluation["optimality_gap"] <= gap
+
+
+def gap_curve(run: Mapping[str, Any]) -> np.ndarray:
+    """A run's gap at each evaluation, 1 (capped) where success was under :data:`SUCCESS`."""
     return np.array(
         [
-            min(e.optimality_gap, 1.0) if e.success_rate >= success_threshold else 1.0
-            for e in evaluations
+            min(e["optimality_gap"], 1.0) if e["success_rate"] >= SUCCESS else 1.0
+            for e in run["evaluations"]
         ]
     )
+
+
+def still_converged(run: Mapping[str, Any]) -> float | None:
+    """The share of a run's evaluations after its first converged one that are converged too
+    (None if it never converged or that was its last)."""
+    flags = [_within(e, RunConfig.gap_threshold) for e in run["evaluations"]]
+    if True not in flags:
+        return None
+    later = flags[flags.index(True) + 1 :]
+    return float(np.mean(later)) if later else None
 
 
 # ----------------------------------------------------------------------------- the report
@@ -216,7 +286,8 @@ def load_runs(out: Path, city: str, arm: str, seeds: int) -> list[dict[str, Any]
     for seed in range(seeds):
         path = run_dir(out, city, arm, seed)
         summary = json.loads((path / "summary.json").read_text())
-        summary["held_out"] = json.loads((path / "heldout.json").read_text())
+        if (path / "heldout.json").is_file():
+            summary["held_out"] = json.loads((path / "heldout.json").read_text())
         runs.append(summary)
     return runs
 
@@ -225,48 +296,56 @@ def study_rows(
     runs: Mapping[tuple[str, str], list[dict[str, Any]]], budget: int
 ) -> list[dict[str, Any]]:
     """One row per city and arm of ``runs`` (:func:`load_runs`, keyed by city and arm, in
-    order; every city has ``scratch``): every metric, and each reduction against ``scratch``.
-    A time to a milestone ``m`` (``gap50``, ``gap25``, ``converged``) in ``unit``
-    (``episodes``, ``time_s``, ``energy_wh``) is ``{m}_{unit}``, its Kaplan-Meier median (None:
-    not reached), with ``{m}_{unit}_ci95`` (a None end: past the longest run) and
-    ``{m}_{unit}_bound`` (the longest run, which an unreached median lies past); ``{m}_runs``
-    counts the runs that got there."""
+    order; every city has ``scratch``): every metric, and each arm's paired comparison with
+    ``scratch`` on episodes and CPU seconds to convergence, Holm-adjusted over the table.
+
+    A time to a milestone ``m`` (``gap50``, ``gap25``, ``gap15``, ``converged``) in ``unit``
+    (``episodes``, ``cpu_s``) is ``{m}_{unit}``, its Kaplan-Meier median (None: not reached),
+    with ``{m}_{unit}_ci95`` (a None end: past the longest run) and ``{m}_{unit}_bound`` (the
+    longest run, which an unreached median lies past); ``{m}_runs`` counts the runs that got
+    there; ``paired_{unit}`` is the :class:`~uavoran.studies.paired.PairedComparison` as a
+    dict."""
     rng = np.random.default_rng(0)
     ci_rng = np.random.default_rng(1)
     rows = []
     for (city, arm), arm_runs in runs.items():
-        scratch = {m: milestone_events(runs[(city, "scratch")], g) for m, g in MILESTONES.items()}
+        scratch_runs = runs[(city, "scratch")]
         seeds = len(arm_runs)
         row: dict[str, Any] = {"city": city, "arm": arm, "seeds": seeds, "budget": budget}
         first = [r["evaluations"][0] for r in arm_runs]
         for key in ("success_rate", "optimality_gap"):
             row[f"jumpstart_{key}"] = median_ci([e[key] for e in first], rng)
         for m, gap in MILESTONES.items():
-            ev = milestone_events(arm_runs, gap)
+            ev = events(arm_runs, gap)
             row[f"{m}_runs"] = int(ev["observed"].sum())
-            for unit in ("episodes", "time_s", "energy_wh"):
+            for unit in ("episodes", "cpu_s"):
                 median, low, high = km_median_ci(ev[unit], ev["observed"], ci_rng)
                 row[f"{m}_{unit}"] = median
                 row[f"{m}_{unit}_ci95"] = (low, high)
                 row[f"{m}_{unit}_bound"] = float(ev[unit].max())
-                if arm != "scratch":
-                    limit = budget if unit == "episodes" else float(scratch[m][unit].max())
-                    row[f"{m}_{unit}_reduction"] = bootstrap_reduction(
-                        (ev[unit], ev["observed"]),
-                        (scratch[m][unit], scratch[m]["observed"]),
-                        rng,
-                        limit,
-                    )
-        row["gap_auc"] = median_ci(
-            [
-                float(gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95).mean())
-                for r in arm_runs
-            ],
-            rng,
+        if arm != "scratch":
+            ev, ref = events(arm_runs, RunConfig.gap_threshold), events(scratch_runs, 0.10)
+            for unit in ("episodes", "cpu_s"):
+                row[f"paired_{unit}"] = compare(
+                    (ev[unit], ev["observed"]), (ref[unit], ref["observed"])
+                ).to_dict()
+            ratios = [
+                float(gap_curve(a).mean() / gap_curve(s).mean())
+                for a, s in zip(arm_runs, scratch_runs, strict=True)
+            ]
+            row["area_ratio"] = median_ci(ratios, rng)
+        row["gap_auc"] = median_ci([float(gap_curve(r).mean()) for r in arm_runs], rng)
+        kept = [x for x in map(still_converged, arm_runs) if x is not None]
+        row["still_converged"] = median_ci(kept, rng) if kept else (None, None, None)
+        row["lowest_success_rate"] = min(
+            min(e["success_rate"] for e in r["evaluations"]) for r in arm_runs
         )
         for key in ("success_rate", "optimality_gap"):
             row[f"held_out_{key}"] = median_ci([r["held_out"][key] for r in arm_runs], rng)
         rows.append(row)
+    tests = [(r, u) for r in rows for u in ("episodes", "cpu_s") if f"paired_{u}" in r]
+    for (r, u), p in zip(tests, holm([r[f"paired_{u}"]["p_value"] for r, u in tests]), strict=True):
+        r[f"paired_{u}"]["p_holm"] = p
     return rows
 
 
@@ -277,33 +356,47 @@ def _km_cell(row: dict[str, Any], m: str, unit: str, digits: int) -> str:
     )
 
 
+def _paired_cell(c: Mapping[str, Any], digits: int) -> str:
+    ratio = "n/a" if c["median_ratio"] is None else f"{c['median_ratio']:.2f}"
+    kind = "" if c["ratio_kind"] == "=" else f"{c['ratio_kind']} "
+    counts = f"{c['both_reached']}/{c['reference_censored']}/{c['arm_censored']}/{c['neither']}"
+    return (
+        f"{c['median_difference']:+.{digits}f} (x {kind}{ratio}; {counts}) "
+        f"p = {c['p_value']:.4f}, Holm {c['p_holm']:.4f}"
+    )
+
+
 def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any]) -> None:
-    """``table.md`` (with the paper's figures beside) and ``table.csv``."""
+    """``table.md`` and ``table.csv``."""
     out.mkdir(parents=True, exist_ok=True)
     write_csv(rows, out / "table.csv")
     budget = rows[0]["budget"]
     km = "KM median [95 % CI] (n reached / N)"
+    error = meta.get("map_error") or {}
     lines = [
         "# Transfer study: paired arms in held-out cities",
         "",
         f"{meta['seeds']} paired seeds per arm and city, a fixed budget of {budget} episodes"
-        " per run (no early stop), the same evaluation set in every arm of a city."
-        + (" QUICK RUN: not for reporting." if meta["quick"] else ""),
-        "Jumpstart, gap AUC and held-out scores: medians over the seeds, 95 % bootstrap CIs in"
-        " brackets. Episodes, time and energy to a milestone (greedy success >= 95 % and a gap"
-        " at most the one named): Kaplan-Meier (KM) medians over the seeds, a run that never got"
-        " there censored at its budget, never dropped; `>= X`: fewer than half got there (or,"
-        " for a CI end, too few in the resamples), so it lies past X, the longest run;"
-        " `(n reached / N)` counts the runs that got there.",
-        f"Energy: {meta['energy_method']}. Machine speed index: {meta['speed_index']:.0f}"
-        " updates/s (the fixed torch loop of `uavoran.speed`).",
+        f" per run (no early stop), every arm evaluated every {meta['eval_every']} episodes on"
+        " the same evaluation set of its city (200 episodes, seed 12345), against the planner"
+        f" on the true map; map error {error.get('map_error_db', 0):g} dB at"
+        f" {error.get('map_error_corr_m', 50):g} m (the map the UAV is given is not the one"
+        " that produces outage)." + (" QUICK RUN: not for reporting." if meta["quick"] else ""),
+        "A gap charges every failed episode its cost-to-go; converged: greedy success >= 95 %"
+        " and a gap <= 10 %. Jumpstart, gap AUC, still converged and held-out scores: medians"
+        " over the seeds, 95 % bootstrap CIs in brackets. Episodes and CPU seconds to a"
+        " milestone: Kaplan-Meier (KM) medians over the seeds, a run that never got there"
+        " censored at its budget, never dropped; `>= X`: fewer than half got there, so it lies"
+        " past X, the longest run; `(n reached / N)` counts the runs that got there. CPU"
+        " seconds: user + system of the training process, evaluations excluded, at machine"
+        f" speed index {meta['speed_index']:.0f} updates/s (`uavoran.speed`).",
         "",
         "| city | arm | jumpstart success | jumpstart gap |"
-        f" episodes to gap <= 50 %, {km} | episodes to gap <= 25 %, {km} |"
-        f" episodes to convergence (gap <= 10 %), {km} | time to convergence (s), {km} |"
-        f" energy to convergence (Wh), {km} | gap AUC | held-out gap at the budget |"
+        f" episodes to gap <= 25 %, {km} | episodes to gap <= 15 %, {km} |"
+        f" episodes to convergence, {km} | CPU-s to convergence, {km} |"
+        " gap AUC | still converged | lowest success | held-out gap at the budget |"
         " held-out success |",
-        "|---" * 12 + "|",
+        "|---" * 13 + "|",
     ]
     for r in rows:
         cells = [
@@ -311,28 +404,33 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
             r["arm"],
             format_ci(r["jumpstart_success_rate"]),
             format_ci(r["jumpstart_optimality_gap"]),
-        ]
-        cells += [_km_cell(r, m, "episodes", 0) for m in MILESTONES]
-        cells += [
-            _km_cell(r, "converged", "time_s", 1),
-            _km_cell(r, "converged", "energy_wh", 4),
+            _km_cell(r, "gap25", "episodes", 0),
+            _km_cell(r, "gap15", "episodes", 0),
+            _km_cell(r, "converged", "episodes", 0),
+            _km_cell(r, "converged", "cpu_s", 1),
             format_ci(r["gap_auc"]),
+            format_ci(r["still_converged"]),
+            f"{r['lowest_success_rate']:.3f}",
             format_ci(r["held_out_optimality_gap"]),
             format_ci(r["held_out_success_rate"]),
         ]
         lines.append("| " + " | ".join(cells) + " |")
     lines += [
         "",
-        "## Reductions against `scratch` (1 - arm / scratch, Kaplan-Meier medians)",
+        "## Paired against `scratch`, seed by seed",
         "",
-        "95 % paired bootstrap CIs (the same seeds resampled in both arms). A median not reached"
-        " is taken as the budget (time and energy: the longest `scratch` run): `>=` marks a"
-        " lower bound (`scratch` did not get there), `<=` an upper bound (the arm did not);"
-        " n/a: neither did. A CI that contains 0 is inside the seed spread.",
+        "Per seed, `arm - scratch` in episodes and in CPU seconds to convergence; the median"
+        " of those differences, then (`x`) the median of the per-seed ratios `arm / scratch`,"
+        " and the pairs where both converged / only scratch did not / only the arm did not /"
+        " neither did. A run that never converged counts at its budget (its totals): where"
+        " only scratch did not, the difference is an upper bound (`<=` before the ratio: the"
+        " saving is at least that); a pair where only the arm did not is ranked as the arm's"
+        " largest loss; neither: a tie. p: the exact two-sided Wilcoxon signed-rank test of the"
+        " differences; Holm: adjusted over every p of this table. The area ratio is the"
+        " median per-seed ratio of the gap AUCs.",
         "",
-        "| city | arm | episodes to gap <= 25 % | episodes to convergence |"
-        " time to convergence | energy to convergence |",
-        "|---|---|---|---|---|---|",
+        "| city | arm | episodes to convergence | CPU-s to convergence | area ratio |",
+        "|---|---|---|---|---|",
     ]
     for r in rows:
         if r["arm"] == "scratch":
@@ -340,47 +438,53 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
         cells = [
             r["city"],
             r["arm"],
-            format_ci(r["gap25_episodes_reduction"], 1, pct=True),
-            format_ci(r["converged_episodes_reduction"], 1, pct=True),
-            format_ci(r["converged_time_s_reduction"], 1, pct=True),
-            format_ci(r["converged_energy_wh_reduction"], 1, pct=True),
+            _paired_cell(r["paired_episodes"], 0),
+            _paired_cell(r["paired_cpu_s"], 1),
+            format_ci(r["area_ratio"], 2),
         ]
         lines.append("| " + " | ".join(cells) + " |")
-    lines += ["", paper_reductions_text()]
+    if meta.get("planner_on_given_map"):
+        lines += [
+            "",
+            "## The planner on the map given",
+            "",
+            "The exact planner on the map the UAV is given, flown through the true outage, on"
+            " the same evaluation set: what a planner with only that map flies (a gap under"
+            " it is what learning from the flights bought).",
+            "",
+            "| city | success | gap |",
+            "|---|---|---|",
+        ]
+        for city, b in meta["planner_on_given_map"].items():
+            lines.append(f"| {city} | {b['success_rate']:.3f} | {b['optimality_gap']:.3f} |")
     if meta.get("break_even"):
         lines += ["", meta["break_even"]]
     (out / "table.md").write_text("\n".join(lines) + "\n")
 
 
-def break_even(rows: list[dict[str, Any]], generalist: SavedModel) -> str | None:
-    """How many new cities the generalist's pre-training energy takes to pay back, from the
-    median saving in energy to convergence per city (None without both arms)."""
-    by = {(r["city"], r["arm"]): r for r in rows}
-    cost = generalist.metrics.get("total_energy_wh")
-    pairs = [
-        (by[(c, "scratch")]["converged_energy_wh"], by[(c, "generalist")]["converged_energy_wh"])
-        for c in dict.fromkeys(r["city"] for r in rows)
-        if (c, "scratch") in by and (c, "generalist") in by
-    ]
-    if not pairs or cost is None:
+def break_even(rows: list[dict[str, Any]], pretrain_cpu_s: float, arm: str) -> str | None:
+    """How many new cities the pre-training's CPU seconds take to pay back, from the median
+    over cities of the paired median saving of CPU seconds to convergence (None without the
+    arm)."""
+    savings = [-r["paired_cpu_s"]["median_difference"] for r in rows if r["arm"] == arm]
+    if not savings:
         return None
-    head = (
-        f"The generalist's pre-training took {cost:.3f} Wh ({generalist.metrics.get('episodes')} "
-    )
-    head += "episodes). "
-    measured = [s - g for s, g in pairs if s is not None and g is not None]
-    if len(measured) < len(pairs):
-        return head + (
-            f"It cannot be said to pay back: in {len(pairs) - len(measured)} of {len(pairs)} "
-            "cities one arm or both did not converge in most runs within the budget, so no "
-            "saving of energy to convergence was measured there."
-        )
-    saving = float(np.median(measured))
+    saving = float(np.median(savings))
+    head = f"The `{arm}` arm's pre-training took {pretrain_cpu_s:.0f} CPU-s. "
     if saving <= 0:
-        return head + f"It does not pay back: the median saving per city is {saving:.4f} Wh."
+        return head + f"It does not pay back: the median saving per city is {saving:.1f} CPU-s."
+    kinds = {r["paired_cpu_s"]["ratio_kind"] for r in rows if r["arm"] == arm}
+    if "~" in kinds:
+        return head + (
+            f"The median saving per new city is {saving:.1f} CPU-s to convergence (some runs"
+            " of the arm did not converge, so it is no bound either way): it would pay for"
+            f" itself after {int(np.ceil(pretrain_cpu_s / saving))} new cities."
+        )
+    bound = "<=" in kinds  # scratch censored somewhere: the saving is at least this
     return head + (
-        f"The median saving per new city is {saving:.4f} Wh of energy to convergence, so it "
-        f"pays for itself after {int(np.ceil(cost / saving))} new cities."
+        f"The median saving per new city is {'at least ' if bound else ''}{saving:.1f} CPU-s"
+        f" to convergence, so it pays for itself after {'at most ' if bound else ''}"
+        f"{int(np.ceil(pretrain_cpu_s / saving))} new cities."
     )
 
 
@@ -414,7 +518,7 @@ def plot_study(rows_runs: dict[tuple[str, str], list[dict[str, Any]]], out: Path
 
 
 def _draw_km(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
-    ev = milestone_events(runs, RunConfig.gap_threshold)
+    ev = events(runs, RunConfig.gap_threshold)
     steps, survival = kaplan_meier(ev["episodes"], ev["observed"])
     budget = max(r["episodes"] for r in runs)
     x = np.concatenate([[0.0], np.repeat(steps, 2), [budget]])
@@ -425,7 +529,7 @@ def _draw_km(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
 
 
 def _draw_gaps(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
-    curves = [gap_curve([Evaluation(**e) for e in r["evaluations"]], 0.95) for r in runs]
+    curves = [gap_curve(r) for r in runs]
     n = min(len(c) for c in curves)
     episodes = [e["episode"] for e in runs[0]["evaluations"][:n]]
     stack = np.stack([c[:n] for c in curves])
@@ -434,6 +538,15 @@ def _draw_gaps(ax: Any, arm: str, runs: list[dict[str, Any]]) -> None:
     ax.fill_between(episodes, low, high, alpha=0.2, color=line.get_color())
     ax.set_ylabel("optimality gap (1 = under 95 % success)")
     ax.set_ylim(0.0, 1.02)
+
+
+def given_map_baseline(
+    city: str, env_settings: Mapping[str, Any], episodes: int
+) -> dict[str, float]:
+    """The planner on the map given in ``city`` on the study's evaluation set."""
+    world = replace(training_env_config(city), **env_settings)
+    baseline = EvaluationSet(world, episodes, TrainConfig().run.eval_seed).given_map_baseline()
+    return {"success_rate": baseline.success_rate, "optimality_gap": baseline.optimality_gap}
 
 
 def run_transfer_study(
@@ -453,7 +566,8 @@ def run_transfer_study(
     """Every run, each a task of ``runner`` (default: Ray, on the cluster at ``address`` or
     ``RAY_ADDRESS``, else a local Ray with ``jobs`` CPUs; one CPU and one thread per run),
     then the table and plots from the runs' outputs in ``out_dir``. ``env_settings``:
-    :class:`EnvConfig` fields every run flies with (the command line's map error)."""
+    :class:`EnvConfig` fields every run flies with (the command line's map error; None:
+    :data:`DEFAULT_MAP_ERROR`)."""
     from uavoran.speed import speed_index
 
     if "scratch" not in arms:
@@ -463,7 +577,14 @@ def run_transfer_study(
         raise UserError(f"unknown arms {unknown}; known: {', '.join(ARMS)}")
     if "base" in cities:
         raise UserError("'base' is where the parents train, not a held-out city: leave it out")
+    batch = FineTuneConfig().batch
+    if "planning" in arms and budget % batch:
+        raise UserError(
+            f"the planning arm flies {batch} episodes at a time: --max-episodes "
+            f"must be a multiple of {batch}"
+        )
     out = Path(out_dir)
+    env_settings = DEFAULT_MAP_ERROR if env_settings is None else env_settings
     index = speed_index()
     work = study_runs(seeds, tuple(cities), tuple(arms), budget, quick, env_settings)
     run_all(out, work, runner or RayRunner(address, jobs), "experiment transfer", progress)
@@ -473,10 +594,15 @@ def run_transfer_study(
         "seeds": seeds,
         "quick": quick,
         "speed_index": index,
-        "energy_method": runs[(cities[0], "scratch")][0]["energy_method"],
+        "eval_every": 8 if quick else EVAL_EVERY_EPISODES,
+        "map_error": dict(env_settings),
+        "planner_on_given_map": {
+            c: given_map_baseline(c, env_settings, 20 if quick else 200) for c in cities
+        },
     }
-    if "generalist" in arms:
-        meta["break_even"] = break_even(rows, load_model_ref("generalist"))
+    if "planning" in arms:
+        model = load_model_ref("planning-generalist")
+        meta["break_even"] = break_even(rows, float(model.metrics["train_cpu_s"]), "planning")
     write_study_table(rows, out, meta)
     plots = plot_study(runs, out)
     summary = meta | {
