@@ -548,6 +548,7 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
         raise UserError("--max-episodes and --max-time-s are budgets of --learner mlp-rl")
     names = {f.name for f in fields(PretrainConfig)}
     overrides = {k: getattr(args, k) for k in ("cities", "seed", "updates") if k in names}
+    overrides["labels"] = "td" if args.learner == "planning-rl" else "teacher"
     config = PretrainConfig(**{k: v for k, v in overrides.items() if v is not None})
     if args.address:
         from uavoran.cluster import one_cpu_task, ray_session
@@ -956,10 +957,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output folder (a run's state there resumes)")
     p.add_argument(
         "--learner",
-        choices=("distill", "mlp-rl"),
+        choices=("distill", "planning-rl", "mlp-rl"),
         default="distill",
-        help="distill: the planning network from the exact teacher (default); mlp-rl: the "
-        "MLP generalist by reinforcement learning alone",
+        help="distill: the planning network from the exact teacher (default); planning-rl: "
+        "the same network by reinforcement learning alone (one-step returns on its own plan, "
+        "the ablation without the teacher); mlp-rl: the MLP generalist by reinforcement "
+        "learning alone",
     )
     p.add_argument(
         "--cities",

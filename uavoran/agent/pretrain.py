@@ -10,7 +10,13 @@ them), and labels states on each map with the teacher's exact Q of the training 
   ``rollout_epsilon`` random moves), so it learns the states its own mistakes lead to.
 
 The loss is the Huber loss on all four Q-values plus ``rank_weight`` times a hinge that asks
-the teacher's best move to beat every other by ``rank_margin``. Model selection uses only the
+the teacher's best move to beat every other by ``rank_margin``.
+
+``labels="td"`` is the ablation without the teacher (reinforcement learning alone): the same
+network, draws, states and loss, but each label is the one-step return of the move, the
+reward the environment pays for it plus the discounted value of the node it leads to in the
+network's own plan of that map (drawn with the weights of at most ``fly_every - 1`` updates
+ago, as a target network's), so nothing of the exact optimum enters. Model selection uses only the
 validation cities (generated cities outside the pool, and florence and san_francisco): the
 test cities (env1, env2, munich, etoile) are never used for any choice.
 """
@@ -29,7 +35,7 @@ from safetensors.torch import load, save
 from torch.nn import functional as F
 
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.teacher import exact_q, label
+from uavoran.agent.teacher import exact_q, label, reward_map
 from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import EpisodeSampler
@@ -41,7 +47,7 @@ from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel, header_metadata, new_model_id, save_model
 from uavoran.model.planning import MapBatch, Plan, PlanningPolicy, PlanningQNetwork, stack_plans
-from uavoran.model.propagation import MOVE_SHIFTS, hover_floor
+from uavoran.model.propagation import MOVE_SHIFTS, hover_floor, q_maps
 from uavoran.model.spec import PlanningConfig, PlanningSpec
 from uavoran.planner import Planner
 from uavoran.speed import speed_index
@@ -75,6 +81,8 @@ class PretrainConfig:
         validation: the validation cities.
         reward_scale: rewards are multiplied by this (the learner's).
         network: the planning network's layers and discount (which the teacher's Q shares).
+        labels: ``"teacher"`` (the exact Q) or ``"td"`` (one-step returns on the network's
+            own plan: reinforcement learning alone, the ablation).
     """
 
     cities: int = 256
@@ -94,6 +102,11 @@ class PretrainConfig:
     validation: tuple[str, ...] = VALIDATION_CITIES
     reward_scale: float = 0.1
     network: PlanningConfig = field(default_factory=PlanningConfig)
+    labels: str = "teacher"
+
+    def __post_init__(self) -> None:
+        if self.labels not in ("teacher", "td"):
+            raise UserError(f"labels must be 'teacher' or 'td', not {self.labels!r}")
 
 
 class City:
@@ -122,11 +135,16 @@ class Episode:
 
 
 def draw_episode(city: City, rng: np.random.Generator, config: PretrainConfig) -> Episode:
-    """An episode of ``city`` as the environment draws one, with the teacher's Q."""
+    """An episode of ``city`` as the environment draws one, with the teacher's Q (with
+    ``labels="td"``: none yet, :func:`td_labels` sets it; every free node not a goal is
+    drawn from)."""
     starts, targets = city.sampler.draw(rng, 1)
     raster = LatticeRaster.through(city.planner, starts[0])
-    q = exact_q(raster, targets[0], city.env, config.network.gamma, config.reward_scale)
     goal = raster.goal(targets[0], city.env.reach_tolerance_m)
+    if config.labels == "td":
+        empty = np.zeros((4, *raster.shape), dtype=np.float32)
+        return Episode(city, raster, starts[0], targets[0], empty, ~raster.nofly & ~goal)
+    q = exact_q(raster, targets[0], city.env, config.network.gamma, config.reward_scale)
     scale = config.reward_scale
     floor = hover_floor(
         -scale * (city.env.reward.step_penalty + city.env.reward.outage_weight * raster.outage),
@@ -135,6 +153,23 @@ def draw_episode(city: City, rng: np.random.Generator, config: PretrainConfig) -
     )
     reachable = ~raster.nofly & ~goal & (q.max(axis=0) > floor + 1e-6)
     return Episode(city, raster, starts[0], targets[0], q, reachable)
+
+
+def td_labels(episode: Episode, value: torch.Tensor, config: PretrainConfig) -> None:
+    """Set ``episode.q`` to the one-step returns of every move on the network's values
+    ``value`` ``(H, W)`` of its map: the reward the environment pays for entering the node
+    (or for a refused move) plus the discounted value there."""
+    e = episode
+    reward, goal = reward_map(e.raster, e.target, e.city.env, config.reward_scale)
+    h, w = e.raster.shape
+    cont = np.where(goal, 0.0, config.network.gamma)
+    q = q_maps(
+        *(torch.from_numpy(a) for a in (reward, cont, ~e.raster.nofly)),
+        value[:h, :w].double(),
+        refuse=config.reward_scale * e.city.env.reward.outbound_penalty,
+        gamma=config.network.gamma,
+    )
+    e.q = q.numpy().astype(np.float32)
 
 
 def map_batch(episodes: list[Episode]) -> tuple[torch.Tensor, torch.Tensor]:
@@ -287,6 +322,9 @@ class Distiller:
         picks = self.rng.integers(cfg.cities, size=cfg.maps_per_update * cfg.fly_every)
         episodes = [draw_episode(self.city(int(i)), self.rng, cfg) for i in picks]
         plans = [self.network.plan(*map_batch([e])) for e in episodes]
+        if cfg.labels == "td":
+            for e, p in zip(episodes, plans, strict=True):
+                td_labels(e, p.value[0], cfg)
         maps, targets = map_batch(episodes)
         plan = stack_plans(plans, maps.shape[-2:])
         flown = fly(self.network, maps, targets, plan, episodes, self.rng, cfg.rollout_epsilon)

@@ -1,21 +1,20 @@
 """The transfer study: its rows from loaded runs, its table, a quick study end to end (the
-statistics themselves: test_survival.py)."""
+statistics themselves: test_survival.py, test_paired.py)."""
 
 import json
 
 import pytest
 
-from uavoran.studies.study import MILESTONES, study_rows, write_study_table
+from uavoran.studies.study import MILESTONES, still_converged, study_rows, write_study_table
 
 
-def _run(gaps: list[float], every: int = 100) -> dict:
+def _run(gaps: list[float], every: int = 100, cpu_per_episode: float = 0.01) -> dict:
     """A run summary of the study's shape: one evaluation per ``every`` episodes with these
     gaps (success 100 %), no early stop, its held-out score."""
     evaluations = [
         {
             "episode": every * i,
-            "train_time_s": every * i / 100,
-            "energy_wh": every * i / 1e4,
+            "train_cpu_s": every * i * cpu_per_episode,
             "success_rate": 1.0,
             "optimality_gap": g,
         }
@@ -25,9 +24,7 @@ def _run(gaps: list[float], every: int = 100) -> dict:
     return {
         "evaluations": evaluations,
         "episodes": last["episode"],
-        "train_time_s": last["train_time_s"],
-        "energy_wh": last["energy_wh"],
-        "energy_method": "estimate: synthetic",
+        "train_cpu_s": last["train_cpu_s"],
         "held_out": {"success_rate": 1.0, "optimality_gap": gaps[-1]},
     }
 
@@ -43,9 +40,8 @@ def test_study_rows_take_loaded_runs_and_the_table_says_what_a_cell_is(tmp_path)
     by = {r["arm"]: r for r in rows}
     assert by["scratch"]["gap25_episodes"] == 500 and by["scratch"]["gap25_runs"] == 2
     assert by["base"]["gap25_episodes"] is None and by["base"]["gap25_episodes_bound"] == budget
-    assert by["base"]["gap25_episodes_reduction"][3] == "<="
-    assert set(MILESTONES) == {"gap50", "gap25", "converged"}
-    meta = {"seeds": 3, "quick": True, "speed_index": 500.0, "energy_method": "estimate"}
+    assert set(MILESTONES) == {"gap50", "gap25", "gap15", "converged"}
+    meta = {"seeds": 3, "quick": True, "speed_index": 500.0, "eval_every": 100}
     write_study_table(rows, tmp_path, meta)
     table = (tmp_path / "table.md").read_text()
     header = next(line for line in table.splitlines() if line.startswith("| city | arm |"))
@@ -56,9 +52,27 @@ def test_study_rows_take_loaded_runs_and_the_table_says_what_a_cell_is(tmp_path)
         return [c.strip() for c in row.strip("|").split("|")]
 
     # episodes to gap <= 25 %: a median past the budget is a bound, never n/a
-    assert cells("base")[5].startswith(">= 1000 [") and cells("base")[5].endswith("(1/3)")
-    assert cells("scratch")[5].startswith("500 [") and cells("scratch")[5].endswith("(2/3)")
-    assert "n/a" not in cells("base")[4:9]
+    assert cells("base")[4].startswith(">= 1000 [") and cells("base")[4].endswith("(1/3)")
+    assert cells("scratch")[4].startswith("500 [") and cells("scratch")[4].endswith("(2/3)")
+
+
+def test_an_arm_that_converges_where_scratch_never_does_is_paired_seed_by_seed():
+    seeds = 10
+    scratch = [_run([0.9] * 6, every=96) for _ in range(seeds)]  # never, censored at 480
+    planning = [_run([0.2, 0.12, 0.08, 0.07, 0.06, 0.05], every=96) for _ in range(seeds)]
+    rows = study_rows({("env1", "scratch"): scratch, ("env1", "planning"): planning}, 480)
+    paired = rows[1]["paired_episodes"]
+    assert (paired["reference_censored"], paired["arm_censored"]) == (seeds, 0)
+    assert paired["median_difference"] == 192 - 480 and paired["ratio_kind"] == "<="
+    assert paired["p_value"] == pytest.approx(2 / 2**seeds)
+    # Holm over the table: two tests (episodes, CPU seconds), both at the smallest p
+    assert paired["p_holm"] == pytest.approx(2 * 2 / 2**seeds)
+    assert rows[1]["converged_episodes"] == 192 and rows[1]["converged_runs"] == seeds
+
+
+def test_still_converged_counts_the_evaluations_after_the_first_converged_one():
+    assert still_converged(_run([0.5, 0.08, 0.2, 0.09, 0.05])) == pytest.approx(2 / 3)
+    assert still_converged(_run([0.5, 0.3])) is None
 
 
 @pytest.mark.slow
@@ -67,11 +81,14 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
 
     out = tmp_path / "study"
     argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2", "--jobs", "2"]
-    argv += ["--arms", "scratch,base,generalist,paper-scratch", "--out", str(out), "--json"]
+    arms = ("scratch", "base", "generalist", "planning", "paper-scratch")
+    argv += ["--arms", ",".join(arms), "--out", str(out), "--json"]
     assert main(argv) == 0
     summary = json.loads(capsys.readouterr().out)
-    assert {r["arm"] for r in summary["rows"]} == {"scratch", "base", "generalist", "paper-scratch"}
-    for arm in ("scratch", "base", "generalist", "paper-scratch"):
+    assert {r["arm"] for r in summary["rows"]} == set(arms)
+    assert summary["map_error"] == {"map_error_db": 6.0, "map_error_corr_m": 50.0}
+    assert summary["planner_on_given_map"]["env2"]["optimality_gap"] > 0
+    for arm in arms:
         assert (out / "runs" / f"env2-{arm}-seed0" / "heldout.json").is_file()
     assert (out / "runs" / "base-scratch-seed0" / "model.safetensors").is_file()  # the parent
     table = (out / "table.md").read_text()
