@@ -1,22 +1,17 @@
-"""Benchmark: the planning generalist zero-shot, and fine-tuned where the map is wrong.
+"""Benchmark: the planning generalist zero-shot on the exact map.
 
-1. **Zero-shot, exact map** (map error 0): the planning generalist in each city on 500
-   held-out episodes (seed 4242), success and optimality gap with failures charged their
-   cost-to-go; baseline on the same episodes, in the same process: the MLP generalist.
-   Target: success >= 99 % and gap <= 10 % in env1, env2, munich, etoile, florence and
-   san_francisco.
-2. **Fine-tune, wrong map** (``--map-error-db``, default 6 dB at 50 m): per city and seed, the
-   reward-only fine-tune (:mod:`uavoran.agent.finetune`) from the planning generalist, its
-   episodes and training CPU seconds to convergence (success >= 95 %, gap <= 10 % against the
-   planner on the true map), its lowest success, and its gap at the budget beside the planner
-   on the given map's on the same evaluation set.
+In each city the planning generalist flies 500 held-out episodes (seed 4242) with map error 0:
+success and optimality gap with failures charged their cost-to-go, the mean steps and outage
+events beside the planner's; baseline on the same episodes, in the same process: the MLP
+generalist. Target: success >= 99 % and gap <= 10 % in env1, env2, munich, etoile, florence and
+san_francisco. (Fine-tunes where the map is wrong are the transfer study's:
+``uavoran experiment transfer``.)
 
-Prints JSON with the machine, the speed index (:mod:`uavoran.speed`) and the counts (episodes,
-env steps) beside every time.
+Prints JSON with the machine, the speed index (:mod:`uavoran.speed`) before and after, and the
+evaluation CPU seconds beside the episodes.
 
-Run: ``python benchmarks/bench_planning.py [--model planning-generalist] [--episodes 500]
-[--cities ...] [--finetune-cities env1,env2,munich,etoile] [--seeds 3] [--budget 200]
-[--map-error-db 6]`` (``--seeds 0``: zero-shot only).
+Run: ``python benchmarks/bench_planning.py [--model planning-generalist] [--baseline generalist]
+[--episodes 500] [--cities env1,env2,munich,etoile,florence,san_francisco]``.
 """
 
 import argparse
@@ -30,7 +25,6 @@ from _machine import machine
 
 from uavoran.agent.config import TrainConfig, apply_spec
 from uavoran.agent.evaluation import EvaluationSet
-from uavoran.agent.finetune import FineTuneConfig, finetune
 from uavoran.env.presets import training_env_config
 from uavoran.jsonio import strict_json
 from uavoran.model.generalist import load_model_ref
@@ -75,31 +69,12 @@ def zero_shot(model_ref: str, baseline_ref: str, cities: list[str], episodes: in
     return {"model_id": model.model_id, "baseline_id": base.model_id, "cities": rows}
 
 
-def fine_tunes(model_ref: str, cities: list[str], seeds: int, budget: int, error_db: float) -> dict:
-    """Per city and seed, the fine-tune's summary (its evaluations left out)."""
-    model = load_model_ref(model_ref)
-    rows: dict = {}
-    for city in cities:
-        env = replace(training_env_config(city), map_error_db=error_db)
-        runs = []
-        for seed in range(seeds):
-            summary = finetune(model, env, FineTuneConfig(episodes=budget, seed=seed))
-            summary.pop("config")
-            runs.append(summary)
-        rows[city] = runs
-    return rows
-
-
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--model", default="planning-generalist")
     parser.add_argument("--baseline", default="generalist")
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--cities", default=ALL_CITIES)
-    parser.add_argument("--finetune-cities", default="env1,env2,munich,etoile")
-    parser.add_argument("--seeds", type=int, default=3)
-    parser.add_argument("--budget", type=int, default=200)
-    parser.add_argument("--map-error-db", type=float, default=6.0)
     args = parser.parse_args()
     speed_before = speed_index()
     out = {
@@ -111,18 +86,6 @@ def main() -> None:
             **zero_shot(args.model, args.baseline, args.cities.split(","), args.episodes),
         },
     }
-    if args.seeds > 0:
-        out["fine_tune"] = {
-            "map_error_db": args.map_error_db,
-            "budget_episodes": args.budget,
-            "cities": fine_tunes(
-                args.model,
-                args.finetune_cities.split(","),
-                args.seeds,
-                args.budget,
-                args.map_error_db,
-            ),
-        }
     out["speed_index_after_updates_per_s"] = speed_index()
     print(strict_json(out, indent=2))
 

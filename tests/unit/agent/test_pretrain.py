@@ -92,3 +92,25 @@ def test_transfer_from_a_planning_model_fine_tunes_it(tmp_path, capsys) -> None:
     assert "not --lr" in capsys.readouterr().err
     assert main([*argv, "--out", str(tmp_path / "b"), "--max-episodes", "10"]) == 2
     assert "multiples of 8" in capsys.readouterr().err
+
+
+def test_one_step_returns_on_the_exact_values_are_the_exact_q() -> None:
+    """The RL-only labels are Bellman backups: on the optimal values they give the teacher's
+    Q back, at every free node that is not a goal."""
+    import numpy as np
+    import torch
+
+    from uavoran.agent.pretrain import City, draw_episode, td_labels
+
+    city = City("gen-3")
+    teacher = draw_episode(city, np.random.default_rng(5), TINY)
+    assert not draw_episode(city, np.random.default_rng(5), replace(TINY, labels="td")).q.any()
+    rl = replace(teacher, q=np.zeros_like(teacher.q))
+    td_labels(rl, torch.from_numpy(teacher.q.max(axis=0)), TINY)
+    where = teacher.reachable
+    assert np.allclose(rl.q[:, where], teacher.q[:, where], atol=1e-4)
+
+
+def test_unknown_labels_are_refused() -> None:
+    with pytest.raises(UserError, match="labels must be"):
+        PretrainConfig(labels="oracle")
