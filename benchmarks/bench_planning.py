@@ -2,10 +2,11 @@
 
 In each city the planning generalist flies 500 held-out episodes (seed 4242) with map error 0:
 success and optimality gap with failures charged their cost-to-go, the mean steps and outage
-events beside the planner's; baseline on the same episodes, in the same process: the MLP
-generalist. Target: success >= 99 % and gap <= 10 % in env1, env2, munich, etoile, florence and
-san_francisco. (Fine-tunes where the map is wrong are the transfer study's:
-``uavoran experiment transfer``.)
+events beside the planner's; baselines on the same episodes, in the same process: the MLP
+generalist, and the planning network untrained (its initial rates, which have the training
+reward's form: what the architecture gives before any learning). Target: success >= 99 % and
+gap <= 10 % in env1, env2, munich, etoile, florence and san_francisco. (Fine-tunes where the
+map is wrong are the transfer study's: ``uavoran experiment transfer``.)
 
 Prints JSON with the machine, the speed index (:mod:`uavoran.speed`) before and after, and the
 evaluation CPU seconds beside the episodes.
@@ -21,6 +22,7 @@ from dataclasses import replace
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
+import torch
 from _machine import machine
 
 from uavoran.agent.config import TrainConfig, apply_spec
@@ -28,7 +30,7 @@ from uavoran.agent.evaluation import EvaluationSet
 from uavoran.env.presets import training_env_config
 from uavoran.jsonio import strict_json
 from uavoran.model.generalist import load_model_ref
-from uavoran.model.planning import PlanningPolicy
+from uavoran.model.planning import PlanningPolicy, PlanningQNetwork
 from uavoran.model.policy import GreedyPolicy
 from uavoran.speed import speed_index
 
@@ -40,6 +42,8 @@ def zero_shot(model_ref: str, baseline_ref: str, cities: list[str], episodes: in
     """Each city's zero-shot scores of the model and of the baseline on the same episodes."""
     model = load_model_ref(model_ref)
     policy = PlanningPolicy.of(model)
+    torch.manual_seed(0)
+    untrained = PlanningPolicy(PlanningQNetwork(model.spec.network))
     base = load_model_ref(baseline_ref)
     base_env = apply_spec(TrainConfig.from_dict(base.config), base.spec).env
     rows = {}
@@ -50,6 +54,7 @@ def zero_shot(model_ref: str, baseline_ref: str, cities: list[str], episodes: in
         cpu_s = time.process_time() - start
         base_set = EvaluationSet(replace(base_env, scenario=city), episodes, HELD_OUT_SEED)
         mlp, _ = base_set.evaluate(GreedyPolicy(base).actions)
+        prior, _ = eval_set.evaluate(untrained)
         rows[city] = {
             "success_rate": flown.success_rate,
             "optimality_gap": flown.optimality_gap,
@@ -64,6 +69,10 @@ def zero_shot(model_ref: str, baseline_ref: str, cities: list[str], episodes: in
             "mlp_generalist": {
                 "success_rate": mlp.success_rate,
                 "optimality_gap": mlp.optimality_gap,
+            },
+            "untrained_planning_network": {
+                "success_rate": prior.success_rate,
+                "optimality_gap": prior.optimality_gap,
             },
         }
     return {"model_id": model.model_id, "baseline_id": base.model_id, "cities": rows}
