@@ -651,6 +651,7 @@ def _finetune_planning(args: argparse.Namespace, parent) -> int:
     from uavoran.agent.pretrain import write_json
     from uavoran.env.presets import training_env_config
     from uavoran.env.scenarios import get_scenario
+    from uavoran.model.checkpoint import save_model
 
     if args.chain:
         raise UserError("--chain takes a Q-network parent; a planning parent fine-tunes one city")
@@ -667,9 +668,9 @@ def _finetune_planning(args: argparse.Namespace, parent) -> int:
         )
     config = FineTuneConfig(**{FINETUNE_FIELDS[k]: v for k, v in overrides.items()})
     env = _with_map_error(training_env_config(_scenario_ref(args.scenario)), args)
-    summary = finetune(parent, env, config, progress=not args.json)
+    summary, tuned = finetune(parent, env, config, progress=not args.json)
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    save_model(out / "model.safetensors", tuned)
     write_json(out / "summary.json", summary)
     _emit(
         args,
@@ -702,9 +703,18 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
         from uavoran.env.presets import training_env_config
         from uavoran.model.planning import PlanningPolicy
 
-        # a planning network reads the map: the training env of the scenario flown
-        env = _with_map_error(training_env_config(scenario), args)
+        # a planning network reads the map: the training env of the scenario flown; a
+        # fine-tuned one flies its own city's map error unless told otherwise, and its own
+        # evaluation set by default
+        env = training_env_config(scenario)
         own_seed = VALIDATION_SEED
+        tuned = model.config.get("env") if model.residuals else None
+        if tuned is not None:
+            own_seed = model.config["fine_tune"]["eval_seed"]
+            if scenario == model.scenario:
+                error = {k: tuned[k] for k in MAP_ERROR_FIELDS if tuned.get(k) is not None}
+                env = replace(env, **error)
+        env = _with_map_error(env, args)
         policy = PlanningPolicy.of(model)
     else:
         # the observation is the model's own (its spec), the rest of the env its run's

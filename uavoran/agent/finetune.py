@@ -18,7 +18,7 @@ cost-to-go); those evaluations are not training and their CPU time is not counte
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 from typing import Any
 
 import numpy as np
@@ -28,11 +28,12 @@ from uavoran.agent.evaluation import EvaluationSet
 from uavoran.agent.threads import use_cpu_threads
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
-from uavoran.env.map_observation import MapObservation, MapObserver
+from uavoran.env.map_observation import MapObserver
 from uavoran.errors import UserError
 from uavoran.lattice import REVERSE
-from uavoran.model.checkpoint import SavedModel
-from uavoran.model.planning import MapBatch, PlanningPolicy, PlanningQNetwork, q_tables
+from uavoran.model.checkpoint import SavedModel, new_model_id
+from uavoran.model.planning import MapBatch, PlanningPolicy
+from uavoran.model.residual import ResidualMaps
 from uavoran.speed import speed_index
 
 
@@ -63,68 +64,14 @@ class FineTuneConfig:
     gap_threshold: float = 0.10
 
 
-class ResidualMaps:
-    """The residual reward of entering each node, per lattice raster (by its content key)."""
-
-    def __init__(self) -> None:
-        self.maps: dict[str, np.ndarray] = {}
-        self.known: dict[str, np.ndarray] = {}
-
-    def of(self, keys: list[str], canvas: tuple[int, int]) -> torch.Tensor:
-        """The residual ``(M, *canvas)`` of the maps of a map observation's ``keys`` (zero
-        where nothing was learned)."""
-        out = np.zeros((len(keys), *canvas), dtype=np.float32)
-        for m, key in enumerate(keys):
-            residual = self.maps.get(raster_key(key))
-            if residual is not None:
-                h, w = residual.shape
-                out[m, :h, :w] = residual
-        return torch.from_numpy(out)
-
-    def learn(
-        self, key: str, shape: tuple[int, int], nodes: np.ndarray, values: np.ndarray
-    ) -> None:
-        """Set the residual of ``nodes`` ``(k, 2)`` of raster ``key`` to ``values``."""
-        residual = self.maps.setdefault(raster_key(key), np.zeros(shape, dtype=np.float32))
-        known = self.known.setdefault(raster_key(key), np.zeros(shape, dtype=bool))
-        residual[nodes[:, 0], nodes[:, 1]] = values
-        known[nodes[:, 0], nodes[:, 1]] = True
-
-    @property
-    def nodes_known(self) -> int:
-        """Nodes whose residual was learned (entered at least once)."""
-        return int(sum(k.sum() for k in self.known.values()))
-
-
-def raster_key(map_key: str) -> str:
-    """The raster part of a map observation's key (which also names the target)."""
-    return map_key.split(":", 1)[0]
-
-
-class ResidualPolicy(PlanningPolicy):
-    """The greedy planning policy with the fine-tune's residual reward in every plan."""
-
-    def __init__(self, network: PlanningQNetwork, residuals: ResidualMaps) -> None:
-        super().__init__(network)
-        self.residuals = residuals
-
-    def table(self, obs: MapObservation, m: int) -> np.ndarray:
-        """The Q table of map ``m`` planned with its residual."""
-        maps = torch.from_numpy(obs.maps([m]))
-        target = torch.from_numpy(obs.targets[m]).view(1, 2)
-        plan = self.network.plan(maps, target)
-        plan = self.network.replan(plan, self.residuals.of([obs.keys[m]], maps.shape[-2:]))
-        return q_tables(self.network, maps, target, plan)[0]
-
-
 class FineTuner:
     """A fine-tune of a planning model in one env (module docstring)."""
 
     def __init__(self, model: SavedModel, env: EnvConfig, config: FineTuneConfig) -> None:
         self.config = config
         self.env = env
-        self.policy = PlanningPolicy.of(model)
-        self.network = self.policy.network
+        self.parent = model
+        self.network = PlanningPolicy.of(model).network
         self.scale = model.spec.reward_scale
         self.residuals = ResidualMaps()
         self.core = TrajectoryCore(env, config.batch)
@@ -132,6 +79,25 @@ class FineTuner:
         self.rng = np.random.default_rng(config.seed)
         self.episodes = 0
         self.env_steps = 0
+
+    def policy(self) -> PlanningPolicy:
+        """The greedy policy with the residuals learned so far (a fresh cache of plans)."""
+        return PlanningPolicy(self.network, residuals=self.residuals)
+
+    def model(self, metrics: dict[str, Any]) -> SavedModel:
+        """The fine-tuned model: the parent's network and spec, the residuals learned in
+        this city, ``metrics``."""
+        residuals = self.residuals.tensors()
+        return SavedModel(
+            state_dict=self.parent.state_dict,
+            model_id=new_model_id(self.env.scenario, residuals),
+            scenario=self.env.scenario,
+            parent=self.parent.model_id,
+            spec=self.parent.spec,
+            config={"fine_tune": asdict(self.config), "env": asdict(self.env)},
+            metrics=metrics,
+            residuals=residuals,
+        )
 
     def fly_batch(self) -> dict[str, float]:
         """Fly ``batch`` training episodes with the current residual, then learn from what
@@ -143,7 +109,7 @@ class FineTuner:
         maps = torch.from_numpy(obs.maps())
         targets = torch.from_numpy(obs.targets)
         plan = network.replan(
-            network.plan(maps, targets), self.residuals.of(obs.keys, maps.shape[-2:])
+            network.plan(maps, targets), self.residuals.of(obs.raster_keys, maps.shape[-2:])
         )
         base = (plan.reward - plan.residual).numpy()
         prepared = network.prepare(plan, maps)
@@ -186,7 +152,7 @@ class FineTuner:
             if rows:
                 raster = obs.sources[m][0]
                 self.residuals.learn(
-                    obs.keys[m],
+                    obs.raster_keys[m],
                     raster.shape,
                     np.array([r[0] for r in rows]),
                     np.array([r[1] for r in rows], dtype=np.float32),
@@ -201,11 +167,12 @@ def finetune(
     config: FineTuneConfig,
     progress: bool = False,
     held_out: EvaluationSet | None = None,
-) -> dict[str, Any]:
-    """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes; the summary: every
+) -> tuple[dict[str, Any], SavedModel]:
+    """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes. The summary: every
     evaluation, convergence (episode and training CPU seconds), the lowest success seen, the
     planner on the given map as the baseline, the counts beside the times, and (``held_out``)
-    the final policy's score on those episodes."""
+    the final policy's score on those episodes; and the fine-tuned model (its residuals, the
+    summary but the evaluations as its metrics)."""
     from tqdm import tqdm
 
     if config.eval_every % config.batch or config.episodes % config.batch:
@@ -221,7 +188,7 @@ def finetune(
     cpu_s = 0.0
 
     def evaluate() -> None:
-        result, _ = eval_set.evaluate(ResidualPolicy(tuner.network, tuner.residuals))
+        result, _ = eval_set.evaluate(tuner.policy())
         evaluations.append(
             {
                 "episode": tuner.episodes,
@@ -253,10 +220,10 @@ def finetune(
         None,
     )
     baseline = eval_set.given_map_baseline()
-    policy = ResidualPolicy(tuner.network, tuner.residuals)
+    policy = tuner.policy()
     scored = None if held_out is None else held_out.evaluate(policy)[0].to_dict()
-    return {
-        "model_id": model.model_id,
+    summary: dict[str, Any] = {
+        "parent": model.model_id,
         "scenario": env.scenario,
         "map_error": tuner.core.map_errors[0].to_dict(),
         "episodes": tuner.episodes,
@@ -275,6 +242,10 @@ def finetune(
             "success_rate": baseline.success_rate,
             "optimality_gap": baseline.optimality_gap,
         },
-        "evaluations": evaluations,
-        "config": {k: getattr(config, k) for k in config.__dataclass_fields__},
-    } | ({} if scored is None else {"held_out": scored | {"episodes": len(held_out.optimal_cost)}})
+        "nodes_corrected": tuner.residuals.nodes_known,
+        "config": asdict(config),
+    }
+    if held_out is not None and scored is not None:
+        summary["held_out"] = scored | {"episodes": len(held_out.optimal_cost)}
+    tuned = tuner.model(summary)
+    return {"model_id": tuned.model_id, **summary, "evaluations": evaluations}, tuned

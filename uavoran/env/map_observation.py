@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import hashlib
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.rasters import LatticeRaster
+from uavoran.model.residual import content_key
 from uavoran.planner import Planner
 
 
@@ -41,6 +43,12 @@ class MapObservation:
     nodes: np.ndarray
     last_move: np.ndarray
     tolerance_m: float
+
+    @cached_property
+    def raster_keys(self) -> list[str]:
+        """Each map's raster by content, without its target: the key of a fine-tune's
+        residual (:func:`uavoran.model.residual.content_key`)."""
+        return [content_key(raster.outage, raster.nofly) for raster, _ in self.sources]
 
     def maps(
         self, which: list[int] | None = None, canvas: tuple[int, int] | None = None

@@ -19,7 +19,7 @@ import hashlib
 import json
 import re
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -47,6 +47,9 @@ READABLE_FORMATS = {
     "uavoran-dqn-v2": spec_from_v2,
 }
 """Formats read, each with its spec parser (v2 kept the layers beside the observation)."""
+RESIDUAL = "residual:"
+"""Prefix of a residual's tensor name in a planning model file (no weight's name has a
+colon)."""
 OLD_FORMATS = ("uavoran-dqn-v1",)
 """Earlier formats, refused with a way to a new file."""
 
@@ -64,6 +67,8 @@ class SavedModel:
             :class:`~uavoran.model.spec.PlanningSpec` for a planning network).
         config: the training run's config (:meth:`TrainConfig.to_dict`), a record.
         metrics: the run's metrics.
+        residuals: a fine-tuned planning network's residual reward per raster of the maps
+            it was fine-tuned on (:mod:`uavoran.model.residual`); empty otherwise.
     """
 
     state_dict: dict[str, torch.Tensor]
@@ -73,6 +78,7 @@ class SavedModel:
     spec: ModelSpec | PlanningSpec
     config: dict[str, Any]
     metrics: dict[str, Any]
+    residuals: dict[str, torch.Tensor] = field(default_factory=dict)
 
     @property
     def plans(self) -> bool:
@@ -136,6 +142,7 @@ def _metadata(model: SavedModel) -> dict[str, str]:
 def model_to_bytes(model: SavedModel) -> bytes:
     """``model`` as the bytes of a safetensors file (what the wire and the SDL carry)."""
     tensors = {k: v.detach().cpu().contiguous() for k, v in model.state_dict.items()}
+    tensors |= {RESIDUAL + k: v.detach().cpu().contiguous() for k, v in model.residuals.items()}
     return save(tensors, metadata=_metadata(model))
 
 
@@ -179,8 +186,10 @@ def model_from_bytes(data: bytes, source: str = "model") -> SavedModel:
         raise UserError(f"{source} is a safetensors file but not a uav-oran model ({FORMAT})")
     try:
         spec = READABLE_FORMATS[found](json.loads(meta["spec"]), source)
+        residuals = {k[len(RESIDUAL) :]: v for k, v in state.items() if k.startswith(RESIDUAL)}
         return SavedModel(
-            state_dict=state,
+            state_dict={k: v for k, v in state.items() if not k.startswith(RESIDUAL)},
+            residuals=residuals,
             model_id=meta["model_id"],
             scenario=meta["scenario"],
             parent=meta["parent"] or None,

@@ -36,6 +36,7 @@ from torch.nn import functional as F
 from uavoran.errors import UserError
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.propagation import MOVE_SHIFTS, propagate, q_maps
+from uavoran.model.residual import ResidualMaps, canvas_key
 from uavoran.model.spec import PlanningConfig, PlanningSpec
 
 
@@ -331,10 +332,17 @@ class PlanningPolicy:
     reads_map = True
     """Evaluations give it map observations (:class:`~uavoran.env.map_observation.MapObserver`)."""
 
-    def __init__(self, network: PlanningQNetwork, capacity: int = 256, model_id: str = "") -> None:
+    def __init__(
+        self,
+        network: PlanningQNetwork,
+        capacity: int = 256,
+        model_id: str = "",
+        residuals: ResidualMaps | None = None,
+    ) -> None:
         self.network = network  # read under no_grad (no layer acts differently in training)
         self.capacity = capacity
         self.model_id = model_id
+        self.residuals = residuals or ResidualMaps()
         self._tables: dict[str, np.ndarray] = {}
 
     @classmethod
@@ -347,17 +355,26 @@ class PlanningPolicy:
             network.load_state_dict(model.state_dict)
         except RuntimeError as exc:
             raise UserError(f"model {model.model_id} does not fit its own spec: {exc}") from None
-        return cls(network, model_id=model.model_id)
+        residuals = ResidualMaps({k: v.numpy() for k, v in model.residuals.items()})
+        return cls(network, model_id=model.model_id, residuals=residuals)
 
     def clear(self) -> None:
         """Forget every cached table (after the weights changed)."""
         self._tables.clear()
 
     def table(self, obs, m: int) -> np.ndarray:
-        """The Q table ``(LAST_MOVES, 4, H, W)`` of map ``m`` of a map observation."""
+        """The Q table ``(LAST_MOVES, 4, H, W)`` of map ``m`` of a map observation (planned
+        with the residual of its raster, if any)."""
         maps = torch.from_numpy(obs.maps([m]))
         target = torch.from_numpy(obs.targets[m]).view(1, 2)
-        return q_tables(self.network, maps, target)[0]
+        return self._tables_of(maps, target, obs.raster_keys[m])
+
+    def _tables_of(self, maps: torch.Tensor, target: torch.Tensor, key: str) -> np.ndarray:
+        plan = None
+        if key in self.residuals.maps:
+            plan = self.network.plan(maps, target)
+            plan = self.network.replan(plan, self.residuals.of([key], maps.shape[-2:]))
+        return q_tables(self.network, maps, target, plan)[0]
 
     def q_values(self, obs) -> np.ndarray:
         """``Q`` ``(n, 4)`` of every UAV of a map observation."""
@@ -385,10 +402,9 @@ class PlanningPolicy:
         if key not in self._tables:
             if len(self._tables) >= self.capacity:
                 self._tables.pop(next(iter(self._tables)))
-            tables = q_tables(
-                self.network, torch.from_numpy(maps[None]), torch.from_numpy(target).view(1, 2)
+            self._tables[key] = self._tables_of(
+                torch.from_numpy(maps[None]), torch.from_numpy(target).view(1, 2), canvas_key(maps)
             )
-            self._tables[key] = tables[0]
         b, a = np.asarray(obs["node"], dtype=np.int64)
         return self._tables[key][int(obs["last_move"]), :, b, a]
 

@@ -88,6 +88,13 @@ def test_transfer_from_a_planning_model_fine_tunes_it(tmp_path, capsys) -> None:
     assert {"convergence_episode", "convergence_cpu_s", "lowest_success_rate"} <= set(summary)
     assert summary["planner_on_given_map"]["optimality_gap"] >= 0.0
     assert json.loads((tmp_path / "ft" / "summary.json").read_text())["episodes"] == 8
+    tuned = load_model(tmp_path / "ft" / "model.safetensors")  # the model it wrote flies
+    assert tuned.model_id == summary["model_id"] and tuned.parent == summary["parent"]
+    assert tuned.plans and tuned.scenario == "base" and tuned.residuals
+    evaluate = ["evaluate", str(tmp_path / "ft" / "model.safetensors"), "--episodes", "3"]
+    assert main([*evaluate, "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)  # its own city's map error, its own set
+    assert report["map_error"]["db"] == 6.0 and not report["held_out"]
     assert main([*argv, "--out", str(tmp_path / "a"), "--lr", "0.1"]) == 2
     assert "not --lr" in capsys.readouterr().err
     assert main([*argv, "--out", str(tmp_path / "b"), "--max-episodes", "10"]) == 2
