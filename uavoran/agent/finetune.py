@@ -32,7 +32,7 @@ from uavoran.env.map_observation import MapObserver
 from uavoran.errors import UserError
 from uavoran.lattice import REVERSE
 from uavoran.model.checkpoint import SavedModel, new_model_id
-from uavoran.model.planning import MapBatch, PlanningPolicy
+from uavoran.model.planning import PlanningPolicy, q_tables
 from uavoran.model.residual import ResidualMaps
 from uavoran.speed import speed_index
 
@@ -112,23 +112,17 @@ class FineTuner:
             network.plan(maps, targets), self.residuals.of(obs.raster_keys, maps.shape[-2:])
         )
         base = (plan.reward - plan.residual).numpy()
-        prepared = network.prepare(plan, maps)
+        tables = q_tables(network, maps, targets, plan)  # acting is a lookup
         index = obs.index
         active = np.ones(n, dtype=bool)
         reached = np.zeros(n, dtype=bool)
         entered: list[tuple[int, np.ndarray, float]] = []  # (map, node, residual)
+        state = obs
         with torch.no_grad():
             while active.any():
                 who = np.flatnonzero(active)
-                state = self.observer.observe()
-                batch = MapBatch(
-                    maps,
-                    torch.from_numpy(index[who]),
-                    torch.from_numpy(state.nodes[who]),
-                    targets,
-                    torch.from_numpy(state.last_move[who]),
-                )
-                q = network.q_from_plan(plan, batch, prepared).numpy()
+                b, a = state.nodes[who, 0], state.nodes[who, 1]
+                q = tables[index[who], state.last_move[who] + 1, :, b, a]
                 actions = np.zeros(n, dtype=np.int64)
                 actions[who] = q.argmax(axis=1)
                 explore = who[self.rng.random(len(who)) < cfg.epsilon]
@@ -138,7 +132,8 @@ class FineTuner:
                 out = core.step(actions)
                 core.pos[~active] = before[~active]
                 self.env_steps += len(who)
-                nodes = self.observer.observe().nodes
+                state = self.observer.observe()
+                nodes = state.nodes
                 for i in who[~out["refused"][who]]:
                     reward = self.scale * float(out["reward"][i])
                     if last[i] >= 0 and REVERSE[last[i]] == actions[i]:
