@@ -129,7 +129,7 @@ def main() -> dict:
     for name, over in (NETWORKS if args.updates else {}).items():
         spacings = over.get("patch_spacings_m", base.env.patch_spacings_m)
         net_over = {k: v for k, v in over.items() if k != "patch_spacings_m"}
-        cfg = replace(base, env=replace(base.env, patch_spacings_m=spacings), **net_over)
+        cfg = replace(base, env=replace(base.env, patch_spacings_m=spacings)).override(**net_over)
         evals = EvaluationSet(cfg.env, cfg.run.eval_episodes, cfg.run.eval_seed)
         core = TrajectoryCore(cfg.env, args.batch_size)
         torch.manual_seed(args.seed)
