@@ -816,6 +816,7 @@ def _transfer_study(args: argparse.Namespace) -> int:
         progress=not args.json,
         address=args.address,
         env_settings=map_error_settings(args) or None,  # none given: the study's default
+        report_only=args.report_only,
     )
     table = Path(summary["files"]["table.md"]).read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
@@ -1042,6 +1043,11 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seeds", type=at_least(1), default=5)
     p.add_argument("--out", required=True)
     p.add_argument("--quick", action="store_true", help="CI-sized budgets (not for reporting)")
+    p.add_argument(
+        "--report-only",
+        action="store_true",
+        help="transfer: train nothing, build the table from the runs' summaries in --out",
+    )
     p.add_argument(
         "--max-episodes",
         type=at_least(1),

@@ -563,12 +563,14 @@ def run_transfer_study(
     address: str | None = None,
     runner: Runner | None = None,
     env_settings: Mapping[str, Any] | None = None,
+    report_only: bool = False,
 ) -> dict[str, Any]:
     """Every run, each a task of ``runner`` (default: Ray, on the cluster at ``address`` or
     ``RAY_ADDRESS``, else a local Ray with ``jobs`` CPUs; one CPU and one thread per run),
     then the table and plots from the runs' outputs in ``out_dir``. ``env_settings``:
     :class:`EnvConfig` fields every run flies with (the command line's map error; None:
-    :data:`DEFAULT_MAP_ERROR`)."""
+    :data:`DEFAULT_MAP_ERROR`). ``report_only``: no run is trained; the report is built from
+    the runs' summaries already in ``out_dir`` (:class:`UserError` naming one that is not)."""
     from uavoran.speed import speed_index
 
     if "scratch" not in arms:
@@ -586,9 +588,24 @@ def run_transfer_study(
         )
     out = Path(out_dir)
     env_settings = DEFAULT_MAP_ERROR if env_settings is None else env_settings
-    index = speed_index()
+    previous = out / "summary.json"
+    if report_only and previous.is_file():  # the machine that ran the runs, not this one
+        index = json.loads(previous.read_text())["speed_index"]
+    else:
+        index = speed_index()
     work = study_runs(seeds, tuple(cities), tuple(arms), budget, quick, env_settings)
-    run_all(out, work, runner or RayRunner(address, jobs), "experiment transfer", progress)
+    if report_only:
+        missing = [
+            w.name
+            for w in work
+            if w.city != "base" and not (out / "runs" / w.name / "summary.json").is_file()
+        ]
+        if missing:
+            raise UserError(
+                f"--report-only: {out / 'runs'} has no run {missing[0]} (of {len(missing)} missing)"
+            )
+    else:
+        run_all(out, work, runner or RayRunner(address, jobs), "experiment transfer", progress)
     runs = {(c, a): load_runs(out, c, a, seeds) for c in cities for a in arms}
     rows = study_rows(runs, budget)
     meta: dict[str, Any] = {

@@ -98,3 +98,30 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
     assert (out / "runs" / "env2-scratch-seed0" / "summary.json").stat().st_mtime == first
     capsys.readouterr()
     assert main([*argv[:-3], "--arms", "generalist", "--out", str(out)]) == 2
+
+
+def test_report_only_rebuilds_the_table_from_the_runs_summaries_alone(tmp_path, monkeypatch):
+    """The committed summaries are enough: nothing trains, and a missing run is named."""
+    from uavoran.errors import UserError
+    from uavoran.studies import study
+
+    monkeypatch.setattr(
+        study, "given_map_baseline", lambda *a: {"success_rate": 1.0, "optimality_gap": 0.2}
+    )
+    kw = dict(cities=("env2",), arms=("scratch", "planning"), budget=480, report_only=True)
+    with pytest.raises(UserError, match="no run env2-scratch-seed0"):
+        study.run_transfer_study(2, tmp_path, **kw)
+    for seed in range(2):
+        for arm, gaps in (
+            ("scratch", [0.9] * 6),
+            ("planning", [0.2, 0.08, 0.06, 0.05, 0.05, 0.05]),
+        ):
+            path = tmp_path / "runs" / f"env2-{arm}-seed{seed}"
+            path.mkdir(parents=True)
+            run = _run(gaps, every=96)
+            (path / "heldout.json").write_text(json.dumps(run.pop("held_out")))
+            (path / "summary.json").write_text(json.dumps(run))
+    summary = study.run_transfer_study(2, tmp_path, **kw)
+    planning = next(r for r in summary["rows"] if r["arm"] == "planning")
+    assert planning["converged_episodes"] == 96 and planning["paired_episodes"]["pairs"] == 2
+    assert "## Paired against `scratch`" in (tmp_path / "table.md").read_text()
