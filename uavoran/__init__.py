@@ -9,7 +9,7 @@ Shared Data Layer, never loads Gymnasium or the channel models).
     import uavoran.env  # registers uavoran/UavTrajectory-v0
 
     env = gym.make("uavoran/UavTrajectory-v0", scenario="munich")
-    policy = uavoran.load_policy("generalist")  # or "runs/munich/model.safetensors"
+    policy = uavoran.load_policy("planning-generalist")  # it reads the default map observation
     obs, _ = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(policy(obs))
 """
@@ -20,12 +20,13 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from uavoran.model.planning import PlanningPolicy
     from uavoran.model.policy import GreedyPolicy
 
 __version__ = "0.1.0"
 
 
-def load_policy(ref: str | Path) -> GreedyPolicy:
+def load_policy(ref: str | Path) -> GreedyPolicy | PlanningPolicy:
     """The greedy policy of a saved model (a ``.safetensors`` path, or ``generalist``): call
     it on one observation for one action, or on a batch for a batch
     (:func:`uavoran.model.policy.load_policy`)."""

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import json
 import os
 import sys
@@ -547,7 +548,9 @@ def cmd_pretrain(args: argparse.Namespace) -> int:
     if args.max_episodes is not None or args.max_time_s is not None:
         raise UserError("--max-episodes and --max-time-s are budgets of --learner mlp-rl")
     names = {f.name for f in fields(PretrainConfig)}
-    overrides = {k: getattr(args, k) for k in ("cities", "seed", "updates") if k in names}
+    overrides: dict[str, Any] = {
+        k: getattr(args, k) for k in ("cities", "seed", "updates") if k in names
+    }
     overrides["labels"] = "td" if args.learner == "planning-rl" else "teacher"
     config = PretrainConfig(**{k: v for k, v in overrides.items() if v is not None})
     if args.address:
@@ -715,10 +718,10 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
                 error = {k: tuned[k] for k in MAP_ERROR_FIELDS if tuned.get(k) is not None}
                 env = replace(env, **error)
         env = _with_map_error(env, args)
-        policy = PlanningPolicy.of(model)
+        policy: Callable[[Any], Any] = PlanningPolicy.of(model)
     else:
         # the observation is the model's own (its spec), the rest of the env its run's
-        config = apply_spec(TrainConfig.from_dict(model.config), model.spec)
+        config = apply_spec(TrainConfig.from_dict(model.config), model.flat_spec)
         env = _with_map_error(replace(config.env, scenario=scenario), args)  # unset: the run's
         own_seed = config.run.eval_seed
         policy = GreedyPolicy(model).actions
@@ -805,6 +808,11 @@ def _transfer_study(args: argparse.Namespace) -> int:
         raise UserError("--max-episodes must be at least 1")
     if "generalist" in arms and not SHIPPED.is_file():
         raise UserError(f"the generalist arm needs the shipped model {SHIPPED}")
+    if "sb3-dqn" in arms and importlib.util.find_spec("stable_baselines3") is None:
+        raise UserError(
+            "the sb3-dqn arm needs Stable-Baselines3: pip install 'stable-baselines3>=2.4,<3'"
+            " (or leave it out of --arms)"
+        )
     summary = run_transfer_study(
         args.seeds,
         args.out,
@@ -1037,7 +1045,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
     p.add_argument(
         "--arms",
-        default="scratch,base,generalist,planning,paper-scratch,paper-base",
+        default="scratch,base,generalist,planning,paper-scratch,paper-base,sb3-dqn",
         help="transfer: arms (scratch is always compared against)",
     )
     p.add_argument("--seeds", type=at_least(1), default=5)

@@ -13,7 +13,13 @@ from uavoran.env.config import EnvConfig
 from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
 from uavoran.lattice import OFFSET_CLIP, OFFSET_INDEX
-from uavoran.model.spec import ModelSpec, NetworkConfig, ObservationSpec, PriorSpec
+from uavoran.model.spec import (
+    FlatObservation,
+    ModelSpec,
+    NetworkConfig,
+    ObservationSpec,
+    PriorSpec,
+)
 
 
 @dataclass(frozen=True)
@@ -250,8 +256,11 @@ def generalist_config(scenario: str = "generated", **overrides: Any) -> TrainCon
 def observation_spec(env: EnvConfig, obs_dim: int) -> ObservationSpec:
     """The observation ``env`` gives, ``obs_dim`` long: its kind and every setting of the env
     the spec shares by name, the offset clip of this version."""
+    if env.observation == "map":
+        raise ValueError("the map observation is a Dict: no flat Q-network reads it")
     shared = {n: _frozen(getattr(env, n)) for n in _SHARED_OBSERVATION}
-    return ObservationSpec(kind=env.observation, obs_dim=obs_dim, offset_clip=OFFSET_CLIP, **shared)
+    kind = typing.cast(FlatObservation, env.observation)
+    return ObservationSpec(kind=kind, obs_dim=obs_dim, offset_clip=OFFSET_CLIP, **shared)
 
 
 def _frozen(value: Any) -> Any:

@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -44,7 +44,10 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.lattice import actions_along
 from uavoran.planner import Plan, Planner
 
-Policy = Callable[[Any], np.ndarray]
+if TYPE_CHECKING:
+    from uavoran.env.map_observation import MapObserver
+
+Policy = Callable[[Any], Any]
 """Actions ``(n,)`` of observations: flat ones ``(n, obs_dim)``, or a map observation
 (:class:`uavoran.env.map_observation.MapObservation`) where the policy has ``reads_map``."""
 
@@ -109,7 +112,7 @@ class EvaluationSet:
         self.optimal_steps = np.array([p.steps for p in plans])
         self.optimal_outage = np.array([p.outage_events for p in plans], dtype=np.float64)
         self._given_baseline: EvaluationResult | None = None
-        self._map_observer = None  # built for the first policy that reads the map
+        self._map_observer: MapObserver | None = None  # built for the first that reads the map
 
     def _plan(self, planners: list[Planner]) -> list[Plan]:
         tolerance_m = self.env_config.reach_tolerance_m
@@ -152,7 +155,7 @@ class EvaluationSet:
         steps = np.zeros(n)
         outage = np.zeros(n)
         paths = [[p.copy()] for p in self.starts] if record_paths else []
-        observe = core.observe
+        observe: Callable[[], Any] = core.observe
         if getattr(policy, "reads_map", False):
             if self._map_observer is None:
                 from uavoran.env.map_observation import MapObserver

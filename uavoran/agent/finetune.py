@@ -72,7 +72,7 @@ class FineTuner:
         self.env = env
         self.parent = model
         self.network = PlanningPolicy.of(model).network
-        self.scale = model.spec.reward_scale
+        self.scale = model.planning_spec.reward_scale
         self.residuals = ResidualMaps()
         self.core = TrajectoryCore(env, config.batch)
         self.observer = MapObserver(self.core)
@@ -111,6 +111,7 @@ class FineTuner:
         plan = network.replan(
             network.plan(maps, targets), self.residuals.of(obs.raster_keys, maps.shape[-2:])
         )
+        assert plan.residual is not None  # replan sets it
         base = (plan.reward - plan.residual).numpy()
         tables = q_tables(network, maps, targets, plan)  # acting is a lookup
         index = obs.index

@@ -31,7 +31,7 @@ def check_compatible(
     if model.observation != observation:
         problems.append(f"observation mode {model.observation!r} != env's {observation!r}")
     elif env is not None:
-        ours, theirs = asdict(model.spec.observation), asdict(observation_spec(env, obs_dim))
+        ours, theirs = asdict(model.flat_spec.observation), asdict(observation_spec(env, obs_dim))
         problems += [
             f"observation {k} {v!r} != env's {theirs[k]!r}"
             for k, v in ours.items()
@@ -47,7 +47,8 @@ def is_base_of(model: SavedModel, config: TrainConfig) -> bool:
     """Whether ``model`` is a generalist that ``config``'s network takes as its frozen base:
     the parent sees the egocentric observation, mirrored, with the same trunk and no base of
     its own; the child the patch observation with the same patches, and a generalist base."""
-    parent, po, env = model.spec.network, model.spec.observation, config.env
+    spec, env = model.flat_spec, config.env
+    parent, po = spec.network, spec.observation
     child = observation_spec(env, po.obs_dim)
     return (
         config.network.generalist_base
@@ -64,7 +65,7 @@ def check_same_q_form(model: SavedModel, config: TrainConfig) -> None:
     """Refuse a parent whose network means something else than the one ``config`` trains
     (with or without the straight-flight prior, its correction per step left or in total),
     before any training: its weights would load, and be wrong."""
-    parent = model.spec.q_form()
+    parent = model.flat_spec.q_form()
     child = q_form(config.uses_prior, config.network.per_step_correction and config.uses_prior)
     if parent != child:
         raise UserError(

@@ -163,8 +163,11 @@ def td_labels(episode: Episode, value: torch.Tensor, config: PretrainConfig) -> 
     reward, goal = reward_map(e.raster, e.target, e.city.env, config.reward_scale)
     h, w = e.raster.shape
     cont = np.where(goal, 0.0, config.network.gamma)
+    r, c, f = (torch.from_numpy(a) for a in (reward, cont, ~e.raster.nofly))
     q = q_maps(
-        *(torch.from_numpy(a) for a in (reward, cont, ~e.raster.nofly)),
+        r,
+        c,
+        f,
         value[:h, :w].double(),
         refuse=config.reward_scale * e.city.env.reward.outbound_penalty,
         gamma=config.network.gamma,

@@ -45,9 +45,8 @@ def exact_q(
     cont = np.where(goal, 0.0, gamma)
     refuse = scale * env.reward.outbound_penalty
     value = propagate(reward, cont, free, refuse, gamma)
-    q = q_maps(
-        *(torch.from_numpy(a) for a in (reward, cont, free, value)), refuse=refuse, gamma=gamma
-    )
+    r, c, f, v = (torch.from_numpy(a) for a in (reward, cont, free, value))
+    q = q_maps(r, c, f, v, refuse=refuse, gamma=gamma)
     return q.numpy().astype(np.float32)
 
 

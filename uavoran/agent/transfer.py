@@ -61,7 +61,7 @@ def transfer_config(parent: SavedModel, scenario: str, **overrides) -> TrainConf
     :func:`uavoran.agent.trainer.train`)."""
     # the network and what it reads from the parent's spec, its training settings from the
     # record of its run
-    inherited = apply_spec(TrainConfig.from_dict(parent.config), parent.spec)
+    inherited = apply_spec(TrainConfig.from_dict(parent.config), parent.flat_spec)
     defaults = TrainConfig()
     env = replace(
         inherited.env,

@@ -61,7 +61,7 @@ class MapView:
         }
 
 
-class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
+class UavTrajectoryEnv(gym.Env[Any, np.int64]):
     """A UAV O-RU flies from a launch area to the position that serves its users best,
     avoiding radio outage on the way.
 
@@ -163,7 +163,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
-    ) -> tuple[np.ndarray, dict[str, Any]]:
+    ) -> tuple[np.ndarray | dict[str, Any], dict[str, Any]]:
         super().reset(seed=seed)
         if seed is not None:
             self.core.reset_queues()
@@ -178,7 +178,7 @@ class UavTrajectoryEnv(gym.Env[np.ndarray, np.int64]):
 
     def step(
         self, action: int | np.integer
-    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+    ) -> tuple[np.ndarray | dict[str, Any], float, bool, bool, dict[str, Any]]:
         out = self.core.step(np.array([int(action)]))
         info = self._info()
         info.update(

@@ -19,6 +19,7 @@ import hashlib
 import json
 import re
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -41,7 +42,7 @@ FORMAT = "uavoran-dqn-v3"
 """The model file format this version writes for Q-networks over a flat observation."""
 PLANNING_FORMAT = "uavoran-planning-v1"
 """The model file format of planning networks (:class:`~uavoran.model.spec.PlanningSpec`)."""
-READABLE_FORMATS = {
+READABLE_FORMATS: dict[str, Callable[[dict[str, Any], str], ModelSpec | PlanningSpec]] = {
     FORMAT: spec_from_dict,
     PLANNING_FORMAT: planning_spec_from_dict,
     "uavoran-dqn-v2": spec_from_v2,
@@ -101,6 +102,21 @@ class SavedModel:
         if isinstance(self.spec, PlanningSpec):
             return (self.spec.network.head_hidden,)
         return self.spec.network.hidden
+
+    @property
+    def flat_spec(self) -> ModelSpec:
+        """The spec of a Q-network over a flat observation (:class:`UserError` for a planning
+        network, which reads the map)."""
+        if isinstance(self.spec, PlanningSpec):
+            raise UserError(f"model {self.model_id} is a planning network: it reads the map")
+        return self.spec
+
+    @property
+    def planning_spec(self) -> PlanningSpec:
+        """The spec of a planning network (:class:`UserError` for any other)."""
+        if not isinstance(self.spec, PlanningSpec):
+            raise UserError(f"model {self.model_id} is not a planning network")
+        return self.spec
 
     @property
     def observation(self) -> str:

@@ -73,7 +73,7 @@ class Plan:
     residual: torch.Tensor | None = None
 
 
-def stack_plans(plans: list[Plan], canvas: tuple[int, int]) -> Plan:
+def stack_plans(plans: list[Plan], canvas: tuple[int, ...]) -> Plan:
     """Single-map plans (each on its own raster) as one plan on ``canvas`` ``(H, W)``: each
     in the lower-left corner, the rest neither free nor worth anything."""
 
@@ -133,9 +133,11 @@ class PlanningQNetwork(nn.Module):
         for c in config.encoder_channels:
             layers += [nn.Conv2d(width, c, 3), nn.ReLU()]
             width = c
-        layers.append(nn.Conv2d(width, 1, 1))
-        nn.init.zeros_(layers[-1].weight)
-        nn.init.zeros_(layers[-1].bias)
+        out = nn.Conv2d(width, 1, 1)
+        nn.init.zeros_(out.weight)
+        assert out.bias is not None
+        nn.init.zeros_(out.bias)
+        layers.append(out)
         self.encoder = nn.Sequential(*layers)
         # the cost of entering a node: softplus(step + encoder) + outage rate * outage, in
         # reward units (the encoder's output layer starts at zero)

@@ -41,7 +41,7 @@ class GreedyPolicy:
             )
         self.model = model
         try:
-            self.network = inference_network(model.spec, model.state_dict)
+            self.network = inference_network(model.flat_spec, model.state_dict)
         except RuntimeError as exc:
             raise UserError(f"model {model.model_id} does not fit its own spec: {exc}") from None
 

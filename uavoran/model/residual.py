@@ -46,7 +46,7 @@ class ResidualMaps:
     def __bool__(self) -> bool:
         return bool(self.maps)
 
-    def of(self, keys: list[str], canvas: tuple[int, int]) -> torch.Tensor:
+    def of(self, keys: list[str], canvas: tuple[int, ...]) -> torch.Tensor:
         """The residuals ``(M, *canvas)`` of the rasters ``keys`` (zero where nothing was
         learned)."""
         import torch

@@ -19,6 +19,9 @@ from typing import Any, Literal
 
 from uavoran.errors import UserError
 
+FlatObservation = Literal["patch", "egocentric", "position"]
+"""The observations a Q-network over a flat vector reads (the map observation is a Dict)."""
+
 
 @dataclass(frozen=True)
 class PriorSpec:
@@ -52,7 +55,7 @@ class ObservationSpec:
         observe_last_move: the observation ends with the last move (one-hot).
     """
 
-    kind: Literal["patch", "egocentric", "position"]
+    kind: FlatObservation
     obs_dim: int
     step_m: float
     offset_scale_m: float

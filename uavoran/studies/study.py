@@ -16,7 +16,9 @@ learner starts and, for the paper's learner and the planning network, in what it
 * ``planning``: the reward-only fine-tune of the planning generalist
   (:mod:`uavoran.agent.finetune`);
 * ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
-  reward, no prior, no grid) from scratch and by transfer from its own ``base`` model.
+  reward, no prior, no grid) from scratch and by transfer from its own ``base`` model;
+* ``sb3-dqn``: Stable-Baselines3's DQN from scratch in ``scratch``'s env
+  (:mod:`uavoran.studies.sb3_arm`).
 
 Metrics (Taylor & Stone's): the jumpstart (greedy success and gap at episode 0, every failed
 episode charged its cost-to-go); episodes and training CPU seconds to a gap <= 50 %, 25 %,
@@ -56,10 +58,11 @@ from uavoran.model.policy import GreedyPolicy
 from uavoran.studies.experiment import run_dir, train_or_keep, write_csv
 from uavoran.studies.paired import compare, holm
 from uavoran.studies.runner import RayRunner, Run, Runner, run_all
+from uavoran.studies.sb3_arm import sb3_dqn_run
 from uavoran.studies.survival import format_ci, format_km, kaplan_meier, km_median_ci, median_ci
 
 CITIES = ("env1", "env2", "munich", "etoile")
-ARMS = ("scratch", "base", "generalist", "planning", "paper-scratch", "paper-base")
+ARMS = ("scratch", "base", "generalist", "planning", "paper-scratch", "paper-base", "sb3-dqn")
 PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 """The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
 SUCCESS = RunConfig.success_threshold
@@ -144,6 +147,10 @@ def run_one(
     if arm == "planning":
         return fine_tune_run(run_dir(out, city, arm, seed), city, seed, budget, quick, env)
     run = {"seed": seed, **run_settings(budget, quick)}
+    if arm == "sb3-dqn":
+        config = _learner("scratch", city, run, env)
+        held_out_set = EvaluationSet(config.env, 20 if quick else 500, HELD_OUT_SEED)
+        return sb3_dqn_run(run_dir(out, city, arm, seed), config, held_out_set)
     parent = train_parent(out, arm, seed, budget, quick, env) if arm in PARENTS else None
     if arm == "generalist":
         parent = load_model_ref("generalist")
@@ -233,7 +240,7 @@ def study_runs(
                         (city, arm, seed, budget, quick, dict(env or {})),
                         needs=(parents[arm],) if arm in parents else (),
                         done_files=("summary.json", "heldout.json")
-                        + (() if arm == "planning" else ("model.safetensors",)),
+                        + (() if arm in ("planning", "sb3-dqn") else ("model.safetensors",)),
                     )
                 )
     return runs
