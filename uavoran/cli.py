@@ -88,7 +88,7 @@ def add_map_error_options(parser: argparse.ArgumentParser) -> None:
         type=real(0.0),
         metavar="S",
         help="standard deviation of the SINR error [dB] (default: the scenario file's "
-        "[map_error] db, else 0: the true map is the given one)",
+        "[map_error] db, else 0: the true map is the given one; experiment transfer: 6)",
     )
     group.add_argument(
         "--map-error-corr-m",
@@ -797,7 +797,7 @@ def _paper_experiment(args: argparse.Namespace) -> int:
 def _transfer_study(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import get_scenario
     from uavoran.model.generalist import SHIPPED
-    from uavoran.studies.study import run_transfer_study
+    from uavoran.studies.study import DEFAULT_MAP_ERROR, run_transfer_study
 
     cities = tuple(c.strip() for c in args.cities.split(",") if c.strip())
     arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
@@ -823,7 +823,7 @@ def _transfer_study(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         progress=not args.json,
         address=args.address,
-        env_settings=map_error_settings(args) or None,  # none given: the study's default
+        env_settings=DEFAULT_MAP_ERROR | map_error_settings(args),  # what is not given: 6 dB, 50 m
         report_only=args.report_only,
     )
     table = Path(summary["files"]["table.md"]).read_text()

@@ -464,7 +464,8 @@ def write_study_table(rows: list[dict[str, Any]], out: Path, meta: dict[str, Any
             "|---|---|---|",
         ]
         for city, b in meta["planner_on_given_map"].items():
-            lines.append(f"| {city} | {b['success_rate']:.3f} | {b['optimality_gap']:.3f} |")
+            gap = f"{b['optimality_gap']:.3f}".replace("-0.000", "0.000")  # rounding's sign
+            lines.append(f"| {city} | {b['success_rate']:.3f} | {gap} |")
     if meta.get("break_even"):
         lines += ["", meta["break_even"]]
     (out / "table.md").write_text("\n".join(lines) + "\n")
