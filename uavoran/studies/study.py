@@ -558,6 +558,44 @@ def given_map_baseline(
     return {"success_rate": baseline.success_rate, "optimality_gap": baseline.optimality_gap}
 
 
+def check_settings(
+    out: Path, budget: int, quick: bool, env_settings: Mapping[str, Any], record: bool = True
+) -> None:
+    """Refuse (:class:`UserError`) a study whose budget or map error differs from those of the
+    runs ``out`` already holds, which it would keep and report as its own; a new ``out``
+    records them in ``settings.json`` when ``record`` (a folder with only a ``summary.json``
+    is read from it)."""
+    asked = {"budget": budget, "quick": quick, "map_error": dict(sorted(env_settings.items()))}
+    recorded = out / "settings.json"
+    if recorded.is_file():
+        held = json.loads(recorded.read_text())
+    elif (out / "summary.json").is_file():
+        summary = json.loads((out / "summary.json").read_text())
+        held = {"budget": summary["rows"][0]["budget"], "quick": summary["quick"]}
+        held["map_error"] = dict(sorted(summary["map_error"].items()))
+    else:
+        if record:
+            out.mkdir(parents=True, exist_ok=True)
+            recorded.write_text(strict_json(asked))
+        return
+    if held != asked:
+        raise UserError(
+            f"{out} holds runs made with {_settings_words(held)}; this study asks"
+            f" {_settings_words(asked)}: give another --out, or the same settings"
+        )
+
+
+def _settings_words(settings: Mapping[str, Any]) -> str:
+    error = settings["map_error"]
+    words = f"a budget of {settings['budget']} episodes"
+    words += ", quick" if settings["quick"] else ""
+    return words + (
+        f", map error {error.get('map_error_db', 0):g} dB at"
+        f" {error.get('map_error_corr_m', 50):g} m"
+        + (f" (seed {error['map_error_seed']})" if "map_error_seed" in error else "")
+    )
+
+
 def run_transfer_study(
     seeds: int,
     out_dir: str | Path,
@@ -597,6 +635,7 @@ def run_transfer_study(
     out = Path(out_dir)
     env_settings = DEFAULT_MAP_ERROR if env_settings is None else env_settings
     previous = out / "summary.json"
+    check_settings(out, budget, quick, env_settings, record=not report_only)
     if report_only and previous.is_file():  # the machine that ran the runs, not this one
         index = json.loads(previous.read_text())["speed_index"]
     else:

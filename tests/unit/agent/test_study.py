@@ -97,6 +97,10 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
     assert main(argv) == 0  # resumes: nothing is trained again
     assert (out / "runs" / "env2-scratch-seed0" / "summary.json").stat().st_mtime == first
     capsys.readouterr()
+    assert main([*argv, "--map-error-corr-m", "80"]) == 2  # not mixed with the runs it holds
+    err = capsys.readouterr().err
+    assert "map error 6 dB at 50 m; this study asks a budget of" in err
+    assert "map error 6 dB at 80 m" in err  # what is not given stays the default
     assert main([*argv[:-3], "--arms", "generalist", "--out", str(out)]) == 2
 
 
