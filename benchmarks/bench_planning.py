@@ -11,7 +11,7 @@ map is wrong are the transfer study's: ``uavoran experiment transfer``.)
 Prints JSON with the machine, the speed index (:mod:`uavoran.speed`) before and after, and the
 evaluation CPU seconds beside the episodes.
 
-Run: ``python benchmarks/bench_planning.py [--model planning-generalist] [--baseline generalist]
+Run: ``python benchmarks/bench_planning.py [--model generalist] [--baseline mlp-generalist]
 [--episodes 500] [--cities env1,env2,munich,etoile,florence,san_francisco]``.
 """
 
@@ -80,8 +80,8 @@ def zero_shot(model_ref: str, baseline_ref: str, cities: list[str], episodes: in
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--model", default="planning-generalist")
-    parser.add_argument("--baseline", default="generalist")
+    parser.add_argument("--model", default="generalist")
+    parser.add_argument("--baseline", default="mlp-generalist")
     parser.add_argument("--episodes", type=int, default=500)
     parser.add_argument("--cities", default=ALL_CITIES)
     args = parser.parse_args()

@@ -3,7 +3,7 @@ the spawn-process pool it replaced (the overhead of Ray: its start, the runs' fi
 and brought home).
 
 The study: ``uavoran experiment transfer --quick --seeds 2 --cities env1 --arms
-scratch,generalist --jobs 2`` (4 runs, 2 at a time), run as its own process from the command
+scratch,mlp-generalist --jobs 2`` (4 runs, 2 at a time), run as its own process from the command
 line, so the wall time holds everything a user waits for: imports, the local Ray's start and
 stop (or the pool's), the runs, the report. ``--address HOST:PORT`` runs it on an existing
 cluster instead. The machine speed index (:func:`uavoran.speed.speed_index`) is measured just
@@ -32,7 +32,7 @@ from _machine import machine
 from uavoran.jsonio import strict_json
 from uavoran.speed import speed_index
 
-STUDY = ["--quick", "--seeds", "2", "--cities", "env1", "--arms", "scratch,generalist"]
+STUDY = ["--quick", "--seeds", "2", "--cities", "env1", "--arms", "scratch,mlp-generalist"]
 
 
 def main() -> dict:

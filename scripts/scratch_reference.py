@@ -1,15 +1,15 @@
 """(Re)build ``uavoran/studies/data/scratch_reference.json``, the from-scratch reference a
 fine-tune is compared with (:mod:`uavoran.studies.reference`), from a study's runs:
 
-    .venv/bin/python scripts/scratch_reference.py out/study \\
-        --command "uavoran experiment transfer --seeds 5 --arms scratch --out out/study"
+    .venv/bin/python scripts/scratch_reference.py docs/results/transfer/map-error-6db \\
+        --command "uavoran experiment transfer --seeds 10 --arms scratch --out DIR"
 
 It reads ``<folder>/runs/<city>-scratch-seed<k>/`` (the ``scratch`` arm of ``uavoran
 experiment transfer``), only those with both ``summary.json`` and ``heldout.json`` (a run
 still being written has neither yet), and keeps per run its seed, budget, totals, held-out
-score, energy method, the command given, and its evaluation curve. A city without such a run
-is left out. The file is strict JSON: a gap of infinity (no episode reached the target) is
-``null``.
+score, energy method, the command given, and its evaluation curve; and the map error the
+study flew (its ``summary.json``'s, else the exact map). A city without such a run is left
+out. The file is strict JSON: a gap of infinity (no episode reached the target) is ``null``.
 """
 
 from __future__ import annotations
@@ -23,9 +23,16 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-DEFAULT_OUT = ROOT / "uavoran" / "agent" / "data" / "scratch_reference.json"
+DEFAULT_OUT = ROOT / "uavoran" / "studies" / "data" / "scratch_reference.json"
 RUN_NAME = re.compile(r"^(?P<city>.+)-scratch-seed(?P<seed>\d+)$")
-EVALUATION_KEYS = ("episode", "train_time_s", "energy_wh", "success_rate", "optimality_gap")
+EVALUATION_KEYS = (
+    "episode",
+    "train_time_s",
+    "train_cpu_s",
+    "energy_wh",
+    "success_rate",
+    "optimality_gap",
+)
 
 
 def _num(value: Any) -> float | int | None:
@@ -58,6 +65,7 @@ def run_entry(path: Path, command: str) -> tuple[str, dict[str, Any]] | None:
         "model_id": summary.get("model_id"),
         "episodes": int(summary["episodes"]),
         "train_time_s": _num(summary["train_time_s"]),
+        "train_cpu_s": _num(summary["train_cpu_s"]),
         "energy_wh": _num(summary["energy_wh"]),
         "energy_method": summary.get("energy_method"),
         "energy_measured": summary.get("energy_measured"),
@@ -78,13 +86,22 @@ def build(folder: Path, command: str) -> dict[str, Any]:
         entry = run_entry(path, command) if path.is_dir() else None
         if entry is not None:
             cities.setdefault(entry[0], []).append(entry[1])
+    study = folder / "summary.json"
+    settings = json.loads(study.read_text()).get("map_error", {}) if study.is_file() else {}
+    map_error = {
+        "db": float(settings.get("map_error_db") or 0.0),
+        "corr_m": float(settings.get("map_error_corr_m") or 50.0),
+        "seed": int(settings.get("map_error_seed") or 0),
+    }
     return {
+        "map_error": map_error,
         "about": (
             "From-scratch runs (the default learner) per city, each scored on the city's fixed "
-            "evaluation set during training; built by scripts/scratch_reference.py. A "
-            "fine-tune is compared only with these runs of its own city, at the gap it "
-            "reached (uavoran.studies.reference). Training time and energy were measured on "
-            "the machine that ran the command; episodes do not depend on it."
+            "evaluation set during training, on the map error given (map_error); built by "
+            "scripts/scratch_reference.py. A fine-tune is compared only with these runs of its "
+            "own city and map error, at the gap it reached (uavoran.studies.reference). "
+            "Training CPU time and energy were measured on the machine that ran the command; "
+            "episodes do not depend on it."
         ),
         "cities": {c: sorted(runs, key=lambda r: r["seed"]) for c, runs in sorted(cities.items())},
     }

@@ -25,6 +25,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
     """The main job: the system up, one mission end to end, a summary and a picture."""
     from services.demo import DemoOptions, run_demo
     from services.runtime import setup_logging
+    from uavoran.radio.map_error import REALISTIC_MAP_ERROR
 
     setup_logging("WARNING" if not args.verbose else None)
     options = DemoOptions(
@@ -32,7 +33,7 @@ def cmd_demo(args: argparse.Namespace) -> int:
         finetune_episodes=args.finetune_episodes,
         out=Path(args.out),
         timeout_s=args.timeout_s,
-        map_error=map_error_settings(args),
+        map_error=REALISTIC_MAP_ERROR | map_error_settings(args),
     )
     out = (lambda line: print(line, flush=True)) if args.verbose else (lambda _line: None)
     # with --json the progress goes to stderr and stdout holds the summary alone
@@ -99,6 +100,7 @@ def system_config(args: argparse.Namespace, default_port: int | None = None) -> 
         "rapp_port": args.rapp_port,
         "xapp_port": args.xapp_port,
         "sdl_port": args.sdl_port,
+        "bootstrap_root": args.bootstrap_root,
         "bootstrap_episodes": args.bootstrap_episodes,
     }
     if default_port is not None:
@@ -202,10 +204,17 @@ def add_system_options(p: argparse.ArgumentParser, uavs: int, free_ports: bool) 
             f"{fallback(name)})",
         )
     p.add_argument(
+        "--bootstrap-root",
+        choices=["generalist", "base"],
+        help="the root model the rApp gives an empty registry: the shipped planning "
+        "generalist, or base trained from scratch (default $UAVORAN_RAPP_BOOTSTRAP_ROOT, "
+        "else generalist)",
+    )
+    p.add_argument(
         "--bootstrap-episodes",
         type=at_least(1),
-        help="episodes of the base training the rApp runs when the registry is empty "
-        "(default $UAVORAN_RAPP_BOOTSTRAP_EPISODES, else 1200)",
+        help="episodes of the base training the rApp runs when the registry is empty and "
+        "the root is base (default $UAVORAN_RAPP_BOOTSTRAP_EPISODES, else 1200)",
     )
 
 

@@ -23,7 +23,8 @@ from tqdm import tqdm
 from services.launcher import System
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
-from uavoran.studies.reference import compare_with_scratch
+from uavoran.model.generalist import root_scenarios
+from uavoran.studies.reference import compare_with_scratch, describe_map_error, finetune_figures
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
@@ -44,7 +45,8 @@ class DemoOptions:
         out: folder of the picture and the summary.
         timeout_s: give up waiting after this long [s].
         map_error: the mission's map error, the ``map_error_*`` fields of ``POST
-            /v1/missions`` it sets (none: no error).
+            /v1/missions`` it sets (none: no error; ``uavoran demo`` sets 6 dB at 50 m
+            unless told otherwise).
     """
 
     scenario: str = "munich"
@@ -127,19 +129,21 @@ class MissionWatch:
             bar.close()
 
 
-def wait_for_base_model(system: System, timeout_s: float) -> ModelArtifact:
-    """The newest ``base`` model's metadata; while the rApp trains the first one (empty
-    registry), its progress as a bar."""
+def wait_for_root_model(system: System, timeout_s: float) -> ModelArtifact:
+    """The metadata of the model missions fly from: the newest generalist, else the newest
+    ``base`` (:func:`~uavoran.model.generalist.root_scenarios`); while the rApp trains the
+    first ``base`` (a ``base`` bootstrap on an empty registry), its progress as a bar."""
     assert system.session is not None
     deadline = time.monotonic() + timeout_s
     bar: tqdm | None = None
     try:
         while time.monotonic() < deadline:
-            try:
-                selector = keys.sdl_model_latest("base", weights=False)
-                return request(system.session, selector, ModelArtifact, timeout_s=2.0)
-            except (RemoteError, ReplyTimeout):
-                pass
+            for scenario in root_scenarios():
+                try:
+                    selector = keys.sdl_model_latest(scenario, weights=False)
+                    return request(system.session, selector, ModelArtifact, timeout_s=2.0)
+                except (RemoteError, ReplyTimeout):
+                    pass
             running = [
                 t
                 for t in _get(system, "/v1/trainings").get("trainings", [])
@@ -155,7 +159,7 @@ def wait_for_base_model(system: System, timeout_s: float) -> ModelArtifact:
     finally:
         if bar is not None:
             bar.close()
-    raise UserError(f"no base model after {timeout_s:.0f} s")
+    raise UserError(f"no root model (the generalist or base) after {timeout_s:.0f} s")
 
 
 def _get(system: System, path: str) -> dict[str, Any]:
@@ -176,25 +180,22 @@ def lineage(system: System, model_id: str) -> list[ModelArtifact]:
 
 
 def training_figures(meta: ModelArtifact) -> dict[str, Any]:
-    """Episodes, wall time and energy (with its method) of the run that made a model."""
-    m = json.loads(meta.metrics_json or "{}")
-    return {
-        "model_id": meta.model_id,
-        "scenario": meta.scenario,
-        "episodes": m.get("episodes"),
-        "train_time_s": m.get("train_time_s"),
-        "energy_wh": m.get("total_energy_wh"),
-        "energy_method": m.get("energy_method"),
-        "success_rate": m.get("success_rate"),
-        "optimality_gap": m.get("optimality_gap"),
-    }
+    """Episodes, training CPU seconds, energy (with its method), the quality reached and the
+    map error flown of the run that made a model
+    (:func:`uavoran.studies.reference.finetune_figures`)."""
+    return finetune_figures(
+        meta.model_id,
+        meta.scenario,
+        json.loads(meta.metrics_json or "{}"),
+        json.loads(meta.config_json or "{}"),
+    )
 
 
 def run_demo(system: System, options: DemoOptions) -> dict[str, Any]:
     """Fly one mission on a started ``system``; returns the summary (also written as JSON)."""
     assert system.session is not None
-    base = wait_for_base_model(system, options.timeout_s)
-    print(f"base model {base.model_id}")
+    base = wait_for_root_model(system, options.timeout_s)
+    print(f"base model {base.model_id} ({base.scenario})")
     watch = MissionWatch(system.session, options.uav_id)
     try:
         response = httpx.post(
@@ -249,18 +250,25 @@ def summarise(
     error = map_error_of(env, scenario)
     # the true map the mission flew (the scenario's map, the one given, without an error)
     radio_map = true_map(scenario.radio_map(), error)
-    optimal = Planner(radio_map, step_m=env.step_m, cost=TrajectoryCost()).plan(
+    cost = TrajectoryCost()
+    optimal = Planner(radio_map, step_m=env.step_m, cost=cost).plan(
         trajectory[0], target, env.reach_tolerance_m
     )
+    # what a planner with only the map given flies on this mission: its plan there, flown
+    # through the true map (the same launch, target and world as the UAV's flight)
+    given = Planner(scenario.radio_map(), step_m=env.step_m, cost=cost).plan(
+        trajectory[0], target, env.reach_tolerance_m
+    )
+    given_cost = cost.of(radio_map.outage_at(given.path_xy_m[1:]))
+    routes = {"flown (xApp actions)": trajectory, "optimal (exact planner)": optimal.path_xy_m}
+    if error.active:
+        routes["planner on the map given"] = given.path_xy_m
     out = Path(options.out)
     png = plot_radiomap(
         radio_map,
         out / "demo_trajectory.png",
         areas=scenario.areas(),
-        trajectories={
-            "flown (xApp actions)": trajectory,
-            "optimal (exact planner)": optimal.path_xy_m,
-        },
+        trajectories=routes,
         points={"launch": trajectory[0], "target p*": target},
         title=f"mission {result.mission_id}: {result.uav_id} in {result.scenario}",
     )
@@ -282,6 +290,11 @@ def summarise(
         "optimal_cost": result.optimal_cost,
         "optimality_gap": gap,
         "map_error": error.to_dict(),
+        "planner_on_given_map": {
+            "cost": given_cost,
+            "optimality_gap": given_cost / result.optimal_cost - 1 if result.optimal_cost else None,
+        },
+        "evaluation_set": _evaluation_set(chain[0]),
         "xapp_actions": result.xapp_actions,
         "local_fallback_actions": result.local_fallback_actions,
         "telemetry_samples": len(watch.telemetry),
@@ -297,6 +310,24 @@ def summarise(
     return summary
 
 
+def _evaluation_set(meta: ModelArtifact) -> dict[str, Any] | None:
+    """The parent and the fine-tune on the fine-tune's evaluation set (the promotion gate's
+    scores: the same episodes for both); None without a gate (no fine-tune)."""
+    gate = json.loads(meta.metrics_json or "{}").get("gate")
+    if not gate:
+        return None
+    return {
+        "parent": {
+            "success_rate": gate["parent_success_rate"],
+            "optimality_gap": gate["parent_optimality_gap"],
+        },
+        "finetune": {
+            "success_rate": gate["success_rate"],
+            "optimality_gap": gate["optimality_gap"],
+        },
+    }
+
+
 def _num(x: Any, digits: int) -> str:
     return f"{x:.{digits}f}" if x is not None else "n/a"
 
@@ -310,7 +341,7 @@ def comparison_lines(ft: dict[str, Any], ref: dict[str, Any]) -> list[str]:
     reached (or the line saying there is none): never its parent's training elsewhere."""
     lines = [
         f"fine-tune ({ft['scenario']}): {ft['episodes']} episodes, "
-        f"{ft['train_time_s'] or 0:.1f} s, {ft['energy_wh'] or 0:.4f} Wh; reached gap "
+        f"{ft['train_cpu_s'] or 0:.1f} CPU-s, {ft['energy_wh'] or 0:.4f} Wh; reached gap "
         f"{_pct(ft['optimality_gap'])} at {_pct(ft['success_rate'])} success (evaluation set;"
         " its parent's own training, elsewhere, is not counted)"
     ]
@@ -327,13 +358,13 @@ def comparison_lines(ft: dict[str, Any], ref: dict[str, Any]) -> list[str]:
         f"{name} {ratio[key]:.2f}x" if ratio[key] is not None else f"{name} n/a"
         for name, key in (
             ("episodes", "episodes"),
-            ("time", "train_time_s"),
+            ("CPU time", "train_cpu_s"),
             ("energy", "energy_wh"),
         )
     )
     return [
         *lines,
-        f"{r['label']}: {r['episodes']} episodes, {_num(r['train_time_s'], 1)} s, "
+        f"{r['label']}: {r['episodes']} episodes, {_num(r['train_cpu_s'], 1)} CPU-s, "
         f"{_num(r['energy_wh'], 4)} Wh ({got}) -> fine-tune/scratch {ratios}",
         f"reference measured by: {'; '.join(r['commands'])}",
     ]
@@ -350,15 +381,33 @@ def print_summary(s: dict[str, Any]) -> None:
         if s.get("served_users") is not None
         else ""
     )
+    given = s["planner_on_given_map"]
+    world = (
+        f"  the planner on the map given, same launch and target: gap "
+        f"{_pct(given['optimality_gap'])}\n"
+        if s["map_error"]["db"]
+        else ""
+    )
+    tested = s.get("evaluation_set")
+    evaluated = (
+        f"  on the fine-tune's evaluation set: the parent's gap "
+        f"{_pct(tested['parent']['optimality_gap'])}, the fine-tune's "
+        f"{_pct(tested['finetune']['optimality_gap'])}\n"
+        if tested
+        else ""
+    )
     print(
-        f"\nmission {s['mission_id']} ({s['uav_id']} in {s['scenario']})\n"
+        f"\nmission {s['mission_id']} ({s['uav_id']} in {s['scenario']}, "
+        f"{describe_map_error(s['map_error'])})\n"
         f"  target p* ({s['target']['x_m']:.0f}, {s['target']['y_m']:.0f}) m{served}\n"
         f"  {'reached' if s['reached'] else 'NOT REACHED'} in {s['steps']} steps, "
         f"{s['outage_events']:.2f} expected outage events, cost {s['cost']:.1f} vs optimum "
         f"{s['optimal_cost']:.1f} (gap {gap})\n"
+        f"{world}"
         f"  flown by {s['flown_model_id']}{gate}\n"
         f"  actions: {s['xapp_actions']} from the xApp, {s['local_fallback_actions']} local "
         f"fallback; {s['telemetry_samples']} telemetry samples\n"
+        f"{evaluated}"
         f"{compared}"
         f"  energy method: {ft['energy_method']}\n"
         f"  lineage: {' <- '.join(s['lineage'])}\n"

@@ -113,8 +113,10 @@ class SystemConfig:
         data_dir: the SDL's SQLite database and every service's files.
         database_url: the SDL's database; empty: SQLite in ``data_dir``.
         zenoh_port, rapp_port, xapp_port, sdl_port: TCP ports on 127.0.0.1 (0: a free one).
-        bootstrap: let the rApp train the ``base`` model when the registry is empty.
-        bootstrap_episodes: that training's episode budget.
+        bootstrap: let the rApp give an empty registry its root model.
+        bootstrap_root: that root: ``generalist`` (the shipped planning generalist,
+            registered) or ``base`` (trained from scratch).
+        bootstrap_episodes: a ``base`` root's training budget [episodes].
         extra_env: more environment variables for every service.
     """
 
@@ -126,6 +128,7 @@ class SystemConfig:
     xapp_port: int = 8001
     sdl_port: int = 8002
     bootstrap: bool = True
+    bootstrap_root: str = "generalist"
     bootstrap_episodes: int = 1200
     extra_env: dict[str, str] = field(default_factory=dict)
 
@@ -143,6 +146,7 @@ class SystemConfig:
             "xapp_port": settings.xapp_port,
             "sdl_port": settings.sdl_port,
             "bootstrap": settings.rapp_bootstrap,
+            "bootstrap_root": settings.rapp_bootstrap_root,
             "bootstrap_episodes": settings.rapp_bootstrap_episodes,
         }
         return cls(**{**from_env, **overrides})  # type: ignore[arg-type]
@@ -331,6 +335,7 @@ class System:
             "UAVORAN_RAPP_PORT": str(c.rapp_port),
             "UAVORAN_XAPP_PORT": str(c.xapp_port),
             "UAVORAN_RAPP_BOOTSTRAP": str(c.bootstrap).lower(),
+            "UAVORAN_RAPP_BOOTSTRAP_ROOT": c.bootstrap_root,
             "UAVORAN_RAPP_BOOTSTRAP_EPISODES": str(c.bootstrap_episodes),
             **c.extra_env,
             **more,

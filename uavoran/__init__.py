@@ -9,7 +9,7 @@ Shared Data Layer, never loads Gymnasium or the channel models).
     import uavoran.env  # registers uavoran/UavTrajectory-v0
 
     env = gym.make("uavoran/UavTrajectory-v0", scenario="munich")
-    policy = uavoran.load_policy("planning-generalist")  # it reads the default map observation
+    policy = uavoran.load_policy("generalist")  # it reads the default map observation
     obs, _ = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(policy(obs))
 """

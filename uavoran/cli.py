@@ -88,7 +88,8 @@ def add_map_error_options(parser: argparse.ArgumentParser) -> None:
         type=real(0.0),
         metavar="S",
         help="standard deviation of the SINR error [dB] (default: the scenario file's "
-        "[map_error] db, else 0: the true map is the given one; experiment transfer: 6)",
+        "[map_error] db, else 0: the true map is the given one; experiment transfer and "
+        "demo: 6)",
     )
     group.add_argument(
         "--map-error-corr-m",
@@ -796,7 +797,6 @@ def _paper_experiment(args: argparse.Namespace) -> int:
 
 def _transfer_study(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import get_scenario
-    from uavoran.model.generalist import SHIPPED
     from uavoran.studies.study import DEFAULT_MAP_ERROR, run_transfer_study
 
     cities = tuple(c.strip() for c in args.cities.split(",") if c.strip())
@@ -806,8 +806,6 @@ def _transfer_study(args: argparse.Namespace) -> int:
     budget = args.max_episodes or (16 if args.quick else 3000)
     if budget < 1:
         raise UserError("--max-episodes must be at least 1")
-    if "generalist" in arms and not SHIPPED.is_file():
-        raise UserError(f"the generalist arm needs the shipped model {SHIPPED}")
     if "sb3-dqn" in arms and importlib.util.find_spec("stable_baselines3") is None:
         raise UserError(
             "the sb3-dqn arm needs Stable-Baselines3: pip install 'stable-baselines3>=2.4,<3'"
@@ -1009,7 +1007,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--from",
         dest="from_model",
-        help="parent model (.safetensors), or generalist (the shipped pre-trained one)",
+        help="parent model (.safetensors), or a shipped one: generalist (planning), mlp-generalist",
     )
     p.add_argument("--scenario", help="target scenario")
     p.add_argument("--chain", help="continual transfer chain, e.g. base,env1,env2,munich")
@@ -1021,7 +1019,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument(
         "model",
-        help="model file (.safetensors), or a shipped one: generalist, planning-generalist",
+        help="model file (.safetensors), or a shipped one: generalist (planning), mlp-generalist",
     )
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
     p.add_argument("--episodes", type=at_least(1), default=200, help="fixed evaluation episodes")
@@ -1045,7 +1043,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
     p.add_argument(
         "--arms",
-        default="scratch,base,generalist,planning,paper-scratch,paper-base,sb3-dqn",
+        default="scratch,base,mlp-generalist,planning,paper-scratch,paper-base,sb3-dqn",
         help="transfer: arms (scratch is always compared against)",
     )
     p.add_argument("--seeds", type=at_least(1), default=5)

@@ -16,6 +16,7 @@ from services.near_rt_ric.bus.queryables import ActionQueryable
 from services.near_rt_ric.bus.subscribers import declare_registry_events
 from services.near_rt_ric.inference.actions import Actions
 from services.near_rt_ric.inference.batcher import Batcher
+from services.near_rt_ric.inference.maps import ScenarioMaps
 from services.near_rt_ric.inference.policies import PolicyStore
 from services.near_rt_ric.main import create_app
 from services.near_rt_ric.settings import XappSettings
@@ -77,7 +78,8 @@ class NearRtRic(Service):
         )
         batcher = self.opened(Batcher(self.settings.xapp_max_batch), Batcher.stop)
         batcher.start()
-        self._actions = Actions(policies, batcher)
+        maps = self.opened(ScenarioMaps(session, executor), ScenarioMaps.close)
+        self._actions = Actions(policies, batcher, maps)
         self.on_stop(setattr, self, "_actions", None)
         self.undeclare_on_stop(
             [

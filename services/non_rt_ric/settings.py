@@ -20,9 +20,9 @@ class RappSettings(DataDirSettings):
     """Port of the rApp's REST API [UAVORAN_RAPP_PORT]; 0 picks a free port."""
     rapp_bootstrap: bool = True
     """Give an empty registry its root model when the rApp starts [UAVORAN_RAPP_BOOTSTRAP]."""
-    rapp_bootstrap_root: Literal["base", "generalist"] = "base"
-    """That root: ``base`` trained from scratch, or the shipped ``generalist`` registered
-    [UAVORAN_RAPP_BOOTSTRAP_ROOT]."""
+    rapp_bootstrap_root: Literal["base", "generalist"] = "generalist"
+    """That root: the shipped (planning) ``generalist`` registered, or ``base`` trained from
+    scratch [UAVORAN_RAPP_BOOTSTRAP_ROOT]."""
     rapp_bootstrap_episodes: int = Field(default=1200, gt=0)
     """Episode budget of a ``base`` root's training [UAVORAN_RAPP_BOOTSTRAP_EPISODES]."""
     api_token: SecretStr | None = None

@@ -16,16 +16,23 @@ import zenoh.ext
 
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
+from uavoran.env.map_observation import MapObserver
+from uavoran.lattice import MOVES
+from uavoran.model.planning import PlanningPolicy
 from uavoran.model.policy import GreedyPolicy
 from uavoran.wire import durable, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry
-from uavoran.wire.query import request
+from uavoran.wire.query import request as request_
 
 log = logging.getLogger(__name__)
 
 LAUNCH_ACTION = -1
 """Telemetry's action at the launch position (no move yet)."""
+FIRST_ACTION_WAIT_S = 2.0
+"""How long the first step of a flight waits for the xApp [s], whatever the deadline: the UAV
+is still at its launch point while the xApp fetches the model, loads the scenario's map and
+(a planning model) plans it for the mission's target."""
 
 
 @dataclass
@@ -51,13 +58,19 @@ class FlightLog:
 
 
 class ActionSource:
-    """The xApp's greedy action for an observation, or the local model's if the xApp does
-    not answer within ``deadline_ms`` (or answers with an error or an invalid action)."""
+    """The xApp's greedy action for where the UAV is, or the local model's if the xApp does
+    not answer within ``deadline_ms`` (the first request: :data:`FIRST_ACTION_WAIT_S`), or
+    answers with an error or an invalid action.
+
+    A flat model's request carries the observation vector; a planning model's the UAV's state
+    (position, target, last move, reach tolerance), the map being the scenario's, which the
+    xApp holds as the UAV does (:class:`~uavoran.env.map_observation.MapObserver`).
+    """
 
     def __init__(
         self,
         session: zenoh.Session,
-        policy: GreedyPolicy,
+        policy: GreedyPolicy | PlanningPolicy,
         uav_id: str,
         scenario: str,
         deadline_ms: int,
@@ -67,26 +80,46 @@ class ActionSource:
             uav_id=uav_id, scenario=scenario, model_id=policy.model_id, deadline_ms=deadline_ms
         )
         self._timeout_s = deadline_ms / 1000.0
-        self._n_actions = policy.model.n_actions
+        self._wait_s = max(self._timeout_s, FIRST_ACTION_WAIT_S)
+        if isinstance(policy, PlanningPolicy):
+            self._n_actions = len(MOVES)
+        else:
+            self._n_actions = policy.model.n_actions
+        self._observers: dict[int, MapObserver] = {}
 
-    def choose(self, obs: np.ndarray) -> tuple[int, str, bool]:
-        """``(action, model id that chose it, whether the local fallback chose it)``."""
-        self._request.ClearField("observation")
-        self._request.observation.extend(obs.tolist())
+    def choose(self, core: TrajectoryCore) -> tuple[int, str, bool]:
+        """``(action, model id that chose it, whether the local fallback chose it)`` for the
+        first UAV of ``core``."""
+        request, policy = self._request, self._policy
+        if isinstance(policy, PlanningPolicy):
+            seen = self._observer(core).observe(np.array([0]))
+            local = lambda: policy.q_values(seen)  # noqa: E731
+            state = request.state
+            state.position.x_m, state.position.y_m = (float(v) for v in core.pos[0])
+            state.target.x_m, state.target.y_m = (float(v) for v in core.target[0])
+            state.last_move = int(core.last_move[0])
+            state.reach_tolerance_m = core.config.reach_tolerance_m
+        else:
+            observation = core.observe(np.array([0]))
+            local = lambda: policy.q_values(observation)  # noqa: E731
+            request.ClearField("observation")
+            request.observation.extend(observation[0].tolist())
         try:
-            answer = request(
-                self._session,
-                keys.xapp_action(),
-                ActionReply,
-                self._request,
-                timeout_s=self._timeout_s,
+            wait_s, self._wait_s = self._wait_s, self._timeout_s
+            answer = request_(
+                self._session, keys.xapp_action(), ActionReply, request, timeout_s=wait_s
             )
             if 0 <= answer.action < self._n_actions:
                 return int(answer.action), answer.model_id, False
             log.warning("xApp answered invalid action %d: local fallback", answer.action)
         except WireError as exc:  # no answer in time, an Error reply, or a broken reply
             log.debug("xApp gave no action (%s): local fallback", exc)
-        return int(self._policy.actions(obs[None])[0]), self._policy.model_id, True
+        return int(local().argmax(axis=1)[0]), policy.model_id, True
+
+    def _observer(self, core: TrajectoryCore) -> MapObserver:
+        if id(core) not in self._observers:
+            self._observers = {id(core): MapObserver(core)}
+        return self._observers[id(core)]
 
 
 class Flight:
@@ -136,7 +169,7 @@ class Flight:
         next_step = time.monotonic()
         while True:
             next_step += self._interval_s
-            action, model_id, fallback = source.choose(core.observe()[0])
+            action, model_id, fallback = source.choose(core)
             out = core.step(np.array([action]))
             log_.actions.append(action)
             log_.outages.append(float(out["outage"][0]))

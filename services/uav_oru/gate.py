@@ -3,10 +3,11 @@ and whether the fine-tune becomes the latest model of its scenario.
 
 Both are scored on the same evaluation set of the mission's scenario (the run's greedy
 evaluations, :mod:`uavoran.agent.evaluation`): the parent by the run's episode-0 evaluation
-(its zero-shot score, ``evaluations[0]``), the fine-tune by the evaluation of the snapshot
-the run kept (``metrics.success_rate``, ``metrics.optimality_gap``; the gap is the mean
-over the evaluation episodes, a failed one charged its optimal cost-to-go from where it
-stopped, see :mod:`uavoran.agent.evaluation`).
+(its zero-shot score), the fine-tune by the evaluation of the model the run made (a flat
+model's training keeps its best snapshot, ``metrics.success_rate`` and
+``metrics.optimality_gap``; a planning model's fine-tune is scored by its last evaluation);
+the gap is the mean over the evaluation episodes, a failed one charged its optimal
+cost-to-go from where it stopped, see :mod:`uavoran.agent.evaluation`.
 
 * **The fine-tune flies** iff it reached the target in at least one evaluation episode, its
   success rate is at least the parent's zero-shot one and its optimality gap at most the
@@ -67,11 +68,23 @@ def _pct(x: float) -> str:
 def promotion_gate(result: TrainResult, config: TrainConfig) -> GateVerdict:
     """The verdict on the fine-tune ``result`` of a run with ``config`` (see the module)."""
     zero_shot = result.evaluations[0]
-    s0, g0 = float(zero_shot.success_rate), float(zero_shot.optimality_gap)
-    s, g = float(result.metrics.success_rate), float(result.metrics.optimality_gap)
+    return gate_verdict(
+        (float(zero_shot.success_rate), float(zero_shot.optimality_gap)),
+        (float(result.metrics.success_rate), float(result.metrics.optimality_gap)),
+        config.run,
+    )
+
+
+def gate_verdict(
+    parent: tuple[float, float], finetune: tuple[float, float], run: RunConfig
+) -> GateVerdict:
+    """The verdict on a fine-tune scoring ``finetune`` ``(success rate, gap)`` whose parent
+    scored ``parent`` on the same evaluation set, with the budget and convergence thresholds
+    of ``run`` (see the module)."""
+    (s0, g0), (s, g) = parent, finetune
     flies = s > 0 and s >= s0 and g <= g0
-    required = config.run.max_episodes >= CONVERGENCE_GATE_EPISODES
-    converged = s >= config.run.success_threshold and g <= config.run.gap_threshold
+    required = run.max_episodes >= CONVERGENCE_GATE_EPISODES
+    converged = s >= run.success_threshold and g <= run.gap_threshold
     promoted = flies and (converged or not required)
     scores = f"success {_pct(s)} vs the parent's zero-shot {_pct(s0)}, gap {_pct(g)} vs {_pct(g0)}"
     if not flies:
@@ -84,7 +97,6 @@ def promotion_gate(result: TrainResult, config: TrainConfig) -> GateVerdict:
             reasons.append("its gap is above the parent's")
         detail = f"withheld, the parent flies: {'; '.join(reasons)} ({scores})"
     elif not promoted:
-        run = config.run
         detail = (
             f"withheld, the fine-tune flies: it beats the parent ({scores}) but a budget of "
             f"{run.max_episodes} episodes (>= {CONVERGENCE_GATE_EPISODES}) must converge "

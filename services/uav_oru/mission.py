@@ -23,19 +23,22 @@ import zenoh
 
 from services.uav_oru.acked import sdl_busy, upload_until_acked
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
-from services.uav_oru.gate import GateVerdict, promotion_gate
+from services.uav_oru.gate import GateVerdict, gate_verdict, promotion_gate
 from services.uav_oru.publishers import UavPublishers
-from uavoran.agent.config import TrainConfig
-from uavoran.agent.trainer import TrainProgress, TrainResult, train
+from uavoran.agent.config import RunConfig, TrainConfig
+from uavoran.agent.finetune import FineTuneConfig, finetune
+from uavoran.agent.trainer import train
 from uavoran.agent.transfer import transfer_config
-from uavoran.agent.wire import training_record
+from uavoran.agent.wire import finetune_record, training_record
 from uavoran.demand import identify_target
 from uavoran.energy import make_meter
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
+from uavoran.env.presets import training_env_config
+from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
 from uavoran.model.checkpoint import SavedModel
-from uavoran.model.policy import GreedyPolicy
+from uavoran.model.policy import policy_of
 from uavoran.model.wire import model_artifact, model_from_artifact
 from uavoran.planner import Planner
 from uavoran.wire import durable, keys
@@ -45,6 +48,7 @@ from uavoran.wire.messages import (
     MissionStatus,
     ModelArtifact,
     Point2,
+    TrainingRecord,
 )
 from uavoran.wire.query import request
 from uavoran.wire.retry import Stopped, retried
@@ -137,18 +141,20 @@ class MissionRunner:
         base = self._fetch_model(mission.base_model_id)
         log.info("mission %s: base model %s (%s)", mission.mission_id, base.model_id, base.scenario)
 
-        config = self._finetune_config(base, mission)
         model, run_id = base, ""
         finetuned: SavedModel | None = None
         verdict: GateVerdict | None = None
+        if base.plans:
+            env = mission_env(self._planning_env(mission), mission)
+        else:
+            config = self._finetune_config(base, mission)
+            env = config.env
         if mission.finetune_episodes > 0:
-            result = self._finetune(mission, config, base)
-            verdict = promotion_gate(result, config)
-            finetuned = replace(
-                result.model, metrics={**result.model.metrics, "gate": verdict.to_dict()}
-            )
-            result.model = finetuned
             run_id = f"{mission.mission_id}-finetune"
+            if base.plans:
+                finetuned, verdict, record = self._finetune_planning(mission, env, base, run_id)
+            else:
+                finetuned, verdict, record = self._finetune(mission, config, base, run_id)
             (log.info if verdict.promoted else log.warning)(
                 "mission %s: fine-tune %s %s",
                 mission.mission_id,
@@ -159,9 +165,6 @@ class MissionRunner:
             artifact = model_artifact(finetuned)
             artifact.withheld = not verdict.promoted
             upload_until_acked(self._session, keys.UploadKind.MODELS, artifact, self._stop)
-            record = training_record(
-                result, run_id, mission_id=mission.mission_id, uav_id=self._uav_id
-            )
             upload_until_acked(self._session, keys.UploadKind.TRAININGS, record, self._stop)
             model = finetuned if verdict.flies_finetune else base
 
@@ -169,7 +172,7 @@ class MissionRunner:
             self._session,
             self._uav_id,
             mission.mission_id,
-            config.env,
+            env,
             lambda: meter.read().energy_wh,
             self._publishers.telemetry,
             self._step_interval_ms,
@@ -182,14 +185,14 @@ class MissionRunner:
             detail=_flown(model, base, finetuned, verdict),
         )
         source = ActionSource(
-            self._session, GreedyPolicy(model), self._uav_id, mission.scenario, self._deadline_ms
+            self._session, policy_of(model), self._uav_id, mission.scenario, self._deadline_ms
         )
         flown = flight.fly(source, start, target, on_step=self._check_stop)
         energy = meter.stop()
         # the optimum is the oracle's: the planner on the true map the UAV flew
-        oracle = Planner(flight.core.true_maps[0], step_m=config.env.step_m, cost=config.env.cost)
-        plan = oracle.plan(start, target, config.env.reach_tolerance_m)
-        result = self._result(mission, model, run_id, flown, config, plan.cost, started)
+        oracle = Planner(flight.core.true_maps[0], step_m=env.step_m, cost=env.cost)
+        plan = oracle.plan(start, target, env.reach_tolerance_m)
+        result = self._result(mission, model, run_id, flown, env, plan.cost, started)
         result.energy_wh = energy.energy_wh
         if finetuned is not None and verdict is not None:
             result.finetuned_model_id = finetuned.model_id
@@ -241,25 +244,41 @@ class MissionRunner:
             config = replace(config, env=replace(config.env, reach_tolerance_m=mission.tolerance_m))
         return replace(config, env=mission_env(config.env, mission))
 
-    def _finetune(self, mission: Mission, config: TrainConfig, base: SavedModel) -> TrainResult:
-        budget = config.run.max_episodes
+    def _planning_env(self, mission: Mission) -> EnvConfig:
+        """The env a planning model fine-tunes and flies in: the training env of the
+        mission's scenario, reading the map (the mission's tolerance, if set)."""
+        env = training_env_config(mission.scenario, observation="map")
+        if mission.tolerance_m > 0:
+            env = replace(env, reach_tolerance_m=mission.tolerance_m)
+        return env
+
+    def _progress(self, mission: Mission, base: SavedModel, budget: int):
+        """A progress callback of a fine-tune: FINETUNING statuses at most every
+        :data:`STATUS_INTERVAL_S`; raises Stopped when the agent stops."""
         last = [0.0]
 
-        def on_progress(progress: TrainProgress) -> None:
+        def on_progress(episodes: int) -> None:
             if self._stop.is_set():
                 raise Stopped("stopped while fine-tuning")
-            if time.monotonic() - last[0] >= STATUS_INTERVAL_S:
+            if time.monotonic() - last[0] >= STATUS_INTERVAL_S or episodes >= budget:
                 last[0] = time.monotonic()
                 self.status(
                     mission,
                     Phase.PHASE_FINETUNING,
                     model_id=base.model_id,
-                    episodes_done=min(progress.episodes, budget),
+                    episodes_done=min(episodes, budget),
                     episodes_budget=budget,
                 )
 
         self.status(mission, Phase.PHASE_FINETUNING, model_id=base.model_id, episodes_budget=budget)
-        result = train(config, base, progress=False, on_progress=on_progress)
+        return on_progress
+
+    def _finetune(
+        self, mission: Mission, config: TrainConfig, base: SavedModel, run_id: str
+    ) -> tuple[SavedModel, GateVerdict, TrainingRecord]:
+        """A flat model's fine-tune (DQN transfer), its gate verdict and training record."""
+        progress = self._progress(mission, base, config.run.max_episodes)
+        result = train(config, base, progress=False, on_progress=lambda p: progress(p.episodes))
         log.info(
             "mission %s: fine-tuned %s in %d episodes, %.1f s (success %.2f, gap %.3f)",
             mission.mission_id,
@@ -269,7 +288,63 @@ class MissionRunner:
             result.metrics.success_rate,
             result.metrics.optimality_gap,
         )
-        return result
+        verdict = promotion_gate(result, config)
+        result.model = replace(
+            result.model, metrics={**result.model.metrics, "gate": verdict.to_dict()}
+        )
+        record = training_record(result, run_id, mission_id=mission.mission_id, uav_id=self._uav_id)
+        return result.model, verdict, record
+
+    def _finetune_planning(
+        self, mission: Mission, env: EnvConfig, base: SavedModel, run_id: str
+    ) -> tuple[SavedModel, GateVerdict, TrainingRecord]:
+        """A planning model's reward-only fine-tune (:mod:`uavoran.agent.finetune`), its gate
+        verdict and training record."""
+        config = planning_finetune_config(mission, self._overrides)
+        progress = self._progress(mission, base, config.episodes)
+        meter = make_meter("auto").start()
+        t0 = time.monotonic()
+        summary, tuned = finetune(base, env, config, on_batch=progress)
+        wall_s, energy = time.monotonic() - t0, meter.stop()
+        log.info(
+            "mission %s: fine-tuned %s in %d episodes, %.1f CPU-s (success %.2f, gap %.3f; "
+            "the parent %.2f, %.3f)",
+            mission.mission_id,
+            tuned.model_id,
+            summary["episodes"],
+            summary["train_cpu_s"],
+            summary["final_success_rate"],
+            summary["final_optimality_gap"],
+            summary["initial_success_rate"],
+            summary["initial_optimality_gap"],
+        )
+        verdict = gate_verdict(
+            (summary["initial_success_rate"], summary["initial_optimality_gap"]),
+            (summary["final_success_rate"], summary["final_optimality_gap"]),
+            RunConfig(
+                max_episodes=config.episodes,
+                success_threshold=config.success_threshold,
+                gap_threshold=config.gap_threshold,
+            ),
+        )
+        measured = {
+            "train_time_s": wall_s,
+            "total_energy_wh": energy.energy_wh,
+            "energy_method": energy.method,
+            "energy_measured": energy.measured,
+        }
+        tuned = replace(tuned, metrics={**tuned.metrics, **measured, "gate": verdict.to_dict()})
+        area_km2 = get_scenario(env.scenario).radio_map().area_km2
+        record = finetune_record(
+            tuned,
+            run_id,
+            energy,
+            wall_s,
+            area_km2=area_km2,
+            mission_id=mission.mission_id,
+            uav_id=self._uav_id,
+        )
+        return tuned, verdict, record
 
     @staticmethod
     def _start_and_target(mission: Mission, core: TrajectoryCore) -> tuple[np.ndarray, ...]:
@@ -298,7 +373,7 @@ class MissionRunner:
         model: SavedModel,
         run_id: str,
         flown: FlightLog,
-        config: TrainConfig,
+        env: EnvConfig,
         optimal_cost: float,
         started_unix_ms: int,
     ) -> MissionResult:
@@ -311,7 +386,7 @@ class MissionRunner:
             reached=flown.reached,
             steps=flown.steps,
             outage_events=flown.outage_events,
-            cost=config.env.cost.of(np.asarray(flown.outages)),
+            cost=env.cost.of(np.asarray(flown.outages)),
             optimal_cost=optimal_cost,
             trajectory=[Point2(x_m=x, y_m=y) for x, y in flown.positions_xy_m],
             xapp_actions=flown.xapp_actions,
@@ -319,6 +394,24 @@ class MissionRunner:
             started_unix_ms=started_unix_ms,
             finished_unix_ms=now_unix_ms(),
         )
+
+
+def planning_finetune_config(
+    mission: Mission, overrides: Mapping[str, Any] | None = None
+) -> FineTuneConfig:
+    """The fine-tune of a planning parent for ``mission``: its budget and the evaluation
+    interval rounded up to whole batches (the fine-tune flies :attr:`FineTuneConfig.batch`
+    episodes at a time), seeded by the mission; ``overrides`` may set ``eval_episodes`` and
+    ``eval_every_episodes`` (the names of the flat fine-tune's settings)."""
+    overrides = overrides or {}
+    batch = FineTuneConfig.batch
+    whole = lambda n: max(batch, -(-int(n) // batch) * batch)  # noqa: E731
+    return FineTuneConfig(
+        episodes=whole(mission.finetune_episodes),
+        eval_every=whole(overrides.get("eval_every_episodes", FineTuneConfig.eval_every)),
+        eval_episodes=int(overrides.get("eval_episodes", FineTuneConfig.eval_episodes)),
+        seed=mission_seed(mission.mission_id),
+    )
 
 
 def mission_env(env: EnvConfig, mission: Mission) -> EnvConfig:

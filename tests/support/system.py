@@ -25,7 +25,8 @@ CACHE_RATE_STEP_MS = 100
 
 
 def small_system(data_dir: Path, **env: str) -> SystemConfig:
-    """One UAV, free ports, a tiny bootstrap training; ``env``: more UAVORAN_* settings."""
+    """One UAV, free ports, a tiny bootstrap training of ``base`` (the root these tests fly
+    from; what they measure is the wire, not the model); ``env``: more UAVORAN_* settings."""
     return SystemConfig(
         uavs=1,
         data_dir=data_dir,
@@ -33,6 +34,7 @@ def small_system(data_dir: Path, **env: str) -> SystemConfig:
         rapp_port=0,
         xapp_port=0,
         sdl_port=0,
+        bootstrap_root="base",
         bootstrap_episodes=24,
         extra_env=env,
     )

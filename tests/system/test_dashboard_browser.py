@@ -91,6 +91,7 @@ def system(tmp_path: Path) -> Iterator[tuple[System, list[str]]]:
         rapp_port=0,
         xapp_port=0,
         sdl_port=0,
+        bootstrap_root="base",
         bootstrap_episodes=BOOTSTRAP_EPISODES,
         extra_env={"UAVORAN_UAV_STEP_INTERVAL_MS": str(STEP_INTERVAL_MS)},
     )

@@ -18,6 +18,7 @@ from services.launcher import free_port
 from services.non_rt_ric.settings import RappSettings
 from services.runtime import api_token
 from tests.support.loopback import wait_until
+from uavoran.model.generalist import shipped_scenario
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionResult, MissionStatus
 from uavoran.wire.session import open_session
@@ -26,8 +27,9 @@ from uavoran.wire.settings import ZenohSettings
 
 @pytest.fixture
 def system(tmp_path):
-    """``uavoran up --uavs 3`` on free ports with a tiny bootstrap training; yields its
-    ports and output lines; SIGINT at the end, which must stop it cleanly."""
+    """``uavoran up --uavs 3`` on free ports (the rApp registers the shipped generalist as
+    the root of missions); yields its ports and output lines; SIGINT at the end, which must
+    stop it cleanly."""
     ports = {name: free_port() for name in ("zenoh", "rapp", "xapp", "sdl")}
     ports["data_dir"] = tmp_path
     command = [
@@ -40,8 +42,6 @@ def system(tmp_path):
         "3",
         "--data-dir",
         str(tmp_path),
-        "--bootstrap-episodes",
-        "24",
         *(
             arg
             for name in ("zenoh", "rapp", "xapp", "sdl")
@@ -100,8 +100,8 @@ def test_up_runs_three_concurrent_missions(system) -> None:
     session.declare_subscriber(keys.uav_mission_result(keys.ANY), on_result)
     session.declare_subscriber(keys.uav_mission_status(keys.ANY), on_status)
     try:
-        # the rApp bootstraps the base model on its first start; missions need it
-        assert wait_until(lambda: _base_model(rapp), timeout_s=300), "".join(lines[-50:])
+        # the rApp registers the generalist on its first start; missions fly from it
+        assert wait_until(lambda: _root_model(rapp), timeout_s=300), "".join(lines[-50:])
         missions = {}
         token = api_token(RappSettings(data_dir=data_dir))
         assert any(token in line for line in lines)  # `uavoran up` prints it
@@ -130,9 +130,10 @@ def test_up_runs_three_concurrent_missions(system) -> None:
         assert state["status"] == ("completed" if result.reached else "not_reached")
 
 
-def _base_model(rapp: str) -> bool:
+def _root_model(rapp: str) -> bool:
     try:
-        response = httpx.get(f"{rapp}/v1/models", params={"scenario": "base"}, timeout=5)
+        scenario = shipped_scenario()
+        response = httpx.get(f"{rapp}/v1/models", params={"scenario": scenario}, timeout=5)
     except httpx.HTTPError:
         return False
     if response.status_code != 200:

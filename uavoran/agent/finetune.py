@@ -18,6 +18,7 @@ cost-to-go); those evaluations are not training and their CPU time is not counte
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -163,12 +164,14 @@ def finetune(
     config: FineTuneConfig,
     progress: bool = False,
     held_out: EvaluationSet | None = None,
+    on_batch: Callable[[int], None] | None = None,
 ) -> tuple[dict[str, Any], SavedModel]:
     """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes. The summary: every
     evaluation, convergence (episode and training CPU seconds), the lowest success seen, the
     planner on the given map as the baseline, the counts beside the times, and (``held_out``)
     the final policy's score on those episodes; and the fine-tuned model (its residuals, the
-    summary but the evaluations as its metrics)."""
+    summary but the evaluations as its metrics). ``on_batch`` is called with the episodes
+    flown after every batch (an exception it raises ends the fine-tune)."""
     from tqdm import tqdm
 
     if config.eval_every % config.batch or config.episodes % config.batch:
@@ -203,6 +206,8 @@ def finetune(
         tuner.fly_batch()
         cpu_s += time.process_time() - t0
         bar.update(config.batch)
+        if on_batch is not None:
+            on_batch(tuner.episodes)
         if tuner.episodes % config.eval_every == 0 or tuner.episodes == config.episodes:
             evaluate()
     bar.close()

@@ -9,6 +9,7 @@ import time
 from typing import TYPE_CHECKING
 
 from uavoran.agent.config import TrainConfig
+from uavoran.energy import EnergyReading
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel
 from uavoran.wire.messages import EpisodeCurve, TableIMetrics, TrainingRecord
@@ -67,9 +68,79 @@ def training_record(
     )
 
 
+def finetune_record(
+    model: SavedModel,
+    run_id: str,
+    energy: EnergyReading,
+    wall_time_s: float,
+    *,
+    area_km2: float,
+    mission_id: str = "",
+    uav_id: str = "",
+) -> TrainingRecord:
+    """The record of a planning model's fine-tune (:func:`uavoran.agent.finetune.finetune`)
+    that made ``model`` (its summary is the model's metrics), with the energy and wall time
+    measured around it and the area of its city [km^2]. It trains in batches, not episode by
+    episode, so no episode curve travels with it; its evaluations are in the model's metrics."""
+    m = model.metrics
+    finished = int(time.time() * 1e3)
+    metrics = TableIMetrics(
+        energy_wh=energy.energy_wh,
+        energy_wh_per_km2=energy.energy_wh / area_km2 if area_km2 > 0 else 0.0,
+        final_success_rate=float(m["final_success_rate"]),
+        optimality_gap=float(m["final_optimality_gap"]),
+    )
+    if m.get("convergence_episode") is not None:
+        metrics.convergence_episode = int(m["convergence_episode"])
+    return TrainingRecord(
+        run_id=run_id,
+        scenario=model.scenario,
+        model_id=model.model_id,
+        parent_model_id=model.parent or "",
+        mission_id=mission_id,
+        uav_id=uav_id,
+        episodes=int(m["episodes"]),
+        seed=int(m["config"]["seed"]),
+        config_json=strict_json(model.config),
+        curve=EpisodeCurve(),
+        energy_wh=energy.energy_wh,
+        energy_method=energy.method,
+        energy_measured=energy.measured,
+        wall_time_s=wall_time_s,
+        metrics=metrics,
+        started_unix_ms=finished - int(wall_time_s * 1e3),
+        finished_unix_ms=finished,
+    )
+
+
 def model_record(model: SavedModel, run_id: str) -> TrainingRecord:
-    """The record of a model trained elsewhere (the shipped generalist), from the figures it
-    carries (its metrics and config); no episode curve travels with a model."""
+    """The record of a model trained elsewhere (a shipped generalist), from the figures it
+    carries (its metrics and config); no episode curve travels with a model. A planning
+    generalist's figures are its validation's (pre-training counts updates, not episodes,
+    and recorded no energy)."""
+    if model.plans:
+        validation = model.metrics.get("validation", {})
+        created = int(time.time() * 1e3)
+        figures = TableIMetrics(
+            energy_wh=0.0,
+            energy_wh_per_km2=0.0,
+            final_success_rate=float(validation.get("success_rate", 0.0)),
+        )
+        if validation.get("optimality_gap") is not None:
+            figures.optimality_gap = float(validation["optimality_gap"])
+        return TrainingRecord(
+            run_id=run_id,
+            scenario=model.scenario,
+            model_id=model.model_id,
+            parent_model_id=model.parent or "",
+            seed=int(model.config.get("seed", 0)),
+            config_json=strict_json(model.config),
+            curve=EpisodeCurve(),
+            energy_method="not recorded",
+            metrics=figures,
+            started_unix_ms=created,
+            finished_unix_ms=created,
+        )
     m = model.metrics
     wall_time_s = float(m.get("train_time_s", 0.0))
     created = int(time.time() * 1e3)

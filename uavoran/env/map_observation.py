@@ -65,12 +65,20 @@ class MapObservation:
         )
 
 
-class MapObserver:
-    """Map observations of a core's UAVs (the maps a UAV is given: the core's radio maps)."""
+class MapRasters:
+    """The rasters of a few cities' maps (the maps a UAV is given) on the lattices flown, built
+    on first use, and map observations of UAVs on them: what :class:`MapObserver` reads off a
+    core, and what the xApp builds from the states UAVs send it.
 
-    def __init__(self, core: TrajectoryCore) -> None:
-        self.core = core
-        self._planners = [Planner(rm, step_m=core.config.step_m) for rm in core.radio_maps]
+    Args:
+        radio_maps: the maps, one per city.
+        step_m: the lattice step [m].
+    """
+
+    def __init__(self, radio_maps: list, step_m: float) -> None:
+        self.radio_maps = list(radio_maps)
+        self.step_m = step_m
+        self._planners = [Planner(rm, step_m=step_m) for rm in self.radio_maps]
         self._rasters: dict[tuple, tuple[LatticeRaster, str]] = {}
 
     def raster(self, city: int, xy_m: np.ndarray) -> tuple[LatticeRaster, str]:
@@ -89,30 +97,37 @@ class MapObserver:
     def canvas(self) -> tuple[int, int]:
         """A canvas ``(H, W)`` that holds the raster of every city on any lattice it flies
         (a lattice through another start has at most one node more per side)."""
-        step = self.core.config.step_m
         shapes = []
-        for radio_map in self.core.radio_maps:
+        for radio_map in self.radio_maps:
             x_min, x_max, y_min, y_max = radio_map.extent_m
-            shapes.append((int((y_max - y_min) // step) + 1, int((x_max - x_min) // step) + 1))
+            shapes.append(
+                (int((y_max - y_min) // self.step_m) + 1, int((x_max - x_min) // self.step_m) + 1)
+            )
         h, w = np.max(shapes, axis=0)
         return int(h), int(w)
 
-    def observe(self, idx: np.ndarray | slice = slice(None)) -> MapObservation:
-        """The map observation of the UAVs ``idx``."""
-        core = self.core
-        pos, target, city = core.pos[idx], core.target[idx], core.city[idx]
+    def observe(
+        self,
+        pos_xy_m: np.ndarray,
+        target_xy_m: np.ndarray,
+        city: np.ndarray,
+        last_move: np.ndarray,
+        tolerance_m: float,
+    ) -> MapObservation:
+        """The map observation of UAVs at ``pos_xy_m`` ``(n, 2)`` flying to ``target_xy_m``
+        ``(n, 2)`` in cities ``city`` ``(n,)``, after moves ``last_move`` ``(n,)`` (-1: none)."""
         found: dict[str, int] = {}
         keys: list[str] = []
         sources: list[tuple[LatticeRaster, np.ndarray]] = []
-        index = np.empty(len(pos), dtype=np.int64)
-        nodes = np.empty((len(pos), 2), dtype=np.int64)
-        for i, (p, t, c) in enumerate(zip(pos, target, city, strict=True)):
+        index = np.empty(len(pos_xy_m), dtype=np.int64)
+        nodes = np.empty((len(pos_xy_m), 2), dtype=np.int64)
+        for i, (p, t, c) in enumerate(zip(pos_xy_m, target_xy_m, city, strict=True)):
             raster, digest = self.raster(int(c), p)
             key = f"{digest}:{t[0]:.6f},{t[1]:.6f}"
             if key not in found:
                 found[key] = len(keys)
                 keys.append(key)
-                sources.append((raster, t.copy()))
+                sources.append((raster, np.array(t, dtype=np.float64)))
             index[i] = found[key]
             nodes[i] = raster.nodes(p)
         node_targets = np.array(
@@ -128,6 +143,33 @@ class MapObserver:
             node_targets,
             index,
             nodes,
-            core.last_move[idx].copy(),
+            np.asarray(last_move, dtype=np.int64).copy(),
+            tolerance_m,
+        )
+
+
+class MapObserver:
+    """Map observations of a core's UAVs (the maps a UAV is given: the core's radio maps)."""
+
+    def __init__(self, core: TrajectoryCore) -> None:
+        self.core = core
+        self.rasters = MapRasters(core.radio_maps, core.config.step_m)
+
+    def raster(self, city: int, xy_m: np.ndarray) -> tuple[LatticeRaster, str]:
+        """The raster of ``city`` through ``xy_m`` and its content digest."""
+        return self.rasters.raster(city, xy_m)
+
+    def canvas(self) -> tuple[int, int]:
+        """A canvas ``(H, W)`` that holds the raster of every city on any lattice it flies."""
+        return self.rasters.canvas()
+
+    def observe(self, idx: np.ndarray | slice = slice(None)) -> MapObservation:
+        """The map observation of the UAVs ``idx``."""
+        core = self.core
+        return self.rasters.observe(
+            core.pos[idx],
+            core.target[idx],
+            core.city[idx],
+            core.last_move[idx],
             core.config.reach_tolerance_m,
         )

@@ -360,6 +360,12 @@ class PlanningPolicy:
         residuals = ResidualMaps({k: v.numpy() for k, v in model.residuals.items()})
         return cls(network, model_id=model.model_id, residuals=residuals)
 
+    @property
+    def step_m(self) -> float:
+        """The lattice step the network plans on [m]."""
+        config: PlanningConfig = self.network.config
+        return float(config.step_m)
+
     def clear(self) -> None:
         """Forget every cached table (after the weights changed)."""
         self._tables.clear()

@@ -41,6 +41,9 @@ from uavoran.radio.radiomap import RadioMap
 
 DEFAULT_CORR_M = 50.0
 """Decorrelation distance of the error when none is given [m] (Gudmundson's urban figure)."""
+REALISTIC_MAP_ERROR = {"map_error_db": 6.0, "map_error_corr_m": DEFAULT_CORR_M}
+"""The map error of the transfer study and the demo unless the command line sets one (the
+env settings): the map the UAV is given is wrong by 6 dB at 50 m, as a real radio map is."""
 MAX_EMBEDDING_FACTOR = 8
 """The periodic grid of the circulant embedding is at most this many times the map's size in
 each direction."""

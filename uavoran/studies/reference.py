@@ -5,9 +5,10 @@ A fine-tune is never compared with its parent's training: that ran in another ci
 budget fixed in advance, to a quality nobody matched. The reference instead ships with the
 package, ``data/scratch_reference.json`` (built by ``scripts/scratch_reference.py`` from the
 from-scratch runs of ``uavoran experiment transfer``, ``<out>/runs/<city>-scratch-seed<k>``).
-It maps each city to its runs: seed, budget, the command that measured them and the
-evaluation curve (at each evaluation: episode, training time and energy so far, greedy
-success rate and optimality gap on the city's fixed evaluation set).
+It holds the map error the runs flew (``map_error``: a fine-tune is compared with them only
+if it flew the same, the same world) and maps each city to its runs: seed, budget, the command
+that measured them and the evaluation curve (at each evaluation: episode, training CPU seconds
+and energy so far, greedy success rate and optimality gap on the city's fixed evaluation set).
 
 For the gap ``g`` a fine-tune reached, a run's event is its first evaluation with success
 >= 95 % and a gap <= ``g``: the episodes, time and energy it had trained by then. A run that
@@ -35,7 +36,7 @@ REFERENCE_FILE = Path(__file__).resolve().parent / "data" / "scratch_reference.j
 """The shipped reference."""
 SUCCESS_THRESHOLD = RunConfig.success_threshold
 """Matched quality needs greedy success >= this (95 %), as convergence does."""
-FIGURES = ("episodes", "train_time_s", "energy_wh")
+FIGURES = ("episodes", "train_cpu_s", "energy_wh")
 """What a run spends, in the order it is shown."""
 EVALUATION_FIELD = {"episodes": "episode"}
 """The :class:`~uavoran.agent.convergence.Evaluation` field of a figure named otherwise."""
@@ -50,6 +51,49 @@ def reference_label(city: str, n: int) -> str:
 def no_reference_line(city: str) -> str:
     """What is shown where there is no reference at the fine-tune's quality."""
     return f"no from-scratch reference at this quality in {city}"
+
+
+EXACT_MAP = {"db": 0.0, "corr_m": 50.0, "seed": 0}
+"""The map error of a reference or a fine-tune that records none: the exact map."""
+
+
+def describe_map_error(error: Mapping[str, Any]) -> str:
+    """A map error in words (``MapError.to_dict()`` form)."""
+    if not error.get("db"):
+        return "the exact map"
+    return f"a {error['db']:g} dB map error at {error['corr_m']:g} m (seed {error['seed']})"
+
+
+def finetune_figures(
+    model_id: str, scenario: str, metrics: Mapping[str, Any], config: Mapping[str, Any]
+) -> dict[str, Any]:
+    """What a fine-tuned model's run spent and reached, from its stored metrics and config:
+    a planning model's fine-tune (:mod:`uavoran.agent.finetune`, scored by its last
+    evaluation) or a flat model's training (its best snapshot's evaluation); ``map_error`` the
+    world it flew."""
+    m = metrics
+    if "final_optimality_gap" in m:  # a planning model's fine-tune
+        success, gap, error = m["final_success_rate"], m["final_optimality_gap"], m["map_error"]
+    else:
+        env = config.get("env") or {}
+        success, gap = m.get("success_rate"), m.get("optimality_gap")
+        error = {
+            "db": float(env.get("map_error_db") or 0.0),
+            "corr_m": float(env.get("map_error_corr_m") or EXACT_MAP["corr_m"]),
+            "seed": int(env.get("map_error_seed") or 0),
+        }
+    return {
+        "model_id": model_id,
+        "scenario": scenario,
+        "episodes": m.get("episodes"),
+        "train_cpu_s": m.get("train_cpu_s"),
+        "energy_wh": m.get("total_energy_wh"),
+        "energy_method": m.get("energy_method"),
+        "energy_measured": m.get("energy_measured"),
+        "success_rate": success,
+        "optimality_gap": gap,
+        "map_error": dict(error),
+    }
 
 
 def load_reference(path: str | Path | None = None) -> dict[str, Any]:
@@ -136,9 +180,10 @@ def compare_with_scratch(
     reached.
 
     Args:
-        finetune: the fine-tune's ``scenario``, ``episodes``, ``train_time_s``,
-            ``energy_wh``, ``success_rate`` and ``optimality_gap`` (None: unknown or
-            infinite); other keys are kept as they are.
+        finetune: the fine-tune's ``scenario``, ``episodes``, ``train_cpu_s``,
+            ``energy_wh``, ``success_rate``, ``optimality_gap`` (None: unknown or infinite)
+            and ``map_error`` (:func:`finetune_figures`; absent: the exact map); other keys
+            are kept as they are.
         success_threshold: the success its quality needs.
         path: the reference file (default the shipped one).
 
@@ -167,6 +212,14 @@ def compare_with_scratch(
         out["reason"] = (
             f"the fine-tune's success {100 * success:.0f} % is under "
             f"{100 * success_threshold:.0f} %: no quality to match"
+        )
+        return out
+    flown = {**EXACT_MAP, **(finetune.get("map_error") or {})}
+    measured = {**EXACT_MAP, **(load_reference(path).get("map_error") or {})}
+    if flown != measured:
+        out["reason"] = (
+            f"the reference was measured on {describe_map_error(measured)}, the fine-tune "
+            f"flew {describe_map_error(flown)}: not the same work"
         )
         return out
     reference = scratch_reference(city, gap, success_threshold=success_threshold, path=path)

@@ -12,8 +12,8 @@ learner starts and, for the paper's learner and the planning network, in what it
   straight-flight prior);
 * ``base``: the same learner transferred from a model it trained in ``base`` (the paper's
   protocol, one base city; the parent has the same seed);
-* ``generalist``: transfer from the MLP generalist (:mod:`uavoran.model.generalist`);
-* ``planning``: the reward-only fine-tune of the planning generalist
+* ``mlp-generalist``: transfer from the shipped MLP generalist (:mod:`uavoran.model.generalist`);
+* ``planning``: the reward-only fine-tune of the shipped (planning) generalist
   (:mod:`uavoran.agent.finetune`);
 * ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
   reward, no prior, no grid) from scratch and by transfer from its own ``base`` model;
@@ -53,8 +53,10 @@ from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel
-from uavoran.model.generalist import load_model_ref
+from uavoran.model.generalist import MLP_NAME, load_model_ref
+from uavoran.model.generalist import NAME as GENERALIST
 from uavoran.model.policy import GreedyPolicy
+from uavoran.radio.map_error import REALISTIC_MAP_ERROR
 from uavoran.studies.experiment import run_dir, train_or_keep, write_csv
 from uavoran.studies.paired import compare, holm
 from uavoran.studies.runner import RayRunner, Run, Runner, run_all
@@ -62,7 +64,7 @@ from uavoran.studies.sb3_arm import sb3_dqn_run
 from uavoran.studies.survival import format_ci, format_km, kaplan_meier, km_median_ci, median_ci
 
 CITIES = ("env1", "env2", "munich", "etoile")
-ARMS = ("scratch", "base", "generalist", "planning", "paper-scratch", "paper-base", "sb3-dqn")
+ARMS = ("scratch", "base", "mlp-generalist", "planning", "paper-scratch", "paper-base", "sb3-dqn")
 PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 """The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
 SUCCESS = RunConfig.success_threshold
@@ -72,7 +74,7 @@ HELD_OUT_SEED = 777
 EVAL_EVERY_EPISODES = 48
 """Training episodes between two evaluations, in every arm (a multiple of the fine-tune's
 batch)."""
-DEFAULT_MAP_ERROR = {"map_error_db": 6.0, "map_error_corr_m": 50.0}
+DEFAULT_MAP_ERROR = REALISTIC_MAP_ERROR
 """The study's world unless the command line sets one: the map the UAV is given is wrong."""
 
 
@@ -152,8 +154,8 @@ def run_one(
         held_out_set = EvaluationSet(config.env, 20 if quick else 500, HELD_OUT_SEED)
         return sb3_dqn_run(run_dir(out, city, arm, seed), config, held_out_set)
     parent = train_parent(out, arm, seed, budget, quick, env) if arm in PARENTS else None
-    if arm == "generalist":
-        parent = load_model_ref("generalist")
+    if arm == "mlp-generalist":
+        parent = load_model_ref(MLP_NAME)
         config = with_env(transfer_config(parent, city, **run), env)
     else:
         config = _learner(arm, city, run, env)
@@ -189,7 +191,7 @@ def fine_tune_run(
         )
         world = replace(training_env_config(city, observation="map"), **(env or {}))
         held_out = EvaluationSet(world, 20 if quick else 500, HELD_OUT_SEED)
-        parent = load_model_ref("planning-generalist")
+        parent = load_model_ref(GENERALIST)
         summary, _ = finetune(parent, world, config, held_out=held_out)
         path.mkdir(parents=True, exist_ok=True)
         (path / "heldout.json").write_text(strict_json(summary.pop("held_out")))
@@ -666,7 +668,7 @@ def run_transfer_study(
         },
     }
     if "planning" in arms:
-        model = load_model_ref("planning-generalist")
+        model = load_model_ref(GENERALIST)
         meta["break_even"] = break_even(rows, float(model.metrics["train_cpu_s"]), "planning")
     write_study_table(rows, out, meta)
     plots = plot_study(runs, out)

@@ -1,26 +1,41 @@
 # ruff: noqa
 # fmt: off
+from uavoran.wire import common_pb2 as _common_pb2
 from google.protobuf.internal import containers as _containers
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import message as _message
-from collections.abc import Iterable as _Iterable
-from typing import ClassVar as _ClassVar, Optional as _Optional
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 
 DESCRIPTOR: _descriptor.FileDescriptor
 
+class UavState(_message.Message):
+    __slots__ = ("position", "target", "last_move", "reach_tolerance_m")
+    POSITION_FIELD_NUMBER: _ClassVar[int]
+    TARGET_FIELD_NUMBER: _ClassVar[int]
+    LAST_MOVE_FIELD_NUMBER: _ClassVar[int]
+    REACH_TOLERANCE_M_FIELD_NUMBER: _ClassVar[int]
+    position: _common_pb2.Point2
+    target: _common_pb2.Point2
+    last_move: int
+    reach_tolerance_m: float
+    def __init__(self, position: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., last_move: _Optional[int] = ..., reach_tolerance_m: _Optional[float] = ...) -> None: ...
+
 class ActionRequest(_message.Message):
-    __slots__ = ("uav_id", "scenario", "model_id", "observation", "deadline_ms")
+    __slots__ = ("uav_id", "scenario", "model_id", "observation", "deadline_ms", "state")
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     OBSERVATION_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_MS_FIELD_NUMBER: _ClassVar[int]
+    STATE_FIELD_NUMBER: _ClassVar[int]
     uav_id: str
     scenario: str
     model_id: str
     observation: _containers.RepeatedScalarFieldContainer[float]
     deadline_ms: int
-    def __init__(self, uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., observation: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[int] = ...) -> None: ...
+    state: UavState
+    def __init__(self, uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., observation: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[int] = ..., state: _Optional[_Union[UavState, _Mapping]] = ...) -> None: ...
 
 class ActionReply(_message.Message):
     __slots__ = ("action", "model_id", "q_values", "latency_us")

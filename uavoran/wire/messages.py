@@ -4,7 +4,7 @@
 ``*_pb2`` modules, which ``python -m uavoran.wire.generate`` rewrites.
 """
 
-from uavoran.wire.action_pb2 import ActionReply, ActionRequest
+from uavoran.wire.action_pb2 import ActionReply, ActionRequest, UavState
 from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
 from uavoran.wire.mission_pb2 import Mission, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
@@ -31,5 +31,6 @@ __all__ = [
     "TableIMetrics",
     "Telemetry",
     "TrainingRecord",
+    "UavState",
     "UploadAck",
 ]

@@ -4,14 +4,41 @@ from __future__ import annotations
 
 from typing import Annotated
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.validation import key_chunk
 
+Finite = Annotated[float, Field(allow_inf_nan=False)]
+
+
+class PointIn(BaseModel):
+    """A point of the scenario's map [m]."""
+
+    model_config = ConfigDict(extra="forbid")
+
+    x_m: Finite
+    y_m: Finite
+
+
+class UavStateIn(BaseModel):
+    """Where the UAV is: what a planning model reads (the REST twin of
+    ``uavoran.v1.UavState``)."""
+
+    model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
+
+    position: PointIn
+    """The UAV's position [m]."""
+    target: PointIn
+    """Its target [m]."""
+    last_move: Annotated[int, Field(ge=-1, le=3)] = -1
+    """The last move made (0..3); -1: none yet."""
+    reach_tolerance_m: Annotated[Finite, Field(ge=0)] = 30.0
+    """The target counts as reached within this distance [m]."""
+
 
 class ActionIn(BaseModel):
-    """``POST /v1/action``: the UAV, its scenario and its observation (the REST twin of
-    ``uavoran.v1.ActionRequest``)."""
+    """``POST /v1/action``: the UAV, its scenario and its observation (a flat model) or state
+    (a planning model): the REST twin of ``uavoran.v1.ActionRequest``."""
 
     model_config = ConfigDict(extra="forbid", use_attribute_docstrings=True)
 
@@ -19,8 +46,16 @@ class ActionIn(BaseModel):
     scenario: Annotated[str, key_chunk("scenario")]
     model_id: Annotated[str, key_chunk("model id")] | None = None
     """Model to use; absent or null: the latest model of the scenario."""
-    observation: Annotated[list[Annotated[float, Field(allow_inf_nan=False)]], Field(min_length=1)]
-    """The environment's observation vector (its length is the model's ``obs_dim``)."""
+    observation: Annotated[list[Finite], Field(min_length=1)] | None = None
+    """A flat model's observation vector (its length is the model's ``obs_dim``)."""
+    state: UavStateIn | None = None
+    """A planning model's UAV state."""
+
+    @model_validator(mode="after")
+    def _one_of(self) -> ActionIn:
+        if (self.observation is None) == (self.state is None):
+            raise ValueError("give an observation (a flat model) or a state (a planning model)")
+        return self
 
 
 class ActionOut(BaseModel):

@@ -2,7 +2,8 @@
 
 Zenoh's callback thread only decodes the request and queues it; the batcher's thread sends
 the reply. A request that cannot be answered (wrong encoding, bytes that do not parse, an
-invalid id, an unknown scenario or model, an observation of the wrong length) gets an
+invalid id, an unknown scenario or model, an observation of the wrong length, or of the
+other kind than the model reads: a flat model's vector, a planning model's UAV state) gets an
 ``Error`` reply and is logged, and the xApp keeps serving.
 """
 
@@ -18,7 +19,8 @@ import zenoh
 
 from services.near_rt_ric.inference.actions import Actions
 from services.near_rt_ric.inference.batcher import Decision
-from services.near_rt_ric.inference.errors import ActionError
+from services.near_rt_ric.inference.errors import ActionError, InvalidRequest
+from services.near_rt_ric.inference.maps import MapState
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, reply, reply_error
 from uavoran.wire.errors import WireError
@@ -47,9 +49,24 @@ class ActionQueryable:
                 _refuse(query, Error.CODE_INVALID_ARGUMENT, str(exc))
             return
         model_id = request.model_id if request.HasField("model_id") else None
-        observation = np.array(request.observation, np.float32)
+        try:
+            observation = observation_of(request)
+        except InvalidRequest as exc:
+            with query:
+                _refuse(query, exc.code, str(exc))
+            return
         decision = self._actions.submit(request.scenario, model_id, observation)
         decision.add_done_callback(partial(_answer, query, received_ns))
+
+
+def observation_of(request: ActionRequest) -> np.ndarray | MapState:
+    """What a request gives its model to read: the UAV's state (a planning model) or the
+    observation vector (a flat one); InvalidRequest for both, or for a state no UAV can be in."""
+    if request.HasField("state"):
+        if request.observation:
+            raise InvalidRequest("a request carries an observation vector or a state, not both")
+        return MapState.of(request.state)
+    return np.array(request.observation, np.float32)
 
 
 def _answer(query: zenoh.Query, received_ns: int, decision: Future[Decision]) -> None:

@@ -1,6 +1,12 @@
 """One forward pass for many requests: a worker thread drains every queued observation (up
 to ``max_batch``), groups them by policy and runs one ``q_values`` call per group.
 
+A flat model's request is its observation vector; a planning model's is where the UAV is
+(:class:`~services.near_rt_ric.inference.maps.MapState`) with its scenario's map rasters: the
+group becomes one map observation, and the planning policy answers from the Q table of each
+(map, target), computed on the first request of a flight and kept
+(:class:`~uavoran.model.planning.PlanningPolicy`).
+
 There is no waiting window: a request alone is answered at once; batches form by themselves
 while the worker is busy, i.e. under load, which is when they pay.
 """
@@ -12,11 +18,22 @@ import queue
 import threading
 from concurrent.futures import Future
 from dataclasses import dataclass
+from typing import TYPE_CHECKING, cast
 
 import numpy as np
 
 from services.near_rt_ric.inference.errors import ActionError, InvalidRequest, Stopping
+from services.near_rt_ric.inference.maps import MapState, check_inside
 from uavoran.model.policy import GreedyPolicy
+
+if TYPE_CHECKING:
+    from typing import TypeAlias
+
+    from uavoran.model.planning import PlanningPolicy
+
+    Policy: TypeAlias = GreedyPolicy | PlanningPolicy
+    """A served model's greedy policy, of either kind (a planning one reads the map:
+    ``reads_map``)."""
 
 log = logging.getLogger(__name__)
 
@@ -36,9 +53,11 @@ class Decision:
 
 @dataclass(frozen=True, slots=True)
 class _Pending:
-    policy: GreedyPolicy
-    observation: np.ndarray
+    policy: Policy
+    observation: np.ndarray | MapState
     future: Future[Decision]
+    rasters: object = None
+    """The scenario's :class:`~uavoran.env.map_observation.MapRasters` (a planning request)."""
 
 
 class Batcher:
@@ -79,30 +98,26 @@ class Batcher:
 
     def submit(
         self,
-        policy: GreedyPolicy,
-        observation: np.ndarray,
+        policy: Policy,
+        observation: np.ndarray | MapState,
         future: Future[Decision] | None = None,
+        rasters: object = None,
     ) -> Future[Decision]:
-        """Queue ``observation`` (shape ``(obs_dim,)``) for ``policy``; the future (``future``
-        if given) gets the :class:`Decision`, or an ``InvalidRequest`` for an observation of
-        the wrong length, with non-finite values or that overflows the network (non-finite
-        Q-values), or ``Stopping``."""
+        """Queue ``observation`` for ``policy``: a flat model's observation vector (shape
+        ``(obs_dim,)``), or a planning model's :class:`MapState` with its scenario's
+        ``rasters``. The future (``future`` if given) gets the :class:`Decision`, or an
+        ``InvalidRequest`` for a request of the other kind, an observation of the wrong
+        length, with non-finite values or that overflows the network (non-finite Q-values), a
+        UAV or target off the map, or ``Stopping``."""
         future = Future() if future is None else future
-        expected = policy.model.obs_dim
-        if observation.shape != (expected,):
-            future.set_exception(
-                InvalidRequest(
-                    f"observation of {observation.size} values: model {policy.model_id} "
-                    f"expects {expected}"
-                )
-            )
-            return future
-        if not np.isfinite(observation).all():
-            future.set_exception(InvalidRequest("observation holds NaN or infinite values"))
+        try:
+            _check(policy, observation, rasters)
+        except InvalidRequest as exc:
+            future.set_exception(exc)
             return future
         with self._gate:
             if self._accepting:
-                self._queue.put(_Pending(policy, observation, future))
+                self._queue.put(_Pending(policy, observation, future, rasters))
                 return future
         future.set_exception(Stopping("the xApp is stopping"))
         return future
@@ -126,14 +141,21 @@ class Batcher:
             self._answer(batch)
 
     def _answer(self, batch: list[_Pending]) -> None:
-        """One forward pass per policy of ``batch``; every future gets its outcome."""
-        groups: dict[GreedyPolicy, list[_Pending]] = {}
+        """One forward pass per policy (and map) of ``batch``; every future gets its
+        outcome."""
+        groups: dict[tuple, list[_Pending]] = {}
         for item in batch:
             if item.future.set_running_or_notify_cancel():  # False: the caller gave up
-                groups.setdefault(item.policy, []).append(item)
-        for policy, items in groups.items():
+                state = item.observation
+                tolerance = state.tolerance_m if isinstance(state, MapState) else None
+                groups.setdefault((item.policy, item.rasters, tolerance), []).append(item)
+        for (policy, rasters, _), items in groups.items():
             try:
-                q_values = policy.q_values(self._stack(items, policy.model.obs_dim))
+                if rasters is None:
+                    flat = cast(GreedyPolicy, policy)
+                    q_values = flat.q_values(self._stack(items, flat.model.obs_dim))
+                else:
+                    q_values = policy.q_values(_map_observation(items, rasters))
             except Exception:
                 log.exception("forward pass of model %s failed", policy.model_id)
                 for item in items:
@@ -152,5 +174,41 @@ class Batcher:
         if buffer is None:
             buffer = self._buffers[obs_dim] = np.empty((self._max_batch, obs_dim), np.float32)
         rows = buffer[: len(items)]
-        np.stack([item.observation for item in items], out=rows)
+        np.stack([cast(np.ndarray, item.observation) for item in items], out=rows)
         return rows
+
+
+def _check(policy: Policy, observation: np.ndarray | MapState, rasters: object) -> None:
+    """InvalidRequest unless ``observation`` is what ``policy`` reads, and valid."""
+    if getattr(policy, "reads_map", False):
+        if not isinstance(observation, MapState):
+            raise InvalidRequest(
+                f"model {policy.model_id} is a planning model: it reads the UAV's state "
+                "(position, target, last move), not an observation vector"
+            )
+        check_inside(rasters, observation)
+        return
+    expected = cast(GreedyPolicy, policy).model.obs_dim
+    if isinstance(observation, MapState):
+        raise InvalidRequest(
+            f"model {policy.model_id} reads an observation vector of {expected} values, "
+            "not the UAV's state"
+        )
+    if observation.shape != (expected,):
+        raise InvalidRequest(
+            f"observation of {observation.size} values: model {policy.model_id} expects {expected}"
+        )
+    if not np.isfinite(observation).all():
+        raise InvalidRequest("observation holds NaN or infinite values")
+
+
+def _map_observation(items: list[_Pending], rasters):
+    """The map observation of a group of planning requests (one scenario, one tolerance)."""
+    states = [cast(MapState, item.observation) for item in items]
+    return rasters.observe(
+        np.array([s.position_xy_m for s in states]),
+        np.array([s.target_xy_m for s in states]),
+        np.zeros(len(states), dtype=np.int64),
+        np.array([s.last_move for s in states]),
+        states[0].tolerance_m,
+    )

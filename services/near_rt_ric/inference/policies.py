@@ -1,5 +1,6 @@
-"""The xApp's models: greedy policies fetched from the Shared Data Layer, cached by model id,
-and the latest policy of each scenario, swapped atomically when a newer model is registered.
+"""The xApp's models: greedy policies (flat or planning) fetched from the Shared Data Layer,
+cached by model id, and the latest policy of each scenario, swapped atomically when a newer
+model is registered.
 
 Lookups never block (a dictionary read under a lock); fetches run on an executor, one
 download per selector however many requests wait for it. A request holds the policy it was
@@ -14,6 +15,7 @@ from collections import OrderedDict
 from collections.abc import Callable
 from concurrent.futures import Executor, Future
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import zenoh
 
@@ -25,12 +27,15 @@ from services.near_rt_ric.inference.errors import (
     Stopping,
 )
 from uavoran.errors import UserError
-from uavoran.model.policy import GreedyPolicy
+from uavoran.model.policy import policy_of
 from uavoran.model.wire import model_from_artifact
 from uavoran.wire import keys
 from uavoran.wire.errors import RemoteError, ReplyTimeout, WireError
 from uavoran.wire.messages import Error, ModelArtifact, ModelRegistered
 from uavoran.wire.query import request, sdl_answers
+
+if TYPE_CHECKING:
+    from services.near_rt_ric.inference.batcher import Policy
 
 log = logging.getLogger(__name__)
 
@@ -39,7 +44,7 @@ log = logging.getLogger(__name__)
 class _Latest:
     """The latest policy known for a scenario and when its model was created [ms]."""
 
-    policy: GreedyPolicy
+    policy: Policy
     created_unix_ms: int
 
 
@@ -67,11 +72,11 @@ class PolicyStore:
         self._fetch_timeout_s = fetch_timeout_s
         self._cache_size = cache_size
         self._lock = threading.Lock()
-        self._by_id: OrderedDict[str, GreedyPolicy] = OrderedDict()
+        self._by_id: OrderedDict[str, Policy] = OrderedDict()
         self._latest: dict[str, _Latest] = {}
-        self._downloads: dict[tuple[str, str | None], Future[GreedyPolicy]] = {}
+        self._downloads: dict[tuple[str, str | None], Future[Policy]] = {}
 
-    def lookup(self, scenario: str, model_id: str | None) -> GreedyPolicy | None:
+    def lookup(self, scenario: str, model_id: str | None) -> Policy | None:
         """The cached policy of ``model_id`` (or, when None, the latest of ``scenario``);
         None when it has to be fetched."""
         with self._lock:
@@ -80,7 +85,7 @@ class PolicyStore:
                 return None if latest is None else latest.policy
             return self._find(model_id)
 
-    def fetch(self, scenario: str, model_id: str | None) -> Future[GreedyPolicy]:
+    def fetch(self, scenario: str, model_id: str | None) -> Future[Policy]:
         """Download the policy :meth:`lookup` did not have, in the background; the latest
         of a scenario becomes its latest policy. The future fails with an
         :class:`~services.near_rt_ric.inference.errors.ActionError`.
@@ -131,11 +136,11 @@ class PolicyStore:
             return
         download.add_done_callback(done)
 
-    def _recheck(self, event: ModelRegistered) -> Callable[[Future[GreedyPolicy]], None]:
+    def _recheck(self, event: ModelRegistered) -> Callable[[Future[Policy]], None]:
         """A done-callback of a scenario's latest download: when what landed is older than
         ``event``'s model (the download began before it was stored), fetch that model."""
 
-        def done(future: Future[GreedyPolicy]) -> None:
+        def done(future: Future[Policy]) -> None:
             _log_failure(event.model_id)(future)
             if future.cancelled() or future.exception() is not None:
                 return
@@ -175,7 +180,7 @@ class PolicyStore:
         """Whether the SDL answers within ``timeout_s`` [s]."""
         return sdl_answers(self._session, timeout_s)
 
-    def _download(self, selector: str, *, latest_of: str | None) -> Future[GreedyPolicy]:
+    def _download(self, selector: str, *, latest_of: str | None) -> Future[Policy]:
         """The download of ``selector`` in flight, or a new one."""
         key = (selector, latest_of)
         with self._lock:
@@ -188,7 +193,7 @@ class PolicyStore:
                 self._downloads[key] = future
             return future
 
-    def _load(self, key: tuple[str, str | None]) -> GreedyPolicy:
+    def _load(self, key: tuple[str, str | None]) -> Policy:
         """Fetch and build a policy, cache it (and offer it as the latest of ``latest_of``)."""
         selector, latest_of = key
         try:
@@ -213,7 +218,7 @@ class PolicyStore:
                 f"the Shared Data Layer did not answer within {self._fetch_timeout_s:g} s"
             ) from None
 
-    def _keep(self, artifact: ModelArtifact) -> GreedyPolicy:
+    def _keep(self, artifact: ModelArtifact) -> Policy:
         """The policy of ``artifact``, cached by id; one policy object per model, so that
         the batcher's groups are whole."""
         with self._lock:
@@ -221,7 +226,7 @@ class PolicyStore:
         if cached is not None:
             return cached
         try:
-            built = GreedyPolicy(model_from_artifact(artifact))
+            built = policy_of(model_from_artifact(artifact))
         except (WireError, UserError) as exc:
             raise BadModel(str(exc)) from None
         with self._lock:
@@ -234,7 +239,7 @@ class PolicyStore:
             log.info("model %s loaded (%s)", policy.model_id, artifact.scenario)
         return policy
 
-    def _find(self, model_id: str) -> GreedyPolicy | None:
+    def _find(self, model_id: str) -> Policy | None:
         """The loaded policy of ``model_id`` (call with the lock held)."""
         policy = self._by_id.get(model_id)
         if policy is not None:
@@ -245,7 +250,7 @@ class PolicyStore:
                 return latest.policy
         return None
 
-    def _offer(self, scenario: str, policy: GreedyPolicy, created_unix_ms: int) -> None:
+    def _offer(self, scenario: str, policy: Policy, created_unix_ms: int) -> None:
         """Make ``policy`` the latest of ``scenario`` unless a newer one already is."""
         with self._lock:
             current = self._latest.get(scenario)
@@ -256,10 +261,10 @@ class PolicyStore:
             log.info("latest model of %s: %s", scenario, policy.model_id)
 
 
-def _log_failure(model_id: str) -> Callable[[Future[GreedyPolicy]], None]:
+def _log_failure(model_id: str) -> Callable[[Future[Policy]], None]:
     """A done-callback logging the failed download of a registered model."""
 
-    def done(future: Future[GreedyPolicy]) -> None:
+    def done(future: Future[Policy]) -> None:
         if not future.cancelled() and future.exception() is not None:
             log.warning("registered model %r not loaded: %s", model_id, future.exception())
 

@@ -382,10 +382,11 @@ function showLineage(modelId) {
   }
   const m = detail.metrics;
   const facts = [
-    ["episodes", m.episodes], ["training time [s]", fmt(m.train_time_s)],
+    // a planning model's fine-tune is scored by its last evaluation (final_*)
+    ["episodes", m.episodes], ["training CPU [s]", fmt(m.train_cpu_s)],
     [`energy [Wh]${m.energy_measured ? "" : " (estimate)"}`, fmt(m.total_energy_wh, 3)],
-    ["energy method", m.energy_method], ["success rate", fmt(m.success_rate, 2)],
-    ["optimality gap", fmt(m.optimality_gap, 3)], ["converged", m.converged === undefined ? "—" : String(m.converged)],
+    ["energy method", m.energy_method], ["success rate", fmt(m.success_rate ?? m.final_success_rate, 2)],
+    ["optimality gap", fmt(m.optimality_gap ?? m.final_optimality_gap, 3)], ["converged", m.converged === undefined ? "—" : String(m.converged)],
   ];
   if (m.gate) facts.push(["promotion gate", m.gate.detail]);
   $("#lineage").replaceChildren(
@@ -511,7 +512,7 @@ async function drawCurves(jobId) {
 // A fine-tune is only ever set beside training from scratch in its own city to the gap it
 // reached (the rApp's shipped reference), never beside its parent's training elsewhere.
 const pct = (x) => (x === null || x === undefined ? "—" : `${(100 * Number(x)).toFixed(1)} %`);
-const spent = (x, estimate) => `${x.episodes ?? "—"} episodes · ${fmt(x.train_time_s)} s · `
+const spent = (x, estimate) => `${x.episodes ?? "—"} episodes · ${fmt(x.train_cpu_s)} CPU-s · `
   + `${fmt(x.energy_wh, 4)} Wh${estimate ? " (estimate)" : ""}`;
 
 function comparisonItem(m, c) {
@@ -527,7 +528,7 @@ function comparisonItem(m, c) {
     lines.push(el("div", {class: "reference"}, `${r.label}: median not reached within `
       + `${Math.max(...r.budget_episodes)} episodes (${r.reached} of ${r.n} seeds got there)`));
   } else {
-    const ratio = [["episodes", "episodes"], ["time", "train_time_s"], ["energy", "energy_wh"]]
+    const ratio = [["episodes", "episodes"], ["CPU time", "train_cpu_s"], ["energy", "energy_wh"]]
       .map(([name, key]) => `${name} ${c.ratio[key] === null ? "n/a" : `${fmt(c.ratio[key], 2)}x`}`);
     lines.push(
       el("div", {class: "reference", title: r.commands.join("; ")}, `${r.label}: `

@@ -34,7 +34,8 @@ class Bootstrap:
         registry: the SDL's registry.
         trainings: where a ``base`` job goes.
         episodes: its episode budget.
-        root: ``"generalist"`` (register the shipped one) or ``"base"`` (train it).
+        root: ``"generalist"`` (register the shipped planning generalist) or ``"base"``
+            (train it).
         wait_s: how long to wait for the SDL to answer [s].
     """
 
@@ -44,7 +45,7 @@ class Bootstrap:
         trainings: TrainingJobs,
         episodes: int,
         *,
-        root: str = "base",
+        root: str = "generalist",
         wait_s: float = WAIT_S,
     ) -> None:
         self._registry = registry

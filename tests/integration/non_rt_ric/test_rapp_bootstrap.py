@@ -1,6 +1,7 @@
-"""A new system: the rApp started on an empty registry with bootstrap on trains ``base``
-from scratch as a normal job, and its model lands in the SDL; started before the SDL, it
-waits for it before it decides."""
+"""A new system: the rApp started on an empty registry with bootstrap on registers the shipped
+generalist as the root of missions (by default), or trains ``base`` from scratch as a normal
+job and its model lands in the SDL; started before the SDL, it waits for it before it
+decides."""
 
 from __future__ import annotations
 
@@ -16,7 +17,8 @@ from uavoran.wire.query import request
 
 
 def test_an_empty_registry_gets_a_base_model(tmp_path: Path) -> None:
-    with running_stack(tmp_path, rapp_bootstrap=True, rapp_bootstrap_episodes=2) as stack:
+    settings = {"rapp_bootstrap_root": "base", "rapp_bootstrap_episodes": 2}
+    with running_stack(tmp_path, rapp_bootstrap=True, **settings) as stack:
         listed = poll(stack.http, "/v1/trainings", lambda body: len(body["trainings"]) == 1)
         [job] = listed["trainings"]
         assert (job["origin"], job["kind"], job["scenario"]) == ("bootstrap", "train", "base")
@@ -34,7 +36,11 @@ def test_an_empty_registry_gets_a_base_model(tmp_path: Path) -> None:
 def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None:
     with zenoh_router() as (_router, endpoint):
         settings = stack_settings(
-            endpoint, tmp_path, rapp_bootstrap=True, rapp_bootstrap_episodes=2
+            endpoint,
+            tmp_path,
+            rapp_bootstrap=True,
+            rapp_bootstrap_root="base",
+            rapp_bootstrap_episodes=2,
         )
         with NonRtRic(settings, rest=False, training_defaults=TINY) as rapp:
             assert rapp.bootstrap is not None and rapp.trainings is not None
@@ -46,17 +52,20 @@ def test_the_bootstrap_waits_for_the_sdl_before_deciding(tmp_path: Path) -> None
                 assert (job.order.origin, job.order.stages) == ("bootstrap", ("base",))
 
 
-def test_an_empty_registry_can_get_the_generalist_as_its_root(tmp_path: Path) -> None:
+def test_an_empty_registry_gets_the_generalist_as_its_root(tmp_path: Path) -> None:
     from uavoran.model.generalist import load_model_ref
 
     shipped = load_model_ref("generalist")
-    with running_stack(tmp_path, rapp_bootstrap=True, rapp_bootstrap_root="generalist") as stack:
+    with running_stack(tmp_path, rapp_bootstrap=True) as stack:
         assert stack.rapp.bootstrap is not None and stack.rapp.bootstrap.wait(timeout_s=120)
         assert stack.rapp.trainings.list() == []  # nothing trained
         latest = request(stack.zenoh, keys.sdl_model_latest(weights=False), ModelArtifact)
         assert latest.model_id == shipped.model_id and latest.parent_model_id == ""
         run = stack.http.get(f"/v1/models/{shipped.model_id}").json()
         assert run["id"] == shipped.model_id
+        # listed under its pool of generated cities, a scenario name of its own
+        pool = stack.http.get("/v1/models", params={"scenario": shipped.scenario}).json()
+        assert [m["id"] for m in pool["models"]] == [shipped.model_id]
         answer = stack.http.post("/v1/missions", json={"uav_id": "uav-1", "scenario": "env2"})
         assert answer.status_code == 202 and answer.json()["base_model_id"] == shipped.model_id
         named = {"uav_id": "uav-2", "scenario": "env2", "base_model_id": "generalist"}

@@ -11,7 +11,7 @@ import uavoran.env
 
 def test_the_mlp_generalist_flies_the_registered_env_to_its_target() -> None:
     env = gym.make("uavoran/UavTrajectory-v0", scenario="env2", observation="egocentric")
-    policy = uavoran.load_policy("generalist")
+    policy = uavoran.load_policy("mlp-generalist")
     obs, _ = env.reset(seed=0)
     for _ in range(10_000):  # truncation at S_max ends it first
         action = policy(obs)
@@ -26,7 +26,7 @@ def test_the_mlp_generalist_flies_the_registered_env_to_its_target() -> None:
 
 def test_the_planning_generalist_flies_the_registered_env_to_its_target() -> None:
     env = gym.make("uavoran/UavTrajectory-v0", scenario="env2")  # the map observation
-    policy = uavoran.load_policy("planning-generalist")
+    policy = uavoran.load_policy("generalist")
     obs, _ = env.reset(seed=0)
     for _ in range(10_000):
         action = policy(obs)

@@ -1,5 +1,5 @@
-"""The from-scratch reference a fine-tune is compared with: same city, the gap it reached
-(success >= 95 %), Kaplan-Meier medians over the seeds, censored runs counted."""
+"""The from-scratch reference a fine-tune is compared with: same city and map error, the gap
+it reached (success >= 95 %), Kaplan-Meier medians over the seeds, censored runs counted."""
 
 import json
 import math
@@ -9,16 +9,18 @@ import pytest
 from uavoran.studies.reference import (
     REFERENCE_FILE,
     compare_with_scratch,
+    finetune_figures,
     load_reference,
     scratch_reference,
 )
 
 
 def _evaluation(episode: int, success: float, gap: float | None) -> dict:
-    # time and energy grow with the episodes: 0.1 s and 1 mWh each
+    # time and energy grow with the episodes: 0.1 CPU-s and 1 mWh each
     return {
         "episode": episode,
-        "train_time_s": episode / 10,
+        "train_time_s": episode / 8,
+        "train_cpu_s": episode / 10,
         "energy_wh": episode / 1000,
         "success_rate": success,
         "optimality_gap": gap,  # null: no episode reached the target
@@ -30,7 +32,8 @@ def _run(seed: int, evaluations: list[dict]) -> dict:
         "seed": seed,
         "command": "uavoran experiment transfer --seeds 3 --arms scratch --out study",
         "episodes": 300,
-        "train_time_s": 30.0,
+        "train_time_s": 37.5,
+        "train_cpu_s": 30.0,
         "energy_wh": 0.3,
         "energy_method": "estimate: cpu time",
         "energy_measured": False,
@@ -57,7 +60,10 @@ def reference(tmp_path):
         ),
     ]
     path = tmp_path / "scratch_reference.json"
-    path.write_text(json.dumps({"about": "hand-made", "cities": {"testville": runs}}))
+    world = {"db": 6.0, "corr_m": 50.0, "seed": 0}
+    path.write_text(
+        json.dumps({"map_error": world, "about": "hand-made", "cities": {"testville": runs}})
+    )
     return path
 
 
@@ -65,7 +71,7 @@ def test_medians_to_the_gap_count_the_censored_seeds(reference) -> None:
     r = scratch_reference("testville", 0.3, path=reference)
     # events at 100 and 200, one censored at 300: survival 2/3, then 1/3 at 200
     assert (r["n"], r["reached"]) == (3, 2)
-    assert r["episodes"] == 200 and r["train_time_s"] == 20.0 and r["energy_wh"] == 0.2
+    assert r["episodes"] == 200 and r["train_cpu_s"] == 20.0 and r["energy_wh"] == 0.2
     assert r["seeds"] == [0, 1, 2] and r["budget_episodes"] == [300, 300, 300]
     assert r["commands"] == ["uavoran experiment transfer --seeds 3 --arms scratch --out study"]
     assert r["energy_measured"] is False
@@ -75,7 +81,7 @@ def test_medians_to_the_gap_count_the_censored_seeds(reference) -> None:
 def test_success_under_95_percent_does_not_count(reference) -> None:
     # seed 2's gap of 0.1 came at 90 % success: no seed got to 0.1, no median
     r = scratch_reference("testville", 0.1, path=reference)
-    assert (r["reached"], r["episodes"], r["train_time_s"], r["energy_wh"]) == (0, None, None, None)
+    assert (r["reached"], r["episodes"], r["train_cpu_s"], r["energy_wh"]) == (0, None, None, None)
     # a loose gap: every seed is there before any training
     assert scratch_reference("testville", 0.95, path=reference)["episodes"] == 0
 
@@ -92,10 +98,11 @@ def _finetune(**changes) -> dict:
         "model_id": "testville-ft",
         "scenario": "testville",
         "episodes": 50,
-        "train_time_s": 10.0,
+        "train_cpu_s": 10.0,
         "energy_wh": 0.05,
         "success_rate": 1.0,
         "optimality_gap": 0.3,
+        "map_error": {"db": 6.0, "corr_m": 50.0, "seed": 0},
     }
     return figures | changes
 
@@ -103,7 +110,7 @@ def _finetune(**changes) -> dict:
 def test_a_fine_tune_beside_its_city_at_its_gap(reference) -> None:
     c = compare_with_scratch(_finetune(), path=reference)
     assert c["label"] == c["reference"]["label"] and c["note"] is None
-    assert c["ratio"] == {"episodes": 0.25, "train_time_s": 0.5, "energy_wh": 0.25}
+    assert c["ratio"] == {"episodes": 0.25, "train_cpu_s": 0.5, "energy_wh": 0.25}
     assert c["finetune"]["episodes"] == 50
     json.dumps(c, allow_nan=False)
 
@@ -115,6 +122,8 @@ def test_a_fine_tune_beside_its_city_at_its_gap(reference) -> None:
         {"success_rate": 0.8},  # no quality to match
         {"optimality_gap": None},
         {"optimality_gap": math.inf},
+        {"map_error": {"db": 0.0, "corr_m": 50.0, "seed": 0}},  # another world
+        {"map_error": {"db": 6.0, "corr_m": 50.0, "seed": 1}},
     ],
 )
 def test_no_reference_is_a_line_not_a_figure(reference, changes) -> None:
@@ -128,7 +137,7 @@ def test_no_reference_is_a_line_not_a_figure(reference, changes) -> None:
 def test_a_median_not_reached_has_no_ratio(reference) -> None:
     c = compare_with_scratch(_finetune(optimality_gap=0.1), path=reference)
     assert c["reference"]["reached"] == 0 and c["label"] is not None
-    assert c["ratio"] == {"episodes": None, "train_time_s": None, "energy_wh": None}
+    assert c["ratio"] == {"episodes": None, "train_cpu_s": None, "energy_wh": None}
 
 
 def test_the_shipped_reference_is_strict_json_of_from_scratch_runs() -> None:
@@ -139,5 +148,23 @@ def test_the_shipped_reference_is_strict_json_of_from_scratch_runs() -> None:
     for city, runs in load_reference()["cities"].items():
         assert runs, city
         for run in runs:
-            assert {"seed", "command", "episodes", "train_time_s", "energy_wh"} <= set(run)
+            assert {"seed", "command", "episodes", "train_cpu_s", "energy_wh"} <= set(run)
             assert run["evaluations"], (city, run["seed"])
+
+
+def test_the_figures_of_either_kind_of_fine_tune_name_the_world_it_flew() -> None:
+    planning = {
+        "episodes": 48,
+        "train_cpu_s": 2.5,
+        "total_energy_wh": 0.01,
+        "final_success_rate": 1.0,
+        "final_optimality_gap": 0.04,
+        "initial_optimality_gap": 0.2,
+        "map_error": {"db": 6.0, "corr_m": 50.0, "seed": 3},
+    }
+    f = finetune_figures("m", "munich", planning, {})
+    assert (f["success_rate"], f["optimality_gap"], f["train_cpu_s"]) == (1.0, 0.04, 2.5)
+    assert f["map_error"] == {"db": 6.0, "corr_m": 50.0, "seed": 3}
+    flat = {"episodes": 400, "train_cpu_s": 9.0, "success_rate": 0.97, "optimality_gap": 0.2}
+    f = finetune_figures("m", "munich", flat, {"env": {"map_error_db": None}})
+    assert f["optimality_gap"] == 0.2 and f["map_error"] == {"db": 0.0, "corr_m": 50.0, "seed": 0}

@@ -81,7 +81,7 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
 
     out = tmp_path / "study"
     argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2", "--jobs", "2"]
-    arms = ("scratch", "base", "generalist", "planning", "paper-scratch", "sb3-dqn")
+    arms = ("scratch", "base", "mlp-generalist", "planning", "paper-scratch", "sb3-dqn")
     argv += ["--arms", ",".join(arms), "--out", str(out), "--json"]
     assert main(argv) == 0
     summary = json.loads(capsys.readouterr().out)
@@ -101,7 +101,7 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
     err = capsys.readouterr().err
     assert "map error 6 dB at 50 m; this study asks a budget of" in err
     assert "map error 6 dB at 80 m" in err  # what is not given stays the default
-    assert main([*argv[:-3], "--arms", "generalist", "--out", str(out)]) == 2
+    assert main([*argv[:-3], "--arms", "mlp-generalist", "--out", str(out)]) == 2
 
 
 def test_report_only_rebuilds_the_table_from_the_runs_summaries_alone(tmp_path, monkeypatch):

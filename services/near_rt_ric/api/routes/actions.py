@@ -19,6 +19,7 @@ from services.near_rt_ric.inference.errors import (
     SdlUnavailable,
     Stopping,
 )
+from services.near_rt_ric.inference.maps import MapState
 
 router = APIRouter(prefix="/v1", tags=["actions"])
 
@@ -36,7 +37,10 @@ STATUS: dict[type[ActionError], int] = {
     "/action",
     responses={
         404: {"description": "no model for the scenario, or the named model is unknown"},
-        422: {"description": "an invalid body, or an observation of the wrong length"},
+        422: {
+            "description": "an invalid body, an observation of the wrong length or of the "
+            "other kind than the model reads, or a UAV off the map"
+        },
         502: {"description": "the SDL holds a model the xApp cannot use"},
         503: {"description": "the Shared Data Layer did not answer, or the xApp is stopping"},
     },
@@ -44,7 +48,16 @@ STATUS: dict[type[ActionError], int] = {
 async def post_action(body: ActionIn, actions: ActionsDep) -> ActionOut:
     """The greedy action of the latest model of ``scenario`` (or of ``model_id``)."""
     received_ns = time.perf_counter_ns()
-    observation = np.array(body.observation, np.float32)
+    if body.state is not None:
+        s = body.state
+        observation: np.ndarray | MapState = MapState(
+            (s.position.x_m, s.position.y_m),
+            (s.target.x_m, s.target.y_m),
+            s.last_move,
+            s.reach_tolerance_m,
+        )
+    else:
+        observation = np.array(body.observation, np.float32)
     try:
         decision = await asyncio.wrap_future(
             actions.submit(body.scenario, body.model_id, observation)

@@ -17,37 +17,34 @@ from services.non_rt_ric.bus.missions import MissionPhase
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
 from services.non_rt_ric.core.missions import plan_mission
-from uavoran.env.generated import PRETRAIN_POOL
 from uavoran.model.generalist import NAME as GENERALIST
+from uavoran.model.generalist import root_scenarios, shipped_scenario
 
 router = APIRouter(prefix="/v1/missions", tags=["missions"])
 
 
-ROOT_SCENARIOS = ("base", PRETRAIN_POOL)
-"""Where a mission's default base model comes from: the latest ``base`` model, else the
-latest generalist (pre-trained over the generated cities)."""
-
-
 def _base_model_id(registry: Registry, requested: str | None) -> str:
     """The requested base model if stored (422 otherwise; ``generalist`` names the latest
-    generalist), else the latest root model (see :data:`ROOT_SCENARIOS`; 409 while there is
+    generalist), else the latest root model (see
+    :func:`~uavoran.model.generalist.root_scenarios`; 409 while there is
     none)."""
     if requested:
         try:
             if requested == GENERALIST:
-                return registry.latest(PRETRAIN_POOL).model_id
+                return registry.latest(shipped_scenario()).model_id
             return registry.model(requested).model_id
         except NotStored as exc:
             raise HTTPException(status_code=422, detail=f"base model: {exc}") from None
-    for scenario in ROOT_SCENARIOS:
+    for scenario in root_scenarios():
         try:
             return registry.latest(scenario).model_id
         except NotStored:
             continue
     raise HTTPException(
         status_code=409,
-        detail="no root model ('base' or the generalist) is registered yet: train one (POST "
-        '/v1/trainings {"scenario": "base"}) or wait for the bootstrap (GET /v1/trainings)',
+        detail="no root model (the generalist or 'base') is registered yet: wait for the "
+        "bootstrap (GET /v1/trainings), or train one (POST /v1/trainings "
+        '{"scenario": "base"})',
     )
 
 

@@ -14,7 +14,8 @@ from services.non_rt_ric.api.schemas.models import ModelList, ScratchComparison
 from services.non_rt_ric.bus.registry import NotStored, Registry, Unusable
 from services.non_rt_ric.core import scenarios
 from services.runtime import attachment
-from uavoran.studies.reference import compare_with_scratch
+from uavoran.env.generated import pool_names
+from uavoran.studies.reference import compare_with_scratch, finetune_figures
 from uavoran.wire.messages import ModelArtifact
 
 router = APIRouter(prefix="/v1/models", tags=["models"])
@@ -29,8 +30,9 @@ def _model(registry: Registry, model_id: str) -> ModelArtifact:
 
 @router.get("")
 def list_models(registry: RegistryDep, scenario: ScenarioName | None = None) -> ModelList:
-    """Registered models newest first (of ``scenario`` if given; 422 if it is unknown)."""
-    if scenario is not None:
+    """Registered models newest first (of ``scenario`` if given: a scenario, or a pool of
+    generated cities such as the generalist's ``generated-256``; 422 if it is unknown)."""
+    if scenario is not None and pool_names(scenario) == (scenario,):
         scenarios.resolve(scenario)
     return ModelList(models=[ModelSummary.of(a) for a in registry.models(scenario)])
 
@@ -49,28 +51,22 @@ def get_model(model_id: Id, registry: RegistryDep) -> ModelDetail:
 
 @router.get("/{model_id}/scratch-reference")
 def get_scratch_reference(model_id: Id, registry: RegistryDep) -> ScratchComparison:
-    """A fine-tuned model's episodes, training time and energy, and the gap it reached,
-    beside what training from scratch *in the same city* needed to first reach that gap
-    (success >= 95 %): the reference shipped with the package (Kaplan-Meier medians over its
-    seeds), or a note that there is none. Never its parent's training in another city. 409
-    for a model trained from scratch: nothing to compare."""
+    """A fine-tuned model's episodes, training CPU seconds and energy, and the gap it reached,
+    beside what training from scratch *in the same city and world* (map error) needed to
+    first reach that gap (success >= 95 %): the reference shipped with the package
+    (Kaplan-Meier medians over its seeds), or a note that there is none. Never its parent's
+    training in another city. 409 for a model trained from scratch: nothing to compare."""
     artifact = _model(registry, model_id)
     if not artifact.parent_model_id:
         raise HTTPException(
             status_code=409, detail=f"model {model_id} was trained from scratch: no fine-tune"
         )
-    m = json.loads(artifact.metrics_json or "{}")
-    figures = {
-        "model_id": artifact.model_id,
-        "scenario": artifact.scenario,
-        "episodes": m.get("episodes"),
-        "train_time_s": m.get("train_time_s"),
-        "energy_wh": m.get("total_energy_wh"),
-        "energy_method": m.get("energy_method"),
-        "energy_measured": m.get("energy_measured"),
-        "success_rate": m.get("success_rate"),
-        "optimality_gap": m.get("optimality_gap"),
-    }
+    figures = finetune_figures(
+        artifact.model_id,
+        artifact.scenario,
+        json.loads(artifact.metrics_json or "{}"),
+        json.loads(artifact.config_json or "{}"),
+    )
     return ScratchComparison(**compare_with_scratch(figures))
 
 

@@ -20,12 +20,13 @@ class FinetuneFigures(BaseModel):
     model_id: str
     scenario: str
     episodes: int | None
-    train_time_s: float | None
+    train_cpu_s: float | None = Field(description="training CPU seconds, evaluations excluded")
     energy_wh: float | None
     energy_method: str | None
     energy_measured: bool | None = None
     success_rate: float | None
     optimality_gap: float | None = Field(description="on the evaluation set; null: unknown")
+    map_error: dict[str, float] = Field(description="the world it flew: db, corr_m, seed")
 
 
 class ScratchReference(BaseModel):
@@ -38,7 +39,7 @@ class ScratchReference(BaseModel):
     n: int = Field(description="seeds")
     reached: int = Field(description="seeds that got to the gap within their budget")
     episodes: int | None
-    train_time_s: float | None
+    train_cpu_s: float | None
     energy_wh: float | None
     seeds: list[int]
     budget_episodes: list[int]
@@ -52,14 +53,15 @@ class FigureRatios(BaseModel):
     """Fine-tune / from-scratch reference (null where a median is missing or zero)."""
 
     episodes: float | None
-    train_time_s: float | None
+    train_cpu_s: float | None
     energy_wh: float | None
 
 
 class ScratchComparison(BaseModel):
     """``GET /v1/models/{id}/scratch-reference``: a fine-tune beside from-scratch training in
     its own city at the quality it reached (the shipped reference, never its parent's
-    training elsewhere); ``note`` and ``reason`` where there is no such reference."""
+    training elsewhere), on the same map error; ``note`` and ``reason`` where there is no
+    such reference."""
 
     finetune: FinetuneFigures
     reference: ScratchReference | None

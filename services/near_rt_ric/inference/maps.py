@@ -1,0 +1,140 @@
+"""The maps planning models plan over: each scenario's map (the map its UAVs are given), on the
+lattice step of a planning model, loaded on first use and kept.
+
+A planning model's request carries no map, only where the UAV is
+(:class:`MapState`): the xApp holds the scenario's map, as the UAV does (a scenario
+registered in the Shared Data Layer is fetched from it). Loading a map may take seconds, so it
+runs on the executor, like a model download, never on Zenoh's callback threads. The simulator
+(radio maps, the planner) is imported on the first planning request: an xApp serving flat
+models only loads torch and the model package.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+from concurrent.futures import Executor, Future
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import zenoh
+
+from services.near_rt_ric.inference.errors import InvalidRequest, Stopping
+from uavoran.errors import UserError
+from uavoran.wire.messages import UavState
+
+if TYPE_CHECKING:
+    from uavoran.env.wire import SdlScenarios
+
+
+@dataclass(frozen=True, slots=True)
+class MapState:
+    """Where a UAV is: what a planning model reads (with its scenario's map).
+
+    Attributes:
+        position_xy_m, target_xy_m: the UAV and its target, in the map frame [m].
+        last_move: the last move made (-1: none yet).
+        tolerance_m: the target counts as reached within this distance [m].
+    """
+
+    position_xy_m: tuple[float, float]
+    target_xy_m: tuple[float, float]
+    last_move: int
+    tolerance_m: float
+
+    @classmethod
+    def of(cls, state: UavState) -> MapState:
+        """The state of a wire ``UavState``; InvalidRequest for values no UAV can be in."""
+        numbers = (state.position.x_m, state.position.y_m, state.target.x_m, state.target.y_m)
+        if not all(math.isfinite(v) for v in (*numbers, state.reach_tolerance_m)):
+            raise InvalidRequest("the UAV state holds NaN or infinite values")
+        if not -1 <= state.last_move <= 3:
+            raise InvalidRequest(f"last move {state.last_move} is none of -1 (none yet), 0..3")
+        if state.reach_tolerance_m < 0:
+            raise InvalidRequest(f"reach tolerance {state.reach_tolerance_m:g} m is negative")
+        return cls(numbers[:2], numbers[2:], int(state.last_move), float(state.reach_tolerance_m))
+
+
+class ScenarioMaps:
+    """Each scenario's map rasters, by (scenario, lattice step), loaded on ``executor``.
+
+    Args:
+        session: where a scenario this xApp does not know is looked for (the SDL's
+            registered scenarios).
+        executor: where maps are loaded (the xApp's download threads).
+    """
+
+    def __init__(self, session: zenoh.Session, executor: Executor) -> None:
+        self._session = session
+        self._resolver: SdlScenarios | None = None
+        self._executor = executor
+        self._lock = threading.Lock()
+        self._maps: dict[tuple[str, float], object] = {}
+        self._loading: dict[tuple[str, float], Future] = {}
+
+    def lookup(self, scenario: str, step_m: float):
+        """The loaded :class:`~uavoran.env.map_observation.MapRasters` of ``scenario`` on a
+        lattice of ``step_m``; None when it has to be loaded (:meth:`load`)."""
+        with self._lock:
+            return self._maps.get((scenario, step_m))
+
+    def load(self, scenario: str, step_m: float) -> Future:
+        """Load the map of ``scenario`` in the background (one load however many wait for
+        it); the future fails with InvalidRequest for a scenario nobody knows.
+
+        Raises:
+            Stopping: the executor is shut down.
+        """
+        key = (scenario, step_m)
+        with self._lock:
+            future = self._loading.get(key)
+            if future is None:
+                try:
+                    future = self._executor.submit(self._load, key)
+                except RuntimeError:
+                    raise Stopping("the xApp is stopping") from None
+                self._loading[key] = future
+            return future
+
+    def close(self) -> None:
+        """Stop asking the SDL for scenarios."""
+        from uavoran.env.scenarios import remove_resolver
+
+        with self._lock:
+            resolver, self._resolver = self._resolver, None
+        if resolver is not None:
+            remove_resolver(resolver)
+
+    def _load(self, key: tuple[str, float]):
+        from uavoran.env.map_observation import MapRasters
+        from uavoran.env.scenarios import add_resolver, get_scenario
+        from uavoran.env.wire import SdlScenarios
+
+        with self._lock:
+            if self._resolver is None:
+                self._resolver = SdlScenarios(self._session)
+                add_resolver(self._resolver)
+        scenario, step_m = key
+        try:
+            try:
+                radio_map = get_scenario(scenario).radio_map()
+            except UserError as exc:
+                raise InvalidRequest(f"scenario {scenario!r}: {exc}") from None
+            rasters = MapRasters([radio_map], step_m)
+            with self._lock:
+                self._maps[key] = rasters
+            return rasters
+        finally:
+            with self._lock:
+                del self._loading[key]
+
+
+def check_inside(rasters, state: MapState) -> None:
+    """InvalidRequest unless the UAV and its target lie on the scenario's map."""
+    x_min, x_max, y_min, y_max = rasters.radio_maps[0].extent_m
+    for what, (x, y) in (("position", state.position_xy_m), ("target", state.target_xy_m)):
+        if not (x_min <= x <= x_max and y_min <= y <= y_max):
+            raise InvalidRequest(
+                f"the UAV's {what} ({x:.0f}, {y:.0f}) m lies outside the scenario's map "
+                f"[{x_min:.0f}, {x_max:.0f}] x [{y_min:.0f}, {y_max:.0f}] m"
+            )
