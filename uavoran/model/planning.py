@@ -26,6 +26,7 @@ Everything is a function of the map, the UAV's node, the target and the last mov
 from __future__ import annotations
 
 import hashlib
+import threading
 from dataclasses import dataclass
 
 import numpy as np
@@ -325,7 +326,8 @@ class PlanningPolicy:
     """Greedy actions of a planning network over map observations.
 
     The Q of every node is computed once per (map, target) (:func:`q_tables`) and kept in a
-    cache of ``capacity`` maps, so acting is a lookup. Observations are the registered env's
+    cache of ``capacity`` maps, so acting is a lookup. The cache may be filled from another
+    thread (:meth:`prepare`) while this one acts. Observations are the registered env's
     ``Dict`` (one UAV), or duck-typed map observations of many: ``keys``, ``maps(which)``,
     ``targets``, ``index``, ``nodes`` and ``last_move`` as
     :class:`uavoran.env.map_observation.MapObservation` has them.
@@ -346,6 +348,7 @@ class PlanningPolicy:
         self.model_id = model_id
         self.residuals = residuals or ResidualMaps()
         self._tables: dict[str, np.ndarray] = {}
+        self._lock = threading.Lock()
 
     @classmethod
     def of(cls, model: SavedModel) -> PlanningPolicy:
@@ -368,7 +371,30 @@ class PlanningPolicy:
 
     def clear(self) -> None:
         """Forget every cached table (after the weights changed)."""
-        self._tables.clear()
+        with self._lock:
+            self._tables.clear()
+
+    def has_table(self, key: str) -> bool:
+        """Whether the Q table of the map observation key ``key`` is cached."""
+        with self._lock:
+            return key in self._tables
+
+    def prepare(self, obs) -> None:
+        """Compute and cache the Q table of every map of a map observation not cached yet."""
+        for m in range(len(obs.keys)):
+            self._cached(obs.keys[m], lambda m=m: self.table(obs, m))
+
+    def _cached(self, key: str, build) -> np.ndarray:
+        """The cached table of ``key``, built by ``build()`` (outside the lock) if missing."""
+        with self._lock:
+            table = self._tables.get(key)
+        if table is None:
+            table = build()
+            with self._lock:
+                if key not in self._tables and len(self._tables) >= self.capacity:
+                    self._tables.pop(next(iter(self._tables)))
+                self._tables[key] = table
+        return table
 
     def table(self, obs, m: int) -> np.ndarray:
         """The Q table ``(LAST_MOVES, 4, H, W)`` of map ``m`` of a map observation (planned
@@ -386,17 +412,13 @@ class PlanningPolicy:
 
     def q_values(self, obs) -> np.ndarray:
         """``Q`` ``(n, 4)`` of every UAV of a map observation."""
-        missing = [m for m, key in enumerate(obs.keys) if key not in self._tables]
-        for m in missing:
-            if len(self._tables) >= self.capacity:
-                self._tables.pop(next(iter(self._tables)))
-            self._tables[obs.keys[m]] = self.table(obs, m)
         out = np.empty((len(obs.index), 4), dtype=np.float32)
         for m, key in enumerate(obs.keys):
+            table = self._cached(key, lambda m=m: self.table(obs, m))
             rows = np.flatnonzero(obs.index == m)
             if rows.size:
                 b, a = obs.nodes[rows, 0], obs.nodes[rows, 1]
-                out[rows] = self._tables[key][obs.last_move[rows] + 1, :, b, a]
+                out[rows] = table[obs.last_move[rows] + 1, :, b, a]
         return out
 
     def dict_q_values(self, obs: dict) -> np.ndarray:
@@ -407,14 +429,14 @@ class PlanningPolicy:
         digest = hashlib.blake2b(maps.tobytes(), digest_size=12)
         digest.update(target.tobytes())
         key = digest.hexdigest()
-        if key not in self._tables:
-            if len(self._tables) >= self.capacity:
-                self._tables.pop(next(iter(self._tables)))
-            self._tables[key] = self._tables_of(
+        table = self._cached(
+            key,
+            lambda: self._tables_of(
                 torch.from_numpy(maps[None]), torch.from_numpy(target).view(1, 2), canvas_key(maps)
-            )
+            ),
+        )
         b, a = np.asarray(obs["node"], dtype=np.int64)
-        return self._tables[key][int(obs["last_move"]), :, b, a]
+        return table[int(obs["last_move"]), :, b, a]
 
     def __call__(self, obs) -> np.ndarray | int:
         """Greedy actions: ``(n,)`` for a map observation of many UAVs; one ``int`` for one

@@ -63,7 +63,7 @@ def _push(keys, nodes, size, key, node):  # pragma: no cover - numba
     return size + 1
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, nogil=True)  # no Python object inside: other threads run meanwhile
 def _propagate(reward, cont, free, refuse, gamma):  # pragma: no cover - numba
     ny, nx = reward.shape
     n = ny * nx

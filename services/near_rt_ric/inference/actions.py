@@ -60,17 +60,39 @@ class Actions:
         if not getattr(policy, "reads_map", False):
             self._batcher.submit(policy, observation, decision)
             return
-        step_m = cast("PlanningPolicy", policy).step_m
-        rasters = self.maps.lookup(scenario, step_m)
+        planning = cast("PlanningPolicy", policy)
+        rasters = self.maps.lookup(scenario, planning.step_m)
         if rasters is not None:
-            self._batcher.submit(policy, observation, decision, rasters)
+            self._planned(planning, observation, decision, rasters)
             return
         try:
-            loaded = self.maps.load(scenario, step_m)
+            loaded = self.maps.load(scenario, planning.step_m)
         except ActionError as exc:
             decision.set_exception(exc)
             return
-        loaded.add_done_callback(partial(self._loaded, policy, observation, decision))
+        loaded.add_done_callback(partial(self._loaded, planning, observation, decision))
+
+    def _planned(
+        self,
+        policy: PlanningPolicy,
+        observation: np.ndarray | MapState,
+        decision: Future[Decision],
+        rasters: object,
+    ) -> None:
+        """Queue a planning request once its (map, target) is planned (at once if it is)."""
+        if not isinstance(observation, MapState):  # the batcher refuses it
+            self._batcher.submit(policy, observation, decision, rasters)
+            return
+        try:
+            planned = self.maps.plan(policy, rasters, observation)
+        except ActionError as exc:
+            decision.set_exception(exc)
+            return
+        if planned is None:
+            self._batcher.submit(policy, observation, decision, rasters)
+            return
+        queue = partial(self._batcher.submit, policy, observation, decision, rasters)
+        planned.add_done_callback(lambda done: _passed_on(decision, done) and queue())
 
     def _fetched(
         self,
@@ -85,14 +107,14 @@ class Actions:
 
     def _loaded(
         self,
-        policy: Policy,
+        policy: PlanningPolicy,
         observation: np.ndarray | MapState,
         decision: Future[Decision],
         loaded: Future,
     ) -> None:
-        """Once the scenario's map is loaded, queue the observation (or pass the failure on)."""
+        """Once the scenario's map is loaded, plan and queue (or pass the failure on)."""
         if _passed_on(decision, loaded):
-            self._batcher.submit(policy, observation, decision, loaded.result())
+            self._planned(policy, observation, decision, loaded.result())
 
 
 def _passed_on(decision: Future[Decision], done: Future) -> bool:

@@ -4,7 +4,8 @@ to ``max_batch``), groups them by policy and runs one ``q_values`` call per grou
 A flat model's request is its observation vector; a planning model's is where the UAV is
 (:class:`~services.near_rt_ric.inference.maps.MapState`) with its scenario's map rasters: the
 group becomes one map observation, and the planning policy answers from the Q table of each
-(map, target), computed on the first request of a flight and kept
+(map, target), computed on the first request of a flight (on the planner thread,
+:meth:`~services.near_rt_ric.inference.maps.ScenarioMaps.plan`) and kept
 (:class:`~uavoran.model.planning.PlanningPolicy`).
 
 There is no waiting window: a request alone is answered at once; batches form by themselves
@@ -23,7 +24,7 @@ from typing import TYPE_CHECKING, cast
 import numpy as np
 
 from services.near_rt_ric.inference.errors import ActionError, InvalidRequest, Stopping
-from services.near_rt_ric.inference.maps import MapState, check_inside
+from services.near_rt_ric.inference.maps import MapState, check_inside, observe_states
 from uavoran.model.policy import GreedyPolicy
 
 if TYPE_CHECKING:
@@ -204,11 +205,4 @@ def _check(policy: Policy, observation: np.ndarray | MapState, rasters: object) 
 
 def _map_observation(items: list[_Pending], rasters):
     """The map observation of a group of planning requests (one scenario, one tolerance)."""
-    states = [cast(MapState, item.observation) for item in items]
-    return rasters.observe(
-        np.array([s.position_xy_m for s in states]),
-        np.array([s.target_xy_m for s in states]),
-        np.zeros(len(states), dtype=np.int64),
-        np.array([s.last_move for s in states]),
-        states[0].tolerance_m,
-    )
+    return observe_states(rasters, [cast(MapState, item.observation) for item in items])

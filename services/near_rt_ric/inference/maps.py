@@ -4,7 +4,10 @@ lattice step of a planning model, loaded on first use and kept.
 A planning model's request carries no map, only where the UAV is
 (:class:`MapState`): the xApp holds the scenario's map, as the UAV does (a scenario
 registered in the Shared Data Layer is fetched from it). Loading a map may take seconds, so it
-runs on the executor, like a model download, never on Zenoh's callback threads. The simulator
+runs on the executor, like a model download, never on Zenoh's callback threads. A mission's
+first request makes its (map, target) planned into a Q table on a planner thread of its own
+(:meth:`ScenarioMaps.plan`), so the batcher keeps answering the missions already planned
+meanwhile. The simulator
 (radio maps, the planner) is imported on the first planning request: an xApp serving flat
 models only loads torch and the model package.
 """
@@ -13,10 +16,11 @@ from __future__ import annotations
 
 import math
 import threading
-from concurrent.futures import Executor, Future
+from concurrent.futures import Executor, Future, ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
 import zenoh
 
 from services.near_rt_ric.inference.errors import InvalidRequest, Stopping
@@ -25,6 +29,7 @@ from uavoran.wire.messages import UavState
 
 if TYPE_CHECKING:
     from uavoran.env.wire import SdlScenarios
+    from uavoran.model.planning import PlanningPolicy
 
 
 @dataclass(frozen=True, slots=True)
@@ -68,9 +73,11 @@ class ScenarioMaps:
         self._session = session
         self._resolver: SdlScenarios | None = None
         self._executor = executor
+        self._planner = ThreadPoolExecutor(1, thread_name_prefix="xapp-planner")
         self._lock = threading.Lock()
         self._maps: dict[tuple[str, float], object] = {}
         self._loading: dict[tuple[str, float], Future] = {}
+        self._planning: dict[tuple[str, str], Future] = {}
 
     def lookup(self, scenario: str, step_m: float):
         """The loaded :class:`~uavoran.env.map_observation.MapRasters` of ``scenario`` on a
@@ -96,10 +103,41 @@ class ScenarioMaps:
                 self._loading[key] = future
             return future
 
+    def plan(self, policy: PlanningPolicy, rasters, state: MapState) -> Future | None:
+        """None when ``policy`` has the Q table of ``state``'s (map, target), else the future of
+        its build on the planner thread (one build however many requests wait for it).
+
+        Raises:
+            InvalidRequest: the UAV or its target is off the map.
+            Stopping: the planner is shut down.
+        """
+        check_inside(rasters, state)
+        seen = observe_states(rasters, [state])
+        key = (policy.model_id, seen.keys[0])
+        if policy.has_table(key[1]):
+            return None
+        with self._lock:
+            future = self._planning.get(key)
+            if future is None:
+                try:
+                    future = self._planner.submit(self._prepare, policy, seen, key)
+                except RuntimeError:
+                    raise Stopping("the xApp is stopping") from None
+                self._planning[key] = future
+            return future
+
+    def _prepare(self, policy: PlanningPolicy, seen, key: tuple[str, str]) -> None:
+        try:
+            policy.prepare(seen)
+        finally:
+            with self._lock:
+                del self._planning[key]
+
     def close(self) -> None:
-        """Stop asking the SDL for scenarios."""
+        """Stop planning and asking the SDL for scenarios."""
         from uavoran.env.scenarios import remove_resolver
 
+        self._planner.shutdown(wait=True, cancel_futures=True)
         with self._lock:
             resolver, self._resolver = self._resolver, None
         if resolver is not None:
@@ -138,3 +176,14 @@ def check_inside(rasters, state: MapState) -> None:
                 f"the UAV's {what} ({x:.0f}, {y:.0f}) m lies outside the scenario's map "
                 f"[{x_min:.0f}, {x_max:.0f}] x [{y_min:.0f}, {y_max:.0f}] m"
             )
+
+
+def observe_states(rasters, states: list[MapState]):
+    """The map observation of UAVs in ``states`` (one scenario, the first state's tolerance)."""
+    return rasters.observe(
+        np.array([s.position_xy_m for s in states]),
+        np.array([s.target_xy_m for s in states]),
+        np.zeros(len(states), dtype=np.int64),
+        np.array([s.last_move for s in states]),
+        states[0].tolerance_m,
+    )
