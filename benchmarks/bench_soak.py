@@ -833,7 +833,8 @@ def checks_of(report: dict[str, Any]) -> dict[str, bool]:
 
 
 def system_config(config: SoakConfig, data_dir: Path) -> SystemConfig:
-    """The launcher's configuration: free ports, a small bootstrap, 10 Hz flights."""
+    """The launcher's configuration: free ports, a small bootstrap training of ``base`` (the
+    root the soak's missions fly from, as when its figures were measured), 10 Hz flights."""
     return SystemConfig(
         uavs=config.uavs,
         data_dir=data_dir,
@@ -842,6 +843,7 @@ def system_config(config: SoakConfig, data_dir: Path) -> SystemConfig:
         rapp_port=0,
         xapp_port=0,
         sdl_port=0,
+        bootstrap_root="base",
         bootstrap_episodes=config.bootstrap_episodes,
         extra_env={"UAVORAN_UAV_STEP_INTERVAL_MS": str(config.step_interval_ms)},
     )
