@@ -146,6 +146,9 @@ def run_one(
     :func:`uavoran.studies.experiment.run_dir`; a run already there is kept. Takes and
     returns plain values: a runner's task."""
     out = Path(out_dir)
+    finished = run_dir(out, city, arm, seed)
+    if (finished / "summary.json").is_file() and (finished / "heldout.json").is_file():
+        return str(finished)  # its summaries are all the report reads (a committed study's)
     if arm == "planning":
         return fine_tune_run(run_dir(out, city, arm, seed), city, seed, budget, quick, env)
     run = {"seed": seed, **run_settings(budget, quick)}

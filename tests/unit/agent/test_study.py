@@ -129,3 +129,17 @@ def test_report_only_rebuilds_the_table_from_the_runs_summaries_alone(tmp_path, 
     planning = next(r for r in summary["rows"] if r["arm"] == "planning")
     assert planning["converged_episodes"] == 96 and planning["paired_episodes"]["pairs"] == 2
     assert "## Paired against `scratch`" in (tmp_path / "table.md").read_text()
+
+
+def test_a_finished_run_is_kept_from_its_summaries_alone(tmp_path):
+    """A committed study holds each run's summaries, not its model: resuming it trains
+    nothing again, not even a transferring arm's parent."""
+    from uavoran.studies.experiment import run_dir
+    from uavoran.studies.study import run_one
+
+    path = run_dir(tmp_path, "env2", "base", 0)
+    path.mkdir(parents=True)
+    for name in ("summary.json", "heldout.json"):
+        (path / name).write_text("{}")
+    assert run_one(str(tmp_path), "env2", "base", 0, 16, True) == str(path)
+    assert sorted(p.name for p in (tmp_path / "runs").iterdir()) == [path.name]
