@@ -115,7 +115,7 @@ def cmd_up(args: argparse.Namespace) -> int:
     from services.runtime import setup_logging, stop_signals
 
     setup_logging()
-    with stop_signals() as stop, System(system_config(args)) as system:
+    with stop_signals() as stop, System(system_config(args), stop=stop) as system:
         if args.json:
             print(strict_json(up_event(system), sort_keys=False), flush=True)
         else:

@@ -37,7 +37,7 @@ from pydantic import SecretStr
 from services.healthcheck import url_healthy
 from services.near_rt_ric.settings import XappSettings
 from services.non_rt_ric.settings import RappSettings
-from services.runtime import api_token
+from services.runtime import LIFELINE_ENV, api_token
 from services.settings import default_data_dir
 from services.shared_data_layer.settings import SdlSettings
 from services.uav_oru.settings import UavSettings
@@ -61,8 +61,11 @@ def free_port() -> int:
 
 
 def port_in_use(port: int) -> bool:
-    """Whether something already listens on (or holds) TCP ``port`` of 127.0.0.1."""
+    """Whether something already listens on (or is bound to) TCP ``port`` of 127.0.0.1. A
+    port whose last connections only linger in TIME_WAIT (a part just stopped) is free: the
+    check binds with ``SO_REUSEADDR``, as the servers it stands for (uvicorn, Zenoh) do."""
     with socket.socket() as s:
+        s.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
         try:
             s.bind(("127.0.0.1", port))
         except OSError:
@@ -179,11 +182,25 @@ class SystemConfig:
         return SystemConfig(**{**self.__dict__, **ports})
 
 
-class Part:
-    """One child process with its output relayed line by line as ``[name] line``."""
+class Interrupted(KeyboardInterrupt):
+    """A stop asked for while the system started (the command ends ``stopped``, status 130)."""
 
-    def __init__(self, name: str, module: str, env: dict[str, str], out: Callable[[str], None]):
+
+class Part:
+    """One child process with its output relayed line by line as ``[name] line``; given
+    ``lifeline_fd``, the read end of the launcher's lifeline pipe, it stops when the launcher
+    dies (:func:`services.runtime.watch_lifeline`)."""
+
+    def __init__(
+        self,
+        name: str,
+        module: str,
+        env: dict[str, str],
+        out: Callable[[str], None],
+        lifeline_fd: int | None = None,
+    ):
         self.name, self.module, self.env, self._out = name, module, env, out
+        self._lifeline = lifeline_fd
         self.deaths: list[float] = []
         """When (``time.monotonic()``) the supervisor found this part dead."""
         self.restart_at: float | None = None
@@ -191,9 +208,11 @@ class Part:
         self._spawn()
 
     def _spawn(self) -> None:
+        lifeline = () if self._lifeline is None else (self._lifeline,)
         self.process = subprocess.Popen(
             [sys.executable, "-m", self.module],
-            env=self.env,
+            env={**self.env, LIFELINE_ENV: str(self._lifeline)} if lifeline else self.env,
+            pass_fds=lifeline,
             stdout=subprocess.PIPE,
             stderr=subprocess.STDOUT,
             text=True,
@@ -243,10 +262,18 @@ class System:
     Args:
         config: what to start; ports 0 are resolved to free ones.
         out: where the parts' log lines go (default: stderr).
+        stop: set when the user asks to stop (Ctrl-C, SIGTERM): a start in progress ends
+            with :class:`Interrupted`, not with the parts that exited on the same signal.
     """
 
-    def __init__(self, config: SystemConfig, out: Callable[[str], None] | None = None) -> None:
+    def __init__(
+        self,
+        config: SystemConfig,
+        out: Callable[[str], None] | None = None,
+        stop: threading.Event | None = None,
+    ) -> None:
         config.check_ports()
+        self._stop_asked = stop
         self.config = config.resolved()
         self._out = out or (lambda line: print(line, file=sys.stderr, flush=True))
         self.parts: list[Part] = []
@@ -257,6 +284,9 @@ class System:
         """The rApp's REST bearer token (known once the rApp is up)."""
         self._zenoh = ZenohSettings()
         """The UAVORAN_ZENOH_* environment (user/password authentication)."""
+        self._lifeline: tuple[int, int] | None = None
+        """The lifeline pipe (read end, write end): every part holds the read end, only this
+        process the write end, so every part stops when this process dies, however."""
         self._credentials = zenoh_credentials(self._zenoh)
 
     @property
@@ -407,11 +437,15 @@ class System:
         self._open_router()
 
     def _launch(self, name: str, module: str, **env: str) -> None:
-        self.parts.append(Part(name, module, self._env(**env), self._out))
+        if self._lifeline is None:
+            self._lifeline = os.pipe()  # neither end inherited but where passed
+        self.parts.append(Part(name, module, self._env(**env), self._out, self._lifeline[0]))
 
     def _wait(self, what: str, ready: Callable[[], bool], timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s
         while not ready():
+            if self._stop_asked is not None and self._stop_asked.is_set():
+                raise Interrupted(f"stopped while {what} started")
             dead = [p.name for p in self.parts if not p.alive]
             if dead:
                 raise UserError(f"{', '.join(dead)} exited while starting (see its log above)")
@@ -480,6 +514,10 @@ class System:
             if session is not None:
                 session.close()
         self.session = self._router = None
+        if self._lifeline is not None:
+            for fd in self._lifeline:
+                os.close(fd)
+            self._lifeline = None
         log.info("system stopped")
 
     def __enter__(self) -> System:

@@ -234,9 +234,38 @@ class Service(ABC):
         self.stop()
 
 
+LIFELINE_ENV = "UAVORAN_LIFELINE_FD"
+"""The variable naming the read end of the launcher's lifeline pipe in a part's process."""
+LIFELINE_GRACE_S = 20.0
+"""How long a part whose launcher died may take to stop cleanly before it exits anyway [s]."""
+
+
+def watch_lifeline() -> None:
+    """Stop this process when the launcher that started it dies, however it dies (SIGKILL
+    and the OOM killer included): the launcher holds the write end of a pipe whose read end
+    this process inherited (:data:`LIFELINE_ENV`); when the launcher is gone, the read ends
+    (EOF) and this process gets SIGTERM, then exits after :data:`LIFELINE_GRACE_S` if it has
+    not stopped by then. Nothing without the variable (a part started by hand)."""
+    fd = os.environ.get(LIFELINE_ENV)
+    if not fd:
+        return
+
+    def wait() -> None:
+        while os.read(int(fd), 1):  # the launcher never writes: only EOF comes
+            pass
+        log.warning("the launcher that started this part is gone: stopping")
+        os.kill(os.getpid(), signal.SIGTERM)
+        threading.Event().wait(LIFELINE_GRACE_S)
+        os._exit(1)
+
+    threading.Thread(target=wait, name="lifeline", daemon=True).start()
+
+
 def serve(service: Service) -> int:
-    """A service process's ``main``: logging from UAVORAN_LOG_LEVEL (default INFO), then
-    ``service`` until SIGINT or SIGTERM; exit status 0."""
+    """A service process's ``main``: logging from UAVORAN_LOG_LEVEL (default INFO), the
+    launcher's lifeline watched (:func:`watch_lifeline`), then ``service`` until SIGINT or
+    SIGTERM; exit status 0."""
     setup_logging()
+    watch_lifeline()
     run_until_signal(service)
     return 0

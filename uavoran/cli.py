@@ -1076,13 +1076,17 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
-    """Parse and dispatch; user errors become ``error: ...`` and exit status 2."""
+    """Parse and dispatch; user errors become ``error: ...`` and exit status 2, Ctrl-C
+    ``stopped`` and 130 (no traceback)."""
     args = use_defaults_help(parser).parse_args(argv)
     try:
         return args.func(args)
     except UserError as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    except KeyboardInterrupt:
+        print("stopped", file=sys.stderr)
+        return 130
 
 
 def main(argv: Sequence[str] | None = None) -> int:

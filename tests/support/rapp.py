@@ -107,7 +107,7 @@ def poll(
 
 def finished(job: dict[str, Any]) -> bool:
     """Whether a training job is done, either way."""
-    return job["status"] in ("completed", "failed")
+    return job["status"] in ("completed", "failed", "interrupted")
 
 
 def stub_model(

@@ -96,6 +96,28 @@ def test_a_busy_port_is_named_in_one_line_before_anything_starts(tmp_path):
         System(twice)
 
 
+def test_a_port_whose_connections_linger_in_time_wait_is_free_as_the_servers_see_it():
+    from services.launcher import port_in_use
+
+    with socket.socket() as listener:
+        listener.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)  # as uvicorn binds
+        listener.bind(("127.0.0.1", 0))
+        listener.listen()
+        port = listener.getsockname()[1]
+        assert port_in_use(port)  # a listener holds it
+        client = socket.create_connection(("127.0.0.1", port))
+        accepted, _ = listener.accept()
+        accepted.close()  # the server side closes first: its end stays in TIME_WAIT
+        client.close()
+    with socket.socket() as plain, pytest.raises(OSError):
+        plain.bind(("127.0.0.1", port))  # a bind without SO_REUSEADDR is refused...
+    assert not port_in_use(port)  # ...but a server would bind it, so it is free
+    with socket.socket() as server:
+        server.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        server.bind(("127.0.0.1", port))
+        server.listen()
+
+
 def test_a_dead_part_is_restarted_with_backoff_and_one_that_keeps_dying_stops_the_system(
     tmp_path: Path,
 ) -> None:

@@ -475,7 +475,9 @@ function jobState(job) { // what a job with no stored stage is doing, in words
   }
   if (job.status === "running") return `training ${job.scenario}: starting…`;
   if (job.status === "queued") return `training ${job.scenario}: queued`;
-  if (job.status === "failed") return `training ${job.scenario} failed: ${job.error || "no reason given"}`;
+  if (job.status === "failed" || job.status === "interrupted") {
+    return `training ${job.scenario} ${job.status}: ${job.error || "no reason given"}`;
+  }
   return "no stored stage";
 }
 

@@ -5,7 +5,9 @@ Shared Data Layer, which then announces the model on its own.
 
 One dispatcher thread owns the workers: it starts queued jobs, reads the queue, uploads,
 and notices a worker that died without a word. With a :class:`Journal`, every change of
-a job is journaled, and jobs a previous rApp left queued or running come back failed.
+a job is journaled, and jobs a previous rApp left queued or running (it died) come back
+failed. Jobs the rApp had in hand when it was stopped (Ctrl-C, SIGTERM) end ``interrupted``:
+nothing failed; a bootstrap interrupted is queued again by the next start's bootstrap.
 """
 
 from __future__ import annotations
@@ -48,12 +50,14 @@ def now_ms() -> int:
 
 
 class JobStatus(StrEnum):
-    """Where a job is: ``queued`` -> ``running`` -> ``completed`` or ``failed``."""
+    """Where a job is: ``queued`` -> ``running`` -> ``completed``, ``failed``, or
+    ``interrupted`` (the rApp was stopped while it was queued or running)."""
 
     QUEUED = "queued"
     RUNNING = "running"
     COMPLETED = "completed"
     FAILED = "failed"
+    INTERRUPTED = "interrupted"
 
 
 @dataclass(frozen=True)
@@ -288,18 +292,27 @@ class TrainingJobs:
         return {status.value: counted[status] for status in JobStatus}
 
     def stop(self) -> None:
-        """Stop the dispatcher, terminate the running workers; running and queued jobs fail."""
+        """Stop the dispatcher, terminate the running workers; running and queued jobs end
+        ``interrupted``."""
         self._stopping.set()
         if self._thread.is_alive():
             self._thread.join()
         for job_id in list(self._workers):
             self._terminate(job_id)
-            self._fail(job_id, "stopped: the rApp shut down while the job ran")
+            self._fail(
+                job_id,
+                "stopped: the rApp shut down while the job ran; submit it again",
+                JobStatus.INTERRUPTED,
+            )
         with self._lock:
             pending, self._pending = list(self._pending), deque()
             self._specs.clear()
         for job_id in pending:
-            self._fail(job_id, "stopped: the rApp shut down before the job ran")
+            self._fail(
+                job_id,
+                "stopped: the rApp shut down before the job ran; submit it again",
+                JobStatus.INTERRUPTED,
+            )
         if self._ray is not None:
             self._ray.close()
         else:
@@ -423,12 +436,13 @@ class TrainingJobs:
             process.join()
         process.close()
 
-    def _fail(self, job_id: str, error: str) -> None:
-        """Mark a queued or running job failed (a finished one stays as it is)."""
+    def _fail(self, job_id: str, error: str, status: JobStatus = JobStatus.FAILED) -> None:
+        """End a queued or running job ``status`` (failed, or interrupted) with ``error`` (a
+        finished one stays as it is)."""
         with self._lock:
             job = self._jobs[job_id]
-            if job.status in (JobStatus.COMPLETED, JobStatus.FAILED):
+            if job.status not in (JobStatus.QUEUED, JobStatus.RUNNING):
                 return
-            job.status, job.error, job.finished_unix_ms = JobStatus.FAILED, error, now_ms()
+            job.status, job.error, job.finished_unix_ms = status, error, now_ms()
             self._journal_job(job)
-        log.warning("training job %s failed: %s", job_id, error)
+        log.warning("training job %s %s: %s", job_id, status.value, error)

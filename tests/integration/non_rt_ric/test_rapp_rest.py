@@ -29,7 +29,7 @@ def test_health_is_ok_when_zenoh_and_the_sdl_answer(stack: Stack) -> None:
         "status": "ok",
         "zenoh": "open",
         "sdl": "reachable",
-        "trainings": {"queued": 0, "running": 0, "completed": 0, "failed": 0},
+        "trainings": {"queued": 0, "running": 0, "completed": 0, "failed": 0, "interrupted": 0},
         "missions": {
             phase: 0
             for phase in (

@@ -224,6 +224,8 @@ def test_stop_terminates_the_running_worker(tmp_path: Path) -> None:
         assert _worker_of(job_id) == []
         ran, queued = jobs.get(job_id), jobs.get(queued_id)
     assert ran is not None and queued is not None
-    assert (ran.status, queued.status) == ("failed", "failed")
+    # a stop is not a failure: both are interrupted, with what to do about it
+    assert (ran.status, queued.status) == ("interrupted", "interrupted")
+    assert "submit it again" in (ran.error or "")
     assert "shut down while the job ran" in (ran.error or "")
     assert "before the job ran" in (queued.error or "")
