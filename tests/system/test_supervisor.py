@@ -88,8 +88,8 @@ def test_parts_die_with_a_launcher_killed_by_sigkill_and_the_ports_are_free_agai
         assert wait_until(lambda: not any(port_in_use(p) for p in ports.values()), 30)
         again, more = _up(tmp_path, ports, "--uavs", "1")
         try:
-            assert wait_until(lambda: any('"event": "up"' in line for line in more), 180), (
-                "".join(more[-40:])
+            assert wait_until(lambda: any('"event": "up"' in line for line in more), 180), "".join(
+                more[-40:]
             )
         finally:
             os.killpg(again.pid, signal.SIGINT)
