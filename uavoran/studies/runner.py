@@ -183,6 +183,12 @@ def run_all(
     if len(names) != len(runs):
         raise ValueError("two runs of a study share a folder")
     done = {r.name for r in runs if r.is_done(out)}
+    # a run that others start from (a parent) is not needed once they are all done
+    needed_by: dict[str, list[str]] = {}
+    for r in runs:
+        for n in r.needs:
+            needed_by.setdefault(n, []).append(r.name)
+    done |= {n for n, users in needed_by.items() if all(u in done for u in users)}
     missing = {n for r in runs for n in r.needs} - names
     if missing:
         raise ValueError(f"runs needed but not in the study: {sorted(missing)}")

@@ -244,8 +244,7 @@ def study_runs(
                         run_one,
                         (city, arm, seed, budget, quick, dict(env or {})),
                         needs=(parents[arm],) if arm in parents else (),
-                        done_files=("summary.json", "heldout.json")
-                        + (() if arm in ("planning", "sb3-dqn") else ("model.safetensors",)),
+                        done_files=("summary.json", "heldout.json"),  # what the report reads
                     )
                 )
     return runs

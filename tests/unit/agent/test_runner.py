@@ -72,6 +72,19 @@ def test_runs_come_home_after_their_parents_and_a_rerun_keeps_them(tmp_path):
     assert base.stat().st_mtime_ns == stamps[base]
 
 
+def test_a_parent_is_not_trained_again_for_children_that_are_all_done(tmp_path):
+    """A committed study keeps its runs' summaries, not its parents' models."""
+    out = tmp_path / "study"
+    run_all(out, toy_runs(tmp_path), LocalRunner(), progress=False)
+    (out / "runs" / "base-scratch-seed0" / "model.safetensors").unlink()
+    stamps = {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()}
+    run_all(out, toy_runs(tmp_path), LocalRunner(), progress=False)
+    assert {p: p.stat().st_mtime_ns for p in out.rglob("*") if p.is_file()} == stamps
+    (out / "runs" / "env1-base-seed0" / "summary.json").unlink()  # a child to redo: it is
+    run_all(out, toy_runs(tmp_path), LocalRunner(), progress=False)
+    assert (out / "runs" / "base-scratch-seed0" / "model.safetensors").is_file()
+
+
 def _check_failures(tmp_path: Path, runner, caplog) -> None:
     out = tmp_path / "study"
     caplog.set_level(logging.WARNING, logger="uavoran.studies.runner")
