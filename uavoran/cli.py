@@ -1043,7 +1043,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
     p.add_argument(
         "--arms",
-        default="scratch,base,mlp-generalist,planning,paper-scratch,paper-base,sb3-dqn",
+        default="scratch,base,mlp-generalist,planning,planning-rl,paper-scratch,paper-base,sb3-dqn",
         help="transfer: arms (scratch is always compared against)",
     )
     p.add_argument("--seeds", type=at_least(1), default=5)

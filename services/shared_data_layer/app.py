@@ -72,6 +72,8 @@ class SharedDataLayer(Service):
                 *declare_published_records(session, self.sessions, executor),
             ]
         )
+        assert queryables.announcer is not None  # declared above
+        queryables.announcer.start()
         if self._rest:
             app = create_app(self.sessions, self.telemetry.stats)
             self.serve_rest(app, self.settings.sdl_host, self.settings.sdl_port)

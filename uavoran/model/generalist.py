@@ -7,6 +7,8 @@
   It is the parent of the system's missions.
 * ``mlp-generalist``: the earlier MLP generalist over the egocentric observation, kept as the
   transfer study's arm it was measured as.
+* ``planning-rl-generalist``: the same planning network pre-trained by reward alone (no
+  teacher), the transfer study's ablation arm ``planning-rl``.
 
 Either name is accepted wherever a model path is.
 """
@@ -24,9 +26,12 @@ SHIPPED = Path(__file__).with_name("data") / "generalist.safetensors"
 """Where the package keeps the shipped generalist."""
 MLP_NAME = "mlp-generalist"
 """The word that names the shipped MLP generalist (the transfer study's earlier arm)."""
+RL_NAME = "planning-rl-generalist"
+"""The word that names the planning network pre-trained without a teacher (an ablation)."""
 SHIPPED_MODELS = {
     NAME: SHIPPED,
     MLP_NAME: Path(__file__).with_name("data") / "mlp-generalist.safetensors",
+    RL_NAME: Path(__file__).with_name("data") / "planning-rl-generalist.safetensors",
 }
 """Every shipped model, by the word that names it."""
 

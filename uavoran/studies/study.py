@@ -14,7 +14,8 @@ learner starts and, for the paper's learner and the planning network, in what it
   protocol, one base city; the parent has the same seed);
 * ``mlp-generalist``: transfer from the shipped MLP generalist (:mod:`uavoran.model.generalist`);
 * ``planning``: the reward-only fine-tune of the shipped (planning) generalist
-  (:mod:`uavoran.agent.finetune`);
+  (:mod:`uavoran.agent.finetune`); ``planning-rl`` the same of the planning network
+  pre-trained by reward alone (no teacher: the ablation of what the teacher buys);
 * ``paper-scratch`` and ``paper-base``: the paper's learner (position observation, eq. 7
   reward, no prior, no grid) from scratch and by transfer from its own ``base`` model;
 * ``sb3-dqn``: Stable-Baselines3's DQN from scratch in ``scratch``'s env
@@ -53,7 +54,7 @@ from uavoran.env.presets import training_env_config
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 from uavoran.model.checkpoint import SavedModel
-from uavoran.model.generalist import MLP_NAME, load_model_ref
+from uavoran.model.generalist import MLP_NAME, RL_NAME, load_model_ref
 from uavoran.model.generalist import NAME as GENERALIST
 from uavoran.model.policy import GreedyPolicy
 from uavoran.radio.map_error import REALISTIC_MAP_ERROR
@@ -64,7 +65,18 @@ from uavoran.studies.sb3_arm import sb3_dqn_run
 from uavoran.studies.survival import format_ci, format_km, kaplan_meier, km_median_ci, median_ci
 
 CITIES = ("env1", "env2", "munich", "etoile")
-ARMS = ("scratch", "base", "mlp-generalist", "planning", "paper-scratch", "paper-base", "sb3-dqn")
+ARMS = (
+    "scratch",
+    "base",
+    "mlp-generalist",
+    "planning",
+    "planning-rl",
+    "paper-scratch",
+    "paper-base",
+    "sb3-dqn",
+)
+FINE_TUNED = {"planning": GENERALIST, "planning-rl": RL_NAME}
+"""The arms that fine-tune a shipped planning network by reward alone, and the network."""
 PARENTS = {"base": "scratch", "paper-base": "paper-scratch"}
 """The arms that transfer from a model trained in ``base``, and the arm whose learner that is."""
 SUCCESS = RunConfig.success_threshold
@@ -149,8 +161,9 @@ def run_one(
     finished = run_dir(out, city, arm, seed)
     if (finished / "summary.json").is_file() and (finished / "heldout.json").is_file():
         return str(finished)  # its summaries are all the report reads (a committed study's)
-    if arm == "planning":
-        return fine_tune_run(run_dir(out, city, arm, seed), city, seed, budget, quick, env)
+    if arm in FINE_TUNED:
+        path = run_dir(out, city, arm, seed)
+        return fine_tune_run(path, city, seed, budget, quick, env, FINE_TUNED[arm])
     run = {"seed": seed, **run_settings(budget, quick)}
     if arm == "sb3-dqn":
         config = _learner("scratch", city, run, env)
@@ -180,10 +193,11 @@ def fine_tune_run(
     budget: int,
     quick: bool,
     env: Mapping[str, Any] | None = None,
+    parent_ref: str = GENERALIST,
 ) -> str:
-    """The ``planning`` arm's run: the reward-only fine-tune of the shipped planning
-    generalist (:mod:`uavoran.agent.finetune`), on the evaluation schedule every arm shares,
-    scored on the held-out episodes; a run already in ``path`` is kept."""
+    """A fine-tuning arm's run: the reward-only fine-tune of the shipped planning network
+    ``parent_ref`` (:mod:`uavoran.agent.finetune`), on the evaluation schedule every arm
+    shares, scored on the held-out episodes; a run already in ``path`` is kept."""
     if not (path / "summary.json").is_file():
         run = run_settings(budget, quick)
         config = FineTuneConfig(
@@ -194,7 +208,7 @@ def fine_tune_run(
         )
         world = replace(training_env_config(city, observation="map"), **(env or {}))
         held_out = EvaluationSet(world, 20 if quick else 500, HELD_OUT_SEED)
-        parent = load_model_ref(GENERALIST)
+        parent = load_model_ref(parent_ref)
         summary, _ = finetune(parent, world, config, held_out=held_out)
         path.mkdir(parents=True, exist_ok=True)
         (path / "heldout.json").write_text(strict_json(summary.pop("held_out")))
@@ -631,9 +645,9 @@ def run_transfer_study(
     if "base" in cities:
         raise UserError("'base' is where the parents train, not a held-out city: leave it out")
     batch = FineTuneConfig().batch
-    if "planning" in arms and budget % batch:
+    if set(arms) & set(FINE_TUNED) and budget % batch:
         raise UserError(
-            f"the planning arm flies {batch} episodes at a time: --max-episodes "
+            f"the planning arms fly {batch} episodes at a time: --max-episodes "
             f"must be a multiple of {batch}"
         )
     out = Path(out_dir)

@@ -11,7 +11,8 @@ SDL keeps serving.
   ``oran/v1/sdl/scenarios/*`` -> one Scenario without its map per registered scenario;
 - ``oran/v1/sdl/upload/{kind}`` -> UploadAck; a model is announced on
   ``oran/v1/registry/events`` (an advanced publisher: the xApp fetches what it missed from
-  its cache) before it is acknowledged.
+  its cache) before it is acknowledged, from the outbox its upload's transaction wrote
+  (:mod:`services.shared_data_layer.bus.announcer`).
 """
 
 from __future__ import annotations
@@ -27,11 +28,8 @@ import zenoh.ext
 from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
-from services.shared_data_layer.bus.replies import (
-    model_artifact,
-    model_registered,
-    scenario_message,
-)
+from services.shared_data_layer.bus.announcer import Announcer
+from services.shared_data_layer.bus.replies import model_artifact, scenario_message
 from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
@@ -72,6 +70,8 @@ class SdlQueryables:
         self._upload_max_bytes = upload_max_bytes
         self._radiomap_lock = threading.Lock()
         self._events: zenoh.ext.AdvancedPublisher | None = None
+        self.announcer: Announcer | None = None
+        """The registry's outbox of announcements (once declared)."""
 
     def declare(self) -> list[Any]:
         """Declare the queryables and the registry events' publisher on the Zenoh session."""
@@ -84,6 +84,7 @@ class SdlQueryables:
         self._events = durable.declare_publisher(
             self._zenoh, keys.registry_events(), REGISTRY_EVENTS_CACHE_SAMPLES
         )
+        self.announcer = Announcer(self._sessions, self._events)
         return [
             self._events,
             *(
@@ -219,11 +220,6 @@ class SdlQueryables:
             "acked again" if stored.duplicate else "stored",
             stored.size_bytes,
         )
-        if kind is keys.UploadKind.MODELS:
-            # announced before the ack, and again for a duplicate: an SDL that died between
-            # the commit and the announcement is sent the upload again, unacknowledged
-            with self._sessions() as session:
-                row = reads.model(session, stored.id)
-            if row is not None and self._events is not None:
-                durable.publish(self._events, model_registered(row))
+        if kind is keys.UploadKind.MODELS and self.announcer is not None:
+            self.announcer.announce_pending()  # the outbox, this model in it: before the ack
         reply(query, stored.ack())

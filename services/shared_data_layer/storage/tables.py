@@ -24,6 +24,7 @@ from sqlalchemy import (
     Text,
     UniqueConstraint,
     false,
+    true,
 )
 from sqlalchemy.orm import DeclarativeBase, Mapped, mapped_column, relationship
 
@@ -93,7 +94,8 @@ class ScenarioRow(Base):
 class ModelRow(Base):
     """A trained model: metadata, lineage (``parent_id``) and its safetensors weights;
     ``withheld``: stored, never the latest of its scenario (a fine-tune that failed its
-    promotion gate)."""
+    promotion gate); ``announced``: its ``ModelRegistered`` event was published (false from
+    the upload's own transaction until then: the registry's outbox)."""
 
     __tablename__ = "models"
     __table_args__ = (Index("ix_models_scenario_created", "scenario", "created_unix_ms"),)
@@ -107,6 +109,9 @@ class ModelRow(Base):
     metrics: Mapped[dict[str, Any]]
     created_unix_ms: Mapped[int] = mapped_column(BigInteger, index=True)
     withheld: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
+    announced: Mapped[bool] = mapped_column(
+        Boolean, default=False, server_default=true(), index=True
+    )
     weights: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)

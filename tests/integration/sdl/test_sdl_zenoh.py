@@ -7,6 +7,7 @@ from __future__ import annotations
 import hashlib
 import sqlite3
 import threading
+import time
 
 import pytest
 import zenoh
@@ -60,11 +61,9 @@ def test_model_upload_is_acked_idempotent_announced_and_served(
     assert (retry.id, retry.sha256, retry.duplicate) == (ack.id, ack.sha256, True)
     child = factories.artifact("m-env1", "env1", "m-base", seed=1, created_unix_ms=2_000)
     upload(client, Kind.MODELS, child)
-    # announced before each ack, the duplicate's too (an SDL that died between its commit
-    # and its announcement announces it when the upload is retried)
-    assert wait_until(lambda: len(events) == 3)
+    # announced once each, before its ack (the duplicate was announced already)
+    assert wait_until(lambda: len(events) == 2)
     assert [(e.model_id, e.parent_model_id) for e in events] == [
-        ("m-base", ""),
         ("m-base", ""),
         ("m-env1", "m-base"),
     ]
@@ -178,6 +177,52 @@ def _counts(sdl: SharedDataLayer) -> dict[str, int]:
             name: session.scalar(select(func.count()).select_from(table))
             for name, table in Base.metadata.tables.items()
         }
+
+
+def test_a_model_committed_but_not_announced_is_announced_by_the_next_sdl(
+    sdl_settings: SdlSettings, router_endpoint: str
+) -> None:
+    """The outbox: a model row written as if by an SDL killed between its upload's commit and
+    the announcement is announced when an SDL starts on that database; so is the newest
+    announced model of each scenario, once more (an event maybe lost in the dead one's send
+    queue)."""
+    from services.shared_data_layer.core.db import make_engine, session_factory
+    from services.shared_data_layer.storage import ingest
+    from services.shared_data_layer.storage.migrate import upgrade
+    from services.shared_data_layer.storage.tables import ModelRow
+
+    engine = make_engine(sdl_settings.database_url)
+    upgrade(engine)
+    sessions = session_factory(engine)
+    for artifact in (
+        factories.artifact("m-old", "env2", created_unix_ms=1_000),
+        factories.artifact("m-new", "env2", seed=1, created_unix_ms=2_000),
+        factories.artifact("m-lost", "env1", seed=2, created_unix_ms=3_000),
+    ):
+        ingest.store(sessions, Kind.MODELS, artifact.SerializeToString())
+    with sessions() as session:  # the first two were announced, the last one not
+        for row in session.scalars(select(ModelRow).where(ModelRow.id != "m-lost")):
+            row.announced = True
+        session.commit()
+    engine.dispose()
+    client = open_session(client_settings(router_endpoint))
+    events: list[ModelRegistered] = []
+    client.declare_subscriber(
+        keys.registry_events(),
+        lambda s: events.append(codec.decode(ModelRegistered, s.payload, s.encoding)),
+    )
+    try:
+        with SharedDataLayer(sdl_settings, rest=False):
+            assert wait_until(lambda: len(events) >= 3)
+            time.sleep(0.5)  # nothing else comes
+    finally:
+        client.close()
+    announced = [e.model_id for e in events]
+    assert announced[0] == "m-lost" and sorted(announced) == ["m-lost", "m-lost", "m-new"]
+    engine = make_engine(sdl_settings.database_url)
+    with session_factory(engine)() as session:
+        assert session.scalar(select(func.count()).where(ModelRow.announced.is_(False))) == 0
+    engine.dispose()
 
 
 def test_restart_keeps_every_row(sdl_settings: SdlSettings, router_endpoint: str) -> None:

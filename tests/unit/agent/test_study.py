@@ -81,7 +81,8 @@ def test_a_quick_study_runs_every_arm_and_resumes(tmp_path, capsys):
 
     out = tmp_path / "study"
     argv = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2", "--jobs", "2"]
-    arms = ("scratch", "base", "mlp-generalist", "planning", "paper-scratch", "sb3-dqn")
+    arms = ("scratch", "base", "mlp-generalist", "planning", "planning-rl")
+    arms += ("paper-scratch", "sb3-dqn")
     argv += ["--arms", ",".join(arms), "--out", str(out), "--json"]
     assert main(argv) == 0
     summary = json.loads(capsys.readouterr().out)
