@@ -1077,7 +1077,8 @@ def build_parser() -> argparse.ArgumentParser:
 
 def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> int:
     """Parse and dispatch; user errors become ``error: ...`` and exit status 2, Ctrl-C
-    ``stopped`` and 130 (no traceback)."""
+    ``stopped`` and 130, a reader that closed the pipe (``... --json | head``) a quiet 141:
+    no traceback."""
     args = use_defaults_help(parser).parse_args(argv)
     try:
         return args.func(args)
@@ -1087,6 +1088,10 @@ def run(parser: argparse.ArgumentParser, argv: Sequence[str] | None = None) -> i
     except KeyboardInterrupt:
         print("stopped", file=sys.stderr)
         return 130
+    except BrokenPipeError:
+        # what is still buffered for the closed pipe would fail again at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -228,3 +228,19 @@ def test_out_is_checked_before_training(tmp_path, capsys) -> None:
     (stage / "model.safetensors").write_bytes(b"")
     assert main(["transfer", "--chain", "base,env1", "--out", str(tmp_path / "chain")]) == 2
     assert "1-env1: holds a run already" in capsys.readouterr().err
+
+
+def test_a_reader_that_closes_the_pipe_gets_no_traceback():
+    """``uavoran ... --json | head``: the command stops quietly when its reader is gone."""
+    import subprocess
+    import sys
+
+    code = "from uavoran.cli import main; raise SystemExit(main(['scenarios', '--json']))"
+    process = subprocess.Popen(
+        [sys.executable, "-c", code], stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    assert process.stdout is not None
+    process.stdout.close()  # the reader is gone before the command writes its JSON
+    _, err = process.communicate(timeout=120)
+    assert b"Traceback" not in err and b"Exception ignored" not in err, err.decode()
+    assert process.returncode == 141
