@@ -23,7 +23,8 @@ from typing import TYPE_CHECKING
 import numpy as np
 import zenoh
 
-from services.near_rt_ric.inference.errors import InvalidRequest, Stopping
+from services.near_rt_ric.inference.errors import InvalidRequest
+from services.near_rt_ric.inference.inflight import InFlight
 from uavoran.errors import UserError
 from uavoran.wire.messages import UavState
 
@@ -72,12 +73,11 @@ class ScenarioMaps:
     def __init__(self, session: zenoh.Session, executor: Executor) -> None:
         self._session = session
         self._resolver: SdlScenarios | None = None
-        self._executor = executor
         self._planner = ThreadPoolExecutor(1, thread_name_prefix="xapp-planner")
+        self._loading = InFlight(executor)
+        self._planning = InFlight(self._planner)
         self._lock = threading.Lock()
         self._maps: dict[tuple[str, float], object] = {}
-        self._loading: dict[tuple[str, float], Future] = {}
-        self._planning: dict[tuple[str, str], Future] = {}
 
     def lookup(self, scenario: str, step_m: float):
         """The loaded :class:`~uavoran.env.map_observation.MapRasters` of ``scenario`` on a
@@ -93,15 +93,7 @@ class ScenarioMaps:
             Stopping: the executor is shut down.
         """
         key = (scenario, step_m)
-        with self._lock:
-            future = self._loading.get(key)
-            if future is None:
-                try:
-                    future = self._executor.submit(self._load, key)
-                except RuntimeError:
-                    raise Stopping("the xApp is stopping") from None
-                self._loading[key] = future
-            return future
+        return self._loading.submit(key, lambda: self._load(key))
 
     def plan(self, policy: PlanningPolicy, rasters, state: MapState) -> Future | None:
         """None when ``policy`` has the Q table of ``state``'s (map, target), else the future of
@@ -113,25 +105,9 @@ class ScenarioMaps:
         """
         check_inside(rasters, state)
         seen = observe_states(rasters, [state])
-        key = (policy.model_id, seen.keys[0])
-        if policy.has_table(key[1]):
+        if policy.has_table(seen.keys[0]):
             return None
-        with self._lock:
-            future = self._planning.get(key)
-            if future is None:
-                try:
-                    future = self._planner.submit(self._prepare, policy, seen, key)
-                except RuntimeError:
-                    raise Stopping("the xApp is stopping") from None
-                self._planning[key] = future
-            return future
-
-    def _prepare(self, policy: PlanningPolicy, seen, key: tuple[str, str]) -> None:
-        try:
-            policy.prepare(seen)
-        finally:
-            with self._lock:
-                del self._planning[key]
+        return self._planning.submit((policy.model_id, seen.keys[0]), lambda: policy.prepare(seen))
 
     def close(self) -> None:
         """Stop planning and asking the SDL for scenarios."""
@@ -154,17 +130,13 @@ class ScenarioMaps:
                 add_resolver(self._resolver)
         scenario, step_m = key
         try:
-            try:
-                radio_map = get_scenario(scenario).radio_map()
-            except UserError as exc:
-                raise InvalidRequest(f"scenario {scenario!r}: {exc}") from None
-            rasters = MapRasters([radio_map], step_m)
-            with self._lock:
-                self._maps[key] = rasters
-            return rasters
-        finally:
-            with self._lock:
-                del self._loading[key]
+            radio_map = get_scenario(scenario).radio_map()
+        except UserError as exc:
+            raise InvalidRequest(f"scenario {scenario!r}: {exc}") from None
+        rasters = MapRasters([radio_map], step_m)
+        with self._lock:
+            self._maps[key] = rasters
+        return rasters
 
 
 def check_inside(rasters, state: MapState) -> None:

@@ -26,6 +26,7 @@ from services.near_rt_ric.inference.errors import (
     SdlUnavailable,
     Stopping,
 )
+from services.near_rt_ric.inference.inflight import InFlight
 from uavoran.errors import UserError
 from uavoran.model.policy import policy_of
 from uavoran.model.wire import model_from_artifact
@@ -68,13 +69,12 @@ class PolicyStore:
         cache_size: int,
     ) -> None:
         self._session = session
-        self._executor = executor
         self._fetch_timeout_s = fetch_timeout_s
         self._cache_size = cache_size
         self._lock = threading.Lock()
         self._by_id: OrderedDict[str, Policy] = OrderedDict()
         self._latest: dict[str, _Latest] = {}
-        self._downloads: dict[tuple[str, str | None], Future[Policy]] = {}
+        self._downloads = InFlight(executor)
 
     def lookup(self, scenario: str, model_id: str | None) -> Policy | None:
         """The cached policy of ``model_id`` (or, when None, the latest of ``scenario``);
@@ -182,29 +182,17 @@ class PolicyStore:
 
     def _download(self, selector: str, *, latest_of: str | None) -> Future[Policy]:
         """The download of ``selector`` in flight, or a new one."""
-        key = (selector, latest_of)
-        with self._lock:
-            future = self._downloads.get(key)
-            if future is None:
-                try:
-                    future = self._executor.submit(self._load, key)
-                except RuntimeError:
-                    raise Stopping("the xApp is stopping") from None
-                self._downloads[key] = future
-            return future
+        return self._downloads.submit(
+            (selector, latest_of), lambda: self._load(selector, latest_of)
+        )
 
-    def _load(self, key: tuple[str, str | None]) -> Policy:
+    def _load(self, selector: str, latest_of: str | None) -> Policy:
         """Fetch and build a policy, cache it (and offer it as the latest of ``latest_of``)."""
-        selector, latest_of = key
-        try:
-            artifact = self._request(selector)
-            policy = self._keep(artifact)
-            if latest_of is not None:
-                self._offer(latest_of, policy, artifact.created_unix_ms)
-            return policy
-        finally:
-            with self._lock:
-                del self._downloads[key]
+        artifact = self._request(selector)
+        policy = self._keep(artifact)
+        if latest_of is not None:
+            self._offer(latest_of, policy, artifact.created_unix_ms)
+        return policy
 
     def _request(self, selector: str) -> ModelArtifact:
         try:
