@@ -35,7 +35,6 @@ from uavoran.energy import make_meter
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.presets import training_env_config
-from uavoran.env.scenarios import get_scenario
 from uavoran.errors import UserError
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.policy import policy_of
@@ -334,15 +333,8 @@ class MissionRunner:
             "energy_measured": energy.measured,
         }
         tuned = replace(tuned, metrics={**tuned.metrics, **measured, "gate": verdict.to_dict()})
-        area_km2 = get_scenario(env.scenario).radio_map().area_km2
         record = finetune_record(
-            tuned,
-            run_id,
-            energy,
-            wall_s,
-            area_km2=area_km2,
-            mission_id=mission.mission_id,
-            uav_id=self._uav_id,
+            tuned, run_id, energy, wall_s, mission_id=mission.mission_id, uav_id=self._uav_id
         )
         return tuned, verdict, record
 

@@ -226,6 +226,7 @@ def finetune(
     summary: dict[str, Any] = {
         "parent": model.model_id,
         "scenario": env.scenario,
+        "area_km2": tuner.core.area_km2,
         "map_error": tuner.core.map_errors[0].to_dict(),
         "episodes": tuner.episodes,
         "env_steps": tuner.env_steps,

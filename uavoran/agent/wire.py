@@ -74,16 +74,16 @@ def finetune_record(
     energy: EnergyReading,
     wall_time_s: float,
     *,
-    area_km2: float,
     mission_id: str = "",
     uav_id: str = "",
 ) -> TrainingRecord:
     """The record of a planning model's fine-tune (:func:`uavoran.agent.finetune.finetune`)
-    that made ``model`` (its summary is the model's metrics), with the energy and wall time
-    measured around it and the area of its city [km^2]. It trains in batches, not episode by
+    that made ``model`` (its summary is the model's metrics, its city's area included), with
+    the energy and wall time measured around it. It trains in batches, not episode by
     episode, so no episode curve travels with it; its evaluations are in the model's metrics."""
     m = model.metrics
     finished = int(time.time() * 1e3)
+    area_km2 = float(m["area_km2"])
     metrics = TableIMetrics(
         energy_wh=energy.energy_wh,
         energy_wh_per_km2=energy.energy_wh / area_km2 if area_km2 > 0 else 0.0,
