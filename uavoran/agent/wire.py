@@ -6,7 +6,7 @@ the Shared Data Layer after every training run (models travel as
 from __future__ import annotations
 
 import time
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from uavoran.agent.config import TrainConfig
 from uavoran.energy import EnergyReading
@@ -39,16 +39,13 @@ def training_record(
     finished = finished_unix_ms if finished_unix_ms is not None else int(time.time() * 1e3)
     wall_time_s = m.train_time_s
     episodes = result.episodes
-    return TrainingRecord(
-        run_id=run_id,
-        scenario=result.model.scenario,
-        model_id=result.model.model_id,
-        parent_model_id=result.model.parent or "",
+    return _record(
+        result.model,
+        run_id,
         mission_id=mission_id,
         uav_id=uav_id,
         episodes=len(episodes),
         seed=result.seed,
-        config_json=strict_json(result.model.config),
         curve=EpisodeCurve(
             returns=[e.ret for e in episodes],
             steps=[e.steps for e in episodes],
@@ -92,16 +89,13 @@ def finetune_record(
     )
     if m.get("convergence_episode") is not None:
         metrics.convergence_episode = int(m["convergence_episode"])
-    return TrainingRecord(
-        run_id=run_id,
-        scenario=model.scenario,
-        model_id=model.model_id,
-        parent_model_id=model.parent or "",
+    return _record(
+        model,
+        run_id,
         mission_id=mission_id,
         uav_id=uav_id,
         episodes=int(m["episodes"]),
         seed=int(m["config"]["seed"]),
-        config_json=strict_json(model.config),
         curve=EpisodeCurve(),
         energy_wh=energy.energy_wh,
         energy_method=energy.method,
@@ -128,13 +122,10 @@ def model_record(model: SavedModel, run_id: str) -> TrainingRecord:
         )
         if validation.get("optimality_gap") is not None:
             figures.optimality_gap = float(validation["optimality_gap"])
-        return TrainingRecord(
-            run_id=run_id,
-            scenario=model.scenario,
-            model_id=model.model_id,
-            parent_model_id=model.parent or "",
+        return _record(
+            model,
+            run_id,
             seed=int(model.config.get("seed", 0)),
-            config_json=strict_json(model.config),
             curve=EpisodeCurve(),
             energy_method="not recorded",
             metrics=figures,
@@ -144,14 +135,11 @@ def model_record(model: SavedModel, run_id: str) -> TrainingRecord:
     m = model.metrics
     wall_time_s = float(m.get("train_time_s", 0.0))
     created = int(time.time() * 1e3)
-    return TrainingRecord(
-        run_id=run_id,
-        scenario=model.scenario,
-        model_id=model.model_id,
-        parent_model_id=model.parent or "",
+    return _record(
+        model,
+        run_id,
         episodes=int(m.get("episodes", 0)),
         seed=TrainConfig.from_dict(model.config).run.seed,
-        config_json=strict_json(model.config),
         curve=EpisodeCurve(),
         energy_wh=float(m.get("total_energy_wh", m.get("energy_wh", 0.0))),
         energy_method=str(m.get("energy_method", "")),
@@ -180,3 +168,16 @@ def table_i_metrics(summary: dict) -> TableIMetrics:
         if value is not None and value == value:  # not None, not NaN
             setattr(metrics, name, value)
     return metrics
+
+
+def _record(model: SavedModel, run_id: str, **fields: Any) -> TrainingRecord:
+    """The record of the run ``run_id`` that made ``model``: the model's identity, lineage and
+    config, and ``fields``."""
+    return TrainingRecord(
+        run_id=run_id,
+        scenario=model.scenario,
+        model_id=model.model_id,
+        parent_model_id=model.parent or "",
+        config_json=strict_json(model.config),
+        **fields,
+    )
