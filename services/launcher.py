@@ -142,9 +142,7 @@ class SystemConfig:
         win. The Zenoh port is the launcher's own (``--zenoh-port``)."""
         from_env = {
             "data_dir": settings.data_dir,
-            "database_url": settings.database_url
-            if "database_url" in settings.model_fields_set
-            else "",
+            "database_url": settings.database_url if settings.database_url_given else "",
             "rapp_port": settings.rapp_port,
             "xapp_port": settings.xapp_port,
             "sdl_port": settings.sdl_port,

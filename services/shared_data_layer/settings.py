@@ -6,7 +6,7 @@ from __future__ import annotations
 
 from typing import Self
 
-from pydantic import Field, model_validator
+from pydantic import Field, PrivateAttr, model_validator
 
 from services.settings import DataDirSettings
 
@@ -17,6 +17,7 @@ class SdlSettings(DataDirSettings):
     database_url: str = ""
     """SQLAlchemy URL of the Shared Data Layer's database [UAVORAN_DATABASE_URL]; empty:
     ``sqlite:///{data_dir}/sdl.sqlite3``. PostgreSQL: ``postgresql+psycopg://user@host/db``."""
+    _database_url_given: bool = PrivateAttr(default=True)
     sdl_host: str = "127.0.0.1"
     """Interface the SDL's REST API binds to [UAVORAN_SDL_HOST]."""
     sdl_port: int = Field(default=8002, ge=0, le=65535)
@@ -34,4 +35,11 @@ class SdlSettings(DataDirSettings):
         """The default SQLite database in the data directory."""
         if not self.database_url:
             self.database_url = f"sqlite:///{self.data_dir / 'sdl.sqlite3'}"
+            self._database_url_given = False
         return self
+
+    @property
+    def database_url_given(self) -> bool:
+        """Whether the database was named (UAVORAN_DATABASE_URL or a keyword), not the default
+        SQLite file of the data directory (which moves with ``data_dir``)."""
+        return self._database_url_given

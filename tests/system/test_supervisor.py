@@ -105,16 +105,16 @@ def test_ctrl_c_while_the_system_starts_is_a_clean_stop(tmp_path: Path) -> None:
     process, lines = _up(
         tmp_path, ports, "--uavs", "1", "--bootstrap-root", "base", "--bootstrap-episodes", "5000"
     )
-    starting = lambda: any(line.startswith("[uav-1]") for line in lines)  # noqa: E731
-    assert wait_until(starting, timeout_s=180), "".join(lines[-40:])
+    # the rApp has queued the bootstrap; the UAV agent (seconds of imports) is not up yet
+    queued = lambda: any("bootstrap training" in line for line in lines)  # noqa: E731
+    assert wait_until(queued, timeout_s=180), "".join(lines[-40:])
     os.killpg(process.pid, signal.SIGINT)  # what Ctrl-C in a terminal does: every process
     assert process.wait(60) == 130, "".join(lines[-40:])
     output = "".join(lines)
+    assert '"event": "up"' not in output, output[-3000:]  # it was still starting
     assert "stopped" in lines[-1] and "exited while starting" not in output, output[-3000:]
-    journal = tmp_path / "rapp_trainings.jsonl"
-    if journal.is_file():  # the bootstrap had been queued: it ended interrupted, not failed
-        last = {}
-        for line in journal.read_text().splitlines():
-            entry = json.loads(line)
-            last[entry["id"]] = entry["status"]
-        assert "failed" not in last.values(), last
+    last = {}
+    for line in (tmp_path / "rapp_trainings.jsonl").read_text().splitlines():
+        entry = json.loads(line)
+        last[entry["id"]] = entry["status"]
+    assert list(last.values()) == ["interrupted"], last  # the bootstrap: not failed

@@ -34,6 +34,15 @@ def test_up_takes_the_uavoran_variables_unless_an_option_overrides(monkeypatch, 
     assert config.data_dir == tmp_path / "opt" and config.rapp_port == 9200
 
 
+def test_the_default_sqlite_database_moves_with_the_data_dir_option(monkeypatch, tmp_path):
+    monkeypatch.setenv("UAVORAN_DATA_DIR", str(tmp_path / "from-env"))
+    monkeypatch.delenv("UAVORAN_DATABASE_URL", raising=False)
+    config = _config("--data-dir", str(tmp_path / "opt"))
+    assert config.database_url == ""  # the SDL's SQLite file in --data-dir, not in from-env
+    assert System(config)._env()["UAVORAN_DATA_DIR"] == str(tmp_path / "opt")
+    assert "UAVORAN_DATABASE_URL" not in System(config)._env()
+
+
 @pytest.mark.parametrize(
     ("name", "value", "field"),
     [
