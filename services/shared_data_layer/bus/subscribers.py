@@ -95,6 +95,7 @@ class CacheRefetch:
         self._lock = threading.Lock()
         self._running: set[str] = set()
         self._again: set[str] = set()
+        self._threads: list[threading.Thread] = []
         self._stopped = threading.Event()
 
     def request(self, uav_id: str) -> None:
@@ -104,7 +105,10 @@ class CacheRefetch:
                 self._again.add(uav_id)
                 return
             self._running.add(uav_id)
-        threading.Thread(target=self._run, args=(uav_id,), daemon=True).start()
+            self._threads = [t for t in self._threads if t.is_alive()]
+            thread = threading.Thread(target=self._run, args=(uav_id,), daemon=True)
+            self._threads.append(thread)
+        thread.start()
 
     def _run(self, uav_id: str) -> None:
         while not self._stopped.is_set():
@@ -139,9 +143,16 @@ class CacheRefetch:
         finally:
             subscriber.undeclare()
 
-    def undeclare(self) -> None:
-        """Stop refetching (the writer counts the gaps left when it stops)."""
+    def undeclare(self, timeout_s: float = 10.0) -> None:
+        """Stop refetching, and wait up to ``timeout_s`` [s] for the refetches in flight to
+        count their gaps (the writer counts the gaps left when it stops)."""
         self._stopped.set()
+        with self._lock:
+            threads = list(self._threads)
+        deadline = time.monotonic() + timeout_s
+        for thread in threads:
+            if thread.is_alive():
+                thread.join(max(0.0, deadline - time.monotonic()))
 
 
 def declare_published_records(

@@ -259,24 +259,35 @@ class TelemetryWriter:
                 if (uav_id is None or g.uav_id == uav_id) and g.noted_at < noted_before
             ]
             self._gaps = [g for g in self._gaps if g not in due]
+        try:
+            with self._sessions() as session:
+                stored = [self._stored_steps(session, gap) for gap in due]
+        except BaseException:
+            with self._count_lock:  # not counted: counted by the next call
+                self._gaps = due + self._gaps
+            raise
         missing = 0
-        with self._sessions() as session:
-            for gap in due:
-                stored = session.scalar(
-                    select(func.count())
-                    .select_from(TelemetryRow)
-                    .where(
-                        TelemetryRow.uav_id == gap.uav_id,
-                        TelemetryRow.mission_id == gap.mission_id,
-                        TelemetryRow.step.between(gap.first_step, gap.last_step),
-                    )
-                )
-                lost = gap.steps - int(stored or 0)
-                missing += lost
-                self._log_gap(gap, lost)
+        for gap, steps in zip(due, stored, strict=True):
+            lost = gap.steps - steps
+            missing += lost
+            self._log_gap(gap, lost)
         with self._count_lock:
             self.stats.missing_steps += missing
         return missing
+
+    @staticmethod
+    def _stored_steps(session: Session, gap: Gap) -> int:
+        """How many of ``gap``'s steps are stored."""
+        stored = session.scalar(
+            select(func.count())
+            .select_from(TelemetryRow)
+            .where(
+                TelemetryRow.uav_id == gap.uav_id,
+                TelemetryRow.mission_id == gap.mission_id,
+                TelemetryRow.step.between(gap.first_step, gap.last_step),
+            )
+        )
+        return int(stored or 0)
 
     def _log_gap(self, gap: Gap, lost: int) -> None:
         if lost == 0:
