@@ -23,4 +23,4 @@ class DataDirSettings(ZenohSettings):
 
     data_dir: Path = Field(default_factory=default_data_dir)
     """Directory of the service's files [UAVORAN_DATA_DIR]: the SDL's default SQLite
-    database, the rApp's API token and training journal."""
+    database, the rApp's API token and training journal, the UAV agents' outboxes."""

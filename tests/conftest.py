@@ -1,6 +1,6 @@
-"""Shared test setup: a private radio-map cache and data directory per test session (no test
-may touch the user's ``~/.local/share/uavoran``; a test that needs a data directory of its own
-names one), and the fixtures every tier uses."""
+"""Shared test setup: a private radio-map cache per test session and a data directory per
+test (no test may touch the user's ``~/.local/share/uavoran``, and no test sees another's
+files: a UAV agent's outbox, the rApp's journal), and the fixtures every tier uses."""
 
 from __future__ import annotations
 
@@ -15,6 +15,12 @@ os.environ.setdefault("UAVORAN_CACHE_DIR", tempfile.mkdtemp(prefix="uavoran-test
 os.environ.setdefault("UAVORAN_DATA_DIR", tempfile.mkdtemp(prefix="uavoran-test-data-"))
 
 from tests.support.databases import BACKENDS, fresh_database
+
+
+@pytest.fixture(autouse=True)
+def _data_dir_of_its_own(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """UAVORAN_DATA_DIR in the test's own temporary directory (made when first used)."""
+    monkeypatch.setenv("UAVORAN_DATA_DIR", str(tmp_path / "uavoran-data"))
 
 
 @pytest.fixture(params=BACKENDS)

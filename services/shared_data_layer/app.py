@@ -63,7 +63,11 @@ class SharedDataLayer(Service):
             lambda pool: pool.shutdown(wait=True),
         )
         queryables = SdlQueryables(
-            self.sessions, session, executor, upload_max_bytes=self.settings.upload_max_bytes
+            self.sessions,
+            session,
+            executor,
+            upload_max_bytes=self.settings.upload_max_bytes,
+            telemetry=self.telemetry,
         )
         self.undeclare_on_stop(
             [

@@ -18,6 +18,7 @@ import zenoh.ext
 
 from services.runtime import Service, serve
 from services.uav_oru.mission import MissionRunner, Phase, now_unix_ms
+from services.uav_oru.outbox import FINAL_PHASES, Outbox, outbox_path
 from services.uav_oru.publishers import UavPublishers
 from services.uav_oru.settings import UavSettings
 from uavoran.env.scenarios import add_resolver, remove_resolver
@@ -26,6 +27,7 @@ from uavoran.wire import durable, keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Mission, MissionResult
+from uavoran.wire.retry import Stopped
 from uavoran.wire.session import open_session
 
 log = logging.getLogger(__name__)
@@ -35,6 +37,11 @@ PUBLISHED_BEFORE_START = (
     "fly its predecessor's missions); send it again"
 )
 """The FAILED detail of a mission from before the agent's start."""
+RESTARTED = (
+    "not resumed: the UAV agent restarted while the mission was {phase}{step}; its telemetry "
+    "so far is delivered from the agent's outbox; send it again"
+)
+"""The FAILED detail of a mission an earlier agent had in hand and did not finish."""
 
 
 class UavAgent(Service):
@@ -66,6 +73,9 @@ class UavAgent(Service):
         """Open Zenoh, start the mission worker, declare the liveliness token and the
         mission subscriber. A mission's scenario this UAV does not know is looked for among
         the SDL's registered scenarios."""
+        self._outbox = self.opened(
+            Outbox(outbox_path(self.settings.data_dir, self.uav_id)), Outbox.close
+        )
         session = self.opened(open_session(self.settings), zenoh.Session.close)
         add_resolver(self.opened(SdlScenarios(session), remove_resolver))
         # publishers for the agent's life: their caches outlive each mission
@@ -79,10 +89,17 @@ class UavAgent(Service):
             self.settings.uav_action_deadline_ms,
             self._stop,
             publishers,
+            self._outbox,
             self._overrides,
             self.settings.uav_step_interval_ms,
         )
         self._started_unix_ms = now_unix_ms()
+        self._end_missions_in_hand()
+        replay = threading.Thread(
+            target=self._replay, args=(session,), name=f"{self.uav_id}-outbox"
+        )
+        replay.start()
+        self.on_stop(replay.join)
         worker = threading.Thread(target=self._work, name=f"{self.uav_id}-missions")
         worker.start()
         self.on_stop(worker.join)
@@ -131,8 +148,41 @@ class UavAgent(Service):
             mission.finetune_episodes,
             self._missions.qsize(),
         )
+        self._outbox.take(mission)
         self._runner.status(mission, Phase.PHASE_ACCEPTED)
         self._missions.put(mission)
+
+    def _end_missions_in_hand(self) -> None:
+        """The missions an earlier agent had in hand: each ends with the final status it had
+        recorded, else FAILED (not resumed: :data:`RESTARTED`), published again."""
+        for held in self._outbox.in_hand():
+            mission, status = held.mission, held.status
+            self._seen.add(mission.mission_id)
+            if status is None or status.phase not in FINAL_PHASES:
+                phase = "ACCEPTED" if status is None else Phase.Name(status.phase)[len("PHASE_") :]
+                last = self._outbox.last_step(mission.mission_id)
+                step = "" if last is None else f" at step {last}"
+                detail = RESTARTED.format(phase=phase.lower(), step=step)
+                log.warning("mission %s: %s", mission.mission_id, detail)
+                status = self._runner.status_message(mission, Phase.PHASE_FAILED, detail=detail)
+            self._runner.publish_status(status)
+            self._outbox.release(mission.mission_id)
+
+    def _replay(self, session: zenoh.Session) -> None:
+        """Deliver what an earlier agent left in the outbox (until the agent stops)."""
+        pending = self._outbox.pending()
+        if not pending["telemetry"] and not pending["uploads"]:
+            return
+        log.info(
+            "outbox: delivering %d telemetry samples and %d uploads left by an earlier agent",
+            pending["telemetry"],
+            pending["uploads"],
+        )
+        try:
+            delivered = self._outbox.replay(session, self._stop)
+        except Stopped:
+            return
+        log.info("outbox: %d entries delivered", delivered)
 
     def _on_miss(self, miss: zenoh.ext.Miss) -> None:
         log.warning(

@@ -14,6 +14,7 @@ import numpy as np
 import zenoh
 import zenoh.ext
 
+from services.uav_oru.outbox import Outbox
 from uavoran.env.config import EnvConfig
 from uavoran.env.core import TrajectoryCore
 from uavoran.env.map_observation import MapObserver
@@ -134,6 +135,7 @@ class Flight:
         step_interval_ms: wall time of one step [ms]; 0: as fast as the loop runs.
         publisher: the UAV's telemetry publisher, which outlives the flight so its cache
             still answers after the last step.
+        outbox: the UAV's outbox, where each sample is written before it is published.
     """
 
     def __init__(
@@ -144,6 +146,7 @@ class Flight:
         env_config: EnvConfig,
         energy_wh: Callable[[], float],
         publisher: zenoh.ext.AdvancedPublisher,
+        outbox: Outbox,
         step_interval_ms: int = 0,
     ) -> None:
         self._session = session
@@ -152,6 +155,7 @@ class Flight:
         self.core = TrajectoryCore(env_config, 1)
         self._energy_wh = energy_wh
         self._publisher = publisher
+        self._outbox = outbox
 
     def fly(
         self,
@@ -207,4 +211,5 @@ class Flight:
             model_id=model_id,
             local_fallback=fallback,
         )
+        self._outbox.add_telemetry(sample)  # on disk before it is on the wire
         durable.publish(self._publisher, sample)

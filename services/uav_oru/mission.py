@@ -21,9 +21,10 @@ from typing import Any
 import numpy as np
 import zenoh
 
-from services.uav_oru.acked import sdl_busy, upload_until_acked
+from services.uav_oru.acked import sdl_busy
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, gate_verdict, promotion_gate
+from services.uav_oru.outbox import Outbox
 from services.uav_oru.publishers import UavPublishers
 from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.finetune import FineTuneConfig, finetune
@@ -88,6 +89,8 @@ class MissionRunner:
         deadline_ms: how long each step waits for the xApp [ms].
         stop: set when the agent stops; the mission in hand is abandoned.
         publishers: the UAV's telemetry, status and result publishers.
+        outbox: the UAV's outbox: its telemetry, uploads and the mission in hand
+            (:mod:`services.uav_oru.outbox`).
         finetune_overrides: TrainConfig fields applied on top of the base model's config
             for fine-tuning (after :data:`FINETUNE_DEFAULTS`).
         step_interval_ms: wall time of one flight step [ms] (0: as fast as possible).
@@ -100,29 +103,42 @@ class MissionRunner:
         deadline_ms: int,
         stop: threading.Event,
         publishers: UavPublishers,
+        outbox: Outbox,
         finetune_overrides: Mapping[str, Any] | None = None,
         step_interval_ms: int = 0,
     ) -> None:
         self._session, self._uav_id = session, uav_id
-        self._publishers = publishers
+        self._publishers, self._outbox = publishers, outbox
         self._step_interval_ms = step_interval_ms
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
 
     def status(self, mission: Mission, phase: MissionStatus.Phase, **fields: Any) -> None:
-        """Publish the mission's MissionStatus."""
-        message = MissionStatus(
+        """Record the mission's MissionStatus in the outbox (for a mission in hand), then
+        publish it."""
+        self.publish_status(self.status_message(mission, phase, **fields))
+
+    def status_message(
+        self, mission: Mission, phase: MissionStatus.Phase, **fields: Any
+    ) -> MissionStatus:
+        """The mission's MissionStatus, stamped now."""
+        return MissionStatus(
             mission_id=mission.mission_id,
             uav_id=self._uav_id,
             phase=phase,
             time_unix_ms=now_unix_ms(),
             **fields,
         )
+
+    def publish_status(self, message: MissionStatus) -> None:
+        """Record ``message`` in the outbox (for a mission in hand), then publish it."""
+        self._outbox.record_status(message)
         durable.publish(self._publishers.status, message)
 
     def run(self, mission: Mission) -> MissionResult | None:
-        """Fly ``mission``; its result, or None when it failed (a FAILED status says why)
-        or the agent stopped."""
+        """Fly ``mission`` (taken: in the outbox); its result, or None when it failed (a
+        FAILED status says why) or the agent stopped. The outbox lets it go once its final
+        status is published."""
         try:
             return self._run(mission)
         except Stopped as exc:
@@ -131,7 +147,19 @@ class MissionRunner:
         except Exception as exc:
             log.exception("mission %s failed", mission.mission_id)
             self.status(mission, Phase.PHASE_FAILED, detail=f"{type(exc).__name__}: {exc}")
+            self._deliver_telemetry(mission)
+        finally:
+            self._outbox.release(mission.mission_id)
         return None
+
+    def _deliver_telemetry(self, mission: Mission) -> None:
+        """Deliver the mission's telemetry from the outbox (acked batches); what an agent
+        stopping leaves there, its next start delivers."""
+        try:
+            n = self._outbox.deliver_telemetry(self._session, mission.mission_id, self._stop)
+        except Stopped:
+            return
+        log.info("mission %s: %d telemetry samples acknowledged by the SDL", mission.mission_id, n)
 
     def _run(self, mission: Mission) -> MissionResult:
         started = now_unix_ms()
@@ -163,8 +191,8 @@ class MissionRunner:
             self.status(mission, Phase.PHASE_UPLOADING, model_id=finetuned.model_id)
             artifact = model_artifact(finetuned)
             artifact.withheld = not verdict.promoted
-            upload_until_acked(self._session, keys.UploadKind.MODELS, artifact, self._stop)
-            upload_until_acked(self._session, keys.UploadKind.TRAININGS, record, self._stop)
+            self._outbox.deliver(self._session, keys.UploadKind.MODELS, artifact, self._stop)
+            self._outbox.deliver(self._session, keys.UploadKind.TRAININGS, record, self._stop)
             model = finetuned if verdict.flies_finetune else base
 
         flight = Flight(
@@ -174,6 +202,7 @@ class MissionRunner:
             env,
             lambda: meter.read().energy_wh,
             self._publishers.telemetry,
+            self._outbox,
             self._step_interval_ms,
         )
         start, target = self._start_and_target(mission, flight.core)
@@ -197,8 +226,7 @@ class MissionRunner:
             result.finetuned_model_id = finetuned.model_id
             result.finetune_promoted = verdict.promoted
             result.gate_detail = verdict.detail
-        durable.publish(self._publishers.result, result)
-        upload_until_acked(self._session, keys.UploadKind.MISSION_RESULTS, result, self._stop)
+        self._deliver_telemetry(mission)
         if flown.reached:
             phase, detail = Phase.PHASE_COMPLETED, f"reached in {flown.steps} steps"
         else:
@@ -210,7 +238,14 @@ class MissionRunner:
                 f"(optimum {plan.cost:.1f}), model {model.model_id}"
             )
             log.warning("mission %s %s", mission.mission_id, detail)
-        self.status(mission, phase, model_id=model.model_id, step=flown.steps, detail=detail)
+        # the final status recorded first: an agent killed from here on publishes it again
+        final = self.status_message(
+            mission, phase, model_id=model.model_id, step=flown.steps, detail=detail
+        )
+        self._outbox.record_status(final)
+        durable.publish(self._publishers.result, result)
+        self._outbox.deliver(self._session, keys.UploadKind.MISSION_RESULTS, result, self._stop)
+        self.publish_status(final)
         return result
 
     def _check_stop(self, _step: int) -> None:

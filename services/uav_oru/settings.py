@@ -1,5 +1,5 @@
 """The UAV O-RU agent's settings (environment variable in brackets): the Zenoh settings, its
-id, the pace of its flight and the cache of its telemetry."""
+data directory (its outbox), its id, the pace of its flight and the cache of its telemetry."""
 
 from __future__ import annotations
 
@@ -7,14 +7,14 @@ import socket
 
 from pydantic import Field, field_validator
 
-from uavoran.wire.settings import ZenohSettings
+from services.settings import DataDirSettings
 
 HOSTNAME = "{hostname}"
 """Placeholder in UAVORAN_UAV_ID replaced by the host name (``uav-{hostname}``: one id per
 container of a scaled service)."""
 
 
-class UavSettings(ZenohSettings):
+class UavSettings(DataDirSettings):
     """What a UAV agent reads from ``UAVORAN_*`` variables (keyword arguments override them)."""
 
     uav_id: str = "uav-1"

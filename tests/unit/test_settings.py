@@ -45,6 +45,7 @@ def test_every_service_builds_on_the_zenoh_base_with_only_its_own_fields() -> No
     }
     assert own_fields(XappSettings) == {"xapp_host", "xapp_port", "xapp_max_batch"}
     assert own_fields(UavSettings) == {
+        "data_dir",
         "uav_id",
         "uav_action_deadline_ms",
         "uav_step_interval_ms",

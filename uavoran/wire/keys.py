@@ -66,6 +66,7 @@ class UploadKind(StrEnum):
     MISSION_RESULTS = "missions/results"  # MissionResult
     RADIOMAPS = "radiomaps"  # RadioMap
     SCENARIOS = "scenarios"  # Scenario
+    TELEMETRY = "telemetry"  # TelemetryBatch
 
 
 def chunk(value: str, what: str, *, wildcard: bool = False) -> str:

@@ -10,7 +10,7 @@ from uavoran.wire.mission_pb2 import Mission, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
 from uavoran.wire.radiomap_pb2 import Float32Grid, RadioMap
 from uavoran.wire.scenario_pb2 import Scenario
-from uavoran.wire.telemetry_pb2 import Telemetry
+from uavoran.wire.telemetry_pb2 import Telemetry, TelemetryBatch
 from uavoran.wire.training_pb2 import EpisodeCurve, TableIMetrics, TrainingRecord
 
 __all__ = [
@@ -30,6 +30,7 @@ __all__ = [
     "Scenario",
     "TableIMetrics",
     "Telemetry",
+    "TelemetryBatch",
     "TrainingRecord",
     "UavState",
     "UploadAck",

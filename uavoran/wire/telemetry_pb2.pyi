@@ -1,8 +1,10 @@
 # ruff: noqa
 # fmt: off
+from google.protobuf.internal import containers as _containers
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import message as _message
-from typing import ClassVar as _ClassVar, Optional as _Optional
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
+from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 
 DESCRIPTOR: _descriptor.FileDescriptor
 
@@ -41,3 +43,9 @@ class Telemetry(_message.Message):
     model_id: str
     local_fallback: bool
     def __init__(self, uav_id: _Optional[str] = ..., mission_id: _Optional[str] = ..., step: _Optional[int] = ..., time_unix_ms: _Optional[int] = ..., x_m: _Optional[float] = ..., y_m: _Optional[float] = ..., altitude_m: _Optional[float] = ..., target_x_m: _Optional[float] = ..., target_y_m: _Optional[float] = ..., action: _Optional[int] = ..., sinr_db: _Optional[float] = ..., outage: _Optional[float] = ..., reached: _Optional[bool] = ..., energy_wh: _Optional[float] = ..., model_id: _Optional[str] = ..., local_fallback: _Optional[bool] = ...) -> None: ...
+
+class TelemetryBatch(_message.Message):
+    __slots__ = ("samples",)
+    SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    samples: _containers.RepeatedCompositeFieldContainer[Telemetry]
+    def __init__(self, samples: _Optional[_Iterable[_Union[Telemetry, _Mapping]]] = ...) -> None: ...

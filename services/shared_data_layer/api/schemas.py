@@ -25,7 +25,8 @@ class Health(BaseModel):
         description="telemetry since the SDL started: samples received, rows written, "
         "duplicates (received again, stored once), rejected, failed (a write that failed), "
         "missing_steps (steps of a mission never received: past the UAVs' caches) and "
-        "zenoh_missed (samples Zenoh's miss detection reported lost for good)",
+        "zenoh_missed (samples Zenoh's miss detection reported lost for good), uploaded "
+        "(samples received in UAV agents' acknowledged batch uploads)",
     )
 
 

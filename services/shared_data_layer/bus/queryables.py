@@ -17,6 +17,7 @@ SDL keeps serving.
 
 from __future__ import annotations
 
+import hashlib
 import logging
 import threading
 from collections.abc import Callable
@@ -33,12 +34,13 @@ from services.shared_data_layer.bus.replies import model_artifact, scenario_mess
 from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
+from services.shared_data_layer.storage.telemetry import DatabaseUnavailable, TelemetryWriter
 from uavoran.errors import UserError
 from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import durable, keys
-from uavoran.wire.codec import check_encoding, encode, encoding_of, reply, reply_error
+from uavoran.wire.codec import check_encoding, encode, encoding_of, parse, reply, reply_error
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import Error, RadioMap
+from uavoran.wire.messages import Error, RadioMap, TelemetryBatch, UploadAck
 
 log = logging.getLogger(__name__)
 
@@ -62,9 +64,12 @@ class SdlQueryables:
         executor: Executor,
         *,
         upload_max_bytes: int,
+        telemetry: TelemetryWriter | None = None,
     ) -> None:
-        """``upload_max_bytes``: the largest upload payload accepted [bytes]."""
+        """``upload_max_bytes``: the largest upload payload accepted [bytes];
+        ``telemetry``: the writer that stores telemetry batch uploads (None: refused)."""
         self._sessions = sessions
+        self._telemetry = telemetry
         self._zenoh = zenoh_session
         self._executor = executor
         self._upload_max_bytes = upload_max_bytes
@@ -119,6 +124,26 @@ class SdlQueryables:
                     return
                 log.exception("%s failed", query.key_expr)
                 reply_error(query, Error.CODE_INTERNAL, "internal error (see the SDL's log)")
+
+    def _store_telemetry(self, payload: bytes) -> UploadAck:
+        """Store a TelemetryBatch now (the samples stored before skipped) and acknowledge it:
+        ``id`` is its first sample's mission, ``duplicate`` that no row was new."""
+        if self._telemetry is None:
+            raise Rejected(Error.CODE_UNAVAILABLE, "this SDL stores no telemetry")
+        batch = parse(TelemetryBatch, payload)
+        try:
+            written = self._telemetry.store_batch(batch)
+        except DatabaseUnavailable:
+            raise Rejected(Error.CODE_UNAVAILABLE, "database unavailable; try again") from None
+        mission = batch.samples[0].mission_id if batch.samples else ""
+        log.info("telemetry batch of %s: %d samples, %d new", mission, len(batch.samples), written)
+        return UploadAck(
+            kind=keys.UploadKind.TELEMETRY.value,
+            id=mission,
+            sha256=hashlib.sha256(payload).hexdigest(),
+            duplicate=written == 0,
+            size_bytes=len(payload),
+        )
 
     def on_model(self, query: zenoh.Query) -> None:
         """ModelArtifact of one model, or of the latest (of a scenario); on
@@ -212,6 +237,9 @@ class SdlQueryables:
                 f"{self._upload_max_bytes} bytes",
             )
         check_encoding(ingest.message_type(kind), query.encoding)
+        if kind is keys.UploadKind.TELEMETRY:
+            reply(query, self._store_telemetry(payload.to_bytes()))
+            return
         stored = ingest.store(self._sessions, kind, payload.to_bytes())
         log.info(
             "%s %s %s (%d bytes)",

@@ -44,6 +44,7 @@ from uavoran.wire.messages import (
     ModelArtifact,
     RadioMap,
     Scenario,
+    TelemetryBatch,
     TrainingRecord,
     UploadAck,
 )
@@ -370,6 +371,8 @@ KINDS: dict[keys.UploadKind, tuple[type[Message], type[Uploaded], Builder]] = {
 
 def message_type(kind: keys.UploadKind) -> type[Message]:
     """The protobuf message an upload of ``kind`` carries."""
+    if kind is keys.UploadKind.TELEMETRY:  # stored by the telemetry writer, not a row per upload
+        return TelemetryBatch
     return KINDS[kind][0]
 
 

@@ -31,7 +31,7 @@ from services.shared_data_layer.storage.tables import ID_LENGTH, TelemetryRow
 from uavoran.wire import keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import Telemetry
+from uavoran.wire.messages import Telemetry, TelemetryBatch
 from uavoran.wire.retry import Backoff
 
 log = logging.getLogger(__name__)
@@ -45,8 +45,10 @@ _FIELDS = tuple(
 class TelemetryStats:
     """Counters since start: samples received, rows written, samples received again (not
     written twice), refused, lost to a failed write, steps missing from a mission's
-    telemetry (never received: past the UAV's cache), and samples Zenoh's sample-miss
-    detection reported lost for good (the publisher's cache no longer held them)."""
+    telemetry (never received: past the UAV's cache), samples Zenoh's sample-miss
+    detection reported lost for good (the publisher's cache no longer held them), and
+    samples received in acknowledged batch uploads (UAV agents' outboxes; their new rows
+    count in ``written``)."""
 
     received: int = 0
     written: int = 0
@@ -55,6 +57,7 @@ class TelemetryStats:
     failed: int = 0
     missing_steps: int = 0
     zenoh_missed: int = 0
+    uploaded: int = 0
 
 
 def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any]:
@@ -63,6 +66,11 @@ def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any
     uav_id = keys.uav_id_of(key_expr)
     if sample.uav_id and sample.uav_id != uav_id:
         raise WireError(f"telemetry of {sample.uav_id!r} published on {key_expr!r}")
+    return _row(sample, uav_id)
+
+
+def _row(sample: Telemetry, uav_id: str) -> dict[str, Any]:
+    keys.chunk(uav_id, "uav id")
     keys.chunk(sample.mission_id, "mission id")  # (a NUL would fail a PostgreSQL batch)
     if sample.model_id:
         keys.chunk(sample.model_id, "model id")
@@ -97,7 +105,7 @@ class Gap:
         return self.last_step - self.first_step + 1
 
 
-class _DatabaseUnavailable(Exception):
+class DatabaseUnavailable(Exception):
     """The batch was not written: the database could not be reached."""
 
 
@@ -150,7 +158,7 @@ class TelemetryWriter:
         try:
             self.flush()
             self.resolve_gaps()
-        except _DatabaseUnavailable as exc:
+        except DatabaseUnavailable as exc:
             self.stats.failed += len(self._queue)
             log.error(
                 "%d telemetry samples lost at stop: database unavailable (%s)",
@@ -169,7 +177,7 @@ class TelemetryWriter:
                 batch = self._take()
                 try:
                     written += self._write(batch)
-                except _DatabaseUnavailable:
+                except DatabaseUnavailable:
                     self._queue.extendleft(reversed(batch))
                     raise
         return written
@@ -187,7 +195,7 @@ class TelemetryWriter:
             self._wake.clear()
             try:
                 self.flush()
-            except _DatabaseUnavailable as exc:
+            except DatabaseUnavailable as exc:
                 wait_s = backoff.next_s()
                 log.warning(
                     "database unavailable (%s): %d telemetry samples kept, retrying in %.1f s",
@@ -210,18 +218,51 @@ class TelemetryWriter:
         if not rows:
             return 0
         try:
+            written = self._insert(rows)
+        except DatabaseUnavailable:
+            raise
+        except Exception:
+            self.stats.failed += len(rows)
+            log.exception("could not write %d telemetry rows; they are lost", len(rows))
+            return 0
+        self.stats.duplicates += len(rows) - written
+        return written
+
+    def _insert(self, rows: list[dict[str, Any]]) -> int:
+        """Insert ``rows`` in one transaction, each (uav, mission, step) once; returns the
+        number of rows new to the store."""
+        try:
             with self._sessions() as session, session.begin():
                 self._check_steps(session, rows)
                 # (RETURNING names the rows inserted: psycopg's rowcount counts skipped ones)
                 written = len(session.connection().execute(_insert_once(session), rows).all())
         except Exception as exc:
             if database_unavailable(exc):
-                raise _DatabaseUnavailable(str(exc).splitlines()[0]) from exc
-            self.stats.failed += len(rows)
-            log.exception("could not write %d telemetry rows; they are lost", len(rows))
-            return 0
+                raise DatabaseUnavailable(str(exc).splitlines()[0]) from exc
+            raise
         self.stats.written += written
-        self.stats.duplicates += len(rows) - written
+        return written
+
+    def store_batch(self, batch: TelemetryBatch) -> int:
+        """Store an uploaded batch now, in one transaction (a UAV agent's outbox: the upload
+        is acknowledged only once this returns); the samples already stored are skipped.
+        Returns the number of rows new to the store.
+
+        Raises:
+            WireError: a sample breaks the contract (the whole batch is refused).
+            DatabaseUnavailable: the database could not be reached (the UAV tries again).
+        """
+        rows = []
+        for sample in batch.samples:
+            if not sample.uav_id:
+                raise WireError(f"telemetry step {sample.step} of a batch names no uav_id")
+            rows.append(_row(sample, sample.uav_id))
+        if not rows:
+            return 0
+        with self._write_lock:
+            written = self._insert(rows)
+        with self._count_lock:
+            self.stats.uploaded += len(rows)
         return written
 
     def _check_steps(self, session: Session, rows: list[dict[str, Any]]) -> None:

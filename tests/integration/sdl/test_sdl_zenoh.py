@@ -28,6 +28,7 @@ from uavoran.wire.messages import (
     ModelArtifact,
     ModelRegistered,
     RadioMap,
+    TelemetryBatch,
     TrainingRecord,
     UploadAck,
 )
@@ -153,6 +154,30 @@ def test_telemetry_every_published_sample_becomes_a_row(
         assert session.scalar(select(func.count()).select_from(table)) == n
         steps = session.scalars(select(table.c.step).order_by(table.c.step)).all()
     assert steps == list(range(n))
+
+
+def test_a_telemetry_batch_is_stored_once_and_acked_after_the_live_samples(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    # steps 0-4 came live; a UAV's outbox then uploads 0-9: the five new ones are stored
+    for step in range(5):
+        codec.put(client, keys.uav_telemetry("uav-1"), factories.telemetry(step))
+    assert wait_until(lambda: sdl.telemetry.stats.written == 5)
+    batch = TelemetryBatch(samples=[factories.telemetry(step) for step in range(10)])
+    ack = upload(client, Kind.TELEMETRY, batch)
+    assert (ack.kind, ack.id, ack.duplicate) == ("telemetry", "mission-1", False)
+    assert upload(client, Kind.TELEMETRY, batch).duplicate  # nothing new the second time
+    with sdl.sessions() as session:
+        table = Base.metadata.tables["telemetry"]
+        steps = session.scalars(select(table.c.step).order_by(table.c.step)).all()
+    assert steps == list(range(10))
+    stats = sdl.telemetry.stats
+    assert (stats.written, stats.uploaded, stats.missing_steps) == (10, 20, 0)
+    # a sample that names no UAV refuses the whole batch, with a reason
+    batch.samples.add(mission_id="mission-1", step=10)
+    with pytest.raises(RemoteError, match="names no uav_id") as refused:
+        upload(client, Kind.TELEMETRY, batch)
+    assert refused.value.code == Error.CODE_INVALID_ARGUMENT
 
 
 def test_published_missions_and_results_are_stored(

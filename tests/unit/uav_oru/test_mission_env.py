@@ -24,7 +24,7 @@ def test_the_missions_map_error_is_the_finetunes():
         map_error_seed=2,
     )
     mission = Mission.FromString(mission.SerializeToString())  # as it arrives
-    runner = MissionRunner(None, "uav-1", 10, threading.Event(), None)  # type: ignore[arg-type]
+    runner = MissionRunner(None, "uav-1", 10, threading.Event(), None, None)  # type: ignore[arg-type]
     config = runner._finetune_config(untrained_base(), mission)
     env = config.env
     assert (env.scenario, env.map_error_db, env.map_error_corr_m, env.map_error_seed) == (
