@@ -19,6 +19,7 @@ their settings (:class:`SystemSettings`).
 
 from __future__ import annotations
 
+import json
 import logging
 import os
 import signal
@@ -34,6 +35,7 @@ from pathlib import Path
 import zenoh
 from pydantic import SecretStr
 
+from services import zenoh_access
 from services.healthcheck import url_healthy
 from services.near_rt_ric.settings import XappSettings
 from services.non_rt_ric.settings import RappSettings
@@ -50,6 +52,7 @@ from uavoran.wire.settings import ZenohSettings
 log = logging.getLogger("uavoran.up")
 
 ZENOH_USERS_FILE = "zenoh_users"
+ZENOH_ACCESS_FILE = "zenoh_access.json5"
 """The embedded router's user/password dictionary, in the data directory (owner-only)."""
 
 
@@ -91,6 +94,15 @@ class SystemSettings(SdlSettings, RappSettings, XappSettings, UavSettings):
     """Every ``UAVORAN_*`` variable a part of the system reads: the union of the SDL's, the
     rApp's, the xApp's and the UAV agent's settings (what ``uavoran up`` takes from the
     environment, and checks before anything starts)."""
+
+
+def _owner_only(path: Path, text: str) -> Path:
+    """Write ``text`` to ``path``, readable by its owner only; returns ``path``."""
+    fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+    os.fchmod(fd, 0o600)  # (a file left by an earlier run keeps its mode otherwise)
+    with os.fdopen(fd, "w") as file:
+        file.write(text)
+    return path
 
 
 def zenoh_credentials(settings: ZenohSettings) -> tuple[str, SecretStr] | None:
@@ -286,6 +298,10 @@ class System:
         """The lifeline pipe (read end, write end): every part holds the read end, only this
         process the write end, so every part stops when this process dies, however."""
         self._credentials = zenoh_credentials(self._zenoh)
+        self._passwords: dict[str, str] = {}
+        """Each part's Zenoh password (role -> password), new at each start; empty: the
+        parts share the operator's credentials (no authentication, or a dictionary of the
+        operator's own)."""
 
     @property
     def zenoh_user(self) -> str | None:
@@ -327,37 +343,51 @@ class System:
             zenoh_password=password,
         )
 
-    def _credentials_env(self) -> dict[str, str]:
-        """UAVORAN_ZENOH_USER and UAVORAN_ZENOH_PASSWORD for the parts (none without auth)."""
+    def _credentials_env(self, role: str) -> dict[str, str]:
+        """UAVORAN_ZENOH_USER and UAVORAN_ZENOH_PASSWORD of the part ``role`` (its own, or the
+        operator's when the parts share them; none without auth)."""
+        if role in self._passwords:
+            return {"UAVORAN_ZENOH_USER": role, "UAVORAN_ZENOH_PASSWORD": self._passwords[role]}
         if self._credentials is None:
             return {}
         user, password = self._credentials
         return {"UAVORAN_ZENOH_USER": user, "UAVORAN_ZENOH_PASSWORD": password.get_secret_value()}
 
-    def _auth_dictionary(self) -> Path | None:
-        """The router's user/password dictionary: UAVORAN_ZENOH_AUTH_DICTIONARY_FILE, else
-        ``user:password`` written owner-only into the data directory; ``None``: no
+    def _auth_files(self) -> tuple[Path | None, Path | None]:
+        """The router's user/password dictionary and access-control config. With
+        UAVORAN_ZENOH_AUTH_DICTIONARY_FILE: that file, no access control (every part logs in
+        as the operator). Else the operator (UAVORAN_ZENOH_USER) and one user per part with
+        a new random password, written owner-only into the data directory, and the
+        least-privilege rules of :mod:`services.zenoh_access`. ``(None, None)``: no
         authentication."""
         if self._credentials is None:
-            return None
+            return None, None
         if self._zenoh.zenoh_auth_dictionary_file is not None:
-            return self._zenoh.zenoh_auth_dictionary_file
+            return self._zenoh.zenoh_auth_dictionary_file, None
         user, password = self._credentials
-        path = self.config.data_dir / ZENOH_USERS_FILE
-        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
-        os.fchmod(fd, 0o600)  # (a file left by an earlier run keeps its mode otherwise)
-        with os.fdopen(fd, "w") as file:
-            file.write(f"{user}:{password.get_secret_value()}\n")
-        return path
+        uav_ids = [f"uav-{i}" for i in range(1, self.config.uavs + 1)]
+        if not self._passwords:
+            self._passwords = zenoh_access.new_passwords(zenoh_access.service_roles(uav_ids))
+        if user in self._passwords:
+            raise UserError(
+                f"UAVORAN_ZENOH_USER {user!r} is the name of a part's own user: choose another"
+            )
+        users = {zenoh_access.OPERATOR: user, **{role: role for role in self._passwords}}
+        dictionary = zenoh_access.dictionary({user: password.get_secret_value(), **self._passwords})
+        config = json.dumps({"access_control": zenoh_access.access_control(users)}, indent=2)
+        return (
+            _owner_only(self.config.data_dir / ZENOH_USERS_FILE, dictionary),
+            _owner_only(self.config.data_dir / ZENOH_ACCESS_FILE, config),
+        )
 
-    def _env(self, **more: str) -> dict[str, str]:
+    def _env(self, role: str, **more: str) -> dict[str, str]:
         c = self.config
         env = {
             **os.environ,
             "PYTHONUNBUFFERED": "1",
             "UAVORAN_ZENOH_MODE": "client",
             "UAVORAN_ZENOH_CONNECT": self.zenoh_endpoint,
-            **self._credentials_env(),
+            **self._credentials_env(role),
             "UAVORAN_DATA_DIR": str(c.data_dir),
             "UAVORAN_SDL_PORT": str(c.sdl_port),
             "UAVORAN_RAPP_PORT": str(c.rapp_port),
@@ -412,18 +442,24 @@ class System:
         )
 
     def _open_router(self) -> None:
-        dictionary = self._auth_dictionary()
+        dictionary, access = self._auth_files()
         router_settings = ZenohSettings(
             zenoh_mode="router",
             zenoh_listen=[self.zenoh_endpoint],
             zenoh_auth_dictionary_file=dictionary,
+            zenoh_config_file=access,
         )
         self._router = open_session(router_settings)
-        log.info(
-            "Zenoh router listening on %s (%s)",
-            self.zenoh_endpoint,
-            f"user/password authentication, user {self.zenoh_user}" if dictionary else "open",
-        )
+        if dictionary is None:
+            how = "open"
+        elif access is None:
+            how = f"user/password authentication, every part as {self.zenoh_user}"
+        else:
+            how = (
+                f"user/password authentication, one user per part, access control "
+                f"({access}); operator {self.zenoh_user}"
+            )
+        log.info("Zenoh router listening on %s (%s)", self.zenoh_endpoint, how)
 
     def restart_router(self, down_s: float = 1.0) -> None:
         """Close the embedded router, wait ``down_s`` [s], open it again on the same endpoint
@@ -437,7 +473,7 @@ class System:
     def _launch(self, name: str, module: str, **env: str) -> None:
         if self._lifeline is None:
             self._lifeline = os.pipe()  # neither end inherited but where passed
-        self.parts.append(Part(name, module, self._env(**env), self._out, self._lifeline[0]))
+        self.parts.append(Part(name, module, self._env(name, **env), self._out, self._lifeline[0]))
 
     def _wait(self, what: str, ready: Callable[[], bool], timeout_s: float) -> None:
         deadline = time.monotonic() + timeout_s

@@ -39,8 +39,8 @@ def test_the_default_sqlite_database_moves_with_the_data_dir_option(monkeypatch,
     monkeypatch.delenv("UAVORAN_DATABASE_URL", raising=False)
     config = _config("--data-dir", str(tmp_path / "opt"))
     assert config.database_url == ""  # the SDL's SQLite file in --data-dir, not in from-env
-    assert System(config)._env()["UAVORAN_DATA_DIR"] == str(tmp_path / "opt")
-    assert "UAVORAN_DATABASE_URL" not in System(config)._env()
+    assert System(config)._env("sdl")["UAVORAN_DATA_DIR"] == str(tmp_path / "opt")
+    assert "UAVORAN_DATABASE_URL" not in System(config)._env("sdl")
 
 
 @pytest.mark.parametrize(
