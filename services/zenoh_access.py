@@ -65,12 +65,26 @@ class Grant:
     key_exprs: tuple[str, ...]
 
 
-_PUBLISH = ("put", "liveliness_token", "declare_queryable", "reply")
-"""What an advanced publisher sends: samples and heartbeats, its token, its cache's
-queryable and replies."""
-_SUBSCRIBE = ("declare_subscriber", "declare_liveliness_subscriber", "liveliness_query", "query")
-"""What an advanced subscriber sends: its subscription, publisher detection, and history
-queries to the publishers' caches."""
+def _publisher(*key_exprs: str) -> list[Grant]:
+    """What an advanced publisher on these keys sends: samples (and heartbeats under its
+    keys), and under its keys only its liveliness token, its cache's queryable and replies."""
+    cache = tuple(f"{key}/{ADVANCED}" for key in key_exprs)
+    return [
+        Grant(("put",), tuple(_with_cache(*key_exprs))),
+        Grant(("liveliness_token", "declare_queryable", "reply"), cache),
+    ]
+
+
+def _subscriber(*key_exprs: str) -> list[Grant]:
+    """What an advanced subscriber of these keys sends: its subscriptions (samples and
+    heartbeats), and under the publishers' keys their detection and history queries."""
+    cache = tuple(f"{key}/{ADVANCED}" for key in key_exprs)
+    return [
+        Grant(("declare_subscriber",), tuple(_with_cache(*key_exprs))),
+        Grant(("declare_liveliness_subscriber", "liveliness_query", "query"), cache),
+    ]
+
+
 _SDL_READS = (
     f"{keys.ROOT}/sdl/models/**",
     f"{keys.ROOT}/sdl/scenarios/**",
@@ -83,39 +97,31 @@ def grants(role: str) -> list[Grant]:
     any_uav = keys.ANY
     if role == "sdl":
         return [
-            Grant(_PUBLISH, tuple(_with_cache(keys.registry_events()))),
+            *_publisher(keys.registry_events()),
             Grant(("declare_queryable", "reply"), (f"{keys.ROOT}/sdl/**",)),
-            Grant(
-                _SUBSCRIBE,
-                tuple(
-                    _with_cache(
-                        keys.uav_telemetry(any_uav),
-                        keys.uav_mission(any_uav),
-                        keys.uav_mission_result(any_uav),
-                    )
-                ),
+            *_subscriber(
+                keys.uav_telemetry(any_uav),
+                keys.uav_mission(any_uav),
+                keys.uav_mission_result(any_uav),
             ),
         ]
     if role == "rapp":
         return [
-            Grant(_PUBLISH, tuple(_with_cache(keys.uav_mission(any_uav)))),
+            *_publisher(keys.uav_mission(any_uav)),
+            *_subscriber(
+                keys.uav_mission_status(any_uav),
+                keys.uav_mission_result(any_uav),
+                keys.uav_telemetry(any_uav),
+            ),
             Grant(
-                _SUBSCRIBE,
-                (
-                    *_with_cache(
-                        keys.uav_mission_status(any_uav),
-                        keys.uav_mission_result(any_uav),
-                        keys.uav_telemetry(any_uav),
-                    ),
-                    keys.uav_alive(any_uav),
-                ),
+                ("declare_liveliness_subscriber", "liveliness_query"), (keys.uav_alive(any_uav),)
             ),
             Grant(("query",), (f"{keys.ROOT}/sdl/**",)),
         ]
     if role == "xapp":
         return [
             Grant(("declare_queryable", "reply"), (keys.xapp_action(),)),
-            Grant(_SUBSCRIBE, tuple(_with_cache(keys.registry_events()))),
+            *_subscriber(keys.registry_events()),
             Grant(("query",), _SDL_READS),
         ]
     if role == OPERATOR:
@@ -127,11 +133,6 @@ def grants(role: str) -> list[Grant]:
             Grant(("query",), _SDL_READS),
         ]
     uav_id = uav_of(role)
-    own = (
-        keys.uav_telemetry(uav_id),
-        keys.uav_mission_status(uav_id),
-        keys.uav_mission_result(uav_id),
-    )
     uploads = (
         keys.UploadKind.MODELS,
         keys.UploadKind.TRAININGS,
@@ -139,9 +140,13 @@ def grants(role: str) -> list[Grant]:
         keys.UploadKind.TELEMETRY,
     )
     return [
-        Grant(_PUBLISH, tuple(_with_cache(*own))),
+        *_publisher(
+            keys.uav_telemetry(uav_id),
+            keys.uav_mission_status(uav_id),
+            keys.uav_mission_result(uav_id),
+        ),
         Grant(("liveliness_token",), (keys.uav_alive(uav_id),)),
-        Grant(_SUBSCRIBE, tuple(_with_cache(keys.uav_mission(uav_id)))),
+        *_subscriber(keys.uav_mission(uav_id)),
         Grant(
             ("query",),
             (*_SDL_READS, *(keys.sdl_upload(k) for k in uploads), keys.xapp_action()),
