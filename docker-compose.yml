@@ -2,14 +2,18 @@
 # configured through UAVORAN_* variables: each reads its own settings class (docs/services.md).
 #   docker compose up --build                       # dashboard and API on http://localhost:8000
 #   docker compose up --build --scale uav-oru=3     # three UAV agents (ids uav-<container id>)
-# Zenoh clients must log in (user/password): the router accepts the user:password lines of
-# the compose secret zenoh_users ($ZENOH_USERS_FILE, default deploy/zenoh/users.txt), every
-# service logs in with UAVORAN_ZENOH_USER / UAVORAN_ZENOH_PASSWORD. The defaults are public:
-# change both before the router's port 7447 is reachable by anyone else, e.g.
-#   password=$(openssl rand -hex 24)
-#   mkdir -p ~/.config/uavoran && printf 'uavoran:%s\n' "$password" > ~/.config/uavoran/zenoh_users
-#   printf 'ZENOH_USERS_FILE=%s\nUAVORAN_ZENOH_PASSWORD=%s\n' ~/.config/uavoran/zenoh_users \
-#     "$password" >> .env                                # .env: read by docker compose
+# Zenoh clients must log in (user/password), one user per role: sdl, rapp, xapp, uav (every
+# UAV replica) and uavoran (a person's read-only tools: uavoran watch). The router accepts the
+# user:password lines of the compose secret zenoh_users ($ZENOH_USERS_FILE, default
+# deploy/zenoh/users.txt) and holds each user to its role (access control in
+# deploy/zenoh/router.json5). The defaults are public: change them before the router's port
+# 7447 is reachable by anyone else, e.g.
+#   mkdir -p ~/.config/uavoran && : > ~/.config/uavoran/zenoh_users
+#   for role in sdl rapp xapp uav; do p=$(openssl rand -hex 24)
+#     echo "$role:$p" >> ~/.config/uavoran/zenoh_users
+#     echo "ZENOH_$(echo $role | tr a-z A-Z)_PASSWORD=$p" >> .env; done  # .env: read by compose
+#   echo "uavoran:$(openssl rand -hex 24)" >> ~/.config/uavoran/zenoh_users
+#   echo "ZENOH_USERS_FILE=$HOME/.config/uavoran/zenoh_users" >> .env
 name: uav-oran
 
 x-service: &service
@@ -20,8 +24,6 @@ x-service: &service
 x-zenoh-client: &zenoh-client
   UAVORAN_ZENOH_MODE: client
   UAVORAN_ZENOH_CONNECT: tcp/zenoh:7447
-  UAVORAN_ZENOH_USER: ${UAVORAN_ZENOH_USER:-uavoran}
-  UAVORAN_ZENOH_PASSWORD: ${UAVORAN_ZENOH_PASSWORD:-change-me-zenoh-password}
   UAVORAN_LOG_LEVEL: INFO
 
 x-healthcheck: &healthcheck
@@ -66,6 +68,8 @@ services:
     command: ["serve", "sdl"]
     environment:
       <<: *zenoh-client
+      UAVORAN_ZENOH_USER: sdl
+      UAVORAN_ZENOH_PASSWORD: ${ZENOH_SDL_PASSWORD:-change-me-sdl-password}
       UAVORAN_DATABASE_URL: postgresql+psycopg://uavoran:uavoran@postgres:5432/uavoran
       UAVORAN_SDL_HOST: 0.0.0.0
     ports:
@@ -84,6 +88,8 @@ services:
     command: ["serve", "xapp"]
     environment:
       <<: *zenoh-client
+      UAVORAN_ZENOH_USER: xapp
+      UAVORAN_ZENOH_PASSWORD: ${ZENOH_XAPP_PASSWORD:-change-me-xapp-password}
       UAVORAN_XAPP_HOST: 0.0.0.0
     ports:
       - "8001:8001"
@@ -101,6 +107,8 @@ services:
     command: ["serve", "rapp"]
     environment:
       <<: *zenoh-client
+      UAVORAN_ZENOH_USER: rapp
+      UAVORAN_ZENOH_PASSWORD: ${ZENOH_RAPP_PASSWORD:-change-me-rapp-password}
       UAVORAN_RAPP_HOST: 0.0.0.0
       # bearer token of POST /v1/missions and /v1/trainings; empty: generated on the first
       # start into /home/uavoran/data/api_token (docker compose exec non-rt-ric cat ...)
@@ -131,6 +139,8 @@ services:
     command: ["serve", "uav"]
     environment:
       <<: *zenoh-client
+      UAVORAN_ZENOH_USER: uav
+      UAVORAN_ZENOH_PASSWORD: ${ZENOH_UAV_PASSWORD:-change-me-uav-password}
       UAVORAN_UAV_ID: uav-{hostname}
     depends_on:
       zenoh:

@@ -2,8 +2,9 @@
 (Zenoh 1.x ``access_control``), so a part may publish, declare and query only what its role
 needs.
 
-Roles: ``sdl``, ``rapp``, ``xapp``, one ``uav-{id}`` per UAV agent, and ``operator`` (the
-launcher's own session, ``uavoran watch``, a person's tools: it reads, it writes nothing).
+Roles: ``sdl``, ``rapp``, ``xapp``, one ``uav-{id}`` per UAV agent (``uav`` for agents
+whose ids are not known ahead: :data:`ANY_UAV`), and ``operator`` (the launcher's own
+session, ``uavoran watch``, a person's tools: it reads, it writes nothing).
 What each may send into the router (its *ingress*) is :func:`ingress_rules`; what the router
 sends to any of them (its *egress*) is not restricted, since a part receives only what it
 subscribed to, queried, or declared a queryable for, and those are ingress rules. Everything
@@ -12,7 +13,7 @@ else is denied (``default_permission: deny``), every message kind included.
 In words (the full matrix is :func:`matrix`, the table in RELIABILITY.md):
 
 - a UAV publishes only its own telemetry, statuses and results (and their caches), holds
-  only its own liveliness token, subscribes only to its own missions, queries only the
+  (and asks for: its health check) only its own liveliness token, subscribes only to its own missions, queries only the
   SDL's models, scenarios, radio maps and its own uploads' kinds, and the xApp's actions;
 - only the SDL announces models (``oran/v1/registry/events``) and answers ``oran/v1/sdl/**``;
 - only the rApp publishes missions (``oran/v1/uav/*/mission``);
@@ -48,6 +49,10 @@ queryable, heartbeat, liveliness tokens): a verbatim chunk no wildcard matches, 
 names it."""
 OPERATOR = "operator"
 """The read-only role's user name."""
+ANY_UAV = "uav"
+"""The role of UAV agents whose ids are not known ahead (``docker compose --scale``: ids from
+container ids): the UAV rights on every UAV's keys, so one such agent can publish as another.
+``uavoran up`` gives each agent its own ``uav-{id}`` role instead."""
 SERVICES = ("sdl", "rapp", "xapp")
 """The roles of the three services (their user names)."""
 
@@ -93,7 +98,8 @@ _SDL_READS = (
 
 
 def grants(role: str) -> list[Grant]:
-    """What ``role`` (``sdl``, ``rapp``, ``xapp``, ``operator`` or ``uav-{id}``) may send."""
+    """What ``role`` (``sdl``, ``rapp``, ``xapp``, ``operator``, ``uav`` or ``uav-{id}``)
+    may send."""
     any_uav = keys.ANY
     if role == "sdl":
         return [
@@ -145,7 +151,7 @@ def grants(role: str) -> list[Grant]:
             keys.uav_mission_status(uav_id),
             keys.uav_mission_result(uav_id),
         ),
-        Grant(("liveliness_token",), (keys.uav_alive(uav_id),)),
+        Grant(("liveliness_token", "liveliness_query"), (keys.uav_alive(uav_id),)),
         *_subscriber(keys.uav_mission(uav_id)),
         Grant(
             ("query",),
@@ -155,9 +161,14 @@ def grants(role: str) -> list[Grant]:
 
 
 def uav_of(role: str) -> str:
-    """The UAV id of a ``uav-{id}`` role; ValueError for a name that is no role."""
+    """The UAV id of a ``uav-{id}`` role, ``*`` for :data:`ANY_UAV`; ValueError for a name
+    that is no role."""
+    if role == ANY_UAV:
+        return keys.ANY
     if not role.startswith("uav-"):
-        raise ValueError(f"{role!r} is not a role: sdl, rapp, xapp, {OPERATOR} or uav-<id>")
+        raise ValueError(
+            f"{role!r} is not a role: sdl, rapp, xapp, {OPERATOR}, {ANY_UAV} or uav-<id>"
+        )
     return keys.chunk(role, "uav id")
 
 

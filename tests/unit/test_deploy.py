@@ -21,6 +21,7 @@ import pytest
 import yaml
 import zenoh
 
+from services import zenoh_access
 from services.cli import build_system_parser
 from services.healthcheck import CHECKS
 from services.launcher import SystemSettings
@@ -259,6 +260,39 @@ def test_the_router_requires_a_user_password_every_service_has(
         assert line in accepted, f"{name}: its default credentials are not in the dictionary"
         raw = service["environment"]["UAVORAN_ZENOH_PASSWORD"]
         assert DEFAULT.fullmatch(raw), f"{name}: the password must come from the shell / .env"
+
+
+def test_the_routers_access_control_holds_each_service_to_its_role(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """router.json5's access control, as Zenoh reads it, is services.zenoh_access's rules for
+    the users the services log in with (the UAV replicas share the role ``uav``) and the
+    operator's ``uavoran``, which is in the dictionary too."""
+    users = {
+        name: settings_of(service, monkeypatch).zenoh_user
+        for name, service in project_services().items()
+    }
+    assert users == {
+        "shared-data-layer": "sdl",
+        "near-rt-ric": "xapp",
+        "non-rt-ric": "rapp",
+        "uav-oru": zenoh_access.ANY_UAV,
+    }
+    roles = {zenoh_access.OPERATOR: "uavoran", **{user: user for user in users.values()}}
+    read = router_config("access_control")
+    for subject in read["subjects"]:  # (Zenoh fills in the subject fields it was not given)
+        for field in [k for k, v in subject.items() if v is None]:
+            del subject[field]
+    expected = zenoh_access.access_control(roles)
+    by_id = lambda config: {  # noqa: E731 (the order of the roles is no matter)
+        (part, entry["id"]): entry
+        for part in ("rules", "subjects", "policies")
+        for entry in config[part]
+    }
+    assert by_id(read) == by_id(expected)
+    assert (read["enabled"], read["default_permission"]) == (True, "deny")
+    accepted = {line.split(":", 1)[0] for line in dictionary_file().read_text().splitlines()}
+    assert accepted == set(roles.values())
 
 
 def test_the_router_configuration_runs_and_refuses_clients_without_credentials(
