@@ -20,6 +20,7 @@ import numpy as np
 import zenoh
 from tqdm import tqdm
 
+from services.catch_up import CatchUp
 from services.launcher import System
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
@@ -58,7 +59,9 @@ class DemoOptions:
 
 
 class MissionWatch:
-    """Collects one mission's status, telemetry and result from Zenoh, with progress bars."""
+    """Collects one mission's status, telemetry and result from Zenoh, with progress bars;
+    the flight steps missed while the link was down are caught up from the SDL
+    (:mod:`services.catch_up`)."""
 
     def __init__(self, session: zenoh.Session, uav_id: str) -> None:
         self.mission_id = ""
@@ -68,6 +71,7 @@ class MissionWatch:
         self.done = threading.Event()
         self._bars: dict[str, tqdm] = {}
         self._lock = threading.Lock()
+        self._catch_up = CatchUp(session, self._add_telemetry)
         self._subscribers = [
             session.declare_subscriber(keys.uav_mission_status(uav_id), self._on_status),
             session.declare_subscriber(keys.uav_telemetry(uav_id), self._on_telemetry),
@@ -103,8 +107,14 @@ class MissionWatch:
         t = self._decode(Telemetry, sample)
         if t is None or t.mission_id != self.mission_id:
             return
+        self._add_telemetry(t)
+        self._catch_up.seen(t)
+
+    def _add_telemetry(self, t: Telemetry) -> None:
+        """A flight step, live or caught up from the SDL (in the step order it had)."""
         with self._lock:
             self.telemetry.append(t)
+            self.telemetry.sort(key=lambda sample: sample.step)
             self._bar("flight", None, "step").update(1)
 
     def _on_result(self, sample: zenoh.Sample) -> None:
@@ -125,6 +135,7 @@ class MissionWatch:
         """Stop listening and close the bars."""
         for subscriber in self._subscribers:
             subscriber.undeclare()
+        self._catch_up.close()
         for bar in self._bars.values():
             bar.close()
 

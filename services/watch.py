@@ -1,5 +1,8 @@
 """``uavoran watch [UAV_ID]``: telemetry and mission status printed live, one line each (or,
-with ``--json``, one JSON object per event, for scripts)."""
+with ``--json``, one JSON object per event, for scripts). Steps missed while the link to the
+router was down are asked from the Shared Data Layer when it comes back and printed then,
+marked "from the SDL" (``"from_sdl": true``); steps the SDL does not have either are said so
+(:mod:`services.catch_up`)."""
 
 from __future__ import annotations
 
@@ -9,6 +12,7 @@ from collections.abc import Callable
 import zenoh
 from google.protobuf.message import Message
 
+from services.catch_up import CatchUp
 from uavoran.jsonio import strict_json
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, to_dict
@@ -51,9 +55,10 @@ def status_line(s: MissionStatus) -> str:
     return f"{s.uav_id} {s.mission_id} {phase}" + (f" ({', '.join(extra)})" if extra else "")
 
 
-def json_line(kind: str, message: Message) -> str:
-    """One event as a strict JSON object: ``{"event": kind, ...the message's fields}``."""
-    return strict_json({"event": kind, **to_dict(message)}, sort_keys=False)
+def json_line(kind: str, message: Message, **extra: object) -> str:
+    """One event as a strict JSON object: ``{"event": kind, ...the message's fields}``, then
+    ``extra``."""
+    return strict_json({"event": kind, **to_dict(message), **extra}, sort_keys=False)
 
 
 def watch(
@@ -75,16 +80,34 @@ def watch(
             return strict_json({"event": "dropped", "key": str(sample.key_expr), "error": str(exc)})
         return f"dropped a sample on {sample.key_expr}: {exc}"
 
+    def shown(t: Telemetry, from_sdl: bool = False) -> None:
+        if as_json:
+            out(json_line("telemetry", t, **({"from_sdl": True} if from_sdl else {})))
+        else:
+            out(telemetry_line(t) + (" (from the SDL)" if from_sdl else ""))
+        seen[0] += 1
+        if count and seen[0] >= count:
+            stop.set()
+
+    def lost(uav: str, mission: str, steps: list[int]) -> None:
+        if as_json:
+            out(
+                strict_json({"event": "lost", "uav_id": uav, "mission_id": mission, "steps": steps})
+            )
+        else:
+            span = f"{steps[0]}-{steps[-1]}"
+            out(f"{uav} {mission}: {len(steps)} steps ({span}) not in the SDL either")
+
+    catch_up = CatchUp(session, lambda t: shown(t, from_sdl=True), lost)
+
     def on_telemetry(sample: zenoh.Sample) -> None:
         try:
             t = decode(Telemetry, sample.payload, sample.encoding)
         except WireError as exc:
             out(dropped(sample, exc))
             return
-        out(json_line("telemetry", t) if as_json else telemetry_line(t))
-        seen[0] += 1
-        if count and seen[0] >= count:
-            stop.set()
+        shown(t)
+        catch_up.seen(t)
 
     def on_status(sample: zenoh.Sample) -> None:
         try:
@@ -103,4 +126,5 @@ def watch(
     finally:
         for subscriber in subscribers:
             subscriber.undeclare()
+        catch_up.close()
     return seen[0]

@@ -13,8 +13,9 @@ else is denied (``default_permission: deny``), every message kind included.
 In words (the full matrix is :func:`matrix`, the table in RELIABILITY.md):
 
 - a UAV publishes only its own telemetry, statuses and results (and their caches), holds
-  (and asks for: its health check) only its own liveliness token, subscribes only to its own missions, queries only the
-  SDL's models, scenarios, radio maps and its own uploads' kinds, and the xApp's actions;
+  (and asks for: its health check) only its own liveliness token, subscribes only to its
+  own missions, queries only the SDL's models, scenarios, radio maps and its own uploads'
+  kinds, and the xApp's actions;
 - only the SDL announces models (``oran/v1/registry/events``) and answers ``oran/v1/sdl/**``;
 - only the rApp publishes missions (``oran/v1/uav/*/mission``);
 - only the xApp answers ``oran/v1/xapp/action``.
@@ -95,6 +96,8 @@ _SDL_READS = (
     f"{keys.ROOT}/sdl/scenarios/**",
     f"{keys.ROOT}/sdl/radiomaps/**",
 )
+_SDL_TELEMETRY = f"{keys.ROOT}/sdl/telemetry/**"
+"""The stored telemetry: what a viewer whose link was down asks for."""
 
 
 def grants(role: str) -> list[Grant]:
@@ -136,7 +139,7 @@ def grants(role: str) -> list[Grant]:
                 ("declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"),
                 (f"{keys.ROOT}/**",),
             ),
-            Grant(("query",), _SDL_READS),
+            Grant(("query",), (*_SDL_READS, _SDL_TELEMETRY)),
         ]
     uav_id = uav_of(role)
     uploads = (

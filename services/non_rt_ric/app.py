@@ -81,7 +81,7 @@ class NonRtRic(Service):
             MissionBoard(session, Journal(self.settings.data_dir / MISSIONS_JOURNAL)),
             MissionBoard.close,
         )
-        self.uav_feed = UavFeed(session)
+        self.uav_feed = UavFeed(session, on_caught_up=self.missions.track_telemetry)
         self.undeclare_on_stop([*self.missions.declare(), *self.uav_feed.declare()])
         if self._rest:
             token = api_token(self.settings, create=True)

@@ -41,8 +41,9 @@ def test_a_training_the_killed_rapp_was_running_is_listed_failed_after_its_resta
     assert any(j["id"] != lost["id"] and j["origin"] == "bootstrap" for j in jobs.values())
 
 
-def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:
-    # a 50-sample cache (2.5 s at 20 Hz) and the SDL down 10 s: the steps past it are lost
+def test_telemetry_past_the_cache_is_counted_then_delivered_from_the_outbox(tmp_path) -> None:
+    # a 50-sample cache (2.5 s at 20 Hz) and the SDL down 10 s: the steps past the cache are
+    # noted missing (counted, logged), then delivered by the UAV's outbox when it lands
     config = small_system(
         tmp_path,
         UAVORAN_UAV_STEP_INTERVAL_MS=str(FAST_STEP_MS),
@@ -51,9 +52,15 @@ def test_telemetry_lost_past_the_cache_is_counted(tmp_path) -> None:
     lines: list[str] = []
     with System(config, out=lines.append) as system:
         flight = fly_through(system, sdl_down(10.0), lines)
-    print(f"sdl down 10 s, cache 50: {flight.sent} sent, {len(flight.stored)} stored")
-    assert flight.lost > 0 and len(set(flight.stored)) == len(flight.stored)
-    assert flight.health["telemetry"]["missing_steps"] == flight.lost, "\n".join(lines[-40:])
+    telemetry = flight.health["telemetry"]
+    print(
+        f"sdl down 10 s, cache 50: {flight.sent} sent, {len(flight.stored)} stored, "
+        f"{telemetry['missing_steps']} noted missing, {telemetry['recovered']} recovered"
+    )
+    assert flight.lost == 0 and len(set(flight.stored)) == len(flight.stored)
+    assert telemetry["missing_steps"] > 0, "\n".join(lines[-40:])  # the cache lost them
+    assert telemetry["uploaded"] == flight.sent  # the outbox's batch: the whole flight
+    assert telemetry["recovered"] >= telemetry["missing_steps"]  # each one it noted came
     assert any("missing" in line and "steps" in line for line in lines)
 
 

@@ -47,12 +47,16 @@ SCENARIO_PARAM = "scenario"
 WEIGHTS_PARAM = "weights"
 """Selector parameter of model queries: ``weights=false`` answers the metadata only."""
 
+AFTER_STEP_PARAM = "after_step"
+"""Selector parameter of telemetry queries: the steps after this one (default -1: all)."""
+
 _UAV = f"{ROOT}/uav"
 _SDL = f"{ROOT}/sdl"
 _SDL_MODELS = f"{_SDL}/models"
 _SDL_UPLOAD = f"{_SDL}/upload"
 _SDL_RADIOMAPS = f"{_SDL}/radiomaps"
 _SDL_SCENARIOS = f"{_SDL}/scenarios"
+_SDL_TELEMETRY = f"{_SDL}/telemetry"
 _BAD_CHUNK = re.compile(r"[/*$?#\s\x00-\x1f\x7f-\x9f]")
 _DOTS = (".", "..")
 
@@ -163,6 +167,26 @@ def sdl_scenario(scenario: str) -> str:
     """``oran/v1/sdl/scenarios/{scenario}``: a registered Scenario with its radio map
     (queryable); ``sdl_scenario(ANY)`` lists the registered ones, without their maps."""
     return f"{_SDL_SCENARIOS}/{chunk(scenario, 'scenario', wildcard=True)}"
+
+
+def sdl_telemetry(uav_id: str, mission_id: str, after_step: int | None = None) -> str:
+    """``oran/v1/sdl/telemetry/{uav_id}/{mission_id}``: the stored telemetry of a mission,
+    one TelemetryBatch in step order (queryable); with ``after_step``, the steps after it
+    (what a viewer whose link was down missed)."""
+    uav = chunk(uav_id, "uav id", wildcard=True)
+    key = f"{_SDL_TELEMETRY}/{uav}/{chunk(mission_id, 'mission id', wildcard=True)}"
+    return key if after_step is None else f"{key}?{AFTER_STEP_PARAM}={int(after_step)}"
+
+
+def telemetry_query_of(key_expr: str | zenoh.KeyExpr) -> tuple[str, str]:
+    """The ``(uav_id, mission_id)`` of an ``oran/v1/sdl/telemetry/{uav_id}/{mission_id}``
+    key; WireError otherwise."""
+    prefix = f"{_SDL_TELEMETRY}/"
+    key = str(key_expr)
+    parts = key[len(prefix) :].split("/") if key.startswith(prefix) else []
+    if len(parts) != 2:
+        raise WireError(f"{key!r} is not a telemetry key ({prefix}{{uav_id}}/{{mission_id}})")
+    return chunk(parts[0], "uav id"), chunk(parts[1], "mission id")
 
 
 def scenario_of(key_expr: str | zenoh.KeyExpr) -> str:

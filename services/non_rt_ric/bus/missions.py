@@ -156,7 +156,7 @@ class MissionBoard:
         ]
         declared: list[Any] = [
             self._session.declare_subscriber(
-                keys.uav_telemetry(keys.ANY), decoding(Telemetry, self._on_telemetry)
+                keys.uav_telemetry(keys.ANY), decoding(Telemetry, self.track_telemetry)
             )
         ]
         for key, message_type, handler in durable_routes:
@@ -230,7 +230,9 @@ class MissionBoard:
             if tracked.phase.final:
                 self._journal.append(_entry(tracked))
 
-    def _on_telemetry(self, uav_id: str, sample: Telemetry) -> None:
+    def track_telemetry(self, uav_id: str, sample: Telemetry) -> None:
+        """Follow a mission's flight: its phase and its positions so far (live, or caught
+        up from the SDL by the UAV feed)."""
         with self._tracked(uav_id, sample.uav_id, sample.mission_id) as tracked:
             if tracked is None:
                 return

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 import zenoh
 from google.protobuf.message import Message
 
+from services.catch_up import CatchUp
 from services.non_rt_ric.bus.missions import decoding
 from uavoran.jsonio import strict_json
 from uavoran.wire import keys
@@ -95,15 +96,26 @@ class UavFeed:
         queue_size: events each listener may lag behind.
     """
 
-    def __init__(self, session: zenoh.Session, *, queue_size: int = QUEUE_SIZE) -> None:
+    def __init__(
+        self,
+        session: zenoh.Session,
+        *,
+        queue_size: int = QUEUE_SIZE,
+        on_caught_up: Callable[[str, Telemetry], None] | None = None,
+    ) -> None:
         self._session = session
         self._queue_size = queue_size
+        self._on_caught_up = on_caught_up
+        self._catch_up: CatchUp | None = None
         self._listeners: set[Listener] = set()
         self._lock = threading.Lock()
         self._closed = False
 
     def declare(self) -> list[zenoh.Subscriber]:
-        """Subscribe to every UAV's telemetry, mission status and mission result."""
+        """Subscribe to every UAV's telemetry, mission status and mission result; telemetry
+        missed while the link was down is caught up from the SDL (:mod:`services.catch_up`)
+        and relayed, and told to ``on_caught_up``."""
+        self._catch_up = CatchUp(self._session, self._caught_up)
         routes: list[tuple[str, str, type[Message]]] = [
             (keys.uav_telemetry(keys.ANY), "telemetry", Telemetry),
             (keys.uav_mission_status(keys.ANY), "status", MissionStatus),
@@ -149,12 +161,19 @@ class UavFeed:
             return len(self._listeners)
 
     def close(self) -> None:
-        """End every listener's stream and take no new one."""
+        """End every listener's stream and take no new one; stop catching up."""
         with self._lock:
             self._closed = True
             listeners = list(self._listeners)
         for listener in listeners:
             listener.offer(None)
+        if self._catch_up is not None:
+            self._catch_up.close()
+
+    def _caught_up(self, sample: Telemetry) -> None:
+        self._relay("telemetry")(sample.uav_id, sample)
+        if self._on_caught_up is not None:
+            self._on_caught_up(sample.uav_id, sample)
 
     def _relay(self, kind: str) -> Callable[[str, Message], None]:
         def relay(uav_id: str, message: Message) -> None:
@@ -166,5 +185,7 @@ class UavFeed:
                 listeners = list(self._listeners)
             for listener in listeners:
                 listener.offer(event)
+            if kind == "telemetry" and self._catch_up is not None:
+                self._catch_up.seen(message)  # type: ignore[arg-type]
 
         return relay

@@ -254,7 +254,11 @@ function connectStream() {
   on("telemetry", onTelemetry);
   on("status", refreshMissionsSoon);
   on("result", onResult);
-  stream.onopen = () => { badge.dataset.state = "live"; badge.textContent = "telemetry: live"; };
+  stream.onopen = () => { // (again after a broken link: what it missed comes from the rApp)
+    badge.dataset.state = "live";
+    badge.textContent = "telemetry: live";
+    refreshMissionsSoon();
+  };
   stream.onerror = () => {
     badge.dataset.state = stream.readyState === EventSource.CLOSED ? "down" : "connecting";
     badge.textContent = "telemetry: reconnecting…";

@@ -26,7 +26,8 @@ class Health(BaseModel):
         "duplicates (received again, stored once), rejected, failed (a write that failed), "
         "missing_steps (steps of a mission never received: past the UAVs' caches) and "
         "zenoh_missed (samples Zenoh's miss detection reported lost for good), uploaded "
-        "(samples received in UAV agents' acknowledged batch uploads)",
+        "(samples received in UAV agents' acknowledged batch uploads) and recovered (the rows "
+        "those uploads added: steps the live stream lacked, delivered from a UAV's outbox)",
     )
 
 

@@ -30,7 +30,11 @@ from sqlalchemy.exc import IntegrityError
 from sqlalchemy.orm import Session, sessionmaker
 
 from services.shared_data_layer.bus.announcer import Announcer
-from services.shared_data_layer.bus.replies import model_artifact, scenario_message
+from services.shared_data_layer.bus.replies import (
+    model_artifact,
+    scenario_message,
+    telemetry_message,
+)
 from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
@@ -43,6 +47,10 @@ from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Error, RadioMap, TelemetryBatch, UploadAck
 
 log = logging.getLogger(__name__)
+
+TELEMETRY_REPLY_SAMPLES = 5000
+"""Telemetry samples one reply of ``oran/v1/sdl/telemetry/...`` carries at most (about
+600 kB: a long flight takes a few queries)."""
 
 Handler = Callable[[zenoh.Query], None]
 
@@ -85,6 +93,7 @@ class SdlQueryables:
             keys.sdl_radiomap(keys.ANY): self.on_radiomap,
             keys.sdl_scenario(keys.ANY): self.on_scenario,
             keys.sdl_upload_any(): self.on_upload,
+            keys.sdl_telemetry(keys.ANY, keys.ANY): self.on_telemetry,
         }
         self._events = durable.declare_publisher(
             self._zenoh, keys.registry_events(), REGISTRY_EVENTS_CACHE_SAMPLES
@@ -144,6 +153,29 @@ class SdlQueryables:
             duplicate=written == 0,
             size_bytes=len(payload),
         )
+
+    def on_telemetry(self, query: zenoh.Query) -> None:
+        """The stored telemetry of one mission after ``after_step``, one TelemetryBatch of
+        at most :data:`TELEMETRY_REPLY_SAMPLES` samples in step order (ask again after its
+        last step for more)."""
+        uav_id, mission_id = keys.telemetry_query_of(query.key_expr)
+        raw = query.parameters.get(keys.AFTER_STEP_PARAM) or "-1"
+        try:
+            after_step = int(raw)
+        except ValueError:
+            raise Rejected(
+                Error.CODE_INVALID_ARGUMENT, f"after_step {raw[:20]!r} is not an integer"
+            ) from None
+        with self._sessions() as session:
+            rows = reads.telemetry(
+                session,
+                mission_id,
+                uav_id=uav_id,
+                after_step=max(-1, min(after_step, 2**31 - 1)),
+                limit=TELEMETRY_REPLY_SAMPLES,
+            )
+            batch = TelemetryBatch(samples=[telemetry_message(row) for row in rows])
+        reply(query, batch)
 
     def on_model(self, query: zenoh.Query) -> None:
         """ModelArtifact of one model, or of the latest (of a scenario); on

@@ -2,9 +2,16 @@
 
 from __future__ import annotations
 
-from services.shared_data_layer.storage.tables import ModelRow, ScenarioRow
+from services.shared_data_layer.storage.tables import ModelRow, ScenarioRow, TelemetryRow
 from uavoran.jsonio import strict_json
-from uavoran.wire.messages import Area, ModelArtifact, ModelRegistered, RadioMap, Scenario
+from uavoran.wire.messages import (
+    Area,
+    ModelArtifact,
+    ModelRegistered,
+    RadioMap,
+    Scenario,
+    Telemetry,
+)
 
 
 def model_artifact(row: ModelRow, *, weights: bool) -> ModelArtifact:
@@ -49,3 +56,10 @@ def scenario_message(row: ScenarioRow, radio_map: bytes | None) -> Scenario:
     if radio_map is not None:
         message.radio_map.CopyFrom(RadioMap.FromString(radio_map))
     return message
+
+
+def telemetry_message(row: TelemetryRow) -> Telemetry:
+    """The Telemetry sample a stored row was made of."""
+    return Telemetry(
+        **{field.name: getattr(row, field.name) for field in Telemetry.DESCRIPTOR.fields}
+    )

@@ -46,9 +46,10 @@ class TelemetryStats:
     """Counters since start: samples received, rows written, samples received again (not
     written twice), refused, lost to a failed write, steps missing from a mission's
     telemetry (never received: past the UAV's cache), samples Zenoh's sample-miss
-    detection reported lost for good (the publisher's cache no longer held them), and
-    samples received in acknowledged batch uploads (UAV agents' outboxes; their new rows
-    count in ``written``)."""
+    detection reported lost for good (the publisher's cache no longer held them), samples
+    received in acknowledged batch uploads (UAV agents' outboxes), and the rows those uploads
+    added (steps the live stream had lacked: a step counted in ``missing_steps`` and then
+    delivered by the UAV's outbox is in both; the new rows count in ``written`` too)."""
 
     received: int = 0
     written: int = 0
@@ -58,6 +59,7 @@ class TelemetryStats:
     missing_steps: int = 0
     zenoh_missed: int = 0
     uploaded: int = 0
+    recovered: int = 0
 
 
 def telemetry_row(key_expr: str, payload: bytes, encoding: str) -> dict[str, Any]:
@@ -263,6 +265,7 @@ class TelemetryWriter:
             written = self._insert(rows)
         with self._count_lock:
             self.stats.uploaded += len(rows)
+            self.stats.recovered += written
         return written
 
     def _check_steps(self, session: Session, rows: list[dict[str, Any]]) -> None:

@@ -120,3 +120,56 @@ def test_watch_json_prints_one_strict_object_per_event() -> None:
     assert events["status"]["phase"] == "PHASE_FLYING" and events["status"]["mission_id"] == "m-9"
     assert events["telemetry"]["step"] == 4 and events["telemetry"]["sinr_db"] is None
     assert "oran/v1/uav/uav-2/telemetry" in events["dropped"]["key"]
+
+
+def test_watch_catches_up_from_the_sdl_on_what_it_missed_while_its_link_was_down(
+    tmp_path,
+) -> None:
+    # the SDL and the UAV behind the central router; the watcher behind a site router whose
+    # link goes down for a while
+    from services.shared_data_layer.app import SharedDataLayer
+    from services.shared_data_layer.settings import SdlSettings
+    from tests.support.loopback import RestartableRouter
+
+    with zenoh_router() as (_central, endpoint), RestartableRouter(connect=[endpoint]) as site:
+        settings = client_settings(
+            endpoint,
+            SdlSettings,
+            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+            data_dir=tmp_path,
+            telemetry_flush_interval_s=0.05,
+        )
+        with SharedDataLayer(settings, rest=False) as sdl:
+            watcher = open_session(client_settings(site.endpoint))
+            publisher = open_session(client_settings(endpoint))
+            lines: list[str] = []
+            stop = threading.Event()
+            thread = threading.Thread(target=watch, args=(watcher, "uav-2", lines.append, stop))
+            thread.start()
+            try:
+                assert wait_until(lambda: _subscribed(publisher, "uav-2"))
+                _fly(publisher, range(5))
+                assert wait_until(lambda: len(lines) == 5), lines
+                site.close()  # the watcher's link is down: steps 5-14 reach the SDL only
+                assert wait_until(lambda: not watcher.info.routers_zid())
+                _fly(publisher, range(5, 15))
+                assert wait_until(lambda: sdl.telemetry.stats.written == 15)
+                site.open()
+                assert wait_until(lambda: len(lines) == 15, timeout_s=30), lines
+                _fly(publisher, range(15, 16))  # live again
+                assert wait_until(lambda: len(lines) == 16), lines
+            finally:
+                stop.set()
+                thread.join()
+                watcher.close()
+                publisher.close()
+    steps = [int(line.split(" step ")[1].split()[0]) for line in lines]
+    assert steps == list(range(16))  # every step once, in order
+    caught_up = [s for s, line in zip(steps, lines, strict=True) if "(from the SDL)" in line]
+    assert caught_up == list(range(5, 15))
+
+
+def _fly(session: zenoh.Session, steps: range) -> None:
+    for step in steps:
+        sample = Telemetry(uav_id="uav-2", mission_id="m-cut", step=step, x_m=10.0 * step)
+        codec.put(session, keys.uav_telemetry("uav-2"), sample)

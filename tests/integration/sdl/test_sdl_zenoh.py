@@ -172,7 +172,7 @@ def test_a_telemetry_batch_is_stored_once_and_acked_after_the_live_samples(
         steps = session.scalars(select(table.c.step).order_by(table.c.step)).all()
     assert steps == list(range(10))
     stats = sdl.telemetry.stats
-    assert (stats.written, stats.uploaded, stats.missing_steps) == (10, 20, 0)
+    assert (stats.written, stats.uploaded, stats.recovered, stats.missing_steps) == (10, 20, 5, 0)
     # a sample that names no UAV refuses the whole batch, with a reason
     batch.samples.add(mission_id="mission-1", step=10)
     with pytest.raises(RemoteError, match="names no uav_id") as refused:

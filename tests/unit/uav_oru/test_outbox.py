@@ -11,7 +11,7 @@ import pytest
 
 from services.uav_oru.outbox import Outbox, outbox_path
 from uavoran.errors import UserError
-from uavoran.wire.messages import Mission, MissionStatus, Telemetry
+from uavoran.wire.messages import Mission, MissionStatus
 
 
 def test_the_outbox_lives_under_the_data_dir_by_uav_id(tmp_path: Path) -> None:
