@@ -180,6 +180,22 @@ def test_a_telemetry_batch_is_stored_once_and_acked_after_the_live_samples(
     assert refused.value.code == Error.CODE_INVALID_ARGUMENT
 
 
+def test_stored_telemetry_is_answered_after_a_step(
+    sdl: SharedDataLayer, client: zenoh.Session
+) -> None:
+    batch = TelemetryBatch(samples=[factories.telemetry(step) for step in (3, 0, 2, 1)])
+    upload(client, Kind.TELEMETRY, batch)
+    everything = request(client, keys.sdl_telemetry("uav-1", "mission-1"), TelemetryBatch)
+    assert [s.step for s in everything.samples] == [0, 1, 2, 3]
+    assert everything.samples[2] == factories.telemetry(2)  # the sample as it was sent
+    later = request(client, keys.sdl_telemetry("uav-1", "mission-1", 1), TelemetryBatch)
+    assert [s.step for s in later.samples] == [2, 3]
+    other = request(client, keys.sdl_telemetry("uav-2", "mission-1"), TelemetryBatch)
+    assert not other.samples
+    with pytest.raises(RemoteError, match="not an integer"):
+        request(client, f"{keys.sdl_telemetry('uav-1', 'mission-1')}?after_step=x", TelemetryBatch)
+
+
 def test_published_missions_and_results_are_stored(
     sdl: SharedDataLayer, client: zenoh.Session
 ) -> None:
