@@ -177,12 +177,13 @@ class Outbox:
         stopped (``Stopped``) or killed before the acknowledgement delivers it on its next
         start (:meth:`replay`)."""
         with self._lock:
-            seq = self._db.execute(
+            cursor = self._db.execute(
                 "INSERT INTO uploads (kind, message) VALUES (?, ?)",
                 (kind.value, message.SerializeToString()),
-            ).lastrowid
+            )
+        assert cursor.lastrowid is not None  # (an INSERT's)
         upload_until_acked(session, kind, message, stop)
-        self._remove("uploads", [seq])
+        self._remove("uploads", [cursor.lastrowid])
 
     def deliver_telemetry(
         self, session: zenoh.Session, mission_id: str | None, stop: threading.Event
