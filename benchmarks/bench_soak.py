@@ -12,10 +12,12 @@ fresh SQLite file or, with ``--postgres URL``, a fresh schema there. For ``--min
   with its parent). A POST the rApp does not answer (it is down, or the SDL behind it is) is
   retried later and is no mission;
 - a chaos loop, seeded (``--seed``, :class:`random.Random`), waits a random time, then
-  SIGKILLs the SDL, the xApp or the rApp and restarts it after a random down time, or
-  closes the Zenoh router for that time, or (PostgreSQL, ``--pg-cluster``) stops PostgreSQL
-  at once (``pg_ctlcluster ... stop -m immediate``) and starts it again; it waits for the
-  part to answer before the next fault. No part is made to die
+  SIGKILLs the SDL, the xApp, the rApp or one UAV agent and restarts it after a random down
+  time, or closes the Zenoh router for that time, or stops the whole system as Ctrl-C on
+  ``uavoran up`` does and starts it again on the same data directory and ports (a launcher
+  restart), or (PostgreSQL, ``--pg-cluster``) stops PostgreSQL at once (``pg_ctlcluster ...
+  stop -m immediate``) and starts it again; it waits for the part to answer before the next
+  fault. No part is made to die
   :data:`~services.launcher.MAX_DEATHS_PER_MINUTE` times within a minute (the launcher's
   rule). A part that dies on its own is logged as a crash and restarted.
 
@@ -35,7 +37,8 @@ settle, and each is checked:
   in both).
 
 Run from the repository root: ``python benchmarks/bench_soak.py [--uavs 10] [--minutes 5]
-[--seed 0] [--postgres URL [--pg-cluster 15/main]] [--log FILE]``.
+[--seed 0] [--fault-gap-s 5 20] [--down-s 1 10] [--postgres URL [--pg-cluster 15/main]]
+[--log FILE]``.
 """
 
 from __future__ import annotations
@@ -77,10 +80,11 @@ FLOWN_PHASES = ("completed", "not_reached")
 """Final phases of a mission that was flown (it has a result)."""
 UNKNOWN = "unknown_to_rapp"
 """The phase of a mission the rApp answers 404 for (it forgot it)."""
-CHAOS_KINDS = ("sdl", "xapp", "rapp", "router")
+CHAOS_KINDS = ("sdl", "xapp", "rapp", "router", "uav", "launcher")
 """What the chaos loop breaks; ``postgres`` joins them on PostgreSQL with ``pg_cluster``."""
 PARTS = ("sdl", "xapp", "rapp")
-"""The chaos kinds that are launcher parts (SIGKILL, then restart)."""
+"""The chaos kinds that are launcher parts (SIGKILL, then restart); ``uav`` SIGKILLs one UAV
+agent drawn at random the same way."""
 HTTP_TIMEOUT_S = 10.0
 """Timeout of each REST read [s]."""
 POST_TIMEOUT_S = 30.0
@@ -180,6 +184,44 @@ class LogSink:
         """Close the file, if any."""
         if self._file is not None:
             self._file.close()
+
+
+# --- the system ----------------------------------------------------------------------------
+
+
+class Launcher:
+    """The running system, which the chaos may restart whole: every attribute is the current
+    :class:`~services.launcher.System`'s (its URLs and ports stay the same across restarts).
+
+    Args:
+        config: what the launcher starts.
+        out: where the parts' log lines go.
+    """
+
+    def __init__(self, config: SystemConfig, out: Callable[[str], None]) -> None:
+        self._out = out
+        self.system = System(config, out=out)
+        self.on_restart: list[Callable[[System], None]] = []
+        """Called with the new system after each restart."""
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.system, name)
+
+    def __enter__(self) -> Launcher:
+        self.system.start()
+        return self
+
+    def __exit__(self, *_exc: object) -> None:
+        self.system.stop()
+
+    def restart(self, down_s: float) -> None:
+        """Stop every part (Ctrl-C on ``uavoran up``), wait ``down_s`` [s], start again."""
+        config = self.system.config
+        self.system.stop()
+        time.sleep(down_s)
+        self.system = System(config, out=self._out).start()
+        for callback in self.on_restart:
+            callback(self.system)
 
 
 # --- the missions --------------------------------------------------------------------------
@@ -299,7 +341,7 @@ class Driver:
     """
 
     def __init__(
-        self, system: System, ledger: Ledger, config: SoakConfig, clock: Callable[[], float]
+        self, system: Launcher, ledger: Ledger, config: SoakConfig, clock: Callable[[], float]
     ) -> None:
         self._system, self._ledger, self._config, self._clock = system, ledger, config, clock
         self._rng = random.Random(f"{config.seed}-missions")
@@ -419,7 +461,7 @@ class Chaos:
     """
 
     def __init__(
-        self, system: System, config: SoakConfig, log: LogSink, clock: Callable[[], float]
+        self, system: Launcher, config: SoakConfig, log: LogSink, clock: Callable[[], float]
     ) -> None:
         self._system, self._config, self._log, self._clock = system, config, log, clock
         self._rng = random.Random(config.seed)
@@ -489,11 +531,14 @@ class Chaos:
             fault.recovered_after_s = round(time.monotonic() - back, 1)
 
     def _break(self, kind: str, down_s: float) -> None:
-        if kind in PARTS:
-            part = self._system.part(kind)
+        if kind in (*PARTS, "uav"):
+            name = kind if kind in PARTS else f"uav-{self._rng.randint(1, self._config.uavs)}"
+            part = self._system.part(name)
             part.kill()
             time.sleep(down_s)
             part.restart()
+        elif kind == "launcher":
+            self._system.restart(down_s)
         elif kind == "router":
             self._system.restart_router(down_s=down_s)
         else:
@@ -517,8 +562,15 @@ class Chaos:
             return url_healthy(system.xapp_url)
         if kind == "rapp":
             return url_healthy(system.rapp_url)
-        if kind == "router":
+        if kind in ("router", "uav"):
             return len(system.alive_uavs()) == self._config.uavs and has_base_model(system)
+        if kind == "launcher":
+            return (
+                url_healthy(system.rapp_url)
+                and url_healthy(system.xapp_url)
+                and len(system.alive_uavs()) == self._config.uavs
+                and has_base_model(system)
+            )
         return url_healthy(system.sdl_url) and has_base_model(system)  # sdl, postgres
 
 
@@ -741,6 +793,11 @@ def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, 
         if distinct < n:
             lost_by_mission[mission_id] = n - distinct
     unflown = {m: t[0] for m, t in stored.telemetry.items() if m not in stored.results}
+    holes = {  # a mission that ended without a result (its UAV restarted) keeps every step
+        m: top + 1 - distinct
+        for m, (_rows, distinct, top) in stored.telemetry.items()
+        if m not in stored.results and distinct < top + 1
+    }
     return {
         "sent": sent,
         "stored": stored_steps,
@@ -749,6 +806,7 @@ def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, 
         "steps_past_the_result": beyond,
         "lost_by_mission": lost_by_mission,
         "rows_of_missions_without_result": unflown,
+        "steps_missing_in_missions_without_result": holes,
         "sdl_health": (health or {}).get("telemetry"),
     }
 
@@ -818,6 +876,9 @@ def checks_of(report: dict[str, Any]) -> dict[str, bool]:
         "stored_once": not sdl["stored_more_than_once"],
         "telemetry_none_lost": telemetry["lost"] == 0,
         "telemetry_none_duplicated": telemetry["duplicated"] == 0,
+        "telemetry_of_unfinished_missions_whole": not telemetry[
+            "steps_missing_in_missions_without_result"
+        ],
         "models_with_parents": models["uploaded"] == models["with_parent"]
         and not models["named_by_results_not_stored"]
         and not models["training_runs_missing"],
@@ -874,7 +935,7 @@ def run_soak(config: SoakConfig, data_dir: Path | None = None) -> dict[str, Any]
         database_url = config.database_url or f"sqlite:///{directory / 'sdl.sqlite3'}"
         log = LogSink(config.log_path)
         try:
-            with System(system_config(config, directory), out=log) as system:
+            with Launcher(system_config(config, directory), out=log) as system:
                 if not wait_for(lambda: has_base_model(system), 600):
                     raise RuntimeError("no base model after 600 s:\n" + "\n".join(log.tail("rapp")))
                 report = _soak(system, config, log, database_url)
@@ -885,7 +946,7 @@ def run_soak(config: SoakConfig, data_dir: Path | None = None) -> dict[str, Any]
     return report
 
 
-def _soak(system: System, config: SoakConfig, log: LogSink, database_url: str) -> dict[str, Any]:
+def _soak(system: Launcher, config: SoakConfig, log: LogSink, database_url: str) -> dict[str, Any]:
     """Drive and break the running ``system`` for ``config.minutes``, settle, check."""
     t0 = time.monotonic()
     since_unix_ms = int(time.time() * 1e3)
@@ -894,7 +955,8 @@ def _soak(system: System, config: SoakConfig, log: LogSink, database_url: str) -
         return time.monotonic() - t0
 
     ledger = Ledger(clock)
-    subscriber = observe_statuses(system, ledger)
+    subscribers = [observe_statuses(system.system, ledger)]
+    system.on_restart.append(lambda new: subscribers.append(observe_statuses(new, ledger)))
     driver = Driver(system, ledger, config, clock)
     chaos = Chaos(system, config, log, clock)
     with _threads(driver.run, chaos.run) as (driver_thread, chaos_thread):
@@ -910,7 +972,7 @@ def _soak(system: System, config: SoakConfig, log: LogSink, database_url: str) -
     stored = drain(database_url, ledger, config.drain_timeout_s)
     board = rapp_board(system)
     _status, health = sdl_json(system, "/health")
-    subscriber.undeclare()
+    subscribers[-1].undeclare()  # (the others went with their sessions)
     report: dict[str, Any] = {
         "benchmark": "fault_soak",
         "machine": machine(),
@@ -984,6 +1046,22 @@ def main() -> int:
         default="15/main",
         help="VERSION/NAME of that server's cluster, for the postgres fault (pg_ctlcluster)",
     )
+    parser.add_argument(
+        "--fault-gap-s",
+        type=float,
+        nargs=2,
+        default=SoakConfig.fault_gap_s,
+        metavar=("MIN", "MAX"),
+        help="wait before each fault, from the moment the last one's part answered [s]",
+    )
+    parser.add_argument(
+        "--down-s",
+        type=float,
+        nargs=2,
+        default=SoakConfig.down_s,
+        metavar=("MIN", "MAX"),
+        help="how long a broken part stays down [s]",
+    )
     parser.add_argument("--finetune-every", type=int, default=5)
     parser.add_argument("--settle-s", type=float, default=180.0)
     parser.add_argument("--log", type=Path, help="write every log line of the parts there")
@@ -993,6 +1071,8 @@ def main() -> int:
         minutes=args.minutes,
         seed=args.seed,
         finetune_every=args.finetune_every,
+        fault_gap_s=tuple(args.fault_gap_s),
+        down_s=tuple(args.down_s),
         settle_timeout_s=args.settle_s,
         log_path=args.log,
     )

@@ -139,6 +139,30 @@ def test_a_restarted_rapp_lists_its_missions_and_catches_up_on_what_ended_meanwh
     assert ended is not None and ended.result is not None and not ended.result.reached
 
 
+def test_a_mission_no_uav_received_is_published_again_by_the_restarted_rapp(
+    router: RestartableRouter, tmp_path: Path
+) -> None:
+    journal = tmp_path / "missions.jsonl"
+    with open_session(client_settings(router.endpoint)) as rapp:
+        board = MissionBoard(rapp, Journal(journal))
+        declared = board.declare()
+        board.publish(tracked("m-unheard"))  # its UAV is not up: only this rApp's cache has it
+        for entity in declared:
+            entity.undeclare()
+        board.close()
+    with open_session(client_settings(router.endpoint)) as uav_session:
+        uav = Uav(uav_session)
+        time.sleep(1.0)
+        assert uav.missions == []  # the cache went with the rApp
+        with open_session(client_settings(router.endpoint)) as rapp:
+            board = MissionBoard(rapp, Journal(journal))
+            declared = board.declare()
+            assert wait_until(lambda: uav.missions == ["m-unheard"], 30)
+            for entity in declared:
+                entity.undeclare()
+            board.close()
+
+
 def test_a_model_registered_while_the_xapps_router_is_closed_becomes_its_latest(
     tmp_path: Path,
 ) -> None:

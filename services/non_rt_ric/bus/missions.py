@@ -8,9 +8,10 @@ Nothing is lost when the rApp or the router restarts: missions are published thr
 advanced publisher per UAV (:mod:`uavoran.wire.durable`, a cache of its last
 :data:`MISSION_CACHE_SAMPLES`), statuses and results are subscribed to with history and
 recovery from the UAVs' caches, and each mission is journaled when published and when final
-(``{data_dir}/rapp_missions.jsonl``), so a restarted rApp lists every mission it published
-and catches up on the statuses and results its UAVs still hold. Telemetry positions are
-followed live only (a plain subscriber: the SDL keeps the whole track)."""
+(``{data_dir}/rapp_missions.jsonl``), so a restarted rApp lists every mission it published,
+catches up on the statuses and results its UAVs still hold, and publishes again the missions
+that are not final (its predecessor's cache of them is gone). Telemetry positions come live
+(a plain subscriber) and, for what the link missed, from the SDL (the UAV feed's catch-up)."""
 
 from __future__ import annotations
 
@@ -163,7 +164,33 @@ class MissionBoard:
             declared += durable.declare_subscriber(
                 self._session, key, decoding(message_type, handler), on_miss=_log_miss
             )
+        self._publish_again()
         return declared
+
+    def _publish_again(self) -> None:
+        """Publish again the journaled missions that are not final: an earlier rApp's cache
+        of them went with it, and a mission its UAV had not received would wait forever. A
+        UAV agent that has it (or had it in hand when it restarted) ignores it; a new one
+        fails it with the reason; one that never got it flies it."""
+        with self._lock:
+            pending = [t.mission for t in self._missions.values() if not t.phase.final]
+        for mission in pending:
+            durable.publish(self._publisher(mission.uav_id), mission)
+        if pending:
+            log.info(
+                "%d missions not final before this rApp started: published again", len(pending)
+            )
+
+    def _publisher(self, uav_id: str) -> zenoh.ext.AdvancedPublisher:
+        """The mission publisher of ``uav_id`` (declared on first use)."""
+        with self._lock:
+            publisher = self._publishers.get(uav_id)
+            if publisher is None:
+                publisher = durable.declare_publisher(
+                    self._session, keys.uav_mission(uav_id), MISSION_CACHE_SAMPLES
+                )
+                self._publishers[uav_id] = publisher
+            return publisher
 
     def close(self) -> None:
         """Undeclare the mission publishers."""
@@ -178,13 +205,7 @@ class MissionBoard:
         with self._lock:
             self._missions[mission.mission_id] = tracked
             self._journal.append(_entry(tracked))
-            publisher = self._publishers.get(mission.uav_id)
-            if publisher is None:
-                publisher = durable.declare_publisher(
-                    self._session, keys.uav_mission(mission.uav_id), MISSION_CACHE_SAMPLES
-                )
-                self._publishers[mission.uav_id] = publisher
-        durable.publish(publisher, mission)
+        durable.publish(self._publisher(mission.uav_id), mission)
         log.info(
             "mission %s published to %s: %s, target (%.0f, %.0f) m",
             mission.mission_id,
