@@ -39,6 +39,7 @@ from uavoran.wire.messages import (
     MissionStatus,
     ModelRegistered,
     Telemetry,
+    TelemetryBatch,
 )
 from uavoran.wire.query import request, upload
 
@@ -111,6 +112,7 @@ QUERIED: dict[str, Message] = {
     keys.sdl_upload(Kind.MISSION_RESULTS): factories.mission_result("x-sweep"),
     keys.sdl_upload(Kind.RADIOMAPS): radiomap_to_proto(factories.radio_map("sweep")),
     keys.sdl_upload(Kind.SCENARIOS): factories.scenario("sweep-city"),
+    keys.sdl_upload(Kind.TELEMETRY): TelemetryBatch(samples=[factories.telemetry(0, UAV)]),
     keys.xapp_action(): ActionRequest(uav_id=UAV, scenario="base", observation=[0.5] * OBS_DIM),
 }
 """Queryables that read their payload: key -> a valid message of the type they expect."""
@@ -181,6 +183,7 @@ SWEPT = {
     "sdl_radiomap": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_scenario": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_upload": "queried: every upload kind gets every garbage",
+    "sdl_telemetry": "queried (no payload read): garbage payloads ignored, bad ids refused",
     "sdl_upload_any": "queried: an unknown upload kind is refused",
     "registry_events": "subscribed: the xApp (hot reload)",
     "xapp_action": "queried: ActionRequest garbage",
@@ -222,6 +225,7 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         keys.sdl_model(seeded.base_model_id, weights=False): seeded.base_model_id,
         keys.sdl_model_latest("env1", weights=False): seeded.env1_model_id,
         keys.sdl_radiomap(seeded.radio_map): seeded.radio_map,
+        keys.sdl_telemetry(UAV, "x-none"): "",  # (an empty batch: nothing stored)
     }
     for key, expected in read_only.items():
         for bad in garbage(Telemetry(uav_id=UAV, step=3)):
@@ -237,6 +241,8 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         "oran/v1/sdl/radiomaps/..",
         "oran/v1/sdl/models/.",
         "oran/v1/sdl/scenarios/..",
+        "oran/v1/sdl/telemetry/../x",
+        "oran/v1/sdl/telemetry/uav-1/..",
     ):
         assert refusal(session, key, Garbage("none", None, None)).code == (
             Error.CODE_INVALID_ARGUMENT

@@ -140,11 +140,13 @@ class SdlQueryables:
         if self._telemetry is None:
             raise Rejected(Error.CODE_UNAVAILABLE, "this SDL stores no telemetry")
         batch = parse(TelemetryBatch, payload)
+        if not batch.samples:
+            raise Rejected(Error.CODE_INVALID_ARGUMENT, "a telemetry batch with no samples")
         try:
             written = self._telemetry.store_batch(batch)
         except DatabaseUnavailable:
             raise Rejected(Error.CODE_UNAVAILABLE, "database unavailable; try again") from None
-        mission = batch.samples[0].mission_id if batch.samples else ""
+        mission = batch.samples[0].mission_id
         log.info("telemetry batch of %s: %d samples, %d new", mission, len(batch.samples), written)
         return UploadAck(
             kind=keys.UploadKind.TELEMETRY.value,
