@@ -186,6 +186,31 @@ def test_a_bad_map_error_is_422_with_a_reason(stack: Stack, field: str, value: A
     assert error["loc"] == ["body", field] and error["msg"]
 
 
+@pytest.mark.parametrize(
+    ("path", "body", "loc"),
+    [
+        ("/v1/missions", {"uav_id": "uav-1", "scenario": "env2", "finetune_episode": 9}, []),
+        (
+            "/v1/missions",
+            {"uav_id": "uav-1", "scenario": "env2", "users": [{"x_m": 1, "y_m": 2, "z_m": 3}]},
+            ["users", 0],
+        ),
+        ("/v1/trainings", {"scenario": "env2", "max_episode": 5}, []),
+        ("/v1/demand", {"scenario": "env2", "users": [{"x_m": 1, "y_m": 2}], "within_m": 9}, []),
+    ],
+)
+def test_an_unknown_key_is_422_naming_it(
+    stack: Stack, path: str, body: dict[str, Any], loc: list[Any]
+) -> None:
+    # a misspelt option would otherwise take its default (a mission of 400 episodes)
+    answer = stack.http.post(path, json=body)
+    assert answer.status_code == 422, answer.text
+    (error,) = answer.json()["detail"]
+    unknown = {"finetune_episode", "z_m", "max_episode", "within_m"}
+    assert error["type"] == "extra_forbidden" and error["loc"][:-1] == ["body", *loc]
+    assert error["loc"][-1] in unknown
+
+
 def status(mission_id: str, uav_id: str, phase: int, **fields: Any) -> MissionStatus:
     return MissionStatus(mission_id=mission_id, uav_id=uav_id, phase=phase, **fields)
 

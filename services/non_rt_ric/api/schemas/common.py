@@ -8,7 +8,7 @@ from __future__ import annotations
 from typing import Annotated, Literal, Self
 
 import numpy as np
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.validation import key_chunk
 from uavoran.env.scenarios import Area
@@ -39,12 +39,16 @@ Id = Annotated[
 class Point(BaseModel):
     """A point on the ground [m], in the scenario's map coordinates."""
 
+    model_config = ConfigDict(extra="forbid")
+
     x_m: Finite
     y_m: Finite
 
 
 class AreaBody(BaseModel):
     """An axis-aligned rectangle [m]."""
+
+    model_config = ConfigDict(extra="forbid")
 
     x_min_m: Finite
     x_max_m: Finite

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from typing import Self
 
-from pydantic import BaseModel, Field, model_validator
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 from services.non_rt_ric.api.schemas.common import (
     MAX_USERS,
@@ -50,7 +50,10 @@ class MissionRequest(MapErrorOptions, DemandOptions):
     """``POST /v1/missions``: the users (``users``), or the area they are in
     (``target_area``: users drawn in it, seeded by ``seed``), or neither (the scenario's
     target area); p* is identified from them and the mission published to the UAV, with the
-    map error its fine-tune and flight fly (``map_error_*``, none by default)."""
+    map error its fine-tune and flight fly (``map_error_*``, none by default). An unknown key
+    is a 422 naming it (a misspelt option would otherwise take its default)."""
+
+    model_config = ConfigDict(extra="forbid")
 
     uav_id: Id
     scenario: ScenarioName

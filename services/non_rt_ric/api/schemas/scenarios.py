@@ -99,7 +99,9 @@ class DemandOptions(BaseModel):
 
 
 class DemandRequest(DemandOptions):
-    """``POST /v1/demand``."""
+    """``POST /v1/demand`` (an unknown key is a 422 naming it)."""
+
+    model_config = ConfigDict(extra="forbid")
 
     scenario: ScenarioName
     users: list[Point] = Field(min_length=1, max_length=MAX_USERS)

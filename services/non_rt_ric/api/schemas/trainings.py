@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any, Literal
 
 from google.protobuf.json_format import MessageToDict
-from pydantic import BaseModel, Field
+from pydantic import BaseModel, ConfigDict, Field
 
 from services.non_rt_ric.api.schemas.common import Id, ScenarioName
 from services.non_rt_ric.training.jobs import Job, JobStatus, StageResult, TrainingOrder
@@ -18,7 +18,9 @@ class TrainingRequest(BaseModel):
     """``POST /v1/trainings``: a training from scratch, a transfer (``base_model_id``), or a
     continual-transfer chain (``chain``: the scenarios to go on to after ``scenario``, each
     warm-started from the model before it; paper Algorithm 1). Budgets left out take the
-    service's defaults."""
+    service's defaults. An unknown key is a 422 naming it."""
+
+    model_config = ConfigDict(extra="forbid")
 
     scenario: ScenarioName
     base_model_id: Id | None = Field(None, description="registered model to warm-start from")
