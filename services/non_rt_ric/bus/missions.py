@@ -269,6 +269,8 @@ class MissionBoard:
             tracked.result = result
             tracked.model_id = result.model_id or tracked.model_id
             tracked.advance(MissionPhase.COMPLETED if result.reached else MissionPhase.NOT_REACHED)
+            if tracked.phase in (MissionPhase.COMPLETED, MissionPhase.NOT_REACHED):
+                tracked.detail = outcome_detail(result)  # (not the flight's "flying ...")
             self._journal.append(_entry(tracked))
             if result.reached:
                 log.info("mission %s completed: target reached", result.mission_id)
@@ -342,6 +344,16 @@ def _from_entry(entry: dict[str, Any]) -> TrackedMission | None:
         )
     except (KeyError, TypeError, ValueError):
         return None
+
+
+def outcome_detail(result: MissionResult) -> str:
+    """The detail of a flown mission's final phase, from its result."""
+    cost = f"cost {result.cost:.1f}" + (
+        f" (optimum {result.optimal_cost:.1f})" if result.HasField("optimal_cost") else ""
+    )
+    if result.reached:
+        return f"reached in {result.steps} steps, {cost}, model {result.model_id}"
+    return f"not reached: {result.steps} steps flown, {cost}, model {result.model_id}"
 
 
 def _log_miss(miss: zenoh.ext.Miss) -> None:

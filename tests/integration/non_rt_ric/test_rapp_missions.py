@@ -297,6 +297,10 @@ def test_a_flight_that_does_not_reach_its_target_ends_not_reached(
     before = stack.http.get("/health").json()["missions"]
     mission_id = post_mission(stack, {"uav_id": uav, "scenario": "env2"})["mission_id"]
     path = f"/v1/missions/{mission_id}"
+    flying = status(
+        mission_id, uav, MissionStatus.PHASE_FLYING, detail="flying the fine-tune x (promoted)"
+    )
+    put(stack.zenoh, keys.uav_mission_status(uav), flying)
     put(stack.zenoh, keys.uav_telemetry(uav), telemetry(mission_id, uav, 0))
     poll(stack.http, path, lambda v: v["status"] == "flying", timeout_s=10)
     result = MissionResult(
@@ -319,6 +323,11 @@ def test_a_flight_that_does_not_reach_its_target_ends_not_reached(
     assert not view["result"]["reached"] and view["result"]["steps"] == 300
     assert view["result"]["model_id"] == BASE_ID and not view["result"]["finetune_promoted"]
     assert view["result"]["finetuned_model_id"] == "env2-ft-withheld"
+    # the detail is the outcome's, not the flight's
+    assert (
+        view["detail"]
+        == f"not reached: 300 steps flown, cost 304.8 (optimum 127.1), model {BASE_ID}"
+    )
     warnings = [r for r in caplog.records if r.levelname == "WARNING" and mission_id in r.message]
     assert warnings and "NOT REACHED" in warnings[0].message, caplog.text
 
