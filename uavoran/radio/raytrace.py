@@ -34,8 +34,12 @@ module, :data:`SHIPPED_DIR` and :func:`load_shipped` (the precomputed maps shipp
 
 from __future__ import annotations
 
+import functools
 import math
 import os
+import signal
+import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -213,10 +217,47 @@ def load_shipped(name: str) -> RadioMap:
 
 
 # ---------------------------------------------------------------------- sionna plumbing
+@functools.cache
+def _llvm_backend_problem(variant: str, libllvm: str) -> str | None:
+    """Why Dr.Jit's LLVM backend cannot start here, found in a child process (None: it
+    can). Dr.Jit aborts the whole process on a libLLVM older than it needs (14 and 15, which
+    Chromium's mesa brings, load and then abort), so it is tried where an abort costs
+    nothing. ``libllvm``: the DRJIT_LIBLLVM_PATH the child gets ("" for none)."""
+    code = (
+        f"import drjit as dr, mitsuba; mitsuba.set_variant({variant!r})\n"
+        "from drjit.llvm import Float\n"
+        "a = dr.arange(Float, 8); dr.eval(a)\n"
+        "version = '.'.join(map(str, dr.detail.llvm_version()))\n"
+        "if dr.detail.llvm_version()[0] < 16:\n"
+        "    raise SystemExit(f'Dr.Jit loaded libLLVM {version}: it needs libLLVM >= 16')\n"
+        "dr.eval(dr.minimum(a, 1.0 - a))  # (what LLVM 14 and 15 abort on)\n"
+    )
+    env = {**os.environ, "DRJIT_LIBLLVM_PATH": libllvm} if libllvm else dict(os.environ)
+    try:
+        child = subprocess.run(
+            [sys.executable, "-c", code], env=env, capture_output=True, text=True, timeout=300
+        )
+    except subprocess.TimeoutExpired:
+        return "Dr.Jit did not start within 300 s"
+    if child.returncode == 0:
+        return None
+    which = libllvm or "the one it finds first"
+    if child.returncode < 0:
+        name = signal.Signals(-child.returncode).name
+        return f"Dr.Jit was killed by {name} loading libLLVM ({which}): it needs libLLVM >= 16"
+    lines = child.stderr.strip().splitlines()
+    return f"{lines[-1]} ({which})" if lines else f"Dr.Jit exited with status {child.returncode}"
+
+
 def _import_sionna(variant: str = MITSUBA_VARIANT) -> tuple[Any, Any, Any]:
-    """Import ``(mitsuba, drjit, sionna.rt)`` with a CPU variant set, or raise a clear error."""
+    """Import ``(mitsuba, drjit, sionna.rt)`` with a CPU variant set, or raise a clear error
+    (a libLLVM Dr.Jit would abort on is found in a child process first)."""
     if os.path.isfile(LIBLLVM_PATH):
         os.environ.setdefault("DRJIT_LIBLLVM_PATH", LIBLLVM_PATH)
+    if "drjit" not in sys.modules:  # (once loaded, Dr.Jit's backend is the one it has)
+        problem = _llvm_backend_problem(variant, os.environ.get("DRJIT_LIBLLVM_PATH", ""))
+        if problem is not None:
+            raise RaytracingUnavailableError(f"{INSTALL_HINT} (cause: {problem})")
     try:
         import drjit as dr
         import mitsuba as mi

@@ -1,5 +1,6 @@
 """Ray-traced city maps: the shipped maps (no Sionna needed) and small real ray-tracing runs."""
 
+import glob
 import os
 import subprocess
 import sys
@@ -120,6 +121,27 @@ def test_shipped_maps_and_errors_without_sionna():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip().endswith("ok")
+
+
+OLD_LIBLLVM = sorted(glob.glob("/usr/lib/x86_64-linux-gnu/libLLVM-1[45].so"))
+"""A libLLVM older than Dr.Jit needs (Chromium's mesa brings 14 and 15)."""
+
+
+@pytest.mark.skipif(not OLD_LIBLLVM, reason="no libLLVM 14 or 15 on this machine")
+@pytest.mark.skipif(raytrace.sionna_rt_version() is None, reason="Sionna RT is not installed")
+def test_an_old_libllvm_is_one_error_line_not_an_abort(tmp_path):
+    # Dr.Jit loads libLLVM 14/15 and aborts the process (134, an LLVM dump): the command
+    # finds it out in a child first and says so in one line, exit status 2
+    env = {**os.environ, "DRJIT_LIBLLVM_PATH": OLD_LIBLLVM[-1]}
+    code = "from services.cli import main; raise SystemExit(main())"
+    command = ["radiomap", "raytrace", "--scene", "munich", "--out", str(tmp_path / "m.npz")]
+    run = subprocess.run(
+        [sys.executable, "-c", code, *command], env=env, capture_output=True, text=True
+    )
+    lines = run.stderr.strip().splitlines()
+    assert run.returncode == 2, run.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("error: ray tracing needs"), lines
+    assert "it needs libLLVM >= 16" in lines[0] and OLD_LIBLLVM[-1] in lines[0]
 
 
 # ---------------------------------------------------------------------- real ray tracing
