@@ -4,12 +4,10 @@ Importing the package loads nothing else: ``import uavoran.env`` registers the G
 environment ``uavoran/UavTrajectory-v0`` (so a service that needs only the wire, such as the
 Shared Data Layer, never loads Gymnasium or the channel models).
 
-    import gymnasium as gym
     import uavoran
-    import uavoran.env  # registers uavoran/UavTrajectory-v0
 
-    env = gym.make("uavoran/UavTrajectory-v0", scenario="munich")
-    policy = uavoran.load_policy("generalist")  # it reads the default map observation
+    policy = uavoran.load_policy("generalist")  # it reads the map observation
+    env = policy.make_env(scenario="munich")  # the registered env, reading it
     obs, _ = env.reset(seed=0)
     obs, reward, terminated, truncated, info = env.step(policy(obs))
 """

@@ -258,7 +258,7 @@ def observation_spec(env: EnvConfig, obs_dim: int) -> ObservationSpec:
     the spec shares by name, the offset clip of this version."""
     if env.observation == "map":
         raise ValueError("the map observation is a Dict: no flat Q-network reads it")
-    shared = {n: _frozen(getattr(env, n)) for n in _SHARED_OBSERVATION}
+    shared = {n: _frozen(getattr(env, n)) for n in SHARED_OBSERVATION}
     kind = typing.cast(FlatObservation, env.observation)
     return ObservationSpec(kind=kind, obs_dim=obs_dim, offset_clip=OFFSET_CLIP, **shared)
 
@@ -268,7 +268,7 @@ def _frozen(value: Any) -> Any:
     return tuple(value) if isinstance(value, list) else value
 
 
-_SHARED_OBSERVATION = tuple(
+SHARED_OBSERVATION = tuple(
     f.name for f in dataclasses.fields(ObservationSpec) if f.name in EnvConfig.__dataclass_fields__
 )
 """The observation settings that an :class:`EnvConfig` and an :class:`ObservationSpec` share."""
@@ -309,7 +309,7 @@ def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
     ``config`` said; every other setting kept."""
     obs = spec.observation
     env = dataclasses.replace(
-        config.env, observation=obs.kind, **{n: getattr(obs, n) for n in _SHARED_OBSERVATION}
+        config.env, observation=obs.kind, **{n: getattr(obs, n) for n in SHARED_OBSERVATION}
     )
     dqn = config.dqn
     if (p := spec.prior) is not None:

@@ -5,11 +5,16 @@ simulator."""
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 from uavoran.cost import TrajectoryCost
+from uavoran.errors import UserError
 from uavoran.link import DemandConfig
 from uavoran.radio.map_error import check_map_error
+
+Observation = Literal["patch", "egocentric", "map", "position"]
+OBSERVATIONS: tuple[str, ...] = get_args(Observation)
+"""The observations the environment gives (:attr:`EnvConfig.observation`)."""
 
 
 @dataclass(frozen=True)
@@ -98,7 +103,7 @@ class EnvConfig:
     reach_tolerance_m: float = 30.0
     n_users: int = 40
     max_steps: int | None = None
-    observation: Literal["patch", "egocentric", "map", "position"] = "patch"
+    observation: Observation = "patch"
     patch_cells: int = 11
     patch_spacings_m: tuple[float, ...] = (20.0, 80.0)
     offset_scale_m: float = 250.0
@@ -112,4 +117,7 @@ class EnvConfig:
     map_error_seed: int | None = None
 
     def __post_init__(self) -> None:
+        if self.observation not in OBSERVATIONS:
+            known = ", ".join(map(repr, OBSERVATIONS))
+            raise UserError(f"observation {self.observation!r} is not one of {known}")
         check_map_error(self.map_error_db, self.map_error_corr_m, self.map_error_seed)

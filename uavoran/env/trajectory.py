@@ -179,6 +179,11 @@ class UavTrajectoryEnv(gym.Env[Any, np.int64]):
     def step(
         self, action: int | np.integer
     ) -> tuple[np.ndarray | dict[str, Any], float, bool, bool, dict[str, Any]]:
+        if isinstance(action, bool) or not self.action_space.contains(action):
+            raise ValueError(
+                f"action {action!r} is not an action of this env: an integer in "
+                f"0..{self.action_space.n - 1} (uavoran.env.ACTION_NAMES names them)"
+            )
         out = self.core.step(np.array([int(action)]))
         info = self._info()
         info.update(

@@ -35,6 +35,7 @@ from torch import nn
 from torch.nn import functional as F
 
 from uavoran.errors import UserError
+from uavoran.model.acting import EnvReader
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.propagation import MOVE_SHIFTS, propagate, q_maps
 from uavoran.model.residual import ResidualMaps, canvas_key
@@ -322,7 +323,7 @@ def q_tables(
     return torch.stack(tables, dim=1).numpy()
 
 
-class PlanningPolicy:
+class PlanningPolicy(EnvReader):
     """Greedy actions of a planning network over map observations.
 
     The Q of every node is computed once per (map, target) (:func:`q_tables`) and kept in a
@@ -368,6 +369,11 @@ class PlanningPolicy:
         """The lattice step the network plans on [m]."""
         config: PlanningConfig = self.network.config
         return float(config.step_m)
+
+    @property
+    def env_kwargs(self) -> dict[str, object]:
+        """The map observation, on the lattice this network plans on."""
+        return {"observation": "map", "step_m": self.step_m}
 
     def clear(self) -> None:
         """Forget every cached table (after the weights changed)."""

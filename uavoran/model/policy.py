@@ -3,12 +3,13 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch
 
 from uavoran.errors import UserError
+from uavoran.model.acting import EnvReader
 from uavoran.model.checkpoint import SavedModel
 from uavoran.model.network import DuelingQNetwork, build_network
 from uavoran.model.spec import ModelSpec
@@ -25,7 +26,7 @@ def inference_network(spec: ModelSpec, state: dict[str, torch.Tensor]) -> Duelin
     return network.eval().requires_grad_(False)
 
 
-class GreedyPolicy:
+class GreedyPolicy(EnvReader):
     """``argmax_a Q(s, a)`` of a saved model, on batches of observations.
 
     The network is rebuilt from the model's own spec (so its observation, layers and prior
@@ -46,9 +47,18 @@ class GreedyPolicy:
             raise UserError(f"model {model.model_id} does not fit its own spec: {exc}") from None
 
     @property
-    def model_id(self) -> str:
+    def model_id(self) -> str:  # type: ignore[override]
         """Id of the model this policy acts with."""
         return self.model.model_id
+
+    @property
+    def env_kwargs(self) -> dict[str, Any]:
+        """``observation`` and the settings of it this model was trained with."""
+        from uavoran.agent.config import SHARED_OBSERVATION
+
+        spec = self.model.flat_spec.observation
+        settings = {name: getattr(spec, name) for name in SHARED_OBSERVATION}
+        return {"observation": spec.kind, **settings}
 
     def q_values(self, obs: np.ndarray) -> np.ndarray:
         """Q-values, shape ``(batch, n_actions)``, of observations shaped ``(batch, obs_dim)``."""
@@ -56,7 +66,9 @@ class GreedyPolicy:
         if obs.ndim != 2 or obs.shape[1] != self.model.obs_dim:
             raise UserError(
                 f"observations of shape {obs.shape} do not fit model {self.model_id}: "
-                f"expected (batch, {self.model.obs_dim})"
+                f"expected (batch, {self.model.obs_dim}), the observation "
+                f"{self.model.observation!r} it was trained on; policy.make_env(scenario=...) "
+                f"makes that env (gym.make keywords: {self.env_kwargs})"
             )
         with torch.inference_mode():
             return self.network(torch.from_numpy(obs)).numpy()

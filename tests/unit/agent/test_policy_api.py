@@ -35,3 +35,17 @@ def test_the_planning_generalist_flies_the_registered_env_to_its_target() -> Non
         if terminated or truncated:
             break
     assert terminated
+
+
+def test_the_module_prefix_makes_the_env_without_an_import(tmp_path) -> None:
+    import subprocess
+    import sys
+
+    code = (
+        "import gymnasium as gym\n"
+        "env = gym.make('uavoran.env:uavoran/UavTrajectory-v0', scenario='env1')\n"
+        "print(env.reset(seed=0)[0]['node'].shape)\n"
+    )
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip().endswith("(2,)")
