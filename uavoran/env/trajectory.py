@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import os
 from dataclasses import replace
 from typing import Any
@@ -14,6 +15,9 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.env.map_observation import MapObserver
 from uavoran.env.presets import default_env_config
 from uavoran.env.rasters import CHANNELS
+
+FRAME_MIN_PX = 600
+"""The long side of a rendered frame is at least this [px]."""
 
 
 def has_display() -> bool:
@@ -112,10 +116,12 @@ class UavTrajectoryEnv(gym.Env[Any, np.int64]):
     ``position_xy_m``, ``steps``.
 
     ## Rendering
-    ``render_mode="rgb_array"``: :meth:`render` returns the outage map ``(ny, nx, 3)`` uint8
-    (north up, one pixel per cell, no-fly cells darkened) with the episode's trail in white,
-    the target in blue and the UAV in black. ``render_mode="human"`` shows the same picture in
-    a matplotlib window, updated every step; it is offered where a display exists.
+    ``render_mode="rgb_array"``: :meth:`render` returns the outage map as ``(H, W, 3)`` uint8
+    (north up, each cell a square of pixels so the long side is at least
+    :data:`FRAME_MIN_PX`, no-fly cells darkened) with the episode's trail as a white line, the
+    target a blue disc and the UAV a black one, each ringed in white. ``render_mode="human"``
+    shows the same picture in a matplotlib window, updated every step; it is offered where a
+    display exists.
 
     ## Arguments
     ``gym.make("uavoran/UavTrajectory-v0", config=None, render_mode=None, **overrides)``: an
@@ -247,15 +253,37 @@ class UavTrajectoryEnv(gym.Env[Any, np.int64]):
         from uavoran.plots import outage_image
 
         radio_map = self.core.radio_maps[int(self.core.city[0])]
-        image = outage_image(radio_map)[..., :3].copy()
-        ny = radio_map.shape[0]
+        ny, nx = radio_map.shape
+        scale = max(1, -(-FRAME_MIN_PX // max(ny, nx)))  # (ceil)
+        cells = outage_image(radio_map)[..., :3]
+        image = np.ascontiguousarray(np.repeat(np.repeat(cells, scale, axis=0), scale, axis=1))
+        ox, oy = radio_map.origin_m
 
-        def paint(xy_m: np.ndarray, colour: tuple[int, int, int]) -> None:
-            iy, ix = radio_map.to_cell(np.asarray(xy_m)).T
-            image[ny - 1 - iy, ix] = colour  # row 0 is the map's top edge
+        def pixels(xy_m: np.ndarray) -> np.ndarray:
+            """(row, col) of map points, north up, clipped to the frame."""
+            xy = np.atleast_2d(np.asarray(xy_m, dtype=float))
+            col = (xy[:, 0] - ox) / radio_map.cell_size_m * scale
+            row = (ny - (xy[:, 1] - oy) / radio_map.cell_size_m) * scale
+            rc = np.stack([row, col], axis=1).round().astype(int)
+            return np.clip(rc, 0, [ny * scale - 1, nx * scale - 1])
 
-        if self._trail:
-            paint(np.array(self._trail), (255, 255, 255))
-        paint(self.core.target[0][None], (0, 0, 255))
-        paint(self.core.pos[0][None], (0, 0, 0))
+        def dot(xy_m: np.ndarray, radius: int, colour: tuple[int, int, int]) -> None:
+            ((r, c),) = pixels(xy_m)
+            rr, cc = np.ogrid[: image.shape[0], : image.shape[1]]
+            image[(rr - r) ** 2 + (cc - c) ** 2 <= radius**2] = colour
+
+        if len(self._trail) > 1:  # the flown path as a line: every pixel along each move
+            moves = itertools.pairwise(pixels(np.array(self._trail)))
+            line = np.concatenate([np.linspace(p, q, abs(q - p).max() + 1) for p, q in moves])
+            line = line.round().astype(int)
+            half = max(1, scale // 2)
+            for dr in range(-half, half + 1):
+                for dc in range(-half, half + 1):
+                    rows = np.clip(line[:, 0] + dr, 0, image.shape[0] - 1)
+                    image[rows, np.clip(line[:, 1] + dc, 0, image.shape[1] - 1)] = 255
+        radius = max(2, 2 * scale)
+        dot(self.core.target[0], radius + 2, (255, 255, 255))
+        dot(self.core.target[0], radius, (0, 0, 255))
+        dot(self.core.pos[0], radius + 2, (255, 255, 255))
+        dot(self.core.pos[0], radius, (0, 0, 0))
         return image

@@ -28,19 +28,29 @@ def test_check_env_passes_with_rgb_array_rendering():
 
 
 def test_rgb_array_shows_the_trail_the_uav_and_the_target():
+    from uavoran.env.trajectory import FRAME_MIN_PX
+
     env = gym.make(ENV_ID, scenario="base", render_mode="rgb_array").unwrapped
     env.reset(seed=3)
     for _ in range(5):
         env.step(3)  # east
     frame = env.render()
     radio_map = env.radio_map
-    assert frame.shape == (*radio_map.shape, 3) and frame.dtype == np.uint8
-    ny = radio_map.shape[0]
-    iy, ix = radio_map.to_cell(env.core.pos[0])
-    assert tuple(frame[ny - 1 - iy, ix]) == (0, 0, 0)  # the UAV, north up
-    ty, tx = radio_map.to_cell(env.core.target[0])
-    assert tuple(frame[ny - 1 - ty, tx]) == (0, 0, 255)
-    assert (frame == 255).all(axis=2).sum() >= 1  # the trail behind it
+    ny, nx = radio_map.shape
+    scale = frame.shape[0] // ny
+    assert frame.shape == (ny * scale, nx * scale, 3) and frame.dtype == np.uint8
+    assert max(frame.shape[:2]) >= FRAME_MIN_PX  # big enough to see
+
+    def pixel(xy_m):
+        col = (xy_m[0] - radio_map.origin_m[0]) / radio_map.cell_size_m * scale
+        row = (ny - (xy_m[1] - radio_map.origin_m[1]) / radio_map.cell_size_m) * scale
+        return tuple(frame[min(round(row), ny * scale - 1), min(round(col), nx * scale - 1)])
+
+    assert pixel(env.core.pos[0]) == (0, 0, 0)  # the UAV, north up
+    assert pixel(env.core.target[0]) == (0, 0, 255)
+    start = env._trail[0]
+    assert pixel(start) == (255, 255, 255)  # the trail behind it, from the launch point
+    assert (frame == 255).all(axis=2).sum() >= 4 * scale  # a line, not a dot
 
 
 def test_render_modes_checked_up_front(monkeypatch):
