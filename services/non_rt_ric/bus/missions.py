@@ -40,6 +40,14 @@ M = TypeVar("M", bound=Message)
 
 MAX_TRACKED_STEPS = 100_000
 """Most telemetry positions kept per mission."""
+ACCEPT_DEADLINE_S = 120.0
+"""A mission no UAV has accepted this long after this rApp published it fails, with the
+reason (its UAV is not up, or never got it) [s]."""
+NOT_ACCEPTED = (
+    "not accepted: {uav} did not take the mission within {deadline:g} s of its publication "
+    "(is it up? GET /v1/uavs lists the UAVs that are); send it again"
+)
+"""The FAILED detail of a mission past :data:`ACCEPT_DEADLINE_S`."""
 MISSION_CACHE_SAMPLES = 16
 """Missions the rApp keeps per UAV for a UAV that missed them (the router down)."""
 
@@ -140,7 +148,9 @@ class MissionBoard:
         self._journal = journal
         self._missions: dict[str, TrackedMission] = {}
         self._publishers: dict[str, zenoh.ext.AdvancedPublisher] = {}
+        self._published_at: dict[str, float] = {}
         self._lock = threading.Lock()
+        self._closed = threading.Event()
         for entry in journal.replay():
             tracked = _from_entry(entry)
             if tracked is None:
@@ -165,7 +175,34 @@ class MissionBoard:
                 self._session, key, decoding(message_type, handler), on_miss=_log_miss
             )
         self._publish_again()
+        threading.Thread(
+            target=self._expire_loop, name="rapp-mission-deadline", daemon=True
+        ).start()
         return declared
+
+    def _expire_loop(self) -> None:
+        while not self._closed.wait(5.0):
+            self.expire_unaccepted()
+
+    def expire_unaccepted(self, now: float | None = None) -> list[str]:
+        """Fail every mission still ``published`` :data:`ACCEPT_DEADLINE_S` after this rApp
+        published it (the board checks every 5 s); returns their ids."""
+        now = time.monotonic() if now is None else now
+        expired = []
+        with self._lock:
+            for mission_id, tracked in self._missions.items():
+                published = self._published_at.get(mission_id)
+                late = published is not None and now - published > ACCEPT_DEADLINE_S
+                if tracked.phase is MissionPhase.PUBLISHED and late:
+                    tracked.advance(MissionPhase.FAILED)
+                    tracked.detail = NOT_ACCEPTED.format(
+                        uav=tracked.mission.uav_id, deadline=ACCEPT_DEADLINE_S
+                    )
+                    self._journal.append(_entry(tracked))
+                    expired.append(mission_id)
+        for mission_id in expired:
+            log.warning("mission %s failed: no UAV accepted it", mission_id)
+        return expired
 
     def _publish_again(self) -> None:
         """Publish again the journaled missions that are not final: an earlier rApp's cache
@@ -175,6 +212,7 @@ class MissionBoard:
         with self._lock:
             pending = [t.mission for t in self._missions.values() if not t.phase.final]
         for mission in pending:
+            self._published_at[mission.mission_id] = time.monotonic()
             durable.publish(self._publisher(mission.uav_id), mission)
         if pending:
             log.info(
@@ -193,7 +231,8 @@ class MissionBoard:
             return publisher
 
     def close(self) -> None:
-        """Undeclare the mission publishers."""
+        """Undeclare the mission publishers; stop the deadline checks."""
+        self._closed.set()
         with self._lock:
             publishers, self._publishers = list(self._publishers.values()), {}
         for publisher in publishers:
@@ -204,6 +243,7 @@ class MissionBoard:
         mission = tracked.mission
         with self._lock:
             self._missions[mission.mission_id] = tracked
+            self._published_at[mission.mission_id] = time.monotonic()
             self._journal.append(_entry(tracked))
         durable.publish(self._publisher(mission.uav_id), mission)
         log.info(

@@ -290,6 +290,26 @@ def test_a_failure_reported_by_the_uav_fails_the_mission(stack: Stack) -> None:
     assert view["detail"] == "no model"
 
 
+def test_a_mission_no_uav_accepts_fails_after_the_deadline_with_the_reason(stack: Stack) -> None:
+    from services.non_rt_ric.bus.missions import ACCEPT_DEADLINE_S
+
+    board = stack.rapp.missions
+    waiting = post_mission(stack, {"uav_id": "uav-absent", "scenario": "env2"})["mission_id"]
+    taken = post_mission(stack, {"uav_id": "uav-6", "scenario": "env2"})["mission_id"]
+    put(
+        stack.zenoh,
+        keys.uav_mission_status("uav-6"),
+        status(taken, "uav-6", MissionStatus.PHASE_ACCEPTED),
+    )
+    poll(stack.http, f"/v1/missions/{taken}", lambda v: v["status"] == "accepted", 10)
+    assert waiting not in board.expire_unaccepted()  # (not yet)
+    expired = board.expire_unaccepted(now=time.monotonic() + ACCEPT_DEADLINE_S + 1)
+    assert waiting in expired and taken not in expired
+    view = stack.http.get(f"/v1/missions/{waiting}").json()
+    assert view["status"] == "failed" and view["detail"].startswith("not accepted: uav-absent")
+    assert stack.http.get(f"/v1/missions/{taken}").json()["status"] == "accepted"
+
+
 def test_a_flight_that_does_not_reach_its_target_ends_not_reached(
     stack: Stack, caplog: pytest.LogCaptureFixture
 ) -> None:
