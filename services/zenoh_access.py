@@ -17,7 +17,8 @@ In words (the full matrix is :func:`matrix`, the table in RELIABILITY.md):
   own missions, queries only the SDL's models, scenarios, radio maps and its own uploads'
   kinds, and the xApp's actions;
 - only the SDL announces models (``oran/v1/registry/events``) and answers ``oran/v1/sdl/**``;
-- only the rApp publishes missions (``oran/v1/uav/*/mission``);
+- only the rApp publishes missions and their cancels (``oran/v1/uav/*/mission``,
+  ``.../mission/cancel``);
 - only the xApp answers ``oran/v1/xapp/action``.
 """
 
@@ -116,7 +117,7 @@ def grants(role: str) -> list[Grant]:
         ]
     if role == "rapp":
         return [
-            *_publisher(keys.uav_mission(any_uav)),
+            *_publisher(keys.uav_mission(any_uav), keys.uav_mission_cancel(any_uav)),
             *_subscriber(
                 keys.uav_mission_status(any_uav),
                 keys.uav_mission_result(any_uav),
@@ -155,7 +156,7 @@ def grants(role: str) -> list[Grant]:
             keys.uav_mission_result(uav_id),
         ),
         Grant(("liveliness_token", "liveliness_query"), (keys.uav_alive(uav_id),)),
-        *_subscriber(keys.uav_mission(uav_id)),
+        *_subscriber(keys.uav_mission(uav_id), keys.uav_mission_cancel(uav_id)),
         Grant(
             ("query",),
             (*_SDL_READS, *(keys.sdl_upload(k) for k in uploads), keys.xapp_action()),
@@ -233,6 +234,7 @@ def _advanced_keys() -> list[str]:
         for key in (
             keys.uav_telemetry(any_uav),
             keys.uav_mission(any_uav),
+            keys.uav_mission_cancel(any_uav),
             keys.uav_mission_status(any_uav),
             keys.uav_mission_result(any_uav),
             keys.registry_events(),

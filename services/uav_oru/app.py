@@ -26,7 +26,7 @@ from uavoran.env.wire import SdlScenarios
 from uavoran.wire import durable, keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import Mission, MissionResult
+from uavoran.wire.messages import Mission, MissionCancel, MissionResult
 from uavoran.wire.retry import Stopped
 from uavoran.wire.session import open_session
 
@@ -110,6 +110,12 @@ class UavAgent(Service):
                 *durable.declare_subscriber(
                     session, keys.uav_mission(self.uav_id), self._on_mission, on_miss=self._on_miss
                 ),
+                *durable.declare_subscriber(
+                    session,
+                    keys.uav_mission_cancel(self.uav_id),
+                    self._on_cancel,
+                    on_miss=self._on_miss,
+                ),
             ]
         )
         # first of all: stop taking missions and abandon the one in hand
@@ -132,6 +138,10 @@ class UavAgent(Service):
             log.info("mission %s already received: ignored", mission.mission_id)
             return
         self._seen.add(mission.mission_id)
+        reason = self._runner.cancelled(mission.mission_id)
+        if reason is not None:
+            self._runner.status(mission, Phase.PHASE_FAILED, detail=f"cancelled: {reason}")
+            return
         if 0 < mission.created_unix_ms < self._started_unix_ms:
             # the rApp's cache of this UAV's missions, fetched when the agent starts: one its
             # predecessor finished stays as it ended (a final phase is kept), one it had not
@@ -183,6 +193,19 @@ class UavAgent(Service):
         except Stopped:
             return
         log.info("outbox: %d entries delivered", delivered)
+
+    def _on_cancel(self, sample: zenoh.Sample) -> None:
+        """Call off a mission of this UAV (queued, in hand, or still to come)."""
+        try:
+            cancel = decode(MissionCancel, sample.payload, sample.encoding)
+            keys.chunk(cancel.mission_id, "mission id")
+            if cancel.uav_id and cancel.uav_id != self.uav_id:
+                raise WireError(f"cancel for UAV {cancel.uav_id!r}, this is {self.uav_id!r}")
+        except WireError as exc:
+            log.warning("cancel on %s dropped: %s", sample.key_expr, exc)
+            return
+        log.warning("mission %s cancelled: %s", cancel.mission_id, cancel.reason)
+        self._runner.cancel(cancel.mission_id, cancel.reason or "cancelled by the operator")
 
     def _on_miss(self, miss: zenoh.ext.Miss) -> None:
         log.warning(

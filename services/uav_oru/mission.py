@@ -112,6 +112,21 @@ class MissionRunner:
         self._step_interval_ms = step_interval_ms
         self._deadline_ms, self._stop = deadline_ms, stop
         self._overrides = {**FINETUNE_DEFAULTS, **(finetune_overrides or {})}
+        self._cancelled: dict[str, str] = {}
+
+    def cancel(self, mission_id: str, reason: str) -> None:
+        """Call off ``mission_id``: the mission in hand stops at its next fine-tuning batch or
+        flight step and ends FAILED with ``reason``; one not begun is not flown."""
+        self._cancelled[mission_id] = reason
+
+    def cancelled(self, mission_id: str) -> str | None:
+        """Why ``mission_id`` was called off (None: it was not)."""
+        return self._cancelled.get(mission_id)
+
+    def _check_cancel(self, mission: Mission) -> None:
+        reason = self.cancelled(mission.mission_id)
+        if reason is not None:
+            raise Stopped(f"cancelled: {reason}")
 
     def status(self, mission: Mission, phase: MissionStatus.Phase, **fields: Any) -> None:
         """Record the mission's MissionStatus in the outbox (for a mission in hand), then
@@ -140,10 +155,13 @@ class MissionRunner:
         FAILED status says why) or the agent stopped. The outbox lets it go once its final
         status is published."""
         try:
+            self._check_cancel(mission)
             return self._run(mission)
         except Stopped as exc:
             log.warning("mission %s abandoned: %s", mission.mission_id, exc)
-            self.status(mission, Phase.PHASE_FAILED, detail=f"abandoned: {exc}")
+            called_off = self.cancelled(mission.mission_id) is not None
+            detail = str(exc) if called_off else f"abandoned: {exc}"
+            self.status(mission, Phase.PHASE_FAILED, detail=detail)
         except Exception as exc:
             log.exception("mission %s failed", mission.mission_id)
             self.status(mission, Phase.PHASE_FAILED, detail=f"{type(exc).__name__}: {exc}")
@@ -215,7 +233,7 @@ class MissionRunner:
         source = ActionSource(
             self._session, policy_of(model), self._uav_id, mission.scenario, self._deadline_ms
         )
-        flown = flight.fly(source, start, target, on_step=self._check_stop)
+        flown = flight.fly(source, start, target, on_step=lambda _: self._check_stop(mission))
         energy = meter.stop()
         # the optimum is the oracle's: the planner on the true map the UAV flew
         oracle = Planner(flight.core.true_maps[0], step_m=env.step_m, cost=env.cost)
@@ -248,9 +266,10 @@ class MissionRunner:
         self.publish_status(final)
         return result
 
-    def _check_stop(self, _step: int) -> None:
+    def _check_stop(self, mission: Mission) -> None:
         if self._stop.is_set():
             raise Stopped("stopped in flight")
+        self._check_cancel(mission)
 
     def _fetch_model(self, model_id: str) -> SavedModel:
         """The model ``model_id`` (or the newest one if empty) from the SDL, its sha256
@@ -294,6 +313,7 @@ class MissionRunner:
         def on_progress(episodes: int) -> None:
             if self._stop.is_set():
                 raise Stopped("stopped while fine-tuning")
+            self._check_cancel(mission)
             if time.monotonic() - last[0] >= STATUS_INTERVAL_S or episodes >= budget:
                 last[0] = time.monotonic()
                 self.status(

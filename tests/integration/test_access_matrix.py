@@ -26,6 +26,7 @@ KEYS = (
     keys.uav_telemetry("uav-1"),
     keys.uav_telemetry("uav-2"),
     keys.uav_mission("uav-1"),
+    keys.uav_mission_cancel("uav-1"),
     keys.uav_mission_status("uav-1"),
     keys.uav_mission_result("uav-1"),
     keys.uav_alive("uav-1"),

@@ -36,6 +36,7 @@ from uavoran.wire.messages import (
     ActionRequest,
     Error,
     Mission,
+    MissionCancel,
     MissionStatus,
     ModelRegistered,
     Telemetry,
@@ -152,6 +153,12 @@ SUBSCRIBED = [
         {SDL_STORE: 1, UAV_AGENT: 1},
     ),
     Subscribed(
+        keys.uav_mission_cancel(UAV),
+        MissionCancel(mission_id="x-garbage", uav_id=UAV, reason="sweep"),
+        {UAV_AGENT: 1},
+        {UAV_AGENT: 1},
+    ),
+    Subscribed(
         keys.uav_mission_result(UAV),
         factories.mission_result("x-garbage", uav_id=UAV),
         {SDL_STORE: 1, RAPP: 2},
@@ -176,6 +183,7 @@ SWEPT = {
     "uav_mission": "subscribed: SDL (stores missions), the UAV agent",
     "uav_mission_result": "subscribed: SDL (stores results), rApp (mission board, UAV feed)",
     "uav_mission_status": "subscribed: rApp (mission board, UAV feed)",
+    "uav_mission_cancel": "subscribed: the UAV agent",
     "uav_alive": "liveliness token: no payload to spoil; the UAV answers after the sweep",
     "sdl_model": "queried (no payload read): garbage payloads ignored, bad ids refused",
     "sdl_model_latest": "queried (no payload read): garbage payloads ignored",

@@ -107,6 +107,11 @@ def uav_mission_status(uav_id: str) -> str:
     return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission/status"
 
 
+def uav_mission_cancel(uav_id: str) -> str:
+    """``oran/v1/uav/{uav_id}/mission/cancel``: MissionCancel published by the rApp."""
+    return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/mission/cancel"
+
+
 def uav_alive(uav_id: str) -> str:
     """``oran/v1/uav/{uav_id}/alive``: the liveliness token of a running UAV agent."""
     return f"{_UAV}/{chunk(uav_id, 'uav id', wildcard=True)}/alive"

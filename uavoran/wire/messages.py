@@ -6,7 +6,7 @@
 
 from uavoran.wire.action_pb2 import ActionReply, ActionRequest, UavState
 from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
-from uavoran.wire.mission_pb2 import Mission, MissionResult, MissionStatus
+from uavoran.wire.mission_pb2 import Mission, MissionCancel, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
 from uavoran.wire.radiomap_pb2 import Float32Grid, RadioMap
 from uavoran.wire.scenario_pb2 import Scenario
@@ -21,6 +21,7 @@ __all__ = [
     "Error",
     "Float32Grid",
     "Mission",
+    "MissionCancel",
     "MissionResult",
     "MissionStatus",
     "ModelArtifact",

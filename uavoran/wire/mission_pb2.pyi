@@ -125,3 +125,15 @@ class MissionStatus(_message.Message):
     detail: str
     time_unix_ms: int
     def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., phase: _Optional[_Union[MissionStatus.Phase, str]] = ..., episodes_done: _Optional[int] = ..., episodes_budget: _Optional[int] = ..., model_id: _Optional[str] = ..., step: _Optional[int] = ..., detail: _Optional[str] = ..., time_unix_ms: _Optional[int] = ...) -> None: ...
+
+class MissionCancel(_message.Message):
+    __slots__ = ("mission_id", "uav_id", "reason", "time_unix_ms")
+    MISSION_ID_FIELD_NUMBER: _ClassVar[int]
+    UAV_ID_FIELD_NUMBER: _ClassVar[int]
+    REASON_FIELD_NUMBER: _ClassVar[int]
+    TIME_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
+    mission_id: str
+    uav_id: str
+    reason: str
+    time_unix_ms: int
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., reason: _Optional[str] = ..., time_unix_ms: _Optional[int] = ...) -> None: ...

@@ -33,7 +33,7 @@ from services.non_rt_ric.core.journal import Journal, decode_message, encode_mes
 from uavoran.wire import durable, keys
 from uavoran.wire.codec import decode
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import Mission, MissionResult, MissionStatus, Telemetry
+from uavoran.wire.messages import Mission, MissionCancel, MissionResult, MissionStatus, Telemetry
 
 log = logging.getLogger(__name__)
 M = TypeVar("M", bound=Message)
@@ -148,6 +148,7 @@ class MissionBoard:
         self._journal = journal
         self._missions: dict[str, TrackedMission] = {}
         self._publishers: dict[str, zenoh.ext.AdvancedPublisher] = {}
+        self._cancels: dict[str, zenoh.ext.AdvancedPublisher] = {}
         self._published_at: dict[str, float] = {}
         self._lock = threading.Lock()
         self._closed = threading.Event()
@@ -234,7 +235,8 @@ class MissionBoard:
         """Undeclare the mission publishers; stop the deadline checks."""
         self._closed.set()
         with self._lock:
-            publishers, self._publishers = list(self._publishers.values()), {}
+            publishers = [*self._publishers.values(), *self._cancels.values()]
+            self._publishers, self._cancels = {}, {}
         for publisher in publishers:
             publisher.undeclare()
 
@@ -254,6 +256,44 @@ class MissionBoard:
             mission.target.x_m,
             mission.target.y_m,
         )
+
+    def cancel(self, mission_id: str, reason: str) -> TrackedMission | None:
+        """Call ``mission_id`` off: a MissionCancel to its UAV (through a publisher with a
+        cache, so a UAV behind a closed router gets it too), which stops it where it is and
+        fails it with ``reason``; one no UAV has accepted yet fails here at once. A copy of
+        the mission; None if unknown.
+
+        Raises:
+            ValueError: the mission has ended already.
+        """
+        with self._lock:
+            tracked = self._missions.get(mission_id)
+            if tracked is None:
+                return None
+            if tracked.phase.final:
+                raise ValueError(f"mission {mission_id!r} has ended already ({tracked.phase})")
+            mission = tracked.mission
+            if tracked.phase is MissionPhase.PUBLISHED:
+                tracked.advance(MissionPhase.FAILED)
+                tracked.detail = f"cancelled: {reason}"
+                self._journal.append(_entry(tracked))
+            else:
+                tracked.detail = f"cancel requested: {reason}"
+            view = copy.deepcopy(tracked)
+            publisher = self._cancels.get(mission.uav_id)
+            if publisher is None:
+                key = keys.uav_mission_cancel(mission.uav_id)
+                publisher = durable.declare_publisher(self._session, key, MISSION_CACHE_SAMPLES)
+                self._cancels[mission.uav_id] = publisher
+        message = MissionCancel(
+            mission_id=mission_id,
+            uav_id=mission.uav_id,
+            reason=reason,
+            time_unix_ms=int(time.time() * 1e3),
+        )
+        durable.publish(publisher, message)
+        log.warning("mission %s cancelled: %s", mission_id, reason)
+        return view
 
     def get(self, mission_id: str) -> TrackedMission | None:
         """A copy of one mission, None if unknown."""

@@ -15,7 +15,7 @@ import zenoh
 
 from services.non_rt_ric.core.scenarios import USERS_PER_AREA
 from services.shared_data_layer.storage import reads
-from tests.support.loopback import wait_until
+from tests.support.loopback import collect, wait_until
 from tests.support.rapp import Stack, poll, running_stack, stub_model
 from uavoran.demand import identify_target
 from uavoran.env.config import EnvConfig
@@ -24,7 +24,14 @@ from uavoran.env.scenarios import Area, get_scenario
 from uavoran.link import DemandConfig
 from uavoran.wire import keys
 from uavoran.wire.codec import decode, encoding_of, put
-from uavoran.wire.messages import Mission, MissionResult, MissionStatus, Point2, Telemetry
+from uavoran.wire.messages import (
+    Mission,
+    MissionCancel,
+    MissionResult,
+    MissionStatus,
+    Point2,
+    Telemetry,
+)
 from uavoran.wire.query import upload
 
 BASE_ID = "base-stub-1"
@@ -308,6 +315,30 @@ def test_a_mission_no_uav_accepts_fails_after_the_deadline_with_the_reason(stack
     view = stack.http.get(f"/v1/missions/{waiting}").json()
     assert view["status"] == "failed" and view["detail"].startswith("not accepted: uav-absent")
     assert stack.http.get(f"/v1/missions/{taken}").json()["status"] == "accepted"
+
+
+def test_delete_cancels_a_mission_that_has_not_ended(stack: Stack) -> None:
+    cancels = collect(stack.zenoh, keys.uav_mission_cancel("uav-4"), MissionCancel)
+    waiting = post_mission(stack, {"uav_id": "uav-4", "scenario": "env2"})["mission_id"]
+    answer = stack.http.delete(f"/v1/missions/{waiting}", params={"reason": "wrong city"})
+    assert answer.status_code == 202, answer.text
+    assert answer.json()["status"] == "failed"  # no UAV had it: ended here at once
+    assert answer.json()["detail"] == "cancelled: wrong city"
+    assert stack.http.delete(f"/v1/missions/{waiting}").status_code == 409  # ended already
+    assert stack.http.delete("/v1/missions/x-nothing").status_code == 404
+    flying = post_mission(stack, {"uav_id": "uav-4", "scenario": "env2"})["mission_id"]
+    put(
+        stack.zenoh,
+        keys.uav_mission_status("uav-4"),
+        status(flying, "uav-4", MissionStatus.PHASE_FLYING),
+    )
+    poll(stack.http, f"/v1/missions/{flying}", lambda v: v["status"] == "flying", 10)
+    answer = stack.http.delete(f"/v1/missions/{flying}")
+    assert answer.status_code == 202 and answer.json()["status"] == "flying"  # the UAV ends it
+    assert answer.json()["detail"].startswith("cancel requested")
+    assert wait_until(lambda: {c.mission_id for c in cancels} == {waiting, flying})
+    wrong = {"Authorization": "Bearer x"}
+    assert stack.http.delete(f"/v1/missions/{flying}", headers=wrong).status_code == 401
 
 
 def test_a_flight_that_does_not_reach_its_target_ends_not_reached(

@@ -5,6 +5,8 @@ every action is the UAV's own (local fallback); the xApp hop is covered by the s
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from services.shared_data_layer.app import SharedDataLayer
@@ -19,7 +21,14 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.env.scenarios import registered_names, unregister
 from uavoran.model.wire import model_artifact
 from uavoran.wire import codec, keys
-from uavoran.wire.messages import Mission, MissionResult, MissionStatus, ModelArtifact, Telemetry
+from uavoran.wire.messages import (
+    Mission,
+    MissionCancel,
+    MissionResult,
+    MissionStatus,
+    ModelArtifact,
+    Telemetry,
+)
 from uavoran.wire.query import request, upload
 
 
@@ -196,3 +205,47 @@ def test_a_mission_with_a_map_error_flies_the_true_map(system) -> None:
     np.testing.assert_allclose(
         [t.sinr_db for t in steps], truth.sinr_db[tuple(truth.to_cell(flown).T)]
     )
+
+
+def test_a_cancelled_mission_stops_where_it_is_and_one_cancelled_early_is_not_flown(
+    system,
+) -> None:
+    client, _sdl, endpoint = system
+    base = untrained_base()
+    upload(client, keys.UploadKind.MODELS, model_artifact(base))
+    telemetry = collect(client, keys.uav_telemetry("uav-3"), Telemetry)
+    statuses = collect(client, keys.uav_mission_status("uav-3"), MissionStatus)
+    settings = client_settings(
+        endpoint, UavSettings, uav_id="uav-3", uav_action_deadline_ms=5, uav_step_interval_ms=50
+    )
+
+    def mission(mission_id: str) -> Mission:
+        m = Mission(mission_id=mission_id, uav_id="uav-3", scenario="env2", finetune_episodes=0)
+        m.base_model_id = base.model_id
+        m.start.x_m, m.start.y_m, m.target.x_m, m.target.y_m = 200.0, 200.0, 1500.0, 1500.0
+        return m
+
+    def failed(mission_id: str) -> list[MissionStatus]:
+        return [
+            s
+            for s in statuses
+            if s.mission_id == mission_id and s.phase == MissionStatus.PHASE_FAILED
+        ]
+
+    with UavAgent(settings):
+        alive = client.liveliness()
+        assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-3")))) == 1)
+        codec.put(client, keys.uav_mission("uav-3"), mission("m-long"))
+        assert wait_until(lambda: len(telemetry) >= 10, timeout_s=60)
+        cancel = MissionCancel(mission_id="m-long", uav_id="uav-3", reason="the operator said so")
+        codec.put(client, keys.uav_mission_cancel("uav-3"), cancel)
+        assert wait_until(lambda: bool(failed("m-long")), timeout_s=30)
+        early = MissionCancel(mission_id="m-early", uav_id="uav-3", reason="changed my mind")
+        codec.put(client, keys.uav_mission_cancel("uav-3"), early)
+        time.sleep(0.5)
+        codec.put(client, keys.uav_mission("uav-3"), mission("m-early"))
+        assert wait_until(lambda: bool(failed("m-early")), timeout_s=30)
+    assert failed("m-long")[-1].detail == "cancelled: the operator said so"
+    assert max(t.step for t in telemetry if t.mission_id == "m-long") < 300  # stopped early
+    assert failed("m-early")[-1].detail == "cancelled: changed my mind"
+    assert not any(t.mission_id == "m-early" for t in telemetry)

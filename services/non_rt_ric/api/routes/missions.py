@@ -100,3 +100,24 @@ def get_mission(mission_id: str, missions: MissionsDep) -> MissionView:
     if tracked is None:
         raise HTTPException(status_code=404, detail=f"mission {mission_id!r} is unknown")
     return MissionView.of(tracked)
+
+
+@router.delete(
+    "/{mission_id}",
+    status_code=status.HTTP_202_ACCEPTED,
+    dependencies=RequireToken,
+    responses={404: {"description": "unknown"}, 409: {"description": "ended already"}},
+)
+def cancel_mission(
+    mission_id: str, missions: MissionsDep, reason: str = "cancelled by the operator"
+) -> MissionView:
+    """Call a mission off (``reason``: why, in words): its UAV stops it where it is and it
+    ends ``failed`` with the reason; one no UAV has accepted yet is ``failed`` at once. 409
+    for a mission that has ended."""
+    try:
+        tracked = missions.cancel(mission_id, reason[:200])
+    except ValueError as exc:
+        raise HTTPException(status_code=409, detail=str(exc)) from None
+    if tracked is None:
+        raise HTTPException(status_code=404, detail=f"mission {mission_id!r} is unknown")
+    return MissionView.of(tracked)
