@@ -161,6 +161,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
     trajectories = {}
     if args.trajectory:
         trajectories["trajectory"] = _read_path(Path(args.trajectory))
+        _check_on_map(trajectories["trajectory"], radio_map, args.trajectory)
     out = plot_radiomap(radio_map, args.out, areas=areas, trajectories=trajectories)
     _emit(args, {"path": str(out)}, f"wrote {out}")
     return 0
@@ -173,10 +174,24 @@ def _read_path(path: Path) -> np.ndarray:
     except (OSError, json.JSONDecodeError) as exc:
         raise UserError(f"cannot read trajectory {path}: {exc}") from None
     points = data.get("path") if isinstance(data, dict) else data
-    arr = np.asarray(points, dtype=float) if points is not None else np.zeros((0,))
-    if arr.ndim != 2 or arr.shape[1] != 2:
-        raise UserError(f"{path}: a trajectory is a list of [x_m, y_m] pairs")
+    try:
+        arr = np.asarray(points, dtype=float) if points is not None else np.zeros((0,))
+    except (TypeError, ValueError):  # ragged, or not numbers
+        arr = np.zeros((0,))
+    if arr.ndim != 2 or arr.shape[1] != 2 or len(arr) == 0 or not np.isfinite(arr).all():
+        raise UserError(f"{path}: a trajectory is a non-empty list of finite [x_m, y_m] pairs")
     return arr
+
+
+def _check_on_map(path: np.ndarray, radio_map, source: str) -> None:
+    """A trajectory off the map is refused (it would only shrink the map in the plot)."""
+    outside = ~radio_map.contains(path)
+    if outside.any():
+        x, y = path[outside.argmax()]
+        raise UserError(
+            f"{source}: point ({x:g}, {y:g}) m of the trajectory is outside the map "
+            f"{radio_map.name!r}; {int(outside.sum())} of {len(path)} points are"
+        )
 
 
 def cmd_raytrace(args: argparse.Namespace) -> int:
@@ -268,20 +283,23 @@ def cmd_plan(args: argparse.Namespace) -> int:
         oracle = Planner(truth, step_m=args.step_m, cost=cost).plan(
             args.start, args.target, args.tolerance_m
         )
-        flown = cost.of(outage) if result["reached"] else float("inf")
+        flown = cost.of(outage) if result["reached"] else None
         result["map_error"] = error.to_dict()
         result["true_map"] = {
             "cost": flown,
             "outage_events": float(outage.sum()),
-            "optimal_cost": oracle.cost,
-            "optimality_gap": flown / oracle.cost - 1.0 if oracle.reached else None,
+            "optimal_cost": oracle.cost if oracle.reached else None,
+            "optimality_gap": flown / oracle.cost - 1.0
+            if oracle.reached and flown is not None
+            else None,
             "optimal_path": [[float(x), float(y)] for x, y in oracle.path_xy_m],
         }
         trajectories = {"plan on the given map": path, "oracle (true map)": oracle.path_xy_m}
-        note = (
-            f"; on the true map ({error.db:g} dB error): cost {flown:.2f}, the oracle's "
-            f"{oracle.cost:.2f}"
-        )
+        if flown is not None and oracle.reached:
+            note = (
+                f"; on the true map ({error.db:g} dB error): cost {flown:.2f}, the oracle's "
+                f"{oracle.cost:.2f}"
+            )
     if args.plot:
         from uavoran.plots import plot_radiomap
 
@@ -292,13 +310,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
             trajectories=trajectories,
             points={"start": args.start, "target": args.target},
         )
-    _emit(
-        args,
-        result,
-        f"{'reached' if result['reached'] else 'UNREACHABLE'}: "
-        f"{result['steps']} steps, {result['outage_events']:.2f} expected outage events, "
-        f"cost {result['cost']:.2f}{note}",
-    )
+    if result["reached"]:
+        text = (
+            f"reached: {result['steps']} steps, {result['outage_events']:.2f} expected outage "
+            f"events, cost {result['cost']:.2f}{note}"
+        )
+    else:
+        text = (
+            f"UNREACHABLE: no path from {tuple(args.start)} m to within {args.tolerance_m:g} m "
+            f"of {tuple(args.target)} m on the {args.step_m:g}-m lattice (the target is shut "
+            "in by no-fly cells, or the tolerance is below the lattice's reach)"
+        )
+    _emit(args, result, text)
     return 0
 
 
@@ -483,6 +506,7 @@ def _train_config(args: argparse.Namespace, scenario: str, parent=None):
     """The run's config: the default learner's, or (with a ``parent``) the parent's own
     network, observation and reward (:func:`uavoran.agent.transfer.transfer_config`), then
     the fields, settings and map error the command line gives."""
+    from uavoran.agent.config import check_run_size
     from uavoran.agent.transfer import default_config, transfer_config
     from uavoran.env.scenarios import get_scenario
 
@@ -494,6 +518,7 @@ def _train_config(args: argparse.Namespace, scenario: str, parent=None):
     else:
         config = default_config(scenario, **overrides)
     config = config.with_settings(args.set) if args.set else config
+    check_run_size(config)
     return replace(config, env=_with_map_error(config.env, args))
 
 
@@ -607,14 +632,27 @@ def cmd_transfer(args: argparse.Namespace) -> int:
     from uavoran.model.generalist import load_model_ref
 
     parent = load_model_ref(args.from_model) if args.from_model else None
-    if args.chain:
+    if args.chain is not None:
+        from uavoran.env.scenarios import get_scenario
+
         chain = [s.strip() for s in args.chain.split(",") if s.strip()]
+        if not chain:
+            raise UserError(f"--chain {args.chain!r} names no scenario: give A,B,...")
+        if args.scenario:
+            raise UserError("give --scenario (one city) or --chain (several), not both")
+        if parent is not None and parent.plans:
+            raise UserError(
+                "--chain takes a Q-network parent; a planning parent fine-tunes one city "
+                "(--scenario)"
+            )
         files = [s for s in chain if s.lower().endswith(".toml")]
         if files:
             raise UserError(
                 f"--chain takes scenario names (each stage writes <out>/<index>-<name>), not "
                 f"scenario files such as {files[0]}; transfer into a file with --scenario"
             )
+        for stage in chain:  # every stage checked before the first trains
+            get_scenario(stage)
         for i, stage in enumerate(chain):
             check_out_dir(str(Path(args.out) / f"{i}-{stage}"), args.overwrite)
         results = run_chain(
@@ -657,8 +695,6 @@ def _finetune_planning(args: argparse.Namespace, parent) -> int:
     from uavoran.env.scenarios import get_scenario
     from uavoran.model.checkpoint import save_model
 
-    if args.chain:
-        raise UserError("--chain takes a Q-network parent; a planning parent fine-tunes one city")
     get_scenario(args.scenario)  # checks a scenario file before any work
     overrides = _config_overrides(args)
     if overrides.get("straight_prior"):  # always set, to its default unless --no-prior

@@ -324,3 +324,38 @@ def apply_spec(config: TrainConfig, spec: ModelSpec) -> TrainConfig:
         env = dataclasses.replace(env, reward=reward, reach_tolerance_m=p.reach_tolerance_m)
         dqn = dataclasses.replace(dqn, gamma=p.gamma, reward_scale=p.reward_scale)
     return dataclasses.replace(config, env=env, dqn=dqn, network=spec.network)
+
+
+MEMORY_BOUND_BYTES = 8 * 2**30
+"""The most memory a run's replay buffer and its UAVs' batch may be estimated to take (8 GiB;
+:func:`check_run_size`)."""
+OBS_FLOATS_BOUND = 512
+"""The estimate's observation length: the largest flat observation (``egocentric``, 492
+floats) rounded up."""
+
+
+def check_run_size(config: TrainConfig) -> None:
+    """Refuse, before any work, a config that could not learn or would not fit: a minibatch
+    larger than the replay buffer, learning that starts past its capacity, or a buffer and a
+    batch of UAVs estimated past :data:`MEMORY_BOUND_BYTES` (two observations of
+    :data:`OBS_FLOATS_BOUND` float32 per transition and per UAV, 16 UAV copies of the
+    environment's state)."""
+    dqn = config.dqn
+    if dqn.batch_size > dqn.buffer_size:
+        raise UserError(
+            f"batch_size {dqn.batch_size} is larger than buffer_size {dqn.buffer_size}: no "
+            "minibatch could be drawn, so nothing would be learned"
+        )
+    if dqn.learning_starts > dqn.buffer_size:
+        raise UserError(
+            f"learning_starts {dqn.learning_starts} is past buffer_size {dqn.buffer_size}: "
+            "learning would never start"
+        )
+    per_obs = 2 * OBS_FLOATS_BOUND * 4
+    estimate = dqn.buffer_size * per_obs + dqn.num_envs * 16 * per_obs
+    if estimate > MEMORY_BOUND_BYTES:
+        raise UserError(
+            f"buffer_size {dqn.buffer_size} and num_envs {dqn.num_envs} would take about "
+            f"{estimate / 2**30:.0f} GiB (the bound is {MEMORY_BOUND_BYTES / 2**30:.0f} GiB): "
+            "ask for fewer"
+        )

@@ -52,6 +52,9 @@ from uavoran.radio.radiomap import RadioMap
 NO_PATH_LEVEL: float = -250.0
 
 #: Accepted ``kind`` values: detect, received power [dBm], SINR [dB].
+MAX_CELLS = 25_000_000
+"""The most cells an imported radio map may have (a 5,000 x 5,000 grid: 0.2 GB per float64
+layer); a smaller cell past it is refused before the grid is made."""
 KINDS: tuple[str, ...] = ("auto", "power", "sinr")
 
 _MAX_CELLS = 50_000_000  # a receiver grid larger than this is a mis-inferred spacing
@@ -643,6 +646,11 @@ def import_p2m(
             )
         cell = 0.5 * (dx + dy)
         out_shape = shape
+    if out_shape[0] * out_shape[1] > MAX_CELLS:
+        raise UserError(
+            f"{label}: a {cell:g}-m cell makes a {out_shape[1]} x {out_shape[0]} grid, past the "
+            f"bound of {MAX_CELLS:,} cells; give a larger cell_size_m"
+        )
     sinr = rescale_grid(sinr, out_shape)
     outage = np.clip(sinr_to_outage(sinr, threshold, k_factor), 0.0, 1.0)
 
