@@ -541,9 +541,21 @@ def _report(args: argparse.Namespace, summary: dict[str, Any]) -> None:
         "train_time_s",
         "files",
     )
-    brief = {k: summary.get(k) for k in keys}
-    text = "\n".join(f"  {k}: {v}" for k, v in brief.items())
-    _emit(args, summary, f"trained {summary['model_id']}\n{text}")
+    lines = [f"  {k}: {_words(summary.get(k))}" for k in keys if k != "files"]
+    lines += [f"  {name}: {path}" for name, path in (summary.get("files") or {}).items()]
+    _emit(args, summary, f"trained {summary['model_id']}\n" + "\n".join(lines))
+
+
+def _words(value: Any) -> str:
+    """A summary value as a person reads it: no Python reprs (``None`` is "-", a float is
+    short)."""
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.4g}"
+    return str(value)
 
 
 def cmd_train(args: argparse.Namespace) -> int:
@@ -874,19 +886,20 @@ DESCRIPTION = (
 
 
 class DefaultsHelpFormatter(argparse.HelpFormatter):
-    """Help that shows each option's default, unless it has none (None, False) or its help
-    already says it."""
+    """Help that shows each option's default, unless it has none (None, False), its help
+    already says it, or the option is a bare switch (``--no-stop``: off unless given)."""
 
     def _get_help_string(self, action: argparse.Action) -> str | None:
         text = action.help or ""
         default = action.default
+        switch = action.nargs == 0 and not isinstance(action, argparse.BooleanOptionalAction)
         if (
-            text
-            and "default" not in text.lower()
+            "default" not in text.lower()
             and default not in (None, False, argparse.SUPPRESS)
             and action.option_strings
+            and not switch
         ):
-            text += " (default: %(default)s)"
+            text += (" " if text else "") + "(default: %(default)s)"
         return text
 
 
@@ -894,6 +907,9 @@ def use_defaults_help(parser: argparse.ArgumentParser) -> argparse.ArgumentParse
     """Give ``parser`` and all its subcommands :class:`DefaultsHelpFormatter`."""
     parser.formatter_class = DefaultsHelpFormatter
     for action in parser._actions:
+        has_default = action.default not in (None, False, argparse.SUPPRESS)
+        if action.help is None and action.option_strings and has_default and action.nargs != 0:
+            action.help = "(default: %(default)s)"  # (argparse prints no help line without)
         if isinstance(action, argparse._SubParsersAction):
             for child in action.choices.values():
                 use_defaults_help(child)
