@@ -339,8 +339,9 @@ class _Progress:
             )
 
     def ended(self, n: int) -> None:
-        """``n`` episodes just ended."""
-        self.bar.update(n)
+        """``n`` episodes just ended (the bar stops at the budget: a batch of UAVs may end
+        a few past it)."""
+        self.bar.update(max(0, min(n, self.config.run.max_episodes - self.bar.n)))
         self.report(self.run.episodes[-1].train_time_s)
 
     def scored(self, snap: Evaluation) -> None:
