@@ -145,7 +145,8 @@ def print_up(system: System) -> None:
         f"uav-oran is up: rApp {system.rapp_url} (API docs {system.rapp_url}/docs), "
         f"xApp {system.xapp_url}, SDL {system.sdl_url}, Zenoh {system.zenoh_endpoint}, "
         f"UAVs {', '.join(system.alive_uavs())}. Ctrl-C stops everything.\n"
-        f"API token (Authorization: Bearer ...) for POST /v1/missions and /v1/trainings: "
+        "API token (Authorization: Bearer ...) for POST /v1/missions, DELETE "
+        f"/v1/missions/{{id}}, POST /v1/trainings and POST /v1/scenarios: "
         f"{system.api_token}",
         flush=True,
     )
