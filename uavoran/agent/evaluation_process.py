@@ -138,9 +138,18 @@ def _serve(conn: Connection, config_dict: dict[str, Any], scenarios: list[dict[s
             state = {k: torch.from_numpy(v) for k, v in arrays.items()}
             result, _ = eval_set.evaluate(snapshot_policy(spec_from_dict(spec), state))
             conn.send(result.to_dict())
-    except EOFError:  # the trainer went away
+    except (EOFError, BrokenPipeError, ConnectionResetError):  # the trainer went away
         pass
+    except OSError as exc:
+        if "end of file" not in str(exc):  # (EOF in the middle of a message: killed too)
+            _send_failure(conn)
     except Exception:
-        conn.send(traceback.format_exc())
+        _send_failure(conn)
     finally:
         conn.close()
+
+
+def _send_failure(conn: Connection) -> None:
+    """Send the failure's traceback back, unless the trainer is gone (then say nothing)."""
+    with contextlib.suppress(OSError):
+        conn.send(traceback.format_exc())
