@@ -31,8 +31,9 @@ settle, and each is checked:
 - telemetry: sent (``steps + 1`` per flown mission), stored (distinct (uav, mission, step)
   rows), lost, duplicated (rows minus distinct), beside the SDL's ``/health`` counters
   (those of its last start);
-- every model stored during the soak has a parent, and that parent is stored; every
-  fine-tune's training run is stored;
+- every model stored during the soak has a parent, and that parent is stored, and was
+  announced (its ``ModelRegistered`` published: the SDL's outbox marks it); every fine-tune's
+  training run is stored;
 - the rApp's mission list agrees with the SDL (the same missions; flown ones reached or not
   in both).
 
@@ -595,7 +596,7 @@ class Stored:
         mission_rows, result_rows: rows per mission id (the posted ones).
         results: the stored result of each mission (``steps``, ``reached``, fine-tune).
         telemetry: per mission id, ``(rows, distinct steps, max step)`` over its UAV.
-        models: every model: ``(parent_id, stored_unix_ms)``.
+        models: every model: ``(parent_id, stored_unix_ms, announced)``.
         training_runs: the ids of the stored training runs.
     """
 
@@ -603,7 +604,7 @@ class Stored:
     result_rows: dict[str, int]
     results: dict[str, dict[str, Any]]
     telemetry: dict[str, tuple[int, int, int]]
-    models: dict[str, tuple[str | None, int]]
+    models: dict[str, tuple[str | None, int, bool]]
     training_runs: set[str]
 
 
@@ -644,7 +645,9 @@ def read_database(database_url: str, mission_ids: list[str]) -> Stored:
                     func.max(TelemetryRow.step),
                 ).group_by(TelemetryRow.mission_id)
             )
-            models = db.execute(select(ModelRow.id, ModelRow.parent_id, ModelRow.stored_unix_ms))
+            models = db.execute(
+                select(ModelRow.id, ModelRow.parent_id, ModelRow.stored_unix_ms, ModelRow.announced)
+            )
             runs = db.execute(select(TrainingRunRow.id))
             return Stored(
                 mission_rows={i: n for i, n in missions if i in ids},
@@ -655,7 +658,7 @@ def read_database(database_url: str, mission_ids: list[str]) -> Stored:
                     if i in ids
                 },
                 telemetry={m: (n, d, top) for m, n, d, top in telemetry if m in ids},
-                models={i: (p, t) for i, p, t in models},
+                models={i: (p, t, bool(a)) for i, p, t, a in models},
                 training_runs={i for (i,) in runs},
             )
     finally:
@@ -814,7 +817,7 @@ def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, 
 def check_models(stored: Stored, since_unix_ms: int) -> dict[str, Any]:
     """Every model stored since ``since_unix_ms`` and every fine-tune a result names: stored,
     with a stored parent; every fine-tune's training run stored."""
-    uploaded = {m for m, (_p, t) in stored.models.items() if t >= since_unix_ms}
+    uploaded = {m for m, (_p, t, _a) in stored.models.items() if t >= since_unix_ms}
     named = {r["finetuned_model_id"] for r in stored.results.values() if r["finetuned_model_id"]}
     runs = {r["training_run_id"] for r in stored.results.values() if r["finetuned_model_id"]}
     missing = sorted(named - stored.models.keys())
@@ -829,6 +832,7 @@ def check_models(stored: Stored, since_unix_ms: int) -> dict[str, Any]:
         "named_by_results_not_stored": missing,
         "without_stored_parent": orphans,
         "training_runs_missing": sorted(r for r in runs if r not in stored.training_runs),
+        "unannounced": sorted(m for m in uploaded if not stored.models[m][2]),
     }
 
 
@@ -879,6 +883,7 @@ def checks_of(report: dict[str, Any]) -> dict[str, bool]:
         "telemetry_of_unfinished_missions_whole": not telemetry[
             "steps_missing_in_missions_without_result"
         ],
+        "models_announced": not models["unannounced"],
         "models_with_parents": models["uploaded"] == models["with_parent"]
         and not models["named_by_results_not_stored"]
         and not models["training_runs_missing"],

@@ -1,10 +1,11 @@
 """A short fault soak (``benchmarks/bench_soak.py``'s ``run_soak``): 3 UAVs flying missions
-back to back at 20 Hz for about 30 s while the SDL, the xApp and the rApp are SIGKILLed and
-restarted and the Zenoh router is closed, at seeded random times; on SQLite and, with
+back to back at 20 Hz for about 30 s while the SDL, the xApp, the rApp or a UAV agent are
+SIGKILLed and restarted, the Zenoh router is closed, or the whole system is stopped and started
+again, at seeded random times; on SQLite and, with
 UAVORAN_TEST_POSTGRES_URL set, on a fresh PostgreSQL schema (the server itself is not
 restarted here: other tests may share it). Every mission settles, is stored with its result,
-loses no telemetry sample and stores none twice; every uploaded model has a stored parent;
-the rApp and the SDL agree. Nothing about time is asserted."""
+loses no telemetry sample and stores none twice; every uploaded model has a stored parent and
+was announced; the rApp and the SDL agree. Nothing about time is asserted."""
 
 from __future__ import annotations
 
@@ -50,6 +51,8 @@ def test_missions_survive_parts_dying_at_random(database_url: str, tmp_path) -> 
     assert telemetry["stored"] == telemetry["sent"] > 0
     assert models["uploaded"] == models["with_parent"], context
     assert models["named_by_results_not_stored"] == models["training_runs_missing"] == []
+    assert models["unannounced"] == [], context
+    assert telemetry["steps_missing_in_missions_without_result"] == {}, context
     assert report["disagreements"] == [], context
     assert report["crashes"] == [], context
     assert report["ok"], context
