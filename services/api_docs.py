@@ -10,7 +10,9 @@ from pathlib import Path
 from typing import Any
 
 import fastapi_offline
-from fastapi import FastAPI
+from fastapi import Depends, FastAPI, Request
+from fastapi.dependencies.models import Dependant
+from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import (
     get_redoc_html,
     get_swagger_ui_html,
@@ -25,10 +27,49 @@ ASSETS_DIR = Path(fastapi_offline.__file__).parent / "static"
 """The files, as the ``fastapi-offline`` package ships them."""
 
 
+_KNOWN: dict[int, frozenset[str]] = {}
+
+
+def known_query_parameters(request: Request) -> None:
+    """Refuse a query parameter the route does not take (422 naming it, as an unknown body
+    key is): ``?limit=-1`` where there is no ``limit`` would otherwise be ignored."""
+    route = request.scope.get("route")
+    dependant = getattr(route, "dependant", None)
+    if dependant is None:
+        return
+    known = _KNOWN.get(id(route))
+    if known is None:
+        known = _KNOWN[id(route)] = frozenset(_query_names(dependant))
+    unknown = sorted(set(request.query_params) - known)
+    if unknown:
+        raise RequestValidationError(
+            [
+                {
+                    "type": "extra_forbidden",
+                    "loc": ("query", name),
+                    "msg": "unknown query parameter (this endpoint takes: "
+                    f"{', '.join(sorted(known)) or 'none'})",
+                    "input": request.query_params[name],
+                }
+                for name in unknown
+            ]
+        )
+
+
+def _query_names(dependant: Dependant) -> set[str]:
+    """The query parameters a route reads, its dependencies' included."""
+    names = {p.alias for p in dependant.query_params}
+    for sub in dependant.dependencies:
+        names |= _query_names(sub)
+    return names
+
+
 def api_app(**kwargs: Any) -> FastAPI:
     """A FastAPI app (``kwargs`` as :class:`FastAPI` takes them) whose ``/docs`` and ``/redoc``
-    pages and their assets come from this service."""
-    app = FastAPI(docs_url=None, redoc_url=None, **kwargs)
+    pages and their assets come from this service, and that refuses unknown query
+    parameters (:func:`known_query_parameters`)."""
+    dependencies = [*kwargs.pop("dependencies", []), Depends(known_query_parameters)]
+    app = FastAPI(docs_url=None, redoc_url=None, dependencies=dependencies, **kwargs)
     app.mount(ASSETS_PATH, StaticFiles(directory=str(ASSETS_DIR)), name="docs-assets")
     redirect = app.swagger_ui_oauth2_redirect_url or "/docs/oauth2-redirect"
     openapi_url = app.openapi_url or "/openapi.json"

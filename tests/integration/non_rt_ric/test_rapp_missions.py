@@ -218,6 +218,14 @@ def test_an_unknown_key_is_422_naming_it(
     assert error["loc"][-1] in unknown
 
 
+def test_an_unknown_query_parameter_is_422_naming_it(stack: Stack) -> None:
+    answer = stack.http.get("/v1/models", params={"limit": -1})  # /v1/models takes no limit
+    assert answer.status_code == 422, answer.text
+    (error,) = answer.json()["detail"]
+    assert error["loc"] == ["query", "limit"] and "takes: scenario" in error["msg"]
+    assert stack.http.get("/v1/models", params={"scenario": "env2"}).status_code == 200
+
+
 def status(mission_id: str, uav_id: str, phase: int, **fields: Any) -> MissionStatus:
     return MissionStatus(mission_id=mission_id, uav_id=uav_id, phase=phase, **fields)
 
