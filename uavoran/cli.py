@@ -217,11 +217,13 @@ def cmd_raytrace(args: argparse.Namespace) -> int:
 def cmd_import_p2m(args: argparse.Namespace) -> int:
     from uavoran.radio.p2m import import_p2m_command
 
+    if args.sir and args.noise_dbm is not None:
+        raise UserError("give --noise-dbm (SINR over that floor) or --sir (no noise), not both")
     radio_map = import_p2m_command(
         args.files,
         args.out,
         kind=args.kind,
-        noise_dbm="none" if args.sir else args.noise_dbm,
+        noise_dbm="none" if args.sir else (-95.0 if args.noise_dbm is None else args.noise_dbm),
         threshold_db=args.threshold_db,
         area_m=args.area_m,
         cell_size_m=args.cell_size_m,
@@ -964,7 +966,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("files", nargs="+", help="one power file per transmitter, or one SINR file")
     p.add_argument("--out", required=True, help="output .npz")
     p.add_argument("--kind", choices=["auto", "power", "sinr"], default="auto")
-    p.add_argument("--noise-dbm", type=real(), default=-95.0, help="noise floor [dBm]")
+    p.add_argument("--noise-dbm", type=real(), help="noise floor [dBm] (default -95)")
     p.add_argument("--sir", action="store_true", help="no noise: SIR instead of SINR")
     p.add_argument("--threshold-db", type=real(), default=0.0, help="outage threshold [dB]")
     p.add_argument("--area-m", type=parse_xy, help="rescale to W,H metres")

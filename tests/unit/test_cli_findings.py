@@ -85,10 +85,29 @@ def test_a_run_that_could_not_learn_or_fit_is_refused_up_front(
 def test_an_import_past_the_grid_bound_is_refused_before_the_grid_is_made(
     capsys, tmp_path: Path
 ) -> None:
+    argv = ["radiomap", "import-p2m", str(_power_file(tmp_path)), "--out", str(tmp_path / "m.npz")]
+    _refused(capsys, [*argv, "--cell-size-m", "0.001"], "past the bound of 25,000,000 cells")
+
+
+def _power_file(tmp_path: Path) -> Path:
     lines = ["# Wireless InSite receiver set", "# <Receiver> X Y Z Distance Power Phase"]
     points = [(i * 4 + j + 1, 2.5 + 5 * j, 2.5 + 5 * i) for i in range(3) for j in range(4)]
     lines += [f"{rid} {x:g} {y:g} 80 100 -60.0 0" for rid, x, y in points]
     p2m = tmp_path / "city_tx1.p2m"
     p2m.write_text("\n".join(lines) + "\n")
-    argv = ["radiomap", "import-p2m", str(p2m), "--out", str(tmp_path / "m.npz")]
-    _refused(capsys, [*argv, "--cell-size-m", "0.001"], "past the bound of 25,000,000 cells")
+    return p2m
+
+
+@pytest.mark.parametrize(
+    ("more", "message"),
+    [
+        (["--sir", "--noise-dbm", "-90"], "not both"),
+        (["--kind", "sinr"], "header names a power column"),  # (it read as outage 1.000)
+    ],
+)
+def test_p2m_options_that_disagree_are_refused(
+    capsys, tmp_path: Path, more: list[str], message: str
+) -> None:
+    argv = ["radiomap", "import-p2m", str(_power_file(tmp_path)), "--out", str(tmp_path / "m.npz")]
+    _refused(capsys, [*argv, *more], message)
+    assert not (tmp_path / "m.npz").exists()

@@ -62,6 +62,7 @@ _MAX_CELLS = 50_000_000  # a receiver grid larger than this is a mis-inferred sp
 _COLUMNS = ("x", "y", "z", "distance", "value", "phase")
 
 _SINR_WORD = re.compile(r"\bsinr\b", re.IGNORECASE)
+_POWER_WORD = re.compile(r"\bpower\b", re.IGNORECASE)
 
 
 @dataclass
@@ -254,9 +255,19 @@ def read_p2m(path: str | Path, kind: str = "auto") -> P2mGrid:
         )
     assert ncols is not None
     resolution = max(_resolution(t) for t in coord_tokens)
+    mentions_sinr = any(_SINR_WORD.search(h) for h in header)
+    mentions_power = any(_POWER_WORD.search(h) for h in header)
     if kind == "auto":
-        mentions_sinr = any(_SINR_WORD.search(h) for h in header)
         kind = "sinr" if mentions_sinr or ncols == 6 else "power"
+    elif kind == "sinr" and mentions_power and not mentions_sinr:
+        raise UserError(
+            f"{path}: --kind sinr, but its header names a power column: give --kind power "
+            "(one file per transmitter) or auto"
+        )
+    elif kind == "power" and mentions_sinr:
+        raise UserError(
+            f"{path}: --kind power, but its header names SINR: give --kind sinr or auto"
+        )
 
     data = np.asarray([r[1:] for r in rows], dtype=np.float64)
     values = data[:, 4].copy()

@@ -122,7 +122,12 @@ def test_sinr_kind_detection(tmp_path: Path) -> None:
     assert read_p2m(by_header).kind == "sinr"
     plain = write_p2m(tmp_path / "p.p2m", seven_rows, header=[POWER_HEADER])
     assert read_p2m(plain).kind == "power"
-    g = read_p2m(plain, kind="sinr")
+    with pytest.raises(UserError, match="header names a power column"):
+        read_p2m(plain, kind="sinr")  # (a power file read as SINR: outage 1.000, silently)
+    with pytest.raises(UserError, match="header names SINR"):
+        read_p2m(by_header, kind="power")
+    headless = write_p2m(tmp_path / "n.p2m", seven_rows, header=[])
+    g = read_p2m(headless, kind="sinr")  # no header to disagree: the kind given is taken
     assert g.kind == "sinr" and list(g.values) == [3.0, 4.0]
 
 
