@@ -809,6 +809,12 @@ def cmd_evaluate(args: argparse.Namespace) -> int:
     return 0
 
 
+TRANSFER_CITIES = "env1,env2,munich,etoile"
+"""The transfer study's held-out cities unless ``--cities`` names others."""
+TRANSFER_ARMS = "scratch,base,mlp-generalist,planning,planning-rl,paper-scratch,paper-base,sb3-dqn"
+"""The transfer study's arms unless ``--arms`` names others."""
+
+
 def cmd_experiment(args: argparse.Namespace) -> int:
     from uavoran.studies.runner import RunsFailed
 
@@ -827,6 +833,13 @@ def _paper_experiment(args: argparse.Namespace) -> int:
     from uavoran.agent.transfer import default_config
     from uavoran.studies.experiment import run_paper_experiment
 
+    given = [f"--{n.replace('_', '-')}" for n in ("cities", "arms") if getattr(args, n)]
+    given += ["--report-only"] if args.report_only else []
+    if given:
+        raise UserError(
+            f"{', '.join(given)}: for experiment transfer; experiment paper flies the paper's "
+            "cities (base, then env1, env2, munich, etoile) with its two arms"
+        )
     config = default_config(straight_prior=not args.no_prior)
     if args.max_episodes:
         config = config.override(max_episodes=args.max_episodes)
@@ -849,8 +862,8 @@ def _transfer_study(args: argparse.Namespace) -> int:
     from uavoran.env.scenarios import get_scenario
     from uavoran.studies.study import DEFAULT_MAP_ERROR, run_transfer_study
 
-    cities = tuple(c.strip() for c in args.cities.split(",") if c.strip())
-    arms = tuple(a.strip() for a in args.arms.split(",") if a.strip())
+    cities = tuple(c.strip() for c in (args.cities or TRANSFER_CITIES).split(",") if c.strip())
+    arms = tuple(a.strip() for a in (args.arms or TRANSFER_ARMS).split(",") if a.strip())
     for city in cities:
         get_scenario(city)
     budget = args.max_episodes or (16 if args.quick else 3000)
@@ -1094,11 +1107,9 @@ def build_parser() -> argparse.ArgumentParser:
         choices=["paper", "transfer"],
         help="paper: Table I; transfer: the paired study of every arm in held-out cities",
     )
-    p.add_argument("--cities", default="env1,env2,munich,etoile", help="transfer: held-out cities")
+    p.add_argument("--cities", help=f"transfer: held-out cities (default {TRANSFER_CITIES})")
     p.add_argument(
-        "--arms",
-        default="scratch,base,mlp-generalist,planning,planning-rl,paper-scratch,paper-base,sb3-dqn",
-        help="transfer: arms (scratch is always compared against)",
+        "--arms", help=f"transfer: arms, scratch always compared against (default {TRANSFER_ARMS})"
     )
     p.add_argument("--seeds", type=at_least(1), default=5)
     p.add_argument("--out", required=True)

@@ -111,3 +111,11 @@ def test_p2m_options_that_disagree_are_refused(
     argv = ["radiomap", "import-p2m", str(_power_file(tmp_path)), "--out", str(tmp_path / "m.npz")]
     _refused(capsys, [*argv, *more], message)
     assert not (tmp_path / "m.npz").exists()
+
+
+@pytest.mark.parametrize("more", [["--cities", "env1"], ["--arms", "scratch"], ["--report-only"]])
+def test_transfer_study_options_on_the_paper_experiment_are_refused(
+    capsys, tmp_path: Path, more: list[str]
+) -> None:
+    argv = ["experiment", "paper", "--seeds", "1", "--out", str(tmp_path / "e"), *more]
+    _refused(capsys, argv, "for experiment transfer")  # (they were ignored)
