@@ -48,3 +48,28 @@ def real(
 
     parse.__name__ = "number"
     return parse
+
+
+IMAGE_SUFFIXES = (".png", ".pdf", ".svg", ".jpg", ".jpeg")
+"""What a picture the commands draw may be written as."""
+
+
+def image_path(text: str) -> str:
+    """A path to draw a picture to: an image suffix, and a folder that exists (or can be
+    made) under it, checked before any work."""
+    from pathlib import Path
+
+    path = Path(text)
+    if path.suffix.lower() not in IMAGE_SUFFIXES:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is no picture file name: end it in {', '.join(IMAGE_SUFFIXES)}"
+        )
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or "\x00" in text:
+        raise argparse.ArgumentTypeError(f"{text!r}: its folder cannot be made here")
+    return text
+
+
+image_path.__name__ = "picture path"

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from uavoran.argtypes import at_least, real
+from uavoran.argtypes import at_least, image_path, real
 from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 
@@ -959,7 +959,7 @@ def build_parser() -> argparse.ArgumentParser:
         help="outage heat map PNG of a map or scenario (with a map error, the true map)",
     )
     p.add_argument("map", help="scenario name or .npz radio map")
-    p.add_argument("--out", required=True, help="PNG path")
+    p.add_argument("--out", required=True, type=image_path, help="PNG path")
     p.add_argument("--trajectory", help="JSON trajectory ([[x, y], ...] or plan --json output)")
     p.set_defaults(func=cmd_plot)
     p = rsub.add_parser("raytrace", parents=[js], help="ray-trace a real city with Sionna RT")
@@ -1004,7 +1004,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step-m", type=real(above=0), default=10.0)
     p.add_argument("--step-weight", type=real(0), default=1.0, help="w1 of eq. 1")
     p.add_argument("--outage-weight", type=real(0), default=10.0, help="w2 of eq. 1")
-    p.add_argument("--plot", help="also write the path over the radio map to this PNG")
+    p.add_argument(
+        "--plot", type=image_path, help="also write the path over the radio map to this PNG"
+    )
     p.set_defaults(func=cmd_plan)
 
     p = sub.add_parser("demand", parents=[js], help="UAV position serving the most users")
@@ -1096,7 +1098,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="seed of the episodes (default: the model's evaluation seed, the set its training "
         "was scored on; any other seed draws held-out episodes)",
     )
-    p.add_argument("--plot", help="PNG of flown vs optimal routes over the outage map")
+    p.add_argument(
+        "--plot", type=image_path, help="PNG of flown vs optimal routes over the outage map"
+    )
     p.add_argument("--routes", type=at_least(1), default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser(
