@@ -171,7 +171,7 @@ def _read_path(path: Path) -> np.ndarray:
     """A trajectory from JSON: a list of [x, y], or an object with a "path" list (plan output)."""
     try:
         data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as exc:
+    except (OSError, ValueError) as exc:  # (a NUL in the name is a ValueError; so is bad JSON)
         raise UserError(f"cannot read trajectory {path}: {exc}") from None
     points = data.get("path") if isinstance(data, dict) else data
     try:
@@ -1001,7 +1001,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--start", type=parse_xy, required=True, help="X,Y [m]")
     p.add_argument("--target", type=parse_xy, required=True, help="X,Y [m]")
     p.add_argument("--tolerance-m", type=real(0), default=30.0)
-    p.add_argument("--step-m", type=real(above=0), default=10.0)
+    p.add_argument(
+        "--step-m", type=real(1.0, at_most=1000.0), default=10.0, help="lattice step [m]"
+    )
     p.add_argument("--step-weight", type=real(0), default=1.0, help="w1 of eq. 1")
     p.add_argument("--outage-weight", type=real(0), default=10.0, help="w2 of eq. 1")
     p.add_argument(

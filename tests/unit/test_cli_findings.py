@@ -119,3 +119,24 @@ def test_transfer_study_options_on_the_paper_experiment_are_refused(
 ) -> None:
     argv = ["experiment", "paper", "--seeds", "1", "--out", str(tmp_path / "e"), *more]
     _refused(capsys, argv, "for experiment transfer")  # (they were ignored)
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [  # found by benchmarks/fuzz_cli.py
+        (
+            ["plan", "--scenario", "env1", "--start", "100,100", "--target", "1500,1500"]
+            + ["--step-m=1e-320"],  # (a ZeroDivisionError)
+            "--step-m",
+        ),
+        (["radiomap", "plot", "env1", "--out", "{tmp}/p.png", "--trajectory=\x00"], "cannot read"),
+    ],
+)
+def test_the_fuzz_finds_are_refused(capsys, tmp_path: Path, argv: list[str], message: str) -> None:
+    argv = [a.format(tmp=tmp_path) for a in argv]
+    try:
+        status = main(argv)
+    except SystemExit as exc:  # argparse's refusal: its usage line, then the error
+        status = exc.code
+    err = capsys.readouterr().err.strip().splitlines()
+    assert status == 2 and message in err[-1] and "error:" in err[-1], err
