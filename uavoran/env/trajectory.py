@@ -15,6 +15,7 @@ from uavoran.env.core import TrajectoryCore
 from uavoran.env.map_observation import MapObserver
 from uavoran.env.presets import default_env_config
 from uavoran.env.rasters import CHANNELS
+from uavoran.lattice import MOVES
 
 FRAME_MIN_PX = 600
 """The long side of a rendered frame is at least this [px]."""
@@ -160,7 +161,7 @@ class UavTrajectoryEnv(gym.Env[Any, np.int64]):
             self.observation_space = self._map.space(patches)
         else:
             self.observation_space = patches
-        self.action_space = gym.spaces.Discrete(4)
+        self.action_space = gym.spaces.Discrete(len(MOVES))
 
     @property
     def radio_map(self):
@@ -188,7 +189,7 @@ class UavTrajectoryEnv(gym.Env[Any, np.int64]):
         if isinstance(action, bool) or not self.action_space.contains(action):
             raise ValueError(
                 f"action {action!r} is not an action of this env: an integer in "
-                f"0..{self.action_space.n - 1} (uavoran.env.ACTION_NAMES names them)"
+                f"0..{len(MOVES) - 1} (uavoran.env.ACTION_NAMES names them)"
             )
         out = self.core.step(np.array([int(action)]))
         info = self._info()
