@@ -1093,7 +1093,9 @@ def build_parser() -> argparse.ArgumentParser:
         help="model file (.safetensors), or a shipped one: generalist (planning), mlp-generalist",
     )
     p.add_argument("--scenario", help="scenario to fly in (default: the model's own)")
-    p.add_argument("--episodes", type=at_least(1), default=200, help="fixed evaluation episodes")
+    p.add_argument(
+        "--episodes", type=at_least(1, 100_000), default=200, help="fixed evaluation episodes"
+    )
     p.add_argument(
         "--seed",
         type=at_least(0),

@@ -130,6 +130,7 @@ def test_transfer_study_options_on_the_paper_experiment_are_refused(
             "--step-m",
         ),
         (["radiomap", "plot", "env1", "--out", "{tmp}/p.png", "--trajectory=\x00"], "cannot read"),
+        (["evaluate", "mlp-generalist", "--episodes", "99999999999999999999"], "--episodes"),
     ],
 )
 def test_the_fuzz_finds_are_refused(capsys, tmp_path: Path, argv: list[str], message: str) -> None:
