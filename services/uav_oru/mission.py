@@ -24,7 +24,7 @@ import zenoh
 from services.uav_oru.acked import sdl_busy
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
 from services.uav_oru.gate import GateVerdict, gate_verdict, promotion_gate
-from services.uav_oru.outbox import Outbox
+from services.uav_oru.outbox import FINAL_PHASES, Outbox
 from services.uav_oru.publishers import UavPublishers
 from uavoran.agent.config import RunConfig, TrainConfig
 from uavoran.agent.finetune import FineTuneConfig, finetune
@@ -158,6 +158,13 @@ class MissionRunner:
             self._check_cancel(mission)
             return self._run(mission)
         except Stopped as exc:
+            final = self._outbox.recorded_status(mission.mission_id)
+            if final is not None and final.phase in FINAL_PHASES:
+                # flown, its result published: the outbox delivers the result on the next
+                # start, and the mission ends as it did, not abandoned
+                log.warning("mission %s stopped before its result was acked", mission.mission_id)
+                self.publish_status(final)
+                return None
             log.warning("mission %s abandoned: %s", mission.mission_id, exc)
             called_off = self.cancelled(mission.mission_id) is not None
             detail = str(exc) if called_off else f"abandoned: {exc}"

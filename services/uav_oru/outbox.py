@@ -160,6 +160,14 @@ class Outbox:
                 (status.SerializeToString(), status.mission_id),
             )
 
+    def recorded_status(self, mission_id: str) -> MissionStatus | None:
+        """The last status recorded for the mission in hand (None: none, or not in hand)."""
+        with self._lock:
+            row = self._db.execute(
+                "SELECT status FROM in_hand WHERE mission_id = ?", (mission_id,)
+            ).fetchone()
+        return None if row is None or row[0] is None else parse(MissionStatus, row[0])
+
     def release(self, mission_id: str) -> None:
         """The mission ended and its last status was published: no longer in hand."""
         with self._lock:

@@ -102,3 +102,73 @@ def test_a_uav_agent_killed_mid_flight_loses_no_sample_it_wrote(tmp_path: Path) 
             agent.wait(10)
             sdl.stop()
             client.close()
+
+
+def test_an_agent_stopped_before_its_result_is_acked_ends_the_mission_as_flown(
+    tmp_path: Path, monkeypatch
+) -> None:
+    # the flight is over and its result published; the agent stops while the result's upload
+    # waits for its ack: the mission ends as it was flown (not "abandoned"), and the next
+    # agent delivers the result from its outbox
+    from services.shared_data_layer.storage import reads
+    from services.uav_oru.app import UavAgent
+    from services.uav_oru.outbox import Outbox
+    from services.uav_oru.settings import UavSettings
+    from uavoran.wire.retry import Stopped
+
+    deliver = Outbox.deliver
+
+    def stalled(self, session, kind, message, stop):
+        if kind is keys.UploadKind.MISSION_RESULTS:
+            self._db.execute(  # written to the outbox, never acked
+                "INSERT INTO uploads (kind, message) VALUES (?, ?)",
+                (kind.value, message.SerializeToString()),
+            )
+            raise Stopped("stopped before the missions/results upload succeeded")
+        return deliver(self, session, kind, message, stop)
+
+    with zenoh_router() as (_router, endpoint):
+        settings = client_settings(
+            endpoint,
+            SdlSettings,
+            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
+            data_dir=tmp_path,
+            telemetry_flush_interval_s=0.05,
+        )
+        with (
+            SharedDataLayer(settings, rest=False) as sdl,
+            open_session(client_settings(endpoint)) as client,
+        ):
+            statuses = collect(client, keys.uav_mission_status("uav-6"), MissionStatus)
+            base = untrained_base()
+            upload(client, keys.UploadKind.MODELS, model_artifact(base))
+            agent_settings = client_settings(
+                endpoint, UavSettings, uav_id="uav-6", uav_action_deadline_ms=5, data_dir=tmp_path
+            )
+            mission = Mission(
+                mission_id="m-unacked", uav_id="uav-6", scenario="env2", base_model_id=base.model_id
+            )
+            mission.target.x_m, mission.target.y_m = 1500.0, 1500.0
+            monkeypatch.setattr(Outbox, "deliver", stalled)
+            with UavAgent(agent_settings):
+                alive = client.liveliness()
+                assert wait_until(lambda: len(list(alive.get(keys.uav_alive("uav-6")))) == 1)
+                codec.put(client, keys.uav_mission("uav-6"), mission)
+                final = (MissionStatus.PHASE_COMPLETED, MissionStatus.PHASE_NOT_REACHED)
+                ended = lambda: any(s.phase in final for s in statuses)  # noqa: E731
+                assert wait_until(ended, timeout_s=120), statuses
+            assert not any(s.phase == MissionStatus.PHASE_FAILED for s in statuses), statuses
+            monkeypatch.setattr(Outbox, "deliver", deliver)
+            # (the SDL may have it from the result's publication; the outbox delivers it too)
+            with UavAgent(agent_settings):
+
+                def delivered() -> bool:
+                    with sdl.sessions() as session:
+                        return reads.mission_result(session, "m-unacked") is not None
+
+                assert wait_until(delivered, timeout_s=60)
+            box = Outbox(tmp_path / "uav" / "uav-6" / "outbox.sqlite3")
+            try:
+                assert box.pending()["uploads"] == 0  # delivered, and gone from the outbox
+            finally:
+                box.close()
