@@ -200,7 +200,7 @@ def test_version_and_defaults_in_help(capsys) -> None:
         (["train", "--scenario", "base", "--out", "o", "--num-envs", "0"], "0 is not >= 1"),
         (["train", "--scenario", "base", "--out", "o", "--gamma", "1.5"], "1.5 is not <= 1"),
         (["train", "--scenario", "base", "--out", "o", "--lr", "nan"], "not a finite number"),
-        (["evaluate", "generalist", "--episodes", "-3"], "-3 is not >= 1"),
+        (["evaluate", "generalist", "--episodes", "-3"], "-3 is not between 1 and 100000"),
         (["pretrain", "--out", "o", "--cities", "0"], "0 is not between 1 and 4096"),
         (["experiment", "paper", "--out", "o", "--jobs", "0"], "0 is not >= 1"),
     ],

@@ -6,12 +6,14 @@ model)."""
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import gymnasium as gym
 import numpy as np
 
 from uavoran.errors import UserError
+
+if TYPE_CHECKING:
+    import gymnasium as gym
 
 
 class EnvReader:
@@ -32,6 +34,8 @@ class EnvReader:
     def make_env(self, **kwargs: Any) -> gym.Env:
         """The registered env reading this policy's observation; ``kwargs`` (``scenario``,
         ``render_mode``, any EnvConfig field) are passed on, and may not change it."""
+        import gymnasium as gym  # (the model package loads no simulator until an env is made)
+
         from uavoran.env import ENV_ID
 
         clash = {k for k in kwargs if k in self.env_kwargs and kwargs[k] != self.env_kwargs[k]}
