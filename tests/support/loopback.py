@@ -6,6 +6,7 @@ import socket
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from pathlib import Path
 from typing import Any, TypeVar
 
 import zenoh
@@ -38,6 +39,20 @@ def client_settings(
     if unknown:
         raise TypeError(f"{kind.__name__} has no field {sorted(unknown)}")
     return kind(zenoh_mode="client", zenoh_connect=[endpoint], **overrides)
+
+
+def sqlite_sdl_settings(endpoint: str, directory: Path) -> Any:
+    """SDL settings of a client of the router at ``endpoint``, on a SQLite file in
+    ``directory`` (also its data directory), writing telemetry every 50 ms."""
+    from services.shared_data_layer.settings import SdlSettings
+
+    return client_settings(
+        endpoint,
+        SdlSettings,
+        database_url=f"sqlite:///{directory / 'sdl.sqlite3'}",
+        data_dir=directory,
+        telemetry_flush_interval_s=0.05,
+    )
 
 
 class RestartableRouter:

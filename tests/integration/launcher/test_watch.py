@@ -9,7 +9,7 @@ import threading
 import zenoh
 
 from services.watch import watch
-from tests.support.loopback import client_settings, wait_until, zenoh_router
+from tests.support.loopback import client_settings, sqlite_sdl_settings, wait_until, zenoh_router
 from uavoran.wire import codec, keys
 from uavoran.wire.messages import MissionStatus, Telemetry
 from uavoran.wire.session import open_session
@@ -128,17 +128,10 @@ def test_watch_catches_up_from_the_sdl_on_what_it_missed_while_its_link_was_down
     # the SDL and the UAV behind the central router; the watcher behind a site router whose
     # link goes down for a while
     from services.shared_data_layer.app import SharedDataLayer
-    from services.shared_data_layer.settings import SdlSettings
     from tests.support.loopback import RestartableRouter
 
     with zenoh_router() as (_central, endpoint), RestartableRouter(connect=[endpoint]) as site:
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
+        settings = sqlite_sdl_settings(endpoint, tmp_path)
         with SharedDataLayer(settings, rest=False) as sdl:
             watcher = open_session(client_settings(site.endpoint))
             publisher = open_session(client_settings(endpoint))

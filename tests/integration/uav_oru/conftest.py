@@ -8,8 +8,7 @@ import pytest
 import zenoh
 
 from services.shared_data_layer.app import SharedDataLayer
-from services.shared_data_layer.settings import SdlSettings
-from tests.support.loopback import client_settings, zenoh_router
+from tests.support.loopback import client_settings, sqlite_sdl_settings, zenoh_router
 from uavoran.wire.session import open_session
 
 
@@ -17,13 +16,7 @@ from uavoran.wire.session import open_session
 def system(tmp_path) -> Iterator[tuple[zenoh.Session, SharedDataLayer, str]]:
     """A router, the SDL on SQLite and a client session; yields (client, sdl, endpoint)."""
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
+        settings = sqlite_sdl_settings(endpoint, tmp_path)
         with SharedDataLayer(settings, rest=False) as sdl:
             client = open_session(client_settings(endpoint))
             try:

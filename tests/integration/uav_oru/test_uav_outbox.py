@@ -13,9 +13,14 @@ from pathlib import Path
 from sqlalchemy import select
 
 from services.shared_data_layer.app import SharedDataLayer
-from services.shared_data_layer.settings import SdlSettings
 from services.shared_data_layer.storage.tables import TelemetryRow
-from tests.support.loopback import client_settings, collect, wait_until, zenoh_router
+from tests.support.loopback import (
+    client_settings,
+    collect,
+    sqlite_sdl_settings,
+    wait_until,
+    zenoh_router,
+)
 from tests.support.models import untrained_base
 from uavoran.model.wire import model_artifact
 from uavoran.wire import codec, keys
@@ -48,13 +53,7 @@ def _stored_steps(sdl: SharedDataLayer, mission_id: str) -> set[int]:
 
 def test_a_uav_agent_killed_mid_flight_loses_no_sample_it_wrote(tmp_path: Path) -> None:
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
+        settings = sqlite_sdl_settings(endpoint, tmp_path)
         client = open_session(client_settings(endpoint))
         telemetry = collect(client, keys.uav_telemetry(UAV), Telemetry)
         statuses = collect(client, keys.uav_mission_status(UAV), MissionStatus)
@@ -128,13 +127,7 @@ def test_an_agent_stopped_before_its_result_is_acked_ends_the_mission_as_flown(
         return deliver(self, session, kind, message, stop)
 
     with zenoh_router() as (_router, endpoint):
-        settings = client_settings(
-            endpoint,
-            SdlSettings,
-            database_url=f"sqlite:///{tmp_path / 'sdl.sqlite3'}",
-            data_dir=tmp_path,
-            telemetry_flush_interval_s=0.05,
-        )
+        settings = sqlite_sdl_settings(endpoint, tmp_path)
         with (
             SharedDataLayer(settings, rest=False) as sdl,
             open_session(client_settings(endpoint)) as client,
