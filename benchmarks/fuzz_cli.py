@@ -21,7 +21,14 @@ sys.path.insert(0, str(Path(__file__).parent))
 from _machine import machine
 
 from services.cli import build_system_parser, main
-from tests.unit.test_cli_fuzz import HOSTILE, RUN_WHOLE, _commands, _replaced, _valued_options
+from tests.unit.test_cli_fuzz import (
+    HOSTILE,
+    RUN_WHOLE,
+    _commands,
+    _replaced,
+    _valued_options,
+    valid_arguments,
+)
 from uavoran.jsonio import strict_json
 
 
@@ -47,17 +54,12 @@ def main_() -> int:
     rng = random.Random(seed)
     finds, ran, t0 = [], 0, time.process_time()
     commands = dict(_commands(build_system_parser()))
-    with tempfile.TemporaryDirectory(prefix="uavoran-fuzz-") as tmp:
-        users = Path(tmp) / "users.json"
-        users.write_text("[[1500, 1500], [1510, 1490]]")
-        p2m = Path(tmp) / "city_tx1.p2m"
-        rows = [(i * 4 + j + 1, 2.5 + 5 * j, 2.5 + 5 * i) for i in range(3) for j in range(4)]
-        p2m.write_text(
-            "# Wireless InSite receiver set\n# <Receiver> X Y Z Distance Power Phase\n"
-            + "".join(f"{rid} {x:g} {y:g} 80 100 -60.0 0\n" for rid, x, y in rows)
-        )
-        for words, template in sorted(RUN_WHOLE.items()):
-            base = [a.format(tmp=tmp, users=users, p2m=p2m) for a in template]
+    with (
+        tempfile.TemporaryDirectory(prefix="uavoran-fuzz-") as tmp,
+        contextlib.chdir(tmp),  # a hostile value may be a relative path an output goes to
+    ):
+        for words in sorted(RUN_WHOLE):
+            base = valid_arguments(words, Path(tmp))
             options = [
                 a.option_strings[0] for a in _valued_options(commands[words]) if a.dest != "out"
             ]

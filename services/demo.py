@@ -92,7 +92,9 @@ class MissionWatch:
             if status.phase == Phase.PHASE_FINETUNING and status.episodes_budget:
                 bar = self._bar("fine-tune", status.episodes_budget, "ep")
                 bar.update(status.episodes_done - bar.n)
-            elif status.phase == Phase.PHASE_FAILED:
+                return
+            self._end_finetune_bar()
+            if status.phase == Phase.PHASE_FAILED:
                 tqdm.write(f"mission failed: {status.detail}")
                 self.done.set()
             elif status.phase in (Phase.PHASE_FLYING, Phase.PHASE_NOT_REACHED) and status.detail:
@@ -102,6 +104,18 @@ class MissionWatch:
                 )
             else:
                 tqdm.write(f"  mission {Phase.Name(status.phase).removeprefix('PHASE_').lower()}")
+
+    def _end_finetune_bar(self) -> None:
+        """Close the fine-tune's bar at the episode it stopped at (it stops early once the
+        model converges), its total set to that episode so the bar ends full."""
+        bar = self._bars.get("fine-tune")
+        if bar is None or bar.disable:
+            return
+        budget = bar.total
+        if bar.n < (budget or 0):
+            bar.total = bar.n
+            bar.set_postfix_str(f"stopped at {bar.n} of a {budget}-episode budget")
+        bar.close()
 
     def _on_telemetry(self, sample: zenoh.Sample) -> None:
         t = self._decode(Telemetry, sample)
@@ -147,6 +161,7 @@ def wait_for_root_model(system: System, timeout_s: float) -> ModelArtifact:
     assert system.session is not None
     deadline = time.monotonic() + timeout_s
     bar: tqdm | None = None
+    waiting_said = False
     try:
         while time.monotonic() < deadline:
             for scenario in root_scenarios():
@@ -155,17 +170,22 @@ def wait_for_root_model(system: System, timeout_s: float) -> ModelArtifact:
                     return request(system.session, selector, ModelArtifact, timeout_s=2.0)
                 except (RemoteError, ReplyTimeout):
                     pass
+            if not waiting_said:
+                print("waiting for a root model (the generalist or base) in the SDL ...")
+                waiting_said = True
             running = [
                 t
                 for t in _get(system, "/v1/trainings").get("trainings", [])
                 if t.get("scenario") == "base" and t.get("status") in ("queued", "running")
             ]
             if running:
-                progress = running[0].get("progress") or {}
+                training = running[0]
                 if bar is None:
                     print("no base model yet: the rApp trains one from scratch (first start)")
-                    bar = tqdm(total=progress.get("max_episodes"), desc="base training", unit="ep")
-                bar.update(int(progress.get("episodes", 0)) - bar.n)
+                    bar = tqdm(total=training["max_episodes"], desc="base training", unit="ep")
+                bar.set_postfix_str(training["status"])
+                done = int((training.get("progress") or {}).get("episodes", 0))
+                bar.update(min(done, bar.total) - bar.n)
             time.sleep(1.0)
     finally:
         if bar is not None:

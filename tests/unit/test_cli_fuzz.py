@@ -77,18 +77,14 @@ def test_every_option_refuses_a_hostile_value_as_argparse_does() -> None:
 @pytest.mark.slow
 @pytest.mark.parametrize("words", sorted(RUN_WHOLE), ids=" ".join)
 def test_cheap_commands_end_0_or_2_with_one_error_line_on_hostile_options(
-    words: tuple[str, ...], capsys: pytest.CaptureFixture[str], tmp_path: Path
+    words: tuple[str, ...],
+    capsys: pytest.CaptureFixture[str],
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
-    users = tmp_path / "users.json"
-    users.write_text("[[1500, 1500], [1510, 1490]]")
-    p2m = tmp_path / "city_tx1.p2m"
-    rows = [(i * 4 + j + 1, 2.5 + 5 * j, 2.5 + 5 * i) for i in range(3) for j in range(4)]
-    p2m.write_text(
-        "# Wireless InSite receiver set\n# <Receiver> X Y Z Distance Power Phase\n"
-        + "".join(f"{rid} {x:g} {y:g} 80 100 -60.0 0\n" for rid, x, y in rows)
-    )
+    monkeypatch.chdir(tmp_path)  # a hostile value may be a relative path an output is written to
     parser = dict(_commands(build_system_parser()))[words]
-    base = [a.format(tmp=tmp_path, users=users, p2m=p2m) for a in RUN_WHOLE[words]]
+    base = valid_arguments(words, tmp_path)
     options = [a.option_strings[0] for a in _valued_options(parser) if a.dest != "out"]
     rng = random.Random(f"{SEED}-{' '.join(words)}")
     cases = [(rng.choice(options), rng.choice(HOSTILE)) for _ in range(CASES_PER_COMMAND)]
@@ -107,6 +103,19 @@ def test_cheap_commands_end_0_or_2_with_one_error_line_on_hostile_options(
                 argv,
                 err[-2000:],
             )
+
+
+def valid_arguments(words: tuple[str, ...], folder: Path) -> list[str]:
+    """``RUN_WHOLE[words]`` with its input files written in ``folder``."""
+    users = folder / "users.json"
+    users.write_text("[[1500, 1500], [1510, 1490]]")
+    p2m = folder / "city_tx1.p2m"
+    rows = [(i * 4 + j + 1, 2.5 + 5 * j, 2.5 + 5 * i) for i in range(3) for j in range(4)]
+    p2m.write_text(
+        "# Wireless InSite receiver set\n# <Receiver> X Y Z Distance Power Phase\n"
+        + "".join(f"{rid} {x:g} {y:g} 80 100 -60.0 0\n" for rid, x, y in rows)
+    )
+    return [a.format(tmp=folder, users=users, p2m=p2m) for a in RUN_WHOLE[words]]
 
 
 def _replaced(base: list[str], option: str, value: str) -> list[str]:

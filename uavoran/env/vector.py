@@ -67,7 +67,7 @@ class UavTrajectoryVectorEnv(VectorEnv):
     def step(
         self, actions: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict]:
-        out = self.core.step(np.asarray(actions, dtype=np.int64))
+        out = self.core.step(self._checked(actions))
         done = out["terminated"] | out["truncated"]
         infos: dict[str, Any] = {
             key: out[key]
@@ -85,3 +85,26 @@ class UavTrajectoryVectorEnv(VectorEnv):
             out["truncated"],
             infos,
         )
+
+    def _checked(self, actions: np.ndarray) -> np.ndarray:
+        """``actions`` as int64, or a ValueError saying what a batch of actions must be (a
+        negative one would otherwise index the moves from the end)."""
+        given = np.asarray(actions)
+        n_moves = int(self.single_action_space.n)
+        if (
+            given.shape != (self.num_envs,)
+            or given.dtype.kind not in "iu"
+            or given.min(initial=0) < 0
+            or given.max(initial=0) >= n_moves
+        ):
+            raise ValueError(
+                f"actions must be {self.num_envs} integers in 0..{n_moves - 1}, one per UAV "
+                f"(uavoran.env.ACTION_NAMES names them); got shape {given.shape}, dtype "
+                f"{given.dtype}"
+                + (
+                    f", values {given.min()}..{given.max()}"
+                    if given.size and given.dtype.kind in "iuf"
+                    else ""
+                )
+            )
+        return given.astype(np.int64, copy=False)

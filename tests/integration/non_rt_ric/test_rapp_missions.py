@@ -309,8 +309,16 @@ def test_a_mission_no_uav_accepts_fails_after_the_deadline_with_the_reason(stack
     from services.non_rt_ric.bus.missions import ACCEPT_DEADLINE_S
 
     board = stack.rapp.missions
-    waiting = post_mission(stack, {"uav_id": "uav-absent", "scenario": "env2"})["mission_id"]
-    taken = post_mission(stack, {"uav_id": "uav-6", "scenario": "env2"})["mission_id"]
+    absent = post_mission(stack, {"uav_id": "uav-absent", "scenario": "env2"})
+    assert absent["uav_up"] is False and f"within {ACCEPT_DEADLINE_S:.0f} s" in absent["note"]
+    waiting = absent["mission_id"]
+    token = stack.zenoh.liveliness().declare_token(keys.uav_alive("uav-6"))
+    try:
+        up = post_mission(stack, {"uav_id": "uav-6", "scenario": "env2"})
+    finally:
+        token.undeclare()
+    assert up["uav_up"] is True and up["note"] is None
+    taken = up["mission_id"]
     put(
         stack.zenoh,
         keys.uav_mission_status("uav-6"),

@@ -69,6 +69,19 @@ def test_make_vec_uses_the_native_vector_env():
     assert obs.shape == (8, 4 + 4 * 11 * 11 + 4)
 
 
+@pytest.mark.parametrize(
+    "actions",
+    [[0, 1, 2, 4], [0, 1, 2, -1], [0.0, 1.0, 2.0, 3.0], [True, False, True, False], [0, 1, 2]],
+    ids=["past-the-moves", "negative", "floats", "bools", "one-short"],
+)
+def test_the_vector_env_refuses_actions_that_are_not_moves(actions):
+    venv = UavTrajectoryVectorEnv(4)
+    venv.reset(seed=0)
+    with pytest.raises(ValueError, match=r"actions must be 4 integers in 0\.\.3"):
+        venv.step(np.array(actions))
+    venv.step(np.array([0, 1, 2, 3]))  # and takes the moves
+
+
 def test_the_registered_env_is_the_training_env_with_the_map_observation():
     from uavoran.agent.config import generalist_config
     from uavoran.env.presets import training_env_config

@@ -5,15 +5,15 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Response, status
 
-from services.non_rt_ric.api.deps import MissionsDep, RegistryDep, RequireToken
+from services.non_rt_ric.api.deps import MissionsDep, RegistryDep, RequireToken, UavFeedDep
 from services.non_rt_ric.api.schemas.common import Target, points_xy_m
 from services.non_rt_ric.api.schemas.missions import (
-    MissionAccepted,
     MissionList,
     MissionRequest,
+    MissionSent,
     MissionView,
 )
-from services.non_rt_ric.bus.missions import MissionPhase
+from services.non_rt_ric.bus.missions import ACCEPT_DEADLINE_S, MissionPhase
 from services.non_rt_ric.bus.registry import NotStored, Registry
 from services.non_rt_ric.core import scenarios
 from services.non_rt_ric.core.missions import plan_mission
@@ -50,12 +50,18 @@ def _base_model_id(registry: Registry, requested: str | None) -> str:
 
 @router.post("", status_code=status.HTTP_202_ACCEPTED, dependencies=RequireToken)
 def create_mission(
-    body: MissionRequest, registry: RegistryDep, missions: MissionsDep, response: Response
-) -> MissionAccepted:
+    body: MissionRequest,
+    registry: RegistryDep,
+    missions: MissionsDep,
+    feed: UavFeedDep,
+    response: Response,
+) -> MissionSent:
     """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``; 422 if the
     scenario or the base model is unknown, a user or the area lies outside the map, or a
     map error setting is out of range (``map_error_db`` >= 0, ``map_error_corr_m`` > 0,
-    both finite)."""
+    both finite). A mission for a UAV that is not up is sent all the same (an agent that
+    starts within the deadline takes it) and says so in ``uav_up`` and ``note``; one that no
+    UAV accepts within the deadline fails with that reason."""
     tracked = plan_mission(
         scenarios.resolve(body.scenario),
         uav_id=body.uav_id,
@@ -72,8 +78,9 @@ def create_mission(
     mission = tracked.mission
     mission.base_model_id = base_model_id = _base_model_id(registry, body.base_model_id)
     missions.publish(tracked)
+    uav_up = mission.uav_id in feed.alive(timeout_s=0.5)
     response.headers["Location"] = f"{router.prefix}/{mission.mission_id}"
-    return MissionAccepted(
+    return MissionSent(
         mission_id=mission.mission_id,
         uav_id=mission.uav_id,
         status=MissionPhase.PUBLISHED,
@@ -83,6 +90,13 @@ def create_mission(
         served_users=tracked.served_users,
         served_fraction=tracked.served_fraction,
         base_model_id=base_model_id,
+        uav_up=uav_up,
+        note=None
+        if uav_up
+        else (
+            f"{mission.uav_id} is not up now: the mission fails if no agent of that id "
+            f"accepts it within {ACCEPT_DEADLINE_S:.0f} s"
+        ),
     )
 
 

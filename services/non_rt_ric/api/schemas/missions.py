@@ -82,6 +82,15 @@ class MissionAccepted(BaseModel):
     base_model_id: str
 
 
+class MissionSent(MissionAccepted):
+    """The answer to ``POST /v1/missions`` (202): the mission, and whether its UAV is up."""
+
+    uav_up: bool = Field(description="whether the UAV's agent was up when the mission was sent")
+    note: str | None = Field(
+        None, description="what to expect when the UAV is not up (the acceptance deadline)"
+    )
+
+
 class MissionOutcome(BaseModel):
     """How the mission went, as the UAV reported it."""
 
