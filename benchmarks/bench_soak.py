@@ -339,12 +339,19 @@ class Driver:
         ledger: where posted missions go.
         config: the soak's configuration.
         clock: seconds since the soak began.
+        uav_ids: the UAVs it keeps busy (default ``uav-1`` ... ``uav-{config.uavs}``).
     """
 
     def __init__(
-        self, system: Launcher, ledger: Ledger, config: SoakConfig, clock: Callable[[], float]
+        self,
+        system: Launcher,
+        ledger: Ledger,
+        config: SoakConfig,
+        clock: Callable[[], float],
+        uav_ids: list[str] | None = None,
     ) -> None:
         self._system, self._ledger, self._config, self._clock = system, ledger, config, clock
+        self._uav_ids = uav_ids or [f"uav-{i}" for i in range(1, config.uavs + 1)]
         self._rng = random.Random(f"{config.seed}-missions")
         self._posted = 0
         self.post_refusals: Counter[str] = Counter()
@@ -358,9 +365,9 @@ class Driver:
             while not self.stop.is_set():
                 poll_rapp(client, self._system, self._ledger)
                 if not self.stop_posting.is_set():
-                    for i in range(1, self._config.uavs + 1):
-                        if self._free(f"uav-{i}"):
-                            self._post(client, f"uav-{i}")
+                    for uav_id in self._uav_ids:
+                        if self._free(uav_id):
+                            self._post(client, uav_id)
                 self.stop.wait(POLL_INTERVAL_S)
 
     def _free(self, uav_id: str) -> bool:
