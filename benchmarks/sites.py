@@ -632,7 +632,10 @@ def run_sites(config: SitesConfig, root: Path) -> dict[str, Any]:
         )
         report["disagreements"] = check_agreement(ledger, board, stored)
         if config.ray:
-            report["ray"] = run_ray_study(topology, root / "ray")
+            try:
+                report["ray"] = run_ray_study(topology, root / "ray")
+            except (RuntimeError, subprocess.SubprocessError) as exc:
+                report["ray"] = {"error": str(exc), "tasks_on_worker": 0, "runs_equal": False}
         report["dead_parts"] = [
             f"{h.ns}:{p.name}" for h in (topology.central, *topology.sites)
             for p in h.processes if not p.alive and p.popen.returncode not in (0, None)
@@ -742,33 +745,38 @@ def run_ray_study(topology: Topology, folder: Path) -> dict[str, Any]:
     subprocess.run([ray, "get-auth-token", "--generate"], check=True, capture_output=True)
     head_temp = Path(tempfile.mkdtemp(prefix="rayc-", dir="/tmp"))  # short: socket paths
     worker_temp = Path(tempfile.mkdtemp(prefix="rays-", dir="/tmp"))
-    address = f"{central.address}:{RAY_PORT}"
-    common = ["--include-dashboard=false", "--disable-usage-stats", "--block"]
-    central.spawn("ray-head", [ray, "start", "--head", f"--port={RAY_PORT}", "--num-cpus=0",
-                               f"--node-ip-address={central.address}",
-                               f"--temp-dir={head_temp}", *common], {})  # fmt: skip
-    if not wait_for(lambda: _ray_up(central, address), 120.0, interval_s=1.0):
-        raise RuntimeError("the Ray head at central never came up")
-    site.spawn("ray-worker", [ray, "start", f"--address={address}", "--num-cpus=2",
-                              f"--node-ip-address={site.address}",
-                              f"--temp-dir={worker_temp}", *common], {})  # fmt: skip
-    if not wait_for(lambda: _ray_cpus(central, address) >= 2, 120.0, interval_s=1.0):
-        raise RuntimeError("the Ray worker at site 1 never joined the head")
-    study = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2"]
-    study += ["--arms", "scratch,planning", "--json"]
-    remote = central.run(
-        [uavoran, *study, "--out", str(folder / "cluster"), "--address", address],
-        timeout_s=1800,
-    )
-    local = subprocess.run(
-        [uavoran, *study, "--out", str(folder / "local"), "--jobs", "2"],
-        capture_output=True,
-        text=True,
-        timeout=1800,
-    )
-    tasks = _tasks_in_logs(worker_temp)
-    shutil.rmtree(head_temp, ignore_errors=True)
-    shutil.rmtree(worker_temp, ignore_errors=True)
+    nodes: list[Process] = []
+    try:
+        address = f"{central.address}:{RAY_PORT}"
+        common = ["--disable-usage-stats", "--block"]
+        head = [ray, "start", "--head", f"--port={RAY_PORT}", "--num-cpus=0"]
+        head += ["--include-dashboard=false", f"--node-ip-address={central.address}"]
+        nodes.append(central.spawn("ray-head", [*head, f"--temp-dir={head_temp}", *common], {}))
+        if not wait_for(lambda: _ray_up(central, address), 120.0, interval_s=1.0):
+            raise RuntimeError("the Ray head at central never came up")
+        worker = [ray, "start", f"--address={address}", "--num-cpus=2"]
+        worker += [f"--node-ip-address={site.address}", f"--temp-dir={worker_temp}"]
+        nodes.append(site.spawn("ray-worker", [*worker, *common], {}))
+        if not wait_for(lambda: _ray_cpus(central, address) >= 2, 120.0, interval_s=1.0):
+            raise RuntimeError("the Ray worker at site 1 never joined the head")
+        study = ["experiment", "transfer", "--quick", "--seeds", "1", "--cities", "env2"]
+        study += ["--arms", "scratch,planning", "--json"]
+        remote = central.run(
+            [uavoran, *study, "--out", str(folder / "cluster"), "--address", address],
+            timeout_s=1800,
+        )
+        local = subprocess.run(
+            [uavoran, *study, "--out", str(folder / "local"), "--jobs", "2"],
+            capture_output=True,
+            text=True,
+            timeout=1800,
+        )
+        tasks = _tasks_in_logs(worker_temp)
+    finally:
+        for node in reversed(nodes):
+            node.stop()
+        shutil.rmtree(head_temp, ignore_errors=True)
+        shutil.rmtree(worker_temp, ignore_errors=True)
     cluster, here = (_runs_without_times(folder / kind / "runs") for kind in ("cluster", "local"))
     return {
         "study": " ".join(study),
@@ -786,15 +794,18 @@ def run_ray_study(topology: Topology, folder: Path) -> dict[str, Any]:
 
 
 def _runs_without_times(folder: Path) -> dict[str, Any]:
-    """Each run's ``summary.json`` and ``heldout.json`` without the figures a machine's speed
-    sets (CPU and wall seconds, the speed index): what must be equal wherever it ran."""
+    """Each run's ``summary.json`` and ``heldout.json`` without what the clock and the
+    machine's speed set (CPU and wall seconds, the speed index, the energy estimated from CPU
+    time, the model id that carries its creation time, the files' paths): the learning
+    figures, which must be equal wherever the run ran."""
+    clocked = ("cpu", "time", "speed", "wall", "_s", "energy")
 
     def timeless(value: Any) -> Any:
         if isinstance(value, dict):
             return {
                 k: timeless(v)
                 for k, v in value.items()
-                if not any(w in k for w in ("cpu", "time", "speed", "wall", "_s"))
+                if k not in ("files", "model_id") and not any(w in k for w in clocked)
             }
         if isinstance(value, list):
             return [timeless(v) for v in value]

@@ -17,7 +17,14 @@ from pathlib import Path
 
 import pytest
 
-from benchmarks.sites import Host, SitesConfig, Topology, remove_stale_namespaces, run_sites
+from benchmarks.sites import (
+    Host,
+    SitesConfig,
+    Topology,
+    remove_stale_namespaces,
+    run_ray_study,
+    run_sites,
+)
 from tests.support.loopback import wait_until
 
 pytestmark = pytest.mark.skipif(
@@ -89,3 +96,13 @@ def test_two_sites_one_cut_off_for_20_s_lose_nothing(tmp_path: Path) -> None:
     assert report["missions"]["stuck"] == [] and report["disagreements"] == [], context
     assert report["dead_parts"] == [], context
     assert report["ok"], context
+
+
+@pytest.mark.slow
+def test_a_study_sent_to_the_head_runs_on_the_worker_at_a_site(tmp_path: Path) -> None:
+    with Topology(1, tmp_path) as topology:
+        ray = run_ray_study(topology, tmp_path / "ray")
+    print(json.dumps(ray, indent=1))
+    assert ray["cluster_status"] == 0 and ray["local_status"] == 0, ray
+    assert {"env2-scratch-seed0", "env2-planning-seed0"} <= set(ray["task_names"]), ray
+    assert ray["runs_equal"], ray["runs_differing"]
