@@ -134,6 +134,8 @@ class Process:
     name: str
     popen: subprocess.Popen
     log: Path
+    stopped: bool = False
+    """Whether :meth:`stop` ended it (its exit status is then not a death)."""
 
     @property
     def alive(self) -> bool:
@@ -142,6 +144,7 @@ class Process:
 
     def stop(self, timeout_s: float = 15.0) -> None:
         """SIGTERM to its process group, SIGKILL after ``timeout_s`` [s]."""
+        self.stopped = True
         for sig, wait_s in ((signal.SIGTERM, timeout_s), (signal.SIGKILL, 5.0)):
             if not self.alive:
                 return
@@ -638,7 +641,7 @@ def run_sites(config: SitesConfig, root: Path) -> dict[str, Any]:
                 report["ray"] = {"error": str(exc), "tasks_on_worker": 0, "runs_equal": False}
         report["dead_parts"] = [
             f"{h.ns}:{p.name}" for h in (topology.central, *topology.sites)
-            for p in h.processes if not p.alive and p.popen.returncode not in (0, None)
+            for p in h.processes if not p.alive and not p.stopped and p.popen.returncode != 0
         ]  # fmt: skip
         central.session.close()
     report["speed_index_updates_per_s"] = {"before": speed_before, "after": speed_index()}
