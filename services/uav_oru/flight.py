@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import logging
 import time
+import zlib
 from collections.abc import Callable
 from dataclasses import dataclass, field
 
@@ -21,6 +22,7 @@ from uavoran.env.map_observation import MapObserver
 from uavoran.lattice import MOVES
 from uavoran.model.planning import PlanningPolicy
 from uavoran.model.policy import GreedyPolicy
+from uavoran.radio.fusion import measure
 from uavoran.wire import durable, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry
@@ -156,6 +158,8 @@ class Flight:
         self._energy_wh = energy_wh
         self._publisher = publisher
         self._outbox = outbox
+        self._fading = np.random.default_rng(zlib.crc32(mission_id.encode()))
+        """The measurements' fading draws, the same for a mission wherever it is flown."""
 
     def fly(
         self,
@@ -193,6 +197,11 @@ class Flight:
     ) -> None:
         core = self.core
         iy, ix = core.cells(core.pos)
+        true_sinr_db = float(core.true_maps[0].sinr_db[iy[0], ix[0]])
+        true_outage = float(core.outage_at(core.pos)[0])
+        measured_sinr_db, in_outage = measure(
+            np.array([true_sinr_db]), np.array([true_outage]), self._fading
+        )
         sample = Telemetry(
             uav_id=self._uav_id,
             mission_id=self._mission_id,
@@ -204,12 +213,15 @@ class Flight:
             target_x_m=float(core.target[0, 0]),
             target_y_m=float(core.target[0, 1]),
             action=action,
-            sinr_db=float(core.true_maps[0].sinr_db[iy[0], ix[0]]),  # what the UAV meets
-            outage=float(core.outage_at(core.pos)[0]),
+            sinr_db=true_sinr_db,  # what the UAV meets
+            outage=true_outage,
             reached=reached,
             energy_wh=self._energy_wh(),
             model_id=model_id,
             local_fallback=fallback,
+            given_sinr_db=float(core.radio_map.sinr_db[iy[0], ix[0]]),
+            measured_sinr_db=float(measured_sinr_db[0]),
+            measured_outage=bool(in_outage[0]),
         )
         self._outbox.add_telemetry(sample)  # on disk before it is on the wire
         durable.publish(self._publisher, sample)

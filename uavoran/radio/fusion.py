@@ -110,6 +110,20 @@ class MeasuredLayer:
             return np.where(self.count > 0, self.sum_db / np.maximum(self.count, 1), np.nan)
 
 
+def measure(
+    true_sinr_db: np.ndarray, true_outage: np.ndarray, rng: np.random.Generator
+) -> tuple[np.ndarray, np.ndarray]:
+    """What a UAV measures at cells of the true map: one Rayleigh power gain ``X ~ Exp(1)``
+    per sample; the measured SINR ``true_sinr_db + 10 log10(X)`` [dB], and whether it was in
+    outage, ``X < -log(1 - P)`` (``P`` the cell's true outage probability, so outage comes
+    with exactly that probability, and with the same draw as the SINR)."""
+    gain = rng.exponential(size=np.shape(true_sinr_db))
+    p = np.clip(np.asarray(true_outage, dtype=np.float64), 0.0, 1.0)
+    with np.errstate(divide="ignore"):
+        rate = -np.log1p(-p)  # inf where P == 1: always in outage
+    return np.asarray(true_sinr_db, np.float64) + 10.0 * np.log10(gain), gain < rate
+
+
 def residuals_db(
     measured_sinr_db: np.ndarray, given_sinr_db: np.ndarray, fading_mean_db: float
 ) -> np.ndarray:

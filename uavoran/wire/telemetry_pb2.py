@@ -24,7 +24,7 @@ _sym_db = _symbol_database.Default()
 
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1auavoran/v1/telemetry.proto\x12\nuavoran.v1\"\xa8\x02\n\tTelemetry\x12\x0e\n\x06uav_id\x18\x01 \x01(\t\x12\x12\n\nmission_id\x18\x02 \x01(\t\x12\x0c\n\x04step\x18\x03 \x01(\r\x12\x14\n\x0ctime_unix_ms\x18\x04 \x01(\x03\x12\x0b\n\x03x_m\x18\x05 \x01(\x01\x12\x0b\n\x03y_m\x18\x06 \x01(\x01\x12\x12\n\naltitude_m\x18\x07 \x01(\x01\x12\x12\n\ntarget_x_m\x18\x08 \x01(\x01\x12\x12\n\ntarget_y_m\x18\t \x01(\x01\x12\x0e\n\x06\x61\x63tion\x18\n \x01(\x05\x12\x0f\n\x07sinr_db\x18\x0b \x01(\x01\x12\x0e\n\x06outage\x18\x0c \x01(\x01\x12\x0f\n\x07reached\x18\r \x01(\x08\x12\x11\n\tenergy_wh\x18\x0e \x01(\x01\x12\x10\n\x08model_id\x18\x0f \x01(\t\x12\x16\n\x0elocal_fallback\x18\x10 \x01(\x08\"8\n\x0eTelemetryBatch\x12&\n\x07samples\x18\x01 \x03(\x0b\x32\x15.uavoran.v1.Telemetryb\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x1auavoran/v1/telemetry.proto\x12\nuavoran.v1\"\xf2\x02\n\tTelemetry\x12\x0e\n\x06uav_id\x18\x01 \x01(\t\x12\x12\n\nmission_id\x18\x02 \x01(\t\x12\x0c\n\x04step\x18\x03 \x01(\r\x12\x14\n\x0ctime_unix_ms\x18\x04 \x01(\x03\x12\x0b\n\x03x_m\x18\x05 \x01(\x01\x12\x0b\n\x03y_m\x18\x06 \x01(\x01\x12\x12\n\naltitude_m\x18\x07 \x01(\x01\x12\x12\n\ntarget_x_m\x18\x08 \x01(\x01\x12\x12\n\ntarget_y_m\x18\t \x01(\x01\x12\x0e\n\x06\x61\x63tion\x18\n \x01(\x05\x12\x0f\n\x07sinr_db\x18\x0b \x01(\x01\x12\x0e\n\x06outage\x18\x0c \x01(\x01\x12\x0f\n\x07reached\x18\r \x01(\x08\x12\x11\n\tenergy_wh\x18\x0e \x01(\x01\x12\x10\n\x08model_id\x18\x0f \x01(\t\x12\x16\n\x0elocal_fallback\x18\x10 \x01(\x08\x12\x15\n\rgiven_sinr_db\x18\x11 \x01(\x01\x12\x18\n\x10measured_sinr_db\x18\x12 \x01(\x01\x12\x17\n\x0fmeasured_outage\x18\x13 \x01(\x08\"8\n\x0eTelemetryBatch\x12&\n\x07samples\x18\x01 \x03(\x0b\x32\x15.uavoran.v1.Telemetryb\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -32,7 +32,7 @@ _builder.BuildTopDescriptorsAndMessages(DESCRIPTOR, 'uavoran.v1.telemetry_pb2', 
 if not _descriptor._USE_C_DESCRIPTORS:
   DESCRIPTOR._loaded_options = None
   _globals['_TELEMETRY']._serialized_start=43
-  _globals['_TELEMETRY']._serialized_end=339
-  _globals['_TELEMETRYBATCH']._serialized_start=341
-  _globals['_TELEMETRYBATCH']._serialized_end=397
+  _globals['_TELEMETRY']._serialized_end=413
+  _globals['_TELEMETRYBATCH']._serialized_start=415
+  _globals['_TELEMETRYBATCH']._serialized_end=471
 # @@protoc_insertion_point(module_scope)

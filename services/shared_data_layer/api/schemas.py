@@ -115,3 +115,8 @@ class TelemetryPoint(_FromRow):
     energy_wh: float
     model_id: str
     local_fallback: bool
+    given_sinr_db: float | None = Field(description="the map the UAV was given [dB]")
+    measured_sinr_db: float | None = Field(
+        description="what it measured: one fading draw on the true SINR [dB]"
+    )
+    measured_outage: bool | None = Field(description="whether it was in outage at that draw")

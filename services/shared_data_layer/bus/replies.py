@@ -59,7 +59,7 @@ def scenario_message(row: ScenarioRow, radio_map: bytes | None) -> Scenario:
 
 
 def telemetry_message(row: TelemetryRow) -> Telemetry:
-    """The Telemetry sample a stored row was made of."""
-    return Telemetry(
-        **{field.name: getattr(row, field.name) for field in Telemetry.DESCRIPTOR.fields}
-    )
+    """The Telemetry sample a stored row was made of (a measurement a row stored before
+    samples carried them does not have: unset)."""
+    values = {field.name: getattr(row, field.name) for field in Telemetry.DESCRIPTOR.fields}
+    return Telemetry(**{name: value for name, value in values.items() if value is not None})

@@ -221,3 +221,6 @@ class TelemetryRow(Base):
     energy_wh: Mapped[float] = mapped_column(Float)
     model_id: Mapped[str] = _id()
     local_fallback: Mapped[bool] = mapped_column(Boolean)
+    given_sinr_db: Mapped[float | None] = mapped_column(Float, nullable=True)
+    measured_sinr_db: Mapped[float | None] = mapped_column(Float, nullable=True)
+    measured_outage: Mapped[bool | None] = mapped_column(Boolean, nullable=True)

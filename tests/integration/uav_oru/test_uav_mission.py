@@ -202,9 +202,14 @@ def test_a_mission_with_a_map_error_flies_the_true_map(system) -> None:
     np.testing.assert_allclose(result.outage_events, outage.sum(), rtol=1e-9)
     steps = sorted(telemetry, key=lambda t: t.step)[1:]
     np.testing.assert_allclose([t.outage for t in steps], truth.outage_at(flown))
-    np.testing.assert_allclose(
-        [t.sinr_db for t in steps], truth.sinr_db[tuple(truth.to_cell(flown).T)]
-    )
+    cells = tuple(truth.to_cell(flown).T)
+    np.testing.assert_allclose([t.sinr_db for t in steps], truth.sinr_db[cells])
+    # what the UAV measured beside what it was given: the map given, and one fading draw
+    # each on the true SINR (so the measurements scatter about the truth, not the map)
+    np.testing.assert_allclose([t.given_sinr_db for t in steps], given.sinr_db[cells])
+    fading = np.array([t.measured_sinr_db - t.sinr_db for t in steps])
+    assert len(np.unique(fading)) == len(steps) and np.isfinite(fading).all()
+    assert all(t.measured_outage in (True, False) for t in steps)
 
 
 def test_a_cancelled_mission_stops_where_it_is_and_one_cancelled_early_is_not_flown(

@@ -12,6 +12,7 @@ from uavoran.radio.fusion import (
     RAYLEIGH_DB_STD,
     MeasuredLayer,
     fuse,
+    measure,
     residuals_db,
 )
 from uavoran.radio.map_error import exponential_field
@@ -28,6 +29,17 @@ def test_the_rayleigh_fading_constants_are_those_of_10_log10_of_an_exponential()
     draws = 10 * np.log10(np.random.default_rng(0).exponential(size=2_000_000))
     assert draws.mean() == pytest.approx(RAYLEIGH_DB_MEAN, abs=0.01)
     assert draws.std() == pytest.approx(RAYLEIGH_DB_STD, abs=0.01)
+
+
+def test_a_measurement_is_in_outage_as_often_as_the_true_map_says() -> None:
+    rng = np.random.default_rng(5)
+    n = 400_000
+    sinr, outage = measure(np.full(n, 12.0), np.full(n, 0.3), rng)
+    assert outage.mean() == pytest.approx(0.3, abs=0.003)
+    assert (sinr - 12.0).mean() == pytest.approx(RAYLEIGH_DB_MEAN, abs=0.03)
+    assert (sinr[outage] < sinr[~outage].min()).all()  # the same draw: outage is low SINR
+    never, always = (measure(np.zeros(100), np.full(100, p), rng)[1] for p in (0.0, 1.0))
+    assert not never.any() and always.all()
 
 
 def test_no_sample_leaves_the_given_map_and_the_prior_uncertainty() -> None:
