@@ -6,7 +6,7 @@ from fastapi import FastAPI
 from sqlalchemy.orm import Session, sessionmaker
 
 from services.api_docs import api_app
-from services.shared_data_layer.api.routes import health, missions, models, trainings
+from services.shared_data_layer.api.routes import health, missions, models, scenarios, trainings
 from services.shared_data_layer.storage.telemetry import TelemetryStats
 
 
@@ -15,11 +15,14 @@ def create_app(sessions: sessionmaker[Session], telemetry: TelemetryStats | None
     telemetry writer's counters, shown on ``/health``."""
     app = api_app(
         title="uav-oran Shared Data Layer",
-        description="Read-only view of the SDL's store: models, training runs, missions.",
+        description=(
+            "Read-only view of the SDL's store: models, training runs, missions, and what "
+            "flights measured in each scenario."
+        ),
         version="1",
     )
     app.state.sessions = sessions
     app.state.telemetry = telemetry
-    for module in (health, models, trainings, missions):
+    for module in (health, models, trainings, missions, scenarios):
         app.include_router(module.router)
     return app

@@ -68,6 +68,34 @@ class MeasuredLayer:
         """A layer with no sample on a grid of ``shape``."""
         return cls(np.zeros(shape, np.int64), np.zeros(shape), np.zeros(shape))
 
+    @classmethod
+    def of_measurements(
+        cls,
+        prediction_db: np.ndarray,
+        cells: np.ndarray,
+        count: np.ndarray,
+        sum_db: np.ndarray,
+        sum_sq_db2: np.ndarray,
+        fading_mean_db: float = RAYLEIGH_DB_MEAN,
+    ) -> MeasuredLayer:
+        """The residual layer of per-cell statistics of the measured SINR (the SDL's
+        MeasuredLayer: row-major ``cells``, their ``count``, sum and sum of squares [dB])
+        against the map the measurements are compared with, ``prediction_db`` ``(ny, nx)``:
+        ``r = m - prediction - fading_mean_db``, so ``sum r = sum m - n o`` and
+        ``sum r^2 = sum m^2 - 2 o sum m + n o^2`` with ``o = prediction + fading_mean_db``."""
+        prediction = np.asarray(prediction_db, np.float64)
+        layer = cls.empty(prediction.shape)
+        flat = np.asarray(cells, np.int64)
+        if flat.size and (flat.min() < 0 or flat.max() >= prediction.size):
+            raise ValueError(f"a cell lies outside the {prediction.shape} grid")
+        n = np.asarray(count, np.float64)
+        total, squares = np.asarray(sum_db, np.float64), np.asarray(sum_sq_db2, np.float64)
+        offset = prediction.reshape(-1)[flat] + fading_mean_db
+        layer.count.reshape(-1)[flat] = np.asarray(count, np.int64)
+        layer.sum_db.reshape(-1)[flat] = total - n * offset
+        layer.sum_sq_db2.reshape(-1)[flat] = squares - 2.0 * offset * total + n * offset**2
+        return layer
+
     @property
     def shape(self) -> tuple[int, int]:
         """The grid's ``(ny, nx)``."""

@@ -57,6 +57,7 @@ _SDL_UPLOAD = f"{_SDL}/upload"
 _SDL_RADIOMAPS = f"{_SDL}/radiomaps"
 _SDL_SCENARIOS = f"{_SDL}/scenarios"
 _SDL_TELEMETRY = f"{_SDL}/telemetry"
+_SDL_MEASURED = f"{_SDL}/measured"
 _BAD_CHUNK = re.compile(r"[/*$?#\s\x00-\x1f\x7f-\x9f]")
 _DOTS = (".", "..")
 
@@ -168,6 +169,12 @@ def sdl_radiomap(scenario: str) -> str:
     return f"{_SDL_RADIOMAPS}/{chunk(scenario, 'scenario', wildcard=True)}"
 
 
+def sdl_measured(scenario: str) -> str:
+    """``oran/v1/sdl/measured/{scenario}``: what flights measured in a scenario, one
+    MeasuredLayer on its radio map's grid (queryable)."""
+    return f"{_SDL_MEASURED}/{chunk(scenario, 'scenario', wildcard=True)}"
+
+
 def sdl_scenario(scenario: str) -> str:
     """``oran/v1/sdl/scenarios/{scenario}``: a registered Scenario with its radio map
     (queryable); ``sdl_scenario(ANY)`` lists the registered ones, without their maps."""
@@ -195,15 +202,16 @@ def telemetry_query_of(key_expr: str | zenoh.KeyExpr) -> tuple[str, str]:
 
 
 def scenario_of(key_expr: str | zenoh.KeyExpr) -> str:
-    """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}`` or
-    ``oran/v1/sdl/scenarios/{scenario}`` key."""
+    """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}``,
+    ``oran/v1/sdl/scenarios/{scenario}`` or ``oran/v1/sdl/measured/{scenario}`` key."""
     key = str(key_expr)
-    for prefix in (f"{_SDL_RADIOMAPS}/", f"{_SDL_SCENARIOS}/"):
+    for prefix in (f"{_SDL_RADIOMAPS}/", f"{_SDL_SCENARIOS}/", f"{_SDL_MEASURED}/"):
         if key.startswith(prefix):
             return chunk(key[len(prefix) :], "scenario")
     raise WireError(
-        f"{key!r} is not a radio map or scenario key ({_SDL_RADIOMAPS}/{{scenario}}, "
-        f"{_SDL_SCENARIOS}/{{scenario}})"
+        f"{key!r} is not a radio map, scenario or measured-layer key "
+        f"({_SDL_RADIOMAPS}/{{scenario}}, {_SDL_SCENARIOS}/{{scenario}}, "
+        f"{_SDL_MEASURED}/{{scenario}})"
     )
 
 

@@ -1,8 +1,9 @@
 # ruff: noqa
 # fmt: off
+from google.protobuf.internal import containers as _containers
 from google.protobuf import descriptor as _descriptor
 from google.protobuf import message as _message
-from collections.abc import Mapping as _Mapping
+from collections.abc import Iterable as _Iterable, Mapping as _Mapping
 from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 
 DESCRIPTOR: _descriptor.FileDescriptor
@@ -38,3 +39,29 @@ class RadioMap(_message.Message):
     building_height_m: Float32Grid
     meta_json: str
     def __init__(self, name: _Optional[str] = ..., cell_size_m: _Optional[float] = ..., origin_x_m: _Optional[float] = ..., origin_y_m: _Optional[float] = ..., altitude_m: _Optional[float] = ..., sinr_db: _Optional[_Union[Float32Grid, _Mapping]] = ..., outage: _Optional[_Union[Float32Grid, _Mapping]] = ..., building_height_m: _Optional[_Union[Float32Grid, _Mapping]] = ..., meta_json: _Optional[str] = ...) -> None: ...
+
+class MeasuredLayer(_message.Message):
+    __slots__ = ("scenario", "ny", "nx", "cell_size_m", "origin_x_m", "origin_y_m", "cells", "count", "sum_db", "sum_sq_db2", "samples")
+    SCENARIO_FIELD_NUMBER: _ClassVar[int]
+    NY_FIELD_NUMBER: _ClassVar[int]
+    NX_FIELD_NUMBER: _ClassVar[int]
+    CELL_SIZE_M_FIELD_NUMBER: _ClassVar[int]
+    ORIGIN_X_M_FIELD_NUMBER: _ClassVar[int]
+    ORIGIN_Y_M_FIELD_NUMBER: _ClassVar[int]
+    CELLS_FIELD_NUMBER: _ClassVar[int]
+    COUNT_FIELD_NUMBER: _ClassVar[int]
+    SUM_DB_FIELD_NUMBER: _ClassVar[int]
+    SUM_SQ_DB2_FIELD_NUMBER: _ClassVar[int]
+    SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    scenario: str
+    ny: int
+    nx: int
+    cell_size_m: float
+    origin_x_m: float
+    origin_y_m: float
+    cells: _containers.RepeatedScalarFieldContainer[int]
+    count: _containers.RepeatedScalarFieldContainer[int]
+    sum_db: _containers.RepeatedScalarFieldContainer[float]
+    sum_sq_db2: _containers.RepeatedScalarFieldContainer[float]
+    samples: int
+    def __init__(self, scenario: _Optional[str] = ..., ny: _Optional[int] = ..., nx: _Optional[int] = ..., cell_size_m: _Optional[float] = ..., origin_x_m: _Optional[float] = ..., origin_y_m: _Optional[float] = ..., cells: _Optional[_Iterable[int]] = ..., count: _Optional[_Iterable[int]] = ..., sum_db: _Optional[_Iterable[float]] = ..., sum_sq_db2: _Optional[_Iterable[float]] = ..., samples: _Optional[int] = ...) -> None: ...

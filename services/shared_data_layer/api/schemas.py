@@ -120,3 +120,18 @@ class TelemetryPoint(_FromRow):
         description="what it measured: one fading draw on the true SINR [dB]"
     )
     measured_outage: bool | None = Field(description="whether it was in outage at that draw")
+
+
+class MeasuredLayerView(BaseModel):
+    """What flights measured in a scenario: per cell measured, in ``cells`` order, the
+    samples, the sum of their measured SINRs and the sum of their squares."""
+
+    scenario: str
+    shape: list[int] = Field(description="the grid's [ny, nx]")
+    cell_size_m: float
+    origin_m: list[float] = Field(description="[x0, y0] of the grid's lower-left corner")
+    samples: int
+    cells: list[int] = Field(description="row-major cell indices (iy * nx + ix), ascending")
+    count: list[int]
+    sum_db: list[float] = Field(description="sum of the measured SINRs [dB]")
+    sum_sq_db2: list[float] = Field(description="sum of their squares [dB^2]")

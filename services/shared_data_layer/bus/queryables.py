@@ -38,6 +38,7 @@ from services.shared_data_layer.bus.replies import (
 from services.shared_data_layer.core.db import database_unavailable
 from services.shared_data_layer.storage import ingest, reads
 from services.shared_data_layer.storage.ingest import Rejected
+from services.shared_data_layer.storage.measured import measured_layer
 from services.shared_data_layer.storage.telemetry import DatabaseUnavailable, TelemetryWriter
 from uavoran.errors import UserError
 from uavoran.radio.wire import radiomap_to_proto
@@ -94,6 +95,7 @@ class SdlQueryables:
             keys.sdl_scenario(keys.ANY): self.on_scenario,
             keys.sdl_upload_any(): self.on_upload,
             keys.sdl_telemetry(keys.ANY, keys.ANY): self.on_telemetry,
+            keys.sdl_measured(keys.ANY): self.on_measured,
         }
         self._events = durable.declare_publisher(
             self._zenoh, keys.registry_events(), REGISTRY_EVENTS_CACHE_SAMPLES
@@ -215,6 +217,15 @@ class SdlQueryables:
             row = reads.radio_map(session, scenario)
         data = row.message if row is not None else self._library_radiomap(scenario)
         query.reply(query.key_expr, data, encoding=encoding_of(RadioMap))
+
+    def on_measured(self, query: zenoh.Query) -> None:
+        """What flights measured in a scenario: one MeasuredLayer on its map's grid."""
+        scenario = keys.scenario_of(query.key_expr)
+        with self._sessions() as session:
+            row = reads.radio_map(session, scenario)
+        data = row.message if row is not None else self._library_radiomap(scenario)
+        with self._sessions() as session:
+            reply(query, measured_layer(session, scenario, data))
 
     def on_scenario(self, query: zenoh.Query) -> None:
         """A registered scenario with its map; on ``oran/v1/sdl/scenarios/*`` one reply per

@@ -5,7 +5,8 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from sqlalchemy import exists, select
+import numpy as np
+from sqlalchemy import Integer, cast, exists, func, select
 from sqlalchemy.orm import Session, undefer
 
 from services.shared_data_layer.storage.tables import (
@@ -116,3 +117,46 @@ def telemetry(
     if uav_id is not None:
         query = query.where(TelemetryRow.uav_id == uav_id)
     return session.scalars(query).all()
+
+
+def measured_cells(
+    session: Session,
+    scenario: str,
+    origin_m: tuple[float, float],
+    cell_size_m: float,
+    shape: tuple[int, int],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """What flights measured in ``scenario``, per cell of its map's grid: ``(cells``
+    (row-major indices, ascending), ``count, sum_db, sum_sq_db2)`` of the stored samples'
+    ``measured_sinr_db``. Aggregated from the telemetry table when asked, so a sample stored
+    once counts once, whatever was sent twice, and nothing is kept that could disagree with
+    the samples (one grouped scan of the scenario's missions' samples)."""
+    ny, nx = shape
+    x0, y0 = origin_m
+    # the cell of a position at or past the origin: SQLite's cast truncates, PostgreSQL's
+    # rounds (so it takes the floor first)
+    floor = func.floor if session.get_bind().dialect.name != "sqlite" else (lambda v: v)
+    ix = cast(floor((TelemetryRow.x_m - x0) / cell_size_m), Integer)
+    iy = cast(floor((TelemetryRow.y_m - y0) / cell_size_m), Integer)
+    measured = TelemetryRow.measured_sinr_db
+    query = (
+        select(iy, ix, func.count(), func.sum(measured), func.sum(measured * measured))
+        .join(MissionRow, MissionRow.id == TelemetryRow.mission_id)
+        .where(
+            MissionRow.scenario == scenario,
+            measured.is_not(None),
+            TelemetryRow.x_m >= x0,
+            TelemetryRow.y_m >= y0,
+            TelemetryRow.x_m < x0 + nx * cell_size_m,
+            TelemetryRow.y_m < y0 + ny * cell_size_m,
+        )
+        .group_by(iy, ix)
+    )
+    rows = session.execute(query).all()
+    cells = np.array([r[0] * nx + r[1] for r in rows], dtype=np.int64)
+    order = np.argsort(cells)
+    columns = (
+        np.array([r[i] for r in rows], dtype=dtype)[order]
+        for i, dtype in ((2, np.int64), (3, np.float64), (4, np.float64))
+    )
+    return (cells[order], *columns)  # type: ignore[return-value]

@@ -39,6 +39,7 @@ log = logging.getLogger(__name__)
 _FIELDS = tuple(
     f.name for f in Telemetry.DESCRIPTOR.fields if f.name not in ("uav_id", "mission_id")
 )
+_OPTIONAL = tuple(f.name for f in Telemetry.DESCRIPTOR.fields if f.has_presence)
 
 
 @dataclass
@@ -79,6 +80,9 @@ def _row(sample: Telemetry, uav_id: str) -> dict[str, Any]:
     if max(len(uav_id), len(sample.mission_id), len(sample.model_id)) > ID_LENGTH:
         raise WireError(f"telemetry ids longer than {ID_LENGTH} characters")
     row = {name: getattr(sample, name) for name in _FIELDS}
+    for name in _OPTIONAL:  # a measurement the sample does not carry is stored as NULL
+        if not sample.HasField(name):
+            row[name] = None
     row["uav_id"] = uav_id
     row["mission_id"] = sample.mission_id
     return row
