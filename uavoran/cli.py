@@ -823,7 +823,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UserError("--jobs must be at least 1")
     try:
-        return _transfer_study(args) if args.which == "transfer" else _paper_experiment(args)
+        studies = {"transfer": _transfer_study, "paper": _paper_experiment, "twin": _twin_study}
+        return studies[args.which](args)
     except RunsFailed as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 1
@@ -854,6 +855,44 @@ def _paper_experiment(args: argparse.Namespace) -> int:
         address=args.address,
     )
     table = Path(summary["files"]["table.md"]).read_text()
+    _emit(args, summary, table + f"\nwrote {args.out}")
+    return 0
+
+
+def _twin_study(args: argparse.Namespace) -> int:
+    from uavoran.env.scenarios import get_scenario
+    from uavoran.studies.study import DEFAULT_MAP_ERROR
+    from uavoran.studies.twin import TwinConfig, run_twin_study
+
+    given = [f"--{n.replace('_', '-')}" for n in ("arms", "max_episodes") if getattr(args, n)]
+    given += [f for f, on in (("--report-only", args.report_only), ("--no-prior", args.no_prior))
+              if on]  # fmt: skip
+    if given:
+        raise UserError(f"{', '.join(given)}: not options of experiment twin (it trains nothing)")
+    cities = tuple(c.strip() for c in (args.cities or TRANSFER_CITIES).split(",") if c.strip())
+    for city in cities:
+        get_scenario(city)
+    error = DEFAULT_MAP_ERROR | map_error_settings(args)
+    if "map_error_seed" in error:
+        raise UserError("experiment twin: the world of each seed is its own; no --map-error-seed")
+    if not error["map_error_db"] > 0:
+        raise UserError("experiment twin needs a map error (--map-error-db > 0): it fuses it")
+    config = TwinConfig(
+        missions=4 if args.quick else args.missions,
+        eval_episodes=10 if args.quick else TwinConfig.eval_episodes,
+        map_error_db=float(error["map_error_db"]),
+        map_error_corr_m=float(error["map_error_corr_m"]),
+    )
+    summary = run_twin_study(
+        args.seeds,
+        args.out,
+        cities,
+        config,
+        jobs=args.jobs,
+        address=args.address,
+        progress=not args.json,
+    )
+    table = (Path(args.out) / "table.md").read_text()
     _emit(args, summary, table + f"\nwrote {args.out}")
     return 0
 
@@ -1108,14 +1147,20 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--routes", type=at_least(1), default=2, help="episodes drawn in --plot")
     p.set_defaults(func=cmd_evaluate)
     p = sub.add_parser(
-        "experiment", parents=[js, no_prior, maperr], help="reproduce the paper's Table I"
+        "experiment",
+        parents=[js, no_prior, maperr],
+        help="the studies: the paper's Table I, the transfer study, the twin study",
     )
     p.add_argument(
         "which",
-        choices=["paper", "transfer"],
-        help="paper: Table I; transfer: the paired study of every arm in held-out cities",
+        choices=["paper", "transfer", "twin"],
+        help="paper: Table I; transfer: the paired study of every arm in held-out cities; "
+        "twin: missions in sequence, each planned on the map fused from the flights before",
     )
-    p.add_argument("--cities", help=f"transfer: held-out cities (default {TRANSFER_CITIES})")
+    p.add_argument(
+        "--missions", type=at_least(1), default=30, help="twin: missions flown in sequence"
+    )
+    p.add_argument("--cities", help=f"transfer, twin: held-out cities (default {TRANSFER_CITIES})")
     p.add_argument(
         "--arms", help=f"transfer: arms, scratch always compared against (default {TRANSFER_ARMS})"
     )

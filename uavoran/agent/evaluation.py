@@ -46,6 +46,7 @@ from uavoran.planner import Plan, Planner
 
 if TYPE_CHECKING:
     from uavoran.env.map_observation import MapObserver
+    from uavoran.radio.radiomap import RadioMap
 
 Policy = Callable[[Any], Any]
 """Actions ``(n,)`` of observations: flat ones ``(n, obs_dim)``, or a map observation
@@ -136,16 +137,21 @@ class EvaluationSet:
         a policy. Computed once; without a map error it scores as the oracle (a zero gap)."""
         if self._given_baseline is None:
             if self.has_map_error:
-                given = [
-                    Planner(rm, step_m=self.env_config.step_m, cost=self.cost)
-                    for rm in self.core.given_maps
-                ]
-                paths = [p.path_xy_m for p in self._plan(given)]
+                self._given_baseline = self.planner_on(self.core.given_maps)
             else:
-                paths = self.optimal_paths
-            routes = [actions_along(p, self.env_config.step_m) for p in paths]
-            self._given_baseline = self._score(self._fly(replay(routes), record_paths=False))
+                self._given_baseline = self._replayed(self.optimal_paths)
         return self._given_baseline
+
+    def planner_on(self, maps: list[RadioMap]) -> EvaluationResult:
+        """The planner on ``maps`` (one per city, on the cities' grids: a map given, a twin's
+        fused map): each episode's plan on its city's map, its actions replayed through the
+        true dynamics and scored as :meth:`evaluate` scores a policy."""
+        planners = [Planner(rm, step_m=self.env_config.step_m, cost=self.cost) for rm in maps]
+        return self._replayed([p.path_xy_m for p in self._plan(planners)])
+
+    def _replayed(self, paths: list[np.ndarray]) -> EvaluationResult:
+        routes = [actions_along(p, self.env_config.step_m) for p in paths]
+        return self._score(self._fly(replay(routes), record_paths=False))
 
     def _fly(self, policy: Policy, record_paths: bool) -> Flown:
         core, n = self.core, len(self.starts)

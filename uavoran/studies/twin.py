@@ -1,0 +1,264 @@
+"""The twin study (``uavoran experiment twin``): does a map fused from flights make each
+next mission's plan better than the prediction it started as?
+
+In each test city, at the study's map error (6 dB at 50 m; the error field of seed ``s`` is
+the "world" of seed ``s``), ``missions`` missions fly in sequence from random launch points
+to random targets (the env's areas). Each flies the planner's path on the map the twin gives
+it, and measures as a UAV does (:func:`uavoran.radio.fusion.measure`: one Rayleigh fading
+draw per position flown, the outage of that draw); its measurements join the measured layer,
+and the map is fused again (:func:`uavoran.radio.fusion.fuse`, with the error model's
+standard deviation and decorrelation distance) before the next mission. After each mission,
+on a fixed evaluation set of the city (``eval_episodes`` episodes, their optima on the true
+map), the planner on the fused map is scored against the oracle, as the transfer study
+scores the planner on the map given; and the fused map's error: RMSE [dB] of its SINR
+against the true SINR on the cells flown so far, and on the cells of the evaluation set's
+optimal paths (a fixed set of cells, the same after every mission).
+
+The arm with fusion off is the same sequence with the prediction as every mission's map:
+its planner is the transfer study's "planner on the map given", scored on the same
+evaluation set. The table pairs the two arms by seed (the same world, launch points and
+evaluation set): the final gaps, their per-seed differences and an exact Wilcoxon signed-rank
+test with Holm's correction over the cities.
+
+Not in this study yet: the fine-tunes from the fused map (the episodes each needed).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import zlib
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from uavoran.jsonio import strict_json
+
+EVAL_SEED = 777
+"""Seed of every city's evaluation set (the same for every seed of the study)."""
+
+
+@dataclass(frozen=True)
+class TwinConfig:
+    """One sequence of the study.
+
+    Attributes:
+        missions: missions flown in sequence.
+        eval_episodes: episodes of the evaluation set scored after each mission.
+        map_error_db, map_error_corr_m: the map error (the prior the fusion assumes too).
+    """
+
+    missions: int = 30
+    eval_episodes: int = 50
+    map_error_db: float = 6.0
+    map_error_corr_m: float = 50.0
+
+
+def twin_sequence(city: str, seed: int, config: TwinConfig) -> dict[str, Any]:
+    """The study's sequence of ``missions`` in ``city`` for world ``seed`` (module
+    docstring); its per-mission curves and final figures."""
+    from uavoran.agent.evaluation import EvaluationSet
+    from uavoran.env.presets import training_env_config
+    from uavoran.planner import Planner
+    from uavoran.radio.fusion import RAYLEIGH_DB_MEAN, MeasuredLayer, fuse, measure, residuals_db
+
+    env = replace(
+        training_env_config(city),
+        map_error_db=config.map_error_db,
+        map_error_corr_m=config.map_error_corr_m,
+        map_error_seed=seed,
+    )
+    evaluation = EvaluationSet(env, config.eval_episodes, EVAL_SEED)
+    prediction, truth = evaluation.core.given_maps[0], evaluation.core.true_maps[0]
+    eval_cells = np.zeros(prediction.shape, dtype=bool)
+    for path in evaluation.optimal_paths:
+        eval_cells[tuple(truth.to_cell(path).T)] = True
+    rng = np.random.default_rng([seed, zlib.crc32(city.encode())])
+    layer = MeasuredLayer.empty(prediction.shape)
+    given = evaluation.given_map_baseline()
+    current = prediction
+    rows: list[dict[str, Any]] = []
+    for mission in range(1, config.missions + 1):
+        _city, starts, targets = evaluation.core.draw_episodes(rng, 1)
+        plan = Planner(current, step_m=env.step_m, cost=env.cost).plan(
+            starts[0], targets[0], env.reach_tolerance_m
+        )
+        cells = truth.to_cell(plan.path_xy_m)
+        at = tuple(cells.T)
+        measured, _in_outage = measure(truth.sinr_db[at], truth.outage[at], rng)
+        layer.add(cells, residuals_db(measured, prediction.sinr_db[at], RAYLEIGH_DB_MEAN))
+        t0 = time.process_time()
+        fused = fuse(prediction, layer, config.map_error_db, config.map_error_corr_m)
+        fusion_cpu_s = time.process_time() - t0
+        current = fused.radio_map
+        scored = evaluation.planner_on([current])
+        flown = layer.count > 0
+        rows.append(
+            {
+                "mission": mission,
+                "optimality_gap": scored.optimality_gap,
+                "success_rate": scored.success_rate,
+                "rmse_flown_db": _rmse(current, truth, flown),
+                "rmse_flown_prediction_db": _rmse(prediction, truth, flown),
+                "rmse_eval_cells_db": _rmse(current, truth, eval_cells),
+                "samples": layer.samples,
+                "cells_observed": fused.cells_observed,
+                "fusion_cpu_s": fusion_cpu_s,
+            }
+        )
+    return {
+        "city": city,
+        "seed": seed,
+        "config": config.__dict__,
+        "grid": list(prediction.shape),
+        "prediction": {
+            "optimality_gap": given.optimality_gap,
+            "success_rate": given.success_rate,
+            "rmse_eval_cells_db": _rmse(prediction, truth, eval_cells),
+        },
+        "fused": rows[-1],
+        "missions": rows,
+    }
+
+
+def _rmse(radio_map: Any, truth: Any, cells: np.ndarray) -> float:
+    diff = radio_map.sinr_db.astype(np.float64) - truth.sinr_db.astype(np.float64)
+    return float(np.sqrt(np.mean(diff[cells] ** 2)))
+
+
+def twin_run(out_dir: str, city: str, seed: int, config: dict[str, Any]) -> None:
+    """A study task: the sequence of ``city`` and ``seed`` into ``runs/{city}-twin-seed{seed}``
+    of the study ``out_dir``."""
+    result = twin_sequence(city, seed, TwinConfig(**config))
+    folder = Path(out_dir) / "runs" / f"{city}-twin-seed{seed}"
+    folder.mkdir(parents=True, exist_ok=True)
+    (folder / "summary.json").write_text(strict_json(result, indent=2))
+
+
+def run_twin_study(
+    seeds: int,
+    out_dir: str | Path,
+    cities: tuple[str, ...],
+    config: TwinConfig,
+    *,
+    jobs: int = 1,
+    address: str | None = None,
+    progress: bool = True,
+) -> dict[str, Any]:
+    """Every (city, seed) sequence as a task (:mod:`uavoran.studies.runner`), then the table,
+    curves and summary in ``out_dir``; the summary."""
+    from uavoran.studies.runner import RayRunner, Run, run_all
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    runs = [
+        Run(
+            name=f"{city}-twin-seed{seed}",
+            seed=seed,
+            city=city,
+            call=twin_run,
+            args=(city, seed, config.__dict__),
+            done_files=("summary.json",),
+        )
+        for city in cities
+        for seed in range(seeds)
+    ]
+    run_all(out, runs, RayRunner(address, jobs), "experiment twin", progress)
+    sequences = {
+        city: [
+            json.loads((out / "runs" / f"{city}-twin-seed{s}" / "summary.json").read_text())
+            for s in range(seeds)
+        ]
+        for city in cities
+    }
+    return write_twin_report(out, sequences, config)
+
+
+def write_twin_report(
+    out: Path, sequences: dict[str, list[dict[str, Any]]], config: TwinConfig
+) -> dict[str, Any]:
+    """``table.md``, ``curves.png`` and ``summary.json`` of the sequences."""
+    from uavoran.studies.paired import holm, signed_rank_p
+
+    rows = []
+    for city, runs in sequences.items():
+        fused = np.array([r["fused"]["optimality_gap"] for r in runs])
+        given = np.array([r["prediction"]["optimality_gap"] for r in runs])
+        rows.append(
+            {
+                "city": city,
+                "seeds": len(runs),
+                "gap_prediction_median": float(np.median(given)),
+                "gap_fused_median": float(np.median(fused)),
+                "ratio_median": float(np.median(fused / given)),
+                "half_or_less_in": int(np.sum(fused <= 0.5 * given)),
+                "difference_median": float(np.median(fused - given)),
+                "p": signed_rank_p(fused - given),
+                "rmse_eval_prediction_db": float(
+                    np.median([r["prediction"]["rmse_eval_cells_db"] for r in runs])
+                ),
+                "rmse_eval_fused_db": float(
+                    np.median([r["fused"]["rmse_eval_cells_db"] for r in runs])
+                ),
+                "fusion_cpu_s_max": float(
+                    max(m["fusion_cpu_s"] for r in runs for m in r["missions"])
+                ),
+            }
+        )
+    for row, adjusted in zip(rows, holm([r["p"] for r in rows]), strict=True):
+        row["p_holm"] = adjusted
+    summary = {"config": config.__dict__, "rows": rows}
+    (out / "summary.json").write_text(strict_json(summary, indent=2))
+    (out / "table.md").write_text(_table(rows, config))
+    _curves(out / "curves.png", sequences)
+    return summary
+
+
+def _table(rows: list[dict[str, Any]], config: TwinConfig) -> str:
+    head = (
+        f"Twin study: {config.missions} missions in sequence, map error "
+        f"{config.map_error_db:g} dB at {config.map_error_corr_m:g} m, planner gaps on a "
+        f"{config.eval_episodes}-episode evaluation set after the last mission (medians over "
+        "seeds); paired by seed, exact Wilcoxon signed-rank, Holm over the cities.\n\n"
+        "| city | seeds | gap, prediction | gap, fused | fused / prediction | seeds at <= half | "
+        "median difference | p (Holm) | RMSE on the evaluation paths' cells, prediction / "
+        "fused [dB] | fusion CPU max [s] |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |\n"
+    )
+    lines = [
+        f"| {r['city']} | {r['seeds']} | {r['gap_prediction_median']:.3f} | "
+        f"{r['gap_fused_median']:.3f} | {r['ratio_median']:.2f} | "
+        f"{r['half_or_less_in']} of {r['seeds']} | {r['difference_median']:+.3f} | "
+        f"{r['p']:.4f} ({r['p_holm']:.4f}) | {r['rmse_eval_prediction_db']:.2f} / "
+        f"{r['rmse_eval_fused_db']:.2f} | {r['fusion_cpu_s_max']:.2f} |"
+        for r in rows
+    ]
+    return head + "\n".join(lines) + "\n"
+
+
+def _curves(path: Path, sequences: dict[str, list[dict[str, Any]]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    for city, runs in sequences.items():
+        missions = [m["mission"] for m in runs[0]["missions"]]
+        gap = np.median([[m["optimality_gap"] for m in r["missions"]] for r in runs], axis=0)
+        rmse = np.median([[m["rmse_eval_cells_db"] for m in r["missions"]] for r in runs], axis=0)
+        start = np.median([r["prediction"]["optimality_gap"] for r in runs])
+        line = axes[0].plot([0, *missions], [start, *gap])
+        axes[0].axhline(start, color=line[0].get_color(), linestyle=":")
+        prior = np.median([r["prediction"]["rmse_eval_cells_db"] for r in runs])
+        axes[1].plot([0, *missions], [prior, *rmse], label=city, color=line[0].get_color())
+    axes[0].set(xlabel="missions flown", ylabel="planner's optimality gap (median over seeds)")
+    axes[0].set_title("fused map (solid) vs prediction (dotted)")
+    axes[1].set(xlabel="missions flown", ylabel="RMSE of the map's SINR [dB]")
+    axes[1].set_title("on the evaluation paths' cells")
+    axes[1].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
