@@ -88,8 +88,8 @@ def add_map_error_options(parser: argparse.ArgumentParser) -> None:
         type=real(0.0),
         metavar="S",
         help="standard deviation of the SINR error [dB] (default: the scenario file's "
-        "[map_error] db, else 0: the true map is the given one; experiment transfer and "
-        "demo: 6)",
+        "[map_error] db, else 0: the true map is the given one; experiment transfer, "
+        "experiment twin and demo: 6)",
     )
     group.add_argument(
         "--map-error-corr-m",
@@ -823,6 +823,8 @@ def cmd_experiment(args: argparse.Namespace) -> int:
     if args.jobs < 1:
         raise UserError("--jobs must be at least 1")
     try:
+        if args.missions is not None and args.which != "twin":
+            raise UserError(f"--missions: an option of experiment twin, not {args.which}")
         studies = {"transfer": _transfer_study, "paper": _paper_experiment, "twin": _twin_study}
         return studies[args.which](args)
     except RunsFailed as exc:
@@ -878,7 +880,7 @@ def _twin_study(args: argparse.Namespace) -> int:
     if not error["map_error_db"] > 0:
         raise UserError("experiment twin needs a map error (--map-error-db > 0): it fuses it")
     config = TwinConfig(
-        missions=4 if args.quick else args.missions,
+        missions=4 if args.quick else (args.missions or TwinConfig.missions),
         eval_episodes=10 if args.quick else TwinConfig.eval_episodes,
         map_error_db=float(error["map_error_db"]),
         map_error_corr_m=float(error["map_error_corr_m"]),
@@ -1158,7 +1160,7 @@ def build_parser() -> argparse.ArgumentParser:
         "twin: missions in sequence, each planned on the map fused from the flights before",
     )
     p.add_argument(
-        "--missions", type=at_least(1), default=30, help="twin: missions flown in sequence"
+        "--missions", type=at_least(1), help="twin: missions flown in sequence (default 30)"
     )
     p.add_argument("--cities", help=f"transfer, twin: held-out cities (default {TRANSFER_CITIES})")
     p.add_argument(
