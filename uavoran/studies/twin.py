@@ -182,7 +182,7 @@ def write_twin_report(
     """``table.md``, ``curves.png`` and ``summary.json`` of the sequences."""
     from uavoran.studies.paired import holm, signed_rank_p
 
-    rows = []
+    rows: list[dict[str, Any]] = []
     for city, runs in sequences.items():
         fused = np.array([r["fused"]["optimality_gap"] for r in runs])
         given = np.array([r["prediction"]["optimality_gap"] for r in runs])
@@ -207,7 +207,7 @@ def write_twin_report(
                 ),
             }
         )
-    for row, adjusted in zip(rows, holm([r["p"] for r in rows]), strict=True):
+    for row, adjusted in zip(rows, holm([float(r["p"]) for r in rows]), strict=True):
         row["p_holm"] = adjusted
     summary = {"config": config.__dict__, "rows": rows}
     (out / "summary.json").write_text(strict_json(summary, indent=2))
