@@ -202,6 +202,9 @@ def write_twin_report(
                 "rmse_eval_fused_db": float(
                     np.median([r["fused"]["rmse_eval_cells_db"] for r in runs])
                 ),
+                "rmse_flown_rises": _rises(
+                    np.median([[m["rmse_flown_db"] for m in r["missions"]] for r in runs], axis=0)
+                ),
                 "fusion_cpu_s_max": float(
                     max(m["fusion_cpu_s"] for r in runs for m in r["missions"])
                 ),
@@ -214,6 +217,11 @@ def write_twin_report(
     (out / "table.md").write_text(_table(rows, config))
     _curves(out / "curves.png", sequences)
     return summary
+
+
+def _rises(curve: np.ndarray) -> int:
+    """Missions after which the curve (the median over seeds) rose."""
+    return int(np.sum(np.diff(curve) > 0))
 
 
 def _table(rows: list[dict[str, Any]], config: TwinConfig) -> str:
@@ -244,7 +252,7 @@ def _curves(path: Path, sequences: dict[str, list[dict[str, Any]]]) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 2, figsize=(12, 4.5))
+    fig, axes = plt.subplots(1, 3, figsize=(17, 4.5))
     for city, runs in sequences.items():
         missions = [m["mission"] for m in runs[0]["missions"]]
         gap = np.median([[m["optimality_gap"] for m in r["missions"]] for r in runs], axis=0)
@@ -254,11 +262,16 @@ def _curves(path: Path, sequences: dict[str, list[dict[str, Any]]]) -> None:
         axes[0].axhline(start, color=line[0].get_color(), linestyle=":")
         prior = np.median([r["prediction"]["rmse_eval_cells_db"] for r in runs])
         axes[1].plot([0, *missions], [prior, *rmse], label=city, color=line[0].get_color())
+        for key, style in (("rmse_flown_db", "-"), ("rmse_flown_prediction_db", ":")):
+            flown = np.median([[m[key] for m in r["missions"]] for r in runs], axis=0)
+            axes[2].plot(missions, flown, style, color=line[0].get_color())
     axes[0].set(xlabel="missions flown", ylabel="planner's optimality gap (median over seeds)")
     axes[0].set_title("fused map (solid) vs prediction (dotted)")
     axes[1].set(xlabel="missions flown", ylabel="RMSE of the map's SINR [dB]")
     axes[1].set_title("on the evaluation paths' cells")
     axes[1].legend()
+    axes[2].set(xlabel="missions flown", ylabel="RMSE of the map's SINR [dB]")
+    axes[2].set_title("on the cells flown so far: fused (solid), prediction (dotted)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
