@@ -192,6 +192,7 @@ SWEPT = {
     "sdl_scenario": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_upload": "queried: every upload kind gets every garbage",
     "sdl_telemetry": "queried (no payload read): garbage payloads ignored, bad ids refused",
+    "sdl_measured": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_upload_any": "queried: an unknown upload kind is refused",
     "registry_events": "subscribed: the xApp (hot reload)",
     "xapp_action": "queried: ActionRequest garbage",
@@ -234,6 +235,7 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         keys.sdl_model_latest("env1", weights=False): seeded.env1_model_id,
         keys.sdl_radiomap(seeded.radio_map): seeded.radio_map,
         keys.sdl_telemetry(UAV, "x-none"): "",  # (an empty batch: nothing stored)
+        keys.sdl_measured(seeded.radio_map): seeded.radio_map,
     }
     for key, expected in read_only.items():
         for bad in garbage(Telemetry(uav_id=UAV, step=3)):
@@ -249,6 +251,7 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         "oran/v1/sdl/radiomaps/..",
         "oran/v1/sdl/models/.",
         "oran/v1/sdl/scenarios/..",
+        "oran/v1/sdl/measured/..",
         "oran/v1/sdl/telemetry/../x",
         "oran/v1/sdl/telemetry/uav-1/..",
     ):
