@@ -144,7 +144,7 @@ class Process:
 
     def stop(self, timeout_s: float = 15.0) -> None:
         """SIGTERM to its process group, SIGKILL after ``timeout_s`` [s]."""
-        self.stopped = True
+        self.stopped = self.stopped or self.alive  # (one that had died stays a death)
         for sig, wait_s in ((signal.SIGTERM, timeout_s), (signal.SIGKILL, 5.0)):
             if not self.alive:
                 return
@@ -207,6 +207,7 @@ class Topology:
         self.sites = [self._host(f"s{i}", f"{NET}.{i}.2", root) for i in range(1, sites + 1)]
         self._lock: IO[str] | None = None
         self._made: list[str] = []
+        self._route = False
 
     def _host(self, suffix: str, address: str, root: Path) -> Host:
         folder = root / ("central" if suffix == "c" else f"site-{suffix[1:]}")
@@ -239,6 +240,7 @@ class Topology:
         ip("-n", c, "addr", "add", f"{NET}.0.2/30", "dev", "c-desk")
         ip("-n", c, "link", "set", "c-desk", "up")
         ip("route", "add", f"{NET}.0.0/16", "via", f"{NET}.0.2")
+        self._route = True
         self.central.run(["sysctl", "-qw", "net.ipv4.ip_forward=1"]).check_returncode()
         for i, site in enumerate(self.sites, start=1):
             ip("-n", c, "link", "add", f"c-s{i}", "type", "veth", "peer", "name", "uplink")
@@ -265,7 +267,9 @@ class Topology:
             _kill_in_namespace(ns)
             subprocess.run(["ip", "netns", "del", ns], capture_output=True)
         self._made.clear()
-        subprocess.run(["ip", "route", "del", f"{NET}.0.0/16"], capture_output=True)
+        if self._route:
+            subprocess.run(["ip", "route", "del", f"{NET}.0.0/16"], capture_output=True)
+            self._route = False
         if self._lock is not None:
             self._lock.close()
             self._lock = None
@@ -352,6 +356,25 @@ def start_system(
             if time.monotonic() > deadline:
                 raise
             time.sleep(0.5)
+    try:
+        _start_parts(topology, central, services, uavs_per_site, step_interval_ms, timeout_s)
+    except BaseException:
+        central.session.close()
+        raise
+    return central
+
+
+def _start_parts(
+    topology: Topology,
+    central: Central,
+    services: dict[str, str],
+    uavs_per_site: int,
+    step_interval_ms: int,
+    timeout_s: float,
+) -> None:
+    """The SDL, xApp and rApp at central, then each site's router and UAV agents; returns
+    once every UAV agent's liveliness token is seen from the desk."""
+    uavoran, c = str(BIN / "uavoran"), topology.central
     for part, ready in (("sdl", "/health"), ("xapp", "/health"), ("rapp", "/health")):
         c.spawn(part, [uavoran, "serve", part], {**services, **local_router()})
         port = {"sdl": SDL_PORT, "xapp": XAPP_PORT, "rapp": RAPP_PORT}[part]
@@ -373,7 +396,6 @@ def start_system(
     every = sorted(u for per in ids.values() for u in per)
     if not wait_for(lambda: alive_uavs(central) == every, timeout_s, interval_s=1.0):
         raise RuntimeError(f"UAV agents up: {alive_uavs(central)} of {every}")
-    return central
 
 
 def _wait_http(url: str, part: str, host: Host, timeout_s: float) -> None:
@@ -408,10 +430,12 @@ def probe(connect: str, seconds: float, hz: float, scenario: str) -> dict[str, A
     from uavoran.wire.settings import ZenohSettings
 
     session = open_session(ZenohSettings(zenoh_mode="client", zenoh_connect=[connect]))
-    root = next(  # the model missions fly from, as the rApp picks it
-        request(session, keys.sdl_model_latest(name, weights=False), ModelArtifact).model_id
-        for name in root_scenarios()
-    )
+    root = ""  # the model missions fly from, as the rApp picks it: the generalist, else base
+    for name in root_scenarios():
+        with contextlib.suppress(WireError):
+            selector = keys.sdl_model_latest(name, weights=False)
+            root = request(session, selector, ModelArtifact).model_id
+            break
     message = ActionRequest(uav_id="probe", scenario=scenario, model_id=root, deadline_ms=50)
     message.state.position.x_m, message.state.position.y_m = 300.0, 300.0
     message.state.target.x_m, message.state.target.y_m = 1500.0, 1500.0
@@ -466,7 +490,10 @@ def probes(topology: Topology, hosts: list[int], seconds: float, hz: float) -> d
 
     def one(i: int) -> None:
         host = topology.central if i == 0 else topology.sites[i - 1]
-        out[names[i]] = probe_from(host, f"tcp/127.0.0.1:{ZENOH_PORT}", seconds, hz)
+        try:
+            out[names[i]] = probe_from(host, f"tcp/127.0.0.1:{ZENOH_PORT}", seconds, hz)
+        except (RuntimeError, subprocess.SubprocessError, ValueError) as exc:
+            out[names[i]] = {"answered": 0, "errors": {"probe failed": 1}, "error": str(exc)}
 
     threads = [threading.Thread(target=one, args=(i,)) for i in hosts]
     for thread in threads:
@@ -591,59 +618,63 @@ def run_sites(config: SitesConfig, root: Path) -> dict[str, Any]:
     }
     with Topology(config.sites, root) as topology:
         central = start_system(topology, config.uavs_per_site, config.step_interval_ms)
-        report["started_s"] = round(time.monotonic() - t_start, 1)
-        report["latency"] = {  # one host at a time, before any mission
-            "idle": {
-                name: figures
-                for i in range(config.sites + 1)
-                for name, figures in probes(topology, [i], config.probe_s, config.probe_hz).items()
-            }
-        }
-        t0 = time.monotonic()
-
-        def clock() -> float:
-            return time.monotonic() - t0
-
-        ledger = Ledger(clock)
-        subscriber = observe_statuses(central, ledger)  # type: ignore[arg-type]
-        every = [u for per in ids.values() for u in per]
-        driver = Driver(central, ledger, config, clock, every)  # type: ignore[arg-type]
-        thread = threading.Thread(target=driver.run, daemon=True)
-        thread.start()
-        cuts: list[dict[str, Any]] = []
         try:
-            time.sleep(config.calm_s)
-            for cut_s in config.cuts_s:
-                cuts.append(_cut(topology, central, cut_s, config, ids))
-                time.sleep(config.calm_s)
-        finally:
-            driver.stop_posting.set()
-            driver.stop.set()
-            thread.join()
-        report["settle_s"] = settle(central, ledger, config.settle_timeout_s)  # type: ignore[arg-type]
-        stored = drain(central.database_url, ledger, config.drain_timeout_s)
-        board = rapp_board(central)
-        subscriber.undeclare()
-        report["cuts"] = cuts
-        for when in ("before_cut", "while_cut"):
-            report["latency"][f"other_sites_{when}"] = [c.pop(f"others_{when}") for c in cuts]
-        report["missions"] = check_missions(ledger)
-        report["telemetry"] = check_telemetry(stored, None)
-        report["by_site"] = per_site(telemetry_by_mission(stored), ledger, ids)
-        report["fallback_site_1"] = fallback_actions(
-            central.database_url, ids[1], [(c["down_unix_ms"], c["up_unix_ms"]) for c in cuts]
-        )
-        report["disagreements"] = check_agreement(ledger, board, stored)
-        if config.ray:
+            report["started_s"] = round(time.monotonic() - t_start, 1)
+            report["latency"] = {  # one host at a time, before any mission
+                "idle": {
+                    name: figures
+                    for i in range(config.sites + 1)
+                    for name, figures in probes(
+                        topology, [i], config.probe_s, config.probe_hz
+                    ).items()
+                }
+            }
+            t0 = time.monotonic()
+
+            def clock() -> float:
+                return time.monotonic() - t0
+
+            ledger = Ledger(clock)
+            subscriber = observe_statuses(central, ledger)  # type: ignore[arg-type]
+            every = [u for per in ids.values() for u in per]
+            driver = Driver(central, ledger, config, clock, every)  # type: ignore[arg-type]
+            thread = threading.Thread(target=driver.run, daemon=True)
+            thread.start()
+            cuts: list[dict[str, Any]] = []
             try:
-                report["ray"] = run_ray_study(topology, root / "ray")
-            except (RuntimeError, subprocess.SubprocessError) as exc:
-                report["ray"] = {"error": str(exc), "tasks_on_worker": 0, "runs_equal": False}
-        report["dead_parts"] = [
-            f"{h.ns}:{p.name}" for h in (topology.central, *topology.sites)
-            for p in h.processes if not p.alive and not p.stopped and p.popen.returncode != 0
-        ]  # fmt: skip
-        central.session.close()
+                time.sleep(config.calm_s)
+                for cut_s in config.cuts_s:
+                    cuts.append(_cut(topology, central, cut_s, config, ids))
+                    time.sleep(config.calm_s)
+            finally:
+                driver.stop_posting.set()
+                driver.stop.set()
+                thread.join()
+            report["settle_s"] = settle(central, ledger, config.settle_timeout_s)  # type: ignore[arg-type]
+            stored = drain(central.database_url, ledger, config.drain_timeout_s)
+            board = rapp_board(central)
+            subscriber.undeclare()
+            report["cuts"] = cuts
+            for when in ("before_cut", "while_cut"):
+                report["latency"][f"other_sites_{when}"] = [c.pop(f"others_{when}") for c in cuts]
+            report["missions"] = check_missions(ledger)
+            report["telemetry"] = check_telemetry(stored, None)
+            report["by_site"] = per_site(telemetry_by_mission(stored), ledger, ids)
+            report["fallback_site_1"] = fallback_actions(
+                central.database_url, ids[1], [(c["down_unix_ms"], c["up_unix_ms"]) for c in cuts]
+            )
+            report["disagreements"] = check_agreement(ledger, board, stored)
+            if config.ray:
+                try:
+                    report["ray"] = run_ray_study(topology, root / "ray")
+                except (RuntimeError, subprocess.SubprocessError) as exc:
+                    report["ray"] = {"error": str(exc), "tasks_on_worker": 0, "runs_equal": False}
+            report["dead_parts"] = [
+                f"{h.ns}:{p.name}" for h in (topology.central, *topology.sites)
+                for p in h.processes if not p.alive and not p.stopped
+            ]  # fmt: skip
+        finally:
+            central.session.close()
     report["speed_index_updates_per_s"] = {"before": speed_before, "after": speed_index()}
     report["wall_s"] = round(time.monotonic() - t_start, 1)
     report["checks"] = checks_of(report)
@@ -673,23 +704,36 @@ def _cut(
     probe_s = min(config.probe_s, max(1.0, cut_s - 5.0))  # the same as while cut
     before = probes(topology, others, probe_s, config.probe_hz) if others else {}
     watch = central.session.declare_subscriber(keys.uav_telemetry(keys.ANY), on_telemetry)
-    launched.wait(120.0)
+    took_off = launched.wait(120.0)
     watch.undeclare()
     flying = _flying(central, ids[1])
-    down = int(time.time() * 1e3)
+    down = time.monotonic()
+    down_unix_ms = int(time.time() * 1e3)
     topology.cut(1)
-    probe_s = min(config.probe_s, max(1.0, cut_s - 5.0))
-    while_cut = probes(topology, others, probe_s, config.probe_hz) if others else {}
-    time.sleep(max(0.0, cut_s - (time.time() * 1e3 - down) / 1e3))
+    while_cut: dict[str, Any] = {}
+    probing = threading.Thread(
+        target=lambda: while_cut.update(
+            probes(topology, others, probe_s, config.probe_hz) if others else {}
+        )
+    )
+    probing.start()
+    lost_after_s = None  # when the desk no longer saw any of site 1's UAVs
+    while time.monotonic() - down < cut_s:
+        if lost_after_s is None and not set(ids[1]) & set(alive_uavs(central)):
+            lost_after_s = round(time.monotonic() - down, 1)
+        time.sleep(0.5)
     topology.mend(1)
-    up = int(time.time() * 1e3)
+    up = time.monotonic()
+    probing.join()
     back = wait_for(lambda: set(ids[1]) <= set(alive_uavs(central)), 120.0, interval_s=0.5)
     return {
-        "cut_s": cut_s,
-        "down_unix_ms": down,
-        "up_unix_ms": up,
+        "cut_s": round(up - down, 1),
+        "down_unix_ms": down_unix_ms,
+        "up_unix_ms": down_unix_ms + round((up - down) * 1e3),
+        "launched_before_cut": took_off,
         "flying_when_cut": flying,
-        "site_1_seen_again_after_s": round((time.time() * 1e3 - up) / 1e3, 1) if back else None,
+        "site_1_lost_after_s": lost_after_s,
+        "site_1_seen_again_after_s": round(time.monotonic() - up, 1) if back else None,
         "others_before_cut": before,
         "others_while_cut": while_cut,
     }
@@ -716,9 +760,12 @@ def checks_of(report: dict[str, Any]) -> dict[str, bool]:
         "failures_have_reasons": not report["missions"]["failed_without_reason"],
         "telemetry_none_lost": report["telemetry"]["lost"] == 0,
         "telemetry_none_duplicated": report["telemetry"]["duplicated"] == 0,
-        "cut_missions_in_flight": all(c["flying_when_cut"] for c in report["cuts"]),
-        "cut_site_seen_again": all(
-            c["site_1_seen_again_after_s"] is not None for c in report["cuts"]
+        "cut_missions_in_flight": all(
+            c["launched_before_cut"] and c["flying_when_cut"] for c in report["cuts"]
+        ),
+        "cut_site_lost_then_seen_again": all(
+            c["site_1_lost_after_s"] is not None and c["site_1_seen_again_after_s"] is not None
+            for c in report["cuts"]
         ),
         "fallback_while_cut": report["fallback_site_1"]["fallback_while_cut"] > 0
         or not report["cuts"],
@@ -768,12 +815,7 @@ def run_ray_study(topology: Topology, folder: Path) -> dict[str, Any]:
             [uavoran, *study, "--out", str(folder / "cluster"), "--address", address],
             timeout_s=1800,
         )
-        local = subprocess.run(
-            [uavoran, *study, "--out", str(folder / "local"), "--jobs", "2"],
-            capture_output=True,
-            text=True,
-            timeout=1800,
-        )
+        local = _run_group([uavoran, *study, "--out", str(folder / "local"), "--jobs", "2"], 1800)
         tasks = _tasks_in_logs(worker_temp)
     finally:
         for node in reversed(nodes):
@@ -796,20 +838,38 @@ def run_ray_study(topology: Topology, folder: Path) -> dict[str, Any]:
     }
 
 
+def _run_group(argv: list[str], timeout_s: float) -> subprocess.CompletedProcess:
+    """``argv`` in this namespace in a process group of its own, which is killed whole (its
+    local Ray with it) if it runs past ``timeout_s`` [s]."""
+    popen = subprocess.Popen(
+        argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True
+    )
+    try:
+        out, err = popen.communicate(timeout=timeout_s)
+    except subprocess.TimeoutExpired:
+        os.killpg(popen.pid, signal.SIGKILL)
+        popen.communicate()
+        raise
+    return subprocess.CompletedProcess(argv, popen.returncode, out, err)
+
+
 def _runs_without_times(folder: Path) -> dict[str, Any]:
     """Each run's ``summary.json`` and ``heldout.json`` without what the clock and the
     machine's speed set (CPU and wall seconds, the speed index, the energy estimated from CPU
     time, the model id that carries its creation time, the files' paths): the learning
     figures, which must be equal wherever the run ran."""
-    clocked = ("cpu", "time", "speed", "wall", "_s", "energy")
+
+    def clocked(key: str) -> bool:
+        return (
+            key in ("files", "model_id")
+            or key.endswith(("cpu_s", "time_s", "wall_s"))
+            or "speed_index" in key
+            or key.startswith(("energy", "total_energy"))
+        )
 
     def timeless(value: Any) -> Any:
         if isinstance(value, dict):
-            return {
-                k: timeless(v)
-                for k, v in value.items()
-                if k not in ("files", "model_id") and not any(w in k for w in clocked)
-            }
+            return {k: timeless(v) for k, v in value.items() if not clocked(k)}
         if isinstance(value, list):
             return [timeless(v) for v in value]
         return value

@@ -869,6 +869,8 @@ def _twin_study(args: argparse.Namespace) -> int:
     given = [f"--{n.replace('_', '-')}" for n in ("arms", "max_episodes") if getattr(args, n)]
     given += [f for f, on in (("--report-only", args.report_only), ("--no-prior", args.no_prior))
               if on]  # fmt: skip
+    if args.quick and args.missions is not None:
+        raise UserError("--quick sets 4 missions: give it or --missions, not both")
     if given:
         raise UserError(f"{', '.join(given)}: not options of experiment twin (it trains nothing)")
     cities = tuple(c.strip() for c in (args.cities or TRANSFER_CITIES).split(",") if c.strip())

@@ -21,8 +21,8 @@ each with noise variance ``std_f**2 / n_c``:
   gradients and every product with ``K`` is a circulant-embedding convolution (two FFTs of a
   grid twice the map's size), so nothing of size ``cells**2`` is ever formed;
 - its standard deviation, per cell, from the :data:`NEIGHBOURS` observed cells nearest to it
-  (local kriging: at most the exact posterior's, which uses every observation, so the
-  uncertainty stated is never smaller than the true one); a cell with no observation within
+  (local kriging: at least the exact posterior's, which uses every observation, so the
+  uncertainty stated is never smaller than the exact one); a cell with no observation within
   ``3 corr_m`` keeps the prior's ``sigma_db``.
 
 The fused map's SINR is ``s_given + e_hat``; its outage follows with the map-error rule
@@ -232,6 +232,8 @@ def _solve(
     cov: _Covariance, observed: np.ndarray, noise: np.ndarray, rhs: np.ndarray
 ) -> tuple[np.ndarray, int]:
     """``(K[o, o] + diag(noise))^-1 rhs`` by conjugate gradients (Jacobi-preconditioned)."""
+    if not rhs.any():  # no residual: the error estimated is 0 everywhere
+        return np.zeros_like(rhs), 0
     grid = np.zeros(cov.shape)
 
     def matvec(x: np.ndarray) -> np.ndarray:

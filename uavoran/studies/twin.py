@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from uavoran.errors import UserError
 from uavoran.jsonio import strict_json
 
 EVAL_SEED = 777
@@ -153,6 +154,13 @@ def run_twin_study(
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    settings = out / "settings.json"
+    if settings.is_file() and json.loads(settings.read_text()) != config.__dict__:
+        raise UserError(
+            f"{out} holds a twin study of other settings ({settings.read_text().strip()}); "
+            f"this one asks {json.dumps(config.__dict__)}: choose another --out"
+        )
+    settings.write_text(strict_json(config.__dict__, indent=2))
     runs = [
         Run(
             name=f"{city}-twin-seed{seed}",

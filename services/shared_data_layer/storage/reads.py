@@ -130,7 +130,9 @@ def measured_cells(
     (row-major indices, ascending), ``count, sum_db, sum_sq_db2)`` of the stored samples'
     ``measured_sinr_db``. Aggregated from the telemetry table when asked, so a sample stored
     once counts once, whatever was sent twice, and nothing is kept that could disagree with
-    the samples (one grouped scan of the scenario's missions' samples)."""
+    the samples (one grouped scan of the scenario's missions' samples). Every mission of a
+    scenario is taken to fly the same world: the layer does not tell apart missions flown with
+    different map-error settings (a simulation's device; a real city has one truth)."""
     ny, nx = shape
     x0, y0 = origin_m
     # the cell of a position at or past the origin: SQLite's cast truncates, PostgreSQL's
@@ -152,7 +154,8 @@ def measured_cells(
         )
         .group_by(iy, ix)
     )
-    rows = session.execute(query).all()
+    # (a position a rounding short of the far edge can land one cell past it: left out)
+    rows = [r for r in session.execute(query).all() if 0 <= r[0] < ny and 0 <= r[1] < nx]
     cells = np.array([r[0] * nx + r[1] for r in rows], dtype=np.int64)
     order = np.argsort(cells)
     columns = (

@@ -53,3 +53,13 @@ def test_the_twin_command_refuses_what_is_not_its_own(more, message, tmp_path, c
 def test_missions_is_the_twin_studys_option_alone(tmp_path, capsys) -> None:
     assert main(["experiment", "transfer", "--out", str(tmp_path), "--missions", "5"]) == 2
     assert "--missions: an option of experiment twin" in capsys.readouterr().err
+
+
+def test_a_folder_of_other_settings_is_refused_before_any_run(tmp_path, capsys) -> None:
+    (tmp_path / "settings.json").write_text(json.dumps(TwinConfig(missions=7).__dict__))
+    argv = ["experiment", "twin", "--out", str(tmp_path), "--seeds", "1", "--cities", "env2"]
+    assert main(argv) == 2
+    assert "holds a twin study of other settings" in capsys.readouterr().err
+    assert not (tmp_path / "runs").exists()
+    assert main([*argv, "--quick", "--missions", "3"]) == 2
+    assert "--quick sets 4 missions" in capsys.readouterr().err

@@ -142,3 +142,12 @@ def test_a_bad_sample_is_refused_and_changes_nothing(cells, values, message) -> 
     with pytest.raises(ValueError, match=message):
         layer.add(np.array(cells), np.array(values))
     assert layer.samples == 0
+
+
+def test_residuals_of_zero_estimate_no_error() -> None:
+    given = _flat_map(10)
+    layer = MeasuredLayer.empty(given.shape)
+    layer.add(np.array([[2, 2], [5, 5]]), np.zeros(2))
+    fused = fuse(given, layer, SIGMA_DB, CORR_M)
+    assert (fused.error_db == 0).all() and fused.cg_iterations == 0
+    assert fused.std_db[2, 2] < SIGMA_DB  # measured there all the same
