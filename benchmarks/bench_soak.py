@@ -789,19 +789,30 @@ def _mission(record: MissionRecord) -> str:
     return f"/v1/missions/{record.mission_id}"
 
 
-def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, Any]:
-    """Samples sent (``steps + 1`` per stored result) against the rows stored."""
-    sent = stored_steps = duplicated = beyond = 0
-    lost_by_mission: dict[str, int] = {}
+def telemetry_by_mission(stored: Stored) -> dict[str, dict[str, int]]:
+    """Per mission with a stored result: samples sent (``steps + 1``), stored (distinct steps
+    up to the result's), lost, duplicated (rows beyond the distinct steps) and stored past the
+    result's last step."""
+    out = {}
     for mission_id, result in stored.results.items():
         n = result["steps"] + 1
         rows, distinct, top = stored.telemetry.get(mission_id, (0, 0, -1))
-        sent += n
-        stored_steps += min(distinct, n)
-        duplicated += rows - distinct
-        beyond += max(0, top + 1 - n)
-        if distinct < n:
-            lost_by_mission[mission_id] = n - distinct
+        out[mission_id] = {
+            "sent": n,
+            "stored": min(distinct, n),
+            "lost": n - min(distinct, n),
+            "duplicated": rows - distinct,
+            "past_the_result": max(0, top + 1 - n),
+        }
+    return out
+
+
+def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, Any]:
+    """Samples sent (``steps + 1`` per stored result) against the rows stored."""
+    by_mission = telemetry_by_mission(stored)
+    per = list(by_mission.values())
+    sent, stored_steps = sum(f["sent"] for f in per), sum(f["stored"] for f in per)
+    lost_by_mission = {m: f["lost"] for m, f in by_mission.items() if f["lost"]}
     unflown = {m: t[0] for m, t in stored.telemetry.items() if m not in stored.results}
     holes = {  # a mission that ended without a result (its UAV restarted) keeps every step
         m: top + 1 - distinct
@@ -812,8 +823,8 @@ def check_telemetry(stored: Stored, health: dict[str, Any] | None) -> dict[str, 
         "sent": sent,
         "stored": stored_steps,
         "lost": sent - stored_steps,
-        "duplicated": duplicated,
-        "steps_past_the_result": beyond,
+        "duplicated": sum(f["duplicated"] for f in per),
+        "steps_past_the_result": sum(f["past_the_result"] for f in per),
         "lost_by_mission": lost_by_mission,
         "rows_of_missions_without_result": unflown,
         "steps_missing_in_missions_without_result": holes,

@@ -77,6 +77,7 @@ from benchmarks.bench_soak import (
     observe_statuses,
     rapp_board,
     settle,
+    telemetry_by_mission,
     wait_for,
 )
 from uavoran.jsonio import strict_json
@@ -578,28 +579,13 @@ def per_site(telemetry_by_mission: dict[str, Any], ledger: Ledger, ids: dict[int
     for key in ("sent", "stored", "lost", "duplicated"):
         for i in ids:
             out[f"site-{i}"][f"telemetry_{key}"] = 0
+    uav_of = {r.mission_id: r.uav_id for r in ledger.records()}
     for mission_id, figures in telemetry_by_mission.items():
-        record = next((r for r in ledger.records() if r.mission_id == mission_id), None)
-        if record is None or record.uav_id not in uav_site:
+        if uav_of.get(mission_id) not in uav_site:
             continue
-        site = out[f"site-{uav_site[record.uav_id]}"]
+        site = out[f"site-{uav_site[uav_of[mission_id]]}"]
         for key in ("sent", "stored", "lost", "duplicated"):
             site[f"telemetry_{key}"] += figures[key]
-    return out
-
-
-def telemetry_by_mission(stored: Any) -> dict[str, dict[str, int]]:
-    """Sent (``steps + 1``), stored, lost, duplicated of each stored result's mission."""
-    out = {}
-    for mission_id, result in stored.results.items():
-        n = result["steps"] + 1
-        rows, distinct, _top = stored.telemetry.get(mission_id, (0, 0, -1))
-        out[mission_id] = {
-            "sent": n,
-            "stored": min(distinct, n),
-            "lost": n - min(distinct, n),
-            "duplicated": rows - distinct,
-        }
     return out
 
 
