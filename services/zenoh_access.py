@@ -96,9 +96,12 @@ _SDL_READS = (
     f"{keys.ROOT}/sdl/models/**",
     f"{keys.ROOT}/sdl/scenarios/**",
     f"{keys.ROOT}/sdl/radiomaps/**",
+    f"{keys.ROOT}/sdl/fused/**",
 )
 _SDL_TELEMETRY = f"{keys.ROOT}/sdl/telemetry/**"
 """The stored telemetry: what a viewer whose link was down asks for."""
+_SDL_MEASURED = f"{keys.ROOT}/sdl/measured/**"
+"""What flights measured: the twin's input, which an operator reads."""
 
 
 def grants(role: str) -> list[Grant]:
@@ -140,7 +143,7 @@ def grants(role: str) -> list[Grant]:
                 ("declare_subscriber", "declare_liveliness_subscriber", "liveliness_query"),
                 (f"{keys.ROOT}/**",),
             ),
-            Grant(("query",), (*_SDL_READS, _SDL_TELEMETRY)),
+            Grant(("query",), (*_SDL_READS, _SDL_TELEMETRY, _SDL_MEASURED)),
         ]
     uav_id = uav_of(role)
     uploads = (

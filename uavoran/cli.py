@@ -872,7 +872,7 @@ def _twin_study(args: argparse.Namespace) -> int:
     if args.quick and args.missions is not None:
         raise UserError("--quick sets 4 missions: give it or --missions, not both")
     if given:
-        raise UserError(f"{', '.join(given)}: not options of experiment twin (it trains nothing)")
+        raise UserError(f"{', '.join(given)}: not options of experiment twin")
     cities = tuple(c.strip() for c in (args.cities or TRANSFER_CITIES).split(",") if c.strip())
     for city in cities:
         get_scenario(city)
@@ -884,6 +884,7 @@ def _twin_study(args: argparse.Namespace) -> int:
     config = TwinConfig(
         missions=4 if args.quick else (args.missions or TwinConfig.missions),
         eval_episodes=10 if args.quick else TwinConfig.eval_episodes,
+        finetune_episodes=48 if args.quick else TwinConfig.finetune_episodes,
         map_error_db=float(error["map_error_db"]),
         map_error_corr_m=float(error["map_error_corr_m"]),
     )

@@ -93,8 +93,18 @@ def outage_image(radio_map: RadioMap) -> np.ndarray:
     """The outage map as an RGBA image ``(ny, nx, 4)`` of uint8, one pixel per cell, north
     up (row 0 is the map's top edge), coloured as :func:`plot_radiomap` colours it (no-fly
     cells darkened): a background to draw on in map coordinates (``radio_map.extent_m``)."""
-    rgba = matplotlib.colormaps[OUTAGE_CMAP](np.clip(radio_map.outage, 0.0, 1.0))
-    rgba[radio_map.nofly, :3] *= 1.0 - NOFLY_SHADE
+    return field_image(radio_map.outage, radio_map.nofly, OUTAGE_CMAP, (0.0, 1.0))
+
+
+def field_image(
+    values: np.ndarray, nofly: np.ndarray, cmap: str, limits: tuple[float, float]
+) -> np.ndarray:
+    """A per-cell field ``(ny, nx)`` as an RGBA image of uint8 in colour map ``cmap`` over
+    ``limits`` (clipped), one pixel per cell, north up, no-fly cells darkened."""
+    low, high = limits
+    scaled = (np.asarray(values, np.float64) - low) / max(high - low, 1e-12)
+    rgba = matplotlib.colormaps[cmap](np.clip(scaled, 0.0, 1.0))
+    rgba[nofly, :3] *= 1.0 - NOFLY_SHADE
     return np.round(rgba[::-1] * 255).astype(np.uint8)
 
 

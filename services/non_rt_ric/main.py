@@ -17,10 +17,12 @@ from services.non_rt_ric.api.routes import (
     scenarios,
     telemetry,
     trainings,
+    twin,
     uavs,
 )
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.bus.twin import TwinMaps
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
 from uavoran.errors import UserError
@@ -47,12 +49,13 @@ def create_app(
     app.state.trainings = training_jobs
     app.state.missions = mission_board
     app.state.uav_feed = uav_feed
+    app.state.twin = TwinMaps(registry.session)
     app.state.api_token = api_token
     app.add_exception_handler(RequestValidationError, responses.invalid_request)
     app.add_exception_handler(UserError, responses.refused)
     app.add_exception_handler(ReplyTimeout, responses.sdl_silent)
     app.add_exception_handler(RemoteError, responses.sdl_refused)
-    for module in (health, scenarios, demand, trainings, models, missions, uavs, telemetry):
+    for module in (health, scenarios, twin, demand, trainings, models, missions, uavs, telemetry):
         app.include_router(module.router)
     app.include_router(dashboard.router)
     app.mount(dashboard.STATIC_PATH, dashboard.static_files(), name="static")

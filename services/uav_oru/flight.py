@@ -23,6 +23,7 @@ from uavoran.lattice import MOVES
 from uavoran.model.planning import PlanningPolicy
 from uavoran.model.policy import GreedyPolicy
 from uavoran.radio.fusion import measure
+from uavoran.radio.radiomap import RadioMap
 from uavoran.wire import durable, keys
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import ActionReply, ActionRequest, Telemetry
@@ -66,8 +67,9 @@ class ActionSource:
     answers with an error or an invalid action.
 
     A flat model's request carries the observation vector; a planning model's the UAV's state
-    (position, target, last move, reach tolerance), the map being the scenario's, which the
-    xApp holds as the UAV does (:class:`~uavoran.env.map_observation.MapObserver`).
+    (position, target, last move, reach tolerance), the map being the one the UAV is given
+    (the scenario's, or version ``map_version`` of its fused map), which the xApp holds as
+    the UAV does (:class:`~uavoran.env.map_observation.MapObserver`).
     """
 
     def __init__(
@@ -77,10 +79,15 @@ class ActionSource:
         uav_id: str,
         scenario: str,
         deadline_ms: int,
+        map_version: int = 0,
     ) -> None:
         self._session, self._policy = session, policy
         self._request = ActionRequest(
-            uav_id=uav_id, scenario=scenario, model_id=policy.model_id, deadline_ms=deadline_ms
+            uav_id=uav_id,
+            scenario=scenario,
+            model_id=policy.model_id,
+            deadline_ms=deadline_ms,
+            map_version=map_version,
         )
         self._timeout_s = deadline_ms / 1000.0
         self._wait_s = max(self._timeout_s, FIRST_ACTION_WAIT_S)
@@ -138,6 +145,7 @@ class Flight:
         publisher: the UAV's telemetry publisher, which outlives the flight so its cache
             still answers after the last step.
         outbox: the UAV's outbox, where each sample is written before it is published.
+        given_map: the map the UAV is given in place of the scenario's (a fused map).
     """
 
     def __init__(
@@ -150,11 +158,12 @@ class Flight:
         publisher: zenoh.ext.AdvancedPublisher,
         outbox: Outbox,
         step_interval_ms: int = 0,
+        given_map: RadioMap | None = None,
     ) -> None:
         self._session = session
         self._interval_s = step_interval_ms / 1000.0
         self._uav_id, self._mission_id = uav_id, mission_id
-        self.core = TrajectoryCore(env_config, 1)
+        self.core = TrajectoryCore(env_config, 1, None if given_map is None else [given_map])
         self._energy_wh = energy_wh
         self._publisher = publisher
         self._outbox = outbox

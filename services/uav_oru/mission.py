@@ -5,8 +5,10 @@ published and uploaded. Each phase change is published as a MissionStatus; a fli
 does not reach its target ends NOT_REACHED (logged as a warning), not COMPLETED.
 
 A mission's map error (``map_error_*``, :func:`mission_env`) makes the true map the
-fine-tune and the flight fly out of the scenario's, the map the UAV is given; the result's
-optimal cost is the planner's on the true map."""
+fine-tune and the flight fly out of the scenario's, the prediction; the map the UAV is given
+is the prediction, or version ``map_version`` of the scenario's fused map (fetched from the
+SDL; the xApp is asked to plan on the same version); the result's optimal cost is the
+planner's on the true map, and its ``map_version`` the map flown."""
 
 from __future__ import annotations
 
@@ -41,8 +43,11 @@ from uavoran.model.checkpoint import SavedModel
 from uavoran.model.policy import policy_of
 from uavoran.model.wire import model_artifact, model_from_artifact
 from uavoran.planner import Planner
+from uavoran.radio.radiomap import RadioMap
+from uavoran.radio.wire import fused_map_from_proto
 from uavoran.wire import durable, keys
 from uavoran.wire.messages import (
+    FusedMap,
     Mission,
     MissionResult,
     MissionStatus,
@@ -196,6 +201,7 @@ class MissionRunner:
         model, run_id = base, ""
         finetuned: SavedModel | None = None
         verdict: GateVerdict | None = None
+        given = self._given_map(mission, base)
         if base.plans:
             env = mission_env(self._planning_env(mission), mission)
         else:
@@ -204,7 +210,9 @@ class MissionRunner:
         if mission.finetune_episodes > 0:
             run_id = f"{mission.mission_id}-finetune"
             if base.plans:
-                finetuned, verdict, record = self._finetune_planning(mission, env, base, run_id)
+                finetuned, verdict, record = self._finetune_planning(
+                    mission, env, base, run_id, given
+                )
             else:
                 finetuned, verdict, record = self._finetune(mission, config, base, run_id)
             (log.info if verdict.promoted else log.warning)(
@@ -229,6 +237,7 @@ class MissionRunner:
             self._publishers.telemetry,
             self._outbox,
             self._step_interval_ms,
+            given,
         )
         start, target = self._start_and_target(mission, flight.core)
         self.status(
@@ -237,8 +246,14 @@ class MissionRunner:
             model_id=model.model_id,
             detail=_flown(model, base, finetuned, verdict),
         )
+        version = 0 if given is None else mission.map_version
         source = ActionSource(
-            self._session, policy_of(model), self._uav_id, mission.scenario, self._deadline_ms
+            self._session,
+            policy_of(model),
+            self._uav_id,
+            mission.scenario,
+            self._deadline_ms,
+            version,
         )
         flown = flight.fly(source, start, target, on_step=lambda _: self._check_stop(mission))
         energy = meter.stop()
@@ -246,7 +261,7 @@ class MissionRunner:
         oracle = Planner(flight.core.true_maps[0], step_m=env.step_m, cost=env.cost)
         plan = oracle.plan(start, target, env.reach_tolerance_m)
         result = self._result(mission, model, run_id, flown, env, plan.cost, started)
-        result.energy_wh = energy.energy_wh
+        result.energy_wh, result.map_version = energy.energy_wh, version
         if finetuned is not None and verdict is not None:
             result.finetuned_model_id = finetuned.model_id
             result.finetune_promoted = verdict.promoted
@@ -291,6 +306,32 @@ class MissionRunner:
             stop=self._stop,
         )
         return model_from_artifact(artifact)
+
+    def _given_map(self, mission: Mission, base: SavedModel) -> RadioMap | None:
+        """The map the mission gives the UAV in place of the scenario's: version
+        ``map_version`` of its fused map from the SDL (asked again while it does not answer,
+        for :data:`DOWNLOAD_GIVE_UP_S`); None for the prediction, and for a flat model, which
+        observes the scenario's own map (it flies the prediction, and its result says so)."""
+        if mission.map_version == 0:
+            return None
+        if not base.plans:
+            log.warning(
+                "mission %s: the flat model %s flies the prediction, not fused map v%d",
+                mission.mission_id,
+                base.model_id,
+                mission.map_version,
+            )
+            return None
+        selector = keys.sdl_fused(mission.scenario, mission.map_version)
+        message = retried(
+            lambda: request(self._session, selector, FusedMap),
+            "fused map download",
+            retry_on=sdl_busy,
+            give_up_s=DOWNLOAD_GIVE_UP_S,
+            stop=self._stop,
+        )
+        radio_map, _std_db = fused_map_from_proto(message)
+        return radio_map
 
     def _finetune_config(self, base: SavedModel, mission: Mission) -> TrainConfig:
         config = transfer_config(
@@ -357,15 +398,21 @@ class MissionRunner:
         return result.model, verdict, record
 
     def _finetune_planning(
-        self, mission: Mission, env: EnvConfig, base: SavedModel, run_id: str
+        self,
+        mission: Mission,
+        env: EnvConfig,
+        base: SavedModel,
+        run_id: str,
+        given: RadioMap | None,
     ) -> tuple[SavedModel, GateVerdict, TrainingRecord]:
-        """A planning model's reward-only fine-tune (:mod:`uavoran.agent.finetune`), its gate
-        verdict and training record."""
+        """A planning model's reward-only fine-tune (:mod:`uavoran.agent.finetune`) on the
+        map given (None: the scenario's), its gate verdict and training record."""
         config = planning_finetune_config(mission, self._overrides)
         progress = self._progress(mission, base, config.episodes)
         meter = make_meter("auto").start()
         t0 = time.monotonic()
-        summary, tuned = finetune(base, env, config, on_batch=progress)
+        maps = None if given is None else [given]
+        summary, tuned = finetune(base, env, config, on_batch=progress, given_maps=maps)
         wall_s, energy = time.monotonic() - t0, meter.stop()
         log.info(
             "mission %s: fine-tuned %s in %d episodes, %.1f CPU-s (success %.2f, gap %.3f; "

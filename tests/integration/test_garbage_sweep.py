@@ -112,6 +112,7 @@ QUERIED: dict[str, Message] = {
     keys.sdl_upload(Kind.MISSIONS): factories.mission("x-sweep"),
     keys.sdl_upload(Kind.MISSION_RESULTS): factories.mission_result("x-sweep"),
     keys.sdl_upload(Kind.RADIOMAPS): radiomap_to_proto(factories.radio_map("sweep")),
+    keys.sdl_upload(Kind.FUSED_MAPS): factories.fused_map("sweep"),
     keys.sdl_upload(Kind.SCENARIOS): factories.scenario("sweep-city"),
     keys.sdl_upload(Kind.TELEMETRY): TelemetryBatch(samples=[factories.telemetry(0, UAV)]),
     keys.xapp_action(): ActionRequest(uav_id=UAV, scenario="base", observation=[0.5] * OBS_DIM),
@@ -193,6 +194,7 @@ SWEPT = {
     "sdl_upload": "queried: every upload kind gets every garbage",
     "sdl_telemetry": "queried (no payload read): garbage payloads ignored, bad ids refused",
     "sdl_measured": "queried (no payload read): garbage payloads ignored, bad names refused",
+    "sdl_fused": "queried (no payload read): garbage payloads ignored, bad names refused",
     "sdl_upload_any": "queried: an unknown upload kind is refused",
     "registry_events": "subscribed: the xApp (hot reload)",
     "xapp_action": "queried: ActionRequest garbage",
@@ -236,6 +238,7 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         keys.sdl_radiomap(seeded.radio_map): seeded.radio_map,
         keys.sdl_telemetry(UAV, "x-none"): "",  # (an empty batch: nothing stored)
         keys.sdl_measured(seeded.radio_map): seeded.radio_map,
+        keys.sdl_fused(seeded.radio_map): seeded.radio_map,
     }
     for key, expected in read_only.items():
         for bad in garbage(Telemetry(uav_id=UAV, step=3)):
@@ -252,6 +255,7 @@ def test_queryables_that_read_no_payload_ignore_garbage_and_refuse_bad_ids(
         "oran/v1/sdl/models/.",
         "oran/v1/sdl/scenarios/..",
         "oran/v1/sdl/measured/..",
+        "oran/v1/sdl/fused/..",
         "oran/v1/sdl/telemetry/../x",
         "oran/v1/sdl/telemetry/uav-1/..",
     ):

@@ -80,7 +80,7 @@ class Everything:
 
 def seed_store(session: zenoh.Session) -> Seeded:
     """Upload (acked) a usable base model and an env1 child, a training run, a mission with
-    its result and telemetry, and a radio map."""
+    its result and telemetry, a radio map and a fused map of it."""
     base = saved_model(seed=1)
     child = saved_model(seed=2, scenario="env1")
     child.parent = base.model_id
@@ -91,6 +91,7 @@ def seed_store(session: zenoh.Session) -> Seeded:
     upload(session, Kind.MISSIONS, factories.mission())
     upload(session, Kind.MISSION_RESULTS, factories.mission_result())
     upload(session, Kind.RADIOMAPS, radiomap_to_proto(factories.radio_map(seeded.radio_map)))
+    upload(session, Kind.FUSED_MAPS, factories.fused_map(seeded.radio_map))
     for step in range(SEEDED_STEPS):
         codec.put(
             session,

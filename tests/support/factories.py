@@ -11,6 +11,7 @@ from uavoran.radio.radiomap import RadioMap
 from uavoran.wire.messages import (
     Area,
     EpisodeCurve,
+    FusedMap,
     Mission,
     MissionResult,
     ModelArtifact,
@@ -146,6 +147,26 @@ def radio_map(name: str = "tiny", shape: tuple[int, int] = (3, 5)) -> RadioMap:
         name=name,
         meta={"source": "test"},
         building_height_m=rng.uniform(0, 150, shape),
+    )
+
+
+def fused_map(scenario: str = "tiny", version: int = 1, shift_db: float = 1.0) -> FusedMap:
+    """Version ``version`` of the fused map of :func:`radio_map` ``scenario`` (3 x 5 cells):
+    its SINR ``shift_db`` above the map's, a standard deviation of 3 dB."""
+    from uavoran.radio.wire import grid_to_proto, radiomap_to_proto
+
+    city = radio_map(scenario)
+    city.sinr_db = city.sinr_db + shift_db
+    return FusedMap(
+        scenario=scenario,
+        version=version,
+        radio_map=radiomap_to_proto(city),
+        std_db=grid_to_proto(np.full(city.shape, 3.0)),
+        samples=10 * version,
+        cells_observed=version,
+        prior_db=6.0,
+        prior_corr_m=50.0,
+        created_unix_ms=1_000 + version,
     )
 
 

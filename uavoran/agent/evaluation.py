@@ -86,7 +86,9 @@ class Flown:
 
 
 class EvaluationSet:
-    """``n`` fixed episodes of a scenario (or a pool of cities) with their oracle optima.
+    """``n`` fixed episodes of a scenario (or a pool of cities) with their oracle optima;
+    ``given_maps`` in place of the scenario's maps as what the policies are given
+    (:class:`~uavoran.env.core.TrajectoryCore`), the oracle's on the true maps either way.
 
     Attributes:
         core: the dynamics the policies fly (true outage; observations of the given map).
@@ -96,10 +98,16 @@ class EvaluationSet:
         has_map_error: whether the true maps differ from the given ones.
     """
 
-    def __init__(self, env_config: EnvConfig, n: int = 200, seed: int = 12345):
+    def __init__(
+        self,
+        env_config: EnvConfig,
+        n: int = 200,
+        seed: int = 12345,
+        given_maps: list[RadioMap] | None = None,
+    ):
         env_config = replace(env_config, exploring_start_fraction=0.0)
         self.env_config = env_config
-        self.core = TrajectoryCore(env_config, n)
+        self.core = TrajectoryCore(env_config, n, given_maps)
         self.cost = env_config.cost
         self.has_map_error = self.core.has_map_error
         rng = np.random.default_rng(seed)

@@ -35,6 +35,7 @@ from uavoran.lattice import REVERSE
 from uavoran.model.checkpoint import SavedModel, new_model_id
 from uavoran.model.planning import PlanningPolicy, q_tables
 from uavoran.model.residual import ResidualMaps
+from uavoran.radio.radiomap import RadioMap
 from uavoran.speed import speed_index
 
 
@@ -52,6 +53,7 @@ class FineTuneConfig:
         seed: seeds the training episodes and moves.
         success_threshold: converged needs greedy success >= this...
         gap_threshold: ...and an optimality gap (failures charged) <= this.
+        stop_on_convergence: stop at the first converged evaluation (else fly the budget).
     """
 
     episodes: int = 120
@@ -63,19 +65,27 @@ class FineTuneConfig:
     seed: int = 0
     success_threshold: float = 0.95
     gap_threshold: float = 0.10
+    stop_on_convergence: bool = False
 
 
 class FineTuner:
-    """A fine-tune of a planning model in one env (module docstring)."""
+    """A fine-tune of a planning model in one env (module docstring), flying ``given_maps`` in
+    place of the scenario's maps where given (a twin's fused map)."""
 
-    def __init__(self, model: SavedModel, env: EnvConfig, config: FineTuneConfig) -> None:
+    def __init__(
+        self,
+        model: SavedModel,
+        env: EnvConfig,
+        config: FineTuneConfig,
+        given_maps: list[RadioMap] | None = None,
+    ) -> None:
         self.config = config
         self.env = env
         self.parent = model
         self.network = PlanningPolicy.of(model).network
         self.scale = model.planning_spec.reward_scale
         self.residuals = ResidualMaps()
-        self.core = TrajectoryCore(env, config.batch)
+        self.core = TrajectoryCore(env, config.batch, given_maps)
         self.observer = MapObserver(self.core)
         self.rng = np.random.default_rng(config.seed)
         self.episodes = 0
@@ -165,13 +175,16 @@ def finetune(
     progress: bool = False,
     held_out: EvaluationSet | None = None,
     on_batch: Callable[[int], None] | None = None,
+    given_maps: list[RadioMap] | None = None,
 ) -> tuple[dict[str, Any], SavedModel]:
     """Fine-tune ``model`` in ``env`` for ``config.episodes`` episodes. The summary: every
     evaluation, convergence (episode and training CPU seconds), the lowest success seen, the
     planner on the given map as the baseline, the counts beside the times, and (``held_out``)
     the final policy's score on those episodes; and the fine-tuned model (its residuals, the
     summary but the evaluations as its metrics). ``on_batch`` is called with the episodes
-    flown after every batch (an exception it raises ends the fine-tune)."""
+    flown after every batch (an exception it raises ends the fine-tune). ``given_maps``: the
+    maps the UAV is given in place of the scenario's (a twin's fused map; the truth, and so the
+    rewards and the oracle, still the scenario's with the env's map error)."""
     from tqdm import tqdm
 
     if config.eval_every % config.batch or config.episodes % config.batch:
@@ -180,8 +193,8 @@ def finetune(
             f"interval must be multiples of {config.batch}"
         )
     use_cpu_threads(1)
-    tuner = FineTuner(model, env, config)
-    eval_set = EvaluationSet(env, config.eval_episodes, config.eval_seed)
+    tuner = FineTuner(model, env, config, given_maps)
+    eval_set = EvaluationSet(env, config.eval_episodes, config.eval_seed, given_maps)
     speed = speed_index()
     evaluations: list[dict[str, Any]] = []
     cpu_s = 0.0
@@ -199,9 +212,17 @@ def finetune(
             }
         )
 
+    def converged(evaluation: dict[str, Any]) -> bool:
+        return (
+            evaluation["success_rate"] >= config.success_threshold
+            and evaluation["optimality_gap"] <= config.gap_threshold
+        )
+
     evaluate()
     bar = tqdm(total=config.episodes, disable=not progress, desc="fine-tune", unit="episode")
-    while tuner.episodes < config.episodes:
+    while tuner.episodes < config.episodes and not (
+        config.stop_on_convergence and converged(evaluations[-1])
+    ):
         t0 = time.process_time()
         tuner.fly_batch()
         cpu_s += time.process_time() - t0
@@ -211,15 +232,7 @@ def finetune(
         if tuner.episodes % config.eval_every == 0 or tuner.episodes == config.episodes:
             evaluate()
     bar.close()
-    converged = next(
-        (
-            e
-            for e in evaluations
-            if e["success_rate"] >= config.success_threshold
-            and e["optimality_gap"] <= config.gap_threshold
-        ),
-        None,
-    )
+    first = next((e for e in evaluations if converged(e)), None)
     baseline = eval_set.given_map_baseline()
     policy = tuner.policy()
     scored = None if held_out is None else held_out.evaluate(policy)[0].to_dict()
@@ -232,9 +245,9 @@ def finetune(
         "env_steps": tuner.env_steps,
         "train_cpu_s": cpu_s,
         "speed_index": speed,
-        "converged": converged is not None,
-        "convergence_episode": None if converged is None else converged["episode"],
-        "convergence_cpu_s": None if converged is None else converged["train_cpu_s"],
+        "converged": first is not None,
+        "convergence_episode": None if first is None else first["episode"],
+        "convergence_cpu_s": None if first is None else first["train_cpu_s"],
         "initial_success_rate": evaluations[0]["success_rate"],
         "initial_optimality_gap": evaluations[0]["optimality_gap"],
         "lowest_success_rate": min(e["success_rate"] for e in evaluations),

@@ -6,9 +6,11 @@ over all UAVs at once (no Python loop per UAV).
 Two radio maps per city (:mod:`uavoran.radio.map_error`): the map the UAV is **given**, the
 scenario's (:attr:`TrajectoryCore.given_maps`, also :attr:`~TrajectoryCore.radio_maps`),
 which the observations' outage patches read; and the **true** map
-(:attr:`TrajectoryCore.true_maps`), the given one with the env's map error applied, whose
+(:attr:`TrajectoryCore.true_maps`), the scenario's with the env's map error applied, whose
 outage the steps charge (rewards, ``outage``) and evaluations score. Without a map error
-they are the same map objects.
+they are the same map objects. A core may be given other maps than the scenario's (a twin's
+map fused from flights, :mod:`uavoran.radio.fusion`): the UAV sees those, while the truth
+still derives from the scenario's map, the prediction.
 """
 
 from __future__ import annotations
@@ -101,18 +103,34 @@ class TrajectoryCore:
             given map itself without an error), whose outage :meth:`step` and
             :meth:`outage_at` return.
         map_errors: per city, the map error flown (:func:`map_error_of`).
+
+    Args:
+        config: the environment.
+        n: UAVs flown at once.
+        given_maps: per city, the map the UAV is given in place of the scenario's (on its
+            grid, no-fly cells kept); the true maps still derive from the scenario's.
     """
 
-    def __init__(self, config: EnvConfig, n: int):
+    def __init__(self, config: EnvConfig, n: int, given_maps: list[RadioMap] | None = None):
         self.config = config
         names = pool_names(config.scenario)
         self.scenarios = [get_scenario(name) for name in names]
-        self.given_maps = [s.radio_map() for s in self.scenarios]
-        self.radio_maps = self.given_maps
+        predictions = [s.radio_map() for s in self.scenarios]
         self.map_errors = [map_error_of(config, s) for s in self.scenarios]
         self.true_maps = [
-            true_map(rm, error) for rm, error in zip(self.given_maps, self.map_errors, strict=True)
+            true_map(rm, error) for rm, error in zip(predictions, self.map_errors, strict=True)
         ]
+        self.given_maps = predictions if given_maps is None else list(given_maps)
+        self._maps_given_apart = given_maps is not None
+        if len(self.given_maps) != len(predictions) or any(
+            g.shape != p.shape or not np.array_equal(g.nofly, p.nofly)
+            for g, p in zip(self.given_maps, predictions, strict=False)
+        ):
+            raise UserError(
+                f"the maps given must be one per city of {config.scenario!r}, each on its "
+                "city's grid with its no-fly cells"
+            )
+        self.radio_maps = self.given_maps
         self.scenario, self.radio_map = self.scenarios[0], self.radio_maps[0]
         self.n = n
         self.samplers = [
@@ -178,8 +196,9 @@ class TrajectoryCore:
 
     @property
     def has_map_error(self) -> bool:
-        """Whether any city's true map differs from its given map."""
-        return any(error.active for error in self.map_errors)
+        """Whether any city's true map differs from its given map (a map error, or maps given
+        in place of the scenario's)."""
+        return self._maps_given_apart or any(error.active for error in self.map_errors)
 
     # ------------------------------------------------------------------ spaces
     def observation_bounds(self) -> tuple[np.ndarray, np.ndarray]:

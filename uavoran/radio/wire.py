@@ -1,4 +1,5 @@
-""":class:`~uavoran.radio.radiomap.RadioMap` <-> ``uavoran.v1.RadioMap``.
+""":class:`~uavoran.radio.radiomap.RadioMap` <-> ``uavoran.v1.RadioMap``; the twin's
+measured layer and fused maps off the wire.
 
 Arrays travel as packed little-endian float32 bytes with their shape (``Float32Grid``), so a
 201 x 201 map is 3 x 162 KB on the wire, readable by ``numpy.frombuffer(data, "<f4")``.
@@ -7,6 +8,7 @@ Arrays travel as packed little-endian float32 bytes with their shape (``Float32G
 from __future__ import annotations
 
 import json
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -14,7 +16,12 @@ from uavoran.errors import UserError
 from uavoran.radio.radiomap import RadioMap
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import Float32Grid
+from uavoran.wire.messages import FusedMap as FusedMapMessage
+from uavoran.wire.messages import MeasuredLayer as MeasuredLayerMessage
 from uavoran.wire.messages import RadioMap as RadioMapMessage
+
+if TYPE_CHECKING:
+    from uavoran.radio.fusion import MeasuredLayer
 
 
 def grid_to_proto(array: np.ndarray) -> Float32Grid:
@@ -74,3 +81,36 @@ def radiomap_from_proto(message: RadioMapMessage) -> RadioMap:
         )
     except (UserError, json.JSONDecodeError) as exc:
         raise WireError(f"invalid RadioMap {message.name!r}: {exc}") from exc
+
+
+def measured_layer_of(message: MeasuredLayerMessage, prediction: RadioMap) -> MeasuredLayer:
+    """The residual layer (:class:`~uavoran.radio.fusion.MeasuredLayer`) of the SDL's
+    MeasuredLayer of a scenario against its prediction, the map the measurements are
+    compared with; WireError if the layer is not on the prediction's grid."""
+    from uavoran.radio.fusion import MeasuredLayer
+
+    if (message.ny, message.nx) != prediction.shape:
+        raise WireError(
+            f"the measured layer's {message.ny} x {message.nx} grid is not the map's "
+            f"{prediction.shape[0]} x {prediction.shape[1]}"
+        )
+    try:
+        return MeasuredLayer.of_measurements(
+            prediction.sinr_db,
+            np.asarray(message.cells, np.int64),
+            np.asarray(message.count, np.int64),
+            np.asarray(message.sum_db),
+            np.asarray(message.sum_sq_db2),
+        )
+    except ValueError as exc:
+        raise WireError(f"measured layer of {message.scenario!r}: {exc}") from None
+
+
+def fused_map_from_proto(message: FusedMapMessage) -> tuple[RadioMap, np.ndarray]:
+    """The fused map of a FusedMap message and its standard deviation [dB] per cell;
+    WireError if it is not a valid map."""
+    radio_map = radiomap_from_proto(message.radio_map)
+    std_db = grid_from_proto(message.std_db, "std_db")
+    if std_db.shape != radio_map.shape:
+        raise WireError(f"std_db's grid {std_db.shape} is not the map's {radio_map.shape}")
+    return radio_map, std_db

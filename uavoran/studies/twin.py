@@ -20,7 +20,15 @@ evaluation set. The table pairs the two arms by seed (the same world, launch poi
 evaluation set): the final gaps, their per-seed differences and an exact Wilcoxon signed-rank
 test with Holm's correction over the cities.
 
-Not in this study yet: the fine-tunes from the fused map (the episodes each needed).
+The fine-tunes (the first ``finetune_seeds`` seeds of each city): before each mission, the
+shipped planning generalist is fine-tuned by reward (:mod:`uavoran.agent.finetune`) on the
+map that mission is given, the fused map, and, as the arm with fusion off, on the
+prediction: the same parent, city, world, training seed and evaluation set, the map given
+the only difference. Each stops at its first converged evaluation (every 24 episodes, on the
+study's evaluation set: success >= 0.95 and a gap <= 0.10) or at ``finetune_episodes``; the
+episodes it needed are its convergence episode, censored at the budget where it did not
+converge. The table sets the median over the first 10 missions beside the median over the
+last 10, per arm.
 """
 
 from __future__ import annotations
@@ -49,21 +57,35 @@ class TwinConfig:
         missions: missions flown in sequence.
         eval_episodes: episodes of the evaluation set scored after each mission.
         map_error_db, map_error_corr_m: the map error (the prior the fusion assumes too).
+        finetune_seeds: the seeds (``0 .. finetune_seeds - 1``) whose sequences also fine-tune
+            before every mission, in both arms.
+        finetune_episodes: each fine-tune's budget [episodes].
     """
 
     missions: int = 30
     eval_episodes: int = 50
     map_error_db: float = 6.0
     map_error_corr_m: float = 50.0
+    finetune_seeds: int = 5
+    finetune_episodes: int = 480
 
 
-def twin_sequence(city: str, seed: int, config: TwinConfig) -> dict[str, Any]:
+FINETUNE_EVAL_EVERY = 24
+"""Episodes between two evaluations of a fine-tune (its convergence is known to this)."""
+
+
+def twin_sequence(
+    city: str, seed: int, config: TwinConfig, finetune: bool = False
+) -> dict[str, Any]:
     """The study's sequence of ``missions`` in ``city`` for world ``seed`` (module
-    docstring); its per-mission curves and final figures."""
+    docstring); its per-mission curves and final figures, and with ``finetune`` each
+    mission's fine-tunes (``finetune_fused``, ``finetune_prediction``)."""
     from uavoran.agent.evaluation import EvaluationSet
     from uavoran.env.presets import training_env_config
+    from uavoran.model.generalist import NAME, load_model_ref
     from uavoran.planner import Planner
     from uavoran.radio.fusion import RAYLEIGH_DB_MEAN, MeasuredLayer, fuse, measure, residuals_db
+    from uavoran.speed import speed_index
 
     env = replace(
         training_env_config(city),
@@ -80,8 +102,15 @@ def twin_sequence(city: str, seed: int, config: TwinConfig) -> dict[str, Any]:
     layer = MeasuredLayer.empty(prediction.shape)
     given = evaluation.given_map_baseline()
     current = prediction
+    parent = load_model_ref(NAME) if finetune else None
     rows: list[dict[str, Any]] = []
     for mission in range(1, config.missions + 1):
+        tunes: dict[str, Any] = {}
+        if parent is not None:
+            for arm, maps in (("fused", [current]), ("prediction", None)):
+                tunes[f"finetune_{arm}"] = _finetune(
+                    parent, env, maps, seed * 1000 + mission, config
+                )
         _city, starts, targets = evaluation.core.draw_episodes(rng, 1)
         plan = Planner(current, step_m=env.step_m, cost=env.cost).plan(
             starts[0], targets[0], env.reach_tolerance_m
@@ -107,11 +136,13 @@ def twin_sequence(city: str, seed: int, config: TwinConfig) -> dict[str, Any]:
                 "samples": layer.samples,
                 "cells_observed": fused.cells_observed,
                 "fusion_cpu_s": fusion_cpu_s,
+                **tunes,
             }
         )
     return {
         "city": city,
         "seed": seed,
+        "speed_index": speed_index(),
         "config": config.__dict__,
         "grid": list(prediction.shape),
         "prediction": {
@@ -124,6 +155,34 @@ def twin_sequence(city: str, seed: int, config: TwinConfig) -> dict[str, Any]:
     }
 
 
+def _finetune(
+    parent: Any, env: Any, maps: list[Any] | None, seed: int, config: TwinConfig
+) -> dict[str, Any]:
+    """One fine-tune of ``parent`` before a mission (module docstring), given ``maps`` (None:
+    the prediction); what it needed and reached."""
+    from uavoran.agent.finetune import FineTuneConfig
+    from uavoran.agent.finetune import finetune as run
+
+    tune = FineTuneConfig(
+        episodes=config.finetune_episodes,
+        eval_every=FINETUNE_EVAL_EVERY,
+        eval_episodes=config.eval_episodes,
+        eval_seed=EVAL_SEED,
+        seed=seed,
+        stop_on_convergence=True,
+    )
+    summary, _ = run(parent, replace(env, observation="map"), tune, given_maps=maps)
+    return {
+        "episodes_needed": summary["convergence_episode"],
+        "episodes": summary["episodes"],
+        "env_steps": summary["env_steps"],
+        "train_cpu_s": summary["train_cpu_s"],
+        "initial_optimality_gap": summary["initial_optimality_gap"],
+        "final_optimality_gap": summary["final_optimality_gap"],
+        "final_success_rate": summary["final_success_rate"],
+    }
+
+
 def _rmse(radio_map: Any, truth: Any, cells: np.ndarray) -> float:
     diff = radio_map.sinr_db.astype(np.float64) - truth.sinr_db.astype(np.float64)
     return float(np.sqrt(np.mean(diff[cells] ** 2)))
@@ -131,10 +190,20 @@ def _rmse(radio_map: Any, truth: Any, cells: np.ndarray) -> float:
 
 def twin_run(out_dir: str, city: str, seed: int, config: dict[str, Any]) -> None:
     """A study task: the sequence of ``city`` and ``seed`` into ``runs/{city}-twin-seed{seed}``
-    of the study ``out_dir``."""
-    result = twin_sequence(city, seed, TwinConfig(**config))
+    of the study ``out_dir``: ``summary.json``, and ``finetunes.json`` (every mission's
+    fine-tunes) for a seed below ``finetune_seeds``."""
+    twin = TwinConfig(**config)
+    result = twin_sequence(city, seed, twin, finetune=seed < twin.finetune_seeds)
     folder = Path(out_dir) / "runs" / f"{city}-twin-seed{seed}"
     folder.mkdir(parents=True, exist_ok=True)
+    keys = ("finetune_fused", "finetune_prediction")
+    if seed < twin.finetune_seeds:
+        tunes = [
+            {"mission": m["mission"], **{k: m.pop(k) for k in keys}} for m in result["missions"]
+        ]
+        (folder / "finetunes.json").write_text(
+            strict_json({"speed_index": result["speed_index"], "missions": tunes}, indent=2)
+        )
     (folder / "summary.json").write_text(strict_json(result, indent=2))
 
 
@@ -168,7 +237,9 @@ def run_twin_study(
             city=city,
             call=twin_run,
             args=(city, seed, config.__dict__),
-            done_files=("summary.json",),
+            done_files=("summary.json", "finetunes.json")
+            if seed < config.finetune_seeds
+            else ("summary.json",),
         )
         for city in cities
         for seed in range(seeds)
@@ -181,14 +252,27 @@ def run_twin_study(
         ]
         for city in cities
     }
-    return write_twin_report(out, sequences, config)
+    tunes = {
+        city: [
+            json.loads((out / "runs" / f"{city}-twin-seed{s}" / "finetunes.json").read_text())
+            for s in range(min(seeds, config.finetune_seeds))
+        ]
+        for city in cities
+    }
+    return write_twin_report(out, sequences, config, tunes)
 
 
 def write_twin_report(
-    out: Path, sequences: dict[str, list[dict[str, Any]]], config: TwinConfig
+    out: Path,
+    sequences: dict[str, list[dict[str, Any]]],
+    config: TwinConfig,
+    tunes: dict[str, list[dict[str, Any]]] | None = None,
 ) -> dict[str, Any]:
-    """``table.md``, ``curves.png`` and ``summary.json`` of the sequences."""
+    """``table.md``, ``curves.png`` and ``summary.json`` of the sequences and of their
+    fine-tunes (``tunes``: per city, each fine-tuned seed's ``finetunes.json``)."""
     from uavoran.studies.paired import holm, signed_rank_p
+
+    tunes = {city: runs for city, runs in (tunes or {}).items() if runs}
 
     rows: list[dict[str, Any]] = []
     for city, runs in sequences.items():
@@ -220,11 +304,88 @@ def write_twin_report(
         )
     for row, adjusted in zip(rows, holm([float(r["p"]) for r in rows]), strict=True):
         row["p_holm"] = adjusted
-    summary = {"config": config.__dict__, "rows": rows}
+    tune_rows = [_tune_row(city, runs, config) for city, runs in tunes.items()]
+    for row, adjusted in zip(tune_rows, holm([float(r["p"]) for r in tune_rows]), strict=True):
+        row["p_holm"] = adjusted
+    summary = {"config": config.__dict__, "rows": rows, "finetune_rows": tune_rows}
     (out / "summary.json").write_text(strict_json(summary, indent=2))
-    (out / "table.md").write_text(_table(rows, config))
-    _curves(out / "curves.png", sequences)
+    (out / "table.md").write_text(_table(rows, config) + _tune_table(tune_rows, config))
+    _curves(out / "curves.png", sequences, tunes)
     return summary
+
+
+WINDOW = 10
+"""Missions at each end of a sequence whose fine-tunes the table compares."""
+
+
+def needed(tune: dict[str, Any]) -> float:
+    """The episodes a fine-tune needed; ``inf`` where it did not converge (censored)."""
+    episodes = tune["episodes_needed"]
+    return float("inf") if episodes is None else float(episodes)
+
+
+def _tune_row(city: str, runs: list[dict[str, Any]], config: TwinConfig) -> dict[str, Any]:
+    """The fine-tunes of a city: medians of the episodes needed over the first and the last
+    :data:`WINDOW` missions of every seed, per arm; the per-seed differences of the last
+    missions' medians (fused minus prediction; a censored fine-tune counted at the budget,
+    which can only shrink a difference in the fused map's favour) and their signed-rank p."""
+    from uavoran.studies.paired import signed_rank_p
+
+    row: dict[str, Any] = {"city": city, "seeds": len(runs)}
+    window = min(WINDOW, len(runs[0]["missions"]))
+    last_median: dict[str, np.ndarray] = {}
+    for arm in ("fused", "prediction"):
+        grid = np.array([[needed(m[f"finetune_{arm}"]) for m in r["missions"]] for r in runs])
+        first, last = float(np.median(grid[:, :window])), float(np.median(grid[:, -window:]))
+        row[f"{arm}_first_median"], row[f"{arm}_last_median"] = first, last
+        row[f"{arm}_censored"] = int(np.isinf(grid).sum())
+        row[f"{arm}_runs"] = int(grid.size)
+        row[f"{arm}_train_cpu_s"] = float(
+            sum(m[f"finetune_{arm}"]["train_cpu_s"] for r in runs for m in r["missions"])
+        )
+        capped = np.minimum(grid, config.finetune_episodes)
+        last_median[arm] = np.median(capped[:, -window:], axis=1)
+    first, last = row["fused_first_median"], row["fused_last_median"]
+    row["target_met"] = bool(last <= 0.5 * first)
+    row["difference_last_median"] = float(
+        np.median(last_median["fused"] - last_median["prediction"])
+    )
+    row["p"] = signed_rank_p(last_median["fused"] - last_median["prediction"])
+    row["speed_index"] = [r["speed_index"] for r in runs]
+    return row
+
+
+def _episodes(value: float, budget: int) -> str:
+    return f"> {budget}" if np.isinf(value) else f"{value:g}"
+
+
+def _tune_table(rows: list[dict[str, Any]], config: TwinConfig) -> str:
+    if not rows:
+        return ""
+    b = config.finetune_episodes
+    head = (
+        f"\nFine-tunes of the planning generalist before each mission, on the map the mission "
+        f"is given (fused) or on the prediction (fusion off): episodes needed to converge "
+        f"(evaluated every {FINETUNE_EVAL_EVERY}, budget {b}; not converged: censored, "
+        f"> {b}), medians over the first and the last {WINDOW} missions of every seed; the "
+        "per-seed difference of the last missions' medians, exact Wilcoxon signed-rank, Holm "
+        "over the cities.\n\n"
+        "| city | seeds | fused: first / last | last <= half of first | prediction: first / "
+        "last | censored, fused / prediction | median difference, last | p (Holm) | training "
+        "CPU s, fused / prediction |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n"
+    )
+    lines = [
+        f"| {r['city']} | {r['seeds']} | {_episodes(r['fused_first_median'], b)} / "
+        f"{_episodes(r['fused_last_median'], b)} | {'yes' if r['target_met'] else 'no'} | "
+        f"{_episodes(r['prediction_first_median'], b)} / "
+        f"{_episodes(r['prediction_last_median'], b)} | {r['fused_censored']} / "
+        f"{r['prediction_censored']} of {r['fused_runs']} | {r['difference_last_median']:+g} | "
+        f"{r['p']:.4f} ({r['p_holm']:.4f}) | {r['fused_train_cpu_s']:.0f} / "
+        f"{r['prediction_train_cpu_s']:.0f} |"
+        for r in rows
+    ]
+    return head + "\n".join(lines) + "\n"
 
 
 def _rises(curve: np.ndarray) -> int:
@@ -254,13 +415,15 @@ def _table(rows: list[dict[str, Any]], config: TwinConfig) -> str:
     return head + "\n".join(lines) + "\n"
 
 
-def _curves(path: Path, sequences: dict[str, list[dict[str, Any]]]) -> None:
+def _curves(
+    path: Path, sequences: dict[str, list[dict[str, Any]]], tunes: dict[str, list[dict[str, Any]]]
+) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, 3, figsize=(17, 4.5))
+    fig, axes = plt.subplots(1, 4 if tunes else 3, figsize=(22 if tunes else 17, 4.5))
     for city, runs in sequences.items():
         missions = [m["mission"] for m in runs[0]["missions"]]
         gap = np.median([[m["optimality_gap"] for m in r["missions"]] for r in runs], axis=0)
@@ -280,6 +443,19 @@ def _curves(path: Path, sequences: dict[str, list[dict[str, Any]]]) -> None:
     axes[1].legend()
     axes[2].set(xlabel="missions flown", ylabel="RMSE of the map's SINR [dB]")
     axes[2].set_title("on the cells flown so far: fused (solid), prediction (dotted)")
+    for runs in tunes.values():
+        missions = [m["mission"] for m in runs[0]["missions"]]
+        color = None
+        for arm, style in (("fused", "-"), ("prediction", ":")):
+            grid = [[needed(m[f"finetune_{arm}"]) for m in r["missions"]] for r in runs]
+            curve = np.median(np.array(grid), axis=0)
+            line = axes[3].plot(
+                missions, np.where(np.isinf(curve), np.nan, curve), style, color=color
+            )
+            color = line[0].get_color()
+    if tunes:
+        axes[3].set(xlabel="mission", ylabel="episodes the fine-tune needed (median over seeds)")
+        axes[3].set_title("fine-tune on the fused map (solid), on the prediction (dotted)")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)

@@ -25,7 +25,7 @@ _sym_db = _symbol_database.Default()
 from uavoran.wire import common_pb2 as uavoran_dot_v1_dot_common__pb2
 
 
-DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x17uavoran/v1/action.proto\x12\nuavoran.v1\x1a\x17uavoran/v1/common.proto\"\x82\x01\n\x08UavState\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.uavoran.v1.Point2\x12\"\n\x06target\x18\x02 \x01(\x0b\x32\x12.uavoran.v1.Point2\x12\x11\n\tlast_move\x18\x03 \x01(\x05\x12\x19\n\x11reach_tolerance_m\x18\x04 \x01(\x01\"\xa4\x01\n\rActionRequest\x12\x0e\n\x06uav_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x15\n\x08model_id\x18\x03 \x01(\tH\x00\x88\x01\x01\x12\x13\n\x0bobservation\x18\x04 \x03(\x02\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x05 \x01(\r\x12#\n\x05state\x18\x06 \x01(\x0b\x32\x14.uavoran.v1.UavStateB\x0b\n\t_model_id\"U\n\x0b\x41\x63tionReply\x12\x0e\n\x06\x61\x63tion\x18\x01 \x01(\x05\x12\x10\n\x08model_id\x18\x02 \x01(\t\x12\x10\n\x08q_values\x18\x03 \x03(\x02\x12\x12\n\nlatency_us\x18\x04 \x01(\x04\x62\x06proto3')
+DESCRIPTOR = _descriptor_pool.Default().AddSerializedFile(b'\n\x17uavoran/v1/action.proto\x12\nuavoran.v1\x1a\x17uavoran/v1/common.proto\"\x82\x01\n\x08UavState\x12$\n\x08position\x18\x01 \x01(\x0b\x32\x12.uavoran.v1.Point2\x12\"\n\x06target\x18\x02 \x01(\x0b\x32\x12.uavoran.v1.Point2\x12\x11\n\tlast_move\x18\x03 \x01(\x05\x12\x19\n\x11reach_tolerance_m\x18\x04 \x01(\x01\"\xb9\x01\n\rActionRequest\x12\x0e\n\x06uav_id\x18\x01 \x01(\t\x12\x10\n\x08scenario\x18\x02 \x01(\t\x12\x15\n\x08model_id\x18\x03 \x01(\tH\x00\x88\x01\x01\x12\x13\n\x0bobservation\x18\x04 \x03(\x02\x12\x13\n\x0b\x64\x65\x61\x64line_ms\x18\x05 \x01(\r\x12#\n\x05state\x18\x06 \x01(\x0b\x32\x14.uavoran.v1.UavState\x12\x13\n\x0bmap_version\x18\x07 \x01(\rB\x0b\n\t_model_id\"U\n\x0b\x41\x63tionReply\x12\x0e\n\x06\x61\x63tion\x18\x01 \x01(\x05\x12\x10\n\x08model_id\x18\x02 \x01(\t\x12\x10\n\x08q_values\x18\x03 \x03(\x02\x12\x12\n\nlatency_us\x18\x04 \x01(\x04\x62\x06proto3')
 
 _globals = globals()
 _builder.BuildMessageAndEnumDescriptors(DESCRIPTOR, _globals)
@@ -35,7 +35,7 @@ if not _descriptor._USE_C_DESCRIPTORS:
   _globals['_UAVSTATE']._serialized_start=65
   _globals['_UAVSTATE']._serialized_end=195
   _globals['_ACTIONREQUEST']._serialized_start=198
-  _globals['_ACTIONREQUEST']._serialized_end=362
-  _globals['_ACTIONREPLY']._serialized_start=364
-  _globals['_ACTIONREPLY']._serialized_end=449
+  _globals['_ACTIONREQUEST']._serialized_end=383
+  _globals['_ACTIONREPLY']._serialized_start=385
+  _globals['_ACTIONREPLY']._serialized_end=470
 # @@protoc_insertion_point(module_scope)

@@ -22,20 +22,22 @@ class UavState(_message.Message):
     def __init__(self, position: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., last_move: _Optional[int] = ..., reach_tolerance_m: _Optional[float] = ...) -> None: ...
 
 class ActionRequest(_message.Message):
-    __slots__ = ("uav_id", "scenario", "model_id", "observation", "deadline_ms", "state")
+    __slots__ = ("uav_id", "scenario", "model_id", "observation", "deadline_ms", "state", "map_version")
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
     MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     OBSERVATION_FIELD_NUMBER: _ClassVar[int]
     DEADLINE_MS_FIELD_NUMBER: _ClassVar[int]
     STATE_FIELD_NUMBER: _ClassVar[int]
+    MAP_VERSION_FIELD_NUMBER: _ClassVar[int]
     uav_id: str
     scenario: str
     model_id: str
     observation: _containers.RepeatedScalarFieldContainer[float]
     deadline_ms: int
     state: UavState
-    def __init__(self, uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., observation: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[int] = ..., state: _Optional[_Union[UavState, _Mapping]] = ...) -> None: ...
+    map_version: int
+    def __init__(self, uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., observation: _Optional[_Iterable[float]] = ..., deadline_ms: _Optional[int] = ..., state: _Optional[_Union[UavState, _Mapping]] = ..., map_version: _Optional[int] = ...) -> None: ...
 
 class ActionReply(_message.Message):
     __slots__ = ("action", "model_id", "q_values", "latency_us")

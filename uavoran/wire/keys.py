@@ -17,6 +17,8 @@ function is used to subscribe to all ids.
 | ``oran/v1/sdl/upload/{kind}`` | :func:`sdl_upload`, :func:`sdl_upload_any` |
 | ``oran/v1/sdl/radiomaps/{scenario}`` | :func:`sdl_radiomap` |
 | ``oran/v1/sdl/scenarios/{scenario}`` | :func:`sdl_scenario` |
+| ``oran/v1/sdl/measured/{scenario}`` | :func:`sdl_measured` |
+| ``oran/v1/sdl/fused/{scenario}`` | :func:`sdl_fused` |
 | ``oran/v1/registry/events`` | :func:`registry_events` |
 | ``oran/v1/xapp/action`` | :func:`xapp_action` |
 """
@@ -47,6 +49,9 @@ SCENARIO_PARAM = "scenario"
 WEIGHTS_PARAM = "weights"
 """Selector parameter of model queries: ``weights=false`` answers the metadata only."""
 
+VERSION_PARAM = "version"
+"""Selector parameter of fused-map queries: that version (default: the newest)."""
+
 AFTER_STEP_PARAM = "after_step"
 """Selector parameter of telemetry queries: the steps after this one (default -1: all)."""
 
@@ -58,6 +63,7 @@ _SDL_RADIOMAPS = f"{_SDL}/radiomaps"
 _SDL_SCENARIOS = f"{_SDL}/scenarios"
 _SDL_TELEMETRY = f"{_SDL}/telemetry"
 _SDL_MEASURED = f"{_SDL}/measured"
+_SDL_FUSED = f"{_SDL}/fused"
 _BAD_CHUNK = re.compile(r"[/*$?#\s\x00-\x1f\x7f-\x9f]")
 _DOTS = (".", "..")
 
@@ -70,6 +76,7 @@ class UploadKind(StrEnum):
     MISSIONS = "missions"  # Mission
     MISSION_RESULTS = "missions/results"  # MissionResult
     RADIOMAPS = "radiomaps"  # RadioMap
+    FUSED_MAPS = "fusedmaps"  # FusedMap
     SCENARIOS = "scenarios"  # Scenario
     TELEMETRY = "telemetry"  # TelemetryBatch
 
@@ -175,6 +182,13 @@ def sdl_measured(scenario: str) -> str:
     return f"{_SDL_MEASURED}/{chunk(scenario, 'scenario', wildcard=True)}"
 
 
+def sdl_fused(scenario: str, version: int | None = None) -> str:
+    """``oran/v1/sdl/fused/{scenario}``: the newest FusedMap of a scenario, or with
+    ``version`` that version (queryable)."""
+    key = f"{_SDL_FUSED}/{chunk(scenario, 'scenario', wildcard=True)}"
+    return key if version is None else f"{key}?{VERSION_PARAM}={int(version)}"
+
+
 def sdl_scenario(scenario: str) -> str:
     """``oran/v1/sdl/scenarios/{scenario}``: a registered Scenario with its radio map
     (queryable); ``sdl_scenario(ANY)`` lists the registered ones, without their maps."""
@@ -203,15 +217,16 @@ def telemetry_query_of(key_expr: str | zenoh.KeyExpr) -> tuple[str, str]:
 
 def scenario_of(key_expr: str | zenoh.KeyExpr) -> str:
     """The ``{scenario}`` chunk of an ``oran/v1/sdl/radiomaps/{scenario}``,
-    ``oran/v1/sdl/scenarios/{scenario}`` or ``oran/v1/sdl/measured/{scenario}`` key."""
+    ``oran/v1/sdl/scenarios/{scenario}``, ``oran/v1/sdl/measured/{scenario}`` or
+    ``oran/v1/sdl/fused/{scenario}`` key."""
     key = str(key_expr)
-    for prefix in (f"{_SDL_RADIOMAPS}/", f"{_SDL_SCENARIOS}/", f"{_SDL_MEASURED}/"):
+    prefixes = (_SDL_RADIOMAPS, _SDL_SCENARIOS, _SDL_MEASURED, _SDL_FUSED)
+    for prefix in (f"{p}/" for p in prefixes):
         if key.startswith(prefix):
             return chunk(key[len(prefix) :], "scenario")
     raise WireError(
-        f"{key!r} is not a radio map, scenario or measured-layer key "
-        f"({_SDL_RADIOMAPS}/{{scenario}}, {_SDL_SCENARIOS}/{{scenario}}, "
-        f"{_SDL_MEASURED}/{{scenario}})"
+        f"{key!r} is not a radio map, scenario, measured-layer or fused-map key "
+        f"({', '.join(f'{p}/{{scenario}}' for p in prefixes)})"
     )
 
 

@@ -8,7 +8,7 @@ from uavoran.wire.action_pb2 import ActionReply, ActionRequest, UavState
 from uavoran.wire.common_pb2 import Area, Error, Point2, UploadAck
 from uavoran.wire.mission_pb2 import Mission, MissionCancel, MissionResult, MissionStatus
 from uavoran.wire.model_pb2 import ModelArtifact, ModelRegistered
-from uavoran.wire.radiomap_pb2 import Float32Grid, MeasuredLayer, RadioMap
+from uavoran.wire.radiomap_pb2 import Float32Grid, FusedMap, MeasuredLayer, RadioMap
 from uavoran.wire.scenario_pb2 import Scenario
 from uavoran.wire.telemetry_pb2 import Telemetry, TelemetryBatch
 from uavoran.wire.training_pb2 import EpisodeCurve, TableIMetrics, TrainingRecord
@@ -20,6 +20,7 @@ __all__ = [
     "EpisodeCurve",
     "Error",
     "Float32Grid",
+    "FusedMap",
     "MeasuredLayer",
     "Mission",
     "MissionCancel",

@@ -11,7 +11,7 @@ from typing import ClassVar as _ClassVar, Optional as _Optional, Union as _Union
 DESCRIPTOR: _descriptor.FileDescriptor
 
 class Mission(_message.Message):
-    __slots__ = ("mission_id", "uav_id", "scenario", "users", "target_area", "target", "start", "base_model_id", "finetune_episodes", "created_unix_ms", "tolerance_m", "map_error_db", "map_error_corr_m", "map_error_seed")
+    __slots__ = ("mission_id", "uav_id", "scenario", "users", "target_area", "target", "start", "base_model_id", "finetune_episodes", "created_unix_ms", "tolerance_m", "map_error_db", "map_error_corr_m", "map_error_seed", "map_version")
     MISSION_ID_FIELD_NUMBER: _ClassVar[int]
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
@@ -26,6 +26,7 @@ class Mission(_message.Message):
     MAP_ERROR_DB_FIELD_NUMBER: _ClassVar[int]
     MAP_ERROR_CORR_M_FIELD_NUMBER: _ClassVar[int]
     MAP_ERROR_SEED_FIELD_NUMBER: _ClassVar[int]
+    MAP_VERSION_FIELD_NUMBER: _ClassVar[int]
     mission_id: str
     uav_id: str
     scenario: str
@@ -40,10 +41,11 @@ class Mission(_message.Message):
     map_error_db: float
     map_error_corr_m: float
     map_error_seed: int
-    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., users: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., target_area: _Optional[_Union[_common_pb2.Area, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., start: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., base_model_id: _Optional[str] = ..., finetune_episodes: _Optional[int] = ..., created_unix_ms: _Optional[int] = ..., tolerance_m: _Optional[float] = ..., map_error_db: _Optional[float] = ..., map_error_corr_m: _Optional[float] = ..., map_error_seed: _Optional[int] = ...) -> None: ...
+    map_version: int
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., users: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., target_area: _Optional[_Union[_common_pb2.Area, _Mapping]] = ..., target: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., start: _Optional[_Union[_common_pb2.Point2, _Mapping]] = ..., base_model_id: _Optional[str] = ..., finetune_episodes: _Optional[int] = ..., created_unix_ms: _Optional[int] = ..., tolerance_m: _Optional[float] = ..., map_error_db: _Optional[float] = ..., map_error_corr_m: _Optional[float] = ..., map_error_seed: _Optional[int] = ..., map_version: _Optional[int] = ...) -> None: ...
 
 class MissionResult(_message.Message):
-    __slots__ = ("mission_id", "uav_id", "scenario", "model_id", "training_run_id", "reached", "steps", "outage_events", "cost", "optimal_cost", "trajectory", "energy_wh", "xapp_actions", "local_fallback_actions", "started_unix_ms", "finished_unix_ms", "finetuned_model_id", "finetune_promoted", "gate_detail")
+    __slots__ = ("mission_id", "uav_id", "scenario", "model_id", "training_run_id", "reached", "steps", "outage_events", "cost", "optimal_cost", "trajectory", "energy_wh", "xapp_actions", "local_fallback_actions", "started_unix_ms", "finished_unix_ms", "finetuned_model_id", "finetune_promoted", "gate_detail", "map_version")
     MISSION_ID_FIELD_NUMBER: _ClassVar[int]
     UAV_ID_FIELD_NUMBER: _ClassVar[int]
     SCENARIO_FIELD_NUMBER: _ClassVar[int]
@@ -63,6 +65,7 @@ class MissionResult(_message.Message):
     FINETUNED_MODEL_ID_FIELD_NUMBER: _ClassVar[int]
     FINETUNE_PROMOTED_FIELD_NUMBER: _ClassVar[int]
     GATE_DETAIL_FIELD_NUMBER: _ClassVar[int]
+    MAP_VERSION_FIELD_NUMBER: _ClassVar[int]
     mission_id: str
     uav_id: str
     scenario: str
@@ -82,7 +85,8 @@ class MissionResult(_message.Message):
     finetuned_model_id: str
     finetune_promoted: bool
     gate_detail: str
-    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., training_run_id: _Optional[str] = ..., reached: _Optional[bool] = ..., steps: _Optional[int] = ..., outage_events: _Optional[float] = ..., cost: _Optional[float] = ..., optimal_cost: _Optional[float] = ..., trajectory: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., energy_wh: _Optional[float] = ..., xapp_actions: _Optional[int] = ..., local_fallback_actions: _Optional[int] = ..., started_unix_ms: _Optional[int] = ..., finished_unix_ms: _Optional[int] = ..., finetuned_model_id: _Optional[str] = ..., finetune_promoted: _Optional[bool] = ..., gate_detail: _Optional[str] = ...) -> None: ...
+    map_version: int
+    def __init__(self, mission_id: _Optional[str] = ..., uav_id: _Optional[str] = ..., scenario: _Optional[str] = ..., model_id: _Optional[str] = ..., training_run_id: _Optional[str] = ..., reached: _Optional[bool] = ..., steps: _Optional[int] = ..., outage_events: _Optional[float] = ..., cost: _Optional[float] = ..., optimal_cost: _Optional[float] = ..., trajectory: _Optional[_Iterable[_Union[_common_pb2.Point2, _Mapping]]] = ..., energy_wh: _Optional[float] = ..., xapp_actions: _Optional[int] = ..., local_fallback_actions: _Optional[int] = ..., started_unix_ms: _Optional[int] = ..., finished_unix_ms: _Optional[int] = ..., finetuned_model_id: _Optional[str] = ..., finetune_promoted: _Optional[bool] = ..., gate_detail: _Optional[str] = ..., map_version: _Optional[int] = ...) -> None: ...
 
 class MissionStatus(_message.Message):
     __slots__ = ("mission_id", "uav_id", "phase", "episodes_done", "episodes_budget", "model_id", "step", "detail", "time_unix_ms")

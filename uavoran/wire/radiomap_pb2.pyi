@@ -65,3 +65,25 @@ class MeasuredLayer(_message.Message):
     sum_sq_db2: _containers.RepeatedScalarFieldContainer[float]
     samples: int
     def __init__(self, scenario: _Optional[str] = ..., ny: _Optional[int] = ..., nx: _Optional[int] = ..., cell_size_m: _Optional[float] = ..., origin_x_m: _Optional[float] = ..., origin_y_m: _Optional[float] = ..., cells: _Optional[_Iterable[int]] = ..., count: _Optional[_Iterable[int]] = ..., sum_db: _Optional[_Iterable[float]] = ..., sum_sq_db2: _Optional[_Iterable[float]] = ..., samples: _Optional[int] = ...) -> None: ...
+
+class FusedMap(_message.Message):
+    __slots__ = ("scenario", "version", "radio_map", "std_db", "samples", "cells_observed", "prior_db", "prior_corr_m", "created_unix_ms")
+    SCENARIO_FIELD_NUMBER: _ClassVar[int]
+    VERSION_FIELD_NUMBER: _ClassVar[int]
+    RADIO_MAP_FIELD_NUMBER: _ClassVar[int]
+    STD_DB_FIELD_NUMBER: _ClassVar[int]
+    SAMPLES_FIELD_NUMBER: _ClassVar[int]
+    CELLS_OBSERVED_FIELD_NUMBER: _ClassVar[int]
+    PRIOR_DB_FIELD_NUMBER: _ClassVar[int]
+    PRIOR_CORR_M_FIELD_NUMBER: _ClassVar[int]
+    CREATED_UNIX_MS_FIELD_NUMBER: _ClassVar[int]
+    scenario: str
+    version: int
+    radio_map: RadioMap
+    std_db: Float32Grid
+    samples: int
+    cells_observed: int
+    prior_db: float
+    prior_corr_m: float
+    created_unix_ms: int
+    def __init__(self, scenario: _Optional[str] = ..., version: _Optional[int] = ..., radio_map: _Optional[_Union[RadioMap, _Mapping]] = ..., std_db: _Optional[_Union[Float32Grid, _Mapping]] = ..., samples: _Optional[int] = ..., cells_observed: _Optional[int] = ..., prior_db: _Optional[float] = ..., prior_corr_m: _Optional[float] = ..., created_unix_ms: _Optional[int] = ...) -> None: ...

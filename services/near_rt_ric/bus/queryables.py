@@ -55,7 +55,9 @@ class ActionQueryable:
             with query:
                 _refuse(query, exc.code, str(exc))
             return
-        decision = self._actions.submit(request.scenario, model_id, observation)
+        decision = self._actions.submit(
+            request.scenario, model_id, observation, request.map_version
+        )
         decision.add_done_callback(partial(_answer, query, received_ns))
 
 

@@ -13,7 +13,7 @@ import numpy as np
 
 from services.near_rt_ric.inference.batcher import Batcher, Decision
 from services.near_rt_ric.inference.errors import ActionError, Stopping
-from services.near_rt_ric.inference.maps import MapState, ScenarioMaps
+from services.near_rt_ric.inference.maps import MapKey, MapState, ScenarioMaps
 from services.near_rt_ric.inference.policies import PolicyStore
 
 if TYPE_CHECKING:
@@ -30,28 +30,34 @@ class Actions:
         self._batcher = batcher
 
     def submit(
-        self, scenario: str, model_id: str | None, observation: np.ndarray | MapState
+        self,
+        scenario: str,
+        model_id: str | None,
+        observation: np.ndarray | MapState,
+        map_version: int = 0,
     ) -> Future[Decision]:
         """The greedy action for ``observation`` (a flat model's float32 vector of shape
-        ``(obs_dim,)``, or a planning model's :class:`MapState`) of model ``model_id``, or of
-        the latest model of ``scenario`` when None. Never blocks; the future fails with an
+        ``(obs_dim,)``, or a planning model's :class:`MapState`, planned on the scenario's
+        map or version ``map_version`` of its fused map) of model ``model_id``, or of the
+        latest model of ``scenario`` when None. Never blocks; the future fails with an
         :class:`~services.near_rt_ric.inference.errors.ActionError`."""
         decision: Future[Decision] = Future()
+        where = MapKey(scenario, map_version)
         policy = self.policies.lookup(scenario, model_id)
         if policy is not None:
-            self._queue(scenario, observation, decision, policy)
+            self._queue(where, observation, decision, policy)
             return decision
         try:
             fetched = self.policies.fetch(scenario, model_id)
         except ActionError as exc:
             decision.set_exception(exc)
             return decision
-        fetched.add_done_callback(partial(self._fetched, scenario, observation, decision))
+        fetched.add_done_callback(partial(self._fetched, where, observation, decision))
         return decision
 
     def _queue(
         self,
-        scenario: str,
+        where: MapKey,
         observation: np.ndarray | MapState,
         decision: Future[Decision],
         policy: Policy,
@@ -61,12 +67,12 @@ class Actions:
             self._batcher.submit(policy, observation, decision)
             return
         planning = cast("PlanningPolicy", policy)
-        rasters = self.maps.lookup(scenario, planning.step_m)
+        rasters = self.maps.lookup(where, planning.step_m)
         if rasters is not None:
             self._planned(planning, observation, decision, rasters)
             return
         try:
-            loaded = self.maps.load(scenario, planning.step_m)
+            loaded = self.maps.load(where, planning.step_m)
         except ActionError as exc:
             decision.set_exception(exc)
             return
@@ -96,14 +102,14 @@ class Actions:
 
     def _fetched(
         self,
-        scenario: str,
+        where: MapKey,
         observation: np.ndarray | MapState,
         decision: Future[Decision],
         fetched: Future[Policy],
     ) -> None:
         """Once the policy is fetched, queue the observation (or pass the failure on)."""
         if _passed_on(decision, fetched):
-            self._queue(scenario, observation, decision, fetched.result())
+            self._queue(where, observation, decision, fetched.result())
 
     def _loaded(
         self,

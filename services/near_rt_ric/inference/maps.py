@@ -26,6 +26,7 @@ import zenoh
 from services.near_rt_ric.inference.errors import InvalidRequest
 from services.near_rt_ric.inference.inflight import InFlight
 from uavoran.errors import UserError
+from uavoran.wire import keys
 from uavoran.wire.messages import UavState
 
 if TYPE_CHECKING:
@@ -61,6 +62,18 @@ class MapState:
         return cls(numbers[:2], numbers[2:], int(state.last_move), float(state.reach_tolerance_m))
 
 
+@dataclass(frozen=True, slots=True)
+class MapKey:
+    """Which map a request plans on: a scenario's (``map_version`` 0), or version
+    ``map_version`` of its fused map (fetched from the SDL; a version never changes)."""
+
+    scenario: str
+    map_version: int = 0
+
+    def __str__(self) -> str:
+        return self.scenario if not self.map_version else f"{self.scenario} v{self.map_version}"
+
+
 class ScenarioMaps:
     """Each scenario's map rasters, by (scenario, lattice step), loaded on ``executor``.
 
@@ -77,22 +90,23 @@ class ScenarioMaps:
         self._loading = InFlight(executor)
         self._planning = InFlight(self._planner)
         self._lock = threading.Lock()
-        self._maps: dict[tuple[str, float], object] = {}
+        self._maps: dict[tuple[MapKey, float], object] = {}
 
-    def lookup(self, scenario: str, step_m: float):
-        """The loaded :class:`~uavoran.env.map_observation.MapRasters` of ``scenario`` on a
-        lattice of ``step_m``; None when it has to be loaded (:meth:`load`)."""
+    def lookup(self, where: MapKey, step_m: float):
+        """The loaded :class:`~uavoran.env.map_observation.MapRasters` of the map ``where``
+        on a lattice of ``step_m``; None when it has to be loaded (:meth:`load`)."""
         with self._lock:
-            return self._maps.get((scenario, step_m))
+            return self._maps.get((where, step_m))
 
-    def load(self, scenario: str, step_m: float) -> Future:
-        """Load the map of ``scenario`` in the background (one load however many wait for
-        it); the future fails with InvalidRequest for a scenario nobody knows.
+    def load(self, where: MapKey, step_m: float) -> Future:
+        """Load the map ``where`` in the background (one load however many wait for it); the
+        future fails with InvalidRequest for a scenario nobody knows, or a fused map version
+        the SDL does not hold.
 
         Raises:
             Stopping: the executor is shut down.
         """
-        key = (scenario, step_m)
+        key = (where, step_m)
         return self._loading.submit(key, lambda: self._load(key))
 
     def plan(self, policy: PlanningPolicy, rasters, state: MapState) -> Future | None:
@@ -119,7 +133,7 @@ class ScenarioMaps:
         if resolver is not None:
             remove_resolver(resolver)
 
-    def _load(self, key: tuple[str, float]):
+    def _load(self, key: tuple[MapKey, float]):
         from uavoran.env.map_observation import MapRasters
         from uavoran.env.scenarios import add_resolver, get_scenario
         from uavoran.env.wire import SdlScenarios
@@ -128,15 +142,33 @@ class ScenarioMaps:
             if self._resolver is None:
                 self._resolver = SdlScenarios(self._session)
                 add_resolver(self._resolver)
-        scenario, step_m = key
+        where, step_m = key
         try:
-            radio_map = get_scenario(scenario).radio_map()
+            radio_map = get_scenario(where.scenario).radio_map()
         except UserError as exc:
-            raise InvalidRequest(f"scenario {scenario!r}: {exc}") from None
+            raise InvalidRequest(f"scenario {where.scenario!r}: {exc}") from None
+        if where.map_version:
+            radio_map = self._fused(where)
         rasters = MapRasters([radio_map], step_m)
         with self._lock:
             self._maps[key] = rasters
         return rasters
+
+    def _fused(self, where: MapKey):
+        """The fused map ``where`` from the SDL; InvalidRequest if it holds no such version."""
+        from uavoran.radio.wire import fused_map_from_proto
+        from uavoran.wire.errors import RemoteError
+        from uavoran.wire.messages import Error, FusedMap
+        from uavoran.wire.query import request
+
+        selector = keys.sdl_fused(where.scenario, where.map_version)
+        try:
+            message = request(self._session, selector, FusedMap)
+        except RemoteError as exc:
+            if exc.code == Error.CODE_NOT_FOUND:
+                raise InvalidRequest(exc.reason) from None
+            raise
+        return fused_map_from_proto(message)[0]
 
 
 def check_inside(rasters, state: MapState) -> None:

@@ -1,5 +1,6 @@
 """Dependencies injected into the routes (``RegistryDep``, ``TrainingsDep``, ``MissionsDep``,
-``UavFeedDep``) and the bearer-token guard of the mutating ones (:data:`RequireToken`)."""
+``UavFeedDep``, ``TwinDep``) and the bearer-token guard of the mutating ones
+(:data:`RequireToken`)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
+from services.non_rt_ric.bus.twin import TwinMaps
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
 
@@ -28,6 +30,11 @@ def get_trainings(request: Request) -> TrainingJobs:
 def get_missions(request: Request) -> MissionBoard:
     """The published missions."""
     return request.app.state.missions
+
+
+def get_twin(request: Request) -> TwinMaps:
+    """The scenarios' fused maps."""
+    return request.app.state.twin
 
 
 def get_uav_feed(request: Request) -> UavFeed:
@@ -62,3 +69,4 @@ RegistryDep = Annotated[Registry, Depends(get_registry)]
 TrainingsDep = Annotated[TrainingJobs, Depends(get_trainings)]
 MissionsDep = Annotated[MissionBoard, Depends(get_missions)]
 UavFeedDep = Annotated[UavFeed, Depends(get_uav_feed)]
+TwinDep = Annotated[TwinMaps, Depends(get_twin)]

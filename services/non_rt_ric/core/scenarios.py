@@ -93,7 +93,8 @@ def draw_users(area: Area, seed: int) -> np.ndarray:
     return area.sample(np.random.default_rng(seed), (USERS_PER_AREA,))
 
 
-_PLOTTING = threading.Lock()
+PLOTTING = threading.Lock()
+"""Held while drawing: matplotlib is not thread-safe."""
 
 
 @cache
@@ -104,7 +105,7 @@ def radiomap_png(name: str) -> bytes:
     from uavoran.plots import plot_radiomap
 
     scenario = get_named_scenario(name)
-    with _PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
+    with PLOTTING, tempfile.TemporaryDirectory(prefix="uavoran-rapp-") as folder:
         path = plot_radiomap(
             scenario.radio_map(), Path(folder) / "radiomap.png", areas=scenario.areas()
         )
@@ -121,7 +122,7 @@ def outage_png(name: str) -> bytes:
     from uavoran.plots import outage_image
 
     image = outage_image(get_named_scenario(name).radio_map())
-    with _PLOTTING:
+    with PLOTTING:
         buffer = io.BytesIO()
         imsave(buffer, image, format="png")
         return buffer.getvalue()

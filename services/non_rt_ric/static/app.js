@@ -1,13 +1,15 @@
 // The uav-oran dashboard: plain JavaScript over the rApp's REST API, no build step.
 // Live: GET /v1/telemetry/stream (server-sent events: telemetry, status, result).
 // Polled: /v1/uavs, /v1/missions, /v1/models (+ /v1/models/{id}, and for a fine-tune
-// /v1/models/{id}/scratch-reference), /v1/trainings.
+// /v1/models/{id}/scratch-reference), /v1/trainings, and the shown scenario's twin
+// (/v1/scenarios/{name}/twin and its three pictures).
 "use strict";
 
 const POLL_MISSIONS_MS = 3000;
 const POLL_UAVS_MS = 5000;
 const POLL_REGISTRY_MS = 10000;
 const POLL_TRAININGS_MS = 3000; // a running job's progress
+const POLL_TWIN_MS = 5000;
 const COMPARED_FINETUNES = 6; // the newest fine-tunes beside their from-scratch reference
 const PALETTE = ["#111827", "#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#8c564b", "#e377c2", "#17becf"];
 const SVG_NS = "http://www.w3.org/2000/svg";
@@ -23,6 +25,7 @@ const state = {
   comparisons: new Map(), // fine-tune id -> GET /v1/models/{id}/scratch-reference
   trainings: [], // GET /v1/trainings, newest first
   curvesShown: null, // "job id:status:stages" of the curves drawn (stages are stored as it runs)
+  twinShown: null, // "scenario:samples:version" of the twin drawn
 };
 
 // ------------------------------------------------------------------ helpers
@@ -98,6 +101,41 @@ async function showScenario(name) {
   image.src = `/v1/scenarios/${encodeURIComponent(name)}/outage.png`;
   state.image = null;
   redraw();
+  refreshTwin().catch(report);
+}
+
+// ------------------------------------------------------------------ the twin
+async function refreshTwin() {
+  const name = state.shown;
+  if (name === null) return;
+  const twin = await api(`/v1/scenarios/${encodeURIComponent(name)}/twin`);
+  if (name !== state.shown) return;
+  const key = `${name}:${twin.samples}:${twin.map_version}:${twin.missions.length}`;
+  if (state.twinShown === key) return;
+  state.twinShown = key;
+  const base = `/v1/scenarios/${encodeURIComponent(name)}/twin`;
+  const stamp = `?v=${twin.map_version}-${twin.samples}`; // pictures change with the data
+  $("#twin-scenario").textContent = name;
+  $("#twin-prediction").src = `${base}/prediction.png`;
+  $("#twin-measured").src = `${base}/measured.png${stamp}`;
+  const fused = $("#twin-fused");
+  if (twin.map_version > 0) fused.src = `${base}/fused.png${stamp}`;
+  else fused.removeAttribute("src");
+  $("#twin-fused-caption").textContent = twin.map_version > 0
+    ? `fused v${twin.map_version} (SINR, from ${twin.fused_samples} samples)` : "fused: none yet";
+  const points = twin.missions.map((m, i) => [i + 1, m.optimality_gap]);
+  const flownOn = (fusedMap) => twin.missions
+    .map((m, i) => [i + 1, m.optimality_gap, m.map_version > 0])
+    .filter((p) => p[2] === fusedMap).map((p) => [p[0], p[1]]);
+  lineChart($("#twin-gap"), [
+    {label: "every mission", color: "#9ca3af", points},
+    {label: "on the prediction", color: "#1f77b4", points: flownOn(false)},
+    {label: "on a fused map", color: "#d62728", points: flownOn(true)},
+  ], {x: "mission (in the order flown)", y: "optimality gap"}, "no mission flown here yet");
+  $("#twin-note").textContent = `${twin.samples} measurements over ${twin.cells_measured} cells; `
+    + (twin.map_version > 0
+      ? `missions fly fused map v${twin.map_version} (kriging of the map error, prior ${fmt(twin.prior_db)} dB at ${fmt(twin.prior_corr_m, 0)} m)`
+      : "missions fly the prediction until flights have measured it");
 }
 
 function drawMap() {
@@ -580,6 +618,7 @@ async function start() {
   setInterval(() => refreshMissions().catch(report), POLL_MISSIONS_MS);
   every(POLL_REGISTRY_MS, refreshRegistry);
   every(POLL_TRAININGS_MS, refreshTrainings);
+  setInterval(() => refreshTwin().catch(report), POLL_TWIN_MS);
 }
 
 start().catch((error) => { $("#mission-message").textContent = `dashboard failed to start: ${error.message}`; });

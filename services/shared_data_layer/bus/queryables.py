@@ -45,7 +45,7 @@ from uavoran.radio.wire import radiomap_to_proto
 from uavoran.wire import durable, keys
 from uavoran.wire.codec import check_encoding, encode, encoding_of, parse, reply, reply_error
 from uavoran.wire.errors import WireError
-from uavoran.wire.messages import Error, RadioMap, TelemetryBatch, UploadAck
+from uavoran.wire.messages import Error, FusedMap, RadioMap, TelemetryBatch, UploadAck
 
 log = logging.getLogger(__name__)
 
@@ -96,6 +96,7 @@ class SdlQueryables:
             keys.sdl_upload_any(): self.on_upload,
             keys.sdl_telemetry(keys.ANY, keys.ANY): self.on_telemetry,
             keys.sdl_measured(keys.ANY): self.on_measured,
+            keys.sdl_fused(keys.ANY): self.on_fused,
         }
         self._events = durable.declare_publisher(
             self._zenoh, keys.registry_events(), REGISTRY_EVENTS_CACHE_SAMPLES
@@ -226,6 +227,25 @@ class SdlQueryables:
         data = row.message if row is not None else self._library_radiomap(scenario)
         with self._sessions() as session:
             reply(query, measured_layer(session, scenario, data))
+
+    def on_fused(self, query: zenoh.Query) -> None:
+        """A version of a scenario's fused map (``version=N``; none: the newest)."""
+        scenario = keys.scenario_of(query.key_expr)
+        raw = query.parameters.get(keys.VERSION_PARAM)
+        version = None
+        if raw is not None:
+            try:
+                version = int(raw)
+            except ValueError:
+                raise Rejected(
+                    Error.CODE_INVALID_ARGUMENT, f"version {raw[:20]!r} is not an integer"
+                ) from None
+        with self._sessions() as session:
+            row = reads.fused_map(session, scenario, version)
+        if row is None:
+            which = "no fused map" if version is None else f"no fused map version {version}"
+            raise Rejected(Error.CODE_NOT_FOUND, f"{which} of scenario {scenario!r} is stored")
+        query.reply(query.key_expr, row.message, encoding=encoding_of(FusedMap))
 
     def on_scenario(self, query: zenoh.Query) -> None:
         """A registered scenario with its map; on ``oran/v1/sdl/scenarios/*`` one reply per

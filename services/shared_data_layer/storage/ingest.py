@@ -17,6 +17,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any, Literal, TypeVar, overload
 
+import numpy as np
 from google.protobuf.message import Message
 from sqlalchemy import select
 from sqlalchemy.exc import IntegrityError
@@ -25,6 +26,7 @@ from sqlalchemy.orm import Session, sessionmaker
 from services.shared_data_layer.storage.tables import (
     ID_LENGTH,
     Base,
+    FusedMapRow,
     MissionResultRow,
     MissionRow,
     ModelRow,
@@ -33,12 +35,13 @@ from services.shared_data_layer.storage.tables import (
     TrainingRunRow,
 )
 from uavoran.errors import UserError
-from uavoran.radio.wire import radiomap_from_proto
+from uavoran.radio.wire import grid_from_proto, radiomap_from_proto
 from uavoran.wire import keys
 from uavoran.wire.codec import parse
 from uavoran.wire.errors import WireError
 from uavoran.wire.messages import (
     Error,
+    FusedMap,
     Mission,
     MissionResult,
     ModelArtifact,
@@ -261,6 +264,7 @@ def _mission(_session: Session, m: Mission, digest: str) -> tuple[str, Base, str
         base_model_id=valid_id(m.base_model_id, "base model id", required=False),
         finetune_episodes=m.finetune_episodes,
         tolerance_m=m.tolerance_m,
+        map_version=m.map_version,
         created_unix_ms=m.created_unix_ms or now_unix_ms(),
         upload_sha256=digest,
         stored_unix_ms=now_unix_ms(),
@@ -290,6 +294,7 @@ def _mission_result(_session: Session, r: MissionResult, digest: str) -> tuple[s
         finetuned_model_id=valid_id(r.finetuned_model_id, "fine-tuned model id", required=False),
         finetune_promoted=r.finetune_promoted,
         gate_detail=r.gate_detail,
+        map_version=r.map_version,
         upload_sha256=digest,
         stored_unix_ms=now_unix_ms(),
     )
@@ -317,6 +322,49 @@ def _radiomap(_session: Session, m: RadioMap, digest: str) -> tuple[str, RadioMa
         stored_unix_ms=now_unix_ms(),
     )
     return name, row, digest
+
+
+def fused_map_id(scenario: str, version: int) -> str:
+    """The row id of version ``version`` of ``scenario``'s fused map."""
+    return f"{scenario}@{version}"
+
+
+def _fused_map(session: Session, m: FusedMap, digest: str) -> tuple[str, FusedMapRow, str]:
+    """A version of a scenario's fused map: a valid map named like the scenario, a standard
+    deviation >= 0 on its grid, a finite prior; version 1, or the one after a stored version
+    (versions count up without gaps)."""
+    scenario = valid_id(m.scenario, "scenario")
+    if m.radio_map.name != scenario:
+        raise _invalid(f"radio_map.name {m.radio_map.name[:40]!r} is not the scenario's")
+    try:
+        radio_map = radiomap_from_proto(m.radio_map)
+        std_db = grid_from_proto(m.std_db, "std_db")
+    except WireError as exc:
+        raise _invalid(str(exc)) from None
+    if std_db.shape != radio_map.shape or not (np.isfinite(std_db).all() and std_db.min() >= 0):
+        raise _invalid(f"std_db must be finite, >= 0 and on the map's {radio_map.shape} grid")
+    for name in ("prior_db", "prior_corr_m"):
+        if not (math.isfinite(getattr(m, name)) and getattr(m, name) > 0):
+            raise _invalid(f"{name} must be a finite number > 0, got {getattr(m, name)!r}")
+    if m.version < 1:
+        raise _invalid("version must be >= 1")
+    row_id = fused_map_id(scenario, m.version)
+    if m.version > 1 and session.get(FusedMapRow, fused_map_id(scenario, m.version - 1)) is None:
+        raise _invalid(
+            f"version {m.version} of {scenario!r}: version {m.version - 1} is not stored"
+        )
+    row = FusedMapRow(
+        id=row_id,
+        scenario=scenario,
+        version=m.version,
+        samples=m.samples,
+        cells_observed=m.cells_observed,
+        created_unix_ms=m.created_unix_ms or now_unix_ms(),
+        message=m.SerializeToString(),
+        upload_sha256=digest,
+        stored_unix_ms=now_unix_ms(),
+    )
+    return row_id, row, digest
 
 
 def _scenario(session: Session, m: Scenario, digest: str) -> tuple[str, Base, str]:
@@ -355,7 +403,15 @@ def _scenario(session: Session, m: Scenario, digest: str) -> tuple[str, Base, st
     return name, row, digest
 
 
-Uploaded = ModelRow | TrainingRunRow | MissionRow | MissionResultRow | RadioMapRow | ScenarioRow
+Uploaded = (
+    ModelRow
+    | TrainingRunRow
+    | MissionRow
+    | MissionResultRow
+    | RadioMapRow
+    | FusedMapRow
+    | ScenarioRow
+)
 """A row an upload lands in (each keeps its payload's ``upload_sha256``)."""
 Builder = Callable[[Session, Any, str], tuple[str, Base, str]]
 KINDS: dict[keys.UploadKind, tuple[type[Message], type[Uploaded], Builder]] = {
@@ -364,6 +420,7 @@ KINDS: dict[keys.UploadKind, tuple[type[Message], type[Uploaded], Builder]] = {
     keys.UploadKind.MISSIONS: (Mission, MissionRow, _mission),
     keys.UploadKind.MISSION_RESULTS: (MissionResult, MissionResultRow, _mission_result),
     keys.UploadKind.RADIOMAPS: (RadioMap, RadioMapRow, _radiomap),
+    keys.UploadKind.FUSED_MAPS: (FusedMap, FusedMapRow, _fused_map),
     keys.UploadKind.SCENARIOS: (Scenario, ScenarioRow, _scenario),
 }
 """Per upload kind: the message it carries, the table it lands in, its row builder."""

@@ -10,6 +10,7 @@ from sqlalchemy import Integer, cast, exists, func, select
 from sqlalchemy.orm import Session, undefer
 
 from services.shared_data_layer.storage.tables import (
+    FusedMapRow,
     MissionResultRow,
     MissionRow,
     ModelRow,
@@ -67,6 +68,16 @@ def models(
 def radio_map(session: Session, name: str) -> RadioMapRow | None:
     """The stored radio map ``name`` with its message bytes, or None."""
     return session.get(RadioMapRow, name, options=[undefer(RadioMapRow.message)])
+
+
+def fused_map(session: Session, scenario: str, version: int | None = None) -> FusedMapRow | None:
+    """Version ``version`` of ``scenario``'s fused map (None: the newest) with its message
+    bytes, or None."""
+    query = select(FusedMapRow).where(FusedMapRow.scenario == scenario)
+    if version is not None:
+        query = query.where(FusedMapRow.version == version)
+    query = query.order_by(FusedMapRow.version.desc()).limit(1)
+    return session.scalar(query.options(undefer(FusedMapRow.message)))
 
 
 def scenario(session: Session, name: str) -> ScenarioRow | None:

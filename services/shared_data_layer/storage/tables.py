@@ -1,5 +1,5 @@
-"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of migrations ``0001`` to
-``0003``).
+"""SQLAlchemy 2 ORM tables of the Shared Data Layer (the schema of its migrations,
+``migrations/versions``).
 
 Every uploaded row keeps ``upload_sha256``, the SHA-256 of the exact payload bytes it came
 from: an upload retried with the same bytes finds its row and gets the same id back.
@@ -69,6 +69,24 @@ class RadioMapRow(Base):
     origin_y_m: Mapped[float] = mapped_column(Float)
     altitude_m: Mapped[float] = mapped_column(Float)
     source: Mapped[str] = mapped_column(Text)
+    message: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
+    upload_sha256: Mapped[str] = _digest(unique=True)
+    stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
+
+
+class FusedMapRow(Base):
+    """One version of a scenario's map fused from flights (the rApp's); ``message`` is the
+    serialized ``uavoran.v1.FusedMap``; ``id`` is ``{scenario}@{version}``."""
+
+    __tablename__ = "fused_maps"
+    __table_args__ = (UniqueConstraint("scenario", "version"),)
+
+    id: Mapped[str] = _id(primary_key=True)
+    scenario: Mapped[str] = _id(index=True)
+    version: Mapped[int] = mapped_column(Integer)
+    samples: Mapped[int] = mapped_column(BigInteger)
+    cells_observed: Mapped[int] = mapped_column(Integer)
+    created_unix_ms: Mapped[int] = mapped_column(BigInteger)
     message: Mapped[bytes] = mapped_column(LargeBinary, deferred=True)
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
@@ -160,6 +178,7 @@ class MissionRow(Base):
     base_model_id: Mapped[str | None] = _id()
     finetune_episodes: Mapped[int] = mapped_column(Integer)
     tolerance_m: Mapped[float] = mapped_column(Float)
+    map_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     created_unix_ms: Mapped[int] = mapped_column(BigInteger)
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
@@ -189,6 +208,7 @@ class MissionResultRow(Base):
     finetuned_model_id: Mapped[str | None] = _id(nullable=True)
     finetune_promoted: Mapped[bool] = mapped_column(Boolean, default=False, server_default=false())
     gate_detail: Mapped[str] = mapped_column(Text, default="", server_default="")
+    map_version: Mapped[int] = mapped_column(Integer, default=0, server_default="0")
     upload_sha256: Mapped[str] = _digest(unique=True)
     stored_unix_ms: Mapped[int] = mapped_column(BigInteger)
 

@@ -5,7 +5,13 @@ from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Response, status
 
-from services.non_rt_ric.api.deps import MissionsDep, RegistryDep, RequireToken, UavFeedDep
+from services.non_rt_ric.api.deps import (
+    MissionsDep,
+    RegistryDep,
+    RequireToken,
+    TwinDep,
+    UavFeedDep,
+)
 from services.non_rt_ric.api.schemas.common import Target, points_xy_m
 from services.non_rt_ric.api.schemas.missions import (
     MissionList,
@@ -54,6 +60,7 @@ def create_mission(
     registry: RegistryDep,
     missions: MissionsDep,
     feed: UavFeedDep,
+    twin: TwinDep,
     response: Response,
 ) -> MissionSent:
     """Identify p*, publish the Mission on ``oran/v1/uav/{uav_id}/mission``; 422 if the
@@ -61,9 +68,12 @@ def create_mission(
     map error setting is out of range (``map_error_db`` >= 0, ``map_error_corr_m`` > 0,
     both finite). A mission for a UAV that is not up is sent all the same (an agent that
     starts within the deadline takes it) and says so in ``uav_up`` and ``note``; one that no
-    UAV accepts within the deadline fails with that reason."""
+    UAV accepts within the deadline fails with that reason. The mission flies the scenario's
+    fused map (``map``, :class:`~services.non_rt_ric.bus.twin.TwinMaps`), fused again first
+    when there are new measurements, or the prediction; ``map_version`` says which."""
+    scenario = scenarios.resolve(body.scenario)
     tracked = plan_mission(
-        scenarios.resolve(body.scenario),
+        scenario,
         uav_id=body.uav_id,
         finetune_episodes=body.finetune_episodes,
         users_xy_m=points_xy_m(body.users) if body.users is not None else None,
@@ -77,6 +87,7 @@ def create_mission(
     )
     mission = tracked.mission
     mission.base_model_id = base_model_id = _base_model_id(registry, body.base_model_id)
+    mission.map_version = twin.for_mission(scenario) if body.map == "fused" else 0
     missions.publish(tracked)
     uav_up = mission.uav_id in feed.alive(timeout_s=0.5)
     response.headers["Location"] = f"{router.prefix}/{mission.mission_id}"
@@ -90,6 +101,7 @@ def create_mission(
         served_users=tracked.served_users,
         served_fraction=tracked.served_fraction,
         base_model_id=base_model_id,
+        map_version=mission.map_version,
         uav_up=uav_up,
         note=None
         if uav_up

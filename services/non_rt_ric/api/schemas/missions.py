@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Self
+from typing import Literal, Self
 
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
@@ -62,6 +62,12 @@ class MissionRequest(MapErrorOptions, DemandOptions):
     seed: int = Field(0, ge=0, le=2**32 - 1, description="seeds the users drawn in an area")
     base_model_id: Id | None = Field(None, description="default: the latest `base` model")
     finetune_episodes: int = Field(FINETUNE_EPISODES, ge=0, le=MAX_FINETUNE_EPISODES)
+    map: Literal["fused", "prediction"] = Field(
+        "fused",
+        description="the map the UAV is given: the scenario's map fused with what flights "
+        "measured there (a new version when there are new measurements; the prediction "
+        "while there are none), or the prediction alone",
+    )
 
     @model_validator(mode="after")
     def _one_demand(self) -> Self:
@@ -80,6 +86,10 @@ class MissionAccepted(BaseModel):
     served_users: int
     served_fraction: float
     base_model_id: str
+    map_version: int = Field(
+        description="the map the UAV is given: 0, the scenario's (the prediction); N, "
+        "version N of its fused map (GET /v1/scenarios/{name}/twin)"
+    )
 
 
 class MissionSent(MissionAccepted):
@@ -174,6 +184,7 @@ class MissionView(MapErrorOptions, MissionAccepted):
             served_users=tracked.served_users,
             served_fraction=tracked.served_fraction,
             base_model_id=m.base_model_id,
+            map_version=m.map_version,
             scenario=m.scenario,
             map_error_db=m.map_error_db,
             map_error_corr_m=m.map_error_corr_m or DEFAULT_MAP_ERROR_CORR_M,
