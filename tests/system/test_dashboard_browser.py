@@ -224,6 +224,16 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
         "no from-scratch reference at this quality in env2" in compared.text
         or "from scratch in env2, to the same gap (reference, " in compared.text
     ), compared.text
+    # the twin of env2: the flight's measurements, and its gap on the prediction it flew
+    twin_note = "return document.querySelector('#twin-note').textContent"
+    note = wait(
+        "the twin's measurements",
+        lambda d: "measurements over" in js(twin_note) and js(twin_note),
+        30,
+    )
+    assert not note.startswith("0 measurements"), note
+    assert find("#twin-prediction")[0].get_attribute("src").endswith("/twin/prediction.png")
+    wait("the mission's gap", lambda d: find("#twin-gap path"), 30)
     driver.save_screenshot(str(tmp_path / "dashboard.png"))
 
     # a page opened after the flight describes the UAV from the mission it flew
