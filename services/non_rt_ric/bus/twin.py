@@ -4,10 +4,10 @@ versioned in the Shared Data Layer.
 The rApp fuses (not the SDL): fusion is analytics over the SDL's data, the Non-RT RIC's part,
 and its CPU time (up to about a second for a 3 km city) stays off the service that stores
 every UAV's telemetry. When a mission is to fly the fused map, :meth:`TwinMaps.for_mission`
-reads the scenario's measured layer (``oran/v1/sdl/measured/{scenario}``); if it holds samples
-the newest stored version was not fused from, it fuses the prediction (the scenario's radio
-map) with it (:func:`uavoran.radio.fusion.fuse`, the project's map-error model as the prior:
-:data:`PRIOR`) and stores the result as the next version, an acked upload
+reads the scenario's measured layer (``oran/v1/sdl/measured/{scenario}``); if it has grown by
+:data:`REFUSE_GROWTH` since the newest stored version was fused, it fuses the prediction (the
+scenario's radio map) with it (:func:`uavoran.radio.fusion.fuse`, the project's map-error
+model as the prior: :data:`PRIOR`) and stores the result as the next version, an acked upload
 (``oran/v1/sdl/upload/fusedmaps``); the mission records the version it flies. Every part that
 reads the map (the UAV's fine-tune and flight, the xApp) fetches that version from the SDL
 (``oran/v1/sdl/fused/{scenario}?version=N``), so all of them plan on the same bytes, and a
@@ -32,6 +32,12 @@ from uavoran.wire.messages import Error, FusedMap, MeasuredLayer
 from uavoran.wire.query import request, upload
 
 log = logging.getLogger(__name__)
+
+REFUSE_GROWTH = 0.1
+"""A new version is fused once the measured layer holds this fraction more samples than the
+newest version was fused from (any sample, before the first): a version per handful of
+flights, not one per mission, so versions (about 0.6 MB each for a 2 km city) do not pile up
+in the SDL as fast as missions do."""
 
 PRIOR = (float(REALISTIC_MAP_ERROR["map_error_db"]), float(REALISTIC_MAP_ERROR["map_error_corr_m"]))
 """The map error the fusion assumes, standard deviation [dB] and decorrelation distance [m]:
@@ -73,14 +79,14 @@ class TwinMaps:
 
     def for_mission(self, scenario: Scenario) -> int:
         """The fused map version a mission in ``scenario`` flies now: the newest, fused again
-        first when the measured layer holds samples it was not fused from; 0 (the
+        first when the measured layer has grown by :data:`REFUSE_GROWTH` since; 0 (the
         prediction) while nothing has been measured there."""
         with self._lock:
             layer = self.measured(scenario.name)
             if layer.samples == 0:
                 return 0
             newest = self.version(scenario.name)
-            if newest is not None and newest.samples == layer.samples:
+            if newest is not None and layer.samples < (1 + REFUSE_GROWTH) * newest.samples:
                 return newest.version
             message = self._fused(scenario, layer, 1 if newest is None else newest.version + 1)
             upload(self.session, keys.UploadKind.FUSED_MAPS, message, timeout_s=self.timeout_s)

@@ -1,7 +1,8 @@
 """The twin at the rApp, over real Zenoh and the SDL: a mission flies the prediction while
 nothing is measured; once flights' measurements are stored, the next mission flies a new
 fused map version (stored in the SDL, the prediction corrected where it was measured), a
-mission with nothing new measured the same version, one asking for the prediction version 0;
+mission with little new measured the same version (a new one once the measurements grew by
+10 %), one asking for the prediction version 0;
 ``/v1/scenarios/{name}/twin`` and its pictures show it."""
 
 from __future__ import annotations
@@ -45,6 +46,7 @@ def post(stack: Stack, **body: object) -> dict:
 
 def measure_along(stack: Stack, mission_id: str, cells: list[tuple[int, int]]) -> None:
     """Store telemetry of ``mission_id`` measuring :data:`MEASURED_DB` at ``cells``."""
+    assert wait_until(lambda: stored(stack, mission_id))
     radio_map = get_scenario(SCENARIO).radio_map()
     batch = TelemetryBatch()
     for step, (iy, ix) in enumerate(cells):
@@ -66,7 +68,6 @@ def test_missions_fly_the_newest_fused_map_and_the_twin_shows_it(stack: Stack) -
     assert stack.http.get(f"/v1/scenarios/{SCENARIO}/twin/fused.png").status_code == 404
     first = post(stack)
     assert first["map_version"] == 0  # nothing measured yet: the prediction
-    assert wait_until(lambda: stored(stack, first["mission_id"]))
     flown = [(100, ix) for ix in range(60, 90)]
     measure_along(stack, first["mission_id"], flown)
 
@@ -84,7 +85,13 @@ def test_missions_fly_the_newest_fused_map_and_the_twin_shows_it(stack: Stack) -
     assert std_db[100, 75] < 4.0  # one faded sample per cell, 30 cells in a row
     assert np.array_equal(radio_map.nofly, prediction.nofly)
 
-    assert post(stack)["map_version"] == 1  # nothing new measured: the same version
+    third = post(stack)
+    assert third["map_version"] == 1  # nothing new measured: the same version
+    measure_along(stack, third["mission_id"], [(50, 50), (50, 51)])
+    fourth = post(stack)
+    assert fourth["map_version"] == 1  # 32 samples: not 10 % more than v1's 30
+    measure_along(stack, fourth["mission_id"], [(60, 50)])
+    assert post(stack)["map_version"] == 2  # 33: a new version
     assert post(stack, map="prediction")["map_version"] == 0
     assert (
         stack.http.post(
@@ -103,8 +110,8 @@ def test_missions_fly_the_newest_fused_map_and_the_twin_shows_it(stack: Stack) -
         return bool(twin["missions"])
 
     assert wait_until(shown)
-    assert twin["map_version"] == 1 and twin["samples"] == twin["fused_samples"] == len(flown)
-    assert twin["cells_measured"] == len(flown) and twin["prior_db"] == 6.0
+    assert twin["map_version"] == 2 and twin["samples"] == twin["fused_samples"] == 33
+    assert twin["cells_measured"] == 33 and twin["prior_db"] == 6.0
     (mission,) = twin["missions"]
     assert mission["map_version"] == 1 and mission["optimality_gap"] == pytest.approx(0.2)
     for layer in ("prediction", "measured", "fused"):
