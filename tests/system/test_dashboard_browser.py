@@ -233,6 +233,8 @@ def test_dashboard_shows_a_mission_started_from_the_page(browser, system, tmp_pa
     )
     assert not note.startswith("0 measurements"), note
     assert find("#twin-prediction")[0].get_attribute("src").endswith("/twin/prediction.png")
+    width = "return document.querySelector('#twin-measured').naturalWidth"
+    wait("the measured coverage", lambda d: js(width) == 201, 30)  # env2: 201 cells across
     wait("the mission's gap", lambda d: find("#twin-gap path"), 30)
     driver.save_screenshot(str(tmp_path / "dashboard.png"))
 

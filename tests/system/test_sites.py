@@ -74,7 +74,7 @@ def test_namespaces_left_by_a_killed_run_are_removed_by_the_next() -> None:
 
 @pytest.mark.slow
 def test_two_sites_one_cut_off_for_20_s_lose_nothing(tmp_path: Path) -> None:
-    config = SitesConfig(sites=2, uavs_per_site=2, cuts_s=(20.0,), calm_s=15.0, probe_s=3.0)
+    config = SitesConfig(sites=2, uavs_per_site=2, cuts_s=(20.0,), calm_s=10.0, probe_s=3.0)
     report = run_sites(config, tmp_path)
     print(json.dumps({k: report[k] for k in ("checks", "by_site", "cuts", "latency")}, indent=1))
     context = json.dumps(

@@ -105,6 +105,14 @@ async function showScenario(name) {
 }
 
 // ------------------------------------------------------------------ the twin
+async function showPicture(image, path) { // fetched each time: the same URL, new content
+  const response = await fetch(path, {cache: "no-store"});
+  if (!response.ok) throw new Error(`${path}: ${response.status}`);
+  const previous = image.src;
+  image.src = URL.createObjectURL(await response.blob());
+  if (previous.startsWith("blob:")) URL.revokeObjectURL(previous);
+}
+
 async function refreshTwin() {
   const name = state.shown;
   if (name === null) return;
@@ -114,13 +122,12 @@ async function refreshTwin() {
   if (state.twinShown === key) return;
   state.twinShown = key;
   const base = `/v1/scenarios/${encodeURIComponent(name)}/twin`;
-  const stamp = `?v=${twin.map_version}-${twin.samples}`; // pictures change with the data
   $("#twin-scenario").textContent = name;
   $("#twin-prediction").src = `${base}/prediction.png`;
-  $("#twin-measured").src = `${base}/measured.png${stamp}`;
+  await showPicture($("#twin-measured"), `${base}/measured.png`);
   const fused = $("#twin-fused");
-  if (twin.map_version > 0) fused.src = `${base}/fused.png${stamp}`;
-  else fused.removeAttribute("src");
+  fused.style.visibility = twin.map_version > 0 ? "visible" : "hidden";
+  if (twin.map_version > 0) await showPicture(fused, `${base}/fused.png`);
   $("#twin-fused-caption").textContent = twin.map_version > 0
     ? `fused v${twin.map_version} (SINR, from ${twin.fused_samples} samples)` : "fused: none yet";
   const points = twin.missions.map((m, i) => [i + 1, m.optimality_gap]);
