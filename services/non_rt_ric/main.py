@@ -22,7 +22,6 @@ from services.non_rt_ric.api.routes import (
 )
 from services.non_rt_ric.bus.missions import MissionBoard
 from services.non_rt_ric.bus.registry import Registry
-from services.non_rt_ric.bus.twin import TwinMaps
 from services.non_rt_ric.bus.uavs import UavFeed
 from services.non_rt_ric.training.jobs import TrainingJobs
 from uavoran.errors import UserError
@@ -49,7 +48,6 @@ def create_app(
     app.state.trainings = training_jobs
     app.state.missions = mission_board
     app.state.uav_feed = uav_feed
-    app.state.twin = TwinMaps(registry.session)
     app.state.api_token = api_token
     app.add_exception_handler(RequestValidationError, responses.invalid_request)
     app.add_exception_handler(UserError, responses.refused)

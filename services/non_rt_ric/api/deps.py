@@ -33,8 +33,11 @@ def get_missions(request: Request) -> MissionBoard:
 
 
 def get_twin(request: Request) -> TwinMaps:
-    """The scenarios' fused maps."""
-    return request.app.state.twin
+    """The scenarios' fused maps, over the registry's Zenoh session (made on first use)."""
+    twin = getattr(request.app.state, "twin", None)
+    if twin is None:
+        twin = request.app.state.twin = TwinMaps(get_registry(request).session)
+    return twin
 
 
 def get_uav_feed(request: Request) -> UavFeed:
