@@ -19,50 +19,26 @@ from __future__ import annotations
 import argparse
 import json
 import time
-import zlib
-from dataclasses import replace
 
 import numpy as np
 
 from uavoran.agent.evaluation import EvaluationSet
 from uavoran.env.map_observation import MapObserver
-from uavoran.env.presets import training_env_config
 from uavoran.env.rasters import LatticeRaster
 from uavoran.model.generalist import NAME, load_model_ref
 from uavoran.model.planning import PlanningPolicy
 from uavoran.model.residual import ResidualMaps
-from uavoran.planner import Planner
-from uavoran.radio.fusion import RAYLEIGH_DB_MEAN, MeasuredLayer, fuse, measure, residuals_db
 from uavoran.radio.radiomap import RadioMap
 from uavoran.speed import speed_index
-from uavoran.studies.twin import EVAL_SEED, TwinConfig
+from uavoran.studies.twin import EVAL_SEED, TwinConfig, flown_missions, twin_world
 
 
 def fused_after(city: str, seed: int, config: TwinConfig) -> tuple[EvaluationSet, RadioMap]:
     """The study's evaluation set of ``city`` for world ``seed`` and the map fused after its
     ``missions`` (the study's sequence, the same random draws)."""
-    env = replace(
-        training_env_config(city, observation="map"),
-        map_error_db=config.map_error_db,
-        map_error_corr_m=config.map_error_corr_m,
-        map_error_seed=seed,
-    )
-    evaluation = EvaluationSet(env, config.eval_episodes, EVAL_SEED)
-    prediction, truth = evaluation.core.given_maps[0], evaluation.core.true_maps[0]
-    rng = np.random.default_rng([seed, zlib.crc32(city.encode())])
-    layer = MeasuredLayer.empty(prediction.shape)
-    current = prediction
-    for _mission in range(config.missions):
-        _city, starts, targets = evaluation.core.draw_episodes(rng, 1)
-        plan = Planner(current, step_m=env.step_m, cost=env.cost).plan(
-            starts[0], targets[0], env.reach_tolerance_m
-        )
-        cells = truth.to_cell(plan.path_xy_m)
-        at = tuple(cells.T)
-        measured, _outage = measure(truth.sinr_db[at], truth.outage[at], rng)
-        layer.add(cells, residuals_db(measured, prediction.sinr_db[at], RAYLEIGH_DB_MEAN))
-        current = fuse(prediction, layer, config.map_error_db, config.map_error_corr_m).radio_map
-    return evaluation, current
+    evaluation = twin_world(city, seed, config, observation="map")
+    *_, last = flown_missions(evaluation, city, seed, config)
+    return evaluation, last.fused.radio_map
 
 
 def correction(evaluation: EvaluationSet, other: RadioMap, scale: float) -> ResidualMaps:

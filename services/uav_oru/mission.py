@@ -18,10 +18,11 @@ import threading
 import time
 from collections.abc import Mapping
 from dataclasses import replace
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import zenoh
+from google.protobuf.message import Message
 
 from services.uav_oru.acked import sdl_busy
 from services.uav_oru.flight import ActionSource, Flight, FlightLog
@@ -59,6 +60,7 @@ from uavoran.wire.query import request
 from uavoran.wire.retry import Stopped, retried
 
 log = logging.getLogger(__name__)
+M = TypeVar("M", bound=Message)
 
 Phase = MissionStatus.Phase
 DOWNLOAD_GIVE_UP_S = 120.0
@@ -298,14 +300,18 @@ class MissionRunner:
         verified; an SDL that does not answer (restarting) is asked again for
         :data:`DOWNLOAD_GIVE_UP_S`."""
         selector = keys.sdl_model(model_id) if model_id else keys.sdl_model_latest()
-        artifact = retried(
-            lambda: request(self._session, selector, ModelArtifact),
-            "base model download",
+        return model_from_artifact(self._download(selector, ModelArtifact, "base model"))
+
+    def _download(self, selector: str, message_type: type[M], what: str) -> M:
+        """The SDL's answer to ``selector``; an SDL that does not answer (restarting) is
+        asked again for :data:`DOWNLOAD_GIVE_UP_S`."""
+        return retried(
+            lambda: request(self._session, selector, message_type),
+            f"{what} download",
             retry_on=sdl_busy,
             give_up_s=DOWNLOAD_GIVE_UP_S,
             stop=self._stop,
         )
-        return model_from_artifact(artifact)
 
     def _given_map(self, mission: Mission, base: SavedModel) -> RadioMap | None:
         """The map the mission gives the UAV in place of the scenario's: version
@@ -323,14 +329,7 @@ class MissionRunner:
             )
             return None
         selector = keys.sdl_fused(mission.scenario, mission.map_version)
-        message = retried(
-            lambda: request(self._session, selector, FusedMap),
-            "fused map download",
-            retry_on=sdl_busy,
-            give_up_s=DOWNLOAD_GIVE_UP_S,
-            stop=self._stop,
-        )
-        radio_map, _std_db = fused_map_from_proto(message)
+        radio_map, _std_db = fused_map_from_proto(self._download(selector, FusedMap, "fused map"))
         return radio_map
 
     def _finetune_config(self, base: SavedModel, mission: Mission) -> TrainConfig:

@@ -36,6 +36,7 @@ from __future__ import annotations
 import json
 import time
 import zlib
+from collections.abc import Iterator
 from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
@@ -74,43 +75,53 @@ FINETUNE_EVAL_EVERY = 24
 """Episodes between two evaluations of a fine-tune (its convergence is known to this)."""
 
 
-def twin_sequence(
-    city: str, seed: int, config: TwinConfig, finetune: bool = False
-) -> dict[str, Any]:
-    """The study's sequence of ``missions`` in ``city`` for world ``seed`` (module
-    docstring); its per-mission curves and final figures, and with ``finetune`` each
-    mission's fine-tunes (``finetune_fused``, ``finetune_prediction``)."""
+def twin_world(city: str, seed: int, config: TwinConfig, **env: Any) -> Any:
+    """The evaluation set of ``city`` in world ``seed`` at the study's map error (``env``:
+    more env settings, an observation say): its core holds the prediction and the truth."""
     from uavoran.agent.evaluation import EvaluationSet
     from uavoran.env.presets import training_env_config
-    from uavoran.model.generalist import NAME, load_model_ref
-    from uavoran.planner import Planner
-    from uavoran.radio.fusion import RAYLEIGH_DB_MEAN, MeasuredLayer, fuse, measure, residuals_db
-    from uavoran.speed import speed_index
 
-    env = replace(
-        training_env_config(city),
+    world = replace(
+        training_env_config(city, **env),
         map_error_db=config.map_error_db,
         map_error_corr_m=config.map_error_corr_m,
         map_error_seed=seed,
     )
-    evaluation = EvaluationSet(env, config.eval_episodes, EVAL_SEED)
+    return EvaluationSet(world, config.eval_episodes, EVAL_SEED)
+
+
+@dataclass(frozen=True)
+class Flown:
+    """One mission of a sequence: the map it was given, and what its flight made of it.
+
+    Attributes:
+        mission: its number, from 1.
+        given: the map it planned on (the fused map of the missions before).
+        fused: the map fused after it (:class:`uavoran.radio.fusion.FusedMap`).
+        layer: the measured layer so far (every mission's samples, this one's included).
+        fusion_cpu_s: the fusion's CPU time [s].
+    """
+
+    mission: int
+    given: Any
+    fused: Any
+    layer: Any
+    fusion_cpu_s: float
+
+
+def flown_missions(evaluation: Any, city: str, seed: int, config: TwinConfig) -> Iterator[Flown]:
+    """The study's ``missions`` in sequence in the world of ``evaluation`` (module
+    docstring): each flies the planner's path on the map fused from the flights before,
+    measures as a UAV does, and the map is fused again."""
+    from uavoran.planner import Planner
+    from uavoran.radio.fusion import RAYLEIGH_DB_MEAN, MeasuredLayer, fuse, measure, residuals_db
+
+    env = evaluation.env_config
     prediction, truth = evaluation.core.given_maps[0], evaluation.core.true_maps[0]
-    eval_cells = np.zeros(prediction.shape, dtype=bool)
-    for path in evaluation.optimal_paths:
-        eval_cells[tuple(truth.to_cell(path).T)] = True
     rng = np.random.default_rng([seed, zlib.crc32(city.encode())])
     layer = MeasuredLayer.empty(prediction.shape)
-    given = evaluation.given_map_baseline()
     current = prediction
-    parent = load_model_ref(NAME) if finetune else None
-    rows: list[dict[str, Any]] = []
     for mission in range(1, config.missions + 1):
-        tunes: dict[str, Any] = {}
-        if parent is not None:
-            for arm, maps in (("fused", [current]), ("prediction", None)):
-                tunes[f"finetune_{arm}"] = _finetune(
-                    parent, env, maps, seed * 1000 + mission, config
-                )
         _city, starts, targets = evaluation.core.draw_episodes(rng, 1)
         plan = Planner(current, step_m=env.step_m, cost=env.cost).plan(
             starts[0], targets[0], env.reach_tolerance_m
@@ -122,6 +133,36 @@ def twin_sequence(
         t0 = time.process_time()
         fused = fuse(prediction, layer, config.map_error_db, config.map_error_corr_m)
         fusion_cpu_s = time.process_time() - t0
+        yield Flown(mission, current, fused, layer, fusion_cpu_s)
+        current = fused.radio_map
+
+
+def twin_sequence(
+    city: str, seed: int, config: TwinConfig, finetune: bool = False
+) -> dict[str, Any]:
+    """The study's sequence of ``missions`` in ``city`` for world ``seed`` (module
+    docstring); its per-mission curves and final figures, and with ``finetune`` each
+    mission's fine-tunes (``finetune_fused``, ``finetune_prediction``)."""
+    from uavoran.model.generalist import NAME, load_model_ref
+    from uavoran.speed import speed_index
+
+    evaluation = twin_world(city, seed, config)
+    env = evaluation.env_config
+    prediction, truth = evaluation.core.given_maps[0], evaluation.core.true_maps[0]
+    eval_cells = np.zeros(prediction.shape, dtype=bool)
+    for path in evaluation.optimal_paths:
+        eval_cells[tuple(truth.to_cell(path).T)] = True
+    given = evaluation.given_map_baseline()
+    parent = load_model_ref(NAME) if finetune else None
+    rows: list[dict[str, Any]] = []
+    for flown_mission in flown_missions(evaluation, city, seed, config):
+        mission, fused, layer = flown_mission.mission, flown_mission.fused, flown_mission.layer
+        tunes: dict[str, Any] = {}
+        if parent is not None:
+            for arm, maps in (("fused", [flown_mission.given]), ("prediction", None)):
+                tunes[f"finetune_{arm}"] = _finetune(
+                    parent, env, maps, seed * 1000 + mission, config
+                )
         current = fused.radio_map
         scored = evaluation.planner_on([current])
         flown = layer.count > 0
@@ -135,7 +176,7 @@ def twin_sequence(
                 "rmse_eval_cells_db": _rmse(current, truth, eval_cells),
                 "samples": layer.samples,
                 "cells_observed": fused.cells_observed,
-                "fusion_cpu_s": fusion_cpu_s,
+                "fusion_cpu_s": flown_mission.fusion_cpu_s,
                 **tunes,
             }
         )
